@@ -1,0 +1,41 @@
+cmake_minimum_required(VERSION 3.28)
+project(hec VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Robust hand-eye calibration with dual quaternions (Schmidt, Vogt & Niemann 2003)")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_CXX_SCAN_FOR_MODULES ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+option(HEC_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(HEC_WERROR "Treat warnings in project code as errors" ON)
+option(HEC_NATIVE "Build the native tool, hardware layer and tests (off for the browser build)" ON)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(HecWarnings)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+if(HEC_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+add_subdirectory(modules)
+
+if(HEC_NATIVE)
+  enable_testing()
+  find_package(fmt REQUIRED)
+  find_package(doctest REQUIRED)
+  add_subdirectory(native)
+  add_subdirectory(tests)
+endif()
+
+if(EMSCRIPTEN)
+  add_subdirectory(web)
+endif()

@@ -1,0 +1,27 @@
+// hec.check: the one checked precondition of the library.
+module;
+#include <source_location>
+#include <stdexcept>
+#include <string>
+export module hec.check;
+
+export namespace hec {
+
+/// Thrown when a mathematical precondition of a library function is broken (a programming
+/// error, not bad user input: user input is validated where it is read).
+class PreconditionError : public std::logic_error {
+ public:
+  using std::logic_error::logic_error;
+};
+
+/// Checks a precondition; throws PreconditionError naming the condition and the call site.
+/// Always on (cheap checks only), so that tests can observe it.
+inline void ensure(bool condition, const char* what,
+                   std::source_location where = std::source_location::current()) {
+  if (!condition) {
+    throw PreconditionError(std::string("precondition failed: ") + what + " (" +
+                            where.function_name() + ")");
+  }
+}
+
+}  // namespace hec

@@ -1,0 +1,7 @@
+// hec: umbrella module; `import hec;` brings in the whole public library.
+export module hec;
+
+export import hec.check;
+export import hec.quat;
+export import hec.pose;
+export import hec.dualquat;

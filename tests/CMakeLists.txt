@@ -1,0 +1,15 @@
+# Unit and end-to-end tests, run by ctest. hec_add_test(name sources... [LIBS libs...])
+add_library(hec_test_main OBJECT test_main.cpp)
+target_link_libraries(hec_test_main PUBLIC doctest::doctest)
+
+function(hec_add_test name)
+  cmake_parse_arguments(arg "" "" "LIBS" ${ARGN})
+  add_executable(${name} ${arg_UNPARSED_ARGUMENTS})
+  target_link_libraries(${name} PRIVATE hec_test_main hec_core ${arg_LIBS})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  hec_warnings(${name})
+  add_test(NAME ${name} COMMAND ${name})
+endfunction()
+
+hec_add_test(test_quat algebra/test_quat.cpp)
+hec_add_test(test_dualquat algebra/test_dualquat.cpp)
