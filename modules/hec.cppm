@@ -5,3 +5,5 @@ export import hec.check;
 export import hec.quat;
 export import hec.pose;
 export import hec.dualquat;
+export import hec.observation;
+export import hec.calibrate;

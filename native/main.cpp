@@ -4,8 +4,8 @@
 #include <fmt/core.h>
 #include <Eigen/Core>
 #include <numbers>
-
 import hec;
+
 
 namespace {
 int run_algebra_demo() {

@@ -1,4 +1,5 @@
-# Unit and end-to-end tests, run by ctest. hec_add_test(name sources... [LIBS libs...])
+# Unit and end-to-end tests, run by ctest. Each subfolder with a CMakeLists.txt is one area.
+# hec_add_test(name sources... [LIBS libs...]) adds a doctest executable and registers it.
 add_library(hec_test_main OBJECT test_main.cpp)
 target_link_libraries(hec_test_main PUBLIC doctest::doctest)
 
@@ -6,10 +7,16 @@ function(hec_add_test name)
   cmake_parse_arguments(arg "" "" "LIBS" ${ARGN})
   add_executable(${name} ${arg_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE hec_test_main hec_core ${arg_LIBS})
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_FUNCTION_LIST_DIR})
+  target_compile_definitions(${name} PRIVATE HEC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                             HEC_BINARY_DIR="${PROJECT_BINARY_DIR}")
   hec_warnings(${name})
   add_test(NAME ${name} COMMAND ${name})
 endfunction()
 
-hec_add_test(test_quat algebra/test_quat.cpp)
-hec_add_test(test_dualquat algebra/test_dualquat.cpp)
+file(GLOB hec_test_areas LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(area IN LISTS hec_test_areas)
+  if(IS_DIRECTORY ${area} AND EXISTS ${area}/CMakeLists.txt)
+    add_subdirectory(${area})
+  endif()
+endforeach()

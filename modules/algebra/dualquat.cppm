@@ -43,8 +43,8 @@ struct DualQuaternion {
   /// h = (cos θ/2, sin θ/2 l), h' = (-d/2 sin θ/2, sin θ/2 m + d/2 cos θ/2 l).
   static DualQuaternion from_screw(const Screw<S>& s) {
     const S c = std::cos(s.angle / S(2)), sn = std::sin(s.angle / S(2));
-    const Vector3<S> rv = sn * s.direction;
-    const Vector3<S> dv = sn * s.moment + (s.pitch / S(2) * c) * s.direction;
+    const Vector3<S> rv = s.direction * sn;
+    const Vector3<S> dv = s.moment * sn + s.direction * (s.pitch / S(2) * c);
     return {{c, rv.x(), rv.y(), rv.z()}, {-s.pitch / S(2) * sn, dv.x(), dv.y(), dv.z()}};
   }
 

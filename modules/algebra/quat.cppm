@@ -135,8 +135,8 @@ struct Quaternion {
   /// p + 2w (v x p) + 2 v x (v x p), which equals the quaternion sandwich.
   Vector3<S> rotate(const Vector3<S>& p) const {
     const Vector3<S> v = vec();
-    const Vector3<S> t = S(2) * v.cross(p);
-    return p + w * t + v.cross(t);
+    const Vector3<S> t = v.cross(p) * S(2);
+    return p + t * w + v.cross(t);
   }
 
   /// Rotation matrix of a unit quaternion.
@@ -161,7 +161,7 @@ struct Quaternion {
     // Small angle: theta/sin(theta/2) -> 2/w * (1 + n^2 / (6 w^2)) (Taylor in n).
     const S k = n < Tolerance<S>::small_angle ? S(2) / q.w * (S(1) + n * n / (S(6) * q.w * q.w))
                                               : S(2) * std::atan2(n, q.w) / n;
-    return k * q.vec();
+    return q.vec() * k;
   }
 
   /// Rotation angle in [0, pi].

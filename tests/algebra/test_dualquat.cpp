@@ -7,7 +7,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "../support/samples.hpp"
+#include "support/samples.hpp"
 
 import hec.dualquat;
 import hec.check;

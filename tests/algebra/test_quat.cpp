@@ -6,7 +6,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "../support/samples.hpp"
+#include "support/samples.hpp"
 
 import hec.quat;
 import hec.check;

@@ -1,0 +1,98 @@
+// hec.calibrate: the whole robust pipeline of Schmidt, Vogt & Niemann 2003, as one call.
+module;
+#include <cstddef>
+#include <functional>
+#include <optional>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+export module hec.calibrate;
+
+export import hec.observation;
+
+export namespace hec {
+
+/// How movement pairs are chosen (Schmidt et al. 2003, section 4).
+enum class Method {
+  robust,      ///< pre-selection + best pairs (eq. 10, 11) + RANSAC (section 4.2) [+ refinement]
+  best_pairs,  ///< pre-selection + best pairs, no RANSAC
+  all_pairs,   ///< every relative motion that passes pre-selection, no pair selection
+  temporal,    ///< consecutive frames only (the paper's failure case)
+};
+std::string_view to_string(Method m);
+std::optional<Method> method_from_string(std::string_view s);
+
+struct CalibrationOptions {
+  Method method = Method::robust;
+  double min_angle_deg = 10;    ///< pre-selection: camera rotation angle range (section 4.1)
+  double max_angle_deg = 170;
+  double pair_fraction = 0.3;   ///< size of the selected pair set M, as a fraction of all pairs
+  std::optional<std::size_t> pair_count;  ///< ... or as an absolute count (wins over the fraction)
+  std::optional<double> ransac_rotation_threshold_deg;  ///< empty: chosen from the data (MAD)
+  std::optional<double> ransac_translation_threshold;   ///< in the session's length unit; empty: auto
+  double ransac_confidence = 0.99;
+  unsigned seed = 1;            ///< RANSAC's random seed: same seed, same result
+  bool refine = true;           ///< non-linear refinement after the linear robust estimate
+};
+
+/// Per-frame error of the calibrated model (Schmidt et al. 2003, Table 1 and Fig. 2).
+struct FrameError {
+  int index = 0;
+  bool rejected = false;             ///< attributed to a pose spike by RANSAC
+  double difference_norm = 0;        ///< |q_measured - q_predicted| of camera_T_target
+  Vector3<double> euler_deg = Vector3<double>::Zero();  ///< |roll|, |pitch|, |yaw| differences
+  double rotation_deg = 0;           ///< angle between measured and predicted
+  double translation = 0;            ///< |t_measured - t_predicted|, session unit
+  double relative_rotation_deg = 0;  ///< error of the motion from the previous used frame (Fig. 2)
+  double relative_translation = 0;
+};
+
+struct CalibrationResult {
+  Setup setup = Setup::eye_in_hand;
+  Pose X;  ///< hand_T_camera (eye-in-hand) or base_T_camera (eye-to-hand)
+  Pose Y;  ///< base_T_target (eye-in-hand) or hand_T_target (eye-to-hand)
+  std::vector<int> frames_used;
+  std::vector<int> frames_rejected;  ///< pose spikes found by RANSAC
+  std::vector<int> frames_skipped;   ///< no camera pose
+  std::size_t motions_total = 0;       ///< relative motions built from the usable frames
+  std::size_t motions_preselected = 0; ///< passing the rotation-angle range
+  std::size_t pairs_selected = 0;      ///< movement pairs in M
+  std::size_t motions_selected = 0;    ///< distinct motions in the selected pairs
+  std::size_t motions_inlier = 0;      ///< consistent with the final estimate
+  std::vector<double> singular_values; ///< of the final Daniilidis system, descending
+  double condition_number = 0;         ///< sigma_1 / sigma_6
+  double rotation_rms_deg = 0;         ///< relative-motion residuals over the inliers
+  double translation_rms = 0;
+  std::vector<FrameError> frame_errors;
+  /// Camera rotation axes of the pre-selected motions with their status, for views.
+  struct MotionInfo {
+    int frame_i = 0, frame_k = 0;
+    Vector3<double> camera_axis = Vector3<double>::Zero();
+    double camera_angle_deg = 0;
+    bool preselected = false, selected = false, inlier = false;
+  };
+  std::vector<MotionInfo> motions;
+};
+
+/// Why the data cannot determine the answer.
+class CalibrationError : public std::runtime_error {
+ public:
+  enum class Kind { too_few_frames, too_few_motions, degenerate, invalid_input };
+  CalibrationError(Kind kind, const std::string& what) : std::runtime_error(what), kind_(kind) {}
+  Kind kind() const { return kind_; }
+
+ private:
+  Kind kind_;
+};
+
+/// Progress: a stage name and a fraction in [0, 1].
+using Progress = std::function<void(std::string_view stage, double fraction)>;
+
+/// Runs the pipeline. Throws CalibrationError when the data cannot determine the transform.
+/// Translations may be in any unit; the result is in the same unit and does not depend on it.
+CalibrationResult calibrate(std::span<const Observation> frames, Setup setup,
+                            const CalibrationOptions& options = {}, const Progress& progress = {});
+
+}  // namespace hec

@@ -1,0 +1,2 @@
+hec_add_test(test_quat test_quat.cpp)
+hec_add_test(test_dualquat test_dualquat.cpp)
