@@ -1,9 +1,23 @@
-// Implementation of hec.calibrate: the pipeline of Schmidt et al. 2003.
+// Implementation of hec.calibrate: the pipeline of Schmidt et al. 2003 end to end.
 module;
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <numbers>
 #include <optional>
 #include <span>
+#include <string>
 #include <string_view>
+#include <memory>
+#include <vector>
 module hec.calibrate;
+
+import hec.motion;
+import hec.select;
+import hec.daniilidis;
+import hec.ransac;
+import hec.refine;
 
 namespace hec {
 
@@ -23,8 +37,315 @@ std::optional<Method> method_from_string(std::string_view s) {
   return std::nullopt;
 }
 
-CalibrationResult calibrate(std::span<const Observation>, Setup, const CalibrationOptions&, const Progress&) {
-  throw CalibrationError(CalibrationError::Kind::invalid_input, "calibration pipeline not built yet");
+namespace {
+
+constexpr double deg = std::numbers::pi / 180;
+/// Axis spread (see axis_spread) below which the rotation axes count as parallel: about 0.2 deg.
+constexpr double min_axis_spread = 2.5e-3;
+/// Beyond this sigma_1 / sigma_6 the linear system does not determine X.
+constexpr double max_condition_number = 1e10;
+/// A frame is a pose spike when more than this share of its motions is inconsistent.
+constexpr double frame_outlier_share = 0.5;
+
+[[noreturn]] void fail(CalibrationError::Kind kind, const std::string& what) { throw CalibrationError(kind, what); }
+
+bool finite(const Pose& p) { return p.q.wxyz().allFinite() && p.t.allFinite(); }
+
+/// A length that scales with the data's unit: the RMS spread of the camera positions (robot
+/// positions as fall-back). Dividing by it makes the solve independent of the length unit.
+double characteristic_length(std::span<const Observation> frames) {
+  for (int side = 0; side < 2; ++side) {
+    Vector3<double> mean = Vector3<double>::Zero();
+    for (const auto& f : frames) mean += side == 0 ? f.camera_T_target->t : f.base_T_hand.t;
+    mean /= double(frames.size());
+    double s = 0;
+    for (const auto& f : frames) s += ((side == 0 ? f.camera_T_target->t : f.base_T_hand.t) - mean).squaredNorm();
+    s = std::sqrt(s / double(frames.size()));
+    if (s > 0 && std::isfinite(s)) return s;
+  }
+  return 1;
+}
+
+std::string fmt_deg(double rad) { return std::to_string(static_cast<int>(std::lround(rad / deg))); }
+
+/// Selected pairs and the motions they use.
+struct Selection {
+  std::vector<MotionPair> pairs;
+  std::vector<std::uint32_t> motions;  ///< distinct, ascending
+};
+
+Selection select(const std::vector<RelativeMotion>& motions, Method method, const CalibrationOptions& opt) {
+  Selection sel;
+  std::vector<Vector3<double>> axes;
+  axes.reserve(motions.size());
+  for (const auto& m : motions) axes.push_back(m.camera_axis);
+  if (method == Method::temporal) {
+    sel.pairs = consecutive_pairs(axes);
+  } else if (method == Method::all_pairs) {
+    sel.pairs = {};
+  } else {
+    const std::size_t budget = opt.pair_count ? *opt.pair_count
+                                              : std::min(opt.max_pairs, pair_budget(motions.size(), opt.pair_fraction));
+    const double all = 0.5 * double(motions.size()) * double(motions.size() - 1);
+    // Both give the same set; brute force is simpler and quicker while m^2 is small.
+    sel.pairs = all <= 2e6 ? select_pairs_brute_force(axes, budget) : select_pairs_scalable(axes, budget);
+  }
+  if (method == Method::all_pairs || method == Method::temporal) {
+    for (std::uint32_t j = 0; j < motions.size(); ++j) sel.motions.push_back(j);
+  } else {
+    std::vector<char> used(motions.size(), 0);
+    for (const auto& p : sel.pairs) used[p.first] = used[p.second] = 1;
+    for (std::uint32_t j = 0; j < motions.size(); ++j)
+      if (used[j]) sel.motions.push_back(j);
+  }
+  return sel;
+}
+
+/// Refuses data that cannot determine X.
+void check_determined(const std::vector<RelativeMotion>& motions, std::span<const std::uint32_t> use) {
+  if (use.size() < 2)
+    fail(CalibrationError::Kind::too_few_motions,
+         "fewer than two relative motions to solve from (" + std::to_string(use.size()) + ")");
+  std::vector<RelativeMotion> used;
+  for (auto j : use) used.push_back(motions[j]);
+  const double spread = axis_spread(used);
+  if (spread < min_axis_spread)
+    fail(CalibrationError::Kind::degenerate,
+         "degenerate motion: all camera rotation axes are parallel (spread " + std::to_string(spread) +
+             "), so the rotation about them and the translation along them are undetermined");
+}
+
+DaniilidisSolution solve_or_fail(const std::vector<RelativeMotion>& motions, std::span<const std::uint32_t> use) {
+  check_determined(motions, use);
+  const auto sol = solve_daniilidis(motions, use);
+  if (!sol) fail(CalibrationError::Kind::degenerate, "the motions admit no rigid hand-eye transform");
+  if (!(sol->condition_number < max_condition_number))
+    fail(CalibrationError::Kind::degenerate,
+         "degenerate motion: condition number " + std::to_string(sol->condition_number) + " of the linear system");
+  return *sol;
+}
+
+struct Scales {
+  double rotation, translation;  // robust residual scales (for refinement weights and thresholds)
+};
+
+Scales residual_scales(const Pose& X, const std::vector<RelativeMotion>& motions, std::span<const std::uint32_t> use) {
+  std::vector<double> r, t;
+  for (auto j : use) {
+    const auto e = motion_residual(X, motions[j]);
+    r.push_back(e.rotation);
+    t.push_back(e.translation);
+  }
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  // Median of a Maxwell-distributed error length is 1.54 sigma; floors for noise-free data.
+  return {std::max(1e-12, median(r) / 1.538), std::max(1e-12, median(t) / 1.538)};
+}
+
+std::vector<std::uint32_t> consistent(const Pose& X, const std::vector<RelativeMotion>& motions,
+                                      std::span<const std::uint32_t> use, double thr_r, double thr_t) {
+  std::vector<std::uint32_t> in;
+  for (auto j : use) {
+    const auto e = motion_residual(X, motions[j]);
+    if (e.rotation <= thr_r && e.translation <= thr_t) in.push_back(j);
+  }
+  return in;
+}
+
+}  // namespace
+
+CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup, const CalibrationOptions& opt,
+                            const Progress& progress) {
+  auto report = [&](std::string_view stage, double f) {
+    if (progress) progress(stage, f);
+  };
+  if (!(opt.min_angle_deg >= 0 && opt.min_angle_deg < opt.max_angle_deg && opt.max_angle_deg <= 180))
+    fail(CalibrationError::Kind::invalid_input, "angle range must satisfy 0 <= min < max <= 180 degrees");
+  if (!(opt.pair_fraction > 0 && opt.pair_fraction <= 1))
+    fail(CalibrationError::Kind::invalid_input, "pair fraction must lie in (0, 1]");
+
+  CalibrationResult res;
+  res.setup = setup;
+  std::vector<Observation> frames;
+  for (const auto& f : frames_in) {
+    if (!finite(f.base_T_hand) || (f.camera_T_target && !finite(*f.camera_T_target)))
+      fail(CalibrationError::Kind::invalid_input, "frame " + std::to_string(f.index) + ": non-finite pose");
+    if (f.camera_T_target) {
+      frames.push_back(f);
+    } else {
+      res.frames_skipped.push_back(f.index);
+    }
+  }
+  if (frames.size() < 3)
+    fail(CalibrationError::Kind::too_few_frames,
+         "too few usable frames: " + std::to_string(frames.size()) + " with a camera pose, at least 3 needed");
+  for (auto& f : frames) {
+    f.base_T_hand.q = f.base_T_hand.q.normalized();
+    f.camera_T_target->q = f.camera_T_target->q.normalized();
+  }
+
+  // Work in units of a data-derived length (undone at the end): unit-invariant results.
+  const double L = characteristic_length(frames);
+  for (auto& f : frames) {
+    f.base_T_hand.t /= L;
+    f.camera_T_target->t /= L;
+  }
+
+  const double min_angle = opt.min_angle_deg * deg, max_angle = opt.max_angle_deg * deg;
+  const bool temporal = opt.method == Method::temporal;
+  std::vector<bool> rejected(frames.size(), false);
+  std::vector<RelativeMotion> motions;
+  Selection sel;
+  Pose X;
+  std::vector<std::uint32_t> inliers;
+  double thr_r = 0, thr_t = 0;
+
+  // Builds motions of the frames not rejected; positions in `kept` map back to frames.
+  std::vector<std::uint32_t> kept;
+  auto build = [&] {
+    kept.clear();
+    std::vector<Observation> sub;
+    for (std::uint32_t j = 0; j < frames.size(); ++j)
+      if (!rejected[j]) {
+        kept.push_back(j);
+        sub.push_back(frames[j]);
+      }
+    report("relative motions", 0);
+    // Temporal order takes consecutive motions as they come: it is the paper's reference case.
+    motions = build_motions(sub, setup, temporal ? MotionGraph::consecutive : MotionGraph::all_pairs,
+                            temporal ? 0.0 : min_angle, temporal ? std::numbers::pi : max_angle);
+    for (auto& m : motions) {  // motion frame numbers refer to `frames`
+      m.i = kept[m.i];
+      m.k = kept[m.k];
+    }
+    if (motions.empty())
+      fail(CalibrationError::Kind::too_few_motions,
+           "no relative motion has a camera rotation between " + fmt_deg(min_angle) + " and " + fmt_deg(max_angle) +
+               " degrees");
+    report("pair selection", 0.2);
+    sel = select(motions, opt.method, opt);
+  };
+
+  build();
+  res.motions_total = frames.size() * (frames.size() - 1) / 2;
+  if (opt.method == Method::robust) {
+    check_determined(motions, sel.motions);
+    report("RANSAC", 0.4);
+    RansacOptions ro;
+    if (opt.ransac_rotation_threshold_deg) ro.rotation_threshold = *opt.ransac_rotation_threshold_deg * deg;
+    if (opt.ransac_translation_threshold) ro.translation_threshold = *opt.ransac_translation_threshold / L;
+    ro.confidence = opt.ransac_confidence;
+    ro.seed = opt.seed;
+    const RansacResult rr = ransac_hand_eye(motions, sel.pairs, sel.motions, ro);
+    res.ransac_samples = rr.samples;
+    if (rr.inliers.size() < 2)
+      fail(CalibrationError::Kind::degenerate, "RANSAC found no consistent set of motions");
+    thr_r = rr.rotation_threshold;
+    thr_t = rr.translation_threshold;
+    // Attribute inconsistent motions to frames (pose spikes happen at single frames): over all
+    // pre-selected motions, a frame most of whose motions are inconsistent is rejected.
+    std::vector<std::uint32_t> total(frames.size(), 0), bad(frames.size(), 0);
+    for (const auto& m : motions) {
+      const auto e = motion_residual(rr.X, m);
+      const bool ok = e.rotation <= thr_r && e.translation <= thr_t;
+      ++total[m.i];
+      ++total[m.k];
+      if (!ok) {
+        ++bad[m.i];
+        ++bad[m.k];
+      }
+    }
+    bool any = false;
+    for (std::size_t j = 0; j < frames.size(); ++j)
+      if (total[j] > 0 && double(bad[j]) > frame_outlier_share * double(total[j])) rejected[j] = any = true;
+    if (std::count(rejected.begin(), rejected.end(), false) < 3)
+      fail(CalibrationError::Kind::too_few_frames, "fewer than 3 frames are consistent with each other");
+    // Re-run on the frames that remain.
+    if (any) build();
+    const auto sol = solve_or_fail(motions, sel.motions);
+    X = sol.X;
+    inliers = consistent(X, motions, sel.motions, thr_r, thr_t);
+    if (inliers.size() < 2) inliers = sel.motions;
+    X = solve_or_fail(motions, inliers).X;
+  } else {
+    X = solve_or_fail(motions, sel.motions).X;
+    inliers = sel.motions;
+  }
+
+  // Non-linear refinement over the inliers.
+  const Scales sc = residual_scales(X, motions, inliers);
+  if (opt.refine) {
+    report("refinement", 0.8);
+    const auto rf = refine_hand_eye(X, motions, inliers, sc.rotation, sc.translation);
+    X = rf.X;
+    res.refinement_iterations = rf.iterations;
+  }
+  if (opt.method != Method::robust) {
+    // Report which motions a robust threshold would call consistent (4 sigma).
+    thr_r = opt.ransac_rotation_threshold_deg ? *opt.ransac_rotation_threshold_deg * deg : 4 * sc.rotation;
+    thr_t = opt.ransac_translation_threshold ? *opt.ransac_translation_threshold / L : 4 * sc.translation;
+  }
+
+  // Final system and residuals.
+  const auto final_sol = solve_daniilidis(motions, inliers);
+  if (final_sol) {
+    res.singular_values.assign(final_sol->singular_values.begin(), final_sol->singular_values.end());
+    res.condition_number = final_sol->condition_number;
+  }
+  double sr = 0, st = 0;
+  std::size_t n_in = 0;
+  for (auto j : sel.motions) {
+    const auto e = motion_residual(X, motions[j]);
+    if (e.rotation <= thr_r && e.translation <= thr_t) {
+      ++n_in;
+      sr += e.rotation * e.rotation;
+      st += e.translation * e.translation;
+    }
+  }
+  res.motions_preselected = motions.size();
+  res.pairs_selected = sel.pairs.size();
+  res.motions_selected = sel.motions.size();
+  res.motions_inlier = n_in;
+  res.rotation_rms_deg = n_in ? std::sqrt(sr / double(n_in)) / deg : 0;
+  res.translation_rms = n_in ? std::sqrt(st / double(n_in)) * L : 0;
+  res.rotation_threshold_deg = thr_r / deg;
+  res.translation_threshold = thr_t * L;
+
+  // The by-product and per-frame errors (Table 1, Fig. 2), back in the session's unit.
+  std::vector<Pose> targets;
+  for (std::size_t j = 0; j < frames.size(); ++j)
+    if (!rejected[j]) targets.push_back(target_from_frame(frames[j], X, setup));
+  const Pose Y = mean_pose(targets);
+  res.X = X.scaled(L);
+  res.Y = Y.scaled(L);
+  std::vector<Observation> unit_frames(frames);
+  for (auto& f : unit_frames) {
+    f.base_T_hand.t *= L;
+    f.camera_T_target->t *= L;
+  }
+  std::vector<bool> rej_copy(rejected);
+  std::unique_ptr<bool[]> rej(new bool[frames.size()]);
+  for (std::size_t j = 0; j < frames.size(); ++j) rej[j] = rejected[j];
+  res.frame_errors = frame_errors(unit_frames, std::span<const bool>(rej.get(), frames.size()), res.X, res.Y, setup);
+  for (std::size_t j = 0; j < frames.size(); ++j) (rejected[j] ? res.frames_rejected : res.frames_used).push_back(frames[j].index);
+
+  // Motion views: every selected motion, plus an even subset of the others (at most 5000 in all).
+  std::vector<char> is_sel(motions.size(), 0), is_in(motions.size(), 0);
+  for (auto j : sel.motions) is_sel[j] = 1;
+  for (auto j : inliers) is_in[j] = 1;
+  const std::size_t others = motions.size() - sel.motions.size();
+  const std::size_t stride = others > 5000 ? others / 5000 + 1 : 1;
+  std::size_t seen_other = 0;
+  for (std::uint32_t j = 0; j < motions.size(); ++j) {
+    if (!is_sel[j] && (seen_other++ % stride) != 0) continue;
+    const auto& m = motions[j];
+    res.motions.push_back({frames[m.i].index, frames[m.k].index, m.camera_axis, m.camera_angle / deg, true,
+                           is_sel[j] != 0, is_in[j] != 0});
+  }
+  report("done", 1);
+  return res;
 }
 
 }  // namespace hec

@@ -11,6 +11,7 @@ module;
 export module hec.calibrate;
 
 export import hec.observation;
+export import hec.metrics;
 
 export namespace hec {
 
@@ -32,21 +33,10 @@ struct CalibrationOptions {
   std::optional<std::size_t> pair_count;  ///< ... or as an absolute count (wins over the fraction)
   std::optional<double> ransac_rotation_threshold_deg;  ///< empty: chosen from the data (MAD)
   std::optional<double> ransac_translation_threshold;   ///< in the session's length unit; empty: auto
+  std::size_t max_pairs = 2000;  ///< cap on |M| when it is given as a fraction (large sessions)
   double ransac_confidence = 0.99;
   unsigned seed = 1;            ///< RANSAC's random seed: same seed, same result
   bool refine = true;           ///< non-linear refinement after the linear robust estimate
-};
-
-/// Per-frame error of the calibrated model (Schmidt et al. 2003, Table 1 and Fig. 2).
-struct FrameError {
-  int index = 0;
-  bool rejected = false;             ///< attributed to a pose spike by RANSAC
-  double difference_norm = 0;        ///< |q_measured - q_predicted| of camera_T_target
-  Vector3<double> euler_deg = Vector3<double>::Zero();  ///< |roll|, |pitch|, |yaw| differences
-  double rotation_deg = 0;           ///< angle between measured and predicted
-  double translation = 0;            ///< |t_measured - t_predicted|, session unit
-  double relative_rotation_deg = 0;  ///< error of the motion from the previous used frame (Fig. 2)
-  double relative_translation = 0;
 };
 
 struct CalibrationResult {
@@ -65,6 +55,10 @@ struct CalibrationResult {
   double condition_number = 0;         ///< sigma_1 / sigma_6
   double rotation_rms_deg = 0;         ///< relative-motion residuals over the inliers
   double translation_rms = 0;
+  double rotation_threshold_deg = 0;   ///< RANSAC inlier thresholds used (given or from the data)
+  double translation_threshold = 0;
+  std::size_t ransac_samples = 0;
+  int refinement_iterations = 0;       ///< 0 when refinement is off
   std::vector<FrameError> frame_errors;
   /// Camera rotation axes of the pre-selected motions with their status, for views.
   struct MotionInfo {

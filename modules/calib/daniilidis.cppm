@@ -1,0 +1,115 @@
+// hec.daniilidis: the linear dual-quaternion hand-eye solver of Daniilidis (IJRR 1999),
+// as used by Schmidt et al. 2003, section 3.3.
+module;
+#include <Eigen/Core>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <vector>
+export module hec.daniilidis;
+
+import hec.linalg;
+export import hec.motion;
+import hec.dualquat;
+
+export namespace hec {
+
+/// Result of one linear solve.
+struct DaniilidisSolution {
+  Pose X;                                 ///< the unknown with A X = X B
+  std::array<double, 8> singular_values;  ///< of the stacked 6n x 8 system, descending
+  double condition_number = 0;            ///< sigma_1 / sigma_6 (sigma_7, sigma_8 ~ 0 ideally)
+};
+
+namespace detail {
+Matrix3<double> skew(const Vector3<double>& v) {
+  Matrix3<double> m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
+/// The 6 x 8 block of one motion (Daniilidis 1999, eq. 31; Schmidt et al. 2003, eq. 9):
+///   [ a - b     [a + b]x     0       0      ]  (q, q') = 0
+///   [ a' - b'   [a' + b']x   a - b  [a + b]x ]
+/// with a, a' (b, b') the vector parts of the dual quaternions of A (B).
+Eigen::Matrix<double, 6, 8> motion_block(const RelativeMotion& m) {
+  const DualQuat da = DualQuat::from_transform(m.A);
+  const DualQuat db = DualQuat::from_transform(m.B);
+  const Vector3<double> a = da.real.vec(), ad = da.dual.vec();
+  const Vector3<double> b = db.real.vec(), bd = db.dual.vec();
+  Eigen::Matrix<double, 6, 8> T = Eigen::Matrix<double, 6, 8>::Zero();
+  T.block<3, 1>(0, 0) = a - b;
+  T.block<3, 3>(0, 1) = skew(a + b);
+  T.block<3, 1>(3, 0) = ad - bd;
+  T.block<3, 3>(3, 1) = skew(ad + bd);
+  T.block<3, 1>(3, 4) = a - b;
+  T.block<3, 3>(3, 5) = skew(a + b);
+  return T;
+}
+}  // namespace detail
+
+/// Solves A X = X B from the motions listed in `use` (indices into `motions`; all when empty).
+/// The two right singular vectors v7, v8 of the (near-)zero singular values span the solution;
+/// x = l1 v7 + l2 v8 with the unit constraints |q| = 1, q . q' = 0 (Daniilidis eq. 34-35).
+/// The singular vectors come from the 8 x 8 normal matrix T^T T (accumulated, so memory does
+/// not grow with the motion count). Returns nothing when the constraints have no real solution.
+std::optional<DaniilidisSolution> solve_daniilidis(std::span<const RelativeMotion> motions,
+                                                   std::span<const std::uint32_t> use = {}) {
+  Eigen::Matrix<double, 8, 8> N = Eigen::Matrix<double, 8, 8>::Zero();
+  auto add = [&](const RelativeMotion& m) {
+    const Eigen::Matrix<double, 6, 8> T = detail::motion_block(m);
+    N.noalias() += T.transpose() * T;
+  };
+  if (use.empty()) {
+    for (const auto& m : motions) add(m);
+  } else {
+    for (auto i : use) add(motions[i]);
+  }
+  const auto es = symmetric_eigen(N);
+  if (!es.ok) return std::nullopt;
+  // Eigenvalues ascending: columns 0 and 1 belong to the two smallest singular values.
+  DaniilidisSolution sol;
+  for (int j = 0; j < 8; ++j) sol.singular_values[std::size_t(j)] = std::sqrt(std::max(0.0, es.values[7 - j]));
+  sol.condition_number = sol.singular_values[5] > 0 ? sol.singular_values[0] / sol.singular_values[5]
+                                                    : std::numeric_limits<double>::infinity();
+  const Eigen::Matrix<double, 8, 1> v1 = es.vectors.col(1), v2 = es.vectors.col(0);
+  const Vector4<double> u1 = v1.head<4>(), w1 = v1.tail<4>(), u2 = v2.head<4>(), w2 = v2.tail<4>();
+  // q . q' = 0:  l1^2 u1.w1 + l1 l2 (u1.w2 + u2.w1) + l2^2 u2.w2 = 0.
+  const double a = u1.dot(w1), b = u1.dot(w2) + u2.dot(w1), c = u2.dot(w2);
+  // |q| = 1:     l1^2 u1.u1 + 2 l1 l2 u1.u2 + l2^2 u2.u2 = 1.
+  const double uu11 = u1.dot(u1), uu12 = u1.dot(u2), uu22 = u2.dot(u2);
+  // Solve for the ratio s = l1 / l2 (or its inverse when the leading coefficient vanishes:
+  // then one root is at infinity, i.e. l2 = 0).
+  const bool in_s = std::abs(a) >= std::abs(c);
+  const double qa = in_s ? a : c, qc = in_s ? c : a;
+  double disc = b * b - 4 * qa * qc;
+  if (disc < 0) {
+    // Noise can push the discriminant slightly below zero; a clearly negative one means the
+    // data do not fit a rigid X.
+    if (disc < -1e-6 * (b * b + std::abs(4 * qa * qc))) return std::nullopt;
+    disc = 0;
+  }
+  std::optional<Eigen::Matrix<double, 8, 1>> best;
+  double best_norm = -1;
+  for (double sign : {1.0, -1.0}) {
+    const double r = qa != 0 ? (-b + sign * std::sqrt(disc)) / (2 * qa) : (b != 0 ? -qc / b : 0.0);
+    // in_s: l1 = r l2;  else: l2 = r l1.
+    const double l1 = in_s ? r : 1.0, l2 = in_s ? 1.0 : r;
+    const double n2 = l1 * l1 * uu11 + 2 * l1 * l2 * uu12 + l2 * l2 * uu22;
+    if (n2 > best_norm) {
+      best_norm = n2;
+      best = (v1 * l1 + v2 * l2) / std::sqrt(n2);
+    }
+  }
+  if (!best || best_norm <= 0) return std::nullopt;
+  const Quat q = Quat::from_wxyz((*best).head<4>());
+  const Quat qd = Quat::from_wxyz((*best).tail<4>());
+  const DualQuat h = DualQuat{q, qd}.normalized();
+  sol.X = {h.real.canonical(), h.translation()};
+  return sol;
+}
+
+}  // namespace hec

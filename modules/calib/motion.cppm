@@ -1,0 +1,104 @@
+// hec.motion: relative movements (A_ik, B_ik) from absolute poses, with A X = X B
+// (Schmidt et al. 2003, eq. 2-4 and 8), pre-selection by rotation angle (section 4.1) and the
+// residuals of a candidate X on a motion.
+module;
+#include <Eigen/Core>
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+#include <span>
+#include <vector>
+export module hec.motion;
+
+import hec.linalg;
+export import hec.observation;
+
+export namespace hec {
+
+/// One relative movement between frames i < k (positions in the frame list handed in).
+/// eye-in-hand: A = hand_i_T_hand_k = base_T_hand_i^-1 base_T_hand_k,
+///              B = camera_i_T_camera_k = camera_T_target_i camera_T_target_k^-1, X = hand_T_camera.
+/// eye-to-hand: A = base_T_hand_i base_T_hand_k^-1, B = camera_T_target_i camera_T_target_k^-1,
+///              X = base_T_camera. In both cases A X = X B.
+/// Class invariant: A.q and B.q are canonical (w >= 0), so their scalar parts agree in sign.
+struct RelativeMotion {
+  std::uint32_t i = 0, k = 0;
+  Pose A, B;
+  Vector3<double> camera_axis = Vector3<double>::UnitX();  ///< unit rotation axis of B
+  double camera_angle = 0;                                 ///< rotation angle of B, radians
+};
+
+/// Which frame pairs form motions.
+enum class MotionGraph {
+  all_pairs,    ///< every i < k (the paper's n(n-1)/2 motions)
+  consecutive,  ///< k = i + 1 only (temporal order)
+};
+
+/// The relative motion between frames i and k. Precondition: both have a camera pose.
+RelativeMotion make_motion(const Observation& fi, const Observation& fk, std::uint32_t i, std::uint32_t k,
+                           Setup setup) {
+  const Pose& Hi = fi.base_T_hand;
+  const Pose& Hk = fk.base_T_hand;
+  const Pose& Ci = *fi.camera_T_target;
+  const Pose& Ck = *fk.camera_T_target;
+  RelativeMotion m;
+  m.i = i;
+  m.k = k;
+  m.A = setup == Setup::eye_in_hand ? Hi.inverse() * Hk : Hi * Hk.inverse();
+  m.B = Ci * Ck.inverse();
+  m.A.q = m.A.q.canonical();
+  m.B.q = m.B.q.canonical();
+  const auto aa = m.B.q.to_axis_angle();
+  m.camera_axis = aa.axis;
+  m.camera_angle = aa.angle;
+  return m;
+}
+
+/// Builds the relative motions of `frames` (all must have camera poses) whose camera rotation
+/// angle lies in [min_angle, max_angle] radians (pre-selection, section 4.1: axes of small
+/// rotations are ill-defined). Returns them ordered by (i, k).
+std::vector<RelativeMotion> build_motions(std::span<const Observation> frames, Setup setup, MotionGraph graph,
+                                          double min_angle, double max_angle) {
+  std::vector<RelativeMotion> out;
+  const auto n = static_cast<std::uint32_t>(frames.size());
+  if (graph == MotionGraph::all_pairs) out.reserve(std::size_t(n) * (n - 1) / 4);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const Quat qi = frames[i].camera_T_target->q;
+    const std::uint32_t end = graph == MotionGraph::consecutive ? std::min(n, i + 2) : n;
+    for (std::uint32_t k = i + 1; k < end; ++k) {
+      // Cheap angle test on the rotation alone before composing the full motion.
+      const double angle = angle_between(frames[k].camera_T_target->q, qi);
+      if (angle < min_angle || angle > max_angle) continue;
+      out.push_back(make_motion(frames[i], frames[k], i, k, setup));
+    }
+  }
+  return out;
+}
+
+/// Residuals of X on one motion: rotation angle of (A X)^-1 (X B) in radians, and
+/// |t(A X) - t(X B)| = |(R_A - I) t_X + t_A - R_X t_B|.
+struct MotionResidual {
+  double rotation = 0;
+  double translation = 0;
+};
+
+MotionResidual motion_residual(const Pose& X, const RelativeMotion& m) {
+  const Quat ax = m.A.q * X.q;
+  const Quat xb = X.q * m.B.q;
+  const Vector3<double> t = m.A.q.rotate(X.t) + m.A.t - X.q.rotate(m.B.t) - X.t;
+  return {angle_between(ax, xb), t.norm()};
+}
+
+/// How far the camera rotation axes are from all being parallel: sqrt(lambda_2 / trace) of the
+/// axis scatter matrix sum(a a^T) (sign-free, so a and -a count alike). 0 means all parallel;
+/// for axes spread by a small angle delta around one direction it is about sin(delta)/sqrt(2).
+double axis_spread(std::span<const RelativeMotion> motions) {
+  Matrix3<double> S = Matrix3<double>::Zero();
+  for (const auto& m : motions) S += m.camera_axis * m.camera_axis.transpose();
+  if (S.trace() <= 0) return 0;
+  const auto es = symmetric_eigen(S);
+  const double l2 = std::max(0.0, es.values[1]);  // ascending: [0] smallest, [1] middle
+  return std::sqrt(l2 / S.trace());
+}
+
+}  // namespace hec

@@ -1,0 +1,164 @@
+// hec.ransac: RANSAC over movement pairs (Schmidt et al. 2003, section 4.2). Each sample is one
+// selected movement pair (e = 2 motions), solved with Daniilidis; a motion is consistent when
+// the transform maps its robot motion onto its camera motion within the thresholds. The number
+// of samples follows P = 1 - (1 - (1 - eps)^e)^N, with eps learnt as the best consensus grows.
+module;
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <optional>
+#include <random>
+#include <span>
+#include <vector>
+export module hec.ransac;
+
+export import hec.daniilidis;
+export import hec.select;
+
+export namespace hec {
+
+struct RansacOptions {
+  std::optional<double> rotation_threshold;     ///< radians; empty: from the data
+  std::optional<double> translation_threshold;  ///< length; empty: from the data
+  double confidence = 0.99;                     ///< P of the sample-count formula
+  std::uint64_t seed = 1;
+  std::size_t max_samples = 2000;
+};
+
+struct RansacResult {
+  Pose X;
+  std::vector<std::uint32_t> inliers;  ///< motion indices, ascending
+  double rotation_threshold = 0, translation_threshold = 0;
+  std::size_t samples = 0;
+};
+
+namespace detail {
+/// Value at quantile p in [0, 1] (nth_element on a copy).
+double quantile(std::vector<double> v, double p) {
+  if (v.empty()) return 0;
+  const auto k = static_cast<std::size_t>(std::min<double>(double(v.size() - 1), p * double(v.size() - 1) + 0.5));
+  std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(k), v.end());
+  return v[k];
+}
+
+/// For a 3D isotropic Gaussian error of scale sigma, the error's length follows a Maxwell
+/// distribution: its 25 % quantile is 1.10 sigma, its median 1.54 sigma. Inliers lie within
+/// 4 sigma (99.9 %).
+constexpr double maxwell_q25 = 1.102, maxwell_median = 1.538, inlier_sigmas = 4.0;
+
+/// Floors keep noise-free data from getting a zero threshold.
+constexpr double min_rotation_threshold = 1e-9, min_translation_threshold = 1e-9;
+
+/// Deterministic index in [0, n) from the raw 64-bit engine (identical in every standard library).
+std::uint32_t draw(std::mt19937_64& rng, std::size_t n) { return static_cast<std::uint32_t>(rng() % n); }
+}  // namespace detail
+
+/// Robust estimate over the motions in `candidates` (indices into `motions`), sampling from
+/// `pairs` (whose indices also refer to `motions`). Precondition: pairs is not empty.
+RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<const MotionPair> pairs,
+                             std::span<const std::uint32_t> candidates, const RansacOptions& opt) {
+  std::mt19937_64 rng(opt.seed);
+  RansacResult best;
+  auto residuals = [&](const Pose& X, std::span<const std::uint32_t> idx, std::vector<double>& r,
+                       std::vector<double>& t) {
+    r.resize(idx.size());
+    t.resize(idx.size());
+    for (std::size_t j = 0; j < idx.size(); ++j) {
+      const auto e = motion_residual(X, motions[idx[j]]);
+      r[j] = e.rotation;
+      t[j] = e.translation;
+    }
+  };
+  auto sample_model = [&](const MotionPair& p) {
+    const std::uint32_t use[2] = {p.first, p.second};
+    return solve_daniilidis(motions, use);
+  };
+  std::vector<double> r, t;
+  double thr_r = opt.rotation_threshold.value_or(0), thr_t = opt.translation_threshold.value_or(0);
+
+  // Phase 1 (only when a threshold is to be found): least-quantile scoring of samples, then the
+  // scale of the best one's residuals. The 25 % quantile tolerates up to 75 % outlying motions.
+  if (!opt.rotation_threshold || !opt.translation_threshold) {
+    std::vector<std::uint32_t> scoring(candidates.begin(), candidates.end());
+    if (scoring.size() > 1000) {  // a fixed, evenly spread subset keeps scoring cheap
+      std::vector<std::uint32_t> sub;
+      for (std::size_t j = 0; j < 1000; ++j) sub.push_back(scoring[j * scoring.size() / 1000]);
+      scoring.swap(sub);
+    }
+    struct Scored { Pose X; double qr, qt; };
+    std::vector<Scored> scored;
+    const std::size_t n_samples = std::min<std::size_t>(pairs.size(), 100);
+    for (std::size_t s = 0; s < n_samples; ++s) {
+      const auto sol = sample_model(pairs.size() <= 100 ? pairs[s] : pairs[detail::draw(rng, pairs.size())]);
+      if (!sol) continue;
+      residuals(sol->X, scoring, r, t);
+      scored.push_back({sol->X, detail::quantile(r, 0.25), detail::quantile(t, 0.25)});
+    }
+    best.samples += n_samples;
+    if (scored.empty()) return best;
+    // Rank by the sum of both quantiles, each relative to its median over the samples, so that
+    // neither the length unit nor the rotation/translation balance decides.
+    std::vector<double> all_qr, all_qt;
+    for (const auto& s : scored) { all_qr.push_back(s.qr); all_qt.push_back(s.qt); }
+    const double mr = std::max(detail::quantile(all_qr, 0.5), 1e-300), mt = std::max(detail::quantile(all_qt, 0.5), 1e-300);
+    const auto it = std::min_element(scored.begin(), scored.end(), [&](const Scored& a, const Scored& b) {
+      return a.qr / mr + a.qt / mt < b.qr / mr + b.qt / mt;
+    });
+    const double sigma_r = it->qr / detail::maxwell_q25, sigma_t = it->qt / detail::maxwell_q25;
+    if (!opt.rotation_threshold) thr_r = std::max(detail::min_rotation_threshold, detail::inlier_sigmas * sigma_r);
+    if (!opt.translation_threshold) thr_t = std::max(detail::min_translation_threshold, detail::inlier_sigmas * sigma_t);
+    best.X = it->X;
+  }
+
+  auto consensus = [&](const Pose& X) {
+    residuals(X, candidates, r, t);
+    std::vector<std::uint32_t> in;
+    for (std::size_t j = 0; j < candidates.size(); ++j)
+      if (r[j] <= thr_r && t[j] <= thr_t) in.push_back(candidates[j]);
+    return in;
+  };
+  if (best.samples > 0) best.inliers = consensus(best.X);
+
+  // Phase 2: classic RANSAC with the adaptive sample count.
+  std::size_t needed = opt.max_samples;
+  for (std::size_t s = 0; s < std::min(needed, opt.max_samples); ++s) {
+    const auto sol = sample_model(pairs[detail::draw(rng, pairs.size())]);
+    ++best.samples;
+    if (!sol) continue;
+    auto in = consensus(sol->X);
+    if (in.size() > best.inliers.size()) {
+      best.inliers = std::move(in);
+      best.X = sol->X;
+      const double w = double(best.inliers.size()) / double(candidates.size());  // 1 - eps
+      const double p_good = w * w;                                              // (1 - eps)^e, e = 2
+      needed = p_good >= 1 ? 1
+                           : static_cast<std::size_t>(std::ceil(std::log(1 - opt.confidence) /
+                                                                std::log(std::max(1e-12, 1 - p_good))));
+    }
+  }
+
+  // Re-estimate from the whole consensus set; refresh data-driven thresholds from the inliers'
+  // median (robust scale), until the set no longer changes.
+  for (int round = 0; round < 5 && best.inliers.size() >= 2; ++round) {
+    const auto sol = solve_daniilidis(motions, best.inliers);
+    if (!sol) break;
+    best.X = sol->X;
+    if (!opt.rotation_threshold || !opt.translation_threshold) {
+      residuals(best.X, best.inliers, r, t);
+      if (!opt.rotation_threshold)
+        thr_r = std::max(detail::min_rotation_threshold, detail::inlier_sigmas * detail::quantile(r, 0.5) / detail::maxwell_median);
+      if (!opt.translation_threshold)
+        thr_t = std::max(detail::min_translation_threshold, detail::inlier_sigmas * detail::quantile(t, 0.5) / detail::maxwell_median);
+    }
+    auto in = consensus(best.X);
+    const bool same = in == best.inliers;
+    best.inliers = std::move(in);
+    if (same) break;
+  }
+  best.rotation_threshold = thr_r;
+  best.translation_threshold = thr_t;
+  return best;
+}
+
+}  // namespace hec

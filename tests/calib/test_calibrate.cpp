@@ -1,0 +1,120 @@
+// The whole pipeline on synthetic data with known truth: accuracy, unit invariance, refusal of
+// degenerate data, determinism.
+#include <doctest/doctest.h>
+
+#include <Eigen/Core>
+#include <cmath>
+#include <vector>
+
+#include "support/synthetic.hpp"
+
+using namespace hec;
+using hec::testing::make_synthetic;
+using hec::testing::rotation_error_deg;
+using hec::testing::translation_error;
+
+TEST_CASE("every method recovers X from noise-free data, both setups") {
+  for (Setup setup : {Setup::eye_in_hand, Setup::eye_to_hand}) {
+    for (Method m : {Method::robust, Method::best_pairs, Method::all_pairs, Method::temporal}) {
+      CAPTURE(to_string(m));
+      const auto s = make_synthetic(15, 21, setup);
+      CalibrationOptions o;
+      o.method = m;
+      const auto r = calibrate(s.frames, setup, o);
+      CHECK(rotation_error_deg(r.X, s.X) < 1e-6);
+      CHECK(translation_error(r.X, s.X) < 1e-6);
+      CHECK(rotation_error_deg(r.Y, s.Y) < 1e-6);
+      CHECK(translation_error(r.Y, s.Y) < 1e-6);
+      CHECK(r.frames_rejected.empty());
+      CHECK(r.frames_used.size() == 15);
+    }
+  }
+}
+
+TEST_CASE("noisy data: error shrinks with refinement and stays small") {
+  const auto s = make_synthetic(30, 4, Setup::eye_in_hand, 0.002, 0.005, 0.001, 0.001);
+  CalibrationOptions o;
+  const auto r = calibrate(s.frames, Setup::eye_in_hand, o);
+  CHECK(rotation_error_deg(r.X, s.X) < 0.05);
+  CHECK(translation_error(r.X, s.X) < 0.005);
+  CHECK(r.condition_number > 1);
+  CHECK(r.singular_values.size() == 8);
+  CHECK(r.motions_inlier > r.motions_selected / 2);
+}
+
+TEST_CASE("the result does not depend on the length unit") {
+  auto s = make_synthetic(25, 8, Setup::eye_in_hand, 0.001, 0.002, 0.001, 0.002);
+  auto mm = s.frames;
+  for (auto& f : mm) {
+    f.base_T_hand.t *= 1000;
+    f.camera_T_target->t *= 1000;
+  }
+  for (Method m : {Method::robust, Method::best_pairs, Method::temporal}) {
+    CAPTURE(to_string(m));
+    CalibrationOptions o;
+    o.method = m;
+    const auto a = calibrate(s.frames, Setup::eye_in_hand, o);
+    const auto b = calibrate(mm, Setup::eye_in_hand, o);
+    CHECK((a.X.q.wxyz() - b.X.q.wxyz()).norm() < 1e-9);
+    CHECK((a.X.t * 1000 - b.X.t).norm() < 1e-9 * b.X.t.norm());
+    CHECK(a.frames_rejected == b.frames_rejected);
+    CHECK(a.motions_inlier == b.motions_inlier);
+  }
+}
+
+TEST_CASE("same seed, same result") {
+  const auto s = make_synthetic(20, 2, Setup::eye_in_hand, 0.002, 0.005, 0.001, 0.001);
+  const auto a = calibrate(s.frames, Setup::eye_in_hand, {});
+  const auto b = calibrate(s.frames, Setup::eye_in_hand, {});
+  CHECK(a.X.q == b.X.q);
+  CHECK(a.X.t == b.X.t);
+}
+
+TEST_CASE("degenerate data and too few frames are refused") {
+  // Parallel axes.
+  std::vector<Observation> frames;
+  const Pose X{Quat::from_axis_angle({1, 2, 3}, 0.4), {0.1, 0.2, 0.3}};
+  const Pose Y{Quat::from_axis_angle({0, 1, 0}, 0.3), {1, 0, 2}};
+  for (int i = 0; i < 10; ++i) {
+    const Pose H{Quat::from_axis_angle({0, 0, 1}, 0.45 * i), {0.1 * i, 0.2, -0.05 * i * i}};
+    frames.push_back({i, H, (H * X).inverse() * Y});
+  }
+  for (Method m : {Method::robust, Method::best_pairs, Method::all_pairs, Method::temporal}) {
+    CAPTURE(to_string(m));
+    CalibrationOptions o;
+    o.method = m;
+    try {
+      calibrate(frames, Setup::eye_in_hand, o);
+      FAIL("parallel axes must be refused");
+    } catch (const CalibrationError& e) {
+      CHECK(e.kind() == CalibrationError::Kind::degenerate);
+      CHECK(std::string(e.what()).find("parallel") != std::string::npos);
+    }
+  }
+  // Two frames; frames without camera pose are skipped and reported.
+  auto s = make_synthetic(5, 3);
+  s.frames[1].camera_T_target.reset();
+  s.frames[3].camera_T_target.reset();
+  s.frames[4].camera_T_target.reset();
+  CHECK_THROWS_AS(calibrate(s.frames, Setup::eye_in_hand, {}), CalibrationError);
+  auto s2 = make_synthetic(8, 3);
+  s2.frames[2].camera_T_target.reset();
+  const auto r = calibrate(s2.frames, Setup::eye_in_hand, {});
+  CHECK(r.frames_skipped == std::vector<int>{2});
+  CHECK(r.frames_used.size() == 7);
+  // Non-finite numbers.
+  auto s3 = make_synthetic(8, 3);
+  s3.frames[5].base_T_hand.t.x() = std::nan("");
+  CHECK_THROWS_WITH_AS(calibrate(s3.frames, Setup::eye_in_hand, {}), "frame 5: non-finite pose", CalibrationError);
+}
+
+TEST_CASE("robust method rejects spike frames of synthetic data") {
+  auto s = make_synthetic(30, 12, Setup::eye_in_hand, 0.001, 0.002, 0.0005, 0.001);
+  const std::vector<int> spikes = {3, 11, 17, 25};
+  std::mt19937 rng(5);
+  for (int j : spikes) s.frames[std::size_t(j)].base_T_hand = s.frames[std::size_t(j)].base_T_hand * hec::testing::small_noise(rng, 0.05, 0.05);
+  const auto r = calibrate(s.frames, Setup::eye_in_hand, {});
+  CHECK(r.frames_rejected == spikes);
+  CHECK(rotation_error_deg(r.X, s.X) < 0.05);
+  CHECK(translation_error(r.X, s.X) < 0.005);
+}

@@ -1,0 +1,86 @@
+// Daniilidis' linear solver and the relative motions: exact recovery, unit invariance,
+// degenerate data.
+#include <doctest/doctest.h>
+
+#include <Eigen/Core>
+#include <cmath>
+#include <vector>
+
+#include "support/synthetic.hpp"
+
+using namespace hec;
+using hec::testing::make_synthetic;
+using hec::testing::rotation_error_deg;
+using hec::testing::translation_error;
+
+TEST_CASE("relative motions satisfy A X = X B on exact data (both setups)") {
+  for (Setup setup : {Setup::eye_in_hand, Setup::eye_to_hand}) {
+    const auto s = make_synthetic(12, 5, setup);
+    const auto motions = build_motions(s.frames, setup, MotionGraph::all_pairs, 0, 3.2);
+    CHECK(motions.size() == 66);
+    for (const auto& m : motions) {
+      const Pose ax = m.A * s.X, xb = s.X * m.B;
+      CHECK(angle_between(ax.q, xb.q) < 1e-9);
+      CHECK((ax.t - xb.t).norm() < 1e-9);
+      CHECK(m.A.q.w >= 0);
+      CHECK(m.B.q.w >= 0);
+      const auto r = motion_residual(s.X, m);
+      CHECK(r.rotation < 1e-9);
+      CHECK(r.translation < 1e-9);
+    }
+    const auto consecutive = build_motions(s.frames, setup, MotionGraph::consecutive, 0, 3.2);
+    CHECK(consecutive.size() == 11);
+  }
+}
+
+TEST_CASE("pre-selection keeps the camera rotation angle range") {
+  const auto s = make_synthetic(20, 9);
+  const double lo = 30 * 3.141592653589793 / 180, hi = 120 * 3.141592653589793 / 180;
+  const auto motions = build_motions(s.frames, Setup::eye_in_hand, MotionGraph::all_pairs, lo, hi);
+  CHECK(motions.size() > 10);
+  CHECK(motions.size() < 190);
+  for (const auto& m : motions) {
+    CHECK(m.camera_angle >= lo);
+    CHECK(m.camera_angle <= hi);
+  }
+}
+
+TEST_CASE("linear solve recovers X exactly from noise-free motions") {
+  for (unsigned seed = 1; seed <= 20; ++seed) {
+    for (Setup setup : {Setup::eye_in_hand, Setup::eye_to_hand}) {
+      CAPTURE(seed);
+      const auto s = make_synthetic(6, seed, setup);
+      const auto motions = build_motions(s.frames, setup, MotionGraph::all_pairs, 0.05, 3.1);
+      const auto sol = solve_daniilidis(motions);
+      REQUIRE(sol.has_value());
+      CHECK(rotation_error_deg(sol->X, s.X) < 1e-7);
+      CHECK(translation_error(sol->X, s.X) < 1e-8);
+      // Singular values come from the normal matrix: zero ones resolve to sqrt(eps) ~ 1e-8.
+      CHECK(sol->singular_values[7] < 3e-7 * sol->singular_values[0]);
+      CHECK(sol->singular_values[6] < 3e-7 * sol->singular_values[0]);
+      CHECK(sol->singular_values[5] > 1e-4 * sol->singular_values[0]);
+      CHECK(sol->condition_number < 1e4);
+      // The minimal case: two motions with non-parallel axes.
+      const std::uint32_t two[2] = {0, 7};
+      const auto sol2 = solve_daniilidis(motions, two);
+      REQUIRE(sol2.has_value());
+      CHECK(rotation_error_deg(sol2->X, s.X) < 1e-6);
+      CHECK(translation_error(sol2->X, s.X) < 1e-7);
+    }
+  }
+}
+
+TEST_CASE("parallel rotation axes leave the system singular") {
+  // Rotations about one axis only: sigma_6 collapses.
+  std::vector<Observation> frames;
+  const Pose X{Quat::from_axis_angle({1, 2, 3}, 0.4), {0.1, 0.2, 0.3}};
+  const Pose Y{Quat::from_axis_angle({0, 1, 0}, 0.3), {1, 0, 2}};
+  for (int i = 0; i < 8; ++i) {
+    const Pose H{Quat::from_axis_angle({0, 0, 1}, 0.5 * i), {0.1 * i, 0.2, -0.05 * i * i}};
+    frames.push_back({i, H, (H * X).inverse() * Y});
+  }
+  const auto motions = build_motions(frames, Setup::eye_in_hand, MotionGraph::all_pairs, 0.1, 3.1);
+  CHECK(axis_spread(motions) < 1e-7);  // sqrt of an eigenvalue that is zero up to rounding
+  const auto sol = solve_daniilidis(motions);
+  if (sol) CHECK(sol->singular_values[5] < 3e-7 * sol->singular_values[0]);
+}
