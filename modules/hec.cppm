@@ -13,3 +13,4 @@ export import hec.ransac;
 export import hec.refine;
 export import hec.metrics;
 export import hec.calibrate;
+export import hec.simulate;

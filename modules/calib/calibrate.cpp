@@ -44,8 +44,11 @@ constexpr double deg = std::numbers::pi / 180;
 constexpr double min_axis_spread = 2.5e-3;
 /// Beyond this sigma_1 / sigma_6 the linear system does not determine X.
 constexpr double max_condition_number = 1e10;
-/// A frame is a pose spike when more than this share of its motions is inconsistent.
+/// A frame is a pose spike when more than this share of its motions is inconsistent...
 constexpr double frame_outlier_share = 0.5;
+/// ... where inconsistent, for this attribution, means beyond this many RANSAC thresholds: a
+/// frame whose noise merely drew large is not a spike, and spikes lie far beyond.
+constexpr double frame_outlier_margin = 1.5;
 
 [[noreturn]] void fail(CalibrationError::Kind kind, const std::string& what) { throw CalibrationError(kind, what); }
 
@@ -249,7 +252,7 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
     std::vector<std::uint32_t> total(frames.size(), 0), bad(frames.size(), 0);
     for (const auto& m : motions) {
       const auto e = motion_residual(rr.X, m);
-      const bool ok = e.rotation <= thr_r && e.translation <= thr_t;
+      const bool ok = e.rotation <= frame_outlier_margin * thr_r && e.translation <= frame_outlier_margin * thr_t;
       ++total[m.i];
       ++total[m.k];
       if (!ok) {
@@ -274,12 +277,39 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
     inliers = sel.motions;
   }
 
-  // Non-linear refinement over the inliers.
+  // The by-product Y from the frames that are kept.
+  auto kept_frames = [&] {
+    std::vector<Observation> out;
+    for (std::size_t j = 0; j < frames.size(); ++j)
+      if (!rejected[j]) out.push_back(frames[j]);
+    return out;
+  };
+  const std::vector<Observation> good = kept_frames();
+  auto mean_target = [&](const Pose& X_) {
+    std::vector<Pose> targets;
+    for (const auto& f : good) targets.push_back(target_from_frame(f, X_, setup));
+    return mean_pose(targets);
+  };
+  Pose Y = mean_target(X);
+
+  // Non-linear refinement: X and Y together over the kept frames, weighted by the robust
+  // scales of the per-frame residuals (so the length unit does not matter).
   const Scales sc = residual_scales(X, motions, inliers);
   if (opt.refine) {
     report("refinement", 0.8);
-    const auto rf = refine_hand_eye(X, motions, inliers, sc.rotation, sc.translation);
+    std::vector<double> fr, ft;
+    for (const auto& f : good) {
+      const Pose e = f.camera_T_target->inverse() * predicted_camera_T_target(f.base_T_hand, X, Y, setup);
+      fr.push_back(e.q.angle());
+      ft.push_back(e.t.norm());
+    }
+    auto median = [](std::vector<double> v) {
+      std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
+      return v[v.size() / 2];
+    };
+    const auto rf = refine_hand_eye_joint(X, Y, good, setup, std::max(1e-12, median(fr)), std::max(1e-12, median(ft)));
     X = rf.X;
+    Y = rf.Y;
     res.refinement_iterations = rf.iterations;
   }
   if (opt.method != Method::robust) {
@@ -313,11 +343,7 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
   res.rotation_threshold_deg = thr_r / deg;
   res.translation_threshold = thr_t * L;
 
-  // The by-product and per-frame errors (Table 1, Fig. 2), back in the session's unit.
-  std::vector<Pose> targets;
-  for (std::size_t j = 0; j < frames.size(); ++j)
-    if (!rejected[j]) targets.push_back(target_from_frame(frames[j], X, setup));
-  const Pose Y = mean_pose(targets);
+  // Per-frame errors (Table 1, Fig. 2), back in the session's unit.
   res.X = X.scaled(L);
   res.Y = Y.scaled(L);
   std::vector<Observation> unit_frames(frames);
@@ -325,7 +351,6 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
     f.base_T_hand.t *= L;
     f.camera_T_target->t *= L;
   }
-  std::vector<bool> rej_copy(rejected);
   std::unique_ptr<bool[]> rej(new bool[frames.size()]);
   for (std::size_t j = 0; j < frames.size(); ++j) rej[j] = rejected[j];
   res.frame_errors = frame_errors(unit_frames, std::span<const bool>(rej.get(), frames.size()), res.X, res.Y, setup);

@@ -12,6 +12,7 @@ module;
 export module hec.refine;
 
 export import hec.motion;
+import hec.metrics;
 
 export namespace hec {
 
@@ -96,6 +97,84 @@ RefinementResult refine_hand_eye(const Pose& X0, std::span<const RelativeMotion>
     if (!improved) break;
   }
   res.X.q = res.X.q.canonical();
+  res.final_cost = current;
+  return res;
+}
+
+/// Result of the joint refinement of X and Y.
+struct JointRefinementResult {
+  Pose X, Y;
+  int iterations = 0;
+  double initial_cost = 0, final_cost = 0;
+};
+
+/// Refines X and the by-product Y together over absolute frames (all with camera poses),
+/// minimising the error between measured and predicted camera_T_target (the per-frame error
+/// of Table 1):  sum_f |log(C_f^-1 C_pred)|^2 / s_r^2 + |t(C_f^-1 C_pred)|^2 / s_t^2, where
+/// C_pred = predicted_camera_T_target(base_T_hand_f, X, Y). Each frame's noise enters once,
+/// unlike in relative motions, where it enters every motion that the frame takes part in.
+JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std::span<const Observation> frames,
+                                            Setup setup, double rotation_scale, double translation_scale,
+                                            int max_iterations = 30) {
+  const double wr = 1 / rotation_scale, wt = 1 / translation_scale;
+  using Vec12 = Eigen::Matrix<double, 12, 1>;
+  auto residual = [&](const Pose& X, const Pose& Y, const Observation& f) {
+    const Pose e = f.camera_T_target->inverse() * predicted_camera_T_target(f.base_T_hand, X, Y, setup);
+    Eigen::Matrix<double, 6, 1> r;
+    r << e.q.to_rotation_vector() * wr, e.t * wt;
+    return r;
+  };
+  auto apply = [](const Pose& X, const Pose& Y, const Vec12& d) {
+    return std::pair<Pose, Pose>{detail::perturb(X, d.head<6>()), detail::perturb(Y, d.tail<6>())};
+  };
+  auto cost = [&](const Pose& X, const Pose& Y) {
+    double c = 0;
+    for (const auto& f : frames) c += residual(X, Y, f).squaredNorm();
+    return c;
+  };
+  JointRefinementResult res{X0, Y0, 0, cost(X0, Y0), 0};
+  double current = res.initial_cost, lambda = 1e-3;
+  const double h = 1e-7;
+  for (int it = 0; it < max_iterations; ++it) {
+    Eigen::Matrix<double, 12, 12> H = Eigen::Matrix<double, 12, 12>::Zero();
+    Vec12 g = Vec12::Zero();
+    for (const auto& f : frames) {
+      Eigen::Matrix<double, 6, 12> J;
+      for (int d = 0; d < 12; ++d) {
+        Vec12 delta = Vec12::Zero();
+        delta[d] = h;
+        const auto [Xp, Yp] = apply(res.X, res.Y, delta);
+        const auto [Xm, Ym] = apply(res.X, res.Y, -delta);
+        J.col(d) = (residual(Xp, Yp, f) - residual(Xm, Ym, f)) / (2 * h);
+      }
+      const Eigen::Matrix<double, 6, 1> r = residual(res.X, res.Y, f);
+      H.noalias() += J.transpose() * J;
+      g.noalias() += J.transpose() * r;
+    }
+    bool improved = false;
+    for (int tries = 0; tries < 10 && !improved; ++tries) {
+      Eigen::Matrix<double, 12, 12> Hd = H;
+      Hd.diagonal() *= 1 + lambda;
+      const Vec12 step = -Hd.ldlt().solve(g);
+      const auto [Xc, Yc] = apply(res.X, res.Y, step);
+      const double c = cost(Xc, Yc);
+      if (c < current) {
+        const double gain = current - c;
+        res.X = Xc;
+        res.Y = Yc;
+        current = c;
+        lambda = std::max(1e-9, lambda / 10);
+        improved = true;
+        res.iterations = it + 1;
+        if (gain < 1e-12 * (1 + c) || step.norm() < 1e-12) it = max_iterations;  // converged
+      } else {
+        lambda *= 10;
+      }
+    }
+    if (!improved) break;
+  }
+  res.X.q = res.X.q.canonical();
+  res.Y.q = res.Y.q.canonical();
   res.final_cost = current;
   return res;
 }

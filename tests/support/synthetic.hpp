@@ -33,13 +33,14 @@ struct Synthetic {
 /// Eye-in-hand frames: base_T_hand random, camera_T_target = (base_T_hand X)^-1 Y, plus noise.
 /// Eye-to-hand: X = base_T_camera, Y = hand_T_target, camera_T_target = X^-1 base_T_hand Y.
 inline Synthetic make_synthetic(int n, unsigned seed, Setup setup = Setup::eye_in_hand, double cam_rot = 0,
-                                double cam_t = 0, double rob_rot = 0, double rob_t = 0) {
+                                double cam_t = 0, double rob_rot = 0, double rob_t = 0,
+                                double max_robot_angle = 2.5) {
   std::mt19937 rng(seed);
   Synthetic s;
   s.X = random_pose(rng, 1.5, 0.2);
   s.Y = random_pose(rng, 1.5, 1.0);
   for (int i = 0; i < n; ++i) {
-    const Pose H = random_pose(rng, 2.5, 1.0);
+    const Pose H = random_pose(rng, max_robot_angle, 1.0);
     Pose C = setup == Setup::eye_in_hand ? (H * s.X).inverse() * s.Y : s.X.inverse() * H * s.Y;
     C = C * small_noise(rng, cam_rot, cam_t);
     const Pose Hn = H * small_noise(rng, rob_rot, rob_t);

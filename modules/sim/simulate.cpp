@@ -1,0 +1,355 @@
+// Implementation of hec.simulate.
+module;
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <numbers>
+#include <numeric>
+#include <optional>
+#include <random>
+#include <vector>
+module hec.simulate;
+
+import hec.check;
+
+namespace hec {
+namespace {
+
+constexpr double deg = std::numbers::pi / 180.0;
+constexpr double frame_period = 0.2;  // seconds between frames
+// Lever arm (mm per radian) that makes rotation and translation comparable when the direction of
+// motion is measured: about the length of the endoscope shaft.
+constexpr double motion_lever = 300.0;
+
+/// SplitMix64 finaliser: turns (seed, stream number) into well-spread engine seeds.
+std::uint64_t stream_seed(std::uint64_t seed, std::uint64_t stream) {
+  std::uint64_t z = seed + stream * 0x9E3779B97F4A7C15ULL;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+/// Random numbers from raw mt19937_64 output only, so that every standard library gives the same
+/// stream (std::*_distribution are implementation-defined).
+class Random {
+ public:
+  explicit Random(std::uint64_t seed) : engine_(seed) {}
+
+  /// Uniform in [0, 1) with 53 random bits.
+  double uniform() { return static_cast<double>(engine_() >> 11) * 0x1.0p-53; }
+  /// Uniform in [a, b).
+  double uniform(double a, double b) { return a + (b - a) * uniform(); }
+
+  /// Standard normal, Marsaglia's polar method (needs only log and sqrt).
+  double normal() {
+    if (has_spare_) {
+      has_spare_ = false;
+      return spare_;
+    }
+    double u = 0, v = 0, s = 0;
+    do {
+      u = uniform(-1.0, 1.0);
+      v = uniform(-1.0, 1.0);
+      s = u * u + v * v;
+    } while (s >= 1.0 || s == 0.0);
+    const double f = std::sqrt(-2.0 * std::log(s) / s);
+    spare_ = v * f;
+    has_spare_ = true;
+    return u * f;
+  }
+
+  /// A point uniformly distributed in the ball of radius r (rejection from the cube).
+  Vector3<double> in_ball(double r) {
+    Vector3<double> p;
+    do {
+      p = Vector3<double>(uniform(-1.0, 1.0), uniform(-1.0, 1.0), uniform(-1.0, 1.0));
+    } while (p.squaredNorm() > 1.0);
+    return p * r;
+  }
+
+  /// A uniformly distributed unit vector.
+  Vector3<double> unit_vector() {
+    Vector3<double> p;
+    do {
+      p = in_ball(1.0);
+    } while (p.squaredNorm() < 1e-6);  // too short to normalise accurately
+    return p.normalized();
+  }
+
+ private:
+  std::mt19937_64 engine_;
+  bool has_spare_ = false;
+  double spare_ = 0;
+};
+
+Quat rot_x(double a) { return Quat::from_axis_angle(Vector3<double>::UnitX(), a); }
+Quat rot_y(double a) { return Quat::from_axis_angle(Vector3<double>::UnitY(), a); }
+Quat rot_z(double a) { return Quat::from_axis_angle(Vector3<double>::UnitZ(), a); }
+Quat rpy_deg(double roll, double pitch, double yaw) {
+  return Quat::from_euler_rpy(roll * deg, pitch * deg, yaw * deg);
+}
+
+/// Measurement noise: rotation by an angle ~ N(0, rotation_sigma) (radians) about a uniformly
+/// random axis, translation ~ N(0, translation_sigma) per axis. Always draws the same count of
+/// numbers, so the streams do not depend on the noise levels.
+Pose noise_pose(Random& rng, double rotation_sigma, double translation_sigma) {
+  const Vector3<double> axis = rng.unit_vector();
+  const double angle = rng.normal() * rotation_sigma;
+  const double tx = rng.normal(), ty = rng.normal(), tz = rng.normal();
+  return {Quat::from_axis_angle(axis, angle), Vector3<double>(tx, ty, tz) * translation_sigma};
+}
+
+// ---------------------------------------------------------------------------------------------
+// Endoscope geometry (Schmidt et al. 2003: AESOP 3000 holding an endoscope through a trocar).
+// The shaft passes through the fixed fulcrum; the shaft frame has its z axis along the shaft,
+// pointing into the body, and its origin at the plug (hand frame origin), outside the body.
+
+const Vector3<double> fulcrum(600.0, 0.0, 300.0);           // trocar point in the base frame
+const Quat base_R_nominal_shaft = rot_z(165.0 * deg) * rot_y(155.0 * deg);  // shaft down, inclined
+const Quat shaft_R_hand = rpy_deg(5.0, -8.0, 40.0);         // flange frame vs. shaft frame
+constexpr double nominal_tip_depth = 100.0;                 // tip below the fulcrum, mm
+constexpr double shaft_length = 300.0;                      // plug to tip, mm
+
+/// The four degrees of freedom of the endoscope.
+struct EndoscopeParams {
+  double pan = 0, tilt = 0, roll = 0;  // radians
+  double depth = 0;                    // insertion beyond the nominal depth, mm
+};
+
+Pose endoscope_base_T_hand(const EndoscopeParams& p) {
+  const Quat base_R_shaft = base_R_nominal_shaft * rot_x(p.tilt) * rot_y(p.pan) * rot_z(p.roll);
+  const Vector3<double> shaft_axis = base_R_shaft.rotate(Vector3<double>::UnitZ());
+  const Vector3<double> plug = fulcrum + shaft_axis * (nominal_tip_depth + p.depth - shaft_length);
+  return {(base_R_shaft * shaft_R_hand).normalized(), plug};
+}
+
+/// A plausible endoscope camera: at the tip, 300 mm along the shaft plus a small lateral offset,
+/// viewing direction tilted 30 degrees from the shaft (30-degree optics), rolled.
+Pose default_endoscope_hand_T_camera() {
+  const Pose hand_T_shaft{shaft_R_hand.conjugate(), Vector3<double>::Zero()};
+  const Pose shaft_T_camera{rot_z(15.0 * deg) * rot_x(30.0 * deg) * rot_z(-70.0 * deg),
+                            Vector3<double>(2.5, -1.5, shaft_length)};
+  return hand_T_shaft * shaft_T_camera;
+}
+
+/// Smooth path through random waypoints: frames at the waypoints, smoothstep easing between them
+/// (zero velocity at each waypoint, straight in the 4 parameters within a segment).
+std::vector<Pose> endoscope_path(int frames, int waypoints, Random& rng) {
+  std::vector<EndoscopeParams> w(static_cast<std::size_t>(waypoints));
+  for (auto& p : w) {
+    p.pan = rng.uniform(-25.0, 25.0) * deg;
+    p.tilt = rng.uniform(-25.0, 25.0) * deg;
+    p.roll = rng.uniform(-50.0, 50.0) * deg;
+    p.depth = rng.uniform(-40.0, 40.0);
+  }
+  const int segments = waypoints - 1;
+  std::vector<int> at(static_cast<std::size_t>(waypoints));  // frame index of each waypoint
+  for (int j = 0; j < waypoints; ++j) at[static_cast<std::size_t>(j)] = (j * (frames - 1) + segments / 2) / segments;
+
+  std::vector<Pose> path;
+  path.reserve(static_cast<std::size_t>(frames));
+  int j = 0;
+  for (int i = 0; i < frames; ++i) {
+    while (j + 1 < segments && i >= at[static_cast<std::size_t>(j + 1)]) ++j;
+    const auto& a = w[static_cast<std::size_t>(j)];
+    const auto& b = w[static_cast<std::size_t>(j + 1)];
+    const int k0 = at[static_cast<std::size_t>(j)], k1 = at[static_cast<std::size_t>(j + 1)];
+    const double s = static_cast<double>(i - k0) / static_cast<double>(k1 - k0);
+    const double e = s * s * (3.0 - 2.0 * s);  // smoothstep
+    path.push_back(endoscope_base_T_hand({a.pan + (b.pan - a.pan) * e, a.tilt + (b.tilt - a.tilt) * e,
+                                          a.roll + (b.roll - a.roll) * e, a.depth + (b.depth - a.depth) * e}));
+  }
+  return path;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Cone mode.
+
+const Pose cone_start_base_T_hand{rpy_deg(160.0, 10.0, -30.0), Vector3<double>(500.0, 100.0, 450.0)};
+constexpr double cone_workspace_radius = 200.0;  // hand positions stay in this ball around the start
+
+/// A unit vector in the cone of half-angle h around the unit vector c, uniform on the spherical cap.
+Vector3<double> in_cone(const Vector3<double>& c, double h, Random& rng) {
+  const Vector3<double> helper = std::abs(c.x()) < 0.9 ? Vector3<double>::UnitX() : Vector3<double>::UnitY();
+  const Vector3<double> u = c.cross(helper).normalized();
+  const Vector3<double> v = c.cross(u);
+  const double cos_theta = 1.0 - rng.uniform() * (1.0 - std::cos(h));
+  const double sin_theta = std::sqrt(std::max(0.0, 1.0 - cos_theta * cos_theta));
+  const double phi = 2.0 * std::numbers::pi * rng.uniform();
+  if (h == 0.0) return c;  // exactly parallel (the draws above keep the stream independent of h)
+  return (c * cos_theta + (u * std::cos(phi) + v * std::sin(phi)) * sin_theta).normalized();
+}
+
+/// Chains motions with rotation angles in [20, 90] degrees about axes in the cone and hand
+/// positions spread over a ball of 200 mm radius (relative translations of a few hundred mm).
+/// Eye-in-hand: base_T_hand_k+1 = base_T_hand_k * M_k (axis in the hand frame);
+/// eye-to-hand: base_T_hand_k+1 = M_k * base_T_hand_k (axis in the base frame).
+std::vector<Pose> cone_path(int frames, Setup setup, const Vector3<double>& axis, double half_angle,
+                            Random& rng) {
+  std::vector<Pose> path{cone_start_base_T_hand};
+  const Vector3<double>& start = cone_start_base_T_hand.t;
+  for (int i = 1; i < frames; ++i) {
+    const Pose& prev = path.back();
+    const Quat q = Quat::from_axis_angle(in_cone(axis, half_angle, rng), rng.uniform(20.0, 90.0) * deg);
+    const Vector3<double> next_position = start + rng.in_ball(cone_workspace_radius);
+    if (setup == Setup::eye_in_hand) {
+      path.push_back(prev * Pose{q, prev.q.conjugate().rotate(next_position - prev.t)});
+    } else {
+      path.push_back(Pose{q, next_position - q.rotate(prev.t)} * prev);
+    }
+  }
+  return path;
+}
+
+/// A fixed camera ~1 m from the cone workspace, looking at its centre (generic orientation).
+Pose default_base_T_camera() {
+  const Vector3<double> centre = cone_start_base_T_hand.t;
+  const Vector3<double> position = centre + Vector3<double>(900.0, 350.0, 450.0);
+  const Vector3<double> z = (centre - position).normalized();
+  const Vector3<double> x = z.cross(Vector3<double>::UnitZ()).normalized();
+  const Vector3<double> y = z.cross(x);
+  Matrix3<double> base_R_look;
+  base_R_look.col(0) = x;
+  base_R_look.col(1) = y;
+  base_R_look.col(2) = z;
+  return {(Quat::from_matrix(base_R_look) * rot_z(20.0 * deg)).normalized(), position};
+}
+
+// ---------------------------------------------------------------------------------------------
+
+/// Angle between the motions into and out of frame i, each as the 6-vector
+/// (translation, rotation vector * motion_lever) in the base frame.
+double direction_change(const std::vector<Pose>& path, std::size_t i) {
+  auto motion = [&](std::size_t a, std::size_t b) {
+    Eigen::Matrix<double, 6, 1> m;
+    m.head<3>() = path[b].t - path[a].t;
+    m.tail<3>() = (path[b].q * path[a].q.conjugate()).to_rotation_vector() * motion_lever;
+    return m;
+  };
+  const auto in = motion(i - 1, i), out = motion(i, i + 1);
+  const double n = in.norm() * out.norm();
+  if (n == 0.0) return 0.0;  // standing still: no direction
+  return std::acos(std::clamp(in.dot(out) / n, -1.0, 1.0));
+}
+
+/// The `count` frames with the largest change of motion direction (end frames last), sorted.
+std::vector<int> choose_spike_frames(const std::vector<Pose>& path, int count) {
+  const std::size_t n = path.size();
+  std::vector<double> score(n, -1.0);  // end frames have no direction change
+  for (std::size_t i = 1; i + 1 < n; ++i) score[i] = direction_change(path, i);
+  std::vector<int> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    return score[static_cast<std::size_t>(a)] > score[static_cast<std::size_t>(b)];
+  });
+  order.resize(static_cast<std::size_t>(count));
+  std::sort(order.begin(), order.end());
+  return order;
+}
+
+bool non_negative(double x) { return std::isfinite(x) && x >= 0.0; }
+
+void check_options(const SimulationOptions& o) {
+  ensure(o.frames >= 2, "simulation needs at least 2 frames");
+  ensure(non_negative(o.camera_rotation_noise_deg) && non_negative(o.camera_translation_noise) &&
+             non_negative(o.robot_rotation_noise_deg) && non_negative(o.robot_translation_noise),
+         "noise standard deviations must be finite and >= 0");
+  ensure(std::isfinite(o.spike_fraction) && o.spike_fraction >= 0.0 && o.spike_fraction <= 1.0,
+         "spike_fraction must be in [0, 1]");
+  ensure(non_negative(o.spike_rotation_deg) && non_negative(o.spike_translation),
+         "spike magnitudes must be finite and >= 0");
+  ensure(std::isfinite(o.cone_half_angle_deg) && o.cone_half_angle_deg >= 0.0 && o.cone_half_angle_deg <= 90.0,
+         "cone_half_angle_deg must be in [0, 90]");
+  ensure(o.waypoints == 0 || (o.waypoints >= 2 && o.waypoints <= o.frames),
+         "waypoints must be 0 (automatic) or in [2, frames]");
+  ensure(o.mode == SimulationMode::cone || o.setup == Setup::eye_in_hand,
+         "endoscope simulation is eye-in-hand only");
+  if (o.hand_T_camera) {
+    ensure(o.hand_T_camera->q.is_unit(1e-6) && o.hand_T_camera->t.allFinite(),
+           "hand_T_camera must have a unit quaternion and a finite translation");
+  }
+}
+
+}  // namespace
+
+SimulatedSession simulate(const SimulationOptions& options) {
+  check_options(options);
+  const int n = options.frames;
+  Random path_rng(stream_seed(options.seed, 1));
+  Random robot_noise_rng(stream_seed(options.seed, 2));
+  Random camera_noise_rng(stream_seed(options.seed, 3));
+  Random spike_rng(stream_seed(options.seed, 4));
+
+  SimulatedSession s;
+  s.setup = options.setup;
+  if (options.mode == SimulationMode::endoscope) {
+    const int w = options.waypoints > 0 ? options.waypoints : std::max(4, n / 8);
+    s.hand_T_camera = options.hand_T_camera.value_or(default_endoscope_hand_T_camera());
+    // The chessboard lies inside the body, 130 mm in front of the camera at the nominal
+    // configuration, roughly facing it.
+    const Pose camera_T_target_nominal{rpy_deg(8.0, -12.0, 25.0), Vector3<double>(-6.0, 4.0, 130.0)};
+    s.base_T_target = endoscope_base_T_hand({}) * s.hand_T_camera * camera_T_target_nominal;
+    s.true_base_T_hand = endoscope_path(n, std::min(w, n), path_rng);
+  } else if (options.setup == Setup::eye_in_hand) {
+    s.cone_axis = Vector3<double>(0.27, -0.45, 0.85).normalized();
+    s.hand_T_camera = options.hand_T_camera.value_or(default_endoscope_hand_T_camera());
+    const Pose camera_T_target_start{rpy_deg(5.0, -5.0, 10.0), Vector3<double>(10.0, -20.0, 500.0)};
+    s.base_T_target = cone_start_base_T_hand * s.hand_T_camera * camera_T_target_start;
+    s.true_base_T_hand = cone_path(n, s.setup, s.cone_axis, options.cone_half_angle_deg * deg, path_rng);
+  } else {
+    s.cone_axis = Vector3<double>(-0.3, 0.5, 0.81).normalized();
+    s.hand_T_camera = options.hand_T_camera.value_or(default_base_T_camera());  // base_T_camera
+    s.base_T_target = Pose{rpy_deg(70.0, 68.0, 71.0), Vector3<double>(22.0, -5.0, -56.0)};  // hand_T_target
+    s.true_base_T_hand = cone_path(n, s.setup, s.cone_axis, options.cone_half_angle_deg * deg, path_rng);
+  }
+
+  const int spike_count = static_cast<int>(std::lround(options.spike_fraction * n));
+  s.spike_frames = choose_spike_frames(s.true_base_T_hand, spike_count);
+  std::vector<std::optional<Pose>> spike(static_cast<std::size_t>(n));
+  for (int i : s.spike_frames) {
+    const Vector3<double> axis = spike_rng.unit_vector();
+    const Vector3<double> direction = spike_rng.unit_vector();
+    spike[static_cast<std::size_t>(i)] =
+        Pose{Quat::from_axis_angle(axis, options.spike_rotation_deg * deg), direction * options.spike_translation};
+  }
+
+  const Pose X_inverse = s.hand_T_camera.inverse();
+  s.frames.reserve(static_cast<std::size_t>(n));
+  s.times.reserve(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) {
+    const std::size_t u = static_cast<std::size_t>(i);
+    const Pose& base_T_hand = s.true_base_T_hand[u];
+    // Eye-in-hand: camera_T_target = inverse(hand_T_camera) * inverse(base_T_hand) * base_T_target;
+    // eye-to-hand: camera_T_target = inverse(base_T_camera) * base_T_hand * hand_T_target.
+    const Pose camera_T_target = s.setup == Setup::eye_in_hand
+                                     ? X_inverse * base_T_hand.inverse() * s.base_T_target
+                                     : X_inverse * base_T_hand * s.base_T_target;
+    Pose measured_base_T_hand = base_T_hand;
+    if (spike[u]) measured_base_T_hand = measured_base_T_hand * *spike[u];
+    measured_base_T_hand = measured_base_T_hand * noise_pose(robot_noise_rng, options.robot_rotation_noise_deg * deg,
+                                                             options.robot_translation_noise);
+    const Pose measured_camera_T_target =
+        camera_T_target *
+        noise_pose(camera_noise_rng, options.camera_rotation_noise_deg * deg, options.camera_translation_noise);
+    s.frames.push_back({i, measured_base_T_hand, measured_camera_T_target});
+    s.times.push_back(frame_period * static_cast<double>(i));
+  }
+  return s;
+}
+
+SimulationOptions alf_like_options(int frames, std::uint64_t seed) {
+  SimulationOptions o;
+  o.mode = SimulationMode::endoscope;
+  o.setup = Setup::eye_in_hand;
+  o.frames = frames;
+  o.seed = seed;
+  o.spike_fraction = 0.1;  // a few robot pose spikes, as in the paper's recorded sequences
+  // One sweep through six waypoints whatever the length: longer sequences sample the same
+  // movement more densely, so consecutive frames move less (as ALF2 vs ALF1).
+  o.waypoints = 6;
+  return o;
+}
+
+}  // namespace hec

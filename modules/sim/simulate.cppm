@@ -1,0 +1,86 @@
+// hec.simulate: synthetic calibration sessions with known ground truth.
+//
+// Two kinds of motion:
+// - endoscope: an AESOP-like robot holding an endoscope through a trocar (Schmidt, Vogt &
+//   Niemann 2003, section 5): pan/tilt about the fulcrum, roll about the shaft and insertion
+//   depth, moved smoothly through random waypoints, so that neighbouring frames have nearly
+//   parallel rotation axes (what makes calibration from consecutive frames ill-conditioned);
+// - cone: relative motions whose rotation axes lie in a cone of a given half-angle around a
+//   fixed axis (half-angle 0 = all axes parallel, the degenerate case of Daniilidis 1999).
+// Robot pose spikes (the failure mode the paper's RANSAC removes) can be added at the frames
+// where the direction of motion changes most.
+//
+// Deterministic for a seed on every platform's standard library: all random numbers come from
+// raw std::mt19937_64 output through the module's own uniform and normal sampling (the standard
+// distributions are implementation-defined and differ between libstdc++ and libc++).
+module;
+#include <cstdint>
+#include <optional>
+#include <vector>
+export module hec.simulate;
+
+export import hec.observation;
+
+export namespace hec {
+
+/// How the robot moves.
+enum class SimulationMode {
+  endoscope,  ///< AESOP-like endoscope through a trocar, smooth path through waypoints
+  cone,       ///< chained motions with rotation axes in a cone (axis-parallelism demo)
+};
+
+/// Everything that defines a simulated session. Lengths in millimetres, angles in degrees.
+/// Rotation noise: a rotation by an angle ~ N(0, sigma) about a uniformly random axis;
+/// translation noise: N(0, sigma) independently on each axis. Both right-multiplied:
+/// measured = true * noise.
+struct SimulationOptions {
+  SimulationMode mode = SimulationMode::endoscope;
+  Setup setup = Setup::eye_in_hand;  ///< cone mode supports both; endoscope is eye-in-hand
+  int frames = 100;                  ///< number of frames, at least 2
+  std::uint64_t seed = 1;            ///< same seed and options, same session
+  double camera_rotation_noise_deg = 0.03;  ///< std dev of the rotation noise on camera_T_target
+  double camera_translation_noise = 0.1;    ///< per-axis std dev of its translation noise
+  double robot_rotation_noise_deg = 0.02;   ///< std dev of the rotation noise on base_T_hand
+  double robot_translation_noise = 0.1;     ///< per-axis std dev of its translation noise
+  /// Fraction of frames whose robot pose gets a spike, in [0, 1]; the spikes go to the frames
+  /// with the largest change of motion direction (waypoints, reversals).
+  double spike_fraction = 0.0;
+  double spike_rotation_deg = 2.0;  ///< rotation of a spike (about a random axis)
+  double spike_translation = 5.0;   ///< length of a spike's translation (random direction)
+  /// Cone mode: half-angle of the cone of relative rotation axes, in [0, 90] (0 = parallel).
+  double cone_half_angle_deg = 30.0;
+  int waypoints = 0;  ///< endoscope: number of path waypoints, 0 = max(4, frames / 8)
+  /// Truth X: hand_T_camera (eye-in-hand) or base_T_camera (eye-to-hand); default: a
+  /// plausible endoscope with 30-degree optics (eye-in-hand) or a fixed camera ~1 m away.
+  std::optional<Pose> hand_T_camera;
+};
+
+/// A simulated session with its ground truth.
+struct SimulatedSession {
+  std::vector<Observation> frames;  ///< index 0..n-1; base_T_hand noisy (+spikes), camera_T_target noisy
+  std::vector<double> times;        ///< seconds, 0.2 s apart
+  Setup setup = Setup::eye_in_hand;
+  Pose hand_T_camera;  ///< truth X: hand_T_camera (eye-in-hand) or base_T_camera (eye-to-hand)
+  Pose base_T_target;  ///< truth Y: base_T_target (eye-in-hand) or hand_T_target (eye-to-hand)
+  std::vector<int> spike_frames;       ///< indices that got a spike, sorted
+  std::vector<Pose> true_base_T_hand;  ///< noise-free robot poses (for the hardware simulator)
+  /// Cone mode: the unit cone axis, in the hand frame for eye-in-hand (axes of
+  /// inverse(base_T_hand_k) * base_T_hand_k+1), in the base frame for eye-to-hand (axes of
+  /// base_T_hand_k+1 * inverse(base_T_hand_k)). Zero in endoscope mode.
+  Vector3<double> cone_axis = Vector3<double>::Zero();
+
+  /// The true unknown X (hand_T_camera or base_T_camera).
+  const Pose& truth_X() const { return hand_T_camera; }
+  /// The true by-product Y (base_T_target or hand_T_target).
+  const Pose& truth_Y() const { return base_T_target; }
+};
+
+/// Simulates a session. Preconditions (hec::ensure): frames >= 2, noise and spike magnitudes
+/// >= 0, spike_fraction in [0, 1], cone_half_angle_deg in [0, 90], waypoints 0 or in
+/// [2, frames], endoscope mode only eye-in-hand, hand_T_camera (if given) with a unit quaternion.
+SimulatedSession simulate(const SimulationOptions& options);
+
+/// Presets like the paper's sequences: ALF1-like (55 frames) and ALF2-like (100 frames).
+SimulationOptions alf_like_options(int frames, std::uint64_t seed);
+
+}  // namespace hec

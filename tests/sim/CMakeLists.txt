@@ -1,0 +1,1 @@
+hec_add_test(test_simulate test_simulate.cpp)
