@@ -218,7 +218,8 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
     report("relative motions", 0);
     // Temporal order takes consecutive motions as they come: it is the paper's reference case.
     motions = build_motions(sub, setup, temporal ? MotionGraph::consecutive : MotionGraph::all_pairs,
-                            temporal ? 0.0 : min_angle, temporal ? std::numbers::pi : max_angle);
+                            temporal ? 0.0 : min_angle, temporal ? std::numbers::pi : max_angle,
+                            opt.max_motions);
     for (auto& m : motions) {  // motion frame numbers refer to `frames`
       m.i = kept[m.i];
       m.k = kept[m.k];

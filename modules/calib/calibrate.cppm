@@ -34,6 +34,10 @@ struct CalibrationOptions {
   std::optional<double> ransac_rotation_threshold_deg;  ///< empty: chosen from the data (MAD)
   std::optional<double> ransac_translation_threshold;   ///< in the session's length unit; empty: auto
   std::size_t max_pairs = 2000;  ///< cap on |M| when it is given as a fraction (large sessions)
+  /// Cap on the relative motions built: when n(n-1)/2 exceeds it, each frame is paired with
+  /// frames at evenly spread time offsets instead of with all others (see build_motions).
+  /// 0: no cap.
+  std::size_t max_motions = 20000;
   double ransac_confidence = 0.99;
   unsigned seed = 1;            ///< RANSAC's random seed: same seed, same result
   bool refine = true;           ///< non-linear refinement after the linear robust estimate

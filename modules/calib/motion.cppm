@@ -54,22 +54,66 @@ RelativeMotion make_motion(const Observation& fi, const Observation& fk, std::ui
   return m;
 }
 
+/// The frame offsets k - i that form motions: all of 1..n-1, or, when n(n-1)/2 would exceed
+/// max_motions (> 0), about 2 max_motions / n offsets spread evenly over 1..n-1, so that every
+/// frame still takes part in motions of short and long baselines.
+std::vector<std::uint32_t> motion_offsets(std::uint32_t n, MotionGraph graph, std::size_t max_motions) {
+  std::vector<std::uint32_t> d;
+  if (n < 2) return d;
+  if (graph == MotionGraph::consecutive) return {1};
+  const std::size_t all = std::size_t(n) * (n - 1) / 2;
+  if (max_motions == 0 || all <= max_motions) {
+    for (std::uint32_t k = 1; k < n; ++k) d.push_back(k);
+    return d;
+  }
+  // Offsets of a share f of 1..n-1 give about f * n(n-1)/2 motions.
+  const double share = double(max_motions) / double(all);
+  const auto count = std::max<std::size_t>(1, static_cast<std::size_t>(share * double(n - 1)));
+  for (std::size_t j = 0; j < count; ++j) {
+    const auto off = static_cast<std::uint32_t>(1 + (j * (n - 1)) / count);
+    if (d.empty() || off != d.back()) d.push_back(off);
+  }
+  return d;
+}
+
 /// Builds the relative motions of `frames` (all must have camera poses) whose camera rotation
 /// angle lies in [min_angle, max_angle] radians (pre-selection, section 4.1: axes of small
-/// rotations are ill-defined). Returns them ordered by (i, k).
+/// rotations are ill-defined), over the frame pairs of motion_offsets. Ordered by (i, k).
 std::vector<RelativeMotion> build_motions(std::span<const Observation> frames, Setup setup, MotionGraph graph,
-                                          double min_angle, double max_angle) {
-  std::vector<RelativeMotion> out;
+                                          double min_angle, double max_angle, std::size_t max_motions = 0) {
   const auto n = static_cast<std::uint32_t>(frames.size());
-  if (graph == MotionGraph::all_pairs) out.reserve(std::size_t(n) * (n - 1) / 4);
+  const std::vector<std::uint32_t> offsets = motion_offsets(n, graph, max_motions);
+  // Inverses once per frame, not once per motion.
+  std::vector<Pose> hand_inv(n), camera_inv(n);
   for (std::uint32_t i = 0; i < n; ++i) {
-    const Quat qi = frames[i].camera_T_target->q;
-    const std::uint32_t end = graph == MotionGraph::consecutive ? std::min(n, i + 2) : n;
-    for (std::uint32_t k = i + 1; k < end; ++k) {
-      // Cheap angle test on the rotation alone before composing the full motion.
-      const double angle = angle_between(frames[k].camera_T_target->q, qi);
-      if (angle < min_angle || angle > max_angle) continue;
-      out.push_back(make_motion(frames[i], frames[k], i, k, setup));
+    hand_inv[i] = frames[i].base_T_hand.inverse();
+    camera_inv[i] = frames[i].camera_T_target->inverse();
+  }
+  // The angle test in terms of |w| of B's quaternion: angle = 2 acos|w| in [min, max].
+  const double w_max = std::cos(min_angle / 2), w_min = std::cos(std::min(max_angle, std::numbers::pi) / 2);
+  std::vector<RelativeMotion> out;
+  out.reserve(std::min<std::size_t>(std::size_t(n) * offsets.size(), std::size_t(n) * (n - 1) / 2));
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const Pose& Ci = *frames[i].camera_T_target;
+    for (const std::uint32_t off : offsets) {
+      const std::uint32_t k = i + off;
+      if (k >= n) break;
+      // Rotation of B first: cheap, and most of the pre-selection decides on it alone.
+      const Quat qb = Ci.q * camera_inv[k].q;
+      const double aw = std::abs(qb.w);
+      if (aw > w_max || aw < w_min) continue;
+      RelativeMotion m;
+      m.i = i;
+      m.k = k;
+      m.B = {qb.canonical(), Ci.q.rotate(camera_inv[k].t) + Ci.t};
+      m.A = setup == Setup::eye_in_hand ? hand_inv[i] * frames[k].base_T_hand : frames[i].base_T_hand * hand_inv[k];
+      m.A.q = m.A.q.canonical();
+      const Vector3<double> v = m.B.q.vec();
+      const double sn = v.norm();
+      // Near-zero rotations (only with min_angle = 0): any axis will do.
+      m.camera_axis = sn > 0 ? Vector3<double>(v / sn) : Vector3<double>(Vector3<double>::UnitX());
+      m.camera_angle = 2 * std::atan2(sn, m.B.q.w);
+      out.push_back(m);
     }
   }
   return out;

@@ -118,10 +118,22 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
       if (r[j] <= thr_r && t[j] <= thr_t) in.push_back(candidates[j]);
     return in;
   };
-  if (best.samples > 0) best.inliers = consensus(best.X);
+  // Samples needed for confidence P once a share w of the motions is consistent:
+  // N = log(1 - P) / log(1 - w^e), e = 2 motions per sample.
+  auto samples_needed = [&](std::size_t inliers) -> std::size_t {
+    const double w = double(inliers) / double(candidates.size());
+    const double p_good = w * w;
+    if (p_good >= 1) return 1;
+    if (p_good <= 0) return opt.max_samples;
+    return static_cast<std::size_t>(std::ceil(std::log(1 - opt.confidence) / std::log(1 - p_good)));
+  };
+  std::size_t needed = opt.max_samples;
+  if (best.samples > 0) {
+    best.inliers = consensus(best.X);
+    needed = samples_needed(best.inliers.size());
+  }
 
   // Phase 2: classic RANSAC with the adaptive sample count.
-  std::size_t needed = opt.max_samples;
   for (std::size_t s = 0; s < std::min(needed, opt.max_samples); ++s) {
     const auto sol = sample_model(pairs[detail::draw(rng, pairs.size())]);
     ++best.samples;
@@ -130,11 +142,7 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
     if (in.size() > best.inliers.size()) {
       best.inliers = std::move(in);
       best.X = sol->X;
-      const double w = double(best.inliers.size()) / double(candidates.size());  // 1 - eps
-      const double p_good = w * w;                                              // (1 - eps)^e, e = 2
-      needed = p_good >= 1 ? 1
-                           : static_cast<std::size_t>(std::ceil(std::log(1 - opt.confidence) /
-                                                                std::log(std::max(1e-12, 1 - p_good))));
+      needed = samples_needed(best.inliers.size());
     }
   }
 

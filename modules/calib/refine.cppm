@@ -59,7 +59,8 @@ RefinementResult refine_hand_eye(const Pose& X0, std::span<const RelativeMotion>
   RefinementResult res{X0, 0, cost(X0), 0};
   double current = res.initial_cost;
   double lambda = 1e-3;
-  const double h = 1e-7;  // central differences in the 6 perturbation coordinates
+  // Central differences: h ~ eps^(1/3) balances truncation (h^2) and rounding (eps / h).
+  const double h = 5e-6;
   for (int it = 0; it < max_iterations; ++it) {
     Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
     Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
@@ -89,7 +90,7 @@ RefinementResult refine_hand_eye(const Pose& X0, std::span<const RelativeMotion>
         lambda = std::max(1e-9, lambda / 10);
         improved = true;
         res.iterations = it + 1;
-        if (gain < 1e-12 * (1 + c) || step.norm() < 1e-12) it = max_iterations;  // converged
+        if (gain < 1e-15 * (1 + c) || step.norm() < 1e-13) it = max_iterations;  // converged
       } else {
         lambda *= 10;
       }
@@ -115,7 +116,7 @@ struct JointRefinementResult {
 /// unlike in relative motions, where it enters every motion that the frame takes part in.
 JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std::span<const Observation> frames,
                                             Setup setup, double rotation_scale, double translation_scale,
-                                            int max_iterations = 30) {
+                                            int max_iterations = 100) {
   const double wr = 1 / rotation_scale, wt = 1 / translation_scale;
   using Vec12 = Eigen::Matrix<double, 12, 1>;
   auto residual = [&](const Pose& X, const Pose& Y, const Observation& f) {
@@ -134,7 +135,7 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
   };
   JointRefinementResult res{X0, Y0, 0, cost(X0, Y0), 0};
   double current = res.initial_cost, lambda = 1e-3;
-  const double h = 1e-7;
+  const double h = 5e-6;  // as above
   for (int it = 0; it < max_iterations; ++it) {
     Eigen::Matrix<double, 12, 12> H = Eigen::Matrix<double, 12, 12>::Zero();
     Vec12 g = Vec12::Zero();
@@ -166,7 +167,7 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
         lambda = std::max(1e-9, lambda / 10);
         improved = true;
         res.iterations = it + 1;
-        if (gain < 1e-12 * (1 + c) || step.norm() < 1e-12) it = max_iterations;  // converged
+        if (gain < 1e-15 * (1 + c) || step.norm() < 1e-13) it = max_iterations;  // converged
       } else {
         lambda *= 10;
       }

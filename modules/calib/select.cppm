@@ -7,6 +7,7 @@ module;
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <numbers>
 #include <queue>
 #include <span>
@@ -33,7 +34,10 @@ constexpr bool pair_less(const MotionPair& a, const MotionPair& b) {
 }
 
 /// Eq. 10: s = |a . b|. Always called with the lower motion index first (bit-identical results).
-double pair_rating(const Vector3<double>& a, const Vector3<double>& b) { return std::abs(a.dot(b)); }
+/// Written out so that every caller evaluates the same expression, bit for bit.
+double pair_rating(const Vector3<double>& a, const Vector3<double>& b) {
+  return std::abs(a.x() * b.x() + a.y() * b.y() + a.z() * b.z());
+}
 
 /// Number of pairs for a fraction of all m(m-1)/2 pairs, at least 1 when any pair exists.
 std::size_t pair_budget(std::size_t motion_count, double fraction) {
@@ -80,81 +84,131 @@ std::vector<MotionPair> select_pairs_brute_force(std::span<const Vector3<double>
   return std::move(best).sorted();
 }
 
-/// Exact selection without enumerating all pairs: axes are bucketed on the hemisphere (a and
-/// -a alike), each bucket gets a centre and an angular radius, and bucket pairs are visited in
-/// increasing order of a lower bound on |a . b| for their members; the search stops once that
-/// bound exceeds the worst pair kept. Returns the same set as select_pairs_brute_force.
-std::vector<MotionPair> select_pairs_scalable(std::span<const Vector3<double>> axes, std::size_t count) {
-  const auto m = static_cast<std::uint32_t>(axes.size());
-  if (m < 2 || count == 0) return {};
-  // Equal-area grid on the upper hemisphere: bands of equal height in z, 2*bands sectors each.
-  const std::size_t target_buckets = std::clamp<std::size_t>(m / 64, 1, 1024);
-  const int bands = std::max(1, static_cast<int>(std::lround(std::sqrt(double(target_buckets) / 2))));
-  const int sectors = 2 * bands;
-  std::vector<std::vector<std::uint32_t>> members(std::size_t(bands) * sectors);
-  for (std::uint32_t i = 0; i < m; ++i) {
-    Vector3<double> a = axes[i];
-    if (a.z() < 0) a = -a;  // hemisphere: the rating ignores the sign
-    const int band = std::min(bands - 1, static_cast<int>(a.z() * bands));
-    double phi = std::atan2(a.y(), a.x());
-    if (phi < 0) phi += 2 * std::numbers::pi;
-    const int sector = std::min(sectors - 1, static_cast<int>(phi / (2 * std::numbers::pi) * sectors));
-    members[std::size_t(band) * sectors + sector].push_back(i);
-  }
-  struct Bucket {
+namespace detail {
+/// A ball tree over axes-up-to-sign: each node covers a contiguous range of `order` and holds
+/// a centre and an angular radius in the metric delta(a, b) = acos|a . b|.
+struct AxisTree {
+  struct Node {
     Vector3<double> centre;
-    double radius;
-    const std::vector<std::uint32_t>* members;
-  };
-  std::vector<Bucket> buckets;
-  for (const auto& mem : members) {
-    if (mem.empty()) continue;
-    Vector3<double> c = Vector3<double>::Zero();
-    for (auto i : mem) c += axes[i].z() < 0 ? Vector3<double>(-axes[i]) : axes[i];
-    c.normalize();
     double radius = 0;
-    for (auto i : mem) radius = std::max(radius, std::acos(std::min(1.0, std::abs(c.dot(axes[i])))));
-    // Padded: acos near 1 loses up to ~1.5e-8 rad, and the bound must never be too high.
-    buckets.push_back({c, radius + 1e-7, &mem});
-  }
-  // Lower bound of |a . b| over all member pairs of two buckets.
-  struct BucketPair {
-    double bound;
-    std::uint32_t p, q;
+    std::uint32_t begin = 0, end = 0;  // range in `order`
+    std::int32_t left = -1, right = -1;
+    bool leaf() const { return left < 0; }
   };
-  std::vector<BucketPair> bucket_pairs;
-  bucket_pairs.reserve(buckets.size() * (buckets.size() + 1) / 2);
-  const double half_pi = std::numbers::pi / 2;
-  for (std::uint32_t p = 0; p < buckets.size(); ++p) {
-    for (std::uint32_t q = p; q < buckets.size(); ++q) {
-      if (p == q && buckets[p].members->size() < 2) continue;
-      // delta(a, b) = acos|a . b| is a metric on axes-up-to-sign, so by the triangle
-      // inequality delta(a, b) <= delta(c_p, c_q) + r_p + r_q for members a, b; |a . b| =
-      // cos(delta) is then at least the cosine of that (0 once it reaches pi/2).
-      const double d = std::acos(std::min(1.0, std::abs(buckets[p].centre.dot(buckets[q].centre))));
-      const double bound = std::cos(std::min(half_pi, d + buckets[p].radius + buckets[q].radius));
-      bucket_pairs.push_back({std::max(0.0, bound - 1e-12), p, q});  // padded against rounding
-    }
+  std::vector<Node> nodes;
+  std::vector<std::uint32_t> order;
+  static constexpr std::uint32_t leaf_size = 12;
+
+  AxisTree(std::span<const Vector3<double>> axes) : order(axes.size()) {
+    for (std::uint32_t i = 0; i < axes.size(); ++i) order[i] = i;
+    flipped.reserve(axes.size());
+    for (const auto& a : axes) flipped.push_back(a.z() < 0 ? Vector3<double>(-a) : a);  // hemisphere
+    nodes.reserve(2 * axes.size() / leaf_size + 2);
+    build(0, static_cast<std::uint32_t>(axes.size()), axes);
   }
-  std::sort(bucket_pairs.begin(), bucket_pairs.end(),
-            [](const BucketPair& a, const BucketPair& b) { return a.bound < b.bound; });
+
+ private:
+  std::vector<Vector3<double>> flipped;
+
+  std::int32_t build(std::uint32_t begin, std::uint32_t end, std::span<const Vector3<double>> axes) {
+    Node n;
+    n.begin = begin;
+    n.end = end;
+    Vector3<double> c = Vector3<double>::Zero(), lo = Vector3<double>::Constant(2), hi = Vector3<double>::Constant(-2);
+    for (std::uint32_t j = begin; j < end; ++j) {
+      const Vector3<double>& f = flipped[order[j]];
+      c += f;
+      lo = lo.cwiseMin(f);
+      hi = hi.cwiseMax(f);
+    }
+    n.centre = c.norm() > 0 ? Vector3<double>(c.normalized()) : Vector3<double>(Vector3<double>::UnitZ());
+    for (std::uint32_t j = begin; j < end; ++j)
+      n.radius = std::max(n.radius, std::acos(std::min(1.0, std::abs(n.centre.dot(axes[order[j]])))));
+    // Padded: acos near 1 loses up to ~1.5e-8 rad, and a bound must never come out too high.
+    n.radius += 1e-7;
+    const auto id = static_cast<std::int32_t>(nodes.size());
+    nodes.push_back(n);
+    if (end - begin > leaf_size) {
+      // Split at the median of the coordinate with the widest range.
+      int dim = 0;
+      (hi - lo).maxCoeff(&dim);
+      const std::uint32_t mid = begin + (end - begin) / 2;
+      std::nth_element(order.begin() + begin, order.begin() + mid, order.begin() + end,
+                       [&](std::uint32_t a, std::uint32_t b) { return flipped[a][dim] < flipped[b][dim]; });
+      const std::int32_t l = build(begin, mid, axes);
+      const std::int32_t r = build(mid, end, axes);
+      nodes[std::size_t(id)].left = l;
+      nodes[std::size_t(id)].right = r;
+    }
+    return id;
+  }
+};
+}  // namespace detail
+
+/// Exact selection without enumerating all pairs: a ball tree over the axes (a and -a alike)
+/// and a best-first walk over pairs of tree nodes, in increasing order of a lower bound on
+/// |a . b| for their members. The walk stops once that bound exceeds the worst pair kept, so it
+/// visits few more pairs than it returns. Returns the same set as select_pairs_brute_force.
+std::vector<MotionPair> select_pairs_scalable(std::span<const Vector3<double>> axes, std::size_t count) {
+  if (axes.size() < 2 || count == 0) return {};
+  const detail::AxisTree tree(axes);
+  const auto& nodes = tree.nodes;
+  const double half_pi = std::numbers::pi / 2;
+  // delta(a, b) = acos|a . b| is a metric on axes-up-to-sign, so by the triangle inequality
+  // delta(a, b) <= delta(c_p, c_q) + r_p + r_q for members a, b; |a . b| = cos(delta) is then
+  // at least the cosine of that (0 once it reaches pi/2).
+  auto bound = [&](std::int32_t p, std::int32_t q) {
+    const auto& P = nodes[std::size_t(p)];
+    const auto& Q = nodes[std::size_t(q)];
+    const double d = p == q ? 0.0 : std::acos(std::min(1.0, std::abs(P.centre.dot(Q.centre))));
+    return std::max(0.0, std::cos(std::min(half_pi, d + P.radius + Q.radius)) - 1e-12);
+  };
+  struct Item {
+    double bound;
+    std::int32_t p, q;
+    bool operator>(const Item& o) const { return bound > o.bound; }
+  };
+  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
+  queue.push({bound(0, 0), 0, 0});
   detail::BestPairs best(count);
-  for (const auto& bp : bucket_pairs) {
-    if (best.full() && bp.bound > best.worst().rating) break;  // no member pair can do better
-    const auto& P = *buckets[bp.p].members;
-    const auto& Q = *buckets[bp.q].members;
-    if (bp.p == bp.q) {
-      for (std::size_t a = 0; a < P.size(); ++a)
-        for (std::size_t b = a + 1; b < P.size(); ++b) {
-          const auto i = std::min(P[a], P[b]), k = std::max(P[a], P[b]);
-          best.offer({i, k, pair_rating(axes[i], axes[k])});
+  auto offer = [&](std::uint32_t a, std::uint32_t b) {
+    const auto i = std::min(a, b), k = std::max(a, b);
+    const double r = pair_rating(axes[i], axes[k]);
+    if (best.full() && r > best.worst().rating) return;  // quick reject before the heap
+    best.offer({i, k, r});
+  };
+  while (!queue.empty()) {
+    const Item it = queue.top();
+    queue.pop();
+    if (best.full() && it.bound > best.worst().rating) break;  // no member pair can do better
+    const auto& P = nodes[std::size_t(it.p)];
+    const auto& Q = nodes[std::size_t(it.q)];
+    if (P.leaf() && Q.leaf()) {
+      if (it.p == it.q) {
+        for (auto a = P.begin; a < P.end; ++a)
+          for (auto b = a + 1; b < P.end; ++b) offer(tree.order[a], tree.order[b]);
+      } else {
+        for (auto a = P.begin; a < P.end; ++a) {
+          const Vector3<double>& va = axes[tree.order[a]];
+          // One member against the other ball: delta(a, b) <= delta(a, c_q) + r_q.
+          if (best.full()) {
+            const double d = std::acos(std::min(1.0, std::abs(va.dot(Q.centre))));
+            if (std::cos(std::min(half_pi, d + Q.radius)) - 1e-12 > best.worst().rating) continue;
+          }
+          for (auto b = Q.begin; b < Q.end; ++b) offer(tree.order[a], tree.order[b]);
         }
+      }    } else if (it.p == it.q) {
+      // A node with itself: both children with themselves, and the two children together.
+      queue.push({bound(P.left, P.left), P.left, P.left});
+      queue.push({bound(P.right, P.right), P.right, P.right});
+      queue.push({bound(P.left, P.right), P.left, P.right});
     } else {
-      for (auto pa : P)
-        for (auto qb : Q) {
-          const auto i = std::min(pa, qb), k = std::max(pa, qb);
-          best.offer({i, k, pair_rating(axes[i], axes[k])});
-        }
+      // Split the larger (non-leaf) node.
+      const bool split_p = !P.leaf() && (Q.leaf() || P.end - P.begin >= Q.end - Q.begin);
+      const detail::AxisTree::Node& S = split_p ? P : Q;
+      const std::int32_t other = split_p ? it.q : it.p;
+      queue.push({bound(S.left, other), S.left, other});
+      queue.push({bound(S.right, other), S.right, other});
     }
   }
   return std::move(best).sorted();

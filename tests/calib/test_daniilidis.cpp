@@ -60,8 +60,11 @@ TEST_CASE("linear solve recovers X exactly from noise-free motions") {
       CHECK(sol->singular_values[6] < 3e-7 * sol->singular_values[0]);
       CHECK(sol->singular_values[5] > 1e-4 * sol->singular_values[0]);
       CHECK(sol->condition_number < 1e4);
-      // The minimal case: two motions with non-parallel axes.
-      const std::uint32_t two[2] = {0, 7};
+      // The minimal case: the two motions with the most nearly orthogonal axes.
+      std::vector<Eigen::Vector3d> axes;
+      for (const auto& m : motions) axes.push_back(m.camera_axis);
+      const auto best = select_pairs_brute_force(axes, 1);
+      const std::uint32_t two[2] = {best[0].first, best[0].second};
       const auto sol2 = solve_daniilidis(motions, two);
       REQUIRE(sol2.has_value());
       CHECK(rotation_error_deg(sol2->X, s.X) < 1e-6);
