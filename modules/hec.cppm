@@ -14,3 +14,4 @@ export import hec.refine;
 export import hec.metrics;
 export import hec.calibrate;
 export import hec.simulate;
+export import hec.session;

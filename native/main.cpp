@@ -1,31 +1,47 @@
-// hec: command-line entry point.
-
-#include <CLI/CLI.hpp>
+// hec: command-line entry point. A command is one file in native/commands/ plus one line below.
 #include <fmt/core.h>
-#include <Eigen/Core>
-#include <numbers>
-import hec;
+#include <exception>
 
-
-namespace {
-int run_algebra_demo() {
-  const hec::Quat q = hec::Quat::from_axis_angle({0, 0, 1}, std::numbers::pi / 2);
-  const Eigen::Vector3d y = q.rotate({1, 0, 0});
-  fmt::print("90 deg about z: q = ({:.6f}, {:.6f}, {:.6f}, {:.6f}) maps x to ({:.3f}, {:.3f}, {:.3f})\n",
-             q.w, q.x, q.y, q.z, y.x(), y.y(), y.z());
-  const auto h = hec::DualQuat::from_rotation_translation(q, {0, 0, 2});
-  const auto s = h.to_screw();
-  fmt::print("with 2 along z, as a screw: angle {:.4f} rad, pitch {:.4f}, axis ({:.1f}, {:.1f}, {:.1f})\n",
-             s.angle, s.pitch, s.direction.x(), s.direction.y(), s.direction.z());
-  return 0;
-}
-}  // namespace
+#include "commands/commands.hpp"
+#include "support.hpp"
 
 int main(int argc, char** argv) {
-  CLI::App app{"hec: robust hand-eye calibration with dual quaternions"};
+  using namespace hec::cli;
+  CLI::App app{"hec: robust hand-eye calibration with dual quaternions (Schmidt, Vogt & Niemann 2003)"};
   app.require_subcommand(1);
-  auto* demo = app.add_subcommand("algebra-demo", "Show the quaternion conventions on a small example");
-  CLI11_PARSE(app, argc, argv);
-  if (demo->parsed()) return run_algebra_demo();
-  return 0;
+  app.set_help_all_flag("--help-all", "Help for every command");
+
+  add_calibrate_command(app);
+  add_import_command(app);
+  add_simulate_command(app);
+  add_evaluate_command(app);
+  add_experiment_command(app);
+  add_algebra_demo_command(app);
+  add_detect_command(app);
+  add_sim_robot_command(app);
+  add_record_command(app);
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    fmt::print(stderr, "hec: {} (see hec --help)\n", e.what());
+    return exit_usage;
+  } catch (const Failure& e) {
+    fmt::print(stderr, "hec: {}\n", e.what());
+    return e.code();
+  } catch (const hec::SessionError& e) {
+    fmt::print(stderr, "hec: {}\n", e.what());
+    return exit_bad_input;
+  } catch (const hec::CalibrationError& e) {
+    fmt::print(stderr, "hec: cannot calibrate: {}\n", e.what());
+    return exit_cannot_calibrate;
+  } catch (const std::exception& e) {
+    fmt::print(stderr, "hec: internal error: {}\n", e.what());
+    return exit_internal;
+  }
+  return exit_ok;
 }

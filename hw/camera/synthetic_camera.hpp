@@ -1,0 +1,42 @@
+// A synthetic camera: renders the chessboard as a pinhole camera with radial + tangential
+// distortion sees it, with image noise, so that detection, PnP and calibration run on pixels.
+#pragma once
+#include <Eigen/Core>
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <random>
+#include <vector>
+
+#include "hw/vision/chessboard.hpp"
+
+namespace hec::hw {
+
+/// Rendering options.
+struct RenderOptions {
+  int supersampling = 3;        ///< sub-samples per pixel and axis (anti-aliasing)
+  double noise_sigma = 2.0;     ///< Gaussian image noise, grey levels
+  double blur_sigma = 0.6;      ///< optical blur, pixels (0 = none)
+  std::uint8_t black = 30, white = 220, background = 110;
+};
+
+/// Renders a board of `spec` with a one-square white margin at camera_T_target.
+class SyntheticCamera {
+ public:
+  SyntheticCamera(Intrinsics intrinsics, ChessboardSpec spec, RenderOptions options = {}, std::uint64_t seed = 1);
+  /// An 8-bit grey image of the board seen from camera_T_target (p_camera = camera_T_target p_target).
+  cv::Mat render(const Eigen::Matrix4d& camera_T_target);
+  const Intrinsics& intrinsics() const { return intrinsics_; }
+
+ private:
+  Intrinsics intrinsics_;
+  ChessboardSpec spec_;
+  RenderOptions options_;
+  std::mt19937_64 rng_;
+  std::vector<cv::Point2f> rays_;  ///< undistorted normalised coordinates of every sub-sample
+};
+
+/// Plausible wide-angle endoscope intrinsics for simulation: 640 x 480, fx = fy = 260 (about
+/// 100 degrees across), distortion k1 = -0.12, k2 = 0.02, p1 = 0.0005, p2 = -0.0003, k3 = 0.
+Intrinsics default_sim_intrinsics();
+
+}  // namespace hec::hw

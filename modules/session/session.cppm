@@ -1,0 +1,117 @@
+// hec.session: session files (docs/session-format.md, version 1) and the result JSON of
+// `hec calibrate --json`, from and to text. Pure: no file I/O, so the browser viewer uses the
+// same parser as the command-line tool.
+module;
+#include <array>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+export module hec.session;
+
+export import hec.observation;
+export import hec.calibrate;
+
+export namespace hec {
+
+/// Malformed session or result text. The message is one line naming the field and the frame
+/// index (`frames[3].base_T_hand.q: ...`) or the byte offset for broken JSON.
+class SessionError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Pinhole intrinsics of the camera (pixels).
+struct CameraInfo {
+  int width = 0, height = 0;
+  std::array<double, 9> K{};          ///< row-major [fx 0 cx; 0 fy cy; 0 0 1]
+  std::vector<double> distortion;     ///< OpenCV order k1 k2 p1 p2 [k3 ...]; may be empty
+};
+
+/// The calibration pattern.
+struct TargetInfo {
+  std::string type = "chessboard";    ///< e.g. "chessboard", "apriltag"
+  int cols = 0, rows = 0;             ///< inner corners (chessboard)
+  double square = 0;                  ///< square (or tag) size, in the session's length unit
+};
+
+/// One recorded frame of a session.
+struct SessionFrame {
+  int index = 0;                              ///< as recorded; unique within a session
+  std::optional<double> time;                 ///< seconds
+  Pose base_T_hand;                           ///< from the robot
+  std::optional<Pose> camera_T_target;        ///< empty (null in the file): pattern not found
+  std::optional<std::vector<double>> joints;  ///< robot joint values
+  std::optional<std::string> image;           ///< path relative to the session file
+  std::string extra;                          ///< unknown fields as a JSON object text ("" if none)
+};
+
+/// Known truth of a simulated session.
+struct GroundTruth {
+  Pose X;                   ///< hand_T_camera (eye-in-hand) or base_T_camera (eye-to-hand)
+  std::optional<Pose> Y;    ///< by-product: base_T_target (eye-in-hand) or hand_T_target (eye-to-hand)
+};
+
+/// A whole session file in memory.
+struct Session {
+  std::string length_unit = "mm";             ///< "m" or "mm"
+  Setup setup = Setup::eye_in_hand;
+  std::optional<std::string> robot_model;     ///< robot.model
+  std::optional<CameraInfo> camera;
+  std::optional<TargetInfo> target;
+  std::vector<SessionFrame> frames;
+  std::optional<GroundTruth> ground_truth;
+  std::string extra;                          ///< unknown top-level fields as a JSON object text
+};
+
+/// Deepest nesting of arrays/objects that parse_session and parse_result accept.
+inline constexpr int max_json_depth = 64;
+
+/// Parses and validates a session document. Throws SessionError.
+Session parse_session(std::string_view json_text);
+
+/// The session as pretty JSON with a stable field order; parse_session(to_json(s)) == s.
+std::string to_json(const Session& session);
+
+/// The frames as the calibration consumes them, in file order.
+std::vector<Observation> observations(const Session& session);
+
+/// Builds session frames (index, poses) from observations, e.g. from the simulator.
+std::vector<SessionFrame> frames_from_observations(const std::vector<Observation>& obs);
+
+/// Metres per unit: 1 for "m", 0.001 for "mm". Throws SessionError for anything else.
+double metres_per_unit(std::string_view length_unit);
+
+/// The same session with every length (translations, target square, truth) in `length_unit`.
+Session with_length_unit(const Session& session, std::string_view length_unit);
+
+/// Name of the unknown X in files: "hand_T_camera" or "base_T_camera".
+std::string_view x_name(Setup setup);
+/// Name of the by-product Y in files: "base_T_target" or "hand_T_target".
+std::string_view y_name(Setup setup);
+/// Setup from its file spelling ("eye-in-hand" / "eye-to-hand").
+std::optional<Setup> setup_from_string(std::string_view s);
+
+/// The object printed by `hec calibrate --json` (SESSION_FORMAT.md plus by-product, residuals,
+/// per-frame errors). Numbers round-trip exactly (shortest representation, up to 17 digits).
+std::string result_to_json(const CalibrationResult& result, std::string_view length_unit);
+/// The same, with the options that produced it under "options".
+std::string result_to_json(const CalibrationResult& result, std::string_view length_unit,
+                           const CalibrationOptions& options);
+
+/// The transforms read back from a result object (result_to_json's output).
+struct ResultTransforms {
+  Setup setup = Setup::eye_in_hand;
+  std::string length_unit = "mm";
+  Pose X;                  ///< hand_T_camera or base_T_camera
+  std::optional<Pose> Y;   ///< base_T_target or hand_T_target, when present
+};
+
+/// Parses a result object. Throws SessionError naming the field.
+ResultTransforms parse_result(std::string_view json_text);
+
+/// A pose as compact JSON `{"q":[w,x,y,z],"t":[x,y,z]}`.
+std::string pose_to_json(const Pose& pose);
+
+}  // namespace hec

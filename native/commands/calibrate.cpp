@@ -1,0 +1,115 @@
+// `hec calibrate SESSION`: the robust pipeline of Schmidt et al. 2003 and a readable report.
+#include <fmt/core.h>
+#include <fmt/ranges.h>
+#include <memory>
+#include <numbers>
+#include <string>
+
+#include "commands.hpp"
+#include "../support.hpp"
+
+namespace hec::cli {
+namespace {
+
+struct CalibrateArgs {
+  std::string session_path;
+  std::string method = "robust";
+  CalibrationOptions options;
+  std::size_t pair_count = 0;
+  double ransac_rotation = 0, ransac_translation = 0;
+  bool json = false, no_refine = false, frames_table = false;
+  std::string output;
+};
+
+std::string index_list(const std::vector<int>& v) {
+  if (v.empty()) return "none";
+  return fmt::format("{}", fmt::join(v, ", "));
+}
+
+void print_report(const Session& s, const std::string& path, const CalibrationResult& r, const CalibrationOptions& o,
+                  bool frames_table) {
+  const std::string& u = s.length_unit;
+  fmt::print("Session {}: {} frames, {}, lengths in {}\n", path, s.frames.size(), to_string(s.setup), u);
+  std::string sel = o.pair_count ? fmt::format("{} pairs", *o.pair_count) : fmt::format("{:g} % of the pairs", o.pair_fraction * 100);
+  fmt::print("Method {}: camera rotation angles {:g}-{:g} deg, {}, seed {}, refinement {}\n\n", to_string(o.method),
+             o.min_angle_deg, o.max_angle_deg, sel, o.seed, o.refine ? "on" : "off");
+  const bool in_hand = r.setup == Setup::eye_in_hand;
+  fmt::print("{} ({}):\n", x_name(r.setup), in_hand ? "camera pose in the hand frame" : "camera pose in the robot base frame");
+  fmt::print("{}", describe_pose(r.X, u, "  "));
+  fmt::print("\n{} (by-product, {}):\n", y_name(r.setup), in_hand ? "target pose in the robot base frame" : "target pose in the hand frame");
+  fmt::print("  quaternion (w x y z)   {:.9f} {:.9f} {:.9f} {:.9f}\n", r.Y.q.canonical().w, r.Y.q.canonical().x,
+             r.Y.q.canonical().y, r.Y.q.canonical().z);
+  fmt::print("  translation [{}]{:<{}} {:.6f} {:.6f} {:.6f}\n\n", u, "", 8 - u.size(), r.Y.t.x(), r.Y.t.y(), r.Y.t.z());
+  fmt::print("Frames:   {} used; {} rejected as pose spikes: {}; {} skipped (no camera pose): {}\n", r.frames_used.size(),
+             r.frames_rejected.size(), index_list(r.frames_rejected), r.frames_skipped.size(), index_list(r.frames_skipped));
+  fmt::print("Motions:  {} relative motions, {} in the angle range, {} movement pairs selected, {} motions selected, {} inliers\n",
+             r.motions_total, r.motions_preselected, r.pairs_selected, r.motions_selected, r.motions_inlier);
+  fmt::print("Condition number {:.4g} (singular values {:.4g})\n", r.condition_number, fmt::join(r.singular_values, ", "));
+  fmt::print("Residuals (RMS over the inlier motions): rotation {:.4f} deg, translation {:.4f} {}\n", r.rotation_rms_deg,
+             r.translation_rms, u);
+  if (s.ground_truth) {
+    const Pose& truth = s.ground_truth->X;
+    fmt::print("Against the session's ground truth: rotation {:.4f} deg, translation {:.4f} {}, |dq| {:.6f}\n",
+               angle_between(r.X.q, truth.q) * 180.0 / std::numbers::pi, (r.X.t - truth.t).norm(), u,
+               difference_norm(r.X.q, truth.q));
+  }
+  if (frames_table && !r.frame_errors.empty()) {
+    fmt::print("\n{:>6} {:>9} {:>10} {:>9} {:>10}\n", "frame", "status", "|dq|", "rot deg", fmt::format("trans {}", u));
+    for (const FrameError& e : r.frame_errors)
+      fmt::print("{:>6} {:>9} {:>10.6f} {:>9.4f} {:>10.4f}\n", e.index, e.rejected ? "rejected" : "used", e.difference_norm,
+                 e.rotation_deg, e.translation);
+  }
+}
+
+void run(const CalibrateArgs& a_in) {
+  CalibrateArgs a = a_in;
+  const auto method = method_from_string(a.method);
+  if (!method) throw Failure(exit_usage, "--method: unknown method \"" + a.method + "\" (robust, best-pairs, all-pairs, temporal)");
+  a.options.method = *method;
+  if (a.options.min_angle_deg >= a.options.max_angle_deg)
+    throw Failure(exit_usage, fmt::format("--min-angle {:g} must be below --max-angle {:g}", a.options.min_angle_deg, a.options.max_angle_deg));
+  if (a.pair_count > 0) a.options.pair_count = a.pair_count;
+  if (a.ransac_rotation > 0) a.options.ransac_rotation_threshold_deg = a.ransac_rotation;
+  if (a.ransac_translation > 0) a.options.ransac_translation_threshold = a.ransac_translation;
+  a.options.refine = !a.no_refine;
+
+  const Session s = load_session(a.session_path);
+  const auto obs = observations(s);
+  ProgressPrinter progress;
+  const CalibrationResult r = calibrate(obs, s.setup, a.options, progress.callback());
+  const std::string json = result_to_json(r, s.length_unit, a.options);
+  if (!a.output.empty()) write_file_atomic(a.output, json);
+  if (a.json) fmt::print("{}", json);
+  else print_report(s, a.session_path, r, a.options, a.frames_table);
+}
+
+}  // namespace
+
+void add_calibrate_command(CLI::App& app) {
+  auto args = std::make_shared<CalibrateArgs>();
+  auto* c = app.add_subcommand("calibrate", "Calibrate a session: robust pipeline (pre-selection, best pairs, RANSAC, refinement)");
+  c->add_option("session", args->session_path, "Session file (hec-session JSON)")->required();
+  c->add_option("--method", args->method, "robust | best-pairs | all-pairs | temporal")->capture_default_str();
+  c->add_option("--min-angle", args->options.min_angle_deg, "Pre-selection: smallest camera rotation angle [deg]")
+      ->check(CLI::Range(0.0, 180.0))->capture_default_str();
+  c->add_option("--max-angle", args->options.max_angle_deg, "Pre-selection: largest camera rotation angle [deg]")
+      ->check(CLI::Range(0.0, 180.0))->capture_default_str();
+  c->add_option("--pair-fraction", args->options.pair_fraction, "Fraction of movement pairs kept by best-pairs selection")
+      ->check(CLI::Range(1e-9, 1.0))->capture_default_str();
+  c->add_option("--pair-count", args->pair_count, "Number of movement pairs kept (wins over --pair-fraction)")
+      ->check(CLI::Range(std::size_t{1}, std::size_t{100000000}));
+  c->add_option("--ransac-rotation", args->ransac_rotation, "RANSAC rotation threshold [deg] (default: from the data)")
+      ->check(CLI::PositiveNumber);
+  c->add_option("--ransac-translation", args->ransac_translation, "RANSAC translation threshold [session unit] (default: from the data)")
+      ->check(CLI::PositiveNumber);
+  c->add_option("--ransac-confidence", args->options.ransac_confidence, "RANSAC confidence")
+      ->check(CLI::Range(1e-6, 0.999999))->capture_default_str();
+  c->add_option("--seed", args->options.seed, "RANSAC random seed")->capture_default_str();
+  c->add_flag("--no-refine", args->no_refine, "Skip the non-linear refinement");
+  c->add_flag("--json", args->json, "Print the result as JSON (SESSION_FORMAT.md) instead of the report");
+  c->add_flag("--frames", args->frames_table, "Add the per-frame error table to the report");
+  c->add_option("-o,--output", args->output, "Also write the result JSON to this file");
+  c->callback([args] { run(*args); });
+}
+
+}  // namespace hec::cli

@@ -1,0 +1,181 @@
+// `hec detect SESSION -o OUT`: camera_T_target (and intrinsics if missing) from the session's
+// images: chessboard corners, calibrateCamera, PnP, corner order checked against robot motions.
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <fmt/core.h>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "commands.hpp"
+#include "hw_support.hpp"
+
+namespace hec::cli {
+
+namespace fs = std::filesystem;
+
+hw::ChessboardSpec chessboard_of(const Session& s) {
+  if (!s.target) throw Failure(exit_bad_input, "session has no \"target\": cannot detect a pattern");
+  if (s.target->type != "chessboard") {
+    throw Failure(exit_bad_input, fmt::format("target type \"{}\" is not supported (only \"chessboard\")", s.target->type));
+  }
+  if (s.target->cols < 2 || s.target->rows < 2 || !(s.target->square > 0)) {
+    throw Failure(exit_bad_input, "target: cols and rows must be at least 2 and square positive");
+  }
+  return {s.target->cols, s.target->rows, s.target->square};
+}
+
+hw::Intrinsics intrinsics_of(const CameraInfo& c) {
+  hw::Intrinsics in;
+  in.width = c.width;
+  in.height = c.height;
+  in.K = cv::Matx33d(c.K.data());
+  in.distortion = c.distortion;
+  return in;
+}
+
+CameraInfo camera_info_of(const hw::Intrinsics& in) {
+  CameraInfo c;
+  c.width = in.width;
+  c.height = in.height;
+  for (int i = 0; i < 9; ++i) c.K[static_cast<std::size_t>(i)] = in.K.val[i];
+  c.distortion = in.distortion;
+  return c;
+}
+
+Pose pose_of(const Eigen::Matrix4d& m) { return Pose::from_matrix(m); }
+Eigen::Matrix4d matrix_of(const Pose& p) { return p.to_matrix(); }
+
+void set_detection_extra(SessionFrame& f, const FrameDetectionInfo& info) {
+  nlohmann::ordered_json extra = f.extra.empty() ? nlohmann::ordered_json::object()
+                                                 : nlohmann::ordered_json::parse(f.extra, nullptr, false);
+  if (!extra.is_object()) extra = nlohmann::ordered_json::object();
+  nlohmann::ordered_json d = {{"found", info.found}};
+  if (info.found) {
+    d["reprojection_rms_px"] = info.reprojection_rms_px;
+    if (info.flipped_by_motion) d["corner_order_flipped_by_motion"] = true;
+  } else {
+    d["reason"] = info.reason;
+  }
+  extra["detection"] = d;
+  f.extra = extra.dump();
+}
+
+std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& session_dir, bool recalibrate, bool quiet) {
+  const hw::ChessboardSpec spec = chessboard_of(s);
+  const std::size_t n = s.frames.size();
+  std::vector<FrameDetectionInfo> info(n);
+  std::vector<hw::CornerDetection> corners(n);
+  cv::Size size(0, 0);
+  ProgressPrinter progress("hec detect");
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!quiet) progress("corners", static_cast<double>(i) / static_cast<double>(n));
+    SessionFrame& f = s.frames[i];
+    if (!f.image) {
+      info[i].reason = "frame has no image";
+      continue;
+    }
+    const fs::path path = session_dir / *f.image;
+    const cv::Mat img = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
+    if (img.empty()) {
+      info[i].reason = fmt::format("cannot read image {}", path.string());
+      continue;
+    }
+    if (size.width == 0) size = img.size();
+    if (img.size() != size) {
+      info[i].reason = fmt::format("image {} is {}x{}, others are {}x{}", path.string(), img.cols, img.rows, size.width,
+                                   size.height);
+      continue;
+    }
+    corners[i] = hw::detect_chessboard(img, spec);
+    if (!corners[i].found()) info[i].reason = corners[i].reason;
+  }
+  const bool have_k = s.camera && s.camera->K[0] > 0 && s.camera->K[4] > 0;
+  if (!have_k || recalibrate) {
+    std::vector<std::vector<cv::Point2f>> sets;
+    for (const auto& c : corners) {
+      if (c.found()) sets.push_back(c.corners);
+    }
+    if (sets.size() < 3) {
+      throw Failure(exit_cannot_calibrate,
+                    fmt::format("intrinsic calibration needs the pattern in at least 3 images, found in {}", sets.size()));
+    }
+    hw::Intrinsics in;
+    const double rms = hw::calibrate_intrinsics(sets, spec, size, in);
+    s.camera = camera_info_of(in);
+    if (!quiet) {
+      fmt::print(stderr, "hec detect: intrinsics from {} images: fx {:.2f} fy {:.2f} cx {:.2f} cy {:.2f}, rms {:.3f} px\n",
+                 sets.size(), in.K(0, 0), in.K(1, 1), in.K(0, 2), in.K(1, 2), rms);
+    }
+  }
+  const hw::Intrinsics intr = intrinsics_of(*s.camera);
+  std::vector<std::optional<Eigen::Matrix4d>> cams(n);
+  std::vector<Eigen::Matrix4d> hands(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    hands[i] = matrix_of(s.frames[i].base_T_hand);
+    if (!corners[i].found()) continue;
+    const hw::TargetPose p = hw::solve_target_pose(corners[i].corners, spec, intr);
+    if (!p.camera_T_target) {
+      info[i].reason = p.reason;
+      continue;
+    }
+    cams[i] = p.camera_T_target;
+    info[i].found = true;
+    info[i].reprojection_rms_px = p.reprojection_rms_px;
+  }
+  for (std::size_t k : hw::orient_by_motion(cams, hands, s.setup == Setup::eye_in_hand, spec)) {
+    info[k].flipped_by_motion = true;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    s.frames[i].camera_T_target = cams[i] ? std::optional<Pose>(pose_of(*cams[i])) : std::nullopt;
+    set_detection_extra(s.frames[i], info[i]);
+  }
+  if (!quiet) progress("corners", 1.0);
+  return info;
+}
+
+namespace {
+
+struct DetectArgs {
+  std::string input, output;
+  bool recalibrate = false;
+};
+
+void run(const DetectArgs& a) {
+  Session s = load_session(a.input);
+  const fs::path in_dir = fs::absolute(a.input).parent_path();
+  const fs::path out_dir = fs::absolute(a.output).parent_path();
+  const auto info = detect_session(s, in_dir, a.recalibrate);
+  // Image paths stay valid next to the output file.
+  for (auto& f : s.frames) {
+    if (f.image && in_dir != out_dir) f.image = fs::relative(in_dir / *f.image, out_dir).generic_string();
+  }
+  write_file_atomic(a.output, to_json(s));
+  std::size_t found = 0;
+  for (std::size_t i = 0; i < info.size(); ++i) {
+    if (info[i].found) {
+      ++found;
+    } else {
+      fmt::print(stderr, "hec detect: frame {}: {}\n", s.frames[i].index, info[i].reason);
+    }
+    if (info[i].flipped_by_motion) {
+      fmt::print(stderr, "hec detect: frame {}: corner order turned by 180 degrees to match the robot motion\n",
+                 s.frames[i].index);
+    }
+  }
+  fmt::print(stderr, "hec detect: wrote {} (pattern found in {} of {} frames)\n", a.output, found, info.size());
+}
+
+}  // namespace
+
+void add_detect_command(CLI::App& app) {
+  auto args = std::make_shared<DetectArgs>();
+  auto* c = app.add_subcommand("detect", "Find the chessboard in the session's images: camera_T_target (and intrinsics)");
+  c->add_option("session", args->input, "Session file with images")->required();
+  c->add_option("-o,--output", args->output, "Session file to write")->required();
+  c->add_flag("--calibrate-intrinsics", args->recalibrate, "Estimate the intrinsics even if the session has them");
+  c->callback([args] { run(*args); });
+}
+
+}  // namespace hec::cli

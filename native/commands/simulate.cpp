@@ -1,0 +1,98 @@
+// `hec simulate -o SESSION`: a simulated session (endoscope or cone mode) with ground truth.
+#include <nlohmann/json.hpp>
+#include <fmt/core.h>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "commands.hpp"
+#include "../support.hpp"
+
+import hec.simulate;
+
+namespace hec::cli {
+namespace {
+
+struct SimulateArgs {
+  std::string output;
+  std::string mode = "endoscope";
+  std::string setup = "eye-in-hand";
+  std::string preset;
+  SimulationOptions o;
+  bool frames_given = false;
+};
+
+void run(SimulateArgs a) {
+  if (!a.preset.empty()) {
+    // Keep explicitly given flags; the preset fills in the rest.
+    const int frames = a.preset == "alf1" ? 55 : 100;
+    const SimulationOptions p = alf_like_options(frames, a.o.seed);
+    a.o = p;
+  }
+  a.o.mode = a.mode == "cone" ? SimulationMode::cone : SimulationMode::endoscope;
+  a.o.setup = a.setup == "eye-to-hand" ? Setup::eye_to_hand : Setup::eye_in_hand;
+  if (a.o.mode == SimulationMode::endoscope && a.o.setup == Setup::eye_to_hand)
+    throw Failure(exit_usage, "--setup eye-to-hand needs --mode cone (the endoscope carries its camera)");
+  if (a.o.frames < 2) throw Failure(exit_usage, "--frames must be at least 2");
+  ProgressPrinter progress;
+  progress("simulate", 0.0);
+  const SimulatedSession sim = simulate(a.o);
+  Session s;
+  s.length_unit = "mm";
+  s.setup = sim.setup;
+  s.robot_model = a.o.mode == SimulationMode::endoscope ? "simulated endoscope robot" : "simulated robot (cone mode)";
+  s.frames = frames_from_observations(sim.frames);
+  for (std::size_t i = 0; i < s.frames.size() && i < sim.times.size(); ++i) s.frames[i].time = sim.times[i];
+  s.ground_truth = GroundTruth{sim.hand_T_camera, sim.base_T_target};
+  nlohmann::ordered_json info = nlohmann::ordered_json::object();
+  info["mode"] = a.mode;
+  info["seed"] = a.o.seed;
+  info["camera_rotation_noise_deg"] = a.o.camera_rotation_noise_deg;
+  info["camera_translation_noise"] = a.o.camera_translation_noise;
+  info["robot_rotation_noise_deg"] = a.o.robot_rotation_noise_deg;
+  info["robot_translation_noise"] = a.o.robot_translation_noise;
+  info["spike_fraction"] = a.o.spike_fraction;
+  info["spike_rotation_deg"] = a.o.spike_rotation_deg;
+  info["spike_translation"] = a.o.spike_translation;
+  if (a.o.mode == SimulationMode::cone) info["cone_half_angle_deg"] = a.o.cone_half_angle_deg;
+  info["spike_frames"] = sim.spike_frames;
+  s.extra = nlohmann::ordered_json{{"simulation", info}}.dump();
+  write_file_atomic(a.output, to_json(s));
+  fmt::print(stderr, "hec: wrote {} ({} frames, {} with robot pose spikes, {}, lengths in mm)\n", a.output, s.frames.size(),
+             sim.spike_frames.size(), to_string(s.setup));
+}
+
+}  // namespace
+
+void add_simulate_command(CLI::App& app) {
+  auto args = std::make_shared<SimulateArgs>();
+  SimulationOptions& o = args->o;
+  auto* c = app.add_subcommand("simulate", "Write a simulated session with ground truth (lengths in mm)");
+  c->add_option("-o,--output", args->output, "Session file to write")->required();
+  c->add_option("--mode", args->mode, "endoscope | cone")->check(CLI::IsMember({"endoscope", "cone"}))->capture_default_str();
+  c->add_option("--setup", args->setup, "eye-in-hand | eye-to-hand (cone mode only)")
+      ->check(CLI::IsMember({"eye-in-hand", "eye-to-hand"}))->capture_default_str();
+  c->add_option("--preset", args->preset, "alf1 (55 frames) | alf2 (100 frames): the paper's sequences; other flags are ignored")
+      ->check(CLI::IsMember({"alf1", "alf2"}));
+  c->add_option("--frames", o.frames, "Number of frames")->check(CLI::Range(2, 100000))->capture_default_str();
+  c->add_option("--seed", o.seed, "Random seed")->capture_default_str();
+  c->add_option("--camera-rotation-noise", o.camera_rotation_noise_deg, "Camera rotation noise std dev [deg]")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
+  c->add_option("--camera-translation-noise", o.camera_translation_noise, "Camera translation noise std dev [mm]")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
+  c->add_option("--robot-rotation-noise", o.robot_rotation_noise_deg, "Robot rotation noise std dev [deg]")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
+  c->add_option("--robot-translation-noise", o.robot_translation_noise, "Robot translation noise std dev [mm]")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
+  c->add_option("--spike-fraction", o.spike_fraction, "Fraction of frames with a robot pose spike")
+      ->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  c->add_option("--spike-rotation", o.spike_rotation_deg, "Rotation of a spike [deg]")->check(CLI::NonNegativeNumber)->capture_default_str();
+  c->add_option("--spike-translation", o.spike_translation, "Translation of a spike [mm]")->check(CLI::NonNegativeNumber)->capture_default_str();
+  c->add_option("--cone-half-angle", o.cone_half_angle_deg, "Cone mode: half-angle of the rotation axes' cone [deg]")
+      ->check(CLI::Range(0.0, 90.0))->capture_default_str();
+  c->add_option("--waypoints", o.waypoints, "Endoscope mode: path waypoints (0 = frames/8, at least 4)")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
+  c->callback([args] { run(*args); });
+}
+
+}  // namespace hec::cli

@@ -1,0 +1,360 @@
+// Importers: ViSP pose folders, MoveIt pose samples, ethz-asl CSV, TUM trajectories.
+#include <nlohmann/json.hpp>
+#include <fmt/core.h>
+#include <Eigen/Core>
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <regex>
+#include <sstream>
+
+#include "importers.hpp"
+
+namespace hec::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+[[noreturn]] void bad(const std::string& where, const std::string& what) {
+  throw Failure(exit_bad_input, where + ": " + what);
+}
+
+std::string trim(std::string s) {
+  s.erase(0, s.find_first_not_of(" \t\r\n"));
+  const auto last = s.find_last_not_of(" \t\r\n");
+  s.erase(last == std::string::npos ? 0 : last + 1);
+  return s;
+}
+
+/// Parses a whole token as a finite double, or fails naming `where`.
+double parse_number(const std::string& token, const std::string& where) {
+  const std::string s = trim(token);
+  if (s.empty()) bad(where, "empty number");
+  errno = 0;
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (end != s.c_str() + s.size()) bad(where, "not a number: \"" + s + "\"");
+  if (!std::isfinite(v) || errno == ERANGE) bad(where, "non-finite number \"" + s + "\"");
+  return v;
+}
+
+Quat checked_quat(double w, double x, double y, double z, const std::string& where) {
+  const Quat q{w, x, y, z};
+  const double n = q.norm();
+  if (!(n >= 0.9 && n <= 1.1)) bad(where, fmt::format("quaternion norm {:.3g} outside [0.9, 1.1]", n));
+  return q * (1.0 / n);
+}
+
+Pose checked_matrix_pose(const Eigen::Matrix4d& m, const std::string& where) {
+  const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
+  const double orth = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (orth > 1e-3 || R.determinant() < 0) bad(where, fmt::format("rotation block is not a rotation (|R^T R - I| = {:.3g}, det {:.3g})", orth, R.determinant()));
+  if (std::abs(m(3, 0)) + std::abs(m(3, 1)) + std::abs(m(3, 2)) > 1e-9 || std::abs(m(3, 3) - 1) > 1e-9)
+    bad(where, "last row is not [0 0 0 1]");
+  return Pose::from_matrix(m);
+}
+
+std::string display(const fs::path& p) { return p.string(); }
+
+/// A ViSP vpPoseVector YAML file: `rows: 6`, `cols: 1`, `data:` then six `- [v]` items (or one
+/// inline list): translation in metres, then theta-u in radians.
+Pose read_visp_pose(const fs::path& file) {
+  const std::string text = read_file(display(file));
+  std::istringstream in(text);
+  std::string line;
+  int line_no = 0;
+  bool in_data = false;
+  std::vector<double> v;
+  while (std::getline(in, line)) {
+    ++line_no;
+    const std::string where = fmt::format("{}:{}", display(file), line_no);
+    std::string t = trim(line);
+    if (t.empty() || t[0] == '#') continue;
+    if (t.rfind("data:", 0) == 0) {
+      in_data = true;
+      t = trim(t.substr(5));
+      if (t.empty()) continue;
+    } else if (!in_data) {
+      continue;  // rows:, cols:, ...
+    } else if (t[0] == '-') {
+      t = trim(t.substr(1));
+    } else {
+      bad(where, "unexpected line in data: \"" + t + "\"");
+    }
+    if (t.size() < 2 || t.front() != '[' || t.back() != ']') bad(where, "expected [number], got \"" + t + "\"");
+    std::istringstream items(t.substr(1, t.size() - 2));
+    std::string item;
+    while (std::getline(items, item, ',')) v.push_back(parse_number(item, where));
+  }
+  if (!in_data) bad(display(file), "no data: list (not a ViSP pose file)");
+  if (v.size() != 6) bad(display(file), fmt::format("expected 6 numbers [tx ty tz tux tuy tuz], got {}", v.size()));
+  return Pose{Quat::from_rotation_vector({v[3], v[4], v[5]}), Eigen::Vector3d(v[0], v[1], v[2])};
+}
+
+/// The text between <tag> and </tag>, as a number.
+std::optional<double> xml_number(const std::string& xml, const std::string& tag, const std::string& where) {
+  const auto a = xml.find("<" + tag + ">");
+  if (a == std::string::npos) return std::nullopt;
+  const auto start = a + tag.size() + 2;
+  const auto b = xml.find("</" + tag + ">", start);
+  if (b == std::string::npos) bad(where, "unterminated <" + tag + ">");
+  return parse_number(xml.substr(start, b - start), where + " <" + tag + ">");
+}
+
+CameraInfo read_visp_camera(const fs::path& file) {
+  const std::string where = display(file);
+  const std::string xml = read_file(where);
+  CameraInfo c;
+  const auto need = [&](const char* tag) {
+    const auto v = xml_number(xml, tag, where);
+    if (!v) bad(where, std::string("missing <") + tag + ">");
+    return *v;
+  };
+  const double w = need("image_width"), h = need("image_height");
+  if (!(w >= 1 && w <= 100000 && h >= 1 && h <= 100000) || w != std::floor(w) || h != std::floor(h))
+    bad(where, "image_width and image_height must be whole numbers of pixels");
+  c.width = static_cast<int>(w);
+  c.height = static_cast<int>(h);
+  const double px = need("px"), py = need("py"), u0 = need("u0"), v0 = need("v0");
+  if (!(px > 0 && py > 0)) bad(where, "focal lengths px, py must be positive");
+  c.K = {px, 0, u0, 0, py, v0, 0, 0, 1};
+  // ViSP's kud (undistorted -> distorted) is a first radial coefficient like OpenCV's k1.
+  const double kud = xml_number(xml, "kud", where).value_or(0.0);
+  if (kud != 0) c.distortion = {kud, 0, 0, 0, 0};
+  return c;
+}
+
+/// chessboard-data.txt ("Chessboard / 9 x 6 / square size: 0.0236 m") or apriltag-data.txt
+/// ("36h11 ... / size: 0.048 m").
+TargetInfo read_visp_target(const fs::path& file, bool apriltag) {
+  const std::string where = display(file);
+  const std::string text = read_file(where);
+  TargetInfo t;
+  std::smatch m;
+  if (apriltag) {
+    t.type = "apriltag";
+    static const std::regex size_re(R"(size:\s*([-+0-9.eE]+)\s*m)");
+    if (!std::regex_search(text, m, size_re)) bad(where, "no \"size: <metres> m\" line");
+    t.square = parse_number(m[1].str(), where);
+  } else {
+    t.type = "chessboard";
+    static const std::regex dims_re(R"((\d{1,6})\s*x\s*(\d{1,6}))");
+    static const std::regex square_re(R"(square size:\s*([-+0-9.eE]+)\s*m)");
+    if (!std::regex_search(text, m, dims_re)) bad(where, "no \"<cols> x <rows>\" line");
+    t.cols = std::stoi(m[1].str());
+    t.rows = std::stoi(m[2].str());
+    if (!std::regex_search(text, m, square_re)) bad(where, "no \"square size: <metres> m\" line");
+    t.square = parse_number(m[1].str(), where);
+  }
+  if (!(t.square > 0)) bad(where, "size must be positive");
+  return t;
+}
+
+std::string relative_to_output(const fs::path& file, const std::string& output_path) {
+  std::error_code ec;
+  const fs::path out_dir = fs::absolute(fs::path(output_path.empty() ? "session.json" : output_path), ec).parent_path();
+  const fs::path rel = fs::relative(fs::absolute(file, ec), out_dir, ec);
+  return ec || rel.empty() ? fs::absolute(file).string() : rel.string();
+}
+
+Session finish(Session s, const ImportOptions& o) {
+  if (o.session_unit) s = with_length_unit(s, *o.session_unit);
+  return s;
+}
+
+struct Stamped {
+  double time;
+  Pose pose;
+};
+
+/// Reads `t x y z qx qy qz qw` rows, comma- (csv) or whitespace-separated (tum).
+std::vector<Stamped> read_stamped(const std::string& path, bool csv) {
+  const std::string text = read_file(path);
+  std::istringstream in(text);
+  std::string line;
+  int line_no = 0;
+  bool first = true;
+  std::vector<Stamped> rows;
+  while (std::getline(in, line)) {
+    ++line_no;
+    const std::string where = fmt::format("{}:{}", path, line_no);
+    const std::string t = trim(line);
+    if (t.empty() || t[0] == '#' || t[0] == '%') continue;
+    std::vector<std::string> fields;
+    if (csv) {
+      std::istringstream ls(t);
+      std::string f;
+      while (std::getline(ls, f, ',')) fields.push_back(f);
+    } else {
+      std::istringstream ls(t);
+      std::string f;
+      while (ls >> f) fields.push_back(f);
+    }
+    if (first) {
+      first = false;
+      // A header line (e.g. "t, x, y, z, q_x, q_y, q_z, q_w") starts with a non-number.
+      const std::string f0 = fields.empty() ? "" : trim(fields[0]);
+      char* end = nullptr;
+      std::strtod(f0.c_str(), &end);
+      if (!f0.empty() && end == f0.c_str()) continue;
+    }
+    if (fields.size() != 8)
+      bad(where, fmt::format("expected 8 {} values (t x y z qx qy qz qw), got {}", csv ? "comma-separated" : "space-separated",
+                             fields.size()));
+    double v[8];
+    for (std::size_t i = 0; i < 8; ++i) v[i] = parse_number(fields[i], fmt::format("{} column {}", where, i + 1));
+    rows.push_back({v[0], Pose{checked_quat(v[7], v[4], v[5], v[6], where), Eigen::Vector3d(v[1], v[2], v[3])}});
+  }
+  if (rows.empty()) bad(path, "no poses");
+  for (std::size_t i = 1; i < rows.size(); ++i)
+    if (!(rows[i].time > rows[i - 1].time))
+      bad(path, fmt::format("timestamps not strictly increasing at row {} ({} after {})", i + 1, rows[i].time, rows[i - 1].time));
+  return rows;
+}
+
+Session import_stamped(const std::string& hand_file, const std::string& camera_file, const ImportOptions& o, bool csv) {
+  const auto hand = read_stamped(hand_file, csv);
+  const auto cam = read_stamped(camera_file, csv);
+  Session s;
+  s.length_unit = o.input_unit;
+  metres_per_unit(s.length_unit);
+  s.setup = o.setup.value_or(Setup::eye_in_hand);
+  std::vector<bool> used(cam.size(), false);
+  for (const Stamped& h : hand) {
+    const auto it = std::lower_bound(cam.begin(), cam.end(), h.time, [](const Stamped& c, double t) { return c.time < t; });
+    std::size_t best = cam.size();
+    double best_dt = o.max_time_difference;
+    for (auto c = (it == cam.begin() ? it : it - 1); c != cam.end() && c <= it; ++c) {
+      const double dt = std::abs(c->time - h.time);
+      if (dt <= best_dt) {
+        best_dt = dt;
+        best = static_cast<std::size_t>(c - cam.begin());
+      }
+    }
+    if (best == cam.size() || used[best]) continue;
+    used[best] = true;
+    SessionFrame f;
+    f.index = static_cast<int>(s.frames.size());
+    f.time = h.time;
+    f.base_T_hand = h.pose;
+    f.camera_T_target = o.camera_files_hold_target_T_camera ? cam[best].pose.inverse() : cam[best].pose;
+    s.frames.push_back(std::move(f));
+  }
+  if (s.frames.empty())
+    bad(camera_file, fmt::format("no timestamp within {} s of one in {}", o.max_time_difference, hand_file));
+  return finish(std::move(s), o);
+}
+
+}  // namespace
+
+Session import_visp(const std::string& folder, const ImportOptions& o) {
+  const fs::path dir(folder);
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw Failure(exit_io, folder + ": not a folder");
+  static const std::regex fpe_re(R"(pose_fPe_(\d{1,9})\.yaml)"), cpo_re(R"(pose_cPo_(\d{1,9})\.yaml)");
+  static const std::regex rpe_re(R"((.*)_pose_rPe_(\d{1,9})\.yaml)");
+  std::map<int, fs::path> fpe, cpo, rpe;
+  std::string prefix;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    std::smatch m;
+    if (std::regex_match(name, m, fpe_re)) fpe[std::stoi(m[1].str())] = entry.path();
+    else if (std::regex_match(name, m, cpo_re)) cpo[std::stoi(m[1].str())] = entry.path();
+    else if (std::regex_match(name, m, rpe_re)) {
+      prefix = m[1].str();
+      rpe[std::stoi(m[2].str())] = entry.path();
+    }
+  }
+  if (ec) throw Failure(exit_io, folder + ": cannot list (" + ec.message() + ")");
+  Session s;
+  s.length_unit = "m";
+  s.setup = o.setup.value_or(Setup::eye_in_hand);
+  if (!fpe.empty()) {
+    // Poses only: fPe = base_T_hand, cPo = camera_T_target.
+    for (const auto& [n, path] : fpe) {
+      SessionFrame f;
+      f.index = n;
+      f.base_T_hand = read_visp_pose(path);
+      const auto c = cpo.find(n);
+      if (c != cpo.end()) f.camera_T_target = read_visp_pose(c->second);
+      s.frames.push_back(std::move(f));
+    }
+    for (const auto& [n, path] : cpo)
+      if (!fpe.count(n)) bad(display(path), fmt::format("no matching pose_fPe_{}.yaml", n));
+  } else if (!rpe.empty()) {
+    // Robot poses with images: camera poses are left for `hec detect`.
+    for (const auto& [n, path] : rpe) {
+      SessionFrame f;
+      f.index = n;
+      f.base_T_hand = read_visp_pose(path);
+      const fs::path image = dir / fmt::format("{}_image-{}.png", prefix, n);
+      if (fs::exists(image, ec)) f.image = relative_to_output(image, o.output_path);
+      s.frames.push_back(std::move(f));
+    }
+    const fs::path camera = dir / (prefix + "_camera.xml");
+    if (fs::exists(camera, ec)) s.camera = read_visp_camera(camera);
+    if (fs::exists(dir / "chessboard-data.txt", ec)) s.target = read_visp_target(dir / "chessboard-data.txt", false);
+    else if (fs::exists(dir / "apriltag-data.txt", ec)) s.target = read_visp_target(dir / "apriltag-data.txt", true);
+  } else {
+    bad(folder, "no ViSP pose files (pose_fPe_N.yaml or *_pose_rPe_N.yaml)");
+  }
+  return finish(std::move(s), o);
+}
+
+Session import_moveit(const std::string& file, const ImportOptions& o) {
+  const std::string text = read_file(file);
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    bad(file, fmt::format("invalid JSON at byte {}", e.byte > 0 ? e.byte - 1 : 0));
+  } catch (const nlohmann::json::exception& e) {
+    bad(file, std::string("invalid JSON: ") + e.what());
+  }
+  if (!doc.is_array() || doc.empty()) bad(file, "expected a non-empty list of [base_T_hand, camera_T_target] samples");
+  Session s;
+  s.length_unit = "m";
+  s.setup = o.setup.value_or(Setup::eye_to_hand);
+  for (std::size_t i = 0; i < doc.size(); ++i) {
+    const auto& sample = doc[i];
+    const std::string where = fmt::format("{}: sample {}", file, i);
+    if (!sample.is_array() || sample.size() != 2) bad(where, "expected [eef_wrt_world, obj_wrt_sensor]");
+    Pose poses[2];
+    for (std::size_t k = 0; k < 2; ++k) {
+      const std::string w = where + (k == 0 ? " eef_wrt_world" : " obj_wrt_sensor");
+      const auto& m = sample[k];
+      if (!m.is_array() || m.size() != 4) bad(w, "expected a 4x4 matrix (4 rows)");
+      Eigen::Matrix4d mat;
+      for (std::size_t r = 0; r < 4; ++r) {
+        if (!m[r].is_array() || m[r].size() != 4) bad(w, fmt::format("row {}: expected 4 numbers", r));
+        for (std::size_t c = 0; c < 4; ++c) {
+          const auto& x = m[r][c];
+          if (!x.is_number()) bad(w, fmt::format("row {} column {}: expected a number", r, c));
+          const double v = x.get<double>();
+          if (!std::isfinite(v)) bad(w, fmt::format("row {} column {}: non-finite number", r, c));
+          mat(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = v;
+        }
+      }
+      poses[k] = checked_matrix_pose(mat, w);
+    }
+    SessionFrame f;
+    f.index = static_cast<int>(i);
+    f.base_T_hand = poses[0];
+    f.camera_T_target = poses[1];
+    s.frames.push_back(std::move(f));
+  }
+  return finish(std::move(s), o);
+}
+
+Session import_csv(const std::string& hand_file, const std::string& camera_file, const ImportOptions& o) {
+  return import_stamped(hand_file, camera_file, o, true);
+}
+
+Session import_tum(const std::string& hand_file, const std::string& camera_file, const ImportOptions& o) {
+  return import_stamped(hand_file, camera_file, o, false);
+}
+
+}  // namespace hec::cli

@@ -1,0 +1,122 @@
+// Shared pieces of the `hec` commands: file I/O, progress, pose formatting.
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <fmt/core.h>
+#include <Eigen/Core>
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <random>
+#include <sstream>
+
+#include "support.hpp"
+
+namespace hec::cli {
+
+std::string read_file(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw Failure(exit_io, path + ": is a directory, expected a file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Failure(exit_io, path + ": cannot open (" + std::strerror(errno) + ")");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw Failure(exit_io, path + ": read error");
+  return ss.str();
+}
+
+void write_file_atomic(const std::string& path, std::string_view content) {
+  namespace fs = std::filesystem;
+  const fs::path target(path);
+  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  std::random_device rd;
+  const std::string tmp = (dir / ("." + target.filename().string() + ".tmp" + std::to_string(rd()))).string();
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0) throw Failure(exit_io, path + ": cannot create a file in " + dir.string() + " (" + std::strerror(errno) + ")");
+  std::size_t done = 0;
+  while (done < content.size()) {
+    const ssize_t n = ::write(fd, content.data() + done, content.size() - done);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const std::string err = std::strerror(errno);
+      ::close(fd);
+      ::unlink(tmp.c_str());
+      throw Failure(exit_io, path + ": write error (" + err + ")");
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  if (::fsync(fd) != 0 || ::close(fd) != 0) {
+    const std::string err = std::strerror(errno);
+    ::unlink(tmp.c_str());
+    throw Failure(exit_io, path + ": cannot flush (" + err + ")");
+  }
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string err = std::strerror(errno);
+    ::unlink(tmp.c_str());
+    throw Failure(exit_io, path + ": cannot rename the temporary file into place (" + err + ")");
+  }
+  // Make the rename itself durable.
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    ::fsync(dfd);
+    ::close(dfd);
+  }
+}
+
+Session load_session(const std::string& path) {
+  const std::string text = read_file(path);
+  try {
+    return parse_session(text);
+  } catch (const SessionError& e) {
+    throw Failure(exit_bad_input, path + ": " + e.what());
+  }
+}
+
+ProgressPrinter::ProgressPrinter(std::string prefix)
+    : prefix_(std::move(prefix)), start_(std::chrono::steady_clock::now()) {}
+
+void ProgressPrinter::operator()(std::string_view stage, double fraction) {
+  const auto now = std::chrono::steady_clock::now();
+  if (std::chrono::duration<double>(now - start_).count() < 1.0) return;
+  if (last_step_ >= 0 && std::chrono::duration<double>(now - last_print_).count() < 1.0) return;
+  const int step = static_cast<int>(std::floor(std::clamp(fraction, 0.0, 1.0) * 10));
+  if (stage == last_stage_ && step == last_step_) return;
+  last_print_ = now;
+  last_stage_ = std::string(stage);
+  last_step_ = step;
+  fmt::print(stderr, "{}: {} {:3d} %\n", prefix_, stage, step * 10);
+  std::fflush(stderr);
+}
+
+Progress ProgressPrinter::callback() {
+  return [this](std::string_view stage, double fraction) { (*this)(stage, fraction); };
+}
+
+std::string describe_pose(const Pose& pose, std::string_view unit, std::string_view indent) {
+  const double deg = 180.0 / std::numbers::pi;
+  const Quat q = pose.q.canonical();
+  const AxisAngle<double> aa = q.to_axis_angle();
+  const Eigen::Vector3d rpy = q.to_euler_rpy() * deg;
+  const Eigen::Vector3d tu = q.to_rotation_vector();
+  const Eigen::Matrix4d m = pose.to_matrix();
+  std::string out;
+  out += fmt::format("{}quaternion (w x y z)   {:.9f} {:.9f} {:.9f} {:.9f}\n", indent, q.w, q.x, q.y, q.z);
+  out += fmt::format("{}translation [{}]{:<{}} {:.6f} {:.6f} {:.6f}\n", indent, unit, "", 8 - unit.size(),
+                     pose.t.x(), pose.t.y(), pose.t.z());
+  out += fmt::format("{}axis-angle             axis ({:.6f}, {:.6f}, {:.6f}), angle {:.6f} deg\n", indent,
+                     aa.axis.x(), aa.axis.y(), aa.axis.z(), aa.angle * deg);
+  out += fmt::format("{}theta-u [rad]          {:.9f} {:.9f} {:.9f}\n", indent, tu.x(), tu.y(), tu.z());
+  out += fmt::format("{}Euler rpy [deg]        roll {:.6f}, pitch {:.6f}, yaw {:.6f}  (R = Rz(yaw) Ry(pitch) Rx(roll))\n",
+                     indent, rpy.x(), rpy.y(), rpy.z());
+  out += fmt::format("{}4x4 matrix\n", indent);
+  for (int r = 0; r < 4; ++r)
+    out += fmt::format("{}  [{:12.8f} {:12.8f} {:12.8f} {:14.8f}]\n", indent, m(r, 0), m(r, 1), m(r, 2), m(r, 3));
+  return out;
+}
+
+}  // namespace hec::cli

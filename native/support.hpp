@@ -1,0 +1,64 @@
+// Shared pieces of the `hec` commands: exit codes, one-line failures, file I/O (atomic writes),
+// progress on stderr, pose formatting. Include this header LAST (it imports hec modules, and
+// with clang-19 + libstdc++ every #include must come before the first import).
+#pragma once
+#include <chrono>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+import hec;
+import hec.session;
+
+namespace hec::cli {
+
+/// Exit status of `hec` (docs/cli.md).
+enum ExitCode : int {
+  exit_ok = 0,
+  exit_usage = 1,         ///< bad command line
+  exit_bad_input = 2,     ///< malformed input file
+  exit_cannot_calibrate = 3,  ///< the data cannot determine the answer
+  exit_io = 4,            ///< cannot read or write a file
+  exit_internal = 5,      ///< unexpected internal error
+};
+
+/// A command's failure: printed as one line `hec: <message>` on stderr, exit with `code`.
+class Failure : public std::runtime_error {
+ public:
+  Failure(int code, const std::string& message) : std::runtime_error(message), code_(code) {}
+  int code() const { return code_; }
+
+ private:
+  int code_;
+};
+
+/// The whole file as bytes. Throws Failure(exit_io) naming the path.
+std::string read_file(const std::string& path);
+
+/// Writes `content` to a temporary file in the same folder, fsyncs it and renames it over
+/// `path`, so a crash never leaves half a file. Throws Failure(exit_io).
+void write_file_atomic(const std::string& path, std::string_view content);
+
+/// Reads and parses a session file; errors are prefixed with the path. Throws Failure.
+Session load_session(const std::string& path);
+
+/// Progress on stderr for long runs: silent during the first second, then at most one line a
+/// second (stage and 10 % step).
+class ProgressPrinter {
+ public:
+  explicit ProgressPrinter(std::string prefix = "hec");
+  void operator()(std::string_view stage, double fraction);
+  /// As a hec::Progress callback (holds a reference to this printer).
+  Progress callback();
+
+ private:
+  std::string prefix_;
+  std::chrono::steady_clock::time_point start_, last_print_;
+  std::string last_stage_;
+  int last_step_ = -1;
+};
+
+/// Multi-line readable description of a pose (quaternion, axis-angle, Euler, 4x4 matrix).
+std::string describe_pose(const Pose& pose, std::string_view length_unit, std::string_view indent);
+
+}  // namespace hec::cli

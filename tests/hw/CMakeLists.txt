@@ -1,0 +1,11 @@
+# Hardware layer: protocol codec, serial port on a pty pair, kinematics, vision.
+hec_add_test(test_aesop_codec test_aesop_codec.cpp LIBS hec_hw)
+hec_add_test(test_serial_pty test_serial_pty.cpp LIBS hec_hw)
+hec_add_test(test_kinematics test_kinematics.cpp LIBS hec_hw)
+hec_add_test(test_chessboard_visp test_chessboard_visp.cpp LIBS hec_hw)
+hec_add_test(test_detect_visp_cli test_detect_visp_cli.cpp LIBS hec_hw)
+add_dependencies(test_detect_visp_cli hec)
+hec_add_test(test_synthetic_camera test_synthetic_camera.cpp LIBS hec_hw)
+hec_add_test(test_sim_robot test_sim_robot.cpp LIBS hec_hw)
+hec_add_test(test_record test_record.cpp LIBS hec_hw)
+add_dependencies(test_record hec)

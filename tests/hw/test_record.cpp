@@ -1,0 +1,125 @@
+// The recorder end to end: kill it mid-session (every finished frame must survive and the
+// session must stay valid, then resume), and sim-robot -> record -> calibrate against the
+// simulator's truth.
+#include <doctest/doctest.h>
+
+#include <Eigen/Geometry>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fmt/core.h>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <string>
+#include <thread>
+
+#include "process.hpp"
+
+namespace fs = std::filesystem;
+using hec::testing::spawn;
+using hec::testing::wait_for;
+
+namespace {
+const std::string hec_bin = std::string(HEC_BINARY_DIR) + "/bin/hec";
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path d = fs::path(HEC_BINARY_DIR) / "test-hw-record" / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::optional<nlohmann::json> try_read(const fs::path& p) {
+  std::ifstream in(p);
+  if (!in) return std::nullopt;
+  nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded()) return std::nullopt;
+  return j;
+}
+
+Eigen::Quaterniond quat(const nlohmann::json& q) {
+  return Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>()).normalized();
+}
+Eigen::Vector3d vec(const nlohmann::json& t) { return {t[0].get<double>(), t[1].get<double>(), t[2].get<double>()}; }
+}  // namespace
+
+TEST_CASE("recorder killed mid-session keeps every finished frame and resumes") {
+  const fs::path dir = fresh_dir("kill");
+  const fs::path session = dir / "session.json";
+  const std::vector<std::string> cmd = {hec_bin, "record", "--simulate", "--frames", "12", "--interval", "0.05",
+                                        "--seed", "4", "-o", dir.string()};
+  const pid_t pid = spawn(cmd, (dir / "first.log").string());
+  // Wait until a few frames are on disk, then kill without warning.
+  std::size_t seen = 0;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (seen < 4 && std::chrono::steady_clock::now() < deadline) {
+    if (auto j = try_read(session)) seen = (*j)["frames"].size();
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  REQUIRE(seen >= 4);
+  ::kill(pid, SIGKILL);
+  CHECK(wait_for(pid) == 128 + SIGKILL);
+
+  // Valid JSON with complete frames, each with its image on disk; hec reads it.
+  const auto j = try_read(session);
+  REQUIRE(j);
+  const std::size_t kept = (*j)["frames"].size();
+  CHECK(kept >= seen);
+  CHECK(kept < 12);
+  for (const auto& f : (*j)["frames"]) {
+    CHECK(f["joints"].size() == 7);
+    CHECK(fs::exists(dir / f["image"].get<std::string>()));
+  }
+  CHECK(std::system(fmt::format("'{}' evaluate --help > /dev/null 2>&1", hec_bin).c_str()) == 0);
+
+  // Resume: the same command completes the session; the first frames are untouched.
+  REQUIRE(wait_for(spawn(cmd, (dir / "second.log").string())) == 0);
+  const auto k = try_read(session);
+  REQUIRE(k);
+  REQUIRE((*k)["frames"].size() == 12);
+  std::set<int> indices;
+  for (const auto& f : (*k)["frames"]) indices.insert(f["index"].get<int>());
+  CHECK(indices.size() == 12);
+  CHECK(*indices.rbegin() == 11);
+  for (std::size_t i = 0; i < kept; ++i) {
+    // Same frame (the reader re-normalises q, so compare to rounding, not bit for bit).
+    const auto& a = (*k)["frames"][i]["base_T_hand"];
+    const auto& b = (*j)["frames"][i]["base_T_hand"];
+    CHECK(quat(a["q"]).angularDistance(quat(b["q"])) < 1e-12);
+    CHECK((vec(a["t"]) - vec(b["t"])).norm() < 1e-9);
+    CHECK((*k)["frames"][i]["image"] == (*j)["frames"][i]["image"]);
+  }
+}
+
+TEST_CASE("sim-robot -> record -> calibrate lands within 0.2 degrees and 1 mm of the truth") {
+  const fs::path dir = fresh_dir("e2e");
+  const fs::path link = dir / "robot";
+  const pid_t robot = spawn({hec_bin, "sim-robot", "--link", link.string(), "--seed", "3", "--period", "0.05"},
+                            (dir / "robot.log").string());
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (!fs::is_symlink(link) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  REQUIRE(fs::is_symlink(link));
+  const int rec = wait_for(spawn({hec_bin, "record", "--robot", link.string(), "--camera", "sim", "--seed", "3", "--frames",
+                                  "40", "--interval", "0.1", "-o", (dir / "rec").string()},
+                                 (dir / "record.log").string()));
+  ::kill(robot, SIGTERM);
+  CHECK(wait_for(robot) == 0);       // ends cleanly on SIGTERM
+  CHECK_FALSE(fs::exists(link));     // and removes its link
+  REQUIRE(rec == 0);
+
+  const fs::path session = dir / "rec" / "session.json";
+  const fs::path result = dir / "result.json";
+  REQUIRE(std::system(fmt::format("'{}' calibrate '{}' --json > '{}' 2> '{}'", hec_bin, session.string(), result.string(),
+                                  (dir / "calibrate.log").string()).c_str()) == 0);
+  const auto s = try_read(session);
+  const auto r = try_read(result);
+  REQUIRE(s);
+  REQUIRE(r);
+  const auto& truth = (*s)["ground_truth"]["hand_T_camera"];
+  const double rot_deg = quat(truth["q"]).angularDistance(quat((*r)["hand_T_camera"]["q"])) * 180 / 3.14159265358979323846;
+  const double trans = (vec(truth["t"]) - vec((*r)["hand_T_camera"]["t"])).norm();
+  MESSAGE("hand_T_camera error: " << rot_deg << " deg, " << trans << " mm");
+  CHECK(rot_deg < 0.2);
+  CHECK(trans < 1.0);
+}

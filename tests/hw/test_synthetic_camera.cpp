@@ -1,0 +1,78 @@
+// The synthetic camera against its own ground truth: detection + PnP on rendered pixels recover
+// the pose that was rendered, and calibrateCamera recovers the intrinsics and distortion.
+#include <doctest/doctest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "hw/camera/synthetic_camera.hpp"
+#include "hw/vision/chessboard.hpp"
+
+using namespace hec::hw;
+
+namespace {
+Eigen::Matrix4d pose(double rx, double ry, double rz, double x, double y, double z) {
+  Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
+  T.topLeftCorner<3, 3>() = (Eigen::AngleAxisd(rz, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(ry, Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(rx, Eigen::Vector3d::UnitX())).toRotationMatrix();
+  T.topRightCorner<3, 1>() = Eigen::Vector3d(x, y, z);
+  return T;
+}
+double rot_deg(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b) {
+  return Eigen::AngleAxisd(Eigen::Matrix3d(a.topLeftCorner<3, 3>().transpose() * b.topLeftCorner<3, 3>())).angle() * 57.29577951308232;
+}
+}  // namespace
+
+TEST_CASE("rendered board: detection + PnP recover the rendered pose") {
+  const ChessboardSpec spec{9, 6, 10.0};  // mm
+  SyntheticCamera cam(default_sim_intrinsics(), spec);
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> a(-0.35, 0.35);
+  int found = 0;
+  for (int k = 0; k < 6; ++k) {
+    // Board centre roughly on the optical axis, 110-150 mm away.
+    const Eigen::Matrix4d T0 = pose(a(rng), a(rng), a(rng) * 2, 0, 0, 130 + 20 * a(rng));
+    Eigen::Matrix4d T = T0;
+    T.topRightCorner<3, 1>() -= T0.topLeftCorner<3, 3>() * Eigen::Vector3d(40, 25, 0);
+    const cv::Mat img = cam.render(T);
+    const auto d = detect_chessboard(img, spec);
+    REQUIRE_MESSAGE(d.found(), "pose " << k << ": " << d.reason);
+    ++found;
+    const TargetPose p = solve_target_pose(d.corners, spec, cam.intrinsics());
+    REQUIRE(p.camera_T_target);
+    Eigen::Matrix4d got = *p.camera_T_target;
+    if (rot_deg(got, T) > 90) got = flip_target_frame(got, spec);  // image rule vs. a > 90 deg roll
+    CHECK(rot_deg(got, T) < 0.15);
+    CHECK((got - T).topRightCorner<3, 1>().norm() < 0.5);  // mm at ~130 mm
+    CHECK(p.reprojection_rms_px < 0.3);
+  }
+  CHECK(found == 6);
+}
+
+TEST_CASE("calibrateCamera on rendered boards recovers intrinsics and distortion") {
+  const ChessboardSpec spec{9, 6, 10.0};
+  const Intrinsics truth = default_sim_intrinsics();
+  SyntheticCamera cam(truth, spec, RenderOptions{}, 5);
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> a(-0.5, 0.5);
+  std::vector<std::vector<cv::Point2f>> sets;
+  for (int k = 0; k < 12; ++k) {
+    const Eigen::Matrix4d R0 = pose(a(rng), a(rng), a(rng), 0, 0, 0);
+    Eigen::Matrix4d T = R0;
+    T.topRightCorner<3, 1>() = Eigen::Vector3d(60 * a(rng), 40 * a(rng), 120 + 40 * a(rng)) -
+                               R0.topLeftCorner<3, 3>() * Eigen::Vector3d(40, 25, 0);
+    const auto d = detect_chessboard(cam.render(T), spec);
+    if (d.found()) sets.push_back(d.corners);
+  }
+  REQUIRE(sets.size() >= 8);
+  Intrinsics est;
+  const double rms = calibrate_intrinsics(sets, spec, {640, 480}, est);
+  CHECK(rms < 0.3);
+  CHECK(est.K(0, 0) == doctest::Approx(truth.K(0, 0)).epsilon(0.01));
+  CHECK(est.K(1, 1) == doctest::Approx(truth.K(1, 1)).epsilon(0.01));
+  CHECK(std::abs(est.K(0, 2) - truth.K(0, 2)) < 3);
+  CHECK(std::abs(est.K(1, 2) - truth.K(1, 2)) < 3);
+  CHECK(std::abs(est.distortion[0] - truth.distortion[0]) < 0.03);
+}

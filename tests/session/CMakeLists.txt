@@ -1,0 +1,1 @@
+hec_add_test(test_session test_session.cpp)

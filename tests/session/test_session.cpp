@@ -1,0 +1,223 @@
+// Unit tests of hec.session: parsing, validation messages, round trips, units, result JSON.
+
+#include <doctest/doctest.h>
+
+#include <cmath>
+#include <string>
+
+import hec.session;
+
+using namespace hec;
+
+namespace {
+
+std::string minimal(const std::string& frames_json = R"([
+  {"index": 0, "base_T_hand": {"q": [1, 0, 0, 0], "t": [0, 0, 0]}, "camera_T_target": {"q": [1, 0, 0, 0], "t": [0, 0, 500]}},
+  {"index": 1, "base_T_hand": {"q": [0.7071067811865476, 0.7071067811865476, 0, 0], "t": [10, -20.5, 3]}, "camera_T_target": null}
+])",
+                    const std::string& unit = "mm") {
+  return R"({"format": "hec-session", "version": 1, "length_unit": ")" + unit +
+         R"(", "setup": "eye-in-hand", "frames": )" + frames_json + "}";
+}
+
+/// The message of the SessionError thrown by parse_session, or "" when it parses.
+std::string error_of(const std::string& text) {
+  try {
+    parse_session(text);
+  } catch (const SessionError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::string frame0(const std::string& base_T_hand) {
+  return minimal(R"([{"index": 0, "base_T_hand": )" + base_T_hand + "}]");
+}
+
+}  // namespace
+
+TEST_CASE("a minimal session parses with the documented meaning") {
+  const Session s = parse_session(minimal());
+  CHECK(s.length_unit == "mm");
+  CHECK(s.setup == Setup::eye_in_hand);
+  REQUIRE(s.frames.size() == 2);
+  CHECK(s.frames[1].index == 1);
+  CHECK(s.frames[1].base_T_hand.t.y() == -20.5);
+  CHECK(s.frames[0].camera_T_target.has_value());
+  CHECK_FALSE(s.frames[1].camera_T_target.has_value());
+  // Scalar first: (cos 45, sin 45, 0, 0) is 90 degrees about x, mapping y to z.
+  const auto y = s.frames[1].base_T_hand.q.rotate({0, 1, 0});
+  CHECK(std::abs(y.z() - 1.0) < 1e-12);
+  const auto obs = observations(s);
+  REQUIRE(obs.size() == 2);
+  CHECK(obs[0].camera_T_target->t.z() == 500);
+}
+
+TEST_CASE("the documented example document parses, and its optional parts survive a round trip") {
+  const std::string doc = R"({
+  "format": "hec-session", "version": 1, "length_unit": "mm", "setup": "eye-in-hand",
+  "robot":  { "model": "AESOP 3000" },
+  "camera": { "width": 640, "height": 480, "K": [600, 0, 320, 0, 601, 240, 0, 0, 1], "distortion": [0.1, -0.2, 0, 0, 0.01] },
+  "target": { "type": "chessboard", "cols": 9, "rows": 6, "square": 23.6 },
+  "recorder": { "host": "lab-3" },
+  "frames": [
+    { "index": 7, "time": 0.25, "base_T_hand": { "q": [1, 0, 0, 0], "t": [0.1, 0.2, 0.30000000000000004] },
+      "camera_T_target": { "q": [1, 0, 0, 0], "t": [0, 0, 500] },
+      "joints": [0, 0.5, 0, 0, 0, 0, 0], "image": "frames/000000.png", "exposure_ms": 8 }
+  ],
+  "ground_truth": { "hand_T_camera": { "q": [1, 0, 0, 0], "t": [0, 0, 1] } }
+})";
+  const Session s = parse_session(doc);
+  REQUIRE(s.camera);
+  CHECK(s.camera->K[4] == 601);
+  CHECK(s.camera->distortion.size() == 5);
+  REQUIRE(s.target);
+  CHECK(s.target->cols == 9);
+  CHECK(s.target->square == 23.6);
+  CHECK(s.robot_model.value_or("") == "AESOP 3000");
+  CHECK(s.frames[0].time.value_or(0) == 0.25);
+  CHECK(s.frames[0].joints->size() == 7);
+  CHECK(s.frames[0].image.value_or("") == "frames/000000.png");
+  REQUIRE(s.ground_truth);
+  CHECK(s.ground_truth->X.t.z() == 1);
+
+  const std::string text = to_json(s);
+  const Session r = parse_session(text);
+  CHECK(to_json(r) == text);  // stable
+  CHECK(r.frames[0].base_T_hand.t.z() == 0.30000000000000004);  // full precision
+  CHECK(r.camera->distortion[1] == -0.2);
+  // Unknown fields are kept, at the top level and in frames.
+  CHECK(text.find("\"recorder\"") != std::string::npos);
+  CHECK(text.find("\"exposure_ms\": 8") != std::string::npos);
+}
+
+TEST_CASE("quaternions are normalised on reading") {
+  const Session s = parse_session(frame0(R"({"q": [1.05, 0, 0, 0], "t": [0, 0, 0]})"));
+  CHECK(std::abs(s.frames[0].base_T_hand.q.norm() - 1) < 1e-15);
+}
+
+TEST_CASE("malformed sessions: one line naming the field and frame, or the byte offset") {
+  CHECK(error_of("").find("empty input") != std::string::npos);
+  CHECK(error_of("   \n").find("empty input") != std::string::npos);
+  CHECK(error_of("hello").find("invalid JSON at byte") != std::string::npos);
+  const std::string full = minimal();
+  CHECK(error_of(full.substr(0, full.size() / 2)).find("invalid JSON at byte") != std::string::npos);
+  CHECK(error_of(std::string(100000, '[')).find("nesting deeper than 64 levels at byte 64") != std::string::npos);
+  CHECK(error_of("[1, 2]").find("expected a JSON object") != std::string::npos);
+  CHECK(error_of(R"({"format": "x", "version": 1})") == "format: expected \"hec-session\", got \"x\"");
+  CHECK(error_of(R"({"format": "hec-session", "version": 2})").find("version: unsupported version 2") == 0);
+  CHECK(error_of(R"({"format": "hec-session", "version": "1"})") == "version: expected an integer, got a string");
+  CHECK(error_of(minimal("[]", "inch")).find("length_unit: unknown length unit \"inch\"") == 0);
+  CHECK(error_of(R"({"format": "hec-session", "version": 1, "length_unit": "m", "setup": "eye-in-hand"})") ==
+        "frames: missing");
+  CHECK(error_of(minimal("[]")) == "frames: empty (a session needs at least one frame)");
+  CHECK(error_of(minimal("{}")) == "frames: expected an array, got an object");
+  const std::string overflow = frame0(R"({"q": [1, 0, 0, 0], "t": [0, 1e999, 0]})");
+  CHECK(error_of(overflow) == "frames[0].base_T_hand.t[1]: non-finite number 1e999");
+  CHECK(error_of(minimal(R"([{"index": 0, "time": -1e500, "base_T_hand": {"q": [1,0,0,0], "t": [0,0,0]}}])")) ==
+        "frames[0].time: non-finite number -1e500");
+  CHECK(error_of(R"({"a": [[1, 2], [3, 1e400]]})") == "a[1][1]: non-finite number 1e400");
+  CHECK(error_of("{\"a\": 1, \"b\": ") == "invalid JSON at byte 14: syntax error while parsing value - unexpected end of input; "
+                                              "expected '[', '{', or a literal");
+  CHECK(error_of(frame0(R"({"q": [1, 0, 0, 0], "t": ["0", 0, 0]})")) ==
+        "frames[0].base_T_hand.t[0]: expected a number, got a string");
+  CHECK(error_of(frame0(R"({"q": [1, 0, 0, 0], "t": [0, 0]})")) == "frames[0].base_T_hand.t: expected 3 numbers, got 2");
+  CHECK(error_of(frame0(R"({"q": [1, 0, 0], "t": [0, 0, 0]})")) == "frames[0].base_T_hand.q: expected 4 numbers, got 3");
+  CHECK(error_of(frame0(R"({"q": [0, 0, 0, 0], "t": [0, 0, 0]})")) ==
+        "frames[0].base_T_hand.q: quaternion norm 0 outside [0.9, 1.1]");
+  CHECK(error_of(frame0(R"({"q": [2, 0, 0, 0], "t": [0, 0, 0]})")) ==
+        "frames[0].base_T_hand.q: quaternion norm 2 outside [0.9, 1.1]");
+  CHECK(error_of(frame0(R"({"t": [0, 0, 0]})")) == "frames[0].base_T_hand.q: missing");
+  CHECK(error_of(minimal(R"([{"index": 0}])")) == "frames[0].base_T_hand: missing");
+  CHECK(error_of(minimal(R"([{"index": 0.5, "base_T_hand": {"q": [1,0,0,0], "t": [0,0,0]}}])")) ==
+        "frames[0].index: expected an integer, got 0.5");
+  const std::string p = R"({"q": [1, 0, 0, 0], "t": [0, 0, 0]})";
+  CHECK(error_of(minimal(R"([{"index": 4, "base_T_hand": )" + p + R"(}, {"index": 5, "base_T_hand": )" + p +
+                         R"(}, {"index": 4, "base_T_hand": )" + p + "}]")) ==
+        "frames[2].index: duplicate frame index 4 (also in frames[0])");
+  CHECK(error_of(minimal(R"([{"index": 0, "base_T_hand": )" + p + R"(, "camera_T_target": {"q": [1,0,0,0], "t": [0,0,"x"]}}])")) ==
+        "frames[0].camera_T_target.t[2]: expected a number, got a string");
+  CHECK(error_of(minimal(R"([{"index": 0, "base_T_hand": )" + p + R"(, "joints": [0, true]}])")) ==
+        "frames[0].joints[1]: expected a number, got a boolean");
+  std::string with_truth = minimal();
+  with_truth.insert(with_truth.size() - 1, R"(, "ground_truth": {"base_T_camera": {"q": [1,0,0,0], "t": [0,0,0]}})");
+  CHECK(error_of(with_truth) == "ground_truth.base_T_camera: given for an eye-in-hand session, expected hand_T_camera");
+}
+
+TEST_CASE("changing the length unit scales every length and nothing else") {
+  const Session mm = parse_session(minimal());
+  const Session m = with_length_unit(mm, "m");
+  CHECK(m.length_unit == "m");
+  CHECK(m.frames[1].base_T_hand.t.x() == doctest::Approx(0.010).epsilon(1e-15));
+  CHECK(m.frames[0].camera_T_target->t.z() == doctest::Approx(0.5).epsilon(1e-15));
+  CHECK(m.frames[1].base_T_hand.q == mm.frames[1].base_T_hand.q);
+  const Session back = with_length_unit(m, "mm");
+  CHECK(back.frames[1].base_T_hand.t.y() == doctest::Approx(-20.5).epsilon(1e-15));
+  CHECK_THROWS_AS(with_length_unit(mm, "km"), SessionError);
+  CHECK(metres_per_unit("mm") == 0.001);
+}
+
+TEST_CASE("result JSON holds the documented fields at full precision and reads back") {
+  CalibrationResult r;
+  r.setup = Setup::eye_to_hand;
+  r.X = Pose{Quat{0.5, 0.5, 0.5, 0.5}, {0.1 + 0.2, -1.0 / 3.0, 1e-17}};
+  r.Y = Pose{Quat::identity(), {1, 2, 3}};
+  r.frames_used = {0, 1, 2, 4};
+  r.frames_rejected = {3};
+  r.motions_selected = 12;
+  r.motions_inlier = 10;
+  r.condition_number = 23.5;
+  r.frame_errors.push_back({});
+  const std::string text = result_to_json(r, "m");
+  CHECK(text.find("\"base_T_camera\"") != std::string::npos);
+  CHECK(text.find("\"hand_T_target\"") != std::string::npos);
+  CHECK(text.find("\"frames_used\": 4") != std::string::npos);
+  CHECK(text.find("\"condition_number\": 23.5") != std::string::npos);
+  CHECK(text.find("\"motions_inlier\": 10") != std::string::npos);
+  const ResultTransforms back = parse_result(text);
+  CHECK(back.setup == Setup::eye_to_hand);
+  CHECK(back.length_unit == "m");
+  CHECK(back.X.t.x() == 0.1 + 0.2);  // exact: the text round-trips the double
+  CHECK(back.X.t.y() == -1.0 / 3.0);
+  REQUIRE(back.Y);
+  CHECK(back.Y->t.z() == 3);
+  CalibrationOptions o;
+  o.method = Method::temporal;
+  CHECK(result_to_json(r, "m", o).find("\"method\": \"temporal\"") != std::string::npos);
+  CHECK_THROWS_AS(parse_result(R"({"length_unit": "m"})"), SessionError);
+}
+
+TEST_CASE("mutated and truncated sessions throw SessionError and nothing else") {
+  const std::string base = to_json(parse_session(minimal()));
+  const std::string alphabet = "{}[]\",:0123456789.-eE truenullfalse\\";
+  unsigned state = 12345;
+  const auto next = [&state] {
+    state = state * 1103515245u + 12345u;
+    return (state >> 8) & 0xffffffu;
+  };
+  int rejected = 0;
+  for (int i = 0; i < 3000; ++i) {
+    std::string text = base;
+    const unsigned kind = next() % 3;
+    if (kind == 0) {
+      text.resize(next() % text.size());
+    } else {
+      for (unsigned k = 0, n = 1 + next() % 3; k < n; ++k) {
+        const std::size_t at = next() % text.size();
+        if (kind == 1) text[at] = alphabet[next() % alphabet.size()];
+        else text.erase(at, 1 + next() % 8);
+      }
+    }
+    try {
+      parse_session(text);
+    } catch (const SessionError& e) {
+      ++rejected;
+      const std::string msg = e.what();
+      CHECK(!msg.empty());
+      CHECK(msg.find('\n') == std::string::npos);
+    } catch (const std::exception& e) {
+      FAIL("not a SessionError: ", e.what(), " for ", text);
+    }
+  }
+  CHECK(rejected > 2000);
+}

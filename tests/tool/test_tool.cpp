@@ -1,0 +1,464 @@
+// End-to-end tests through the `hec` binary: importers on the real data sets in tests/data
+// (results against the documented results of their authors, and against OpenCV), the bad-input
+// list (exit status and message), unit invariance, simulate / calibrate / evaluate / experiment.
+
+#include <doctest/doctest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <opencv2/calib3d.hpp>
+#include <nlohmann/json.hpp>
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <opencv2/core/eigen.hpp>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <vector>
+
+import hec.session;
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+const std::string data_dir = HEC_SOURCE_DIR "/tests/data";
+constexpr double deg = 180.0 / std::numbers::pi;
+
+fs::path tmp_dir() {
+  static const fs::path dir = [] {
+    // One folder per process: the ctest entries of this program run side by side.
+    fs::path d = fs::path(HEC_BINARY_DIR) / "tests" / "tool" / ("tmp-" + std::to_string(::getpid()));
+    fs::remove_all(d);
+    fs::create_directories(d);
+    return d;
+  }();
+  return dir;
+}
+
+std::string tmp(const std::string& name) { return (tmp_dir() / name).string(); }
+
+std::string quoted(const std::string& s) { return "'" + s + "'"; }
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void write(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+}
+
+struct Run {
+  int status = -1;  ///< exit status; -1 when killed by a signal (a crash)
+  std::string out, err;
+};
+
+/// Runs build/bin/hec with `args` (already shell-quoted where needed).
+Run run_hec(const std::string& args) {
+  static int counter = 0;
+  const std::string base = tmp("run" + std::to_string(counter++));
+  const std::string cmd = std::string("timeout 60 ") + HEC_BINARY_DIR "/bin/hec " + args + " >" + quoted(base + ".out") +
+                          " 2>" + quoted(base + ".err") + " </dev/null";
+  const int rc = std::system(cmd.c_str());
+  Run r;
+  r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+  r.out = slurp(base + ".out");
+  r.err = slurp(base + ".err");
+  return r;
+}
+
+std::size_t lines(const std::string& s) {
+  std::size_t n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+Eigen::Vector3d vec3(const json& j) { return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()}; }
+Eigen::Quaterniond quat(const json& j) {
+  return Eigen::Quaterniond(j[0].get<double>(), j[1].get<double>(), j[2].get<double>(), j[3].get<double>());
+}
+/// Rotation of a theta-u vector, by OpenCV's Rodrigues (independent of hec's conversions).
+Eigen::Matrix3d rodrigues(double x, double y, double z) {
+  cv::Mat R;
+  cv::Rodrigues(cv::Vec3d(x, y, z), R);
+  Eigen::Matrix3d m;
+  cv::cv2eigen(R, m);
+  return m;
+}
+Eigen::Quaterniond from_theta_u(double x, double y, double z) { return Eigen::Quaterniond(rodrigues(x, y, z)); }
+
+/// `hec calibrate SESSION --json` parsed, or fails the test.
+json calibrate_json(const std::string& session, const std::string& extra = "") {
+  const Run r = run_hec("calibrate " + quoted(session) + " --json " + extra);
+  REQUIRE_MESSAGE(r.status == 0, r.err);
+  return json::parse(r.out);
+}
+
+std::string import(const std::string& format, const std::string& inputs, const std::string& name, const std::string& flags = "") {
+  const std::string out = tmp(name);
+  const Run r = run_hec("import " + format + " " + inputs + " -o " + quoted(out) + " " + flags);
+  REQUIRE_MESSAGE(r.status == 0, r.err);
+  return out;
+}
+
+// Documented result of the ViSP tutorial poses (tests/data/visp-poses-eye-in-hand/PROVENANCE.md).
+const Eigen::Vector3d visp_t(0.05346, -0.00952, -0.04510);
+const Eigen::Quaterniond visp_q = from_theta_u(-0.02347, -0.07939, 1.57459);
+
+}  // namespace
+
+TEST_CASE("help and usage errors") {
+  const Run help = run_hec("--help");
+  CHECK(help.status == 0);
+  for (const char* cmd : {"calibrate", "import", "simulate", "evaluate", "experiment"}) {
+    CHECK(help.out.find(cmd) != std::string::npos);
+    const Run h = run_hec(std::string(cmd) + " --help");
+    CHECK_MESSAGE(h.status == 0, cmd);
+  }
+  CHECK(run_hec("calibrate --help").out.find("--no-refine") != std::string::npos);
+  const Run none = run_hec("");
+  CHECK(none.status == 1);
+  const Run bad_method = run_hec("calibrate x.json --method fastest");
+  CHECK(bad_method.status == 1);
+  CHECK(bad_method.err.find("--method") != std::string::npos);
+  CHECK(lines(bad_method.err) == 1);
+  CHECK(run_hec("calibrate x.json --min-angle 500").status == 1);
+  CHECK(run_hec("import xml foo -o bar.json").status == 1);
+  CHECK(run_hec("frobnicate").status == 1);
+}
+
+TEST_CASE("unreadable files: exit 4 with the path") {
+  const Run r = run_hec("calibrate " + quoted(tmp("does-not-exist.json")));
+  CHECK(r.status == 4);
+  CHECK(r.err.find("does-not-exist.json: cannot open") != std::string::npos);
+  CHECK(lines(r.err) == 1);
+  const Run dir = run_hec("calibrate " + quoted(tmp_dir().string()));
+  CHECK(dir.status == 4);
+  // Writing into a folder that does not exist fails cleanly, and nothing is left behind.
+  const Run w = run_hec("simulate -o " + quoted(tmp("no/such/folder/sim.json")));
+  CHECK(w.status == 4);
+  CHECK(w.err.find("sim.json") != std::string::npos);
+}
+
+TEST_CASE("bad session files: exit 2, one line naming the field and frame or the byte offset") {
+  const std::string pose = R"({"q": [1, 0, 0, 0], "t": [0, 0, 0]})";
+  const auto doc = [&](const std::string& unit, const std::string& frames) {
+    return R"({"format": "hec-session", "version": 1, "length_unit": ")" + unit + R"(", "setup": "eye-in-hand", "frames": )" +
+           frames + "}";
+  };
+  const auto frames_with = [&](const std::string& bad_pose) {
+    return doc("mm", R"([{"index": 0, "base_T_hand": )" + pose + R"(}, {"index": 1, "base_T_hand": )" + bad_pose + "}]");
+  };
+  const std::string good = doc("mm", R"([{"index": 0, "base_T_hand": )" + pose + "}]");
+  struct Case {
+    const char* name;
+    std::string text;
+    std::string message;
+  };
+  const std::vector<Case> cases = {
+      {"empty", "", "empty input"},
+      {"truncated", good.substr(0, 60), "invalid JSON at byte 60"},
+      {"not-json", "this is not json", "invalid JSON at byte 1"},
+      {"nan", doc("mm", R"([{"index": 0, "base_T_hand": {"q": [NaN, 0, 0, 0], "t": [0, 0, 0]}}])"), "invalid JSON at byte"},
+      {"deep", std::string(5000, '[') + std::string(5000, ']'), "nesting deeper than 64 levels at byte 64"},
+      {"format", R"({"format": "other", "version": 1})", "format: expected \"hec-session\""},
+      {"version", R"({"format": "hec-session", "version": 7})", "version: unsupported version 7"},
+      {"unit", doc("inch", "[]"), "length_unit: unknown length unit \"inch\""},
+      {"no-frames", R"({"format": "hec-session", "version": 1, "length_unit": "m", "setup": "eye-in-hand"})", "frames: missing"},
+      {"empty-frames", doc("mm", "[]"), "frames: empty"},
+      {"setup", R"({"format": "hec-session", "version": 1, "length_unit": "m", "setup": "eye-on-hand", "frames": []})",
+       "setup: unknown setup \"eye-on-hand\""},
+      {"non-finite", frames_with(R"({"q": [1, 0, 0, 0], "t": [0, -1e400, 0]})"), "frames[1].base_T_hand.t[1]: non-finite number -1e400"},
+      {"string", frames_with(R"({"q": [1, 0, 0, 0], "t": [0, 0, "12.5"]})"),
+       "frames[1].base_T_hand.t[2]: expected a number, got a string"},
+      {"length", frames_with(R"({"q": [1, 0, 0, 0], "t": [0, 0, 0, 0]})"), "frames[1].base_T_hand.t: expected 3 numbers, got 4"},
+      {"zero-q", frames_with(R"({"q": [0, 0, 0, 0], "t": [0, 0, 0]})"),
+       "frames[1].base_T_hand.q: quaternion norm 0 outside [0.9, 1.1]"},
+      {"far-q", frames_with(R"({"q": [0.5, 0.5, 0, 0], "t": [0, 0, 0]})"),
+       "frames[1].base_T_hand.q: quaternion norm 0.707 outside [0.9, 1.1]"},
+      {"duplicate", doc("mm", R"([{"index": 3, "base_T_hand": )" + pose + R"(}, {"index": 3, "base_T_hand": )" + pose + "}]"),
+       "frames[1].index: duplicate frame index 3 (also in frames[0])"},
+      {"missing-index", doc("mm", R"([{"base_T_hand": )" + pose + "}]"), "frames[0].index: missing"},
+  };
+  for (const Case& c : cases) {
+    const std::string path = tmp(std::string("bad-") + c.name + ".json");
+    write(path, c.text);
+    const Run r = run_hec("calibrate " + quoted(path));
+    INFO(c.name, ": ", r.err);
+    CHECK(r.status == 2);
+    CHECK(r.err.find(path + ": ") != std::string::npos);
+    CHECK(r.err.find(c.message) != std::string::npos);
+    CHECK(lines(r.err) == 1);
+  }
+  // evaluate reads sessions the same way.
+  const Run ev = run_hec("evaluate " + quoted(tmp("bad-zero-q.json")) + " " + quoted(tmp("bad-zero-q.json")));
+  CHECK(ev.status == 2);
+  CHECK(ev.err.find("frames[1].base_T_hand.q: quaternion norm 0") != std::string::npos);
+}
+
+TEST_CASE("visp importer on the ViSP tutorial poses: documented result, and OpenCV agrees") {
+  const std::string session = import("visp", quoted(data_dir + "/visp-poses-eye-in-hand"), "visp-poses.json");
+  const hec::Session s = hec::parse_session(slurp(session));
+  CHECK(s.length_unit == "m");
+  CHECK(s.setup == hec::Setup::eye_in_hand);
+  REQUIRE(s.frames.size() == 8);
+  CHECK(s.frames.front().index == 1);
+  // pose_fPe_1.yaml: 0.400422 -0.0262847 0.365594 | 3.12734 -0.0857978 -0.0168582 (negative numbers kept).
+  CHECK(s.frames[0].base_T_hand.t.y() == -0.0262847);
+  CHECK(s.frames[0].base_T_hand.q.to_rotation_vector().x() == doctest::Approx(3.12734).epsilon(1e-12));
+
+  // The imported poses, handed to OpenCV's Tsai solver, give the documented ViSP result: the
+  // importer's conventions (fPe = base_T_hand, cPo = camera_T_target, theta-u) are right.
+  std::vector<cv::Mat> R_g, t_g, R_c, t_c;
+  for (const auto& f : s.frames) {
+    cv::Mat r1, r2;
+    cv::eigen2cv(Eigen::Matrix3d(f.base_T_hand.rotation_matrix()), r1);
+    cv::eigen2cv(Eigen::Matrix3d(f.camera_T_target->rotation_matrix()), r2);
+    R_g.push_back(r1);
+    R_c.push_back(r2);
+    t_g.push_back((cv::Mat_<double>(3, 1) << f.base_T_hand.t.x(), f.base_T_hand.t.y(), f.base_T_hand.t.z()));
+    t_c.push_back((cv::Mat_<double>(3, 1) << f.camera_T_target->t.x(), f.camera_T_target->t.y(), f.camera_T_target->t.z()));
+  }
+  cv::Mat R_x, t_x;
+  cv::calibrateHandEye(R_g, t_g, R_c, t_c, R_x, t_x, cv::CALIB_HAND_EYE_TSAI);
+  Eigen::Matrix3d R_cv;
+  cv::cv2eigen(R_x, R_cv);
+  const Eigen::Vector3d t_cv(t_x.at<double>(0), t_x.at<double>(1), t_x.at<double>(2));
+  CHECK((t_cv - visp_t).norm() < 0.0015);
+  CHECK(Eigen::Quaterniond(R_cv).angularDistance(visp_q) * deg < 0.2);
+
+  const json res = calibrate_json(session);
+  const Eigen::Vector3d t = vec3(res["hand_T_camera"]["t"]);
+  const Eigen::Quaterniond q = quat(res["hand_T_camera"]["q"]);
+  CHECK(res["length_unit"] == "m");
+  CHECK(res["frames_used"] == 8);
+  INFO("hand_T_camera t = ", t.transpose(), ", rotation off by ", q.angularDistance(visp_q) * deg, " deg");
+  CHECK((t - visp_t).norm() < 0.0015);
+  CHECK(q.angularDistance(visp_q) * deg < 0.2);
+}
+
+TEST_CASE("moveit importer on MoveIt's samples: documented result within 1 % and 1 degree") {
+  const std::string session = import("moveit", quoted(data_dir + "/moveit-eye-to-hand/pose_samples.json"), "moveit.json");
+  const json res = calibrate_json(session);
+  REQUIRE(res.contains("base_T_camera"));
+  CHECK(res["frames_used"] == 50);
+  const Eigen::Vector3d t = vec3(res["base_T_camera"]["t"]);
+  const Eigen::Vector3d t_doc(0.659, -0.249, 0.830);
+  CHECK((t - t_doc).norm() < 0.01 * t_doc.norm());
+  // Documented rotation as Eigen eulerAngles(0, 1, 2): R = Rx(a) Ry(b) Rz(c).
+  const Eigen::Quaterniond q_doc(Eigen::Matrix3d(rodrigues(0.230, 0, 0) * rodrigues(0, -2.540, 0) * rodrigues(0, 0, 1.950)));
+  CHECK(quat(res["base_T_camera"]["q"]).angularDistance(q_doc) * deg < 1.0);
+  for (const char* key : {"hand_T_target", "frames_rejected", "motions_selected", "motions_inlier", "condition_number",
+                          "singular_values", "frame_errors", "options"})
+    CHECK_MESSAGE(res.contains(key), key);
+
+  // The readable report names every representation.
+  const Run report = run_hec("calibrate " + quoted(session));
+  CHECK(report.status == 0);
+  for (const char* part : {"quaternion (w x y z)", "axis-angle", "Euler rpy", "4x4 matrix", "Condition number", "Residuals"})
+    CHECK_MESSAGE(report.out.find(part) != std::string::npos, part);
+}
+
+TEST_CASE("unit invariance: the same session in m and in mm gives the same transform") {
+  const std::string moveit = quoted(data_dir + "/moveit-eye-to-hand/pose_samples.json");
+  const json m = calibrate_json(import("moveit", moveit, "moveit-m.json"));
+  const json mm = calibrate_json(import("moveit", moveit, "moveit-mm.json", "--session-unit mm"));
+  CHECK(mm["length_unit"] == "mm");
+  const Eigen::Quaterniond qm = quat(m["base_T_camera"]["q"]), qmm = quat(mm["base_T_camera"]["q"]);
+  CHECK(qm.angularDistance(qmm) < 1e-9);
+  const Eigen::Vector3d tm = vec3(m["base_T_camera"]["t"]), tmm = vec3(mm["base_T_camera"]["t"]);
+  CHECK((tmm / 1000 - tm).norm() < 1e-9 * tm.norm());
+  CHECK(m["frames_rejected"] == mm["frames_rejected"]);
+}
+
+TEST_CASE("visp importer on the Franka folder: robot poses, intrinsics, target and images; no camera poses") {
+  const std::string session = import("visp", quoted(data_dir + "/visp-franka-eye-in-hand"), "franka.json");
+  const hec::Session s = hec::parse_session(slurp(session));
+  REQUIRE(s.frames.size() == 8);
+  REQUIRE(s.camera);
+  CHECK(s.camera->width == 640);
+  CHECK(s.camera->K[0] == 607.5931396484375);
+  CHECK(s.camera->K[5] == 243.25529479980469);
+  REQUIRE(s.target);
+  CHECK(s.target->cols == 9);
+  CHECK(s.target->rows == 6);
+  CHECK(s.target->square == 0.0236);
+  for (const auto& f : s.frames) {
+    CHECK_FALSE(f.camera_T_target);
+    REQUIRE(f.image);
+    CHECK(fs::exists(fs::path(session).parent_path() / *f.image));
+  }
+  // franka_pose_rPe_1.yaml: 0.335091 -0.0321497 0.30857 | -3.01226 0.0236777 -0.451343
+  CHECK(s.frames[0].base_T_hand.t.x() == 0.335091);
+  CHECK(s.frames[0].base_T_hand.q.to_rotation_vector().z() == doctest::Approx(-0.451343).epsilon(1e-9));
+  const Run r = run_hec("calibrate " + quoted(session));
+  CHECK(r.status == 3);
+  CHECK(lines(r.err) == 1);
+}
+
+TEST_CASE("csv and tum importers: the ViSP poses written as ethz-asl CSV and TUM files read back the same") {
+  const hec::Session visp = hec::parse_session(slurp(import("visp", quoted(data_dir + "/visp-poses-eye-in-hand"), "visp-ref.json")));
+  std::string hand_csv = "t, x, y, z, q_x, q_y, q_z, q_w\n", cam_csv = hand_csv, hand_tum = "# timestamp tx ty tz qx qy qz qw\n",
+              cam_tum = hand_tum;
+  char buf[512];
+  for (std::size_t i = 0; i < visp.frames.size(); ++i) {
+    const double time = 100.0 + 0.5 * double(i);
+    const hec::Pose& h = visp.frames[i].base_T_hand;
+    const hec::Pose c = visp.frames[i].camera_T_target->inverse();  // target_T_camera: camera pose in the target frame
+    std::snprintf(buf, sizeof buf, "%.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g\n", time, h.t.x(), h.t.y(), h.t.z(),
+                  h.q.x, h.q.y, h.q.z, h.q.w);
+    hand_csv += buf;
+    std::snprintf(buf, sizeof buf, "%.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", time, h.t.x() * 1000, h.t.y() * 1000,
+                  h.t.z() * 1000, h.q.x, h.q.y, h.q.z, h.q.w);
+    hand_tum += buf;
+    std::snprintf(buf, sizeof buf, "%.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g\n", time + 0.003, c.t.x(), c.t.y(),
+                  c.t.z(), c.q.x, c.q.y, c.q.z, c.q.w);
+    cam_csv += buf;
+    std::snprintf(buf, sizeof buf, "%.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", time - 0.004, c.t.x() * 1000,
+                  c.t.y() * 1000, c.t.z() * 1000, c.q.x, c.q.y, c.q.z, c.q.w);
+    cam_tum += buf;
+  }
+  // An unmatched camera row far from any hand time is ignored.
+  cam_csv += "500, 0, 0, 0, 0, 0, 0, 1\n";
+  write(tmp("hand.csv"), hand_csv);
+  write(tmp("camera.csv"), cam_csv);
+  write(tmp("hand.tum"), hand_tum);
+  write(tmp("camera.tum"), cam_tum);
+  const hec::Session csv = hec::parse_session(slurp(import("csv", quoted(tmp("hand.csv")) + " " + quoted(tmp("camera.csv")), "csv.json")));
+  const hec::Session tum = hec::parse_session(
+      slurp(import("tum", quoted(tmp("hand.tum")) + " " + quoted(tmp("camera.tum")), "tum.json", "--unit mm --session-unit m")));
+  for (const hec::Session* s : {&csv, &tum}) {
+    REQUIRE(s->frames.size() == visp.frames.size());
+    CHECK(s->length_unit == "m");
+    for (std::size_t i = 0; i < visp.frames.size(); ++i) {
+      const auto& a = visp.frames[i];
+      const auto& b = s->frames[i];
+      CHECK((a.base_T_hand.t - b.base_T_hand.t).norm() < 1e-12);
+      CHECK(hec::angle_between(a.base_T_hand.q, b.base_T_hand.q) < 1e-9);
+      REQUIRE(b.camera_T_target);
+      CHECK((a.camera_T_target->t - b.camera_T_target->t).norm() < 1e-12);
+      CHECK(hec::angle_between(a.camera_T_target->q, b.camera_T_target->q) < 1e-9);
+    }
+  }
+  // Tolerance: nothing matches within 1 ms.
+  const Run none = run_hec("import csv " + quoted(tmp("hand.csv")) + " " + quoted(tmp("camera.csv")) + " --max-dt 0.001 -o " +
+                       quoted(tmp("none.json")));
+  CHECK(none.status == 2);
+  CHECK(none.err.find("no timestamp within") != std::string::npos);
+}
+
+TEST_CASE("bad importer input: exit 2 naming the file and line or sample") {
+  fs::create_directories(tmp_dir() / "visp-bad");
+  write(tmp("visp-bad/pose_fPe_1.yaml"), "rows: 6\ncols: 1\ndata:\n  - [0.1]\n  - [abc]\n  - [0.3]\n  - [0]\n  - [0]\n  - [0]\n");
+  const Run v = run_hec("import visp " + quoted(tmp("visp-bad")) + " -o " + quoted(tmp("x.json")));
+  CHECK(v.status == 2);
+  CHECK(v.err.find("pose_fPe_1.yaml:5: not a number: \"abc\"") != std::string::npos);
+  write(tmp("visp-bad/pose_fPe_1.yaml"), "rows: 6\ncols: 1\ndata:\n  - [0.1]\n  - [0.2]\n");
+  CHECK(run_hec("import visp " + quoted(tmp("visp-bad")) + " -o " + quoted(tmp("x.json"))).err.find("expected 6 numbers") !=
+        std::string::npos);
+
+  write(tmp("short.csv"), "1.0, 0, 0, 0, 0, 0, 0, 1\n2.0, 0, 0, 0, 0, 0\n");
+  const Run c = run_hec("import csv " + quoted(tmp("short.csv")) + " " + quoted(tmp("short.csv")) + " -o " + quoted(tmp("x.json")));
+  CHECK(c.status == 2);
+  CHECK(c.err.find("short.csv:2: expected 8 comma-separated values") != std::string::npos);
+  write(tmp("zero-q.tum"), "1.0 0 0 0 0 0 0 0\n");
+  const Run t = run_hec("import tum " + quoted(tmp("zero-q.tum")) + " " + quoted(tmp("zero-q.tum")) + " -o " + quoted(tmp("x.json")));
+  CHECK(t.status == 2);
+  CHECK(t.err.find("zero-q.tum:1: quaternion norm 0 outside [0.9, 1.1]") != std::string::npos);
+
+  json samples = json::parse(slurp(data_dir + "/moveit-eye-to-hand/pose_samples.json"));
+  samples[3][1][0][0] = 2.0;  // not a rotation any more
+  write(tmp("moveit-bad.json"), samples.dump());
+  const Run m = run_hec("import moveit " + quoted(tmp("moveit-bad.json")) + " -o " + quoted(tmp("x.json")));
+  CHECK(m.status == 2);
+  CHECK(m.err.find("sample 3 obj_wrt_sensor: rotation block is not a rotation") != std::string::npos);
+  write(tmp("moveit-trunc.json"), slurp(data_dir + "/moveit-eye-to-hand/pose_samples.json").substr(0, 100));
+  const Run mt = run_hec("import moveit " + quoted(tmp("moveit-trunc.json")) + " -o " + quoted(tmp("x.json")));
+  CHECK(mt.status == 2);
+  CHECK(mt.err.find("invalid JSON at byte 100") != std::string::npos);
+  CHECK_FALSE(fs::exists(tmp("x.json")));
+}
+
+TEST_CASE("simulate, calibrate and evaluate: the robust method finds the truth despite pose spikes") {
+  const std::string session = tmp("sim.json");
+  const Run s = run_hec("simulate -o " + quoted(session) + " --frames 60 --spike-fraction 0.1 --seed 5");
+  REQUIRE_MESSAGE(s.status == 0, s.err);
+  for (const auto& e : fs::directory_iterator(tmp_dir())) CHECK(e.path().filename().string().find(".tmp") == std::string::npos);
+  const json doc = json::parse(slurp(session));
+  CHECK(doc["length_unit"] == "mm");
+  REQUIRE(doc["ground_truth"].contains("hand_T_camera"));
+  const std::vector<int> spikes = doc["simulation"]["spike_frames"].get<std::vector<int>>();
+  CHECK_FALSE(spikes.empty());
+  const Eigen::Quaterniond q_true = quat(doc["ground_truth"]["hand_T_camera"]["q"]);
+  const Eigen::Vector3d t_true = vec3(doc["ground_truth"]["hand_T_camera"]["t"]);
+
+  const json robust = calibrate_json(session);
+  CHECK(quat(robust["hand_T_camera"]["q"]).angularDistance(q_true) * deg < 0.1);
+  CHECK((vec3(robust["hand_T_camera"]["t"]) - t_true).norm() < 1.0);
+  for (int f : robust["frames_rejected"].get<std::vector<int>>())
+    CHECK_MESSAGE(std::find(spikes.begin(), spikes.end(), f) != spikes.end(), "rejected frame ", f, " had no spike");
+  const json temporal = calibrate_json(session, "--method temporal");
+  CHECK((vec3(temporal["hand_T_camera"]["t"]) - t_true).norm() > (vec3(robust["hand_T_camera"]["t"]) - t_true).norm());
+
+  const std::string result = tmp("sim-result.json");
+  REQUIRE(run_hec("calibrate " + quoted(session) + " -o " + quoted(result)).status == 0);
+  const Run ev = run_hec("evaluate " + quoted(session) + " " + quoted(result) + " --csv " + quoted(tmp("sim-errors.csv")));
+  REQUIRE_MESSAGE(ev.status == 0, ev.err);
+  CHECK(ev.out.find("mean over 60 frames") != std::string::npos);
+  const std::string csv = slurp(tmp("sim-errors.csv"));
+  CHECK(lines(csv) == 61);
+  // Against the truth itself, the error of a non-spike frame is at the noise level.
+  const Run truth = run_hec("evaluate " + quoted(session) + " " + quoted(session) + " --csv -");
+  REQUIRE(truth.status == 0);
+  std::istringstream rows(truth.out);
+  std::string row;
+  std::getline(rows, row);
+  int checked = 0;
+  while (std::getline(rows, row)) {
+    const int index = std::stoi(row);
+    if (std::find(spikes.begin(), spikes.end(), index) != spikes.end()) continue;
+    std::vector<std::string> f;
+    std::istringstream cells(row);
+    std::string cell;
+    while (std::getline(cells, cell, ',')) f.push_back(cell);
+    REQUIRE(f.size() >= 8);
+    CHECK(std::stod(f[6]) < 0.5);  // rotation error, degrees
+    ++checked;
+  }
+  CHECK(checked > 40);
+}
+
+TEST_CASE("simulate in cone mode: eye-to-hand is solved, parallel rotation axes are refused with exit 3") {
+  const std::string e2h = tmp("cone-e2h.json");
+  REQUIRE(run_hec("simulate --mode cone --setup eye-to-hand --frames 30 -o " + quoted(e2h)).status == 0);
+  const json doc = json::parse(slurp(e2h));
+  REQUIRE(doc["ground_truth"].contains("base_T_camera"));
+  const json res = calibrate_json(e2h);
+  CHECK(quat(res["base_T_camera"]["q"]).angularDistance(quat(doc["ground_truth"]["base_T_camera"]["q"])) * deg < 0.1);
+  CHECK((vec3(res["base_T_camera"]["t"]) - vec3(doc["ground_truth"]["base_T_camera"]["t"])).norm() < 1.0);
+
+  const std::string parallel = tmp("cone-parallel.json");
+  REQUIRE(run_hec("simulate --mode cone --cone-half-angle 0 --frames 30 -o " + quoted(parallel)).status == 0);
+  const Run r = run_hec("calibrate " + quoted(parallel));
+  CHECK(r.status == 3);
+  CHECK(r.err.find("cannot calibrate") != std::string::npos);
+  CHECK(lines(r.err) == 1);
+  CHECK(r.out.empty());
+  CHECK(run_hec("simulate --mode endoscope --setup eye-to-hand -o " + quoted(tmp("x.json"))).status == 1);
+}
+
+TEST_CASE("experiment table1 prints both sequences and every method") {
+  const Run r = run_hec("experiment table1 --seeds 1");
+  REQUIRE_MESSAGE(r.status == 0, r.err);
+  for (const char* part : {"ALF1-like (55 frames", "ALF2-like (100 frames", "temporal order", "best pairs + RANSAC + refinement"})
+    CHECK_MESSAGE(r.out.find(part) != std::string::npos, part);
+}
