@@ -1,0 +1,33 @@
+// Benchmark (not a test): the wasm solver against the native CLI on the same 100-frame session,
+// side by side. Native time is `hec calibrate --json` as a process (start-up included, so it is
+// measured on an empty run too and subtracted); wasm time is the calibrate() call in node.
+//   node tests/web/bench.mjs [--frames 100] [--runs 5]
+import fs from 'node:fs';
+import path from 'node:path';
+import { execFileSync } from 'node:child_process';
+import { load_wasm, temp_dir, run_cli, cli } from './support.mjs';
+
+const arg = (name, def) => { const i = process.argv.indexOf(name); return i > 0 ? Number(process.argv[i + 1]) : def; };
+const frames = arg('--frames', 100), runs = arg('--runs', 5);
+const median = (v) => [...v].sort((a, b) => a - b)[Math.floor(v.length / 2)];
+const time = (f) => { const t = process.hrtime.bigint(); f(); return Number(process.hrtime.bigint() - t) / 1e6; };
+
+const dir = temp_dir('bench');
+const file = path.join(dir, `session-${frames}.json`);
+const sim = run_cli(['simulate', '--frames', String(frames), '--seed', '1', '--spike-fraction', '0.05', '-o', file]);
+if (sim.status !== 0) { console.error(sim.stderr); process.exit(1); }
+const text = fs.readFileSync(file, 'utf8');
+
+const hec = await load_wasm();
+const wasm_ms = [], native_ms = [], startup_ms = [];
+hec.calibrate(text, '{}');  // warm-up (JIT)
+for (let k = 0; k < runs; ++k) {
+  wasm_ms.push(time(() => hec.calibrate(text, '{}')));
+  native_ms.push(time(() => execFileSync(cli, ['calibrate', file, '--json'], { maxBuffer: 1 << 28 })));
+  startup_ms.push(time(() => execFileSync(cli, ['--help'])));
+}
+const native = median(native_ms) - median(startup_ms), wasm = median(wasm_ms);
+console.log(`session: ${frames} frames (${file})`);
+console.log(`native hec calibrate: ${native.toFixed(1)} ms (process ${median(native_ms).toFixed(1)} ms, start-up ${median(startup_ms).toFixed(1)} ms)`);
+console.log(`wasm calibrate():     ${wasm.toFixed(1)} ms`);
+console.log(`wasm / native:        ${(wasm / native).toFixed(2)} (goal: at most 2)`);

@@ -1,0 +1,127 @@
+// The built page in headless Chromium (playwright-core): upload a session through #session-file,
+// wait for #result-json, compare with the native CLI; plots drawn; a malformed file shows the
+// CLI's message; the teaching demo draws its plots. Screenshots go to test-artifacts/.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { createRequire } from 'node:module';
+import { root, site, temp_dir, run_cli, cli_calibrate, json_differences, tolerance } from './support.mjs';
+import { serve } from '../../web/serve.mjs';
+
+const require = createRequire(import.meta.url);
+const { chromium } = require(path.join(root, 'cmake/tools/node_modules/playwright-core'));
+const artifacts = path.join(root, 'test-artifacts');
+const dir = temp_dir('page');
+let server, browser, page, session_file;
+const page_errors = [];
+
+before(async () => {
+  fs.mkdirSync(artifacts, { recursive: true });
+  server = await serve(site);
+  browser = await chromium.launch({
+    executablePath: process.env.HEC_CHROMIUM || '/usr/bin/chromium',
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync',
+      '--enable-unsafe-swiftshader'],  // playwright gives each launch a fresh, empty profile
+  });
+  page = await browser.newPage({ viewport: { width: 1400, height: 1300 } });
+  page.on('pageerror', (e) => page_errors.push(String(e)));
+  page.on('console', (m) => { if (m.type() === 'error') page_errors.push(m.text()); });
+  await page.goto(server.url);
+});
+
+after(async () => {
+  await browser?.close();
+  await server?.close();
+});
+
+/** True when a canvas holds more than one colour (something was drawn). */
+async function canvas_drawn(selector) {
+  return page.$eval(selector, (c) => {
+    const probe = document.createElement('canvas');
+    probe.width = 64; probe.height = 64;
+    const ctx = probe.getContext('2d');
+    ctx.drawImage(c, 0, 0, 64, 64);
+    const d = ctx.getImageData(0, 0, 64, 64).data;
+    const first = d.slice(0, 4).join();
+    for (let i = 4; i < d.length; i += 4) if (d.slice(i, i + 4).join() !== first) return true;
+    return false;
+  });
+}
+
+test('upload a session: #result-json equals hec calibrate --json, views drawn', async () => {
+  const file = path.join(dir, 'alf2-spikes.json');
+  const r = run_cli(['simulate', '--preset', 'alf2', '--seed', '2', '--spike-fraction', '0.05', '-o', file]);
+  assert.equal(r.status, 0, r.stderr);
+  await page.setInputFiles('#session-file', file);
+  await page.waitForFunction(() => document.getElementById('result-json').textContent.length > 0, null, { timeout: 60000 });
+  const shown = JSON.parse(await page.textContent('#result-json'));
+  const { rel, floor } = tolerance.refined;
+  assert.deepEqual(json_differences(shown, JSON.parse(cli_calibrate(file)), rel, floor), []);
+  session_file = file;
+  assert.equal(await page.isEnabled('#download-json'), true);
+  assert.match(await page.textContent('#result-summary'), /hand_T_camera/);
+  await page.waitForTimeout(300);
+  for (const sel of ['#view-3d canvas', '#view-axes canvas', '#plot-rotation canvas', '#plot-translation canvas'])
+    assert.ok(await canvas_drawn(sel), `${sel} is empty`);
+  assert.equal(await page.$$eval('#plot-singular svg rect', (r) => r.length), shown.singular_values.length);
+  await page.screenshot({ path: path.join(artifacts, 'web-review.png'), fullPage: true });
+  const download = page.waitForEvent('download');
+  await page.click('#download-json');
+  const saved = path.join(dir, 'downloaded.json');
+  await (await download).saveAs(saved);
+  assert.deepEqual(json_differences(JSON.parse(fs.readFileSync(saved, 'utf8')), shown), []);
+});
+
+test('changing an option re-runs the solver with it, same numbers as the CLI with that option', async () => {
+  const option_shown = (key, value) => page.waitForFunction(([k, v]) => {
+    const t = document.getElementById('result-json').textContent;
+    return t && JSON.parse(t).options[k] === v;
+  }, [key, value], { timeout: 60000 });
+  await page.uncheck('#opt-refine');
+  await option_shown('refine', false);
+  await page.selectOption('#opt-method', 'temporal');
+  await option_shown('method', 'temporal');
+  const shown = JSON.parse(await page.textContent('#result-json'));
+  const { rel, floor } = tolerance.strict;
+  const native = JSON.parse(cli_calibrate(session_file, ['--method', 'temporal', '--no-refine']));
+  assert.deepEqual(json_differences(shown, native, rel, floor), []);
+  await page.selectOption('#opt-method', 'robust');
+  await option_shown('method', 'robust');
+  await page.check('#opt-refine');
+  await option_shown('refine', true);
+});
+
+test('a malformed file shows the CLI message in the page', async () => {
+  const name = 'broken.json';
+  fs.writeFileSync(path.join(dir, name), '{"format": "hec-session", "version": 1, ');
+  const native = run_cli(['calibrate', name, '--json'], dir);
+  assert.notEqual(native.status, 0);
+  await page.setInputFiles('#session-file', path.join(dir, name));
+  await page.waitForSelector('#error:not([hidden])', { timeout: 30000 });
+  assert.equal(`hec: ${await page.textContent('#error')}\n`, native.stderr);
+  assert.equal(await page.textContent('#result-json'), '');
+  await page.screenshot({ path: path.join(artifacts, 'web-error.png') });
+});
+
+test('a bundled real example loads', async () => {
+  await page.selectOption('#example', 'examples/visp-poses-eye-in-hand.json');
+  await page.waitForFunction(() => document.getElementById('result-json').textContent.length > 0, null, { timeout: 30000 });
+  const shown = JSON.parse(await page.textContent('#result-json'));
+  assert.ok(shown.hand_T_camera);
+  assert.equal(await page.isHidden('#error'), true);
+});
+
+test('teaching demo: sweep plots and the current axes are drawn', async () => {
+  await page.click('#tab-demo');
+  await page.waitForFunction(() => document.getElementById('demo-status').textContent.startsWith('sweep done'), null, { timeout: 120000 });
+  await page.waitForSelector('#demo-current table', { timeout: 30000 });
+  for (const sel of ['#demo-plot-condition canvas', '#demo-plot-error canvas', '#demo-axes canvas'])
+    assert.ok(await canvas_drawn(sel), `${sel} is empty`);
+  await page.fill('#cone-angle', '5');
+  await page.dispatchEvent('#cone-angle', 'input');
+  await page.waitForFunction(() => document.getElementById('demo-current').textContent.includes('5°'), null, { timeout: 30000 });
+  await page.screenshot({ path: path.join(artifacts, 'web-demo.png'), fullPage: true });
+  assert.deepEqual(page_errors, []);
+});

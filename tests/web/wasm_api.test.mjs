@@ -1,0 +1,118 @@
+// The wasm API (web/bindings.cpp) against the native CLI on the same sessions: same numbers to
+// 1e-9 relative, same error messages; and against simulated ground truth.
+import { test } from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { root, load_wasm, temp_dir, run_cli, cli_calibrate, cli_flags, json_differences, malformed_sessions, tolerance_for } from './support.mjs';
+
+const hec = await load_wasm();
+const dir = temp_dir('api');
+const examples = fs.readdirSync(path.join(root, 'web/examples')).filter((f) => f.endsWith('.json'))
+  .map((f) => path.join(root, 'web/examples', f));
+
+function wasm_result(text, options = {}) {
+  const out = hec.calibrate(text, JSON.stringify(options));
+  const parsed = JSON.parse(out);
+  assert.equal(parsed.error, undefined, `wasm calibrate failed: ${parsed.error}`);
+  return parsed;
+}
+
+function same_as_cli(file, options = {}) {
+  const native = JSON.parse(cli_calibrate(file, cli_flags(options)));
+  const wasm = wasm_result(fs.readFileSync(file, 'utf8'), options);
+  const { rel, floor } = tolerance_for(options);
+  assert.deepEqual(json_differences(wasm, native, rel, floor), [], `${path.basename(file)} ${JSON.stringify(options)}`);
+  return wasm;
+}
+
+test('bundled examples (real data) give the same result as hec calibrate --json', () => {
+  assert.ok(examples.length >= 2, 'web/examples holds the real data sets');
+  for (const f of examples) {
+    same_as_cli(f);
+    same_as_cli(f, { refine: false });
+  }
+});
+
+test('a native simulated session gives the same result in wasm, for every CLI option', () => {
+  const file = path.join(dir, 'alf2.json');
+  const r = run_cli(['simulate', '--preset', 'alf2', '--seed', '2', '--spike-fraction', '0.05', '-o', file]);
+  assert.equal(r.status, 0, r.stderr);
+  same_as_cli(file);
+  same_as_cli(file, { refine: false });
+  same_as_cli(file, { method: 'temporal', refine: false });
+  same_as_cli(file, { method: 'best-pairs', pair_count: 200, refine: false });
+  same_as_cli(file, { method: 'all-pairs', min_angle_deg: 20, max_angle_deg: 120, refine: false });
+  same_as_cli(file, { ransac_rotation_threshold_deg: 0.5, ransac_translation_threshold: 2, pair_fraction: 0.2, refine: false });
+  same_as_cli(file, { method: 'temporal' });
+});
+
+test('the wasm simulator writes the same session as hec simulate', () => {
+  const file = path.join(dir, 'alf1.json');
+  const r = run_cli(['simulate', '--preset', 'alf1', '--seed', '5', '-o', file]);
+  assert.equal(r.status, 0, r.stderr);
+  const native = JSON.parse(fs.readFileSync(file, 'utf8'));
+  const wasm = JSON.parse(hec.simulate(JSON.stringify({ preset: 'alf1', seed: 5 })));
+  assert.deepEqual(json_differences(wasm.frames, native.frames), []);
+  assert.deepEqual(json_differences(wasm.ground_truth, native.ground_truth), []);
+});
+
+test('calibration of a wasm-simulated session recovers the ground truth', () => {
+  const text = hec.simulate(JSON.stringify({ preset: 'alf2', seed: 3 }));
+  const truth = JSON.parse(text).ground_truth.hand_T_camera;
+  const r = wasm_result(text);
+  const q = r.hand_T_camera.q, dot = Math.abs(q.reduce((s, v, i) => s + v * truth.q[i], 0));
+  const angle_deg = 2 * Math.acos(Math.min(1, dot)) * 180 / Math.PI;
+  const dt = Math.hypot(...r.hand_T_camera.t.map((v, i) => v - truth.t[i]));
+  assert.ok(angle_deg < 0.1, `rotation error ${angle_deg} deg`);
+  assert.ok(dt < 1.0, `translation error ${dt} mm`);
+});
+
+test('malformed sessions give the CLI message, as {"error"}', () => {
+  for (const [name, text] of Object.entries(malformed_sessions())) {
+    fs.writeFileSync(path.join(dir, name), text);
+    const native = run_cli(['calibrate', name, '--json'], dir);
+    assert.notEqual(native.status, 0, `${name}: the CLI accepted it`);
+    const out = JSON.parse(hec.calibrate(text, '{}'));
+    assert.equal(out.kind, 'session', name);
+    assert.equal(`hec: ${name}: ${out.error}\n`, native.stderr, name);
+  }
+});
+
+test('degenerate data (parallel rotation axes) gives the CLI message', () => {
+  const name = 'parallel.json';
+  const text = hec.simulate(JSON.stringify({ mode: 'cone', frames: 20, cone_half_angle_deg: 0,
+    camera_rotation_noise_deg: 0, robot_rotation_noise_deg: 0, camera_translation_noise: 0, robot_translation_noise: 0 }));
+  fs.writeFileSync(path.join(dir, name), text);
+  const native = run_cli(['calibrate', name, '--json'], dir);
+  assert.notEqual(native.status, 0);
+  const out = JSON.parse(hec.calibrate(text, '{}'));
+  assert.equal(out.kind, 'calibration');
+  assert.equal(`hec: ${out.error}\n`, native.stderr);
+});
+
+test('bad options are reported, not ignored', () => {
+  const text = hec.simulate(JSON.stringify({ preset: 'alf1' }));
+  for (const [opts, field] of [[{ method: 'magic' }, 'options.method'], [{ min_angle_deg: 50, max_angle_deg: 10 }, 'options.min_angle_deg'],
+    [{ refine: 'yes' }, 'options.refine'], [{ pair_count: -3 }, 'options.pair_count']]) {
+    const out = JSON.parse(hec.calibrate(text, JSON.stringify(opts)));
+    assert.ok(out.error?.startsWith(field), `${JSON.stringify(opts)} -> ${JSON.stringify(out)}`);
+  }
+  assert.match(JSON.parse(hec.calibrate(text, 'nope')).error, /^options/);
+});
+
+test('analyse returns the CLI text plus views that agree with it', () => {
+  const text = hec.simulate(JSON.stringify({ preset: 'alf2', seed: 4, spike_fraction: 0.05 }));
+  let calls = 0, last = -1;
+  const out = JSON.parse(hec.analyse(text, '{}', (stage, fraction) => { calls += 1; assert.equal(typeof stage, 'string'); last = fraction; }));
+  assert.equal(out.error, undefined, out.error);
+  assert.equal(out.result, hec.calibrate(text, '{}'));
+  const r = JSON.parse(out.result), v = out.views;
+  assert.ok(calls > 0 && last >= 0 && last <= 1, 'progress was reported');
+  assert.equal(v.base_T_hand.length, JSON.parse(text).frames.length);
+  assert.deepEqual(v.singular_values, r.singular_values);
+  const selected = v.motions.filter((m) => m[4] & 2).length;
+  assert.equal(selected, r.motions_selected);
+  assert.equal(v.motions.filter((m) => m[4] & 4).length <= r.motions_inlier, true);
+  for (const m of v.motions) assert.ok(Math.abs(Math.hypot(...m[2]) - 1) < 1e-9, 'rotation axes are unit vectors');
+});

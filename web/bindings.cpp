@@ -1,0 +1,276 @@
+// embind layer of the browser viewer: the same hec modules as the command-line tool, with text
+// (JSON) in and out. Errors come back as {"error": "<one line>"}, never as exceptions into JS.
+#include <emscripten/bind.h>
+#include <emscripten/val.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <exception>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+import hec;
+import hec.session;
+import hec.simulate;
+
+namespace {
+
+using nlohmann::json;
+
+/// Most relative motions sent to the axis-sphere view (all selected ones are always kept).
+constexpr std::size_t max_view_motions = 4000;
+
+/// {"error": message, "kind": session | calibration | input | internal}; the page shows session
+/// errors as "<file name>: <message>", like the CLI.
+json error_json(std::string_view what, std::string_view kind) {
+  return json{{"error", std::string(what)}, {"kind", std::string(kind)}};
+}
+
+json vec3(const hec::Vector3<double>& v) { return json::array({v.x(), v.y(), v.z()}); }
+
+json pose_json(const hec::Pose& p) {
+  return json{{"q", json::array({p.q.w, p.q.x, p.q.y, p.q.z})}, {"t", vec3(p.t)}};
+}
+
+/// Reads an optional number field; throws std::invalid_argument naming the field.
+std::optional<double> number_field(const json& o, const char* name) {
+  const auto it = o.find(name);
+  if (it == o.end() || it->is_null()) return std::nullopt;
+  if (!it->is_number() || !std::isfinite(it->get<double>()))
+    throw std::invalid_argument(std::string("options.") + name + ": expected a finite number");
+  return it->get<double>();
+}
+
+/// Calibration options from the page's JSON (the fields the CLI exposes); "" means defaults.
+hec::CalibrationOptions parse_options(const std::string& text) {
+  hec::CalibrationOptions o;
+  if (text.empty()) return o;
+  const json j = json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) throw std::invalid_argument("options: not a JSON object");
+  if (const auto it = j.find("method"); it != j.end() && !it->is_null()) {
+    const auto m = it->is_string() ? hec::method_from_string(it->get<std::string>()) : std::nullopt;
+    if (!m) throw std::invalid_argument("options.method: expected robust, best-pairs, all-pairs or temporal");
+    o.method = *m;
+  }
+  if (auto v = number_field(j, "min_angle_deg")) o.min_angle_deg = *v;
+  if (auto v = number_field(j, "max_angle_deg")) o.max_angle_deg = *v;
+  if (auto v = number_field(j, "pair_fraction")) o.pair_fraction = *v;
+  if (auto v = number_field(j, "pair_count")) {
+    if (*v < 1 || *v != std::floor(*v)) throw std::invalid_argument("options.pair_count: expected a positive integer");
+    o.pair_count = static_cast<std::size_t>(*v);
+  }
+  if (auto v = number_field(j, "ransac_rotation_threshold_deg")) o.ransac_rotation_threshold_deg = *v;
+  if (auto v = number_field(j, "ransac_translation_threshold")) o.ransac_translation_threshold = *v;
+  if (auto v = number_field(j, "ransac_confidence")) o.ransac_confidence = *v;
+  if (auto v = number_field(j, "seed")) {
+    if (*v < 0 || *v != std::floor(*v)) throw std::invalid_argument("options.seed: expected a non-negative integer");
+    o.seed = static_cast<unsigned>(*v);
+  }
+  if (const auto it = j.find("refine"); it != j.end() && !it->is_null()) {
+    if (!it->is_boolean()) throw std::invalid_argument("options.refine: expected true or false");
+    o.refine = it->get<bool>();
+  }
+  if (o.min_angle_deg >= o.max_angle_deg)
+    throw std::invalid_argument("options.min_angle_deg must be below options.max_angle_deg");
+  return o;
+}
+
+/// Simulation options from JSON (field names as in hec::SimulationOptions).
+hec::SimulationOptions parse_simulation_options(const std::string& text) {
+  hec::SimulationOptions o;
+  if (text.empty()) return o;
+  const json j = json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) throw std::invalid_argument("simulation options: not a JSON object");
+  // A preset (like `hec simulate --preset`) fills in everything; explicit fields still win.
+  if (const auto it = j.find("preset"); it != j.end()) {
+    const std::string p = it->is_string() ? it->get<std::string>() : "";
+    if (p != "alf1" && p != "alf2") throw std::invalid_argument("simulation.preset: expected alf1 or alf2");
+    const auto seed = number_field(j, "seed").value_or(1.0);
+    o = hec::alf_like_options(p == "alf1" ? 55 : 100, static_cast<std::uint64_t>(std::max(0.0, seed)));
+  }
+  if (const auto it = j.find("mode"); it != j.end()) {
+    const std::string m = it->is_string() ? it->get<std::string>() : "";
+    if (m == "endoscope") o.mode = hec::SimulationMode::endoscope;
+    else if (m == "cone") o.mode = hec::SimulationMode::cone;
+    else throw std::invalid_argument("simulation.mode: expected endoscope or cone");
+  }
+  if (const auto it = j.find("setup"); it != j.end()) {
+    const auto s = it->is_string() ? hec::setup_from_string(it->get<std::string>()) : std::nullopt;
+    if (!s) throw std::invalid_argument("simulation.setup: expected eye-in-hand or eye-to-hand");
+    o.setup = *s;
+  }
+  auto num = [&](const char* name, double& out) {
+    if (auto v = number_field(j, name)) out = *v;
+  };
+  if (auto v = number_field(j, "frames")) o.frames = static_cast<int>(*v);
+  if (auto v = number_field(j, "seed")) o.seed = static_cast<std::uint64_t>(std::max(0.0, *v));
+  if (auto v = number_field(j, "waypoints")) o.waypoints = static_cast<int>(*v);
+  num("camera_rotation_noise_deg", o.camera_rotation_noise_deg);
+  num("camera_translation_noise", o.camera_translation_noise);
+  num("robot_rotation_noise_deg", o.robot_rotation_noise_deg);
+  num("robot_translation_noise", o.robot_translation_noise);
+  num("spike_fraction", o.spike_fraction);
+  num("spike_rotation_deg", o.spike_rotation_deg);
+  num("spike_translation", o.spike_translation);
+  num("cone_half_angle_deg", o.cone_half_angle_deg);
+  if (o.frames < 2 || o.frames > 5000) throw std::invalid_argument("simulation.frames: expected 2 to 5000");
+  return o;
+}
+
+/// The simulated session as a session document (mm), truth under ground_truth.
+hec::Session session_from_simulation(const hec::SimulatedSession& sim, const hec::SimulationOptions& o) {
+  hec::Session s;
+  s.length_unit = "mm";
+  s.setup = sim.setup;
+  s.robot_model = o.mode == hec::SimulationMode::endoscope ? "simulated endoscope robot" : "simulated (cone)";
+  s.frames = hec::frames_from_observations(sim.frames);
+  for (std::size_t i = 0; i < s.frames.size() && i < sim.times.size(); ++i) s.frames[i].time = sim.times[i];
+  s.ground_truth = hec::GroundTruth{sim.truth_X(), sim.truth_Y()};
+  json extra;
+  extra["simulation"] = {{"mode", o.mode == hec::SimulationMode::cone ? "cone" : "endoscope"},
+                         {"seed", o.seed},
+                         {"cone_half_angle_deg", o.cone_half_angle_deg},
+                         {"spike_frames", sim.spike_frames}};
+  s.extra = extra.dump();
+  return s;
+}
+
+/// What the views need beyond the CLI's JSON: trajectories and all motion axes.
+json views_json(const hec::Session& session, const std::vector<hec::Observation>& obs,
+                const hec::CalibrationResult& r) {
+  json v;
+  v["setup"] = std::string(hec::to_string(r.setup));
+  v["length_unit"] = session.length_unit;
+  v["X"] = pose_json(r.X);
+  v["Y"] = pose_json(r.Y);
+  v["singular_values"] = r.singular_values;
+  v["condition_number"] = r.condition_number;
+  // Trajectories in the robot base: the hand, and the camera (eye-in-hand: base_T_hand * X;
+  // eye-to-hand the camera is fixed at X and the target moves: base_T_hand * Y).
+  json hand = json::array(), moving = json::array();
+  for (const auto& o : obs) {
+    hand.push_back(pose_json(o.base_T_hand));
+    moving.push_back(pose_json(o.base_T_hand * (r.setup == hec::Setup::eye_in_hand ? r.X : r.Y)));
+  }
+  v["base_T_hand"] = std::move(hand);
+  v[r.setup == hec::Setup::eye_in_hand ? "base_T_camera" : "base_T_target"] = std::move(moving);
+  if (session.ground_truth) v["truth_X"] = pose_json(session.ground_truth->X);
+  // Motion axes: thin out evenly beyond max_view_motions, keeping every selected motion.
+  const std::size_t n = r.motions.size();
+  const std::size_t stride = n > max_view_motions ? (n + max_view_motions - 1) / max_view_motions : 1;
+  json motions = json::array();
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto& m = r.motions[i];
+    if (!m.selected && i % stride != 0) continue;
+    motions.push_back({m.frame_i, m.frame_k, vec3(m.camera_axis), m.camera_angle_deg,
+                       (m.preselected ? 1 : 0) + (m.selected ? 2 : 0) + (m.inlier ? 4 : 0)});
+  }
+  v["motions_format"] = "[frame_i, frame_k, camera_axis, angle_deg, 1 preselected | 2 selected | 4 inlier]";
+  v["motions"] = std::move(motions);
+  v["motions_total"] = n;
+  json fe = json::array();
+  for (const auto& e : r.frame_errors)
+    fe.push_back({{"index", e.index}, {"rejected", e.rejected}, {"difference_norm", e.difference_norm},
+                  {"rotation_deg", e.rotation_deg}, {"translation", e.translation},
+                  {"relative_rotation_deg", e.relative_rotation_deg},
+                  {"relative_translation", e.relative_translation}});
+  v["frame_errors"] = std::move(fe);
+  v["frames_used"] = r.frames_used;
+  v["frames_rejected"] = r.frames_rejected;
+  v["frames_skipped"] = r.frames_skipped;
+  return v;
+}
+
+hec::Progress js_progress(const emscripten::val& fn) {
+  if (fn.isUndefined() || fn.isNull()) return {};
+  return [fn](std::string_view stage, double fraction) { fn(std::string(stage), fraction); };
+}
+
+/// Runs `body`, turning every exception into {"error": ...}.
+template <class F>
+std::string guarded(F&& body) {
+  try {
+    return body();
+  } catch (const hec::SessionError& e) {
+    return error_json(e.what(), "session").dump();
+  } catch (const hec::CalibrationError& e) {
+    return error_json(std::string("cannot calibrate: ") + e.what(), "calibration").dump();
+  } catch (const std::invalid_argument& e) {
+    return error_json(e.what(), "input").dump();
+  } catch (const std::exception& e) {
+    return error_json(std::string("internal error: ") + e.what(), "internal").dump();
+  } catch (...) {
+    return error_json("internal error", "internal").dump();
+  }
+}
+
+/// calibrate(sessionText, optionsText) -> the text `hec calibrate --json` prints, or {"error"}.
+std::string calibrate_text(const std::string& session_text, const std::string& options_text) {
+  return guarded([&] {
+    const hec::Session session = hec::parse_session(session_text);
+    const hec::CalibrationOptions options = parse_options(options_text);
+    const auto obs = hec::observations(session);
+    const auto r = hec::calibrate(obs, session.setup, options);
+    return hec::result_to_json(r, session.length_unit, options);
+  });
+}
+
+/// analyse(sessionText, optionsText, progress) -> {"result": "<CLI JSON text>", "views": {...}}.
+std::string analyse(const std::string& session_text, const std::string& options_text,
+                    const emscripten::val& progress) {
+  return guarded([&] {
+    const hec::Session session = hec::parse_session(session_text);
+    const hec::CalibrationOptions options = parse_options(options_text);
+    const auto obs = hec::observations(session);
+    const auto r = hec::calibrate(obs, session.setup, options, js_progress(progress));
+    json out;
+    out["result"] = hec::result_to_json(r, session.length_unit, options);
+    out["views"] = views_json(session, obs, r);
+    return out.dump();
+  });
+}
+
+/// simulate(optionsJson) -> a session document.
+std::string simulate_text(const std::string& options_text) {
+  return guarded([&] {
+    const auto o = parse_simulation_options(options_text);
+    return hec::to_json(session_from_simulation(hec::simulate(o), o));
+  });
+}
+
+/// demo_point(simulationJson, optionsJson): one point of the axis-parallelism demo: simulate,
+/// calibrate, and compare with the truth. -> {condition_number, rotation_error_deg, ...}.
+std::string demo_point(const std::string& simulation_text, const std::string& options_text) {
+  return guarded([&] {
+    const auto so = parse_simulation_options(simulation_text);
+    const auto co = parse_options(options_text);
+    const auto sim = hec::simulate(so);
+    json out{{"cone_half_angle_deg", so.cone_half_angle_deg}};
+    try {
+      const auto r = hec::calibrate(sim.frames, sim.setup, co);
+      const hec::Pose d = sim.truth_X().inverse() * r.X;
+      out["condition_number"] = r.condition_number;
+      out["rotation_error_deg"] = d.q.to_axis_angle().angle * 180.0 / 3.14159265358979323846;
+      out["translation_error"] = (r.X.t - sim.truth_X().t).norm();
+      out["frames_used"] = r.frames_used.size();
+    } catch (const hec::CalibrationError& e) {
+      out["failed"] = e.what();  // the degenerate end of the sweep: no answer at all
+    }
+    return out.dump();
+  });
+}
+
+}  // namespace
+
+EMSCRIPTEN_BINDINGS(hec) {
+  emscripten::function("calibrate", &calibrate_text);
+  emscripten::function("analyse", &analyse);
+  emscripten::function("simulate", &simulate_text);
+  emscripten::function("demo_point", &demo_point);
+}

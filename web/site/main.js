@@ -1,0 +1,313 @@
+// The hec viewer page: opens a session (file input, drag and drop, bundled examples), runs the
+// solver in a Web Worker (hec.wasm) and shows the result, its views and the teaching demo.
+import { View3D, trajectory_scene, axes_scene, frame_error_plots, singular_value_chart, line_plot,
+  quat_to_matrix, quat_to_axis_angle, matrix_to_rpy, colours } from './views.js';
+
+const $ = (id) => document.getElementById(id);
+
+// ---- a worker that can be restarted to cancel a long run ----------------------------------
+class Solver {
+  constructor() { this.next_id = 1; this.start(); }
+  start() {
+    this.worker = new Worker('worker.js');
+    this.pending = new Map();
+    this.worker.onmessage = (e) => {
+      const p = this.pending.get(e.data.id);
+      if (!p) return;
+      if (e.data.type === 'progress') p.on_progress?.(e.data);
+      else { this.pending.delete(e.data.id); p.resolve(e.data.data); }
+    };
+    this.worker.onerror = (e) => {
+      for (const p of this.pending.values()) p.resolve(JSON.stringify({ error: `solver worker failed: ${e.message}`, kind: 'internal' }));
+      this.pending.clear();
+    };
+  }
+  /** Stops whatever runs (terminates the worker) and starts a fresh one. */
+  cancel() {
+    if (!this.pending.size) return;
+    this.worker.terminate();
+    for (const p of this.pending.values()) p.resolve(null);
+    this.start();
+  }
+  run(message, on_progress) {
+    const id = this.next_id++;
+    return new Promise((resolve) => {
+      this.pending.set(id, { resolve, on_progress });
+      this.worker.postMessage({ ...message, id });
+    });
+  }
+}
+
+const review_solver = new Solver();
+const demo_solver = new Solver();
+const current_solver = new Solver();
+
+// ---- review tab ---------------------------------------------------------------------------
+const state = { session_text: null, session_name: '', result_text: '' };
+let views3d = null, views_axes = null;
+
+function show_error(message) {
+  const el = $('error');
+  el.textContent = message;
+  el.hidden = !message;
+}
+
+function set_progress(stage, fraction) {
+  $('progress').value = fraction;
+  $('progress-text').textContent = stage;
+}
+
+function read_options() {
+  const num = (id) => { const v = $(id).value.trim(); return v === '' ? null : Number(v); };
+  return {
+    method: $('opt-method').value,
+    min_angle_deg: num('opt-min-angle'),
+    max_angle_deg: num('opt-max-angle'),
+    pair_fraction: num('opt-pair-fraction'),
+    pair_count: num('opt-pair-count'),
+    ransac_rotation_threshold_deg: num('opt-ransac-rot'),
+    ransac_translation_threshold: num('opt-ransac-trans'),
+    refine: $('opt-refine').checked,
+  };
+}
+
+const fmt = (v, d = 6) => (Number.isFinite(v) ? v.toFixed(d) : String(v));
+
+function summary_html(r) {
+  const xname = r.hand_T_camera ? 'hand_T_camera' : 'base_T_camera';
+  const X = r[xname], u = r.length_unit;
+  const q = X.q[0] < 0 ? X.q.map((c) => -c) : X.q;
+  const R = quat_to_matrix(q), aa = quat_to_axis_angle(q), rpy = matrix_to_rpy(R);
+  const M = [...R.map((row, i) => [...row, X.t[i]]), [0, 0, 0, 1]];
+  const cells = (vals, d) => vals.map((v) => `<td>${fmt(v, d)}</td>`).join('');
+  return `<div class="summary">
+    <div><h4>${xname} (${u})</h4><table>
+      <tr><th>quaternion w x y z</th>${cells(q, 9)}</tr>
+      <tr><th>axis</th>${cells(aa.axis, 6)}<td></td></tr>
+      <tr><th>angle [deg]</th><td>${fmt(aa.angle, 6)}</td></tr>
+      <tr><th>roll pitch yaw [deg]</th>${cells(rpy, 4)}<td></td></tr>
+      <tr><th>translation [${u}]</th>${cells(X.t, 4)}<td></td></tr></table></div>
+    <div><h4>4x4 matrix</h4><table>${M.map((row) => `<tr>${cells(row, 6)}</tr>`).join('')}</table></div>
+    <div><h4>Frames and motions</h4><table>
+      <tr><th>frames used</th><td>${r.frames_used}</td></tr>
+      <tr><th>rejected (pose spikes)</th><td>${r.frames_rejected.length ? r.frames_rejected.join(', ') : 'none'}</td></tr>
+      <tr><th>skipped (no camera pose)</th><td>${r.frames_skipped.length ? r.frames_skipped.join(', ') : 'none'}</td></tr>
+      <tr><th>motions total / in range</th><td>${r.motions_total} / ${r.motions_preselected}</td></tr>
+      <tr><th>pairs / motions selected</th><td>${r.pairs_selected} / ${r.motions_selected}</td></tr>
+      <tr><th>inlier motions</th><td>${r.motions_inlier}</td></tr>
+      <tr><th>condition number</th><td>${r.condition_number.toPrecision(5)}</td></tr>
+      <tr><th>RMS rotation [deg]</th><td>${fmt(r.rotation_rms_deg, 5)}</td></tr>
+      <tr><th>RMS translation [${u}]</th><td>${fmt(r.translation_rms, 5)}</td></tr></table></div>
+  </div>`;
+}
+
+function show_result(result_text, views) {
+  const r = JSON.parse(result_text);
+  state.result_text = result_text;
+  $('result-json').textContent = result_text;
+  $('download-json').disabled = false;
+  $('result-summary').innerHTML = summary_html(r);
+  views3d ??= new View3D($('view-3d'));
+  views_axes ??= new View3D($('view-axes'));
+  views3d.set(trajectory_scene(views));
+  views_axes.set(axes_scene(views));
+  frame_error_plots(r, $('plot-rotation'), $('plot-translation'));
+  singular_value_chart($('plot-singular'), r.singular_values, r.condition_number);
+}
+
+function clear_result() {
+  state.result_text = '';
+  $('result-json').textContent = '';
+  $('download-json').disabled = true;
+  // No stale views of an earlier session next to an error.
+  const empty = { lines: [], points: [], triads: [] };
+  views3d?.set(empty);
+  views_axes?.set({ ...empty, unit_sphere: true });
+  for (const id of ['plot-rotation', 'plot-translation', 'plot-singular']) $(id).replaceChildren();
+}
+
+async function run_review() {
+  if (state.session_text === null) return;
+  review_solver.cancel();
+  show_error('');
+  set_progress('starting', 0);
+  const t0 = performance.now();
+  const text = await review_solver.run(
+    { type: 'analyse', session: state.session_text, options: read_options() },
+    (p) => set_progress(p.stage, p.fraction));
+  if (text === null) return;  // cancelled by a newer run
+  const out = JSON.parse(text);
+  if (out.error) {
+    clear_result();
+    set_progress('failed', 0);
+    $('result-summary').innerHTML = '<p class="hint">No result.</p>';
+    // As the CLI prints it: session errors name the file.
+    show_error(out.kind === 'session' ? `${state.session_name}: ${out.error}` : out.error);
+    return;
+  }
+  set_progress(`done in ${((performance.now() - t0) / 1000).toFixed(2)} s`, 1);
+  show_result(out.result, out.views);
+}
+
+function open_session(text, name) {
+  state.session_text = text;
+  state.session_name = name;
+  $('session-name').textContent = name;
+  run_review();
+}
+
+async function open_example(value) {
+  if (!value) return;
+  if (value.startsWith('sim:')) {
+    const presets = {
+      alf1: { preset: 'alf1', seed: 1 },
+      alf2: { preset: 'alf2', seed: 2 },
+      large: { mode: 'endoscope', frames: 1000, seed: 3, spike_fraction: 0.05 },
+    };
+    set_progress('simulating', 0);
+    const text = await review_solver.run({ type: 'simulate', simulation: presets[value.slice(4)] });
+    if (text === null) return;
+    const parsed = JSON.parse(text);
+    if (parsed.error) { show_error(parsed.error); return; }
+    open_session(text, `simulated-${value.slice(4)}.json`);
+  } else {
+    try {
+      const response = await fetch(value);
+      if (!response.ok) throw new Error(`HTTP ${response.status}`);
+      open_session(await response.text(), value.split('/').pop());
+    } catch (e) {
+      show_error(`${value}: cannot load the example (${e.message})`);
+    }
+  }
+}
+
+function read_file(file) {
+  const reader = new FileReader();
+  reader.onload = () => open_session(String(reader.result), file.name);
+  reader.onerror = () => show_error(`${file.name}: cannot read the file`);
+  reader.readAsText(file);
+}
+
+$('session-file').addEventListener('change', (e) => { if (e.target.files[0]) read_file(e.target.files[0]); });
+const drop = $('drop-zone');
+drop.addEventListener('dragover', (e) => { e.preventDefault(); drop.classList.add('over'); });
+drop.addEventListener('dragleave', () => drop.classList.remove('over'));
+drop.addEventListener('drop', (e) => {
+  e.preventDefault();
+  drop.classList.remove('over');
+  if (e.dataTransfer.files[0]) read_file(e.dataTransfer.files[0]);
+});
+$('example').addEventListener('change', (e) => open_example(e.target.value));
+for (const el of $('options').querySelectorAll('input, select')) el.addEventListener('change', run_review);
+$('download-json').addEventListener('click', () => {
+  const blob = new Blob([state.result_text], { type: 'application/json' });
+  const a = document.createElement('a');
+  a.href = URL.createObjectURL(blob);
+  a.download = state.session_name.replace(/\.json$/i, '') + '.result.json';
+  a.click();
+  setTimeout(() => URL.revokeObjectURL(a.href), 1000);
+});
+
+// ---- tabs ---------------------------------------------------------------------------------
+for (const tab of document.querySelectorAll('.tab')) {
+  tab.addEventListener('click', () => {
+    for (const t of document.querySelectorAll('.tab')) t.classList.toggle('active', t === tab);
+    for (const p of document.querySelectorAll('.panel')) p.classList.toggle('active', p.id === tab.dataset.tab);
+    if (tab.dataset.tab === 'demo') start_demo();
+  });
+}
+
+// ---- teaching demo: axis parallelism ------------------------------------------------------
+const sweep_angles = Array.from({ length: 19 }, (_, k) => k * 5);
+let demo_axes = null, sweep = [], demo_started = false, current_timer = null;
+
+function demo_settings() {
+  const noise = Number($('noise').value);
+  const method = document.querySelector('input[name=demo-method]:checked').value;
+  return {
+    simulation: {
+      mode: 'cone', frames: Number($('demo-frames').value) || 30, seed: 7,
+      camera_rotation_noise_deg: 0.03 * noise, camera_translation_noise: 0.1 * noise,
+      robot_rotation_noise_deg: 0.02 * noise, robot_translation_noise: 0.1 * noise,
+    },
+    options: { method, min_angle_deg: 1, max_angle_deg: 179 },
+  };
+}
+
+function draw_sweep() {
+  const angle = Number($('cone-angle').value);
+  const pts = [...sweep].sort((a, b) => a.cone_half_angle_deg - b.cone_half_angle_deg);
+  const x = pts.map((p) => p.cone_half_angle_deg);
+  line_plot($('demo-plot-condition'), x, [pts.map((p) => p.condition_number ?? null)],
+    [{ label: 'condition number', stroke: colours.camera, show_points: true }],
+    { xlabel: 'cone half-angle [deg]', ylabel: 'sigma1/sigma6', log: true, marker_x: angle });
+  line_plot($('demo-plot-error'), x,
+    [pts.map((p) => p.rotation_error_deg ?? null), pts.map((p) => p.translation_error ?? null)],
+    [{ label: 'rotation error [deg]', stroke: colours.sel, show_points: true },
+     { label: 'translation error [mm]', stroke: colours.inl, show_points: true }],
+    { xlabel: 'cone half-angle [deg]', ylabel: 'error', log: true, marker_x: angle });
+}
+
+async function run_sweep() {
+  demo_solver.cancel();
+  sweep = [];
+  const { simulation, options } = demo_settings();
+  $('demo-status').textContent = 'sweeping the cone angle…';
+  const done = await demo_solver.run({ type: 'demo', angles: sweep_angles, simulation, options }, (p) => {
+    sweep.push(JSON.parse(p.point));
+    $('demo-status').textContent = `sweep ${Math.round(p.fraction * 100)} %`;
+    draw_sweep();
+  });
+  if (done === null) return;
+  const failed = sweep.filter((p) => p.failed).map((p) => `${p.cone_half_angle_deg}°`);
+  $('demo-status').textContent = 'sweep done';
+  if (failed.length) $('demo-status').textContent += `; no solution at ${failed.join(', ')} (axes parallel: cannot calibrate)`;
+}
+
+async function run_current() {
+  const { simulation, options } = demo_settings();
+  simulation.cone_half_angle_deg = Number($('cone-angle').value);
+  current_solver.cancel();
+  const session = await current_solver.run({ type: 'simulate', simulation });
+  if (session === null) return;
+  const analysed = await current_solver.run({ type: 'analyse', session, options });
+  if (analysed === null) return;
+  const out = JSON.parse(analysed);
+  demo_axes ??= new View3D($('demo-axes'));
+  if (out.error) {
+    $('demo-current').innerHTML = `<p class="error">${out.error}</p>`;
+    demo_axes.set({ lines: [], points: [], triads: [], unit_sphere: true });
+    return;
+  }
+  const r = JSON.parse(out.result), truth = JSON.parse(session).ground_truth.hand_T_camera;
+  demo_axes.set(axes_scene(out.views));
+  const aa = quat_to_axis_angle(r.hand_T_camera.q);
+  const ta = quat_to_axis_angle(truth.q);
+  $('demo-current').innerHTML = `<table>
+    <tr><td>cone half-angle</td><td>${simulation.cone_half_angle_deg}°</td></tr>
+    <tr><td>condition number</td><td>${r.condition_number.toPrecision(4)}</td></tr>
+    <tr><td>rotation angle (est. / true)</td><td>${aa.angle.toFixed(3)}° / ${ta.angle.toFixed(3)}°</td></tr>
+    <tr><td>translation error [mm]</td><td>${Math.hypot(...r.hand_T_camera.t.map((v, i) => v - truth.t[i])).toFixed(3)}</td></tr>
+    <tr><td>motions selected / inliers</td><td>${r.motions_selected} / ${r.motions_inlier}</td></tr></table>`;
+}
+
+function start_demo() {
+  if (demo_started) return;
+  demo_started = true;
+  run_sweep();
+  run_current();
+}
+
+$('cone-angle').addEventListener('input', () => {
+  $('cone-angle-value').textContent = $('cone-angle').value;
+  if (sweep.length) draw_sweep();
+  clearTimeout(current_timer);
+  current_timer = setTimeout(run_current, 120);
+});
+$('noise').addEventListener('input', () => { $('noise-value').textContent = $('noise').value; });
+for (const el of [$('noise'), $('demo-frames'), ...document.querySelectorAll('input[name=demo-method]')]) {
+  el.addEventListener('change', () => { run_sweep(); run_current(); });
+}
+
+// Test hook: the page state for automated checks.
+window.hec_viewer = { state, open_session };

@@ -1,0 +1,287 @@
+// Views of a calibration: 3D scenes (three.js, with a plain canvas fallback when WebGL is not
+// available), per-frame plots (uPlot) and the singular-value chart (SVG).
+import * as THREE from 'three';
+import { OrbitControls } from './vendor/OrbitControls.js';
+import uPlot from 'uplot';
+
+export const colours = { hand: '#6b7280', camera: '#2563eb', pre: '#f59e0b', sel: '#ef4444', inl: '#16a34a', out: '#cbd5e1' };
+
+// ---- rotation display helpers (formatting of the solver's quaternion, no solving here) ----
+/** Rotation matrix of a unit quaternion [w, x, y, z] (Hamilton), row-major 3x3. */
+export function quat_to_matrix([w, x, y, z]) {
+  return [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+          [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+          [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]];
+}
+/** Axis and angle (degrees, in [0, 180]) of a unit quaternion. */
+export function quat_to_axis_angle(q) {
+  let [w, x, y, z] = q;
+  if (w < 0) [w, x, y, z] = [-w, -x, -y, -z];
+  const s = Math.hypot(x, y, z);
+  const angle = 2 * Math.atan2(s, w) * 180 / Math.PI;
+  return s < 1e-15 ? { axis: [1, 0, 0], angle: 0 } : { axis: [x / s, y / s, z / s], angle };
+}
+/** Roll, pitch, yaw in degrees with R = Rz(yaw) Ry(pitch) Rx(roll) (as hec::Quat::from_euler_rpy). */
+export function matrix_to_rpy(R) {
+  const d = 180 / Math.PI;
+  const pitch = Math.asin(Math.max(-1, Math.min(1, -R[2][0])));
+  return [Math.atan2(R[2][1], R[2][2]) * d, pitch * d, Math.atan2(R[1][0], R[0][0]) * d];
+}
+
+// ---- 3D scenes ------------------------------------------------------------------------------
+// A scene is {lines: [{points: [[x,y,z]...], colour}], points: [{p: [x,y,z], colour}],
+//             triads: [{pose: {q, t}, size}], unit_sphere: bool}.
+
+function webgl_available() {
+  try {
+    const c = document.createElement('canvas');
+    return !!(c.getContext('webgl2') || c.getContext('webgl'));
+  } catch { return false; }
+}
+const use_webgl = webgl_available();
+
+function scene_bounds(scene) {
+  const all = [];
+  for (const l of scene.lines) all.push(...l.points);
+  for (const p of scene.points) all.push(p.p);
+  for (const t of scene.triads) if (!t.outside_bounds) all.push(t.pose.t);
+  if (scene.unit_sphere) all.push([1, 1, 1], [-1, -1, -1]);
+  if (!all.length) return { centre: [0, 0, 0], radius: 1 };
+  const lo = [0, 1, 2].map((k) => Math.min(...all.map((p) => p[k])));
+  const hi = [0, 1, 2].map((k) => Math.max(...all.map((p) => p[k])));
+  const centre = lo.map((v, k) => (v + hi[k]) / 2);
+  const radius = Math.max(1e-9, Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) / 2);
+  return { centre, radius };
+}
+
+function triad_lines(pose, size) {
+  const R = quat_to_matrix(pose.q), t = pose.t;
+  return [0, 1, 2].map((k) => ({
+    points: [t, [t[0] + R[0][k] * size, t[1] + R[1][k] * size, t[2] + R[2][k] * size]],
+    colour: ['#dc2626', '#16a34a', '#2563eb'][k], width: 3,
+  }));
+}
+
+/** A 3D view in `container`; call .set(scene) to show data. */
+export class View3D {
+  constructor(container) {
+    this.container = container;
+    this.scene_data = null;
+    if (use_webgl) this.init_three(); else this.init_canvas();
+    new ResizeObserver(() => this.resize()).observe(container);
+  }
+  init_three() {
+    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(window.devicePixelRatio);
+    this.renderer.setClearColor(0xffffff);
+    this.container.appendChild(this.renderer.domElement);
+    this.scene = new THREE.Scene();
+    this.camera = new THREE.PerspectiveCamera(45, 1, 0.001, 1e7);
+    this.controls = new OrbitControls(this.camera, this.renderer.domElement);
+    this.controls.addEventListener('change', () => this.render());
+    this.group = new THREE.Group();
+    this.scene.add(this.group);
+    this.resize();
+  }
+  init_canvas() {
+    this.canvas = document.createElement('canvas');
+    this.container.appendChild(this.canvas);
+    this.yaw = 0.6; this.pitch = 0.4;
+    let drag = null;
+    this.canvas.addEventListener('pointerdown', (e) => { drag = [e.clientX, e.clientY]; });
+    window.addEventListener('pointerup', () => { drag = null; });
+    this.canvas.addEventListener('pointermove', (e) => {
+      if (!drag) return;
+      this.yaw += (e.clientX - drag[0]) * 0.01; this.pitch += (e.clientY - drag[1]) * 0.01;
+      drag = [e.clientX, e.clientY];
+      this.render();
+    });
+    this.resize();
+  }
+  resize() {
+    const w = Math.max(50, this.container.clientWidth), h = Math.max(50, this.container.clientHeight);
+    if (this.renderer) {
+      this.renderer.setSize(w, h);
+      this.camera.aspect = w / h;
+      this.camera.updateProjectionMatrix();
+    } else {
+      this.canvas.width = w * devicePixelRatio; this.canvas.height = h * devicePixelRatio;
+      this.canvas.style.width = `${w}px`; this.canvas.style.height = `${h}px`;
+    }
+    this.render();
+  }
+  set(scene) {
+    this.scene_data = scene;
+    const all_lines = [...scene.lines];
+    for (const t of scene.triads) all_lines.push(...triad_lines(t.pose, t.size));
+    this.lines = all_lines;
+    this.bounds = scene_bounds(scene);
+    if (this.renderer) this.build_three(scene);
+    this.render();
+  }
+  build_three(scene) {
+    for (const c of [...this.group.children]) {
+      this.group.remove(c);
+      c.geometry?.dispose();
+      c.material?.dispose();
+    }
+    for (const l of this.lines) {
+      const g = new THREE.BufferGeometry().setFromPoints(l.points.map((p) => new THREE.Vector3(...p)));
+      this.group.add(new THREE.Line(g, new THREE.LineBasicMaterial({ color: l.colour })));
+    }
+    if (scene.points.length) {
+      const pos = new Float32Array(scene.points.length * 3), col = new Float32Array(scene.points.length * 3);
+      const c = new THREE.Color();
+      scene.points.forEach((p, i) => { pos.set(p.p, 3 * i); c.set(p.colour); col.set([c.r, c.g, c.b], 3 * i); });
+      const g = new THREE.BufferGeometry();
+      g.setAttribute('position', new THREE.BufferAttribute(pos, 3));
+      g.setAttribute('color', new THREE.BufferAttribute(col, 3));
+      const size = scene.unit_sphere ? 0.05 : this.bounds.radius * 0.02;
+      this.group.add(new THREE.Points(g, new THREE.PointsMaterial({ size, vertexColors: true })));
+    }
+    if (scene.unit_sphere) {
+      const s = new THREE.Mesh(new THREE.SphereGeometry(1, 24, 16),
+        new THREE.MeshBasicMaterial({ color: 0x94a3b8, wireframe: true, transparent: true, opacity: 0.25 }));
+      this.group.add(s);
+    }
+    const { centre, radius } = this.bounds;
+    this.controls.target.set(...centre);
+    this.camera.position.set(centre[0] + radius * 1.6, centre[1] - radius * 1.9, centre[2] + radius * 1.3);
+    this.camera.up.set(0, 0, 1);
+    this.camera.near = radius / 100; this.camera.far = radius * 100;
+    this.camera.updateProjectionMatrix();
+    this.controls.update();
+  }
+  render() {
+    if (this.renderer) { this.renderer.render(this.scene, this.camera); return; }
+    const ctx = this.canvas.getContext('2d');
+    const W = this.canvas.width, H = this.canvas.height;
+    ctx.fillStyle = '#fff'; ctx.fillRect(0, 0, W, H);
+    if (!this.scene_data) return;
+    const { centre, radius } = this.bounds;
+    const cy = Math.cos(this.yaw), sy = Math.sin(this.yaw), cp = Math.cos(this.pitch), sp = Math.sin(this.pitch);
+    const k = Math.min(W, H) / (2.4 * radius);
+    const project = (p) => {
+      const x = p[0] - centre[0], y = p[1] - centre[1], z = p[2] - centre[2];
+      const u = cy * x - sy * y, v = sy * x + cy * y;
+      return [W / 2 + k * u, H / 2 - k * (cp * z - sp * v)];
+    };
+    if (this.scene_data.unit_sphere) {
+      ctx.strokeStyle = '#cbd5e1'; ctx.beginPath(); ctx.arc(W / 2, H / 2, k, 0, 2 * Math.PI); ctx.stroke();
+    }
+    for (const l of this.lines) {
+      ctx.strokeStyle = l.colour; ctx.lineWidth = (l.width || 1) * devicePixelRatio; ctx.beginPath();
+      l.points.forEach((p, i) => { const [a, b] = project(p); if (i) ctx.lineTo(a, b); else ctx.moveTo(a, b); });
+      ctx.stroke();
+    }
+    for (const p of this.scene_data.points) {
+      const [a, b] = project(p.p);
+      ctx.fillStyle = p.colour; ctx.fillRect(a - 2, b - 2, 4, 4);
+    }
+  }
+}
+
+/** Scene of the hand and camera (or target) trajectories with the calibrated frame. */
+export function trajectory_scene(views) {
+  const hand = views.base_T_hand.map((p) => p.t);
+  const moving = (views.base_T_camera || views.base_T_target).map((p) => p.t);
+  const size = scene_bounds({ lines: [{ points: hand }, { points: moving }], points: [], triads: [] }).radius * 0.15;
+  // The robot base (may lie far from the path: not used for framing the view), the calibrated
+  // camera frame along the path (eye-in-hand) or the fixed camera (eye-to-hand).
+  const triads = [{ pose: { q: [1, 0, 0, 0], t: [0, 0, 0] }, size: size * 2, outside_bounds: true }];
+  const cams = views.base_T_camera || [];
+  const step = Math.max(1, Math.ceil(cams.length / 12));
+  for (let i = 0; i < cams.length; i += step) triads.push({ pose: cams[i], size });
+  if (views.setup === 'eye-to-hand') triads.push({ pose: views.X, size: size * 2 });
+  return {
+    lines: [{ points: hand, colour: colours.hand }, { points: moving, colour: colours.camera }],
+    points: [...hand.map((p) => ({ p, colour: colours.hand })), ...moving.map((p) => ({ p, colour: colours.camera }))],
+    triads,
+  };
+}
+
+/** Motion status bits (bindings.cpp): 1 pre-selected, 2 selected, 4 inlier. */
+export function status_colour(bits) {
+  if (bits & 4) return colours.inl;
+  if (bits & 2) return colours.sel;
+  if (bits & 1) return colours.pre;
+  return colours.out;
+}
+
+/** Scene of the camera rotation axes of the relative motions on the unit sphere. */
+export function axes_scene(views) {
+  // Draw the unselected first so that the selected and inliers stay on top.
+  const ms = [...views.motions].sort((a, b) => a[4] - b[4]);
+  return { lines: [], points: ms.map((m) => ({ p: m[2], colour: status_colour(m[4]) })), triads: [], unit_sphere: true };
+}
+
+// ---- plots -----------------------------------------------------------------------------------
+
+/** A uPlot in `el` (replacing what was there). series: [{label, stroke, points_only}] */
+export function line_plot(el, x, ys, series, opts = {}) {
+  el.replaceChildren();
+  const width = Math.max(300, el.clientWidth || 400);
+  const plot = new uPlot({
+    width, height: opts.height || 220,
+    scales: { x: { time: false }, y: opts.log ? { distr: 3 } : {} },
+    axes: [{ label: opts.xlabel }, { label: opts.ylabel, size: 60 }],
+    series: [{ label: opts.xlabel || 'x' }, ...series.map((s) => ({
+      label: s.label, stroke: s.stroke, width: s.points_only ? 0 : 1.5,
+      points: s.points_only ? { show: true, size: 9, fill: s.stroke, stroke: s.stroke } : { show: !!s.show_points, size: 4 },
+      spanGaps: !s.points_only,
+    }))],
+    hooks: opts.marker_x === undefined ? {} : { draw: [(u) => {
+      const cx = u.valToPos(opts.marker_x, 'x', true);
+      u.ctx.save(); u.ctx.strokeStyle = '#94a3b8'; u.ctx.setLineDash([4, 4]); u.ctx.beginPath();
+      u.ctx.moveTo(cx, u.bbox.top); u.ctx.lineTo(cx, u.bbox.top + u.bbox.height); u.ctx.stroke(); u.ctx.restore();
+    }] },
+  }, [x, ...ys], el);
+  return plot;
+}
+
+/** Per-frame error plots (rotation and translation, like Schmidt et al. 2003, Fig. 2). */
+export function frame_error_plots(result, rot_el, trans_el) {
+  const fe = result.frame_errors || [];
+  const x = fe.map((e) => e.index);
+  const ok = (f) => fe.map((e) => (e.rejected ? null : f(e)));
+  const bad = (f) => fe.map((e) => (e.rejected ? f(e) : null));
+  const unit = result.length_unit;
+  line_plot(rot_el, x, [ok((e) => e.difference_norm), bad((e) => e.difference_norm)],
+    [{ label: '|q diff|', stroke: colours.camera, show_points: true }, { label: 'rejected', stroke: colours.sel, points_only: true }],
+    { xlabel: 'frame', ylabel: '|q_meas - q_pred|' });
+  line_plot(trans_el, x, [ok((e) => e.translation), bad((e) => e.translation)],
+    [{ label: `translation [${unit}]`, stroke: colours.camera, show_points: true }, { label: 'rejected', stroke: colours.sel, points_only: true }],
+    { xlabel: 'frame', ylabel: `error [${unit}]` });
+}
+
+/** Bar chart (SVG, log scale) of the singular values with the condition number. */
+export function singular_value_chart(el, sv, condition) {
+  const W = 420, H = 220, left = 50, bottom = 30, top = 24;
+  const ns = 'http://www.w3.org/2000/svg';
+  const svg = document.createElementNS(ns, 'svg');
+  svg.setAttribute('viewBox', `0 0 ${W} ${H}`);
+  svg.setAttribute('width', '100%');
+  const add = (tag, attrs, text) => {
+    const e = document.createElementNS(ns, tag);
+    for (const [k, v] of Object.entries(attrs)) e.setAttribute(k, v);
+    if (text !== undefined) e.textContent = text;
+    svg.appendChild(e);
+    return e;
+  };
+  const vals = sv.map((v) => Math.max(v, 1e-16));
+  const hi = Math.ceil(Math.log10(Math.max(...vals))), lo = Math.floor(Math.log10(Math.min(...vals)));
+  const span = Math.max(1, hi - lo);
+  const y = (v) => top + (H - top - bottom) * (hi - Math.log10(v)) / span;
+  for (let e = lo; e <= hi; ++e) {
+    add('line', { x1: left, x2: W - 10, y1: y(10 ** e), y2: y(10 ** e), stroke: '#e5e7eb' });
+    add('text', { x: left - 6, y: y(10 ** e) + 4, 'text-anchor': 'end' }, `1e${e}`);
+  }
+  const bw = (W - left - 20) / Math.max(1, vals.length);
+  vals.forEach((v, i) => {
+    const x0 = left + 5 + i * bw;
+    add('rect', { x: x0, y: y(v), width: bw * 0.7, height: H - bottom - y(v), fill: i < 6 ? colours.camera : '#94a3b8' });
+    add('text', { x: x0 + bw * 0.35, y: H - bottom + 14, 'text-anchor': 'middle' }, `σ${i + 1}`);
+  });
+  add('text', { x: left, y: 14 }, `condition number σ1/σ6 = ${condition.toPrecision(4)}; σ7, σ8 ≈ 0 when well posed`);
+  el.replaceChildren(svg);
+}

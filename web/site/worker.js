@@ -1,0 +1,43 @@
+// Web Worker running the hec solver (hec.wasm, the same C++ modules as the CLI), so that the
+// page never freezes. Messages in: {id, type: 'analyse'|'simulate'|'demo', ...}; out:
+// {id, type: 'progress'|'done', ...}. Every answer is JSON text from the wasm API.
+/* global importScripts, create_hec */
+importScripts('hec.js');
+
+const ready = create_hec();
+
+// Progress callbacks come from inside the solver; forward at most every 40 ms.
+function throttled_progress(id) {
+  let last = 0;
+  return (stage, fraction) => {
+    const now = performance.now();
+    if (now - last < 40 && fraction < 1) return;
+    last = now;
+    postMessage({ id, type: 'progress', stage, fraction });
+  };
+}
+
+self.onmessage = async (event) => {
+  const msg = event.data;
+  let hec;
+  try {
+    hec = await ready;
+  } catch (e) {
+    postMessage({ id: msg.id, type: 'done', data: JSON.stringify({ error: `could not load hec.wasm: ${e}` }) });
+    return;
+  }
+  if (msg.type === 'analyse') {
+    const data = hec.analyse(msg.session, JSON.stringify(msg.options || {}), throttled_progress(msg.id));
+    postMessage({ id: msg.id, type: 'done', data });
+  } else if (msg.type === 'simulate') {
+    postMessage({ id: msg.id, type: 'done', data: hec.simulate(JSON.stringify(msg.simulation)) });
+  } else if (msg.type === 'demo') {
+    // One sweep over the cone angle: one point per message, so the plots grow live.
+    for (const [k, angle] of msg.angles.entries()) {
+      const sim = { ...msg.simulation, cone_half_angle_deg: angle };
+      const point = hec.demo_point(JSON.stringify(sim), JSON.stringify(msg.options));
+      postMessage({ id: msg.id, type: 'progress', stage: 'sweep', fraction: (k + 1) / msg.angles.length, point });
+    }
+    postMessage({ id: msg.id, type: 'done', data: '{}' });
+  }
+};
