@@ -17,11 +17,13 @@ Message RobotClient::transact(MessageType request, MessageType reply) {
     port_.write_all(codec_->encode(Message{request, seq, {}}));
     const auto deadline = std::chrono::steady_clock::now() + options_.reply_timeout;
     bool retry = false;
+    std::string rejected;  // the first thing the decoder threw away during this attempt
     while (!retry) {
       while (auto ev = codec_->poll()) {
         if (auto* e = std::get_if<DecodeError>(&*ev)) {
           ++rejected_;
           last = fmt::format("rejected bytes at offset {}: {}", e->offset, e->reason);
+          if (rejected.empty()) rejected = last;  // the first error is the cause; resynchronising follows
           continue;
         }
         const auto& m = std::get<Message>(*ev);
@@ -48,6 +50,7 @@ Message RobotClient::transact(MessageType request, MessageType reply) {
       const auto now = std::chrono::steady_clock::now();
       if (now >= deadline) {
         last = fmt::format("timeout after {} ms", options_.reply_timeout.count());
+        if (!rejected.empty()) last += ", after " + rejected;
         break;
       }
       std::array<std::uint8_t, 256> buf{};

@@ -3,6 +3,7 @@ module;
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdint>
 #include <numbers>
 #include <optional>
@@ -67,6 +68,12 @@ double characteristic_length(std::span<const Observation> frames) {
     if (s > 0 && std::isfinite(s)) return s;
   }
   return 1;
+}
+
+std::string fmt_g(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
 }
 
 std::string fmt_deg(double rad) { return std::to_string(static_cast<int>(std::lround(rad / deg))); }
@@ -191,9 +198,17 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
 
   // Work in units of a data-derived length (undone at the end): unit-invariant results.
   const double L = characteristic_length(frames);
+  // Beyond this many spreads from the origin, products and differences of positions can overflow.
+  constexpr double max_position = 1e150;
   for (auto& f : frames) {
     f.base_T_hand.t /= L;
     f.camera_T_target->t /= L;
+    for (const auto* t : {&f.base_T_hand.t, &f.camera_T_target->t})
+      if (!(t->lpNorm<Eigen::Infinity>() < max_position))
+        fail(CalibrationError::Kind::invalid_input,
+             "frame " + std::to_string(f.index) + ": " + (t == &f.base_T_hand.t ? "base_T_hand" : "camera_T_target") +
+                 ".t is too large to compute with (" + fmt_g(t->lpNorm<Eigen::Infinity>() * L) +
+                 "); positions must lie within 1e150 times their spread");
   }
 
   const double min_angle = opt.min_angle_deg * deg, max_angle = opt.max_angle_deg * deg;

@@ -104,7 +104,9 @@ std::optional<DaniilidisSolution> solve_daniilidis(std::span<const RelativeMotio
       best = (v1 * l1 + v2 * l2) / std::sqrt(n2);
     }
   }
-  if (!best || best_norm <= 0) return std::nullopt;
+  // The rotation part of a valid solution has |q| = 1 for l1, l2 of order one; a vanishing one
+  // means the null space holds no rotation (degenerate or non-finite input).
+  if (!best || !(best_norm > 1e-12) || !best->allFinite()) return std::nullopt;
   const Quat q = Quat::from_wxyz((*best).head<4>());
   const Quat qd = Quat::from_wxyz((*best).tail<4>());
   const DualQuat h = DualQuat{q, qd}.normalized();
