@@ -1,11 +1,26 @@
-# hec_hw: the robot side (serial link, AESOP protocol codec, kinematics, capture, pattern
-# detection, recorder). Ordinary C++20 with headers; OpenCV stays in here, out of the modules.
+# The robot side, ordinary C++20 with headers, in two libraries:
+# - hec_robot: serial link, AESOP protocol codec, kinematics, robot simulator (no OpenCV);
+# - hec_hw: all of hec_robot plus camera, capture and pattern detection (OpenCV stays in here,
+#   out of the modules and out of the `hec` executable, see native/main.cpp).
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio)
 find_package(nlohmann_json 3 REQUIRED)
-file(GLOB_RECURSE hec_hw_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_library(hec_hw STATIC ${hec_hw_sources})
-target_include_directories(hec_hw PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(hec_hw PUBLIC hec_core Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json ${OpenCV_LIBS})
+set(hec_robot_folders serial protocol kinematics robot)
+set(hec_vision_folders camera capture vision)
+foreach(kind robot vision)
+  set(hec_${kind}_sources)
+  foreach(folder IN LISTS hec_${kind}_folders)
+    file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cpp)
+    list(APPEND hec_${kind}_sources ${sources})
+  endforeach()
+endforeach()
+
+add_library(hec_robot STATIC ${hec_robot_sources})
+target_include_directories(hec_robot PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(hec_robot PUBLIC hec_core Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json)
+target_compile_definitions(hec_robot PRIVATE HEC_HW_DEFAULT_DH="${CMAKE_CURRENT_SOURCE_DIR}/config/aesop3000_dh.json")
+hec_warnings(hec_robot)
+
+add_library(hec_hw STATIC ${hec_vision_sources})
+target_link_libraries(hec_hw PUBLIC hec_robot ${OpenCV_LIBS})
 target_include_directories(hec_hw SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
-target_compile_definitions(hec_hw PRIVATE HEC_HW_DEFAULT_DH="${CMAKE_CURRENT_SOURCE_DIR}/config/aesop3000_dh.json")
 hec_warnings(hec_hw)

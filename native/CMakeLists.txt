@@ -1,12 +1,32 @@
 # The `hec` command-line tool: main.cpp registers the commands; every native/commands/*.cpp is
-# one command. The pieces live in the static library hec_cli so that tests can link them.
+# one command. The pieces live in static libraries so that tests can link them:
+# - hec_cli: every command but detect and record (no OpenCV), linked into `hec`;
+# - hec_cli_vision: detect and record (OpenCV), linked into `hec-vision`, which `hec detect`
+#   and `hec record` run in their place (see main.cpp).
 find_package(CLI11 REQUIRED)
+set(hec_vision_command_sources ${CMAKE_CURRENT_SOURCE_DIR}/commands/hw_detect.cpp
+                               ${CMAKE_CURRENT_SOURCE_DIR}/commands/hw_record.cpp)
 file(GLOB hec_cli_commands CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/commands/*.cpp)
+list(REMOVE_ITEM hec_cli_commands ${hec_vision_command_sources})
+
 add_library(hec_cli STATIC support.cpp importers.cpp ${hec_cli_commands})
-target_link_libraries(hec_cli PUBLIC hec_core fmt::fmt CLI11::CLI11 $<TARGET_NAME_IF_EXISTS:hec_hw>)
+target_link_libraries(hec_cli PUBLIC hec_core fmt::fmt CLI11::CLI11 hec_robot)
 target_include_directories(hec_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 hec_warnings(hec_cli)
+
+add_library(hec_cli_vision STATIC ${hec_vision_command_sources})
+target_link_libraries(hec_cli_vision PUBLIC hec_cli hec_hw)
+hec_warnings(hec_cli_vision)
 
 add_executable(hec main.cpp)
 target_link_libraries(hec PRIVATE hec_cli)
 hec_warnings(hec)
+
+add_executable(hec-vision main.cpp)
+target_link_libraries(hec-vision PRIVATE hec_cli_vision)
+target_compile_definitions(hec-vision PRIVATE HEC_VISION_COMMANDS)
+hec_warnings(hec-vision)
+add_dependencies(hec hec-vision)  # `hec detect` and `hec record` need it next to hec
+
+include(GNUInstallDirs)
+install(TARGETS hec hec-vision RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
