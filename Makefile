@@ -6,7 +6,7 @@ JOBS ?= $(shell nproc)
 BUILD ?= build
 CONFIGURE = cmake -S . -B $(1) -G Ninja -DCMAKE_CXX_COMPILER=clang++-19 $(2)
 
-.PHONY: setup build test demo asan test-asan clean
+.PHONY: setup build test demo asan test-asan clean web test-web bench bench-ci fuzz fuzz-build fuzz-ci
 
 setup:
 	@bash cmake/setup.sh
@@ -17,9 +17,17 @@ build: setup
 
 test: build
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
+	$(MAKE) --no-print-directory test-web
 
 demo: build
-	$(BUILD)/bin/hec algebra-demo
+	@mkdir -p $(BUILD)/demo && echo "== Real data: MoveIt calibration's 50 eye-to-hand samples (tests/data/moveit-eye-to-hand) =="
+	$(BUILD)/bin/hec import moveit tests/data/moveit-eye-to-hand/pose_samples.json -o $(BUILD)/demo/moveit.json
+	$(BUILD)/bin/hec calibrate $(BUILD)/demo/moveit.json
+	@echo && echo "== Simulated endoscope, 100 frames, 10 % robot pose spikes: the robust method rejects them =="
+	$(BUILD)/bin/hec simulate --frames 100 --spike-fraction 0.1 --seed 1 -o $(BUILD)/demo/endoscope.json
+	$(BUILD)/bin/hec calibrate $(BUILD)/demo/endoscope.json
+	@echo && echo "== The same kind of data, method by method (the paper's Table 1) =="
+	$(BUILD)/bin/hec experiment table1 --seeds 1
 
 # The whole suite under AddressSanitizer + UndefinedBehaviorSanitizer.
 test-asan: setup
@@ -27,5 +35,60 @@ test-asan: setup
 	cmake --build build-asan -j $(JOBS)
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --test-dir build-asan --output-on-failure -j $(JOBS)
 
+# The browser viewer: hec_core built with Emscripten (cmake/emscripten.cmake) into build-web/,
+# the static site copied to $(BUILD)/web/ (index.html at its root). See docs/web.md.
+web:
+	@bash cmake/setup.sh --web
+	@cmp -s web/package-lock.json web/node_modules/.hec-lock-stamp || \
+	  { (cd web && npm ci --no-audit --no-fund --loglevel=error) && cp web/package-lock.json web/node_modules/.hec-lock-stamp; }
+	@[ -f build-web/build.ninja ] || cmake -S . -B build-web -G Ninja -DCMAKE_TOOLCHAIN_FILE=cmake/emscripten.cmake \
+	  -DHEC_NATIVE=OFF -DCMAKE_BUILD_TYPE=Release -DHEC_NATIVE_CLI=$(CURDIR)/$(BUILD)/bin/hec
+	cmake --build build-web -j $(JOBS)
+	rm -rf $(BUILD)/web && mkdir -p $(BUILD) && cp -r build-web/site $(BUILD)/web
+	@echo "web: static site in $(BUILD)/web (serve it with: node web/serve.mjs $(BUILD)/web)"
+
+# Tests of the browser build (node + headless Chromium) against the native tool.
+test-web: build web
+	ctest --test-dir build-web/web --output-on-failure
+
+# Accuracy and speed next to OpenCV's calibrateHandEye: writes docs/benchmarks.md and docs/plots/
+# (bench/hec_bench.cpp, bench/plots.gp). About 10 minutes; bench-ci is a bounded quick run that
+# writes into $(BUILD)/bench-ci/ instead of docs/.
+bench: build
+	$(BUILD)/bin/hec_bench --data $(BUILD)/bench-data
+
+bench-ci: build
+	@mkdir -p $(BUILD)/bench-ci/plots
+	$(BUILD)/bin/hec_bench --quick --data $(BUILD)/bench-ci/data --out $(BUILD)/bench-ci/benchmarks.md --plots $(BUILD)/bench-ci/plots
+
+# libFuzzer targets (tests/fuzz, docs/reliability.md) built with ASan + UBSan in build-fuzz/. Each
+# runs FUZZ_SECONDS (default 85: about 10 minutes for the 7 targets) on one core, starting from
+# its committed seeds; the corpus it grows stays in build-fuzz/corpus/, crash inputs in
+# build-fuzz/crashes/ (add them to tests/fuzz/corpus/<target>/ with a regression test).
+# fuzz-ci: 30 s per target from a fixed libFuzzer seed (FUZZ_SEED=0 means a random one).
+FUZZ_TARGETS := session visp moveit csv tum aesop calibrate
+FUZZ_SECONDS ?= 85
+FUZZ_SEED ?= 0
+FUZZ_FLAGS := -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
+fuzz-build: setup
+	@[ -f build-fuzz/build.ninja ] || cmake -S . -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++-19 \
+	  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHEC_FUZZ=ON "-DCMAKE_CXX_FLAGS=$(FUZZ_FLAGS)" \
+	  "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=address,undefined"
+	cmake --build build-fuzz -j $(JOBS) --target $(addprefix fuzz_,$(FUZZ_TARGETS))
+
+fuzz: fuzz-build
+	@for t in $(FUZZ_TARGETS); do \
+	  mkdir -p build-fuzz/corpus/$$t build-fuzz/crashes/$$t; \
+	  echo "== fuzz_$$t for $(FUZZ_SECONDS) s"; \
+	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1 \
+	  build-fuzz/bin/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) -seed=$(FUZZ_SEED) -timeout=10 -rss_limit_mb=2048 -max_len=8192 \
+	    -print_final_stats=1 -artifact_prefix=build-fuzz/crashes/$$t/ \
+	    build-fuzz/corpus/$$t tests/fuzz/corpus/$$t 2>&1 | tee build-fuzz/fuzz_$$t.log | grep -E "^(==|stat::number_of_executed_units|SUMMARY|Done)" ; \
+	  [ $${PIPESTATUS[0]} -eq 0 ] || { echo "fuzz_$$t failed: see build-fuzz/fuzz_$$t.log"; exit 1; }; \
+	done
+
+fuzz-ci:
+	$(MAKE) --no-print-directory fuzz FUZZ_SECONDS=30 FUZZ_SEED=1
+
 clean:
-	rm -rf build build-asan build-web
+	rm -rf build build-asan build-web build-fuzz

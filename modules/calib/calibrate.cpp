@@ -182,6 +182,12 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
   for (const auto& f : frames_in) {
     if (!finite(f.base_T_hand) || (f.camera_T_target && !finite(*f.camera_T_target)))
       fail(CalibrationError::Kind::invalid_input, "frame " + std::to_string(f.index) + ": non-finite pose");
+    // Quaternions must be unit up to rounding and small drift (the session format's [0.9, 1.1]).
+    for (const auto* p : {&f.base_T_hand, f.camera_T_target ? &*f.camera_T_target : nullptr})
+      if (p && !(std::abs(p->q.norm() - 1.0) <= 0.1))
+        fail(CalibrationError::Kind::invalid_input,
+             "frame " + std::to_string(f.index) + ": " + (p == &f.base_T_hand ? "base_T_hand" : "camera_T_target") +
+                 ".q has norm " + fmt_g(p->q.norm()) + ", not a unit quaternion");
     if (f.camera_T_target) {
       frames.push_back(f);
     } else {

@@ -88,8 +88,10 @@ class CalibrationError : public std::runtime_error {
 /// Progress: a stage name and a fraction in [0, 1].
 using Progress = std::function<void(std::string_view stage, double fraction)>;
 
-/// Runs the pipeline. Throws CalibrationError when the data cannot determine the transform.
-/// Translations may be in any unit; the result is in the same unit and does not depend on it.
+/// Runs the pipeline. Throws CalibrationError when the data cannot determine the transform, and
+/// (kind invalid_input) for non-finite poses, quaternions whose norm is off 1 by more than 0.1,
+/// and positions too large to compute with. Translations may be in any unit; the result is in
+/// the same unit and does not depend on it.
 CalibrationResult calibrate(std::span<const Observation> frames, Setup setup,
                             const CalibrationOptions& options = {}, const Progress& progress = {});
 

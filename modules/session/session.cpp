@@ -219,7 +219,10 @@ Pose get_pose(const json& j, const std::string& path) {
   // SESSION_FORMAT.md: readers normalise q and reject |q| outside [0.9, 1.1].
   if (!(n >= 0.9 && n <= 1.1))
     fail(join(path, "q"), "quaternion norm " + format_norm(n) + " outside [0.9, 1.1]");
-  return Pose{quat * (1.0 / n), Vector3<double>(t[0], t[1], t[2])};
+  // A quaternion that is unit to rounding is kept as written, so that reading what was written
+  // gives back the same numbers (normalising again would move the last bits).
+  const bool unit = std::abs(n - 1.0) <= 4 * std::numeric_limits<double>::epsilon();
+  return Pose{unit ? quat : quat * (1.0 / n), Vector3<double>(t[0], t[1], t[2])};
 }
 
 json pose_json(const Pose& p) {

@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "support/synthetic.hpp"
@@ -106,6 +107,27 @@ TEST_CASE("degenerate data and too few frames are refused") {
   auto s3 = make_synthetic(8, 3);
   s3.frames[5].base_T_hand.t.x() = std::nan("");
   CHECK_THROWS_WITH_AS(calibrate(s3.frames, Setup::eye_in_hand, {}), "frame 5: non-finite pose", CalibrationError);
+}
+
+TEST_CASE("non-unit quaternions are refused as invalid input") {
+  // Found by fuzz_calibrate (tests/fuzz/corpus/calibrate/regression-overflowing-quaternion.bin):
+  // a quaternion whose norm overflows normalised to zero and failed a precondition deep inside.
+  const auto s = make_synthetic(10, 4, Setup::eye_in_hand, 0, 0, 0, 0);
+  const auto refused = [](const std::vector<Observation>& frames, const std::string& message) {
+    try {
+      (void)calibrate(frames, Setup::eye_in_hand, {});
+      FAIL("accepted: ", message);
+    } catch (const CalibrationError& e) {
+      CHECK(e.kind() == CalibrationError::Kind::invalid_input);
+      CHECK(std::string(e.what()) == message);
+    }
+  };
+  auto huge = s.frames;
+  huge[2].base_T_hand.q = Quat{1e308, 1e308, 0, 0};
+  refused(huge, "frame 2: base_T_hand.q has norm inf, not a unit quaternion");
+  auto zero = s.frames;
+  zero[4].camera_T_target->q = Quat{0, 0, 0, 0};
+  refused(zero, "frame 4: camera_T_target.q has norm 0, not a unit quaternion");
 }
 
 TEST_CASE("robust method rejects spike frames of synthetic data") {

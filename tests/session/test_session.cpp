@@ -96,6 +96,20 @@ TEST_CASE("quaternions are normalised on reading") {
   CHECK(std::abs(s.frames[0].base_T_hand.q.norm() - 1) < 1e-15);
 }
 
+TEST_CASE("writing and reading again is a fixed point, also for quaternions a little off unit") {
+  // Found by fuzz_session (tests/fuzz/corpus/session/regression-renormalised-quaternion.json):
+  // normalising an already normalised quaternion again moved its last bits.
+  for (const char* q : {"[0.6516960895575988, 0.16058393784515035, 0.1124734195473932, -0.7327037161477993]",
+                        "[0.65169616285, 0.16058395590, 0.11247343219, -0.73270379]", "[1.05, 0.01, -0.02, 0.03]"}) {
+    const Session s = parse_session(frame0(std::string(R"({"q": )") + q + R"(, "t": [1, 2, 3]})"));
+    const std::string once = to_json(s);
+    const std::string twice = to_json(parse_session(once));
+    CHECK_MESSAGE(once == twice, q);
+    const Quat& r = parse_session(once).frames[0].base_T_hand.q;
+    CHECK(std::abs(r.norm() - 1.0) < 1e-15);
+  }
+}
+
 TEST_CASE("malformed sessions: one line naming the field and frame, or the byte offset") {
   CHECK(error_of("").find("empty input") != std::string::npos);
   CHECK(error_of("   \n").find("empty input") != std::string::npos);

@@ -1,0 +1,54 @@
+// Fuzz targets for the importers of native/importers.hpp (one executable per format, chosen by
+// HEC_FUZZ_FORMAT at compile time). The input is cut at NUL bytes into the files the importer
+// reads (written to a private scratch folder). Only hec::cli::Failure may leave an importer, and
+// every session it returns must pass through the session writer and reader.
+#include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "fuzz_input.hpp"
+#include "importers.hpp"
+import hec.session;
+
+namespace {
+namespace fs = std::filesystem;
+
+hec::Session run(const std::vector<std::string>& parts, const hec::cli::ImportOptions& o) {
+  const fs::path& dir = hec::fuzz::scratch_dir();
+#if HEC_FUZZ_FORMAT == 1  // visp: pose_fPe_N.yaml / pose_cPo_N.yaml, N = 1, 2
+  const fs::path folder = dir / "visp";
+  fs::remove_all(folder);
+  fs::create_directories(folder);
+  static const char* names[] = {"pose_fPe_1.yaml", "pose_cPo_1.yaml", "pose_fPe_2.yaml", "pose_cPo_2.yaml"};
+  for (std::size_t i = 0; i < parts.size() && i < 4; ++i) hec::fuzz::write_file(folder / names[i], parts[i]);
+  return hec::cli::import_visp(folder.string(), o);
+#elif HEC_FUZZ_FORMAT == 2  // moveit: one pose_samples.json
+  hec::fuzz::write_file(dir / "pose_samples.json", parts[0]);
+  return hec::cli::import_moveit((dir / "pose_samples.json").string(), o);
+#else  // csv (3) and tum (4): hand file, NUL, camera file
+  const fs::path hand = dir / "hand.txt", camera = dir / "camera.txt";
+  hec::fuzz::write_file(hand, parts[0]);
+  hec::fuzz::write_file(camera, parts.size() > 1 ? parts[1] : std::string());
+#if HEC_FUZZ_FORMAT == 3
+  return hec::cli::import_csv(hand.string(), camera.string(), o);
+#else
+  return hec::cli::import_tum(hand.string(), camera.string(), o);
+#endif
+#endif
+}
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const std::vector<std::string> parts = hec::fuzz::split_parts(hec::fuzz::as_text(data, size), 4);
+  hec::cli::ImportOptions o;
+  o.output_path = (hec::fuzz::scratch_dir() / "session.json").string();
+  try {
+    const hec::Session s = run(parts, o);
+    (void)hec::parse_session(hec::to_json(s));  // an imported session is a valid session
+  } catch (const hec::cli::Failure&) {
+  }
+  return 0;
+}

@@ -1,0 +1,28 @@
+// Fuzz target: the session reader (hec.session parse_session, SESSION_FORMAT.md) and, for every
+// document it accepts, the round trip to_json -> parse_session and observations(). The result
+// reader parse_result is fed the same bytes. Only SessionError may leave the parsers.
+#include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+#include <string>
+#include <string_view>
+
+#include "fuzz_input.hpp"
+import hec.session;
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const std::string_view text = hec::fuzz::as_text(data, size);
+  try {
+    const hec::Session s = hec::parse_session(text);
+    const std::string again = hec::to_json(s);
+    const hec::Session s2 = hec::parse_session(again);  // must accept its own output
+    if (hec::to_json(s2) != again) std::abort();        // and be stable
+    (void)hec::observations(s);
+  } catch (const hec::SessionError&) {
+  }
+  try {
+    (void)hec::parse_result(text);
+  } catch (const hec::SessionError&) {
+  }
+  return 0;
+}
