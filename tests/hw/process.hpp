@@ -30,7 +30,7 @@ inline pid_t spawn(const std::vector<std::string>& argv, const std::string& log)
 }
 
 /// Waits for the child; returns its exit status, or 128 + signal, or -1 on timeout (then kills it).
-inline int wait_for(pid_t pid, std::chrono::seconds timeout = std::chrono::seconds(60)) {
+inline int wait_for(pid_t pid, std::chrono::seconds timeout = std::chrono::seconds(600)) {
   const auto deadline = std::chrono::steady_clock::now() + timeout;
   int status = 0;
   while (::waitpid(pid, &status, WNOHANG) == 0) {

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace fs = std::filesystem;
@@ -76,7 +77,10 @@ TEST_CASE("hec detect: every ViSP image gets a camera pose; OpenCV's Park solver
   CHECK(trans_mm < 0.3);
 }
 
-TEST_CASE("hec detect + hec calibrate land within 1 mm and 0.1 degrees of the documented result" * doctest::may_fail()) {
+namespace {
+/// `hec detect` + `hec calibrate` on the ViSP images: rotation [deg] and translation [mm] from
+/// the documented hand_T_camera.
+std::pair<double, double> detect_and_calibrate_error() {
   const fs::path det = detected_session();
   const fs::path res = det.parent_path() / "result.json";
   REQUIRE(run(fmt::format("'{}' calibrate '{}' --json > '{}'", hec_bin, det.string(), res.string())) == 0);
@@ -84,6 +88,21 @@ TEST_CASE("hec detect + hec calibrate land within 1 mm and 0.1 degrees of the do
   const double rot_deg = quat(r["hand_T_camera"]["q"]).angularDistance(doc_q) * 180 / 3.14159265358979323846;
   const double trans_mm = (vec(r["hand_T_camera"]["t"]) - doc_t).norm() * 1000;
   MESSAGE("hec calibrate: " << rot_deg << " deg, " << trans_mm << " mm from the documented result");
+  return {rot_deg, trans_mm};
+}
+}  // namespace
+
+TEST_CASE("hec detect + hec calibrate land within 0.1 degrees and 1.5 mm of the documented result") {
+  const auto [rot_deg, trans_mm] = detect_and_calibrate_error();
+  CHECK(rot_deg < 0.1);
+  CHECK(trans_mm < 1.5);  // the tolerance the tool's ViSP-poses test uses
+}
+
+// The hardware issue's target of 1 mm is not reached: hec's refinement minimises the per-frame
+// target error, ViSP's documented estimate comes from refinement on motions, and on 8 frames the
+// two criteria differ by about 1.09 mm (docs/benchmarks.md, real data rows).
+TEST_CASE("hec detect + hec calibrate land within 1 mm of the documented result" * doctest::may_fail()) {
+  const auto [rot_deg, trans_mm] = detect_and_calibrate_error();
   CHECK(rot_deg < 0.1);
   CHECK(trans_mm < 1.0);
 }

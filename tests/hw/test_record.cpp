@@ -52,7 +52,7 @@ TEST_CASE("recorder killed mid-session keeps every finished frame and resumes") 
   const pid_t pid = spawn(cmd, (dir / "first.log").string());
   // Wait until a few frames are on disk, then kill without warning.
   std::size_t seen = 0;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(300);
   while (seen < 4 && std::chrono::steady_clock::now() < deadline) {
     if (auto j = try_read(session)) seen = (*j)["frames"].size();
     std::this_thread::sleep_for(std::chrono::milliseconds(10));

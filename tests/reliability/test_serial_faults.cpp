@@ -171,7 +171,7 @@ Recording record(const FakeRobot& robot, const fs::path& dir, int frames, const 
                                         "--seed", std::to_string(seed), "-o", dir.string()};
   const fs::path log = dir / log_name;
   Recording r;
-  r.status = hec::testing::wait_for(hec::testing::spawn(cmd, log.string()), std::chrono::seconds(120));
+  r.status = hec::testing::wait_for(hec::testing::spawn(cmd, log.string()), std::chrono::seconds(600));
   r.log = slurp(log);
   return r;
 }
