@@ -105,7 +105,7 @@ TEST_CASE("writing and reading again is a fixed point, also for quaternions a li
     const std::string once = to_json(s);
     const std::string twice = to_json(parse_session(once));
     CHECK_MESSAGE(once == twice, q);
-    const Quat& r = parse_session(once).frames[0].base_T_hand.q;
+    const Quat r = parse_session(once).frames[0].base_T_hand.q;
     CHECK(std::abs(r.norm() - 1.0) < 1e-15);
   }
 }
