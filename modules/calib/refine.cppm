@@ -136,9 +136,10 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
   JointRefinementResult res{X0, Y0, 0, cost(X0, Y0), 0};
   double current = res.initial_cost, lambda = 1e-3;
   const double h = 5e-6;  // as above
-  for (int it = 0; it < max_iterations; ++it) {
-    Eigen::Matrix<double, 12, 12> H = Eigen::Matrix<double, 12, 12>::Zero();
-    Vec12 g = Vec12::Zero();
+  // Gauss-Newton normal equations H = J^T J, g = J^T r at the current estimate.
+  auto normal_equations = [&](Eigen::Matrix<double, 12, 12>& H, Vec12& g) {
+    H.setZero();
+    g.setZero();
     for (const auto& f : frames) {
       Eigen::Matrix<double, 6, 12> J;
       for (int d = 0; d < 12; ++d) {
@@ -152,6 +153,11 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
       H.noalias() += J.transpose() * J;
       g.noalias() += J.transpose() * r;
     }
+  };
+  Eigen::Matrix<double, 12, 12> H;
+  Vec12 g;
+  for (int it = 0; it < max_iterations; ++it) {
+    normal_equations(H, g);
     bool improved = false;
     for (int tries = 0; tries < 10 && !improved; ++tries) {
       Eigen::Matrix<double, 12, 12> Hd = H;
@@ -174,6 +180,20 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
     }
     if (!improved) break;
   }
+  // Near the minimum the cost is flat to rounding, so a decrease of the cost can only place the
+  // estimate to about sqrt(machine epsilon). A few plain Gauss-Newton steps, which follow the
+  // gradient J^T r (accurate to rounding, not to its square root), settle it on the minimum to
+  // close to machine precision: the same answer on every platform's libm (native and wasm).
+  for (int polish = 0; polish < 4; ++polish) {
+    normal_equations(H, g);
+    const Vec12 step = -H.ldlt().solve(g);
+    if (!step.allFinite() || step.norm() > 1e-6) break;  // not in the quadratic basin: keep LM's answer
+    const auto [Xc, Yc] = apply(res.X, res.Y, step);
+    res.X = Xc;
+    res.Y = Yc;
+    if (step.norm() < 1e-15) break;
+  }
+  current = cost(res.X, res.Y);
   res.X.q = res.X.q.canonical();
   res.Y.q = res.Y.q.canonical();
   res.final_cost = current;

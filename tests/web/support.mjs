@@ -72,13 +72,14 @@ export function json_differences(a, b, rel = 1e-9, floor = 1e-12, where = '$') {
 }
 
 /**
- * Tolerances of wasm vs native. Without the non-linear refinement the two agree to 1e-9 relative
- * (in practice about 1e-12). The refinement (Levenberg-Marquardt with a central-difference
- * Jacobian, h = 1e-7) turns the 1-ulp differences between glibc's and Emscripten's libm into
- * 1e-8 to 1e-7 relative on weakly determined components, so refined results get 1e-6 relative,
- * with differences below 1e-8 (deg or session length unit) counted as equal.
+ * Tolerances of wasm vs native: 1e-9 relative everywhere. Without the non-linear refinement the
+ * two agree to about 1e-12. With it, the transforms agree to about 1e-12 as well (the refinement
+ * ends with Gauss-Newton steps that settle on the minimum to rounding, whatever the libm), but
+ * the per-frame errors are small differences of large poses (0.5 mm out of 500 mm) and inherit
+ * those 1e-12 as about 1e-9 relative; differences below 1e-8 (deg or session length unit) count
+ * as equal there.
  */
-export const tolerance = { strict: { rel: 1e-9, floor: 1e-12 }, refined: { rel: 1e-6, floor: 1e-8 } };
+export const tolerance = { strict: { rel: 1e-9, floor: 1e-12 }, refined: { rel: 1e-9, floor: 1e-8 } };
 /** The tolerance for a calibration run with `options`. */
 export const tolerance_for = (options = {}) => (options.refine === false ? tolerance.strict : tolerance.refined);
 
