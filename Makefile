@@ -29,9 +29,10 @@ demo: build
 	@echo && echo "== The same kind of data, method by method (the paper's Table 1) =="
 	$(BUILD)/bin/hec experiment table1 --seeds 1
 
-# The whole suite under AddressSanitizer + UndefinedBehaviorSanitizer.
+# The whole suite under AddressSanitizer + UndefinedBehaviorSanitizer; -O1 keeps Eigen and the
+# image rendering fast enough, assertions stay on (no NDEBUG).
 test-asan: setup
-	@[ -f build-asan/build.ninja ] || $(call CONFIGURE,build-asan,-DCMAKE_BUILD_TYPE=Debug -DHEC_SANITIZE=ON)
+	@[ -f build-asan/build.ninja ] || $(call CONFIGURE,build-asan,-DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g" -DHEC_SANITIZE=ON)
 	cmake --build build-asan -j $(JOBS)
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --test-dir build-asan --output-on-failure -j $(JOBS)
 
