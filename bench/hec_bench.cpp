@@ -919,8 +919,9 @@ int run_all(const Options& opt) {
   std::string md;
   auto w = [&](const std::string& s) { md += s; };
   const std::string commit = shell_line(fmt::format("git -C '{}' rev-parse --short HEAD 2>/dev/null", HEC_SOURCE_DIR));
+  // The program's own outputs (this file and the plots, written just before) do not count.
   const std::string dirty =
-      shell_line(fmt::format("git -C '{}' status --porcelain --untracked-files=no 2>/dev/null | head -1", HEC_SOURCE_DIR));
+      shell_line(fmt::format("git -C '{}' status --porcelain --untracked-files=no -- . ':!docs/benchmarks.md' ':!docs/plots' 2>/dev/null | head -1", HEC_SOURCE_DIR));
   char date[64];
   const std::time_t tt = std::time(nullptr);
   std::strftime(date, sizeof date, "%Y-%m-%d %H:%M %Z", std::localtime(&tt));
