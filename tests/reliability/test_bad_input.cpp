@@ -21,6 +21,7 @@
 #include <sstream>
 #include <string>
 #include <vector>
+#include "support/files.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -38,12 +39,7 @@ fs::path tmp_dir() {
   return dir;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using hec::testing::slurp;
 
 struct Run {
   int status = -1;  ///< exit status; -1 when killed by a signal or by the timeout

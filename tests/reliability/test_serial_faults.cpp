@@ -25,6 +25,7 @@
 #include "hw/robot/robot_link.hpp"
 #include "hw/robot/sim_robot.hpp"
 #include "hw/serial/serial_port.hpp"
+#include "support/files.hpp"
 import hec.session;
 
 namespace fs = std::filesystem;
@@ -151,12 +152,7 @@ fs::path fresh_dir(const std::string& name) {
   return d;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using hec::testing::slurp;
 
 struct Recording {
   int status = -1;

@@ -19,6 +19,7 @@
 #include <sstream>
 #include <string>
 #include <vector>
+#include "support/files.hpp"
 
 import hec.session;
 
@@ -45,12 +46,7 @@ std::string tmp(const std::string& name) { return (tmp_dir() / name).string(); }
 
 std::string quoted(const std::string& s) { return "'" + s + "'"; }
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using hec::testing::slurp;
 
 void write(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary);
