@@ -92,14 +92,21 @@ std::optional<DaniilidisSolution> solve_daniilidis(std::span<const RelativeMotio
     if (disc < -1e-6 * (b * b + std::abs(4 * qa * qc))) return std::nullopt;
     disc = 0;
   }
+  // Of the two roots, one is the solution and the other is spurious: without noise it is the
+  // null vector (0, q), whose rotation part vanishes. So the root whose combination has the
+  // larger rotation share |q|^2 / (l1^2 + l2^2) wins (v1, v2 are orthonormal). Daniilidis'
+  // rule, the larger |q|^2 at l2 = 1, can pick the spurious root when it lies far out (|l| of
+  // 1e3 or more), where a tiny rotation part times a large l still gives a large |q|^2.
   std::optional<Eigen::Matrix<double, 8, 1>> best;
-  double best_norm = -1;
+  double best_norm = -1, best_share = -1;
   for (double sign : {1.0, -1.0}) {
     const double r = qa != 0 ? (-b + sign * std::sqrt(disc)) / (2 * qa) : (b != 0 ? -qc / b : 0.0);
     // in_s: l1 = r l2;  else: l2 = r l1.
     const double l1 = in_s ? r : 1.0, l2 = in_s ? 1.0 : r;
     const double n2 = l1 * l1 * uu11 + 2 * l1 * l2 * uu12 + l2 * l2 * uu22;
-    if (n2 > best_norm) {
+    const double share = n2 / (l1 * l1 + l2 * l2);
+    if (share > best_share) {
+      best_share = share;
       best_norm = n2;
       best = (v1 * l1 + v2 * l2) / std::sqrt(n2);
     }

@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -86,4 +87,33 @@ TEST_CASE("parallel rotation axes leave the system singular") {
   CHECK(axis_spread(motions) < 1e-7);  // sqrt of an eigenvalue that is zero up to rounding
   const auto sol = solve_daniilidis(motions);
   if (sol) CHECK(sol->singular_values[5] < 3e-7 * sol->singular_values[0]);
+}
+
+// The two roots of the unit constraints give one solution and one spurious combination whose
+// rotation part vanishes without noise. Which of v7, v8 carries the rotation depends on the
+// noise and on the length unit, so the choice is checked over many noisy data sets and units:
+// every solve must land near the truth, never on the spurious root (up to 180 degrees off).
+TEST_CASE("linear solve picks the right root in every length unit (noisy 8-frame sets)") {
+  int solved = 0, wrong = 0;
+  double worst = 0;
+  for (unsigned seed = 0; seed < 300; ++seed) {
+    for (double unit : {0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0}) {
+      auto s = make_synthetic(8, seed, Setup::eye_in_hand, 2e-3, 1e-5, 0, 0, 2.5);
+      for (auto& f : s.frames) {
+        f.base_T_hand.t /= unit;
+        f.camera_T_target->t /= unit;
+      }
+      const auto motions = build_motions(s.frames, Setup::eye_in_hand, MotionGraph::all_pairs, 0.2, 2.9);
+      if (motions.size() < 10) continue;
+      const auto sol = solve_daniilidis(motions);
+      if (!sol) continue;
+      ++solved;
+      const double e = rotation_error_deg(sol->X, s.X);
+      worst = std::max(worst, e);
+      if (e > 2) ++wrong;
+    }
+  }
+  MESSAGE("solved " << solved << ", " << wrong << " on the wrong root, worst rotation error " << worst << " deg");
+  CHECK(solved > 1500);
+  CHECK(wrong == 0);
 }
