@@ -333,6 +333,12 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
     X = rf.X;
     Y = rf.Y;
     res.refinement_iterations = rf.iterations;
+    if (rf.X_covariance) {
+      const auto& C = *rf.X_covariance;
+      res.uncertainty = CalibrationResult::Uncertainty{
+          std::sqrt(C.topLeftCorner<3, 3>().trace()) / deg, std::sqrt(C.bottomRightCorner<3, 3>().trace()) * L,
+          C.bottomRightCorner<3, 3>().diagonal().cwiseSqrt() * L};
+    }
   }
   if (opt.method != Method::robust) {
     // Report which motions a robust threshold would call consistent (4 sigma).

@@ -63,6 +63,14 @@ struct CalibrationResult {
   double translation_threshold = 0;
   std::size_t ransac_samples = 0;
   int refinement_iterations = 0;       ///< 0 when refinement is off
+  /// One-sigma uncertainty of X from the refinement (first order, from the spread of the frame
+  /// residuals); empty when refinement is off or the frames leave no degree of freedom.
+  struct Uncertainty {
+    double rotation_deg = 0;  ///< RMS length of the rotation error vector
+    double translation = 0;   ///< RMS length of the translation error vector (length unit)
+    Vector3<double> translation_xyz = Vector3<double>::Zero();  ///< per axis, X's parent frame
+  };
+  std::optional<Uncertainty> uncertainty;
   std::vector<FrameError> frame_errors;
   /// Camera rotation axes of the pre-selected motions with their status, for views.
   struct MotionInfo {

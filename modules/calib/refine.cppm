@@ -5,8 +5,10 @@
 module;
 #include <Eigen/Core>
 #include <Eigen/Cholesky>
+#include <Eigen/LU>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <vector>
 export module hec.refine;
@@ -107,6 +109,11 @@ struct JointRefinementResult {
   Pose X, Y;
   int iterations = 0;
   double initial_cost = 0, final_cost = 0;
+  /// Covariance of X at the optimum, in the coordinates of detail::perturb (rotation vector in
+  /// radians, then translation): (J^T J)^-1 times the variance factor final_cost / (6n - 12),
+  /// so the residual weights need only be right in their ratio. Empty when n < 3 or J^T J is
+  /// singular.
+  std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;
 };
 
 /// Refines X and the by-product Y together over absolute frames (all with camera poses),
@@ -133,7 +140,7 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
     for (const auto& f : frames) c += residual(X, Y, f).squaredNorm();
     return c;
   };
-  JointRefinementResult res{X0, Y0, 0, cost(X0, Y0), 0};
+  JointRefinementResult res{X0, Y0, 0, cost(X0, Y0), 0, std::nullopt};
   double current = res.initial_cost, lambda = 1e-3;
   const double h = 5e-6;  // as above
   // Gauss-Newton normal equations H = J^T J, g = J^T r at the current estimate.
@@ -194,6 +201,17 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
     if (step.norm() < 1e-15) break;
   }
   current = cost(res.X, res.Y);
+  // First-order covariance of the estimate: H^-1 scaled by the residual variance per degree of
+  // freedom (6 residuals per frame, 12 parameters).
+  const std::ptrdiff_t dof = 6 * std::ptrdiff_t(frames.size()) - 12;
+  if (dof > 0) {
+    normal_equations(H, g);
+    const Eigen::FullPivLU<Eigen::Matrix<double, 12, 12>> lu(H);
+    if (lu.isInvertible()) {
+      const Eigen::Matrix<double, 12, 12> C = lu.inverse() * (current / double(dof));
+      if (C.allFinite()) res.X_covariance = C.topLeftCorner<6, 6>();
+    }
+  }
   res.X.q = res.X.q.canonical();
   res.Y.q = res.Y.q.canonical();
   res.final_cost = current;

@@ -487,6 +487,12 @@ json result_object(const CalibrationResult& r, std::string_view length_unit) {
   doc["singular_values"] = r.singular_values;
   doc["rotation_rms_deg"] = r.rotation_rms_deg;
   doc["translation_rms"] = r.translation_rms;
+  if (r.uncertainty) {
+    const auto& u = *r.uncertainty;
+    doc["uncertainty"] = {{"rotation_deg", u.rotation_deg},
+                          {"translation", u.translation},
+                          {"translation_xyz", json::array({u.translation_xyz.x(), u.translation_xyz.y(), u.translation_xyz.z()})}};
+  }
   json errors = json::array();
   for (const FrameError& e : r.frame_errors) {
     json j = json::object();

@@ -47,6 +47,11 @@ void print_report(const Session& s, const std::string& path, const CalibrationRe
   fmt::print("Condition number {:.4g} (singular values {:.4g})\n", r.condition_number, fmt::join(r.singular_values, ", "));
   fmt::print("Residuals (RMS over the inlier motions): rotation {:.4f} deg, translation {:.4f} {}\n", r.rotation_rms_deg,
              r.translation_rms, u);
+  if (r.uncertainty)
+    fmt::print("Uncertainty of {} (1 sigma, from the frame residuals): rotation {:.4f} deg, translation {:.4f} {} "
+               "(x {:.4f}, y {:.4f}, z {:.4f})\n",
+               x_name(r.setup), r.uncertainty->rotation_deg, r.uncertainty->translation, u, r.uncertainty->translation_xyz.x(),
+               r.uncertainty->translation_xyz.y(), r.uncertainty->translation_xyz.z());
   if (s.ground_truth) {
     const Pose& truth = s.ground_truth->X;
     fmt::print("Against the session's ground truth: rotation {:.4f} deg, translation {:.4f} {}, |dq| {:.6f}\n",

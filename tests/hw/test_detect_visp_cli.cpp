@@ -80,11 +80,14 @@ TEST_CASE("hec detect: every ViSP image gets a camera pose; OpenCV's Park solver
 namespace {
 /// `hec detect` + `hec calibrate` on the ViSP images: rotation [deg] and translation [mm] from
 /// the documented hand_T_camera.
-std::pair<double, double> detect_and_calibrate_error() {
+nlohmann::json calibrate_detected() {
   const fs::path det = detected_session();
   const fs::path res = det.parent_path() / "result.json";
   REQUIRE(run(fmt::format("'{}' calibrate '{}' --json > '{}'", hec_bin, det.string(), res.string())) == 0);
-  const nlohmann::json r = read_json(res);
+  return read_json(res);
+}
+std::pair<double, double> detect_and_calibrate_error() {
+  const nlohmann::json r = calibrate_detected();
   const double rot_deg = quat(r["hand_T_camera"]["q"]).angularDistance(doc_q) * 180 / 3.14159265358979323846;
   const double trans_mm = (vec(r["hand_T_camera"]["t"]) - doc_t).norm() * 1000;
   MESSAGE("hec calibrate: " << rot_deg << " deg, " << trans_mm << " mm from the documented result");
@@ -98,9 +101,25 @@ TEST_CASE("hec detect + hec calibrate land within 0.1 degrees and 1.5 mm of the 
   CHECK(trans_mm < 1.5);  // the tolerance the tool's ViSP-poses test uses
 }
 
-// The hardware issue's target of 1 mm is not reached: hec's refinement minimises the per-frame
-// target error, ViSP's documented estimate comes from refinement on motions, and on 8 frames the
-// two criteria differ by about 1.09 mm (docs/benchmarks.md, real data rows).
+// The documented result is another estimator's answer on the same 8 frames, not the truth: it
+// must lie well within the uncertainty hec reports for its own estimate (about 0.33 deg and
+// 3.6 mm one sigma on these frames, whose target residuals are 0.46 deg / 5.4 mm).
+TEST_CASE("the documented result lies within one reported sigma of hec's estimate") {
+  const nlohmann::json r = calibrate_detected();
+  REQUIRE(r.contains("uncertainty"));
+  const double sigma_deg = r["uncertainty"]["rotation_deg"].get<double>();
+  const double sigma_mm = r["uncertainty"]["translation"].get<double>() * 1000;
+  const auto [rot_deg, trans_mm] = detect_and_calibrate_error();
+  MESSAGE("reported one sigma: " << sigma_deg << " deg, " << sigma_mm << " mm");
+  CHECK(sigma_deg > 0.05);
+  CHECK(sigma_mm > 0.5);
+  CHECK(rot_deg < sigma_deg);
+  CHECK(trans_mm < sigma_mm);
+}
+
+// The hardware issue's target of 1 mm is not reached (1.09 mm): it is below what 8 frames with
+// these residuals resolve (see above). hec's refinement minimises the per-frame target error,
+// ViSP's documented estimate comes from refinement on motions; docs/benchmarks.md, real data rows.
 TEST_CASE("hec detect + hec calibrate land within 1 mm of the documented result" * doctest::may_fail()) {
   const auto [rot_deg, trans_mm] = detect_and_calibrate_error();
   CHECK(rot_deg < 0.1);

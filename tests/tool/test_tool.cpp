@@ -240,6 +240,10 @@ TEST_CASE("visp importer on the ViSP tutorial poses: documented result, and Open
   INFO("hand_T_camera t = ", t.transpose(), ", rotation off by ", q.angularDistance(visp_q) * deg, " deg");
   CHECK((t - visp_t).norm() < 0.0015);
   CHECK(q.angularDistance(visp_q) * deg < 0.2);
+  // ... and well within the uncertainty hec reports for its estimate on these 8 frames.
+  REQUIRE(res.contains("uncertainty"));
+  CHECK((t - visp_t).norm() < res["uncertainty"]["translation"].get<double>());
+  CHECK(q.angularDistance(visp_q) * deg < res["uncertainty"]["rotation_deg"].get<double>());
 }
 
 TEST_CASE("moveit importer on MoveIt's samples: documented result within 1 % and 1 degree") {
