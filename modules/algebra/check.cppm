@@ -1,5 +1,7 @@
-// hec.check: the one checked precondition of the library.
+// hec.check: the one checked precondition of the library, and the number format of the
+// library's error messages.
 module;
+#include <cstdio>
 #include <source_location>
 #include <stdexcept>
 #include <string>
@@ -22,6 +24,13 @@ inline void ensure(bool condition, const char* what,
     throw PreconditionError(std::string("precondition failed: ") + what + " (" +
                             where.function_name() + ")");
   }
+}
+
+/// A number as error messages show it: 3 significant digits ("1.02", "1e+150").
+inline std::string short_number(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
 }
 
 }  // namespace hec

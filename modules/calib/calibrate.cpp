@@ -3,7 +3,6 @@ module;
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <cstdint>
 #include <numbers>
 #include <optional>
@@ -19,6 +18,7 @@ import hec.select;
 import hec.daniilidis;
 import hec.ransac;
 import hec.refine;
+import hec.check;
 
 namespace hec {
 
@@ -68,12 +68,6 @@ double characteristic_length(std::span<const Observation> frames) {
     if (s > 0 && std::isfinite(s)) return s;
   }
   return 1;
-}
-
-std::string fmt_g(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3g", v);
-  return buf;
 }
 
 std::string fmt_deg(double rad) { return std::to_string(static_cast<int>(std::lround(rad / deg))); }
@@ -187,7 +181,7 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
       if (p && !(std::abs(p->q.norm() - 1.0) <= 0.1))
         fail(CalibrationError::Kind::invalid_input,
              "frame " + std::to_string(f.index) + ": " + (p == &f.base_T_hand ? "base_T_hand" : "camera_T_target") +
-                 ".q has norm " + fmt_g(p->q.norm()) + ", not a unit quaternion");
+                 ".q has norm " + short_number(p->q.norm()) + ", not a unit quaternion");
     if (f.camera_T_target) {
       frames.push_back(f);
     } else {
@@ -213,7 +207,7 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
       if (!(t->lpNorm<Eigen::Infinity>() < max_position))
         fail(CalibrationError::Kind::invalid_input,
              "frame " + std::to_string(f.index) + ": " + (t == &f.base_T_hand.t ? "base_T_hand" : "camera_T_target") +
-                 ".t is too large to compute with (" + fmt_g(t->lpNorm<Eigen::Infinity>() * L) +
+                 ".t is too large to compute with (" + short_number(t->lpNorm<Eigen::Infinity>() * L) +
                  "); positions must lie within 1e150 times their spread");
   }
 

@@ -1,13 +1,13 @@
-// hec.refine: non-linear refinement of X over the inlier motions (the step Schmidt et al. 2003
-// announce as future work): Levenberg-Marquardt on SE(3), minimising
-//   sum_j |log((A_j X)^-1 X B_j)|^2 / s_r^2 + |(R_Aj - I) t_X + t_Aj - R_X t_Bj|^2 / s_t^2
-// with s_r, s_t the robust scales of the two residuals (so the result does not depend on units).
+// hec.refine: non-linear refinement (the step Schmidt et al. 2003 announce as future work):
+// Levenberg-Marquardt on SE(3) x SE(3) for X and the by-product Y together, minimising the
+// per-frame error between measured and predicted camera_T_target, weighted by the robust
+// scales of its rotation and translation parts (so the result does not depend on units), and
+// the first-order covariance of X at the optimum.
 module;
 #include <Eigen/Core>
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <cmath>
-#include <cstdint>
 #include <optional>
 #include <span>
 #include <vector>
@@ -18,91 +18,12 @@ import hec.metrics;
 
 export namespace hec {
 
-struct RefinementResult {
-  Pose X;
-  int iterations = 0;
-  double initial_cost = 0, final_cost = 0;
-};
-
 namespace detail {
-/// The 6 weighted residuals of X on motion m.
-Eigen::Matrix<double, 6, 1> weighted_residual(const Pose& X, const RelativeMotion& m, double wr, double wt) {
-  const Quat e = (m.A.q * X.q).conjugate() * (X.q * m.B.q);
-  const Vector3<double> r = e.to_rotation_vector();
-  const Vector3<double> t = m.A.q.rotate(X.t) + m.A.t - X.q.rotate(m.B.t) - X.t;
-  Eigen::Matrix<double, 6, 1> out;
-  out << r * wr, t * wt;
-  return out;
-}
-/// X perturbed by delta = (rotation vector, translation), applied on the left.
+/// A pose perturbed by delta = (rotation vector, translation), applied on the left.
 Pose perturb(const Pose& X, const Eigen::Matrix<double, 6, 1>& delta) {
   return {(Quat::from_rotation_vector(delta.head<3>()) * X.q).normalized(), X.t + delta.tail<3>()};
 }
 }  // namespace detail
-
-/// Refines X over motions[use] (all when `use` is empty). rotation_scale (radians) and
-/// translation_scale (length) weight the two residual kinds; both must be > 0.
-RefinementResult refine_hand_eye(const Pose& X0, std::span<const RelativeMotion> motions,
-                                 std::span<const std::uint32_t> use, double rotation_scale,
-                                 double translation_scale, int max_iterations = 30) {
-  const double wr = 1 / rotation_scale, wt = 1 / translation_scale;
-  auto for_each = [&](auto&& f) {
-    if (use.empty()) {
-      for (const auto& m : motions) f(m);
-    } else {
-      for (auto i : use) f(motions[i]);
-    }
-  };
-  auto cost = [&](const Pose& X) {
-    double c = 0;
-    for_each([&](const RelativeMotion& m) { c += detail::weighted_residual(X, m, wr, wt).squaredNorm(); });
-    return c;
-  };
-  RefinementResult res{X0, 0, cost(X0), 0};
-  double current = res.initial_cost;
-  double lambda = 1e-3;
-  // Central differences: h ~ eps^(1/3) balances truncation (h^2) and rounding (eps / h).
-  const double h = 5e-6;
-  for (int it = 0; it < max_iterations; ++it) {
-    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
-    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
-    for_each([&](const RelativeMotion& m) {
-      Eigen::Matrix<double, 6, 6> J;
-      for (int d = 0; d < 6; ++d) {
-        Eigen::Matrix<double, 6, 1> delta = Eigen::Matrix<double, 6, 1>::Zero();
-        delta[d] = h;
-        J.col(d) = (detail::weighted_residual(detail::perturb(res.X, delta), m, wr, wt) -
-                    detail::weighted_residual(detail::perturb(res.X, -delta), m, wr, wt)) / (2 * h);
-      }
-      const Eigen::Matrix<double, 6, 1> r = detail::weighted_residual(res.X, m, wr, wt);
-      H.noalias() += J.transpose() * J;
-      g.noalias() += J.transpose() * r;
-    });
-    bool improved = false;
-    for (int tries = 0; tries < 10 && !improved; ++tries) {
-      Eigen::Matrix<double, 6, 6> Hd = H;
-      Hd.diagonal() *= 1 + lambda;
-      const Eigen::Matrix<double, 6, 1> step = -Hd.ldlt().solve(g);
-      const Pose candidate = detail::perturb(res.X, step);
-      const double c = cost(candidate);
-      if (c < current) {
-        const double gain = current - c;
-        res.X = candidate;
-        current = c;
-        lambda = std::max(1e-9, lambda / 10);
-        improved = true;
-        res.iterations = it + 1;
-        if (gain < 1e-15 * (1 + c) || step.norm() < 1e-13) it = max_iterations;  // converged
-      } else {
-        lambda *= 10;
-      }
-    }
-    if (!improved) break;
-  }
-  res.X.q = res.X.q.canonical();
-  res.final_cost = current;
-  return res;
-}
 
 /// Result of the joint refinement of X and Y.
 struct JointRefinementResult {

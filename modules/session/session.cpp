@@ -4,7 +4,6 @@ module;
 #include <array>
 #include <cmath>
 #include <cstdint>
-#include <cstdio>
 #include <limits>
 #include <map>
 #include <memory>
@@ -13,6 +12,8 @@ module;
 #include <string_view>
 #include <vector>
 module hec.session;
+
+import hec.check;
 
 namespace hec {
 namespace {
@@ -204,12 +205,6 @@ std::array<double, N> get_fixed(const json& j, const std::string& path) {
   return out;
 }
 
-std::string format_norm(double n) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%.3g", n);
-  return buf;
-}
-
 Pose get_pose(const json& j, const std::string& path) {
   require_object(j, path);
   const auto q = get_fixed<4>(require(j, "q", path), join(path, "q"));
@@ -218,7 +213,7 @@ Pose get_pose(const json& j, const std::string& path) {
   const double n = quat.norm();
   // SESSION_FORMAT.md: readers normalise q and reject |q| outside [0.9, 1.1].
   if (!(n >= 0.9 && n <= 1.1))
-    fail(join(path, "q"), "quaternion norm " + format_norm(n) + " outside [0.9, 1.1]");
+    fail(join(path, "q"), "quaternion norm " + short_number(n) + " outside [0.9, 1.1]");
   // A quaternion that is unit to rounding is kept as written, so that reading what was written
   // gives back the same numbers (normalising again would move the last bits).
   const bool unit = std::abs(n - 1.0) <= 4 * std::numeric_limits<double>::epsilon();
