@@ -62,6 +62,11 @@ test('upload a session: #result-json equals hec calibrate --json, views drawn', 
   session_file = file;
   assert.equal(await page.isEnabled('#download-json'), true);
   assert.match(await page.textContent('#result-summary'), /hand_T_camera/);
+  // The one-sigma uncertainty of the result is shown next to the transform.
+  const sigma = await page.$$eval('#result-summary tr.uncertainty td', (td) => td.map((c) => c.textContent));
+  assert.equal(sigma.length, 5);
+  assert.ok(Math.abs(parseFloat(sigma[0]) - shown.uncertainty.rotation_deg) <= 1e-4 + 1e-3 * shown.uncertainty.rotation_deg, sigma[0]);
+  assert.ok(Math.abs(parseFloat(sigma[1]) - shown.uncertainty.translation_xyz[0]) <= 1e-4 + 1e-3 * shown.uncertainty.translation_xyz[0], sigma[1]);
   await page.waitForTimeout(300);
   for (const sel of ['#view-3d canvas', '#view-axes canvas', '#plot-rotation canvas', '#plot-translation canvas'])
     assert.ok(await canvas_drawn(sel), `${sel} is empty`);

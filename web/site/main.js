@@ -86,7 +86,7 @@ function summary_html(r) {
       <tr><th>axis</th>${cells(aa.axis, 6)}<td></td></tr>
       <tr><th>angle [deg]</th><td>${fmt(aa.angle, 6)}</td></tr>
       <tr><th>roll pitch yaw [deg]</th>${cells(rpy, 4)}<td></td></tr>
-      <tr><th>translation [${u}]</th>${cells(X.t, 4)}<td></td></tr></table></div>
+      <tr><th>translation [${u}]</th>${cells(X.t, 4)}<td></td></tr>${uncertainty_rows(r.uncertainty, u)}</table></div>
     <div><h4>4x4 matrix</h4><table>${M.map((row) => `<tr>${cells(row, 6)}</tr>`).join('')}</table></div>
     <div><h4>Frames and motions</h4><table>
       <tr><th>frames used</th><td>${r.frames_used}</td></tr>
@@ -99,6 +99,14 @@ function summary_html(r) {
       <tr><th>RMS rotation [deg]</th><td>${fmt(r.rotation_rms_deg, 5)}</td></tr>
       <tr><th>RMS translation [${u}]</th><td>${fmt(r.translation_rms, 5)}</td></tr></table></div>
   </div>`;
+}
+
+// One-sigma uncertainty of the unknown (present when refinement ran).
+function uncertainty_rows(unc, u) {
+  if (!unc) return '';
+  return `
+      <tr class="uncertainty"><th>1 sigma rotation [deg]</th><td>${fmt(unc.rotation_deg, 4)}</td></tr>
+      <tr class="uncertainty"><th>1 sigma translation [${u}]</th>${unc.translation_xyz.map((v) => `<td>${fmt(v, 4)}</td>`).join('')}<td>length ${fmt(unc.translation, 4)}</td></tr>`;
 }
 
 function show_result(result_text, views) {
