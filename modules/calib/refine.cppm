@@ -63,7 +63,8 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
   };
   JointRefinementResult res{X0, Y0, 0, cost(X0, Y0), 0, std::nullopt};
   double current = res.initial_cost, lambda = 1e-3;
-  const double h = 5e-6;  // as above
+  // Central differences: h ~ eps^(1/3) balances truncation (h^2) and rounding (eps / h).
+  const double h = 5e-6;
   // Gauss-Newton normal equations H = J^T J, g = J^T r at the current estimate.
   auto normal_equations = [&](Eigen::Matrix<double, 12, 12>& H, Vec12& g) {
     H.setZero();
