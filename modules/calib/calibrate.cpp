@@ -327,11 +327,15 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
     X = rf.X;
     Y = rf.Y;
     res.refinement_iterations = rf.iterations;
-    if (rf.X_covariance) {
+    // Uncertainty: each figure the larger of the model-based and the sandwich estimate, so that
+    // it stays honest when the frame noise comes from the robot rather than the camera.
+    if (rf.X_covariance && rf.X_covariance_sandwich) {
       const auto& C = *rf.X_covariance;
+      const auto& S = *rf.X_covariance_sandwich;
       res.uncertainty = CalibrationResult::Uncertainty{
-          std::sqrt(C.topLeftCorner<3, 3>().trace()) / deg, std::sqrt(C.bottomRightCorner<3, 3>().trace()) * L,
-          C.bottomRightCorner<3, 3>().diagonal().cwiseSqrt() * L};
+          std::sqrt(std::max(C.topLeftCorner<3, 3>().trace(), S.topLeftCorner<3, 3>().trace())) / deg,
+          std::sqrt(std::max(C.bottomRightCorner<3, 3>().trace(), S.bottomRightCorner<3, 3>().trace())) * L,
+          C.bottomRightCorner<3, 3>().diagonal().cwiseMax(S.bottomRightCorner<3, 3>().diagonal()).cwiseSqrt() * L};
     }
   }
   if (opt.method != Method::robust) {

@@ -35,6 +35,10 @@ struct JointRefinementResult {
   /// so the residual weights need only be right in their ratio. Empty when n < 3 or J^T J is
   /// singular.
   std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;
+  /// The same from the spread of each frame's own gradient, H^-1 (sum_f g_f g_f^T) H^-1 times
+  /// 6n / (6n - 12) (the sandwich estimate): right also when the residual weights are wrong in
+  /// their ratio or frame (noise from the robot rather than the camera), noisier on few frames.
+  std::optional<Eigen::Matrix<double, 6, 6>> X_covariance_sandwich;
 };
 
 /// Refines X and the by-product Y together over absolute frames (all with camera poses),
@@ -61,14 +65,16 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
     for (const auto& f : frames) c += residual(X, Y, f).squaredNorm();
     return c;
   };
-  JointRefinementResult res{X0, Y0, 0, cost(X0, Y0), 0, std::nullopt};
+  JointRefinementResult res{X0, Y0, 0, cost(X0, Y0), 0, std::nullopt, std::nullopt};
   double current = res.initial_cost, lambda = 1e-3;
   // Central differences: h ~ eps^(1/3) balances truncation (h^2) and rounding (eps / h).
   const double h = 5e-6;
   // Gauss-Newton normal equations H = J^T J, g = J^T r at the current estimate.
-  auto normal_equations = [&](Eigen::Matrix<double, 12, 12>& H, Vec12& g) {
+  auto normal_equations = [&](Eigen::Matrix<double, 12, 12>& H, Vec12& g,
+                              Eigen::Matrix<double, 12, 12>* meat = nullptr) {
     H.setZero();
     g.setZero();
+    if (meat) meat->setZero();
     for (const auto& f : frames) {
       Eigen::Matrix<double, 6, 12> J;
       for (int d = 0; d < 12; ++d) {
@@ -81,6 +87,10 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
       const Eigen::Matrix<double, 6, 1> r = residual(res.X, res.Y, f);
       H.noalias() += J.transpose() * J;
       g.noalias() += J.transpose() * r;
+      if (meat) {
+        const Vec12 gf = J.transpose() * r;
+        meat->noalias() += gf * gf.transpose();
+      }
     }
   };
   Eigen::Matrix<double, 12, 12> H;
@@ -124,14 +134,20 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
   }
   current = cost(res.X, res.Y);
   // First-order covariance of the estimate: H^-1 scaled by the residual variance per degree of
-  // freedom (6 residuals per frame, 12 parameters).
+  // freedom (6 residuals per frame, 12 parameters), and the sandwich estimate.
   const std::ptrdiff_t dof = 6 * std::ptrdiff_t(frames.size()) - 12;
   if (dof > 0) {
-    normal_equations(H, g);
+    Eigen::Matrix<double, 12, 12> M;
+    normal_equations(H, g, &M);
     const Eigen::FullPivLU<Eigen::Matrix<double, 12, 12>> lu(H);
     if (lu.isInvertible()) {
-      const Eigen::Matrix<double, 12, 12> C = lu.inverse() * (current / double(dof));
-      if (C.allFinite()) res.X_covariance = C.topLeftCorner<6, 6>();
+      const Eigen::Matrix<double, 12, 12> Hi = lu.inverse();
+      const Eigen::Matrix<double, 12, 12> C = Hi * (current / double(dof));
+      const Eigen::Matrix<double, 12, 12> S = Hi * M * Hi * (6 * double(frames.size()) / double(dof));
+      if (C.allFinite() && S.allFinite()) {
+        res.X_covariance = C.topLeftCorner<6, 6>();
+        res.X_covariance_sandwich = S.topLeftCorner<6, 6>();
+      }
     }
   }
   res.X.q = res.X.q.canonical();

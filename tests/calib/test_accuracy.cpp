@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <set>
+#include <string>
 #include <vector>
 
 #include "support/synthetic.hpp"
@@ -155,27 +156,32 @@ TEST_CASE("eye-to-hand simulated session") {
 // noisy data sets, the mean squared error against the truth divided by the mean reported
 // variance is about 1 (it would be far below 1 if the uncertainty were inflated, far above if
 // it were optimistic). Checked for small (8 frames, as in the ViSP sets) and larger sessions,
-// in both setups.
+// in both setups, with the noise on the camera poses (as the refinement's weights assume) and
+// on the robot poses (where they are wrong).
 TEST_CASE("reported uncertainty matches the spread of the estimate") {
-  for (Setup setup : {Setup::eye_in_hand, Setup::eye_to_hand}) {
-    for (int n : {8, 30}) {
-      double err_r = 0, var_r = 0, err_t = 0, var_t = 0;
-      for (unsigned seed = 0; seed < 150; ++seed) {
-        const auto s = hec::testing::make_synthetic(n, 1000 + seed, setup, 2e-3, 2e-3, 0, 0);
-        const auto r = calibrate(s.frames, setup);
-        REQUIRE(r.uncertainty);
-        err_r += std::pow(rotation_error_deg(r.X, s.X), 2);
-        var_r += std::pow(r.uncertainty->rotation_deg, 2);
-        err_t += std::pow(translation_error(r.X, s.X), 2);
-        var_t += std::pow(r.uncertainty->translation, 2);
+  for (bool robot_noise : {false, true}) {
+    for (Setup setup : {Setup::eye_in_hand, Setup::eye_to_hand}) {
+      for (int n : {8, 30}) {
+        double err_r = 0, var_r = 0, err_t = 0, var_t = 0;
+        for (unsigned seed = 0; seed < 150; ++seed) {
+          const double cam = robot_noise ? 0 : 2e-3, rob = robot_noise ? 2e-3 : 0;
+          const auto s = hec::testing::make_synthetic(n, 1000 + seed, setup, cam, cam, rob, rob);
+          const auto r = calibrate(s.frames, setup);
+          REQUIRE(r.uncertainty);
+          err_r += std::pow(rotation_error_deg(r.X, s.X), 2);
+          var_r += std::pow(r.uncertainty->rotation_deg, 2);
+          err_t += std::pow(translation_error(r.X, s.X), 2);
+          var_t += std::pow(r.uncertainty->translation, 2);
+        }
+        const double ratio_r = err_r / var_r, ratio_t = err_t / var_t;
+        MESSAGE(std::string(robot_noise ? "robot" : "camera") << " noise, " << to_string(setup) << ", " << n
+                                                   << " frames: squared error / reported variance: rotation " << ratio_r
+                                                   << ", translation " << ratio_t);
+        CHECK(ratio_r > 0.5);
+        CHECK(ratio_r < 1.6);
+        CHECK(ratio_t > 0.5);
+        CHECK(ratio_t < 1.6);
       }
-      const double ratio_r = err_r / var_r, ratio_t = err_t / var_t;
-      MESSAGE(to_string(setup) << ", " << n << " frames: squared error / reported variance: rotation " << ratio_r
-                               << ", translation " << ratio_t);
-      CHECK(ratio_r > 0.6);
-      CHECK(ratio_r < 1.6);
-      CHECK(ratio_t > 0.6);
-      CHECK(ratio_t < 1.6);
     }
   }
 }

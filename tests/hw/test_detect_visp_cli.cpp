@@ -102,7 +102,7 @@ TEST_CASE("hec detect + hec calibrate land within 0.1 degrees and 1.5 mm of the 
 }
 
 // The documented result is another estimator's answer on the same 8 frames, not the truth: it
-// must lie well within the uncertainty hec reports for its own estimate (about 0.33 deg and
+// must lie well within the uncertainty hec reports for its own estimate (about 0.41 deg and
 // 3.6 mm one sigma on these frames, whose target residuals are 0.46 deg / 5.4 mm).
 TEST_CASE("the documented result lies within one reported sigma of hec's estimate") {
   const nlohmann::json r = calibrate_detected();
