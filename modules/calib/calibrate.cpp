@@ -332,10 +332,13 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
     if (rf.X_covariance && rf.X_covariance_sandwich) {
       const auto& C = *rf.X_covariance;
       const auto& S = *rf.X_covariance_sandwich;
-      res.uncertainty = CalibrationResult::Uncertainty{
+      const CalibrationResult::Uncertainty u{
           std::sqrt(std::max(C.topLeftCorner<3, 3>().trace(), S.topLeftCorner<3, 3>().trace())) / deg,
           std::sqrt(std::max(C.bottomRightCorner<3, 3>().trace(), S.bottomRightCorner<3, 3>().trace())) * L,
           C.bottomRightCorner<3, 3>().diagonal().cwiseMax(S.bottomRightCorner<3, 3>().diagonal()).cwiseSqrt() * L};
+      // A nearly singular system can round a variance below zero: then there is no figure to give.
+      if (std::isfinite(u.rotation_deg) && std::isfinite(u.translation) && u.translation_xyz.allFinite())
+        res.uncertainty = u;
     }
   }
   if (opt.method != Method::robust) {
