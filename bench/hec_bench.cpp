@@ -448,10 +448,12 @@ std::optional<Session> load_session(const fs::path& file) {
 
 /// Imports (and, for image sets, detects) a real data set through the `hec` tool.
 std::optional<Session> import_real(const std::string& cli, const std::string& format, const fs::path& input,
-                                   bool detect, const fs::path& work, const std::string& tag) {
+                                   bool detect, const fs::path& work, const std::string& tag,
+                                   const std::string& setup = "") {
   const fs::path imported = work / (tag + ".json");
-  if (run_child({cli, "import", format, input.string(), "-o", imported.string()}, false).exit_code != 0)
-    return std::nullopt;
+  std::vector<std::string> args{cli, "import", format, input.string(), "-o", imported.string()};
+  if (!setup.empty()) args.insert(args.end(), {"--setup", setup});
+  if (run_child(args, false).exit_code != 0) return std::nullopt;
   if (!detect) return load_session(imported);
   const fs::path detected = work / (tag + "-detected.json");
   if (run_child({cli, "detect", imported.string(), "-o", detected.string()}, false).exit_code != 0) return std::nullopt;
@@ -475,6 +477,13 @@ std::vector<RealSet> real_sets(const std::string& cli, const fs::path& datasets,
               {}, {}};
     r.session = import_real(cli, "visp", datasets / "visp-franka-eye-in-hand", true, work, "visp-franka");
     r.truth = visp_pose(0.05771519632, -0.03392488515, -0.04227690244, 0.001783530191, 0.009173747947, 1.581782359);
+    out.push_back(r);
+  }
+  {
+    RealSet r{"ViSP Franka AprilTag images, eye-to-hand (8)", "camera poses by `hec detect` (one AprilTag); documented rMc",
+              {}, {}};
+    r.session = import_real(cli, "visp", datasets / "visp-franka-eye-to-hand", true, work, "visp-franka-e2h", "eye-to-hand");
+    r.truth = visp_pose(0.9540358034, -0.05123574465, 0.4762201018, -1.104108108, -1.112745553, 1.289540899);
     out.push_back(r);
   }
   {
@@ -988,7 +997,7 @@ int run_all(const Options& opt) {
   }
   for (const auto& r : reals)
     w(fmt::format("- {}: {}{}\n", r.name, r.note, r.session ? "" : " — **not available** (import/detection failed)"));
-  w("- ViSP Franka eye-to-hand (AprilTag images) is not in the table: `hec detect` finds chessboards only.\n\n");
+  w("\n");
   w("![rotation error by spike fraction](plots/accuracy_spikes.svg)\n\n");
 
   w(fmt::format("## Speed and scaling\n\nEndoscope sessions with 10 % spikes at n frames. Each n runs in a fresh child process\n"

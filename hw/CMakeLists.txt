@@ -2,7 +2,7 @@
 # - hec_robot: serial link, AESOP protocol codec, kinematics, robot simulator (no OpenCV);
 # - hec_hw: all of hec_robot plus camera, capture and pattern detection (OpenCV stays in here,
 #   out of the modules and out of the `hec` executable, see native/main.cpp).
-find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio aruco)
 find_package(nlohmann_json 3 REQUIRED)
 set(hec_robot_folders serial protocol kinematics robot)
 set(hec_vision_folders camera capture vision)

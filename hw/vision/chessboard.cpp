@@ -24,6 +24,15 @@ std::vector<cv::Point2f> flipped_corners(const std::vector<cv::Point2f>& corners
   return {corners.rbegin(), corners.rend()};
 }
 
+cv::Mat gray8(const cv::Mat& image) {
+  cv::Mat gray;
+  if (image.channels() == 3) cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  else if (image.channels() == 4) cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
+  else gray = image;
+  if (gray.depth() != CV_8U) gray.convertTo(gray, CV_8U);
+  return gray;
+}
+
 CornerDetection detect_chessboard(const cv::Mat& image, const ChessboardSpec& spec) {
   CornerDetection out;
   if (image.empty()) {
@@ -34,11 +43,7 @@ CornerDetection detect_chessboard(const cv::Mat& image, const ChessboardSpec& sp
     out.reason = fmt::format("chessboard of {} x {} inner corners is too small", spec.cols, spec.rows);
     return out;
   }
-  cv::Mat gray;
-  if (image.channels() == 3) cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-  else if (image.channels() == 4) cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
-  else gray = image;
-  if (gray.depth() != CV_8U) gray.convertTo(gray, CV_8U);
+  const cv::Mat gray = gray8(image);
   const cv::Size pattern(spec.cols, spec.rows);
   std::vector<cv::Point2f> corners;
   // findChessboardCorners + cornerSubPix: on the real ViSP images its corners give OpenCV's own
@@ -72,16 +77,22 @@ Eigen::Matrix4d flip_target_frame(const Eigen::Matrix4d& camera_T_target, const 
 
 TargetPose solve_target_pose(const std::vector<cv::Point2f>& corners, const ChessboardSpec& spec,
                              const Intrinsics& intrinsics) {
-  TargetPose out;
   const auto obj = chessboard_points(spec);
   if (corners.size() != obj.size()) {
+    TargetPose out;
     out.reason = fmt::format("{} corners for a board of {}", corners.size(), obj.size());
     return out;
   }
+  return solve_planar_pose(obj, corners, intrinsics, cv::SOLVEPNP_ITERATIVE);
+}
+
+TargetPose solve_planar_pose(const std::vector<cv::Point3f>& obj, const std::vector<cv::Point2f>& corners,
+                             const Intrinsics& intrinsics, int pnp_method) {
+  TargetPose out;
   const cv::Mat K(intrinsics.K);
   const cv::Mat dist = intrinsics.distortion.empty() ? cv::Mat() : cv::Mat(intrinsics.distortion, true);
   cv::Mat rvec, tvec;
-  if (!cv::solvePnP(obj, corners, K, dist, rvec, tvec, false, cv::SOLVEPNP_ITERATIVE)) {
+  if (!cv::solvePnP(obj, corners, K, dist, rvec, tvec, false, pnp_method)) {
     out.reason = "PnP failed";
     return out;
   }

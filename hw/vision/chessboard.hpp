@@ -57,6 +57,14 @@ Eigen::Matrix4d flip_target_frame(const Eigen::Matrix4d& camera_T_target, const 
 TargetPose solve_target_pose(const std::vector<cv::Point2f>& corners, const ChessboardSpec& spec,
                              const Intrinsics& intrinsics);
 
+/// camera_T_target of any planar target from matched target points and image points: PnP with
+/// `pnp_method` (a cv::SOLVEPNP_* flag), refined by Levenberg-Marquardt; the RMS reprojection error.
+TargetPose solve_planar_pose(const std::vector<cv::Point3f>& target_points, const std::vector<cv::Point2f>& image_points,
+                             const Intrinsics& intrinsics, int pnp_method);
+
+/// The image as 8-bit grey (colour and deeper images converted).
+cv::Mat gray8(const cv::Mat& image);
+
 /// Intrinsic calibration (calibrateCamera: fx, fy, cx, cy, k1, k2, p1, p2, k3) from the corner
 /// sets of several images. Returns the RMS reprojection error in pixels.
 double calibrate_intrinsics(const std::vector<std::vector<cv::Point2f>>& corner_sets, const ChessboardSpec& spec,

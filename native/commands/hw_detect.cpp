@@ -1,5 +1,6 @@
 // `hec detect SESSION -o OUT`: camera_T_target (and intrinsics if missing) from the session's
-// images: chessboard corners, calibrateCamera, PnP, corner order checked against robot motions.
+// images: chessboard corners (or one AprilTag's), calibrateCamera, PnP, chessboard corner order
+// checked against robot motions.
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <fmt/core.h>
@@ -10,20 +11,43 @@
 
 #include "commands.hpp"
 #include "hw_support.hpp"
+#include "hw/vision/apriltag.hpp"
 
 namespace hec::cli {
 
 namespace fs = std::filesystem;
 
-hw::ChessboardSpec chessboard_of(const Session& s) {
+/// The session's pattern: a chessboard or one AprilTag 36h11.
+struct PatternSpec {
+  bool apriltag = false;
+  hw::ChessboardSpec board;
+  hw::AprilTagSpec tag;
+};
+
+PatternSpec pattern_of(const Session& s) {
   if (!s.target) throw Failure(exit_bad_input, "session has no \"target\": cannot detect a pattern");
+  PatternSpec p;
+  if (s.target->type == "apriltag") {
+    if (!(s.target->square > 0)) throw Failure(exit_bad_input, "target: the AprilTag size (square) must be positive");
+    p.apriltag = true;
+    p.tag.size = s.target->square;
+    return p;
+  }
   if (s.target->type != "chessboard") {
-    throw Failure(exit_bad_input, fmt::format("target type \"{}\" is not supported (only \"chessboard\")", s.target->type));
+    throw Failure(exit_bad_input,
+                  fmt::format("target type \"{}\" is not supported (\"chessboard\" or \"apriltag\")", s.target->type));
   }
   if (s.target->cols < 2 || s.target->rows < 2 || !(s.target->square > 0)) {
     throw Failure(exit_bad_input, "target: cols and rows must be at least 2 and square positive");
   }
-  return {s.target->cols, s.target->rows, s.target->square};
+  p.board = {s.target->cols, s.target->rows, s.target->square};
+  return p;
+}
+
+hw::ChessboardSpec chessboard_of(const Session& s) {
+  const PatternSpec p = pattern_of(s);
+  if (p.apriltag) throw Failure(exit_bad_input, "target type \"apriltag\": recording detects chessboards only");
+  return p.board;
 }
 
 hw::Intrinsics intrinsics_of(const CameraInfo& c) {
@@ -63,7 +87,8 @@ void set_detection_extra(SessionFrame& f, const FrameDetectionInfo& info) {
 }
 
 std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& session_dir, bool recalibrate, bool quiet) {
-  const hw::ChessboardSpec spec = chessboard_of(s);
+  const PatternSpec pattern = pattern_of(s);
+  const hw::ChessboardSpec& spec = pattern.board;
   const std::size_t n = s.frames.size();
   std::vector<FrameDetectionInfo> info(n);
   std::vector<hw::CornerDetection> corners(n);
@@ -88,10 +113,14 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
                                    size.height);
       continue;
     }
-    corners[i] = hw::detect_chessboard(img, spec);
+    corners[i] = pattern.apriltag ? hw::detect_apriltag(img, pattern.tag) : hw::detect_chessboard(img, spec);
     if (!corners[i].found()) info[i].reason = corners[i].reason;
   }
   const bool have_k = s.camera && s.camera->K[0] > 0 && s.camera->K[4] > 0;
+  if ((!have_k || recalibrate) && pattern.apriltag) {
+    throw Failure(exit_bad_input, "an AprilTag target needs the session's camera intrinsics (camera.K); "
+                                  "intrinsic calibration (--calibrate-intrinsics) needs a chessboard");
+  }
   if (!have_k || recalibrate) {
     std::vector<std::vector<cv::Point2f>> sets;
     for (const auto& c : corners) {
@@ -115,7 +144,8 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
   for (std::size_t i = 0; i < n; ++i) {
     hands[i] = matrix_of(s.frames[i].base_T_hand);
     if (!corners[i].found()) continue;
-    const hw::TargetPose p = hw::solve_target_pose(corners[i].corners, spec, intr);
+    const hw::TargetPose p = pattern.apriltag ? hw::solve_apriltag_pose(corners[i].corners, pattern.tag, intr)
+                                              : hw::solve_target_pose(corners[i].corners, spec, intr);
     if (!p.camera_T_target) {
       info[i].reason = p.reason;
       continue;
@@ -124,8 +154,11 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
     info[i].found = true;
     info[i].reprojection_rms_px = p.reprojection_rms_px;
   }
-  for (std::size_t k : hw::orient_by_motion(cams, hands, s.setup == Setup::eye_in_hand, spec)) {
-    info[k].flipped_by_motion = true;
+  // A chessboard's frame can flip by 180 degrees between images; a tag's id fixes its frame.
+  if (!pattern.apriltag) {
+    for (std::size_t k : hw::orient_by_motion(cams, hands, s.setup == Setup::eye_in_hand, spec)) {
+      info[k].flipped_by_motion = true;
+    }
   }
   for (std::size_t i = 0; i < n; ++i) {
     s.frames[i].camera_T_target = cams[i] ? std::optional<Pose>(pose_of(*cams[i])) : std::nullopt;
@@ -171,7 +204,7 @@ void run(const DetectArgs& a) {
 
 void add_detect_command(CLI::App& app) {
   auto args = std::make_shared<DetectArgs>();
-  auto* c = app.add_subcommand("detect", "Find the chessboard in the session's images: camera_T_target (and intrinsics)");
+  auto* c = app.add_subcommand("detect", "Find the chessboard or AprilTag in the session's images: camera_T_target (and intrinsics)");
   c->add_option("session", args->input, "Session file with images")->required();
   c->add_option("-o,--output", args->output, "Session file to write")->required();
   c->add_flag("--calibrate-intrinsics", args->recalibrate, "Estimate the intrinsics even if the session has them");

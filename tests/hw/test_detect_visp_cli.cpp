@@ -7,6 +7,9 @@
 #include <filesystem>
 #include <fmt/core.h>
 #include <fstream>
+#include <iterator>
+#include <sys/wait.h>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
 #include <string>
@@ -33,29 +36,32 @@ Eigen::Quaterniond quat(const nlohmann::json& q) {
 }
 Eigen::Vector3d vec(const nlohmann::json& t) { return {t[0].get<double>(), t[1].get<double>(), t[2].get<double>()}; }
 
-fs::path detected_session() {
-  static fs::path out;
-  if (!out.empty()) return out;
-  const fs::path dir = fs::path(HEC_BINARY_DIR) / "test-hw-visp";
+/// `hec import visp` + `hec detect` of one data set in tests/data (once per run).
+fs::path detected_session(const std::string& name = "visp-franka-eye-in-hand", const std::string& setup = "eye-in-hand") {
+  static std::map<std::string, fs::path> done;
+  if (done.count(name)) return done[name];
+  const fs::path dir = fs::path(HEC_BINARY_DIR) / ("test-hw-" + name);
   fs::create_directories(dir);
-  const std::string data = std::string(HEC_SOURCE_DIR) + "/tests/data/visp-franka-eye-in-hand";
-  REQUIRE(run(fmt::format("'{}' import visp '{}' -o '{}'", hec_bin, data, (dir / "visp.json").string())) == 0);
+  const std::string data = std::string(HEC_SOURCE_DIR) + "/tests/data/" + name;
+  REQUIRE(run(fmt::format("'{}' import visp '{}' --setup {} -o '{}'", hec_bin, data, setup, (dir / "visp.json").string())) == 0);
   REQUIRE(run(fmt::format("'{}' detect '{}' -o '{}'", hec_bin, (dir / "visp.json").string(),
                           (dir / "detected.json").string())) == 0);
-  out = dir / "detected.json";
-  return out;
+  return done[name] = dir / "detected.json";
 }
-}  // namespace
 
-TEST_CASE("hec detect: every ViSP image gets a camera pose; OpenCV's Park solver on them matches the documented result") {
-  const nlohmann::json s = read_json(detected_session());
+/// OpenCV's calibrateHandEye (Park) on a detected session: the unknown X as (R, t).
+std::pair<Eigen::Matrix3d, Eigen::Vector3d> opencv_park(const nlohmann::json& s, bool eye_in_hand) {
   std::vector<cv::Mat> Rg, tg, Rc, tc;
   for (const auto& f : s["frames"]) {
     REQUIRE(f["camera_T_target"].is_object());
     CHECK(f["detection"]["reprojection_rms_px"].get<double>() < 1.0);
     for (const char* key : {"base_T_hand", "camera_T_target"}) {
-      const Eigen::Matrix3d R = quat(f[key]["q"]).toRotationMatrix();
-      const Eigen::Vector3d t = vec(f[key]["t"]);
+      Eigen::Matrix3d R = quat(f[key]["q"]).toRotationMatrix();
+      Eigen::Vector3d t = vec(f[key]["t"]);
+      if (!eye_in_hand && std::string(key) == "base_T_hand") {  // OpenCV takes hand_T_base for eye-to-hand
+        R.transposeInPlace();
+        t = -R * t;
+      }
       cv::Mat Rm(3, 3, CV_64F), tm(3, 1, CV_64F);
       for (int r = 0; r < 3; ++r) {
         for (int c = 0; c < 3; ++c) Rm.at<double>(r, c) = R(r, c);
@@ -70,8 +76,14 @@ TEST_CASE("hec detect: every ViSP image gets a camera pose; OpenCV's Park solver
   cv::calibrateHandEye(Rg, tg, Rc, tc, R, t, cv::CALIB_HAND_EYE_PARK);
   Eigen::Matrix3d Re;
   for (int r = 0; r < 3; ++r) for (int c = 0; c < 3; ++c) Re(r, c) = R.at<double>(r, c);
+  return {Re, Eigen::Vector3d(t.at<double>(0), t.at<double>(1), t.at<double>(2))};
+}
+}  // namespace
+
+TEST_CASE("hec detect: every ViSP image gets a camera pose; OpenCV's Park solver on them matches the documented result") {
+  const auto [Re, te] = opencv_park(read_json(detected_session()), true);
   const double rot_deg = Eigen::Quaterniond(Re).angularDistance(doc_q) * 180 / 3.14159265358979323846;
-  const double trans_mm = (Eigen::Vector3d(t.at<double>(0), t.at<double>(1), t.at<double>(2)) - doc_t).norm() * 1000;
+  const double trans_mm = (te - doc_t).norm() * 1000;
   MESSAGE("Park on the detected poses: " << rot_deg << " deg, " << trans_mm << " mm from the documented result");
   CHECK(rot_deg < 0.05);
   CHECK(trans_mm < 0.3);
@@ -124,4 +136,78 @@ TEST_CASE("hec detect + hec calibrate land within 1 mm of the documented result"
   const auto [rot_deg, trans_mm] = detect_and_calibrate_error();
   CHECK(rot_deg < 0.1);
   CHECK(trans_mm < 1.0);
+}
+
+// The eye-to-hand data set: a fixed camera, one AprilTag 36h11 on the hand
+// (tests/data/visp-franka-eye-to-hand/PROVENANCE.md). base_T_camera does not depend on how the
+// tag's frame is defined, so it is compared with the documented rMc directly.
+namespace {
+const Eigen::Vector3d e2h_doc_t(0.9540358034, -0.05123574465, 0.4762201018);
+const Eigen::Quaterniond e2h_doc_q(Eigen::AngleAxisd(Eigen::Vector3d(-1.104108108, -1.112745553, 1.289540899).norm(),
+                                                     Eigen::Vector3d(-1.104108108, -1.112745553, 1.289540899).normalized()));
+}  // namespace
+
+// One tag's 4 corners give much noisier camera poses than a 54-corner chessboard (motion
+// residuals about 1.5 deg): OpenCV's Park, which keeps every motion, lands about 1.4 deg / 0.7 mm
+// from the documented result on them, hec (below) 0.5 deg / 0.9 mm.
+TEST_CASE("hec detect on AprilTag images (ViSP eye-to-hand): a tag in every image, Park on the poses near the documented result") {
+  const fs::path det = detected_session("visp-franka-eye-to-hand", "eye-to-hand");
+  const auto [Re, te] = opencv_park(read_json(det), false);
+  const double rot_deg = Eigen::Quaterniond(Re).angularDistance(e2h_doc_q) * 180 / 3.14159265358979323846;
+  const double trans_mm = (te - e2h_doc_t).norm() * 1000;
+  MESSAGE("Park on hec's AprilTag poses: " << rot_deg << " deg, " << trans_mm << " mm from the documented base_T_camera");
+  CHECK(rot_deg < 2.0);
+  CHECK(trans_mm < 5.0);
+}
+
+TEST_CASE("hec detect + hec calibrate on AprilTag images: within the reported sigma of the documented base_T_camera") {
+  const fs::path det = detected_session("visp-franka-eye-to-hand", "eye-to-hand");
+  const fs::path res = det.parent_path() / "result.json";
+  REQUIRE(run(fmt::format("'{}' calibrate '{}' --json > '{}'", hec_bin, det.string(), res.string())) == 0);
+  const nlohmann::json r = read_json(res);
+  REQUIRE(r.contains("base_T_camera"));
+  const double rot_deg = quat(r["base_T_camera"]["q"]).angularDistance(e2h_doc_q) * 180 / 3.14159265358979323846;
+  const double trans_mm = (vec(r["base_T_camera"]["t"]) - e2h_doc_t).norm() * 1000;
+  const double sigma_deg = r["uncertainty"]["rotation_deg"].get<double>();
+  const double sigma_mm = r["uncertainty"]["translation"].get<double>() * 1000;
+  MESSAGE("hec calibrate: " << rot_deg << " deg, " << trans_mm << " mm from the documented result; reported one sigma "
+                            << sigma_deg << " deg, " << sigma_mm << " mm");
+  CHECK(rot_deg < sigma_deg);
+  CHECK(trans_mm < sigma_mm);
+  CHECK(rot_deg < 1.0);
+  CHECK(trans_mm < 2.0);
+}
+
+TEST_CASE("hec detect with an AprilTag target: no intrinsics is refused, frames without a tag keep a reason") {
+  const fs::path dir = fs::path(HEC_BINARY_DIR) / "test-hw-apriltag-errors";
+  fs::create_directories(dir);
+  const std::string data = std::string(HEC_SOURCE_DIR) + "/tests/data/";
+  // The eye-to-hand session without its camera intrinsics.
+  REQUIRE(run(fmt::format("'{}' import visp '{}visp-franka-eye-to-hand' --setup eye-to-hand -o '{}'", hec_bin, data,
+                          (dir / "tag.json").string())) == 0);
+  nlohmann::json s = read_json(dir / "tag.json");
+  s.erase("camera");
+  std::ofstream(dir / "no-camera.json") << s.dump();
+  const fs::path err = dir / "stderr.txt";
+  const int rc = std::system(fmt::format("'{}' detect '{}' -o '{}' 2> '{}'", hec_bin, (dir / "no-camera.json").string(),
+                                         (dir / "out.json").string(), err.string()).c_str());
+  CHECK(WEXITSTATUS(rc) == 2);
+  std::ifstream in(err);
+  const std::string message((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  CHECK(message.find("AprilTag target needs the session's camera intrinsics") != std::string::npos);
+  CHECK_FALSE(fs::exists(dir / "out.json"));
+  // Chessboard images described as an AprilTag target: every frame is kept, without a pose.
+  REQUIRE(run(fmt::format("'{}' import visp '{}visp-franka-eye-in-hand' -o '{}'", hec_bin, data,
+                          (dir / "board.json").string())) == 0);
+  nlohmann::json b = read_json(dir / "board.json");
+  b["target"] = {{"type", "apriltag"}, {"cols", 0}, {"rows", 0}, {"square", 0.048}};
+  std::ofstream(dir / "board-as-tag.json") << b.dump();
+  REQUIRE(run(fmt::format("'{}' detect '{}' -o '{}'", hec_bin, (dir / "board-as-tag.json").string(),
+                          (dir / "board-out.json").string())) == 0);
+  const nlohmann::json out = read_json(dir / "board-out.json");
+  REQUIRE(out["frames"].size() == 8);
+  for (const auto& f : out["frames"]) {
+    CHECK(f["camera_T_target"].is_null());
+    CHECK(f["detection"]["reason"] == "no AprilTag 36h11 found");
+  }
 }
