@@ -997,7 +997,11 @@ int run_all(const Options& opt) {
   }
   for (const auto& r : reals)
     w(fmt::format("- {}: {}{}\n", r.name, r.note, r.session ? "" : " — **not available** (import/detection failed)"));
-  w("\n");
+  w(fmt::format("\nOn the eye-to-hand sets OpenCV {}'s Tsai, Horaud and Daniilidis land 110-180 deg off. This is the OpenCV\n"
+                "problem reported as opencv/opencv#24871, where only Park and Andreff work in all cases; the fix proposed there\n"
+                "(#24896) gives the quaternions of each motion pair the same sign for Horaud and Daniilidis and drops pairs of small\n"
+                "rotation for Tsai.\n\n",
+                CV_VERSION));
   w("![rotation error by spike fraction](plots/accuracy_spikes.svg)\n\n");
 
   w(fmt::format("## Speed and scaling\n\nEndoscope sessions with 10 % spikes at n frames. Each n runs in a fresh child process\n"
