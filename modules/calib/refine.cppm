@@ -13,7 +13,7 @@ module;
 #include <vector>
 export module hec.refine;
 
-export import hec.motion;
+export import hec.observation;
 import hec.metrics;
 
 export namespace hec {
@@ -85,12 +85,10 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
         J.col(d) = (residual(Xp, Yp, f) - residual(Xm, Ym, f)) / (2 * h);
       }
       const Eigen::Matrix<double, 6, 1> r = residual(res.X, res.Y, f);
+      const Vec12 gf = J.transpose() * r;  // this frame's share of the gradient
       H.noalias() += J.transpose() * J;
-      g.noalias() += J.transpose() * r;
-      if (meat) {
-        const Vec12 gf = J.transpose() * r;
-        meat->noalias() += gf * gf.transpose();
-      }
+      g += gf;
+      if (meat) meat->noalias() += gf * gf.transpose();
     }
   };
   Eigen::Matrix<double, 12, 12> H;

@@ -1,5 +1,6 @@
-// `hec import visp` + `hec detect` + `hec calibrate` on the real ViSP eye-in-hand images,
-// against the data's documented hand_T_camera (tests/data/visp-franka-eye-in-hand/PROVENANCE.md).
+// `hec import visp` + `hec detect` + `hec calibrate` on the real ViSP images (chessboard,
+// eye-in-hand; AprilTag, eye-to-hand), against the data's documented results
+// (tests/data/visp-franka-*/PROVENANCE.md).
 #include <doctest/doctest.h>
 
 #include <Eigen/Geometry>
@@ -7,14 +8,15 @@
 #include <filesystem>
 #include <fmt/core.h>
 #include <fstream>
-#include <iterator>
-#include <sys/wait.h>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/calib3d.hpp>
 #include <string>
 #include <utility>
 #include <vector>
+
+#include "process.hpp"
+#include "support/files.hpp"
 
 namespace fs = std::filesystem;
 
@@ -188,13 +190,11 @@ TEST_CASE("hec detect with an AprilTag target: no intrinsics is refused, frames 
   nlohmann::json s = read_json(dir / "tag.json");
   s.erase("camera");
   std::ofstream(dir / "no-camera.json") << s.dump();
-  const fs::path err = dir / "stderr.txt";
-  const int rc = std::system(fmt::format("'{}' detect '{}' -o '{}' 2> '{}'", hec_bin, (dir / "no-camera.json").string(),
-                                         (dir / "out.json").string(), err.string()).c_str());
-  CHECK(WEXITSTATUS(rc) == 2);
-  std::ifstream in(err);
-  const std::string message((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  CHECK(message.find("AprilTag target needs the session's camera intrinsics") != std::string::npos);
+  const fs::path log = dir / "detect.log";
+  const int status = hec::testing::wait_for(hec::testing::spawn(
+      {hec_bin, "detect", (dir / "no-camera.json").string(), "-o", (dir / "out.json").string()}, log.string()));
+  CHECK(status == 2);
+  CHECK(hec::testing::slurp(log).find("AprilTag target needs the session's camera intrinsics") != std::string::npos);
   CHECK_FALSE(fs::exists(dir / "out.json"));
   // Chessboard images described as an AprilTag target: every frame is kept, without a pose.
   REQUIRE(run(fmt::format("'{}' import visp '{}visp-franka-eye-in-hand' -o '{}'", hec_bin, data,
