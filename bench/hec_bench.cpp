@@ -39,6 +39,8 @@
 #include <fmt/core.h>
 #include <fmt/format.h>
 
+#include "guidance_study.hpp"
+
 import hec;
 import hec.session;
 
@@ -568,6 +570,7 @@ std::string ms(double seconds) { return std::isfinite(seconds) ? num(seconds * 1
 
 struct Options {
   bool quick = false;
+  std::string study = "all";  ///< all | guidance
   std::string out_md, plots_dir, data_dir, cli = HEC_CLI_PATH, datasets;
   int seeds = 5;
   std::vector<int> sizes = {25, 50, 100, 200, 500, 1000, 2000};
@@ -587,6 +590,25 @@ struct SelectionRow {
   double brute_s = nan_v, scal_s = nan_v;
   double same = nan_v;
 };
+
+bench::GuidanceStudyOptions guidance_options(const Options& opt) {
+  bench::GuidanceStudyOptions g;
+  g.seeds = opt.quick ? 3 : std::max(20, opt.seeds);
+  if (opt.quick) g.max_added = 12;
+  return g;
+}
+
+/// `--study guidance`: only the guidance study, its section and targets written to opt.out_md.
+int run_guidance_only(const Options& opt) {
+  const double t0 = now_s();
+  const auto r = bench::run_guidance_study(guidance_options(opt));
+  std::string md = "# Guidance study (hec_bench --study guidance)\n\n| target | measured | met |\n|---|---|---|\n";
+  for (const auto& t : r.targets) md += fmt::format("| {} | {} | {} |\n", t.what, t.measured, t.met ? "yes" : "**no**");
+  md += "\n" + r.markdown;
+  std::ofstream(opt.out_md) << md;
+  fmt::print("wrote {} ({:.0f} s)\n", opt.out_md, now_s() - t0);
+  return 0;
+}
 
 int run_all(const Options& opt) {
   const double t_start = now_s();
@@ -814,6 +836,11 @@ int run_all(const Options& opt) {
   const bool plotted = std::system(plot_cmd.c_str()) == 0;
   if (!plotted) fmt::print(stderr, "hec_bench: gnuplot failed; plots not updated ({})\n", plot_cmd);
 
+  // ---- guidance ------------------------------------------------------------------------------------
+  fmt::print("guidance study: {} seeds per scenario\n", guidance_options(opt).seeds);
+  std::fflush(stdout);
+  const bench::GuidanceStudyResult guidance = bench::run_guidance_study(guidance_options(opt));
+
   // ---- targets -------------------------------------------------------------------------------------
   auto summary = [&](std::size_t i, const std::string& row) {
     const auto it = results[i].second.find(row);
@@ -842,6 +869,7 @@ int run_all(const Options& opt) {
     bool met;
   };
   std::vector<Target> targets;
+  for (const auto& t : guidance.targets) targets.push_back({t.what, t.measured, t.met});
   {
     const Err r = summary(3, "hec robust"), o = summary(3, "oracle");
     const auto [cvr, cvrn] = best_cv(3, true);
@@ -1065,7 +1093,8 @@ int run_all(const Options& opt) {
     for (const auto& r : *v)
       w(fmt::format("| {} | {} | {} | {} | {} |\n", r.m, r.k, ms(r.brute_s), ms(r.scal_s),
                     std::isfinite(r.same) ? (r.same == 1 ? "yes" : "**no**") : "—"));
-  w("\n![pair selection time](plots/selection.svg)\n");
+  w("\n![pair selection time](plots/selection.svg)\n\n");
+  w(guidance.markdown);
   if (!plotted) w("\n(gnuplot was not available in this run: the plots are from an earlier run.)\n");
 
   std::ofstream(opt.out_md) << md;
@@ -1098,6 +1127,8 @@ int main(int argc, char** argv) {
   app.add_option("--datasets", opt.datasets, "Folder of the real data sets")->capture_default_str();
   app.add_option("--seeds", opt.seeds, "Seeds per accuracy cell")->check(CLI::Range(1, 100));
   app.add_option("--sizes", opt.sizes, "Frame counts of the speed study")->check(CLI::Range(10, 5000));
+  app.add_option("--study", opt.study, "all | guidance (only the guidance study)")->check(CLI::IsMember({"all", "guidance"}))
+      ->capture_default_str();
   app.add_option("--probe", probe, "Internal: one measurement in this child process")->expected(1, 4);
   try {
     app.parse(argc, argv);
@@ -1129,7 +1160,7 @@ int main(int argc, char** argv) {
     if (!sizes_given) opt.sizes = {25, 50, 100, 200, 500};
   }
   try {
-    return run_all(opt);
+    return opt.study == "guidance" ? run_guidance_only(opt) : run_all(opt);
   } catch (const std::exception& e) {
     fmt::print(stderr, "hec_bench: {}\n", e.what());
     return 1;

@@ -2,6 +2,7 @@
 export module hec;
 
 export import hec.check;
+export import hec.random;
 export import hec.quat;
 export import hec.pose;
 export import hec.dualquat;
@@ -12,6 +13,8 @@ export import hec.daniilidis;
 export import hec.ransac;
 export import hec.refine;
 export import hec.metrics;
+export import hec.quality;
 export import hec.calibrate;
+export import hec.guidance;
 export import hec.simulate;
 export import hec.session;

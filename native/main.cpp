@@ -55,6 +55,7 @@ int main(int argc, char** argv) {
   for (const auto& c : vision_commands)
     if (argc > 1 && std::string_view(argv[1]) == c.name) run_vision_tool(argv);
   add_calibrate_command(app);
+  add_next_pose_command(app);
   add_import_command(app);
   add_simulate_command(app);
   add_evaluate_command(app);

@@ -97,6 +97,58 @@ Progress ProgressPrinter::callback() {
   return [this](std::string_view stage, double fraction) { (*this)(stage, fraction); };
 }
 
+RotationLength parse_rotation_length(const std::string& text, std::string_view option, std::string_view length_unit) {
+  const auto bad = [&](const std::string& why) {
+    return Failure(exit_usage, fmt::format("{} {}: {} (expected ROT_DEG,LENGTH, e.g. 0.1,1mm)", option, text, why));
+  };
+  const auto comma = text.find(',');
+  if (comma == std::string::npos) throw bad("no comma between the rotation and the length");
+  auto number = [&](std::string part, const char* what) {
+    std::size_t used = 0;
+    double v = 0;
+    try {
+      v = std::stod(part, &used);
+    } catch (const std::exception&) {
+      throw bad(fmt::format("the {} is not a number", what));
+    }
+    if (!std::isfinite(v) || v <= 0) throw bad(fmt::format("the {} must be positive and finite", what));
+    return std::pair<double, std::string>{v, part.substr(used)};
+  };
+  const auto [rot, rot_rest] = number(text.substr(0, comma), "rotation");
+  if (!rot_rest.empty()) throw bad("the rotation is in degrees, without a unit");
+  auto [len, unit] = number(text.substr(comma + 1), "length");
+  if (!unit.empty()) {
+    if (unit != "mm" && unit != "m") throw bad(fmt::format("unknown length unit \"{}\" (mm or m)", unit));
+    len *= metres_per_unit(unit) / metres_per_unit(length_unit);
+  }
+  return {rot, len};
+}
+
+ResultTolerance default_tolerance(std::string_view length_unit) {
+  return {0.1, 1.0 * metres_per_unit("mm") / metres_per_unit(length_unit), std::string(length_unit)};
+}
+
+std::string describe_quality(const QualityReport& q, Setup setup, std::string_view unit) {
+  std::string out = fmt::format("Verdict: {} (tolerance {:g} deg, {:g} {}", to_string(q.verdict), q.tolerance.rotation_deg,
+                                q.tolerance.translation, unit);
+  if (q.rotation_3sigma_deg && q.translation_3sigma)
+    out += fmt::format("; 3 sigma {:.3g} deg, {:.3g} {}", *q.rotation_3sigma_deg, *q.translation_3sigma, unit);
+  out += ")\n";
+  for (const auto& r : q.reasons()) out += fmt::format("  - {}\n", r);
+  for (const auto& n : q.notes()) out += fmt::format("  note: {}\n", n);
+  if (q.least_determined) {
+    const auto& l = *q.least_determined;
+    const char* frame = setup == Setup::eye_in_hand ? "hand" : "base";
+    out += fmt::format("Least determined ({} frame): rotation about {} (1 sigma {:.3g} deg), translation along {} "
+                       "(1 sigma {:.3g} {})\n",
+                       frame, describe_direction(l.rotation_axis), l.rotation_deg, describe_direction(l.translation_direction),
+                       l.translation, unit);
+  }
+  out += fmt::format("Camera rotation axes: within {:.1f} deg of {} (camera frame); median rotation {:.0f} deg\n",
+                     q.axis_spread_deg, describe_direction(q.principal_camera_axis), q.median_rotation_deg);
+  return out;
+}
+
 std::string describe_pose(const Pose& pose, std::string_view unit, std::string_view indent) {
   const double deg = 180.0 / std::numbers::pi;
   const Quat q = pose.q.canonical();

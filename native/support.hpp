@@ -58,6 +58,20 @@ class ProgressPrinter {
   int last_step_ = -1;
 };
 
+/// A rotation and a length given together on the command line as "ROT_DEG,LENGTH" (tolerances,
+/// step limits). LENGTH may end in "mm" or "m"; a plain number is in `length_unit`. The result
+/// is in degrees and in `length_unit`. Throws Failure(exit_usage) naming `option`.
+struct RotationLength {
+  double rotation_deg = 0, length = 0;
+};
+RotationLength parse_rotation_length(const std::string& text, std::string_view option, std::string_view length_unit);
+
+/// The default tolerance of a result (0.1 deg, 1 mm) in `length_unit`.
+ResultTolerance default_tolerance(std::string_view length_unit);
+
+/// The verdict with its reasons and notes, several lines (each ends in a newline).
+std::string describe_quality(const QualityReport& quality, Setup setup, std::string_view length_unit);
+
 /// Multi-line readable description of a pose (quaternion, axis-angle, Euler, 4x4 matrix).
 std::string describe_pose(const Pose& pose, std::string_view length_unit, std::string_view indent);
 

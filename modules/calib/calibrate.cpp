@@ -169,6 +169,9 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
     fail(CalibrationError::Kind::invalid_input, "angle range must satisfy 0 <= min < max <= 180 degrees");
   if (!(opt.pair_fraction > 0 && opt.pair_fraction <= 1))
     fail(CalibrationError::Kind::invalid_input, "pair fraction must lie in (0, 1]");
+  if (!(opt.tolerance.rotation_deg > 0 && opt.tolerance.translation > 0 && std::isfinite(opt.tolerance.rotation_deg) &&
+        std::isfinite(opt.tolerance.translation)))
+    fail(CalibrationError::Kind::invalid_input, "tolerance must be positive and finite");
 
   CalibrationResult res;
   res.setup = setup;
@@ -311,19 +314,22 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
   // Non-linear refinement: X and Y together over the kept frames, weighted by the robust
   // scales of the per-frame residuals (so the length unit does not matter).
   const Scales sc = residual_scales(X, motions, inliers);
+  std::vector<double> fr, ft;
+  for (const auto& f : good) {
+    const Pose e = f.camera_T_target->inverse() * predicted_camera_T_target(f.base_T_hand, X, Y, setup);
+    fr.push_back(e.q.angle());
+    ft.push_back(e.t.norm());
+  }
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  const double frame_rot_scale = std::max(1e-12, median(fr)), frame_trans_scale = std::max(1e-12, median(ft));
+  res.frame_rotation_scale = frame_rot_scale;
+  res.frame_translation_scale = frame_trans_scale * L;
   if (opt.refine) {
     report("refinement", 0.8);
-    std::vector<double> fr, ft;
-    for (const auto& f : good) {
-      const Pose e = f.camera_T_target->inverse() * predicted_camera_T_target(f.base_T_hand, X, Y, setup);
-      fr.push_back(e.q.angle());
-      ft.push_back(e.t.norm());
-    }
-    auto median = [](std::vector<double> v) {
-      std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
-      return v[v.size() / 2];
-    };
-    const auto rf = refine_hand_eye_joint(X, Y, good, setup, std::max(1e-12, median(fr)), std::max(1e-12, median(ft)));
+    const auto rf = refine_hand_eye_joint(X, Y, good, setup, frame_rot_scale, frame_trans_scale);
     X = rf.X;
     Y = rf.Y;
     res.refinement_iterations = rf.iterations;
@@ -337,8 +343,19 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
           std::sqrt(std::max(C.bottomRightCorner<3, 3>().trace(), S.bottomRightCorner<3, 3>().trace())) * L,
           C.bottomRightCorner<3, 3>().diagonal().cwiseMax(S.bottomRightCorner<3, 3>().diagonal()).cwiseSqrt() * L};
       // A nearly singular system can round a variance below zero: then there is no figure to give.
-      if (std::isfinite(u.rotation_deg) && std::isfinite(u.translation) && u.translation_xyz.allFinite())
+      if (std::isfinite(u.rotation_deg) && std::isfinite(u.translation) && u.translation_xyz.allFinite()) {
         res.uncertainty = u;
+        const bool rot_s = S.topLeftCorner<3, 3>().trace() > C.topLeftCorner<3, 3>().trace();
+        const bool trans_s = S.bottomRightCorner<3, 3>().trace() > C.bottomRightCorner<3, 3>().trace();
+        Eigen::Matrix<double, 6, 6> K = Eigen::Matrix<double, 6, 6>::Zero();
+        K.topLeftCorner<3, 3>() = (rot_s ? S : C).topLeftCorner<3, 3>();
+        K.bottomRightCorner<3, 3>() = (trans_s ? S : C).bottomRightCorner<3, 3>() * (L * L);
+        if (rot_s == trans_s) {
+          K.topRightCorner<3, 3>() = (rot_s ? S : C).topRightCorner<3, 3>() * L;
+          K.bottomLeftCorner<3, 3>() = (rot_s ? S : C).bottomLeftCorner<3, 3>() * L;
+        }
+        res.X_covariance = K;
+      }
     }
   }
   if (opt.method != Method::robust) {
@@ -398,6 +415,20 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
     res.motions.push_back({frames[m.i].index, frames[m.k].index, m.camera_axis, m.camera_angle / deg, true,
                            is_sel[j] != 0, is_in[j] != 0});
   }
+  // The verdict (hec.quality) on the motions used and the covariance of X.
+  QualityInputs qi;
+  qi.setup = setup;
+  qi.tolerance = opt.tolerance;
+  qi.X_rotation = X.q;
+  qi.X_covariance = res.X_covariance;
+  for (auto j : inliers) {
+    qi.camera_axes.push_back(motions[j].camera_axis);
+    qi.camera_angles.push_back(motions[j].camera_angle);
+  }
+  qi.frames_rejected = res.frames_rejected;
+  qi.frames_used = res.frames_used.size();
+  qi.noise = noise_split(good, X, Y, setup, frame_rot_scale, frame_trans_scale);
+  res.quality = assess_quality(qi);
   report("done", 1);
   return res;
 }

@@ -1,6 +1,7 @@
 // hec.calibrate: the whole robust pipeline of Schmidt, Vogt & Niemann 2003, as one call.
 module;
 #include <cstddef>
+#include <Eigen/Core>
 #include <functional>
 #include <optional>
 #include <span>
@@ -12,6 +13,7 @@ export module hec.calibrate;
 
 export import hec.observation;
 export import hec.metrics;
+export import hec.quality;
 
 export namespace hec {
 
@@ -41,6 +43,8 @@ struct CalibrationOptions {
   double ransac_confidence = 0.99;
   unsigned seed = 1;            ///< RANSAC's random seed: same seed, same result
   bool refine = true;           ///< non-linear refinement after the linear robust estimate
+  /// What the quality verdict calls good enough; translation in the session's length unit.
+  ResultTolerance tolerance;
 };
 
 struct CalibrationResult {
@@ -71,6 +75,17 @@ struct CalibrationResult {
     Vector3<double> translation_xyz = Vector3<double>::Zero();  ///< per axis, X's parent frame
   };
   std::optional<Uncertainty> uncertainty;
+  /// The covariance behind `uncertainty` (rotation vector in radians in X's parent frame, then
+  /// translation in the session's unit, for X perturbed as exp(delta) X): for each of the two
+  /// blocks the larger of the model-based and the sandwich estimate; off-diagonal blocks from
+  /// the same estimate, zero when the two blocks come from different ones.
+  std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;
+  /// Robust scales (median) of the per-frame residuals at the linear estimate: rotation in
+  /// radians, translation in the session's unit. The refinement weighs by them; the next-pose
+  /// guidance predicts with them.
+  double frame_rotation_scale = 0, frame_translation_scale = 0;
+  /// The verdict on this result against options.tolerance.
+  QualityReport quality;
   std::vector<FrameError> frame_errors;
   /// Camera rotation axes of the pre-selected motions with their status, for views.
   struct MotionInfo {

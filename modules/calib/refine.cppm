@@ -10,6 +10,7 @@ module;
 #include <cmath>
 #include <optional>
 #include <span>
+#include <utility>
 #include <vector>
 export module hec.refine;
 
@@ -41,6 +42,54 @@ struct JointRefinementResult {
   std::optional<Eigen::Matrix<double, 6, 6>> X_covariance_sandwich;
 };
 
+/// Weighted per-frame residual of the joint refinement: the error between the measured and the
+/// predicted camera_T_target, E = C_f^-1 C_pred with C_pred = predicted_camera_T_target(
+/// base_T_hand_f, X, Y), as (rotation vector of E / rotation_scale, translation of E /
+/// translation_scale). Precondition: f has a camera pose.
+Eigen::Matrix<double, 6, 1> joint_residual(const Pose& X, const Pose& Y, const Observation& f, Setup setup,
+                                           double rotation_scale, double translation_scale) {
+  const Pose e = f.camera_T_target->inverse() * predicted_camera_T_target(f.base_T_hand, X, Y, setup);
+  Eigen::Matrix<double, 6, 1> r;
+  r << e.q.to_rotation_vector() * (1 / rotation_scale), e.t * (1 / translation_scale);
+  return r;
+}
+
+/// X and Y both perturbed by a 12-vector (X's 6 first), each as in detail::perturb.
+std::pair<Pose, Pose> perturb_joint(const Pose& X, const Pose& Y, const Eigen::Matrix<double, 12, 1>& d) {
+  return {detail::perturb(X, d.head<6>()), detail::perturb(Y, d.tail<6>())};
+}
+
+/// Jacobian of joint_residual with respect to (X, Y) perturbed as in perturb_joint, by central
+/// differences: h ~ eps^(1/3) balances truncation (h^2) and rounding (eps / h).
+Eigen::Matrix<double, 6, 12> joint_residual_jacobian(const Pose& X, const Pose& Y, const Observation& f, Setup setup,
+                                                     double rotation_scale, double translation_scale) {
+  constexpr double h = 5e-6;
+  Eigen::Matrix<double, 6, 12> J;
+  for (int d = 0; d < 12; ++d) {
+    Eigen::Matrix<double, 12, 1> delta = Eigen::Matrix<double, 12, 1>::Zero();
+    delta[d] = h;
+    const auto [Xp, Yp] = perturb_joint(X, Y, delta);
+    const auto [Xm, Ym] = perturb_joint(X, Y, -delta);
+    J.col(d) = (joint_residual(Xp, Yp, f, setup, rotation_scale, translation_scale) -
+                joint_residual(Xm, Ym, f, setup, rotation_scale, translation_scale)) /
+               (2 * h);
+  }
+  return J;
+}
+
+/// The Gauss-Newton information matrix J^T J of (X, Y) from `frames` (all with camera poses),
+/// in the coordinates of perturb_joint. Adding a frame adds its own J^T J: this is what the
+/// next-pose guidance uses to predict the uncertainty after a frame that is not recorded yet.
+Eigen::Matrix<double, 12, 12> joint_information(const Pose& X, const Pose& Y, std::span<const Observation> frames,
+                                                Setup setup, double rotation_scale, double translation_scale) {
+  Eigen::Matrix<double, 12, 12> H = Eigen::Matrix<double, 12, 12>::Zero();
+  for (const auto& f : frames) {
+    const Eigen::Matrix<double, 6, 12> J = joint_residual_jacobian(X, Y, f, setup, rotation_scale, translation_scale);
+    H.noalias() += J.transpose() * J;
+  }
+  return H;
+}
+
 /// Refines X and the by-product Y together over absolute frames (all with camera poses),
 /// minimising the error between measured and predicted camera_T_target (the per-frame error
 /// of Table 1):  sum_f |log(C_f^-1 C_pred)|^2 / s_r^2 + |t(C_f^-1 C_pred)|^2 / s_t^2, where
@@ -49,17 +98,11 @@ struct JointRefinementResult {
 JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std::span<const Observation> frames,
                                             Setup setup, double rotation_scale, double translation_scale,
                                             int max_iterations = 100) {
-  const double wr = 1 / rotation_scale, wt = 1 / translation_scale;
   using Vec12 = Eigen::Matrix<double, 12, 1>;
   auto residual = [&](const Pose& X, const Pose& Y, const Observation& f) {
-    const Pose e = f.camera_T_target->inverse() * predicted_camera_T_target(f.base_T_hand, X, Y, setup);
-    Eigen::Matrix<double, 6, 1> r;
-    r << e.q.to_rotation_vector() * wr, e.t * wt;
-    return r;
+    return joint_residual(X, Y, f, setup, rotation_scale, translation_scale);
   };
-  auto apply = [](const Pose& X, const Pose& Y, const Vec12& d) {
-    return std::pair<Pose, Pose>{detail::perturb(X, d.head<6>()), detail::perturb(Y, d.tail<6>())};
-  };
+  const auto apply = perturb_joint;
   auto cost = [&](const Pose& X, const Pose& Y) {
     double c = 0;
     for (const auto& f : frames) c += residual(X, Y, f).squaredNorm();
@@ -67,8 +110,6 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
   };
   JointRefinementResult res{X0, Y0, 0, cost(X0, Y0), 0, std::nullopt, std::nullopt};
   double current = res.initial_cost, lambda = 1e-3;
-  // Central differences: h ~ eps^(1/3) balances truncation (h^2) and rounding (eps / h).
-  const double h = 5e-6;
   // Gauss-Newton normal equations H = J^T J, g = J^T r at the current estimate.
   auto normal_equations = [&](Eigen::Matrix<double, 12, 12>& H, Vec12& g,
                               Eigen::Matrix<double, 12, 12>* meat = nullptr) {
@@ -76,14 +117,8 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
     g.setZero();
     if (meat) meat->setZero();
     for (const auto& f : frames) {
-      Eigen::Matrix<double, 6, 12> J;
-      for (int d = 0; d < 12; ++d) {
-        Vec12 delta = Vec12::Zero();
-        delta[d] = h;
-        const auto [Xp, Yp] = apply(res.X, res.Y, delta);
-        const auto [Xm, Ym] = apply(res.X, res.Y, -delta);
-        J.col(d) = (residual(Xp, Yp, f) - residual(Xm, Ym, f)) / (2 * h);
-      }
+      const Eigen::Matrix<double, 6, 12> J =
+          joint_residual_jacobian(res.X, res.Y, f, setup, rotation_scale, translation_scale);
       const Eigen::Matrix<double, 6, 1> r = residual(res.X, res.Y, f);
       const Vec12 gf = J.transpose() * r;  // this frame's share of the gradient
       H.noalias() += J.transpose() * J;

@@ -463,6 +463,94 @@ Session with_length_unit(const Session& s, std::string_view length_unit) {
 std::string pose_to_json(const Pose& pose) { return pose_json(pose).dump(); }
 
 namespace {
+json vec3_json(const Vector3<double>& v) { return json::array({v.x(), v.y(), v.z()}); }
+}  // namespace
+
+json quality_json(const QualityReport& q) {
+  json j = json::object();
+  j["verdict"] = std::string(to_string(q.verdict));
+  j["reasons"] = q.reasons();
+  j["notes"] = q.notes();
+  json findings = json::array();
+  for (const auto& f : q.findings) findings.push_back({{"code", f.code}, {"alarming", f.alarming}, {"text", f.text}});
+  j["findings"] = std::move(findings);
+  j["tolerance"] = {{"rotation_deg", q.tolerance.rotation_deg}, {"translation", q.tolerance.translation}};
+  j["three_sigma"] = q.rotation_3sigma_deg && q.translation_3sigma
+                         ? json{{"rotation_deg", *q.rotation_3sigma_deg}, {"translation", *q.translation_3sigma}}
+                         : json(nullptr);
+  if (q.least_determined) {
+    const auto& l = *q.least_determined;
+    j["least_determined"] = {{"rotation_axis", vec3_json(l.rotation_axis)},
+                             {"rotation_deg", l.rotation_deg},
+                             {"translation_direction", vec3_json(l.translation_direction)},
+                             {"translation", l.translation}};
+  } else {
+    j["least_determined"] = nullptr;
+  }
+  j["axis_spread_deg"] = q.axis_spread_deg;
+  j["principal_camera_axis"] = vec3_json(q.principal_camera_axis);
+  j["missing_rotation_axis"] = vec3_json(q.missing_rotation_axis);
+  j["median_rotation_deg"] = q.median_rotation_deg;
+  j["noise"] = q.noise ? json{{"camera_share", q.noise->camera_share}, {"robot_share", q.noise->robot_share}}
+                       : json(nullptr);
+  j["frames_used"] = q.frames_used;
+  j["frames_rejected"] = q.frames_rejected;
+  return j;
+}
+
+namespace {
+json uncertainty_json(const std::optional<CalibrationResult::Uncertainty>& u) {
+  if (!u) return nullptr;
+  return {{"rotation_deg", u->rotation_deg}, {"translation", u->translation}, {"translation_xyz", vec3_json(u->translation_xyz)}};
+}
+
+json suggestion_json(const PoseSuggestion& s) {
+  json j = json::object();
+  j["base_T_hand"] = pose_json(s.base_T_hand);
+  j["predicted_uncertainty"] = uncertainty_json(s.predicted);
+  j["camera_rotation_axis"] = s.camera_rotation_axis ? vec3_json(*s.camera_rotation_axis) : json(nullptr);
+  j["instruction"] = s.instruction;
+  j["from_frame"] = s.from_frame;
+  j["step"] = {{"rotation_deg", s.step_rotation_deg}, {"translation", s.step_translation}};
+  j["predicted_camera_T_target"] = s.predicted ? pose_json(s.camera_T_target) : json(nullptr);
+  j["score"] = s.score;
+  return j;
+}
+}  // namespace
+
+std::string next_pose_to_json(const NextPose& n, Setup setup, std::string_view length_unit) {
+  json j = json::object();
+  if (!n.suggestions.empty()) j = suggestion_json(n.suggestions.front());
+  j["current_uncertainty"] = uncertainty_json(n.current ? n.current->uncertainty : std::nullopt);
+  j["basis"] = n.basis;
+  if (n.basis != "information") j["generic_reason"] = n.generic_reason;
+  j["current_frame"] = n.current_frame;
+  j["setup"] = std::string(to_string(setup));
+  j["length_unit"] = std::string(length_unit);
+  j["step_limit"] = {{"rotation_deg", n.step_limit.rotation_deg}, {"translation", n.step_limit.translation}};
+  if (n.fulcrum) {
+    const auto& f = *n.fulcrum;
+    j["fulcrum"] = {{"point", vec3_json(f.point)},
+                    {"line_point", vec3_json(f.line_point)},
+                    {"line_direction", vec3_json(f.line_direction)},
+                    {"rms_distance", f.rms_distance},
+                    {"source", f.given ? "option" : "session"}};
+  } else {
+    j["fulcrum"] = nullptr;
+  }
+  if (n.current) {
+    j[std::string(x_name(setup))] = pose_json(n.current->X);
+    j["quality"] = quality_json(n.current->quality);
+  } else {
+    j["quality"] = nullptr;
+  }
+  json alts = json::array();
+  for (std::size_t i = 1; i < n.suggestions.size(); ++i) alts.push_back(suggestion_json(n.suggestions[i]));
+  j["alternatives"] = std::move(alts);
+  return j.dump(2) + "\n";
+}
+
+namespace {
 json result_object(const CalibrationResult& r, std::string_view length_unit) {
   json doc = json::object();
   doc[std::string(x_name(r.setup))] = pose_json(r.X);
@@ -488,6 +576,7 @@ json result_object(const CalibrationResult& r, std::string_view length_unit) {
                           {"translation", u.translation},
                           {"translation_xyz", json::array({u.translation_xyz.x(), u.translation_xyz.y(), u.translation_xyz.z()})}};
   }
+  doc["quality"] = quality_json(r.quality);
   json errors = json::array();
   for (const FrameError& e : r.frame_errors) {
     json j = json::object();
@@ -524,6 +613,7 @@ std::string result_to_json(const CalibrationResult& r, std::string_view length_u
   opt["ransac_confidence"] = o.ransac_confidence;
   opt["seed"] = o.seed;
   opt["refine"] = o.refine;
+  opt["tolerance"] = {{"rotation_deg", o.tolerance.rotation_deg}, {"translation", o.tolerance.translation}};
   doc["options"] = std::move(opt);
   return doc.dump(2) + "\n";
 }

@@ -12,6 +12,7 @@ export module hec.session;
 
 export import hec.observation;
 export import hec.calibrate;
+export import hec.guidance;
 
 export namespace hec {
 
@@ -99,6 +100,11 @@ std::string result_to_json(const CalibrationResult& result, std::string_view len
 /// The same, with the options that produced it under "options".
 std::string result_to_json(const CalibrationResult& result, std::string_view length_unit,
                            const CalibrationOptions& options);
+
+/// The object printed by `hec next-pose --json`: the best suggestion at the top level
+/// (base_T_hand, predicted_uncertainty, current_uncertainty, camera_rotation_axis, instruction,
+/// ...), the others under "alternatives".
+std::string next_pose_to_json(const NextPose& next, Setup setup, std::string_view length_unit);
 
 /// The transforms read back from a result object (result_to_json's output).
 struct ResultTransforms {

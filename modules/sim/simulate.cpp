@@ -13,6 +13,7 @@ module;
 module hec.simulate;
 
 import hec.check;
+import hec.random;
 
 namespace hec {
 namespace {
@@ -22,67 +23,6 @@ constexpr double frame_period = 0.2;  // seconds between frames
 // Lever arm (mm per radian) that makes rotation and translation comparable when the direction of
 // motion is measured: about the length of the endoscope shaft.
 constexpr double motion_lever = 300.0;
-
-/// SplitMix64 finaliser: turns (seed, stream number) into well-spread engine seeds.
-std::uint64_t stream_seed(std::uint64_t seed, std::uint64_t stream) {
-  std::uint64_t z = seed + stream * 0x9E3779B97F4A7C15ULL;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-  return z ^ (z >> 31);
-}
-
-/// Random numbers from raw mt19937_64 output only, so that every standard library gives the same
-/// stream (std::*_distribution are implementation-defined).
-class Random {
- public:
-  explicit Random(std::uint64_t seed) : engine_(seed) {}
-
-  /// Uniform in [0, 1) with 53 random bits.
-  double uniform() { return static_cast<double>(engine_() >> 11) * 0x1.0p-53; }
-  /// Uniform in [a, b).
-  double uniform(double a, double b) { return a + (b - a) * uniform(); }
-
-  /// Standard normal, Marsaglia's polar method (needs only log and sqrt).
-  double normal() {
-    if (has_spare_) {
-      has_spare_ = false;
-      return spare_;
-    }
-    double u = 0, v = 0, s = 0;
-    do {
-      u = uniform(-1.0, 1.0);
-      v = uniform(-1.0, 1.0);
-      s = u * u + v * v;
-    } while (s >= 1.0 || s == 0.0);
-    const double f = std::sqrt(-2.0 * std::log(s) / s);
-    spare_ = v * f;
-    has_spare_ = true;
-    return u * f;
-  }
-
-  /// A point uniformly distributed in the ball of radius r (rejection from the cube).
-  Vector3<double> in_ball(double r) {
-    Vector3<double> p;
-    do {
-      p = Vector3<double>(uniform(-1.0, 1.0), uniform(-1.0, 1.0), uniform(-1.0, 1.0));
-    } while (p.squaredNorm() > 1.0);
-    return p * r;
-  }
-
-  /// A uniformly distributed unit vector.
-  Vector3<double> unit_vector() {
-    Vector3<double> p;
-    do {
-      p = in_ball(1.0);
-    } while (p.squaredNorm() < 1e-6);  // too short to normalise accurately
-    return p.normalized();
-  }
-
- private:
-  std::mt19937_64 engine_;
-  bool has_spare_ = false;
-  double spare_ = 0;
-};
 
 Quat rot_x(double a) { return Quat::from_axis_angle(Vector3<double>::UnitX(), a); }
 Quat rot_y(double a) { return Quat::from_axis_angle(Vector3<double>::UnitY(), a); }
@@ -337,6 +277,61 @@ SimulatedSession simulate(const SimulationOptions& options) {
     s.times.push_back(frame_period * static_cast<double>(i));
   }
   return s;
+}
+
+GuidanceScenario guidance_scenario(GuidanceScenarioKind kind, std::uint64_t seed, int start_frames,
+                                   double cone_half_angle_deg) {
+  ensure(start_frames >= 3 && start_frames <= 1000, "start_frames must be in [3, 1000]");
+  ensure(std::isfinite(cone_half_angle_deg) && cone_half_angle_deg >= 0 && cone_half_angle_deg <= 45,
+         "cone_half_angle_deg must be in [0, 45]");
+  Random rng(stream_seed(seed, 11));
+  GuidanceScenario g;
+  g.kind = kind;
+  g.seed = seed;
+  const double h = cone_half_angle_deg * deg;
+  if (kind == GuidanceScenarioKind::trocar) {
+    // The endoscope of the endoscope mode; the start session pans it in one plane (pan about the
+    // shaft frame's y axis) with small wobbles of tilt and roll, at slightly varying depth.
+    g.hand_T_camera = default_endoscope_hand_T_camera();
+    const Pose camera_T_target_nominal{rpy_deg(8.0, -12.0, 25.0), Vector3<double>(-6.0, 4.0, 130.0)};
+    g.base_T_target = endoscope_base_T_hand({}) * g.hand_T_camera * camera_T_target_nominal;
+    g.fulcrum = fulcrum;
+    for (int i = 0; i < start_frames; ++i) {
+      const double s = start_frames > 1 ? double(i) / (start_frames - 1) : 0.0;
+      EndoscopeParams p;
+      p.pan = (-25.0 + 50.0 * s) * deg;
+      p.tilt = rng.uniform(-1.0, 1.0) * h / 3;
+      p.roll = rng.uniform(-1.0, 1.0) * h / 3;
+      p.depth = rng.uniform(-5.0, 5.0);
+      g.start.push_back(endoscope_base_T_hand(p));
+    }
+  } else {
+    // A camera 80 mm off the flange, looking along the hand's z axis; a 9 x 6 board of 25 mm
+    // squares on the table. The start session swings the camera about the board centre about
+    // axes within the cone around the base's x axis (a sweep in one vertical plane).
+    g.hand_T_camera = Pose{rpy_deg(2.0, -3.0, 90.0), Vector3<double>(30.0, -20.0, 80.0)};
+    g.target_point = Vector3<double>(100.0, 62.5, 0.0);
+    g.base_T_target = Pose{rpy_deg(0.0, 0.0, 15.0), Vector3<double>(550.0, -60.0, 0.0)};
+    const Vector3<double> centre = g.base_T_target * g.target_point;
+    // Looking straight down at the centre from 450 mm: camera z = -base z.
+    const Pose base_T_camera0{rot_x(std::numbers::pi) * rot_z(20.0 * deg), centre + Vector3<double>(0, 0, 450.0)};
+    const Pose base_T_hand0 = base_T_camera0 * g.hand_T_camera.inverse();
+    for (int i = 0; i < start_frames; ++i) {
+      const double s = start_frames > 1 ? double(i) / (start_frames - 1) : 0.0;
+      const Vector3<double> axis = in_cone(Vector3<double>::UnitX(), h, rng);
+      const Quat R = Quat::from_axis_angle(axis, (-35.0 + 70.0 * s) * deg);
+      g.start.push_back({(R * base_T_hand0.q).normalized(), R.rotate(base_T_hand0.t - centre) + centre});
+    }
+  }
+  return g;
+}
+
+Observation observe(const GuidanceScenario& g, const Pose& true_base_T_hand, int index) {
+  Random rng(stream_seed(g.seed ^ 0xA5A5A5A5ULL, 1000 + static_cast<std::uint64_t>(index)));
+  const Pose camera_T_target = (true_base_T_hand * g.hand_T_camera).inverse() * g.base_T_target;
+  const Pose robot_noise = noise_pose(rng, g.robot_rotation_noise_deg * deg, g.robot_translation_noise);
+  const Pose camera_noise = noise_pose(rng, g.camera_rotation_noise_deg * deg, g.camera_translation_noise);
+  return {index, true_base_T_hand * robot_noise, camera_T_target * camera_noise};
 }
 
 SimulationOptions alf_like_options(int frames, std::uint64_t seed) {

@@ -80,6 +80,37 @@ struct SimulatedSession {
 /// [2, frames], endoscope mode only eye-in-hand, hand_T_camera (if given) with a unit quaternion.
 SimulatedSession simulate(const SimulationOptions& options);
 
+/// Worlds for the next-pose guidance: a setup with known truth and a poor start session whose
+/// camera rotation axes all lie in a narrow cone (the case the guidance must repair).
+enum class GuidanceScenarioKind {
+  free_robot,  ///< eye-in-hand camera on an arm, looking down at a board; free 6-DOF motion
+  trocar,      ///< the endoscope of the endoscope mode, every pose through the trocar point
+};
+
+struct GuidanceScenario {
+  GuidanceScenarioKind kind = GuidanceScenarioKind::free_robot;
+  Setup setup = Setup::eye_in_hand;
+  Pose hand_T_camera;  ///< truth X
+  Pose base_T_target;  ///< truth Y
+  std::optional<Vector3<double>> fulcrum;  ///< trocar point (base frame), trocar scenario only
+  Vector3<double> target_point = Vector3<double>::Zero();  ///< board centre, target frame
+  std::vector<Pose> start;  ///< true base_T_hand of the poor start session
+  std::uint64_t seed = 1;
+  double camera_rotation_noise_deg = 0.03, camera_translation_noise = 0.1;  ///< as SimulationOptions
+  double robot_rotation_noise_deg = 0.02, robot_translation_noise = 0.1;
+};
+
+/// A scenario: `start_frames` poses that turn the camera about axes within `cone_half_angle_deg`
+/// of one direction (free robot: pivoting about the board centre; trocar: tilting the
+/// endoscope in one plane about the trocar point), lengths in mm. Preconditions: start_frames in
+/// [3, 1000], cone_half_angle_deg in [0, 45].
+GuidanceScenario guidance_scenario(GuidanceScenarioKind kind, std::uint64_t seed, int start_frames = 6,
+                                   double cone_half_angle_deg = 3);
+
+/// The frame recorded at a true hand pose: camera_T_target from the truth with camera noise,
+/// base_T_hand with robot noise (as simulate() draws them), the noise drawn from (seed, index).
+Observation observe(const GuidanceScenario& scenario, const Pose& true_base_T_hand, int index);
+
 /// Presets like the paper's sequences: ALF1-like (55 frames) and ALF2-like (100 frames).
 SimulationOptions alf_like_options(int frames, std::uint64_t seed);
 

@@ -19,6 +19,7 @@ struct CalibrateArgs {
   double ransac_rotation = 0, ransac_translation = 0;
   bool json = false, no_refine = false, frames_table = false;
   std::string output;
+  std::string tolerance;
 };
 
 std::string index_list(const std::vector<int>& v) {
@@ -58,6 +59,7 @@ void print_report(const Session& s, const std::string& path, const CalibrationRe
                angle_between(r.X.q, truth.q) * 180.0 / std::numbers::pi, (r.X.t - truth.t).norm(), u,
                difference_norm(r.X.q, truth.q));
   }
+  fmt::print("\n{}", describe_quality(r.quality, r.setup, u));
   if (frames_table && !r.frame_errors.empty()) {
     fmt::print("\n{:>6} {:>9} {:>10} {:>9} {:>10}\n", "frame", "status", "|dq|", "rot deg", fmt::format("trans {}", u));
     for (const FrameError& e : r.frame_errors)
@@ -79,6 +81,11 @@ void run(const CalibrateArgs& a_in) {
   a.options.refine = !a.no_refine;
 
   const Session s = load_session(a.session_path);
+  a.options.tolerance = default_tolerance(s.length_unit);
+  if (!a.tolerance.empty()) {
+    const auto t = parse_rotation_length(a.tolerance, "--tolerance", s.length_unit);
+    a.options.tolerance = {t.rotation_deg, t.length, s.length_unit};
+  }
   const auto obs = observations(s);
   ProgressPrinter progress;
   const CalibrationResult r = calibrate(obs, s.setup, a.options, progress.callback());
@@ -110,6 +117,9 @@ void add_calibrate_command(CLI::App& app) {
   c->add_option("--ransac-confidence", args->options.ransac_confidence, "RANSAC confidence")
       ->check(CLI::Range(1e-6, 0.999999))->capture_default_str();
   c->add_option("--seed", args->options.seed, "RANSAC random seed")->capture_default_str();
+  c->add_option("--tolerance", args->tolerance,
+                 "Verdict tolerance ROT_DEG,LENGTH: good when 3 sigma is within it; LENGTH in the session's unit or "
+                 "with mm/m (default 0.1,1mm)");
   c->add_flag("--no-refine", args->no_refine, "Skip the non-linear refinement");
   c->add_flag("--json", args->json, "Print the result as JSON (SESSION_FORMAT.md) instead of the report");
   c->add_flag("--frames", args->frames_table, "Add the per-frame error table to the report");

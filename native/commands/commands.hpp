@@ -7,6 +7,8 @@ namespace hec::cli {
 
 /// `hec calibrate SESSION`: the robust pipeline and its report.
 void add_calibrate_command(CLI::App& app);
+/// `hec next-pose SESSION`: the robot pose to record next (hec.guidance).
+void add_next_pose_command(CLI::App& app);
 /// `hec import FORMAT INPUT... -o SESSION`: visp, moveit, csv, tum.
 void add_import_command(CLI::App& app);
 /// `hec simulate -o SESSION`: simulated sessions with ground truth.

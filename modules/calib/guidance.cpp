@@ -1,0 +1,587 @@
+// Implementation of hec.guidance: fulcrum fit, candidate poses, their constraints and scores,
+// the operator's instruction.
+module;
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+#include <limits>
+#include <optional>
+#include <span>
+#include <tuple>
+#include <string>
+#include <vector>
+module hec.guidance;
+
+import hec.random;
+import hec.refine;
+import hec.linalg;
+
+namespace hec {
+namespace {
+
+constexpr double deg = std::numbers::pi / 180;
+using Mat12 = Eigen::Matrix<double, 12, 12>;
+
+std::string num(double v, int digits) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
+/// The pose `H` turned by `R` about the base point `pivot`.
+Pose rotate_about(const Pose& H, const Vector3<double>& pivot, const Quat& R) {
+  return {(R * H.q).normalized(), R.rotate(H.t - pivot) + pivot};
+}
+
+/// A unit vector orthogonal to `v`.
+Vector3<double> orthogonal(const Vector3<double>& v) {
+  const Vector3<double> helper = std::abs(v.x()) < 0.9 ? Vector3<double>::UnitX() : Vector3<double>::UnitY();
+  return v.cross(helper).normalized();
+}
+
+// ---- fulcrum ------------------------------------------------------------------------------
+
+/// Least-squares fit of the base point F and the line point o = B w (B spans the plane normal
+/// to the hand-fixed direction d) to poses, for a fixed d; with `fixed_point`, F is given.
+struct LineFit {
+  double cost = 0;
+  Vector3<double> point = Vector3<double>::Zero(), line_point = Vector3<double>::Zero();
+  bool ok = false;
+};
+
+LineFit fit_line(std::span<const Pose> poses, const Vector3<double>& d, const std::optional<Vector3<double>>& fixed_point) {
+  const Vector3<double> b1 = orthogonal(d), b2 = d.cross(b1);
+  Eigen::Matrix<double, 3, 2> B;
+  B << b1, b2;
+  Eigen::Matrix<double, 5, 5> N = Eigen::Matrix<double, 5, 5>::Zero();
+  Eigen::Matrix<double, 5, 1> r = Eigen::Matrix<double, 5, 1>::Zero();
+  for (const auto& H : poses) {
+    const Matrix3<double> R = H.rotation_matrix();
+    const Vector3<double> u = R * d;
+    const Matrix3<double> P = Matrix3<double>::Identity() - u * u.transpose();
+    Eigen::Matrix<double, 3, 5> A;
+    A.leftCols<3>() = P;
+    A.rightCols<2>() = -P * R * B;
+    const Vector3<double> rhs = P * H.t;
+    N.noalias() += A.transpose() * A;
+    r.noalias() += A.transpose() * rhs;
+  }
+  LineFit out;
+  Eigen::Matrix<double, 5, 1> z = Eigen::Matrix<double, 5, 1>::Zero();
+  if (fixed_point) {
+    // Only w: N_ww w = r_w - N_wF F.
+    const Eigen::Matrix2d Nw = N.bottomRightCorner<2, 2>();
+    const Eigen::Vector2d rw = r.tail<2>() - N.bottomLeftCorner<2, 3>() * *fixed_point;
+    const Eigen::Vector2d w = Nw.ldlt().solve(rw);
+    z << *fixed_point, w;
+  } else {
+    const Eigen::LDLT<Eigen::Matrix<double, 5, 5>> ldlt(N);
+    if (ldlt.info() != Eigen::Success) return out;
+    z = ldlt.solve(r);
+  }
+  if (!z.allFinite()) return out;
+  out.point = z.head<3>();
+  out.line_point = B * z.tail<2>();
+  for (const auto& H : poses) {
+    const Vector3<double> u = H.q.rotate(d);
+    const Vector3<double> v = out.point - (H * out.line_point);
+    out.cost += (v - u * u.dot(v)).squaredNorm();
+  }
+  out.ok = true;
+  return out;
+}
+
+/// The hand-fixed line direction that fits best: a grid over the half sphere, then a shrinking
+/// pattern search.
+std::pair<Vector3<double>, LineFit> best_line(std::span<const Pose> poses, const std::optional<Vector3<double>>& fixed) {
+  Vector3<double> best_d = Vector3<double>::UnitZ();
+  LineFit best;
+  best.cost = std::numeric_limits<double>::infinity();
+  auto consider = [&](const Vector3<double>& d) {
+    const LineFit f = fit_line(poses, d, fixed);
+    if (f.ok && f.cost < best.cost) {
+      best = f;
+      best_d = d;
+      return true;
+    }
+    return false;
+  };
+  constexpr int grid = 500;  // Fibonacci points on the half sphere z >= 0
+  const double golden = std::numbers::pi * (3 - std::sqrt(5.0));
+  for (int i = 0; i < grid; ++i) {
+    const double z = 1 - (i + 0.5) / grid;
+    const double r = std::sqrt(std::max(0.0, 1 - z * z));
+    consider(Vector3<double>(r * std::cos(golden * i), r * std::sin(golden * i), z));
+  }
+  for (double step = 3 * deg; step > 1e-5 * deg;) {
+    const Vector3<double> a = orthogonal(best_d), b = best_d.cross(a);
+    bool moved = false;
+    for (const Vector3<double>& axis : {a, b, Vector3<double>(-a), Vector3<double>(-b)})
+      moved |= consider(Quat::from_axis_angle(axis, step).rotate(best_d).normalized());
+    if (!moved) step /= 2;
+  }
+  return {best_d, best};
+}
+
+/// Spread (degrees) of the line's direction over the poses: the largest angle from the mean.
+double direction_spread_deg(std::span<const Pose> poses, const Vector3<double>& d) {
+  Vector3<double> mean = Vector3<double>::Zero();
+  for (const auto& H : poses) mean += H.q.rotate(d);
+  if (mean.norm() == 0) return 180;
+  mean.normalize();
+  double worst = 0;
+  for (const auto& H : poses) worst = std::max(worst, std::acos(std::clamp(H.q.rotate(d).dot(mean), -1.0, 1.0)));
+  return worst / deg;
+}
+
+/// Up to `cap` poses spread evenly over the list (the fulcrum search needs no more).
+std::vector<Pose> thinned(std::span<const Pose> poses, std::size_t cap) {
+  std::vector<Pose> out;
+  const std::size_t n = poses.size();
+  for (std::size_t j = 0; j < std::min(n, cap); ++j) out.push_back(poses[j * n / std::min(n, cap)]);
+  return out;
+}
+
+Fulcrum make_fulcrum(std::span<const Pose> poses, const Vector3<double>& d_in, const LineFit& f, bool given) {
+  Fulcrum fl;
+  fl.point = f.point;
+  fl.line_point = f.line_point;
+  fl.rms_distance = std::sqrt(f.cost / double(poses.size()));
+  fl.given = given;
+  // Orient the direction from the hand towards the point.
+  double along = 0;
+  for (const auto& H : poses) along += H.q.rotate(d_in).dot(f.point - H * f.line_point);
+  fl.line_direction = along >= 0 ? d_in : Vector3<double>(-d_in);
+  return fl;
+}
+
+// ---- candidates -----------------------------------------------------------------------------
+
+/// Where the target must be seen: the ranges of the recorded views, widened by the margins.
+struct ViewLimits {
+  double min_distance = 0, max_distance = 0;  ///< of the target point from the camera
+  double max_off_axis = 0;                     ///< angle of the target point from the optical axis, radians
+  double max_tilt = 0;                         ///< angle between the target's normal and the line of sight
+};
+
+struct Viewing {
+  double distance, off_axis, tilt;
+};
+Viewing viewing(const Pose& camera_T_target, const Vector3<double>& target_point) {
+  const Vector3<double> p = camera_T_target * target_point;
+  const double d = p.norm();
+  const Vector3<double> n = camera_T_target.q.rotate(Vector3<double>::UnitZ());
+  const double off = d > 0 ? std::acos(std::clamp(p.z() / d, -1.0, 1.0)) : std::numbers::pi;
+  const double tilt = d > 0 ? std::acos(std::clamp(std::abs(n.dot(p / d)), 0.0, 1.0)) : std::numbers::pi / 2;
+  return {d, off, tilt};
+}
+
+bool in_view(const Viewing& v, const ViewLimits& l) {
+  return v.distance >= l.min_distance && v.distance <= l.max_distance && v.off_axis <= l.max_off_axis &&
+         v.tilt <= l.max_tilt;
+}
+
+struct Candidate {
+  Pose H;
+  double score = 0;
+  int nearest = 0;  ///< position in the used-frame list
+};
+
+/// What the sampler and the scorer share.
+struct Problem {
+  Setup setup = Setup::eye_in_hand;
+  Pose X, Y;
+  std::vector<Observation> used;  ///< frames the calibration used
+  Mat12 info = Mat12::Zero();     ///< their information
+  double rotation_scale = 1, translation_scale = 1;
+  ResultTolerance tolerance;
+  ViewLimits view;
+  StepLimit step;
+  std::optional<Fulcrum> fulcrum;
+  double insertion_range = 0;  ///< half-range of the insertion changes sampled along the line
+  Vector3<double> target_point = Vector3<double>::Zero();
+  double old_rr = 0, old_tt = 0;  ///< traces of the current model covariance blocks (info units)
+};
+
+Pose predicted_view(const Problem& p, const Pose& H) { return predicted_camera_T_target(H, p.X, p.Y, p.setup); }
+
+/// Index of the nearest used frame within the step limit, or -1.
+int within_step(const Problem& p, const Pose& H) {
+  int best = -1;
+  double best_d = 2;
+  for (std::size_t j = 0; j < p.used.size(); ++j) {
+    const Pose& F = p.used[j].base_T_hand;
+    const double r = angle_between(F.q, H.q) / (p.step.rotation_deg * deg);
+    const double t = (F.t - H.t).norm() / p.step.translation;
+    const double d = std::max(r, t);
+    if (d <= 1 && d < best_d) {
+      best_d = d;
+      best = static_cast<int>(j);
+    }
+  }
+  return best;
+}
+
+/// Traces of the rotation and translation blocks of X's covariance with `extra` information.
+std::pair<double, double> covariance_traces(const Problem& p, const Mat12& extra) {
+  Mat12 Hn = p.info + extra;
+  Hn.diagonal().array() += 1e-12 * Hn.diagonal().maxCoeff();
+  const Eigen::LDLT<Mat12> ldlt(Hn);
+  const Eigen::Matrix<double, 12, 6> Z = ldlt.solve(Eigen::Matrix<double, 12, 6>::Identity());
+  return {Z.topRows<3>().diagonal().sum(), Z.block<3, 3>(3, 3).diagonal().sum()};
+}
+
+Mat12 frame_information(const Problem& p, const Pose& H) {
+  const Observation o{0, H, predicted_view(p, H)};
+  const Eigen::Matrix<double, 6, 12> J =
+      joint_residual_jacobian(p.X, p.Y, o, p.setup, p.rotation_scale, p.translation_scale);
+  return J.transpose() * J;
+}
+
+double score_of(const Problem& p, const Pose& H) {
+  const auto [rr, tt] = covariance_traces(p, frame_information(p, H));
+  const double tr = p.tolerance.rotation_deg * deg, tt_tol = p.tolerance.translation;
+  // The variance factor is common to every candidate: relative scores need no absolute scale.
+  return rr / (tr * tr) + tt / (tt_tol * tt_tol);
+}
+
+/// A candidate: a recorded (or given) pose turned about the pivot by up to `max_angle`,
+/// shifted along the fulcrum line or a little in space. Empty when it breaks a constraint.
+std::optional<Candidate> sample(const Problem& p, Random& rng, const Pose& from, double max_angle, double shift) {
+  const Vector3<double> pivot = p.fulcrum ? p.fulcrum->point
+                                          : (p.setup == Setup::eye_in_hand ? p.Y * p.target_point
+                                                                           : from * (p.Y * p.target_point));
+  const Quat R = Quat::from_axis_angle(rng.unit_vector(), rng.uniform(0.1, 1.0) * max_angle);
+  Pose H = rotate_about(from, pivot, R);
+  if (p.fulcrum) {
+    H.t += H.q.rotate(p.fulcrum->line_direction) * (rng.uniform(-1.0, 1.0) * shift);
+  } else {
+    H.t += rng.in_ball(shift);
+  }
+  if (!in_view(viewing(predicted_view(p, H), p.target_point), p.view)) return std::nullopt;
+  const int near = within_step(p, H);
+  if (near < 0) return std::nullopt;
+  return Candidate{H, 0, near};
+}
+
+// ---- words ---------------------------------------------------------------------------------
+
+/// What the operator does to go from `now` to `next` (both base_T_hand).
+std::string instruction_for(const Problem* p, const std::optional<Fulcrum>& fl, const Pose& now, const Pose& next,
+                            int now_index, const std::string& unit, Setup setup) {
+  const std::string u = unit.empty() ? "" : " " + unit;
+  std::string s = "From the current pose (frame " + std::to_string(now_index) + "): ";
+  if (fl) {
+    const Vector3<double> a = now.q.rotate(fl->line_direction), b = next.q.rotate(fl->line_direction);
+    const double tilt = std::acos(std::clamp(a.dot(b), -1.0, 1.0));
+    // Roll: what is left of the rotation after turning the shaft direction a onto b.
+    const Quat align = tilt > 1e-9 ? Quat::from_axis_angle(a.cross(b), tilt) : Quat::identity();
+    const Quat rest = next.q * (align * now.q).conjugate();
+    const auto aa = rest.canonical().to_axis_angle();
+    const double roll = aa.angle * (aa.axis.dot(b) >= 0 ? 1 : -1);
+    const double depth_now = (fl->point - now * fl->line_point).dot(a);
+    const double depth_next = (fl->point - next * fl->line_point).dot(b);
+    const double deeper = depth_now - depth_next;  // the hand comes closer to the trocar: deeper in
+    std::vector<std::string> parts;
+    if (tilt > 0.5 * deg)
+      parts.push_back("tilt the endoscope by " + num(tilt / deg, 0) + " deg about the trocar point, so that its tip moves towards " +
+                      describe_direction(b - a) + " of the base");
+    if (std::abs(roll) > 0.5 * deg)
+      parts.push_back(std::string("roll it by ") + num(std::abs(roll) / deg, 0) + " deg about the shaft (" +
+                      (roll > 0 ? "counter-clockwise" : "clockwise") + " seen from the tip)");
+    if (std::abs(deeper) > 0.005 * std::max(1e-12, std::abs(depth_now)))
+      parts.push_back((deeper > 0 ? "insert it " : "pull it back ") + num(std::abs(deeper), 1) + u +
+                      (deeper > 0 ? " deeper" : ""));
+    if (parts.empty()) parts.push_back("keep the pose");
+    for (std::size_t i = 0; i < parts.size(); ++i) s += (i == 0 ? "" : (i + 1 == parts.size() ? ", then " : ", ")) + parts[i];
+  } else {
+    const Quat rel = (now.q.conjugate() * next.q).canonical();
+    const auto aa = rel.to_axis_angle();
+    const Vector3<double> move = next.t - now.t;
+    s += "rotate the hand by " + num(aa.angle / deg, 0) + " deg about its axis " + describe_direction(aa.axis) +
+         " (hand frame)";
+    if (move.norm() > 0) s += " and move it by " + num(move.norm(), 1) + u + " towards " + describe_direction(move) + " of the base";
+    if (p) s += setup == Setup::eye_in_hand ? ", pivoting the camera about the target" : ", turning the target about its centre";
+  }
+  s += "; the hand then stands at (" + num(next.t.x(), 1) + ", " + num(next.t.y(), 1) + ", " + num(next.t.z(), 1) + ")" + u +
+       " in the base frame.";
+  return s;
+}
+
+// ---- the two kinds of advice ----------------------------------------------------------------
+
+/// With too little data for an estimate of X: turn about an axis that the recorded hand
+/// motions lack (perpendicular to theirs), by 30 degrees, about the trocar if there is one.
+NextPose generic(std::span<const Observation> frames, Setup setup, const GuidanceOptions& o, std::string why,
+                 const std::optional<Fulcrum>& fl, const std::string& unit) {
+  NextPose out;
+  out.basis = "generic";
+  out.generic_reason = std::move(why);
+  out.fulcrum = fl;
+  const Observation& now = frames.back();
+  out.current_frame = now.index;
+  // Rotation axes of the hand motions: hand frame (eye-in-hand) or base frame (eye-to-hand),
+  // the frames in which A X = X B relates them to the camera's.
+  Matrix3<double> S = Matrix3<double>::Zero();
+  std::vector<const Observation*> seen;
+  for (const auto& f : frames)
+    if (f.camera_T_target) seen.push_back(&f);
+  for (std::size_t i = 0; i < seen.size(); ++i)
+    for (std::size_t k = i + 1; k < seen.size(); ++k) {
+      const Pose& a = seen[i]->base_T_hand;
+      const Pose& b = seen[k]->base_T_hand;
+      const Quat A = setup == Setup::eye_in_hand ? a.q.conjugate() * b.q : b.q * a.q.conjugate();
+      const auto aa = A.canonical().to_axis_angle();
+      if (aa.angle > 2 * deg) S += aa.axis * aa.axis.transpose() * aa.angle;
+    }
+  Vector3<double> axis = Vector3<double>::UnitX();
+  if (S.trace() > 0) axis = symmetric_eigen(S).vectors.col(0);
+  const double angle = std::min(30.0, o.max_step ? o.max_step->rotation_deg : 30.0) * deg;
+  Pose next;
+  if (fl) {
+    // Through the trocar: turn about an axis through it, perpendicular to the shaft.
+    const Vector3<double> shaft = now.base_T_hand.q.rotate(fl->line_direction);
+    Vector3<double> a = setup == Setup::eye_in_hand ? now.base_T_hand.q.rotate(axis) : axis;
+    a -= shaft * shaft.dot(a);
+    if (a.norm() < 1e-6) a = orthogonal(shaft);
+    next = rotate_about(now.base_T_hand, fl->point, Quat::from_axis_angle(a.normalized(), angle));
+  } else if (setup == Setup::eye_in_hand) {
+    next = now.base_T_hand * Pose{Quat::from_axis_angle(axis, angle), Vector3<double>::Zero()};
+  } else {
+    next = rotate_about(now.base_T_hand, now.base_T_hand.t, Quat::from_axis_angle(axis, angle));
+  }
+  PoseSuggestion sug;
+  sug.base_T_hand = next;
+  sug.from_frame = now.index;
+  sug.step_rotation_deg = angle / deg;
+  sug.step_translation = (next.t - now.base_T_hand.t).norm();
+  sug.instruction = instruction_for(nullptr, fl, now.base_T_hand, next, now.index, unit, setup) +
+                    " (A generic first step: " + out.generic_reason + "; keep the target in view.)";
+  out.suggestions.push_back(sug);
+  return out;
+}
+
+}  // namespace
+
+std::optional<Fulcrum> find_fulcrum(std::span<const Pose> poses_in, double tolerance) {
+  if (poses_in.size() < 4) return std::nullopt;
+  const std::vector<Pose> poses = thinned(poses_in, 200);
+  const auto [d, fit] = best_line(poses, std::nullopt);
+  if (!fit.ok) return std::nullopt;
+  const Fulcrum fl = make_fulcrum(poses, d, fit, false);
+  if (!(fl.rms_distance <= tolerance)) return std::nullopt;
+  if (direction_spread_deg(poses, d) < 5) return std::nullopt;  // parallel lines: no single point
+  return fl;
+}
+
+Fulcrum fulcrum_through(std::span<const Pose> poses_in, const Vector3<double>& point) {
+  const std::vector<Pose> poses = thinned(poses_in, 200);
+  const auto [d, fit] = best_line(poses, point);
+  Fulcrum fl = make_fulcrum(poses, d, fit, true);
+  fl.point = point;
+  return fl;
+}
+
+NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, const CalibrationOptions& calibration,
+                           const GuidanceOptions& o) {
+  if (!(o.candidates > 0) || !(o.distance_margin >= 0) || !(o.angle_margin_deg >= 0) ||
+      (o.max_step && !(o.max_step->rotation_deg > 0 && o.max_step->translation > 0)) || !(o.fulcrum_tolerance > 0))
+    throw CalibrationError(CalibrationError::Kind::invalid_input, "guidance options out of range");
+  std::size_t usable = 0;
+  for (const auto& f : frames) usable += f.camera_T_target ? 1 : 0;
+  if (usable == 0)
+    throw CalibrationError(CalibrationError::Kind::too_few_frames,
+                           "no usable frame: none of the " + std::to_string(frames.size()) +
+                               " frames has a camera pose, so there is nothing to plan from");
+  const std::string unit = calibration.tolerance.length_unit;
+
+  std::vector<Pose> hands;
+  for (const auto& f : frames) hands.push_back(f.base_T_hand);
+  std::optional<Fulcrum> fl;
+  if (o.fulcrum_mode == GuidanceOptions::FulcrumMode::given) fl = fulcrum_through(hands, o.fulcrum_point);
+  else if (o.fulcrum_mode == GuidanceOptions::FulcrumMode::automatic) fl = find_fulcrum(hands, o.fulcrum_tolerance);
+
+  // The current estimate; a rough one from smaller rotations when the angle range leaves none.
+  CalibrationOptions cal = calibration;
+  cal.refine = true;
+  std::optional<CalibrationResult> r;
+  std::string why;
+  if (usable < 3) {
+    why = std::to_string(usable) + (usable == 1 ? " usable frame" : " usable frames") + ", at least 3 are needed for an estimate";
+  } else {
+    for (int attempt = 0; attempt < 2 && !r; ++attempt) {
+      try {
+        r = calibrate(frames, setup, cal);
+      } catch (const CalibrationError& e) {
+        if (e.kind() == CalibrationError::Kind::invalid_input) throw;
+        why = e.what();
+        if (e.kind() != CalibrationError::Kind::too_few_motions || cal.min_angle_deg <= 1) break;
+        cal.min_angle_deg = 1;
+      }
+    }
+  }
+  if (!r || !r->uncertainty) {
+    if (r) why = "the frames leave no uncertainty estimate";
+    NextPose g = generic(frames, setup, o, why, fl, unit);
+    g.current = r;
+    return g;
+  }
+
+  Problem p;
+  p.setup = setup;
+  p.X = r->X;
+  p.Y = r->Y;
+  p.rotation_scale = r->frame_rotation_scale;
+  p.translation_scale = r->frame_translation_scale;
+  p.tolerance = calibration.tolerance;
+  p.fulcrum = fl;
+  p.target_point = o.target_point;
+  {
+    std::vector<int> used(r->frames_used);
+    std::sort(used.begin(), used.end());
+    for (const auto& f : frames)
+      if (f.camera_T_target && std::binary_search(used.begin(), used.end(), f.index)) p.used.push_back(f);
+  }
+  p.info = joint_information(p.X, p.Y, p.used, setup, p.rotation_scale, p.translation_scale);
+  std::tie(p.old_rr, p.old_tt) = covariance_traces(p, Mat12::Zero());
+
+  // The views seen so far.
+  double dmin = std::numeric_limits<double>::infinity(), dmax = 0, off = 0, tilt = 0;
+  for (const auto& f : p.used) {
+    const Viewing v = viewing(*f.camera_T_target, p.target_point);
+    dmin = std::min(dmin, v.distance);
+    dmax = std::max(dmax, v.distance);
+    off = std::max(off, v.off_axis);
+    tilt = std::max(tilt, v.tilt);
+  }
+  p.view = {dmin / (1 + o.distance_margin), dmax * (1 + o.distance_margin), off + o.angle_margin_deg * deg,
+            std::min(tilt + o.angle_margin_deg * deg, 80 * deg)};
+
+  // Step limit: the span of the session unless given.
+  if (o.max_step) {
+    p.step = *o.max_step;
+  } else {
+    double span_r = 0, span_t = 0;
+    const std::size_t n = p.used.size();
+    const std::size_t stride = n > 400 ? n / 400 : 1;
+    for (std::size_t i = 0; i < n; i += stride)
+      for (std::size_t k = i + stride; k < n; k += stride) {
+        span_r = std::max(span_r, angle_between(p.used[i].base_T_hand.q, p.used[k].base_T_hand.q));
+        span_t = std::max(span_t, (p.used[i].base_T_hand.t - p.used[k].base_T_hand.t).norm());
+      }
+    p.step.rotation_deg = std::max(15.0, span_r / deg);
+    // Turning about the pivot by that angle moves the hand by the chord: allow it.
+    std::vector<double> lever;
+    for (const auto& f : p.used) {
+      const Vector3<double> pivot = fl ? fl->point
+                                       : (setup == Setup::eye_in_hand ? p.Y * p.target_point
+                                                                      : f.base_T_hand * (p.Y * p.target_point));
+      lever.push_back((f.base_T_hand.t - pivot).norm());
+    }
+    std::nth_element(lever.begin(), lever.begin() + std::ptrdiff_t(lever.size() / 2), lever.end());
+    p.step.translation =
+        std::max({span_t, 2 * lever[lever.size() / 2] * std::sin(p.step.rotation_deg * deg / 2), 1e-9});
+  }
+  if (fl) {
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (const auto& f : p.used) {
+      const double depth = (fl->point - f.base_T_hand * fl->line_point).norm();
+      lo = std::min(lo, depth);
+      hi = std::max(hi, depth);
+    }
+    p.insertion_range = std::max(0.5 * (hi - lo), 0.02 * p.step.translation);
+  }
+
+  NextPose out;
+  out.current = r;
+  out.fulcrum = fl;
+  out.step_limit = p.step;
+  out.current_frame = frames.back().index;
+
+  // Sample, score, refine the best few.
+  Random rng(stream_seed(o.seed, 17));
+  std::vector<Candidate> pool;
+  const double max_angle = p.step.rotation_deg * deg;
+  const double shift = fl ? p.insertion_range : 0.2 * p.step.translation;
+  const long attempts = 30L * o.candidates;
+  for (long a = 0; a < attempts && static_cast<int>(pool.size()) < o.candidates; ++a) {
+    const Pose& from = p.used[static_cast<std::size_t>(rng.uniform() * double(p.used.size()))].base_T_hand;
+    if (auto c = sample(p, rng, from, max_angle, shift)) pool.push_back(*c);
+    if (o.random && !pool.empty()) break;
+  }
+  if (pool.empty()) {
+    NextPose g = generic(frames, setup, o, "no candidate pose keeps the target in view within the step limit", fl, unit);
+    g.current = r;
+    return g;
+  }
+  if (!o.random) {
+    for (auto& c : pool) c.score = score_of(p, c.H);
+    std::sort(pool.begin(), pool.end(), [](const Candidate& a, const Candidate& b) { return a.score < b.score; });
+    const std::size_t seeds = std::min<std::size_t>(pool.size(), 8);
+    for (std::size_t s = 0; s < seeds; ++s) {
+      Candidate best = pool[s];
+      double angle = max_angle / 4, sh = shift / 4;
+      for (int round = 0; round < 60; ++round) {
+        if (auto c = sample(p, rng, best.H, angle, sh)) {
+          c->score = score_of(p, c->H);
+          if (c->score < best.score) {
+            best = *c;
+            continue;
+          }
+        }
+        if (round % 15 == 14) {
+          angle /= 2;
+          sh /= 2;
+        }
+      }
+      pool.push_back(best);
+    }
+    std::sort(pool.begin(), pool.end(), [](const Candidate& a, const Candidate& b) { return a.score < b.score; });
+  } else {
+    pool[0].score = score_of(p, pool[0].H);
+  }
+
+  // The best distinct, reachable candidates.
+  const Observation& now = frames.back();
+  const Pose now_view = now.camera_T_target ? *now.camera_T_target : predicted_view(p, now.base_T_hand);
+  const double sigma_r = r->uncertainty->rotation_deg, sigma_t = r->uncertainty->translation;
+  for (const auto& c : pool) {
+    if (out.suggestions.size() > o.alternatives) break;
+    bool distinct = true;
+    for (const auto& s : out.suggestions)
+      if (angle_between(s.base_T_hand.q, c.H.q) < 5 * deg && (s.base_T_hand.t - c.H.t).norm() < 0.05 * p.step.translation)
+        distinct = false;
+    if (!distinct) continue;
+    if (o.reachable && !o.reachable(c.H)) continue;
+    PoseSuggestion sug;
+    sug.base_T_hand = c.H;
+    sug.base_T_hand.q = sug.base_T_hand.q.canonical();
+    sug.camera_T_target = predicted_view(p, c.H);
+    const auto [rr, tt] = covariance_traces(p, frame_information(p, c.H));
+    CalibrationResult::Uncertainty pred;
+    pred.rotation_deg = sigma_r * std::sqrt(rr / p.old_rr);
+    pred.translation = sigma_t * std::sqrt(tt / p.old_tt);
+    pred.translation_xyz = r->uncertainty->translation_xyz * std::sqrt(tt / p.old_tt);
+    sug.predicted = pred;
+    const Pose B = now_view * sug.camera_T_target.inverse();  // camera motion, as hec.motion's B
+    const auto aa = B.q.canonical().to_axis_angle();
+    sug.camera_rotation_axis = aa.axis;
+    sug.from_frame = p.used[static_cast<std::size_t>(c.nearest)].index;
+    sug.step_rotation_deg = angle_between(now.base_T_hand.q, c.H.q) / deg;
+    sug.step_translation = (now.base_T_hand.t - c.H.t).norm();
+    sug.instruction = instruction_for(&p, fl, now.base_T_hand, c.H, now.index, unit, setup);
+    sug.score = c.score;
+    out.suggestions.push_back(sug);
+  }
+  if (out.suggestions.empty()) {
+    NextPose g = generic(frames, setup, o, "no sampled pose is reachable", fl, unit);
+    g.current = r;
+    return g;
+  }
+  return out;
+}
+
+}  // namespace hec

@@ -1,0 +1,108 @@
+// hec.guidance: which robot pose to record next. The paper's insight, that the conditioning
+// of the calibration depends on how far apart the rotation axes of the motions are (Schmidt
+// et al. 2003, section 4, eq. 10-11), turned into advice at acquisition time: candidate poses
+// are sampled around the recorded ones under the constraints of a real setup, and the one that
+// shrinks the predicted uncertainty of X the most wins. The prediction adds the hypothetical
+// frame's Gauss-Newton information J^T J to that of the recorded frames in the joint
+// refinement (hec.refine), at the current estimate of X and Y.
+//
+// Constraints: the target stays in view (in front of the camera, within the viewing distances,
+// off-axis and tilt angles already seen, plus a margin); the step from the nearest recorded pose
+// stays within the span of the session (or a given limit); and when a line fixed in the hand
+// (an endoscope's shaft) passes through one point in every recorded frame (a trocar), the
+// suggested pose passes through it too.
+module;
+#include <Eigen/Core>
+#include <cstddef>
+#include <functional>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+export module hec.guidance;
+
+export import hec.calibrate;
+
+export namespace hec {
+
+/// Largest step from the nearest recorded pose: rotation in degrees, translation in the
+/// session's unit.
+struct StepLimit {
+  double rotation_deg = 0;
+  double translation = 0;
+};
+
+/// A point fixed in the base through which a line fixed in the hand passes in every frame: the
+/// trocar of an endoscope, its shaft being the line.
+struct Fulcrum {
+  Vector3<double> point = Vector3<double>::Zero();            ///< base frame
+  Vector3<double> line_point = Vector3<double>::Zero();       ///< a point of the line, hand frame
+  Vector3<double> line_direction = Vector3<double>::UnitZ();  ///< unit, hand frame, towards the point
+  double rms_distance = 0;  ///< of the recorded lines from the point (session unit)
+  bool given = false;       ///< the point was given, not found in the session
+};
+
+/// Finds a fulcrum in a sequence of hand poses: the base point and the hand-fixed line that
+/// minimise the squared distances between the point and the line in every pose. Returns it when
+/// at least 4 poses are given, the line's direction varies by at least 5 degrees between them
+/// and the RMS distance is within `tolerance` (session unit); empty otherwise.
+std::optional<Fulcrum> find_fulcrum(std::span<const Pose> base_T_hand, double tolerance);
+
+/// The hand-fixed line through a given base point that passes closest to it in the recorded
+/// poses (for a fulcrum that the user gives).
+Fulcrum fulcrum_through(std::span<const Pose> base_T_hand, const Vector3<double>& point);
+
+struct GuidanceOptions {
+  /// Largest step from the nearest recorded pose; empty: the span of the recorded poses (the
+  /// largest rotation and distance between two of them), at least 15 degrees.
+  std::optional<StepLimit> max_step;
+  enum class FulcrumMode { automatic, off, given };
+  FulcrumMode fulcrum_mode = FulcrumMode::automatic;
+  Vector3<double> fulcrum_point = Vector3<double>::Zero();  ///< base frame, for FulcrumMode::given
+  /// RMS distance (session unit) within which the recorded hand lines count as passing
+  /// through one point.
+  double fulcrum_tolerance = 2;
+  /// The point of the target that must stay in view, in the target frame (e.g. a board's centre).
+  Vector3<double> target_point = Vector3<double>::Zero();
+  double distance_margin = 0.15;  ///< beyond the viewing distances seen, as a fraction
+  double angle_margin_deg = 5;    ///< beyond the off-axis and tilt angles seen
+  int candidates = 3000;          ///< feasible candidates scored
+  unsigned seed = 1;              ///< same seed, same suggestion
+  std::size_t alternatives = 4;   ///< suggestions after the best one
+  /// Pick a feasible candidate at random instead of the best (the baseline of the benchmark).
+  bool random = false;
+  /// Optional extra test of a candidate pose (e.g. the robot's inverse kinematics).
+  std::function<bool(const Pose& base_T_hand)> reachable;
+};
+
+/// One suggested pose.
+struct PoseSuggestion {
+  Pose base_T_hand;
+  Pose camera_T_target;  ///< predicted view of the target (when X is known)
+  std::optional<CalibrationResult::Uncertainty> predicted;  ///< one sigma after recording it
+  std::optional<Vector3<double>> camera_rotation_axis;  ///< of the camera motion from the current pose, camera frame
+  int from_frame = 0;    ///< the nearest recorded frame (the step limit is kept to it)
+  double step_rotation_deg = 0, step_translation = 0;  ///< from the current pose (last frame)
+  std::string instruction;  ///< what to do at the robot, from the current pose
+  double score = 0;         ///< predicted sum of (variance / tolerance^2) of X; lower is better
+};
+
+/// The advice for the next frame.
+struct NextPose {
+  /// "information": predicted from the joint refinement; "generic": too little data for an
+  /// estimate of X, a rotation about a new axis is suggested.
+  std::string basis = "information";
+  std::string generic_reason;  ///< why the suggestion is generic
+  std::optional<CalibrationResult> current;  ///< the calibration of the recorded frames
+  std::optional<Fulcrum> fulcrum;
+  StepLimit step_limit;
+  int current_frame = 0;  ///< index of the last recorded frame: the robot's pose now
+  std::vector<PoseSuggestion> suggestions;  ///< best first
+};
+
+/// The next pose to record. Throws CalibrationError (too_few_frames) when no frame has a camera
+/// pose, and (invalid_input) for bad options.
+NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, const CalibrationOptions& calibration,
+                           const GuidanceOptions& options = {});
+
+}  // namespace hec

@@ -1,0 +1,110 @@
+// hec.quality: a verdict on a calibration result, with the cause and the remedy in plain words.
+//
+// The paper's central insight (Schmidt et al. 2003, section 4: movement pairs with parallel
+// rotation axes make the problem ill-conditioned) turned into advice: the verdict is "good" when
+// three times the one-sigma uncertainty of X lies within the user's tolerance and none of the
+// findings below is alarming; otherwise "weak", with each alarming finding naming what is
+// missing (a rotation axis, larger rotations, more frames, fewer spikes) and what to record.
+module;
+#include <Eigen/Core>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+export module hec.quality;
+
+export import hec.observation;
+
+export namespace hec {
+
+/// What "good enough" means: three times the one-sigma uncertainty of X within these.
+/// `translation` is in the session's length unit (the tool and the viewer default to 1 mm).
+struct ResultTolerance {
+  double rotation_deg = 0.1;
+  double translation = 1.0;
+  std::string length_unit;  ///< the name of that unit, for the texts ("" when unknown)
+};
+
+enum class Verdict { good, weak };
+constexpr std::string_view to_string(Verdict v) { return v == Verdict::good ? "good" : "weak"; }
+
+/// One observation about the result. Alarming findings make the verdict weak.
+struct QualityFinding {
+  std::string code;  ///< stable name: parallel_axes, rotation_uncertain, translation_uncertain,
+                     ///< pose_spikes, too_few_frames, no_uncertainty, camera_noise, robot_noise
+  std::string text;  ///< plain words: the cause and the remedy
+  bool alarming = false;
+};
+
+/// The directions in which X is determined worst, in X's parent frame (hand frame for
+/// eye-in-hand, base frame for eye-to-hand), with the one-sigma values along them.
+struct LeastDetermined {
+  Vector3<double> rotation_axis = Vector3<double>::UnitX();
+  double rotation_deg = 0;
+  Vector3<double> translation_direction = Vector3<double>::UnitX();
+  double translation = 0;
+};
+
+/// Which sensor the frame residuals point at (a split of the residual variance; see
+/// noise_split in quality.cpp): shares of the rotation residual variance explained by noise on
+/// the camera poses and on the robot poses.
+struct NoiseSplit {
+  double camera_share = 0, robot_share = 0;
+};
+
+struct QualityReport {
+  Verdict verdict = Verdict::weak;
+  std::vector<QualityFinding> findings;
+  ResultTolerance tolerance;
+  std::optional<double> rotation_3sigma_deg;  ///< three times the reported one-sigma values
+  std::optional<double> translation_3sigma;
+  std::optional<LeastDetermined> least_determined;
+  /// The camera rotation axes of the motions used lie within this angle of their principal
+  /// axis (95th percentile, axes as lines).
+  double axis_spread_deg = 0;
+  Vector3<double> principal_camera_axis = Vector3<double>::UnitZ();  ///< camera frame
+  Vector3<double> missing_rotation_axis = Vector3<double>::UnitX();  ///< X's parent frame
+  double median_rotation_deg = 0;  ///< rotation angle of the camera motions used
+  std::optional<NoiseSplit> noise;
+  std::size_t frames_used = 0, frames_rejected = 0;
+
+  std::vector<std::string> reasons() const;  ///< texts of the alarming findings
+  std::vector<std::string> notes() const;    ///< texts of the others
+};
+
+/// What the assessment looks at (all lengths in the session's unit).
+struct QualityInputs {
+  Setup setup = Setup::eye_in_hand;
+  ResultTolerance tolerance;
+  Quat X_rotation = Quat::identity();  ///< maps camera-frame axes into X's parent frame
+  /// Covariance of X (rotation vector in radians in X's parent frame, then translation), the
+  /// one behind the reported uncertainty; empty when there is none.
+  std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;
+  std::vector<Vector3<double>> camera_axes;  ///< unit rotation axes of the motions used (camera frame)
+  std::vector<double> camera_angles;         ///< their rotation angles, radians
+  std::vector<int> frames_rejected;          ///< indices of the frames rejected as pose spikes
+  std::size_t frames_used = 0;
+  std::optional<NoiseSplit> noise;
+};
+
+/// The verdict and its findings.
+QualityReport assess_quality(const QualityInputs& in);
+
+/// Splits the noise seen in the frame residuals between the camera poses and the robot poses.
+/// Model (first order, as the simulator draws its noise): camera noise perturbs camera_T_target
+/// about the target frame, robot noise perturbs base_T_hand about the hand frame; seen in the
+/// target frame, robot rotation noise also moves the target by its lever arm (the hand's
+/// position in the target frame), camera rotation noise does not. A non-negative moment fit of
+/// the residuals' second moments to camera rotation, robot rotation and translation noise
+/// (the two translation noises look alike and are fitted as one) gives the shares of the
+/// rotation noise. Empty when fewer than 10 frames or when the lever arms are too short, next
+/// to the translation noise, to tell the two apart. `frames` all have camera poses;
+/// rotation_scale and translation_scale are the residual scales (they only set the balance).
+std::optional<NoiseSplit> noise_split(std::span<const Observation> frames, const Pose& X, const Pose& Y, Setup setup,
+                                      double rotation_scale, double translation_scale);
+
+/// A direction for people: "(0.12, 0.98, -0.15), about +y".
+std::string describe_direction(const Vector3<double>& v);
+
+}  // namespace hec

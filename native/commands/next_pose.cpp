@@ -1,0 +1,143 @@
+// `hec next-pose SESSION`: the robot pose to record next (hec.guidance), as a pose, a predicted
+// uncertainty and an instruction an operator can follow.
+#include <Eigen/Core>
+#include <fmt/core.h>
+#include <cmath>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "commands.hpp"
+#include "../support.hpp"
+
+namespace hec::cli {
+namespace {
+
+struct NextPoseArgs {
+  std::string session_path;
+  bool json = false;
+  std::string tolerance, max_step, fulcrum = "auto", target_point;
+  double fulcrum_tolerance_mm = 2;
+  int candidates = 3000;
+  unsigned seed = 1;
+  std::size_t alternatives = 4;
+};
+
+Vector3<double> parse_vector(const std::string& text, const std::string& option) {
+  std::vector<std::string> parts;
+  std::stringstream ss(text);
+  for (std::string part; std::getline(ss, part, ',');) parts.push_back(part);
+  Vector3<double> v;
+  bool ok = parts.size() == 3 && text.back() != ',';
+  for (std::size_t k = 0; ok && k < 3; ++k) {
+    std::size_t used = 0;
+    try {
+      v[static_cast<Eigen::Index>(k)] = std::stod(parts[k], &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    ok = used > 0 && used == parts[k].size() && std::isfinite(v[static_cast<Eigen::Index>(k)]);
+  }
+  if (!ok) throw Failure(exit_usage, fmt::format("{} {}: expected three numbers x,y,z", option, text));
+  return v;
+}
+
+void print_uncertainty(const char* label, const std::optional<CalibrationResult::Uncertainty>& u, const std::string& unit) {
+  if (u)
+    fmt::print("{}: rotation {:.4f} deg, translation {:.4f} {} (1 sigma)\n", label, u->rotation_deg, u->translation, unit);
+  else
+    fmt::print("{}: not known yet\n", label);
+}
+
+void run(const NextPoseArgs& a) {
+  const Session s = load_session(a.session_path);
+  const std::string& unit = s.length_unit;
+  CalibrationOptions cal;
+  cal.tolerance = default_tolerance(unit);
+  if (!a.tolerance.empty()) {
+    const auto t = parse_rotation_length(a.tolerance, "--tolerance", unit);
+    cal.tolerance = {t.rotation_deg, t.length, unit};
+  }
+  GuidanceOptions g;
+  if (!a.max_step.empty()) {
+    const auto m = parse_rotation_length(a.max_step, "--max-step", unit);
+    g.max_step = StepLimit{m.rotation_deg, m.length};
+  }
+  if (a.fulcrum == "auto") {
+    g.fulcrum_mode = GuidanceOptions::FulcrumMode::automatic;
+  } else if (a.fulcrum == "none") {
+    g.fulcrum_mode = GuidanceOptions::FulcrumMode::off;
+  } else {
+    g.fulcrum_mode = GuidanceOptions::FulcrumMode::given;
+    g.fulcrum_point = parse_vector(a.fulcrum, "--fulcrum");
+  }
+  g.fulcrum_tolerance = a.fulcrum_tolerance_mm * metres_per_unit("mm") / metres_per_unit(unit);
+  if (!a.target_point.empty()) {
+    g.target_point = parse_vector(a.target_point, "--target-point");
+  } else if (s.target && s.target->type == "chessboard" && s.target->cols > 0 && s.target->rows > 0) {
+    // The board's centre, in the frame of its first inner corner.
+    g.target_point = Vector3<double>(0.5 * (s.target->cols - 1) * s.target->square,
+                                     0.5 * (s.target->rows - 1) * s.target->square, 0);
+  }
+  g.candidates = a.candidates;
+  g.seed = a.seed;
+  g.alternatives = a.alternatives;
+
+  const NextPose n = suggest_next_pose(observations(s), s.setup, cal, g);
+  if (a.json) {
+    fmt::print("{}", next_pose_to_json(n, s.setup, unit));
+    return;
+  }
+  fmt::print("Session {}: {} frames, {}, lengths in {}\n", a.session_path, s.frames.size(), to_string(s.setup), unit);
+  if (n.current) {
+    fmt::print("{}", describe_quality(n.current->quality, s.setup, unit));
+  }
+  print_uncertainty("Now", n.current ? n.current->uncertainty : std::nullopt, unit);
+  if (n.fulcrum)
+    fmt::print("Trocar point ({}): ({:.2f}, {:.2f}, {:.2f}) {} in the base frame; the recorded shaft lines pass it within "
+               "{:.3g} {} RMS\n",
+               n.fulcrum->given ? "given" : "found in the session", n.fulcrum->point.x(), n.fulcrum->point.y(),
+               n.fulcrum->point.z(), unit, n.fulcrum->rms_distance, unit);
+  if (n.basis != "information") fmt::print("Generic suggestion: {}\n", n.generic_reason);
+  const PoseSuggestion& best = n.suggestions.front();
+  fmt::print("\nNext pose, base_T_hand:\n{}", describe_pose(best.base_T_hand, unit, "  "));
+  print_uncertainty("Predicted after recording it", best.predicted, unit);
+  fmt::print("\n{}\n", best.instruction);
+  if (n.suggestions.size() > 1) {
+    fmt::print("\nAlternatives (if the pose above cannot be reached):\n");
+    for (std::size_t i = 1; i < n.suggestions.size(); ++i) {
+      const auto& s2 = n.suggestions[i];
+      fmt::print("  {}. ", i);
+      if (s2.predicted) fmt::print("predicted {:.4f} deg, {:.4f} {}: ", s2.predicted->rotation_deg, s2.predicted->translation, unit);
+      fmt::print("{}\n", s2.instruction);
+    }
+  }
+}
+
+}  // namespace
+
+void add_next_pose_command(CLI::App& app) {
+  auto args = std::make_shared<NextPoseArgs>();
+  auto* c = app.add_subcommand("next-pose", "The robot pose to record next: largest predicted gain in accuracy, target in view");
+  c->add_option("session", args->session_path, "Session file (hec-session JSON)")->required();
+  c->add_flag("--json", args->json, "Print the suggestion as JSON (docs/cli.md) instead of the text");
+  c->add_option("--tolerance", args->tolerance, "Tolerance ROT_DEG,LENGTH that weighs rotation against translation (default 0.1,1mm)");
+  c->add_option("--max-step", args->max_step,
+                "Largest step DEG,LENGTH from the nearest recorded pose (default: the span of the session)");
+  c->add_option("--fulcrum", args->fulcrum,
+                "auto (find a trocar point in the session) | none | x,y,z (the trocar point in the base frame)")
+      ->capture_default_str();
+  c->add_option("--fulcrum-tolerance", args->fulcrum_tolerance_mm,
+                "RMS distance [mm] within which the recorded hand lines count as passing one point")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  c->add_option("--target-point", args->target_point,
+                "Point of the target kept in view, x,y,z in the target frame (default: the board centre)");
+  c->add_option("--candidates", args->candidates, "Candidate poses scored")->check(CLI::Range(1, 1000000))->capture_default_str();
+  c->add_option("--seed", args->seed, "Random seed of the candidates")->capture_default_str();
+  c->add_option("--alternatives", args->alternatives, "Further suggestions printed")->check(CLI::Range(0, 50))->capture_default_str();
+  c->callback([args] { run(*args); });
+}
+
+}  // namespace hec::cli
