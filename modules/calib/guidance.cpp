@@ -3,6 +3,7 @@
 module;
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -49,6 +50,7 @@ Vector3<double> orthogonal(const Vector3<double>& v) {
 struct LineFit {
   double cost = 0;
   Vector3<double> point = Vector3<double>::Zero(), line_point = Vector3<double>::Zero();
+  Eigen::Matrix<double, 5, 5> normal = Eigen::Matrix<double, 5, 5>::Zero();  ///< of (point, line point)
   bool ok = false;
 };
 
@@ -70,6 +72,7 @@ LineFit fit_line(std::span<const Pose> poses, const Vector3<double>& d, const st
     r.noalias() += A.transpose() * rhs;
   }
   LineFit out;
+  out.normal = N;
   Eigen::Matrix<double, 5, 1> z = Eigen::Matrix<double, 5, 1>::Zero();
   if (fixed_point) {
     // Only w: N_ww w = r_w - N_wF F.
@@ -151,6 +154,43 @@ Fulcrum make_fulcrum(std::span<const Pose> poses, const Vector3<double>& d_in, c
   fl.line_point = f.line_point;
   fl.rms_distance = std::sqrt(f.cost / double(poses.size()));
   fl.given = given;
+  if (!given) {
+    // Covariance of the point from all 7 unknowns (point, line point, line direction): numeric
+    // Jacobian of the distance vectors at the optimum, sigma^2 from the distances (2 per pose).
+    const Vector3<double> b1 = orthogonal(d_in), b2 = d_in.cross(b1);
+    Eigen::Matrix<double, 3, 2> B;
+    B << b1, b2;
+    const Eigen::Vector2d w0 = B.transpose() * f.line_point;
+    auto residuals = [&](const Eigen::Matrix<double, 7, 1>& x) {
+      const Vector3<double> d = (d_in + b1 * x[5] + b2 * x[6]).normalized();
+      const Vector3<double> o = B * (w0 + x.segment<2>(3));
+      Eigen::VectorXd r(3 * static_cast<Eigen::Index>(poses.size()));
+      for (std::size_t j = 0; j < poses.size(); ++j) {
+        const Vector3<double> u = poses[j].q.rotate(d);
+        const Vector3<double> v = f.point + x.head<3>() - poses[j] * o;
+        r.segment<3>(3 * static_cast<Eigen::Index>(j)) = v - u * u.dot(v);
+      }
+      return r;
+    };
+    Eigen::MatrixXd J(3 * static_cast<Eigen::Index>(poses.size()), 7);
+    for (int k = 0; k < 7; ++k) {
+      Eigen::Matrix<double, 7, 1> h = Eigen::Matrix<double, 7, 1>::Zero();
+      h[k] = k < 5 ? 1e-4 * (1 + f.point.norm()) : 1e-6;
+      J.col(k) = (residuals(h) - residuals(-h)) / (2 * h[k]);
+    }
+    const double dof = std::max(1.0, 2.0 * double(poses.size()) - 7);
+    const Eigen::Matrix<double, 7, 7> JtJ = J.transpose() * J;
+    const Eigen::FullPivLU<Eigen::Matrix<double, 7, 7>> lu(JtJ);
+    fl.point_sigma = std::numeric_limits<double>::infinity();
+    if (lu.isInvertible()) {
+      const Eigen::Matrix<double, 7, 7> C = lu.inverse() * (f.cost / dof);
+      const auto es = symmetric_eigen(Matrix3<double>(C.topLeftCorner<3, 3>()));
+      if (es.values.allFinite()) {
+        fl.point_sigma = std::sqrt(std::max(0.0, es.values[2]));
+        fl.uncertain_direction = es.vectors.col(2);
+      }
+    }
+  }
   // Orient the direction from the hand towards the point.
   double along = 0;
   for (const auto& H : poses) along += H.q.rotate(d_in).dot(f.point - H * f.line_point);
@@ -201,6 +241,10 @@ struct Problem {
   ViewLimits view;
   StepLimit step;
   std::optional<Fulcrum> fulcrum;
+  /// Insertion depths (signed distance from the line's point to the fulcrum along the line) seen
+  /// in the recorded frames: the suggestions stay within them plus a quarter of their span, as
+  /// the line's direction is known only as well as those depths vary.
+  double depth_lo = 0, depth_hi = 0;
   double insertion_range = 0;  ///< half-range of the insertion changes sampled along the line
   Vector3<double> target_point = Vector3<double>::Zero();
   double old_rr = 0, old_tt = 0;  ///< traces of the current model covariance blocks (info units)
@@ -257,7 +301,11 @@ std::optional<Candidate> sample(const Problem& p, Random& rng, const Pose& from,
   const Quat R = Quat::from_axis_angle(rng.unit_vector(), rng.uniform(0.1, 1.0) * max_angle);
   Pose H = rotate_about(from, pivot, R);
   if (p.fulcrum) {
-    H.t += H.q.rotate(p.fulcrum->line_direction) * (rng.uniform(-1.0, 1.0) * shift);
+    const Vector3<double> u = H.q.rotate(p.fulcrum->line_direction);
+    H.t += u * (rng.uniform(-1.0, 1.0) * shift);
+    const double depth = (p.fulcrum->point - H * p.fulcrum->line_point).dot(u);
+    const double slack = 0.25 * (p.depth_hi - p.depth_lo);
+    if (depth < p.depth_lo - slack || depth > p.depth_hi + slack) return std::nullopt;
   } else {
     H.t += rng.in_ball(shift);
   }
@@ -388,7 +436,8 @@ Fulcrum fulcrum_through(std::span<const Pose> poses_in, const Vector3<double>& p
 NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, const CalibrationOptions& calibration,
                            const GuidanceOptions& o) {
   if (!(o.candidates > 0) || !(o.distance_margin >= 0) || !(o.angle_margin_deg >= 0) ||
-      (o.max_step && !(o.max_step->rotation_deg > 0 && o.max_step->translation > 0)) || !(o.fulcrum_tolerance > 0))
+      (o.max_step && !(o.max_step->rotation_deg > 0 && o.max_step->translation > 0)) || !(o.fulcrum_tolerance > 0) ||
+      !(o.trocar_tolerance > 0))
     throw CalibrationError(CalibrationError::Kind::invalid_input, "guidance options out of range");
   std::size_t usable = 0;
   for (const auto& f : frames) usable += f.camera_T_target ? 1 : 0;
@@ -485,14 +534,21 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
     p.step.translation =
         std::max({span_t, 2 * lever[lever.size() / 2] * std::sin(p.step.rotation_deg * deg / 2), 1e-9});
   }
+  if (fl && 3 * fl->point_sigma > o.trocar_tolerance) {
+    // Turning by theta about a point that is off by e moves the line by 2 e sin(theta / 2).
+    const double cap = 2 * std::asin(std::min(1.0, o.trocar_tolerance / (2 * 3 * fl->point_sigma)));
+    p.step.rotation_deg = std::min(p.step.rotation_deg, cap / deg);
+  }
   if (fl) {
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
     for (const auto& f : p.used) {
-      const double depth = (fl->point - f.base_T_hand * fl->line_point).norm();
+      const double depth = (fl->point - f.base_T_hand * fl->line_point).dot(f.base_T_hand.q.rotate(fl->line_direction));
       lo = std::min(lo, depth);
       hi = std::max(hi, depth);
     }
-    p.insertion_range = std::max(0.5 * (hi - lo), 0.02 * p.step.translation);
+    p.depth_lo = lo;
+    p.depth_hi = hi;
+    p.insertion_range = 0.5 * (hi - lo);
   }
 
   NextPose out;

@@ -39,6 +39,10 @@ struct Fulcrum {
   Vector3<double> line_point = Vector3<double>::Zero();       ///< a point of the line, hand frame
   Vector3<double> line_direction = Vector3<double>::UnitZ();  ///< unit, hand frame, towards the point
   double rms_distance = 0;  ///< of the recorded lines from the point (session unit)
+  /// One-sigma uncertainty of the point along its worst direction (0 when given). Motions that
+  /// all turn about one axis leave the point free to slide along that axis.
+  double point_sigma = 0;
+  Vector3<double> uncertain_direction = Vector3<double>::UnitX();  ///< base frame
   bool given = false;       ///< the point was given, not found in the session
 };
 
@@ -62,6 +66,10 @@ struct GuidanceOptions {
   /// RMS distance (session unit) within which the recorded hand lines count as passing
   /// through one point.
   double fulcrum_tolerance = 2;
+  /// How far (session unit) the suggested line may pass from the true fulcrum at worst: when
+  /// the fulcrum found is uncertain (3 sigma beyond this), the rotation of a step is limited so
+  /// that turning about the estimate cannot move the line further than this off the true point.
+  double trocar_tolerance = 0.5;
   /// The point of the target that must stay in view, in the target frame (e.g. a board's centre).
   Vector3<double> target_point = Vector3<double>::Zero();
   double distance_margin = 0.15;  ///< beyond the viewing distances seen, as a fraction

@@ -308,7 +308,8 @@ GuidanceScenario guidance_scenario(GuidanceScenarioKind kind, std::uint64_t seed
   } else {
     // A camera 80 mm off the flange, looking along the hand's z axis; a 9 x 6 board of 25 mm
     // squares on the table. The start session swings the camera about the board centre about
-    // axes within the cone around the base's x axis (a sweep in one vertical plane).
+    // axes within the cone around the base's x axis (a sweep in one vertical plane), its
+    // position wandering by up to 20 mm.
     g.hand_T_camera = Pose{rpy_deg(2.0, -3.0, 90.0), Vector3<double>(30.0, -20.0, 80.0)};
     g.target_point = Vector3<double>(100.0, 62.5, 0.0);
     g.base_T_target = Pose{rpy_deg(0.0, 0.0, 15.0), Vector3<double>(550.0, -60.0, 0.0)};
@@ -320,7 +321,8 @@ GuidanceScenario guidance_scenario(GuidanceScenarioKind kind, std::uint64_t seed
       const double s = start_frames > 1 ? double(i) / (start_frames - 1) : 0.0;
       const Vector3<double> axis = in_cone(Vector3<double>::UnitX(), h, rng);
       const Quat R = Quat::from_axis_angle(axis, (-35.0 + 70.0 * s) * deg);
-      g.start.push_back({(R * base_T_hand0.q).normalized(), R.rotate(base_T_hand0.t - centre) + centre});
+      // Held by hand, not on a fixture: the camera's position wanders by some 20 mm.
+      g.start.push_back({(R * base_T_hand0.q).normalized(), R.rotate(base_T_hand0.t - centre) + centre + rng.in_ball(20.0)});
     }
   }
   return g;

@@ -1,0 +1,259 @@
+// Next-pose guidance (hec.guidance) on simulated worlds with known truth: the suggestion keeps
+// the constraints (target in view with the TRUE transforms, step limit, trocar), its predicted
+// uncertainty is what recording it gives, and it beats random poses drawn under the same rules.
+#include <doctest/doctest.h>
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "support/synthetic.hpp"
+
+using namespace hec;
+
+namespace {
+constexpr double deg = std::numbers::pi / 180;
+
+std::vector<Observation> start_frames(const GuidanceScenario& g) {
+  std::vector<Observation> out;
+  for (std::size_t i = 0; i < g.start.size(); ++i) out.push_back(observe(g, g.start[i], static_cast<int>(i)));
+  return out;
+}
+
+CalibrationOptions mm_options() {
+  CalibrationOptions o;
+  o.tolerance = {0.1, 1.0, "mm"};
+  return o;
+}
+
+GuidanceOptions options_for(const GuidanceScenario& g) {
+  GuidanceOptions o;
+  o.target_point = g.target_point;
+  o.alternatives = 0;
+  return o;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+/// The true view of the target point: distance, angle off the optical axis, tilt of the board.
+struct View {
+  double distance, off_axis_deg, tilt_deg;
+};
+View true_view(const GuidanceScenario& g, const Pose& base_T_hand) {
+  const Pose C = (base_T_hand * g.hand_T_camera).inverse() * g.base_T_target;
+  const Vector3<double> p = C * g.target_point;
+  const Vector3<double> n = C.q.rotate(Vector3<double>::UnitZ());
+  return {p.norm(), std::acos(p.z() / p.norm()) / deg, std::acos(std::abs(n.dot(p.normalized()))) / deg};
+}
+
+/// The true shaft line in the hand frame: every start pose passes the trocar point exactly, so
+/// the trocar point seen from the hand lies on that line in every one of them.
+std::pair<Vector3<double>, Vector3<double>> true_shaft(const GuidanceScenario& g) {
+  std::vector<Vector3<double>> pts;
+  for (const auto& H : g.start) pts.push_back(H.inverse() * *g.fulcrum);
+  return {pts.front(), (pts.back() - pts.front()).normalized()};
+}
+
+double distance_to_line(const Vector3<double>& point, const Vector3<double>& on_line, const Vector3<double>& dir) {
+  const Vector3<double> v = point - on_line;
+  return (v - dir * dir.dot(v)).norm();
+}
+}  // namespace
+
+TEST_CASE("a trocar point is found in endoscope poses, and none in free poses") {
+  const auto g = guidance_scenario(GuidanceScenarioKind::trocar, 3, 8);
+  const auto exact = find_fulcrum(g.start, 1.0);
+  REQUIRE(exact);
+  CHECK((exact->point - *g.fulcrum).norm() < 0.01);
+  std::vector<Pose> measured;
+  for (const auto& f : start_frames(g)) measured.push_back(f.base_T_hand);
+  const auto noisy = find_fulcrum(measured, 2.0);
+  REQUIRE(noisy);
+  CHECK((noisy->point - *g.fulcrum).norm() < 1.0);
+  // The simulator's endoscope paths pass through its trocar point too.
+  SimulationOptions so;
+  so.frames = 40;
+  const auto s = simulate(so);
+  std::vector<Pose> path;
+  for (const auto& f : s.frames) path.push_back(f.base_T_hand);
+  const auto sim = find_fulcrum(path, 2.0);
+  REQUIRE(sim);
+  CHECK((sim->point - Vector3<double>(600, 0, 300)).norm() < 1.0);
+  // Random poses pass through no common point; nor do too few poses define one.
+  const auto free = hec::testing::make_synthetic(20, 5);
+  std::vector<Pose> hands;
+  for (const auto& f : free.frames) hands.push_back(f.base_T_hand.scaled(100));
+  CHECK_FALSE(find_fulcrum(hands, 2.0));
+  CHECK_FALSE(find_fulcrum(std::span(g.start).first(3), 1.0));
+}
+
+TEST_CASE("next-pose keeps the target in view, the step limit and the trocar (checked with the truth)") {
+  for (const auto kind : {GuidanceScenarioKind::free_robot, GuidanceScenarioKind::trocar}) {
+    for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+      CAPTURE(int(kind));
+      CAPTURE(seed);
+      const auto g = guidance_scenario(kind, seed);
+      const auto frames = start_frames(g);
+      GuidanceOptions o = options_for(g);
+      o.alternatives = 2;
+      const NextPose n = suggest_next_pose(frames, g.setup, mm_options(), o);
+      REQUIRE(n.basis == "information");
+      REQUIRE(!n.suggestions.empty());
+      double dmin = 1e300, dmax = 0, off = 0, tilt = 0;
+      for (const auto& H : g.start) {
+        const View v = true_view(g, H);
+        dmin = std::min(dmin, v.distance);
+        dmax = std::max(dmax, v.distance);
+        off = std::max(off, v.off_axis_deg);
+        tilt = std::max(tilt, v.tilt_deg);
+      }
+      for (const auto& s : n.suggestions) {
+        // In view, with the true X and Y: the margins of the options plus a little for the
+        // difference between the estimate and the truth.
+        const View v = true_view(g, s.base_T_hand);
+        CHECK(v.distance > 0.97 * dmin / (1 + o.distance_margin));
+        CHECK(v.distance < 1.03 * dmax * (1 + o.distance_margin));
+        CHECK(v.off_axis_deg < off + o.angle_margin_deg + 3);
+        CHECK(v.tilt_deg < std::min(tilt + o.angle_margin_deg, 80.0) + 3);
+        // Within the step limit of some recorded pose.
+        bool near = false;
+        for (const auto& f : frames)
+          near |= angle_between(f.base_T_hand.q, s.base_T_hand.q) / deg <= n.step_limit.rotation_deg + 1e-9 &&
+                  (f.base_T_hand.t - s.base_T_hand.t).norm() <= n.step_limit.translation + 1e-9;
+        CHECK(near);
+        if (kind == GuidanceScenarioKind::trocar) {
+          // Through the true trocar point, within 1 mm.
+          const auto [p, d] = true_shaft(g);
+          CHECK(distance_to_line(*g.fulcrum, s.base_T_hand * p, s.base_T_hand.q.rotate(d)) < 1.0);
+        }
+      }
+      REQUIRE(n.fulcrum.has_value() == (kind == GuidanceScenarioKind::trocar || n.fulcrum.has_value()));
+      // A given step limit holds too.
+      o.max_step = StepLimit{8, 40};
+      const NextPose m = suggest_next_pose(frames, g.setup, mm_options(), o);
+      for (const auto& s : m.suggestions) {
+        bool near = false;
+        for (const auto& f : frames)
+          near |= angle_between(f.base_T_hand.q, s.base_T_hand.q) / deg <= 8 + 1e-9 &&
+                  (f.base_T_hand.t - s.base_T_hand.t).norm() <= 40 + 1e-9;
+        CHECK(near);
+      }
+    }
+  }
+}
+
+TEST_CASE("the predicted uncertainty is what recording the pose gives") {
+  std::vector<double> ratio_r, ratio_t;
+  for (const auto kind : {GuidanceScenarioKind::free_robot, GuidanceScenarioKind::trocar}) {
+    for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+      const auto g = guidance_scenario(kind, seed);
+      auto frames = start_frames(g);
+      for (int step = 0; step < 3; ++step) {
+        const NextPose n = suggest_next_pose(frames, g.setup, mm_options(), options_for(g));
+        const PoseSuggestion& s = n.suggestions.front();
+        REQUIRE(s.predicted);
+        REQUIRE(n.current->uncertainty);
+        CHECK(s.predicted->rotation_deg < n.current->uncertainty->rotation_deg);
+        frames.push_back(observe(g, s.base_T_hand, static_cast<int>(frames.size())));
+        const auto r = calibrate(frames, g.setup, mm_options());
+        REQUIRE(r.uncertainty);
+        ratio_r.push_back(s.predicted->rotation_deg / r.uncertainty->rotation_deg);
+        ratio_t.push_back(s.predicted->translation / r.uncertainty->translation);
+      }
+    }
+  }
+  MESSAGE("predicted / obtained one sigma, median of 60 steps: rotation " << median(ratio_r) << ", translation "
+                                                                          << median(ratio_t));
+  CHECK(median(ratio_r) > 0.7);
+  CHECK(median(ratio_r) < 1.4);
+  CHECK(median(ratio_t) > 0.7);
+  CHECK(median(ratio_t) < 1.4);
+}
+
+TEST_CASE("guided poses shrink the error of X faster than random poses under the same constraints") {
+  for (const auto kind : {GuidanceScenarioKind::free_robot, GuidanceScenarioKind::trocar}) {
+    std::vector<double> err[2], sigma[2];
+    for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+      for (int random = 0; random < 2; ++random) {
+        const auto g = guidance_scenario(kind, seed);
+        auto frames = start_frames(g);
+        GuidanceOptions o = options_for(g);
+        o.random = random == 1;
+        for (int k = 0; k < 4; ++k) {
+          o.seed = static_cast<unsigned>(seed * 100 + std::uint64_t(k));
+          const auto n = suggest_next_pose(frames, g.setup, mm_options(), o);
+          frames.push_back(observe(g, n.suggestions.front().base_T_hand, static_cast<int>(frames.size())));
+        }
+        const auto r = calibrate(frames, g.setup, mm_options());
+        err[random].push_back(angle_between(r.X.q, g.hand_T_camera.q) / deg * 100 + (r.X.t - g.hand_T_camera.t).norm());
+        sigma[random].push_back(r.uncertainty->rotation_deg * 100 + r.uncertainty->translation);
+      }
+    }
+    CAPTURE(int(kind));
+    MESSAGE("after 4 added frames, median over 10 seeds of (100 x rotation error in deg + translation error in mm): guided "
+            << median(err[0]) << ", random " << median(err[1]) << "; of the same for one sigma: guided " << median(sigma[0])
+            << ", random " << median(sigma[1]));
+    CHECK(median(err[0]) < 0.7 * median(err[1]));
+    CHECK(median(sigma[0]) < 0.6 * median(sigma[1]));
+  }
+}
+
+TEST_CASE("too little data: a generic suggestion about a new axis; no usable frame: an error") {
+  const auto g = guidance_scenario(GuidanceScenarioKind::free_robot, 2);
+  auto frames = start_frames(g);
+  frames.resize(1);
+  const NextPose one = suggest_next_pose(frames, g.setup, mm_options(), options_for(g));
+  CHECK(one.basis == "generic");
+  REQUIRE(one.suggestions.size() == 1);
+  CHECK(angle_between(one.suggestions[0].base_T_hand.q, frames[0].base_T_hand.q) / deg == doctest::Approx(30).epsilon(1e-6));
+  CHECK_FALSE(one.suggestions[0].predicted);
+
+  frames = start_frames(g);
+  frames.resize(2);
+  const NextPose two = suggest_next_pose(frames, g.setup, mm_options(), options_for(g));
+  CHECK(two.basis == "generic");
+  // The hand's rotation axes, recorded and suggested: perpendicular.
+  const Quat recorded = frames[0].base_T_hand.q.conjugate() * frames[1].base_T_hand.q;
+  const Quat suggested = frames[1].base_T_hand.q.conjugate() * two.suggestions[0].base_T_hand.q;
+  const double cosine = std::abs(recorded.canonical().to_axis_angle().axis.dot(suggested.canonical().to_axis_angle().axis));
+  CHECK(cosine < 0.05);
+
+  for (auto& f : frames) f.camera_T_target.reset();
+  try {
+    suggest_next_pose(frames, g.setup, mm_options(), options_for(g));
+    FAIL("expected a CalibrationError");
+  } catch (const CalibrationError& e) {
+    CHECK(e.kind() == CalibrationError::Kind::too_few_frames);
+    CHECK(std::string(e.what()).find("no usable frame") != std::string::npos);
+  }
+}
+
+TEST_CASE("same seed, same suggestion; eye-to-hand sessions get one too") {
+  const auto g = guidance_scenario(GuidanceScenarioKind::trocar, 4);
+  const auto frames = start_frames(g);
+  const auto a = suggest_next_pose(frames, g.setup, mm_options(), options_for(g));
+  const auto b = suggest_next_pose(frames, g.setup, mm_options(), options_for(g));
+  CHECK(a.suggestions.front().base_T_hand.t == b.suggestions.front().base_T_hand.t);
+  CHECK(a.suggestions.front().instruction == b.suggestions.front().instruction);
+
+  SimulationOptions so;
+  so.mode = SimulationMode::cone;
+  so.setup = Setup::eye_to_hand;
+  so.frames = 12;
+  so.cone_half_angle_deg = 8;
+  const auto s = simulate(so);
+  const auto n = suggest_next_pose(s.frames, s.setup, mm_options());
+  REQUIRE(n.basis == "information");
+  const Pose& H = n.suggestions.front().base_T_hand;
+  // With the true transforms the target origin is in front of the camera.
+  const Pose C = s.truth_X().inverse() * H * s.truth_Y();
+  CHECK(C.t.z() > 0);
+  CHECK(n.suggestions.front().predicted->translation < n.current->uncertainty->translation);
+}
