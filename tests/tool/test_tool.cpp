@@ -462,3 +462,95 @@ TEST_CASE("experiment table1 prints both sequences and every method") {
   for (const char* part : {"ALF1-like (55 frames", "ALF2-like (100 frames", "temporal order", "best pairs + RANSAC + refinement"})
     CHECK_MESSAGE(r.out.find(part) != std::string::npos, part);
 }
+
+TEST_CASE("verdict: calibrate reports quality against the tolerance, in text and JSON") {
+  const std::string session = tmp("verdict.json");
+  REQUIRE(run_hec("simulate -o " + quoted(session) + " --frames 60 --seed 3").status == 0);
+  const Run text = run_hec("calibrate " + quoted(session));
+  REQUIRE(text.status == 0);
+  CHECK(text.out.find("Verdict: good (tolerance 0.1 deg, 1 mm") != std::string::npos);
+  CHECK(text.out.find("Least determined (hand frame)") != std::string::npos);
+  const json good = calibrate_json(session);
+  CHECK(good["quality"]["verdict"] == "good");
+  CHECK(good["quality"]["reasons"].empty());
+  CHECK(good["quality"]["tolerance"]["translation"] == 1.0);
+  CHECK(good["quality"]["three_sigma"]["rotation_deg"].get<double>() ==
+        doctest::Approx(3 * good["uncertainty"]["rotation_deg"].get<double>()));
+  CHECK(good["options"]["tolerance"]["rotation_deg"] == 0.1);
+  // A tolerance in another unit is converted; a tight one makes the result weak, with reasons.
+  const json converted = calibrate_json(session, "--tolerance 0.1,0.001m");
+  CHECK(converted["quality"]["tolerance"]["translation"].get<double>() == doctest::Approx(1.0));
+  const json tight = calibrate_json(session, "--tolerance 0.001,0.01");
+  CHECK(tight["quality"]["verdict"] == "weak");
+  REQUIRE_FALSE(tight["quality"]["reasons"].empty());
+  CHECK(tight["quality"]["reasons"][0].get<std::string>().find("above the tolerance") != std::string::npos);
+  // The same default tolerance, 1 mm, in a session in metres.
+  const std::string moveit = tmp("verdict-moveit.json");
+  REQUIRE(run_hec("import moveit " + quoted(data_dir + "/moveit-eye-to-hand/pose_samples.json") + " -o " + quoted(moveit)).status == 0);
+  CHECK(calibrate_json(moveit)["quality"]["tolerance"]["translation"].get<double>() == doctest::Approx(0.001));
+  // Parallel axes: weak, and the reason says so.
+  const std::string cone = tmp("verdict-cone.json");
+  REQUIRE(run_hec("simulate --mode cone --cone-half-angle 2 --frames 30 -o " + quoted(cone)).status == 0);
+  const json weak = calibrate_json(cone);
+  CHECK(weak["quality"]["verdict"] == "weak");
+  bool named = false;
+  for (const auto& r : weak["quality"]["reasons"]) named |= r.get<std::string>().find("camera rotation axes span only") != std::string::npos;
+  CHECK(named);
+  // Bad tolerances: exit 1, one line naming the option.
+  for (const char* bad : {"0.1", "x,1", "0.1,-1", "0.1,1km", "0.1deg,1"}) {
+    CAPTURE(bad);
+    const Run r = run_hec("calibrate " + quoted(session) + " --tolerance " + quoted(bad));
+    CHECK(r.status == 1);
+    CHECK(r.err.find("hec: --tolerance " + std::string(bad) + ":") == 0);
+    CHECK(lines(r.err) == 1);
+  }
+}
+
+TEST_CASE("next-pose: the suggestion as JSON and as text, generic with few frames, errors") {
+  const std::string session = tmp("next.json");
+  REQUIRE(run_hec("simulate -o " + quoted(session) + " --frames 20 --seed 4").status == 0);
+  const Run j = run_hec("next-pose " + quoted(session) + " --json");
+  REQUIRE_MESSAGE(j.status == 0, j.err);
+  const json n = json::parse(j.out);
+  CHECK(n["basis"] == "information");
+  CHECK(n["length_unit"] == "mm");
+  REQUIRE(n["base_T_hand"]["q"].size() == 4);
+  CHECK(vec3(n["camera_rotation_axis"]).norm() == doctest::Approx(1.0));
+  CHECK(n["predicted_uncertainty"]["rotation_deg"].get<double>() < n["current_uncertainty"]["rotation_deg"].get<double>());
+  CHECK(n["predicted_uncertainty"]["translation"].get<double>() < n["current_uncertainty"]["translation"].get<double>());
+  CHECK(n["instruction"].get<std::string>().find("From the current pose (frame 19)") == 0);
+  // The endoscope's trocar point is found in the session: the simulator's (600, 0, 300) mm.
+  REQUIRE(n["fulcrum"].is_object());
+  CHECK((vec3(n["fulcrum"]["point"]) - Eigen::Vector3d(600, 0, 300)).norm() < 1.0);
+  CHECK(n["fulcrum"]["source"] == "session");
+  CHECK(n["quality"]["verdict"].is_string());
+  const Run text = run_hec("next-pose " + quoted(session));
+  REQUIRE(text.status == 0);
+  CHECK(text.out.find("Next pose, base_T_hand:") != std::string::npos);
+  CHECK(text.out.find("Trocar point (found in the session)") != std::string::npos);
+  CHECK(text.out.find(n["instruction"].get<std::string>()) != std::string::npos);
+  // A given trocar point is used as given.
+  const json given = json::parse(run_hec("next-pose " + quoted(session) + " --json --fulcrum 600,0,300").out);
+  CHECK(given["fulcrum"]["source"] == "option");
+
+  // Two usable frames: a generic first step; none: exit 3 with the reason.
+  json doc = json::parse(slurp(session));
+  doc["frames"] = json::array({doc["frames"][0], doc["frames"][5]});
+  write(tmp("next-two.json"), doc.dump());
+  const json two = json::parse(run_hec("next-pose " + quoted(tmp("next-two.json")) + " --json").out);
+  CHECK(two["basis"] == "generic");
+  CHECK(two["predicted_uncertainty"].is_null());
+  for (auto& f : doc["frames"]) f["camera_T_target"] = nullptr;
+  write(tmp("next-none.json"), doc.dump());
+  const Run none = run_hec("next-pose " + quoted(tmp("next-none.json")));
+  CHECK(none.status == 3);
+  CHECK(none.err.find("no usable frame") != std::string::npos);
+  CHECK(lines(none.err) == 1);
+  // Bad options: exit 1 naming the option.
+  for (const char* bad : {"--fulcrum 1,2", "--fulcrum a,b,c", "--max-step 10", "--target-point 1,2,3,4"}) {
+    CAPTURE(bad);
+    const Run r = run_hec("next-pose " + quoted(session) + " " + bad);
+    CHECK(r.status == 1);
+    CHECK(r.err.find("hec: --") == 0);
+  }
+}
