@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <fmt/core.h>
+#include <nlohmann/json.hpp>
 #include <Eigen/Core>
 #include <algorithm>
 #include <cerrno>
@@ -14,6 +15,7 @@
 #include <numbers>
 #include <random>
 #include <sstream>
+#include <vector>
 
 #include "support.hpp"
 
@@ -126,6 +128,66 @@ RotationLength parse_rotation_length(const std::string& text, std::string_view o
 
 ResultTolerance default_tolerance(std::string_view length_unit) {
   return {0.1, 1.0 * metres_per_unit("mm") / metres_per_unit(length_unit), std::string(length_unit)};
+}
+
+Vector3<double> parse_vector3(const std::string& text, std::string_view option) {
+  std::vector<std::string> parts;
+  std::stringstream ss(text);
+  for (std::string part; std::getline(ss, part, ',');) parts.push_back(part);
+  Vector3<double> v;
+  bool ok = parts.size() == 3 && text.back() != ',';
+  for (std::size_t k = 0; ok && k < 3; ++k) {
+    std::size_t used = 0;
+    try {
+      v[static_cast<Eigen::Index>(k)] = std::stod(parts[k], &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    ok = used > 0 && used == parts[k].size() && std::isfinite(v[static_cast<Eigen::Index>(k)]);
+  }
+  if (!ok) throw Failure(exit_usage, fmt::format("{} {}: expected three numbers x,y,z", option, text));
+  return v;
+}
+
+GuidanceOptions guidance_options_for(const Session& s, const std::string& fulcrum, const std::string& target_point,
+                                     double fulcrum_tolerance_mm) {
+  GuidanceOptions g;
+  if (fulcrum == "auto") {
+    g.fulcrum_mode = GuidanceOptions::FulcrumMode::automatic;
+  } else if (fulcrum == "none") {
+    g.fulcrum_mode = GuidanceOptions::FulcrumMode::off;
+  } else {
+    g.fulcrum_mode = GuidanceOptions::FulcrumMode::given;
+    g.fulcrum_point = parse_vector3(fulcrum, "--fulcrum");
+  }
+  const double mm = metres_per_unit("mm") / metres_per_unit(s.length_unit);
+  g.fulcrum_tolerance = fulcrum_tolerance_mm * mm;
+  g.trocar_tolerance *= mm;
+  if (!target_point.empty()) {
+    g.target_point = parse_vector3(target_point, "--target-point");
+  } else if (s.target && s.target->type == "chessboard" && s.target->cols > 0 && s.target->rows > 0) {
+    // The board's centre, in the frame of its first inner corner.
+    g.target_point = Vector3<double>(0.5 * (s.target->cols - 1) * s.target->square,
+                                     0.5 * (s.target->rows - 1) * s.target->square, 0);
+  }
+  if (s.camera && s.camera->width > 0 && s.camera->height > 0 && s.target && s.target->type == "chessboard" &&
+      s.target->cols > 0 && s.target->rows > 0) {
+    // The whole board must stay in the image: its inner corners, the squares around them and
+    // the white border that the corner detector needs (taken as one more square).
+    const auto& K = s.camera->K;
+    g.camera = CameraImage{K[0], K[4], K[2], K[5], s.camera->width, s.camera->height, s.camera->distortion};
+    const double q = s.target->square, w = (s.target->cols + 1) * q, h = (s.target->rows + 1) * q;
+    g.target_outline = {{-2 * q, -2 * q, 0}, {w, -2 * q, 0}, {w, h, 0}, {-2 * q, h, 0}};
+  }
+  return g;
+}
+
+void set_frame_extra(SessionFrame& f, std::string_view key, std::string_view value) {
+  nlohmann::ordered_json extra = f.extra.empty() ? nlohmann::ordered_json::object()
+                                                 : nlohmann::ordered_json::parse(f.extra, nullptr, false);
+  if (!extra.is_object()) extra = nlohmann::ordered_json::object();
+  extra[std::string(key)] = nlohmann::ordered_json::parse(value);
+  f.extra = extra.dump();
 }
 
 std::string describe_quality(const QualityReport& q, Setup setup, std::string_view unit) {

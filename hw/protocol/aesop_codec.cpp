@@ -9,7 +9,8 @@ namespace hec::hw {
 
 bool is_known_type(std::uint8_t type) {
   switch (type) {
-    case 0x01: case 0x02: case 0x03: case 0x10: case 0x81: case 0x82: case 0x83: case 0x90: case 0xFF: return true;
+    case 0x01: case 0x02: case 0x03: case 0x04: case 0x10: case 0x11:
+    case 0x81: case 0x82: case 0x83: case 0x84: case 0x90: case 0x91: case 0xFF: return true;
     default: return false;
   }
 }
@@ -21,6 +22,10 @@ std::string_view to_string(MessageType t) {
     case MessageType::read_status: return "read_status";
     case MessageType::sim_truth: return "sim_truth";
     case MessageType::sim_truth_joints: return "sim_truth_joints";
+    case MessageType::move_joints: return "move_joints";
+    case MessageType::move_accepted: return "move_accepted";
+    case MessageType::sim_world: return "sim_world";
+    case MessageType::sim_world_data: return "sim_world_data";
     case MessageType::pong: return "pong";
     case MessageType::joints: return "joints";
     case MessageType::status: return "status";
@@ -33,6 +38,8 @@ std::size_t payload_length(MessageType t) {
   switch (t) {
     case MessageType::joints: return 28;
     case MessageType::sim_truth_joints: return 28;
+    case MessageType::move_joints: return 28;
+    case MessageType::sim_world_data: return 56;
     case MessageType::status: return 2;
     case MessageType::error: return 2;
     default: return 0;
@@ -175,10 +182,31 @@ std::int32_t get_i32(std::span<const std::uint8_t> p) {
 }
 std::int32_t to_wire(double v) {
   const double r = std::round(v);
-  if (!(r >= -2147483648.0 && r <= 2147483647.0)) throw std::invalid_argument("joint value out of the wire range");
+  if (!(r >= -2147483648.0 && r <= 2147483647.0)) throw std::invalid_argument("value out of the wire range");
   return static_cast<std::int32_t>(r);
 }
+constexpr double quat_scale = 1e9;
 }  // namespace
+
+std::vector<std::uint8_t> encode_world_payload(const WorldValues& w) {
+  std::vector<std::uint8_t> out;
+  out.reserve(56);
+  for (std::size_t pose = 0; pose < 2; ++pose) {
+    for (std::size_t i = 0; i < 4; ++i) put_i32(out, to_wire(w[7 * pose + i] * quat_scale));
+    for (std::size_t i = 4; i < 7; ++i) put_i32(out, to_wire(w[7 * pose + i] * um_per_mm));
+  }
+  return out;
+}
+
+std::optional<WorldValues> decode_world_payload(std::span<const std::uint8_t> payload) {
+  if (payload.size() != 56) return std::nullopt;
+  WorldValues w{};
+  for (std::size_t pose = 0; pose < 2; ++pose) {
+    for (std::size_t i = 0; i < 4; ++i) w[7 * pose + i] = get_i32(payload.subspan(4 * (7 * pose + i), 4)) / quat_scale;
+    for (std::size_t i = 4; i < 7; ++i) w[7 * pose + i] = get_i32(payload.subspan(4 * (7 * pose + i), 4)) / um_per_mm;
+  }
+  return w;
+}
 
 std::vector<std::uint8_t> encode_joints_payload(const JointValues& q) {
   std::vector<std::uint8_t> out;

@@ -21,11 +21,15 @@ enum class MessageType : std::uint8_t {
   ping = 0x01,          ///< request: are you there? (empty payload)
   read_joints = 0x02,   ///< request: the 7 joint values (empty payload)
   read_status = 0x03,   ///< request: status word (empty payload)
+  move_joints = 0x04,   ///< request, modelled: move to these joints (7 x int32 like `joints`)
   sim_truth = 0x10,     ///< request, simulator only: noise-free joints now (empty payload)
+  sim_world = 0x11,     ///< request, simulator only: where camera and target are (empty payload)
   pong = 0x81,          ///< reply to ping (empty payload)
   joints = 0x82,        ///< reply: 7 x int32 little-endian joint values
   status = 0x83,        ///< reply: state byte, error byte
+  move_accepted = 0x84, ///< reply to move_joints: the motion has started (empty payload)
   sim_truth_joints = 0x90,  ///< reply, simulator only: 7 x int32 like `joints`
+  sim_world_data = 0x91,    ///< reply, simulator only: hand_T_camera and base_T_target (56 bytes)
   error = 0xFF,         ///< reply: error code byte, type of the rejected request
 };
 
@@ -115,6 +119,15 @@ using JointValues = std::array<double, 7>;
 std::vector<std::uint8_t> encode_joints_payload(const JointValues& q);
 /// Joint values from a `joints` payload; empty if the payload is not 28 bytes.
 std::optional<JointValues> decode_joints_payload(std::span<const std::uint8_t> payload);
+
+/// The simulator's world: hand_T_camera then base_T_target, each as quaternion w x y z and
+/// translation x y z (mm).
+using WorldValues = std::array<double, 14>;
+/// Wire units: quaternion components times 1e9, translations in micrometres, as int32
+/// little-endian (56 bytes). Throws std::invalid_argument for values outside the wire range.
+std::vector<std::uint8_t> encode_world_payload(const WorldValues& w);
+/// World values from a `sim_world_data` payload; empty if the payload is not 56 bytes.
+std::optional<WorldValues> decode_world_payload(std::span<const std::uint8_t> payload);
 
 /// Robot state reported by `status`.
 enum class RobotState : std::uint8_t { ready = 0, moving = 1, fault = 2 };

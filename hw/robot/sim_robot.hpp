@@ -1,7 +1,9 @@
 // A simulated AESOP robot: the core's endoscope simulator (hec.simulate) gives a smooth path
 // through a trocar; the path is turned into joint values by the inverse kinematics of the DH
 // model, and the robot moves along it in time. Readings get joint noise and the paper's pose
-// spikes where the direction of motion changes.
+// spikes where the direction of motion changes. It also takes motion commands (modelled; see
+// docs/aesop-protocol.md): from the first command on it leaves the path and moves in joint space
+// at limited joint speeds to each commanded target, then holds it.
 #pragma once
 #include <Eigen/Core>
 #include <cstdint>
@@ -26,6 +28,8 @@ struct SimRobotOptions {
   /// Where the simulator's target point lies in the board frame (first inner corner = origin):
   /// the board's centre, so that the camera sees the whole board (default: 9 x 6, 10 mm squares).
   double board_centre_x = 40.0, board_centre_y = 25.0;
+  double joint_speed_deg = 30;   ///< commanded motion: speed of the revolute joints [deg/s]
+  double slide_speed_mm = 30;    ///< commanded motion: speed of joint 1 [mm/s]
 };
 
 /// Deterministic for a given seed: the recorder's synthetic camera builds the same robot to know
@@ -33,10 +37,19 @@ struct SimRobotOptions {
 class SimRobot {
  public:
   explicit SimRobot(const SimRobotOptions& options);
-  /// Noise-free joints at time t (seconds since start; the path runs back and forth).
+  /// Noise-free joints at time t (seconds since start; the path runs back and forth, or the
+  /// commanded motion once there was a command).
   JointValues true_joints(double t) const;
-  /// What the encoders report at time t: true joints + noise (+ a spike near spike poses).
+  /// What the encoders report at time t: true joints + noise (+ a spike near spike poses; after a
+  /// commanded move, with probability spike_fraction, a spike for as long as the robot holds it).
   JointValues measured_joints(double t);
+  /// A motion command at time t to joints q (the simulator's answer to move_joints): joint_limit
+  /// when q is outside the ranges, else the robot starts moving.
+  RobotError command(const JointValues& q, double t);
+  /// moving while a commanded motion runs, else ready.
+  RobotState state(double t) const;
+  /// hand_T_camera and base_T_target as sent over the link.
+  WorldValues world() const;
   /// The kinematic model a recorder uses (the shipped default; base = the robot's base).
   const DhModel& model() const { return model_; }
   /// Truth: the endoscope camera on the hand, and the target in the model's base frame.
@@ -46,6 +59,8 @@ class SimRobot {
   /// follows the simulator's poses. The truth always is the forward kinematics of true_joints().
   double max_ik_position_error() const { return max_pos_err_; }
   double max_ik_rotation_error() const { return max_rot_err_; }
+  /// Path poses out of the robot's reach (it waits at the previous pose instead).
+  int unreachable_poses() const { return unreachable_; }
   const std::vector<int>& spike_poses() const { return spikes_; }
   double period() const { return options_.period; }
 
@@ -57,7 +72,12 @@ class SimRobot {
   std::vector<int> spikes_;
   Eigen::Matrix4d hand_T_camera_ = Eigen::Matrix4d::Identity(), base_T_target_ = Eigen::Matrix4d::Identity();
   double max_pos_err_ = 0, max_rot_err_ = 0;
+  int unreachable_ = 0;
   std::mt19937_64 rng_;
+  // Commanded motion: from `from_` at t0_ to `to_` at t1_.
+  bool commanded_ = false, spiked_ = false;
+  JointValues from_{}, to_{};
+  double t0_ = 0, t1_ = 0;
 };
 
 }  // namespace hec::hw

@@ -26,8 +26,13 @@ void serve_sim_robot(SerialPort& master, SimRobot& robot, const std::atomic<bool
       const auto* m = std::get_if<Message>(&*ev);
       if (!m) continue;  // rejected bytes: the client times out and retries
       const double t = now();
-      const Message reply = robot_reply(
-          *m, [&] { return robot.measured_joints(t); }, RobotState::ready, [&] { return robot.true_joints(t); });
+      RobotBackend backend;
+      backend.joints = [&] { return robot.measured_joints(t); };
+      backend.state = [&] { return robot.state(t); };
+      backend.truth = [&] { return robot.true_joints(t); };
+      backend.world = [&] { return std::optional<WorldValues>(robot.world()); };
+      backend.move = [&](const JointValues& q) { return robot.command(q, t); };
+      const Message reply = robot_reply(*m, backend);
       try {
         master.write_all(codec.encode(reply));
       } catch (const SerialError&) {

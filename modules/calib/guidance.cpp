@@ -97,13 +97,30 @@ LineFit fit_line(std::span<const Pose> poses, const Vector3<double>& d, const st
   return out;
 }
 
+/// Spread (degrees) of the line's direction over the poses: the largest angle from the mean.
+double direction_spread_deg(std::span<const Pose> poses, const Vector3<double>& d) {
+  Vector3<double> mean = Vector3<double>::Zero();
+  for (const auto& H : poses) mean += H.q.rotate(d);
+  if (mean.norm() == 0) return 180;
+  mean.normalize();
+  double worst = 0;
+  for (const auto& H : poses) worst = std::max(worst, std::acos(std::clamp(H.q.rotate(d).dot(mean), -1.0, 1.0)));
+  return worst / deg;
+}
+
+/// Lines whose direction hardly turns between the poses are left out: along the axis of a
+/// motion that turns about one axis every point is fixed, and such a line would fit any
+/// sequence of motions about it.
+constexpr double min_line_spread_deg = 5;
+
 /// The hand-fixed line direction that fits best: a grid over the half sphere, then a shrinking
-/// pattern search.
+/// pattern search, among the directions that turn by at least min_line_spread_deg.
 std::pair<Vector3<double>, LineFit> best_line(std::span<const Pose> poses, const std::optional<Vector3<double>>& fixed) {
   Vector3<double> best_d = Vector3<double>::UnitZ();
   LineFit best;
   best.cost = std::numeric_limits<double>::infinity();
   auto consider = [&](const Vector3<double>& d) {
+    if (!fixed && direction_spread_deg(poses, d) < min_line_spread_deg) return false;
     const LineFit f = fit_line(poses, d, fixed);
     if (f.ok && f.cost < best.cost) {
       best = f;
@@ -127,17 +144,6 @@ std::pair<Vector3<double>, LineFit> best_line(std::span<const Pose> poses, const
     if (!moved) step /= 2;
   }
   return {best_d, best};
-}
-
-/// Spread (degrees) of the line's direction over the poses: the largest angle from the mean.
-double direction_spread_deg(std::span<const Pose> poses, const Vector3<double>& d) {
-  Vector3<double> mean = Vector3<double>::Zero();
-  for (const auto& H : poses) mean += H.q.rotate(d);
-  if (mean.norm() == 0) return 180;
-  mean.normalize();
-  double worst = 0;
-  for (const auto& H : poses) worst = std::max(worst, std::acos(std::clamp(H.q.rotate(d).dot(mean), -1.0, 1.0)));
-  return worst / deg;
 }
 
 /// Up to `cap` poses spread evenly over the list (the fulcrum search needs no more).
@@ -248,7 +254,37 @@ struct Problem {
   double insertion_range = 0;  ///< half-range of the insertion changes sampled along the line
   Vector3<double> target_point = Vector3<double>::Zero();
   double old_rr = 0, old_tt = 0;  ///< traces of the current model covariance blocks (info units)
+  double typical_distance = 1;    ///< median viewing distance of the recorded frames
+  std::optional<CameraImage> camera;
+  std::vector<Vector3<double>> outline;
+  double image_margin = 0;
+  std::vector<Pose> failed;  ///< hand poses of frames where the target was not found
 };
+
+/// Pixel of a camera-frame point (OpenCV's distortion model); empty behind the camera.
+std::optional<Eigen::Vector2d> project(const CameraImage& c, const Vector3<double>& p) {
+  if (!(p.z() > 0)) return std::nullopt;
+  const double x = p.x() / p.z(), y = p.y() / p.z(), r2 = x * x + y * y;
+  const auto k = [&](std::size_t i) { return i < c.distortion.size() ? c.distortion[i] : 0.0; };
+  const double radial = 1 + k(0) * r2 + k(1) * r2 * r2 + k(4) * r2 * r2 * r2;
+  const double xd = x * radial + 2 * k(2) * x * y + k(3) * (r2 + 2 * x * x);
+  const double yd = y * radial + k(2) * (r2 + 2 * y * y) + 2 * k(3) * x * y;
+  return Eigen::Vector2d(c.fx * xd + c.cx, c.fy * yd + c.cy);
+}
+
+bool outline_in_image(const Problem& p, const Pose& camera_T_target) {
+  if (!p.camera || p.outline.empty()) return true;
+  const double m = p.image_margin;
+  for (const auto& q : p.outline) {
+    const Vector3<double> pc = camera_T_target * q;
+    // Far off the axis the distortion polynomial folds back: require the ray within 70 degrees.
+    if (!(pc.z() > 0) || std::hypot(pc.x(), pc.y()) > 2.75 * pc.z()) return false;
+    const auto px = project(*p.camera, pc);
+    if (!px || px->x() < m || px->y() < m || px->x() > p.camera->width - 1 - m || px->y() > p.camera->height - 1 - m)
+      return false;
+  }
+  return true;
+}
 
 Pose predicted_view(const Problem& p, const Pose& H) { return predicted_camera_T_target(H, p.X, p.Y, p.setup); }
 
@@ -278,15 +314,22 @@ std::pair<double, double> covariance_traces(const Problem& p, const Mat12& extra
   return {Z.topRows<3>().diagonal().sum(), Z.block<3, 3>(3, 3).diagonal().sum()};
 }
 
-Mat12 frame_information(const Problem& p, const Pose& H) {
+/// The information a frame at H would add. For choosing (`weighted`), a camera pose from a
+/// target seen farther away counts less: image errors scale with the distance, so its weight is
+/// (typical distance / distance)^2. The refinement weighs every frame alike, so the predicted
+/// uncertainty uses the plain information.
+Mat12 frame_information(const Problem& p, const Pose& H, bool weighted) {
   const Observation o{0, H, predicted_view(p, H)};
   const Eigen::Matrix<double, 6, 12> J =
       joint_residual_jacobian(p.X, p.Y, o, p.setup, p.rotation_scale, p.translation_scale);
-  return J.transpose() * J;
+  if (!weighted) return J.transpose() * J;
+  const double d = viewing(o.camera_T_target.value(), p.target_point).distance;
+  const double w = d > 0 ? std::min(4.0, std::pow(p.typical_distance / d, 2)) : 1.0;
+  return J.transpose() * J * w;
 }
 
 double score_of(const Problem& p, const Pose& H) {
-  const auto [rr, tt] = covariance_traces(p, frame_information(p, H));
+  const auto [rr, tt] = covariance_traces(p, frame_information(p, H, true));
   const double tr = p.tolerance.rotation_deg * deg, tt_tol = p.tolerance.translation;
   // The variance factor is common to every candidate: relative scores need no absolute scale.
   return rr / (tr * tr) + tt / (tt_tol * tt_tol);
@@ -309,7 +352,10 @@ std::optional<Candidate> sample(const Problem& p, Random& rng, const Pose& from,
   } else {
     H.t += rng.in_ball(shift);
   }
-  if (!in_view(viewing(predicted_view(p, H), p.target_point), p.view)) return std::nullopt;
+  const Pose view = predicted_view(p, H);
+  if (!in_view(viewing(view, p.target_point), p.view) || !outline_in_image(p, view)) return std::nullopt;
+  for (const auto& F : p.failed)
+    if (angle_between(F.q, H.q) < 6 * deg && (F.t - H.t).norm() < 0.1 * p.step.translation) return std::nullopt;
   const int near = within_step(p, H);
   if (near < 0) return std::nullopt;
   return Candidate{H, 0, near};
@@ -387,7 +433,9 @@ NextPose generic(std::span<const Observation> frames, Setup setup, const Guidanc
     }
   Vector3<double> axis = Vector3<double>::UnitX();
   if (S.trace() > 0) axis = symmetric_eigen(S).vectors.col(0);
-  const double angle = std::min(30.0, o.max_step ? o.max_step->rotation_deg : 30.0) * deg;
+  double angle = std::min(30.0, o.max_step ? o.max_step->rotation_deg : 30.0) * deg;
+  if (fl && 3 * fl->point_sigma > o.trocar_tolerance)  // as in suggest_next_pose: keep the shaft on the trocar
+    angle = std::min(angle, 2 * std::asin(std::min(1.0, o.trocar_tolerance / (2 * 3 * fl->point_sigma))));
   Pose next;
   if (fl) {
     // Through the trocar: turn about an axis through it, perpendicular to the shaft.
@@ -416,12 +464,35 @@ NextPose generic(std::span<const Observation> frames, Setup setup, const Guidanc
 
 std::optional<Fulcrum> find_fulcrum(std::span<const Pose> poses_in, double tolerance) {
   if (poses_in.size() < 4) return std::nullopt;
-  const std::vector<Pose> poses = thinned(poses_in, 200);
+  std::vector<Pose> poses = thinned(poses_in, 200);
+  // Robot pose spikes put single poses off the line: fit, drop the poses far from it (beyond
+  // three times the median distance and the tolerance), fit again; at most a fifth may go.
+  for (int round = 0; round < 3; ++round) {
+    const auto [d, fit] = best_line(poses, std::nullopt);
+    if (!fit.ok) return std::nullopt;
+    std::vector<double> dist;
+    for (const auto& H : poses) {
+      const Vector3<double> u = H.q.rotate(d), v = fit.point - H * fit.line_point;
+      dist.push_back((v - u * u.dot(v)).norm());
+    }
+    std::vector<double> sorted(dist);
+    std::sort(sorted.begin(), sorted.end());
+    const double cut = std::max(3 * sorted[sorted.size() / 2], tolerance);
+    std::vector<Pose> kept;
+    for (std::size_t j = 0; j < poses.size(); ++j)
+      if (dist[j] <= cut) kept.push_back(poses[j]);
+    if (kept.size() == poses.size() || kept.size() < 4 || 5 * kept.size() < 4 * std::min<std::size_t>(poses_in.size(), 200)) {
+      const Fulcrum fl = make_fulcrum(poses, d, fit, false);
+      if (!(fl.rms_distance <= tolerance)) return std::nullopt;
+      if (!std::isfinite(fit.cost)) return std::nullopt;
+      return fl;
+    }
+    poses = std::move(kept);
+  }
   const auto [d, fit] = best_line(poses, std::nullopt);
   if (!fit.ok) return std::nullopt;
   const Fulcrum fl = make_fulcrum(poses, d, fit, false);
-  if (!(fl.rms_distance <= tolerance)) return std::nullopt;
-  if (direction_spread_deg(poses, d) < 5) return std::nullopt;  // parallel lines: no single point
+  if (!(fl.rms_distance <= tolerance) || !std::isfinite(fit.cost)) return std::nullopt;
   return fl;
 }
 
@@ -437,7 +508,7 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
                            const GuidanceOptions& o) {
   if (!(o.candidates > 0) || !(o.distance_margin >= 0) || !(o.angle_margin_deg >= 0) ||
       (o.max_step && !(o.max_step->rotation_deg > 0 && o.max_step->translation > 0)) || !(o.fulcrum_tolerance > 0) ||
-      !(o.trocar_tolerance > 0))
+      !(o.trocar_tolerance > 0) || !(o.fulcrum_point_sigma >= 0))
     throw CalibrationError(CalibrationError::Kind::invalid_input, "guidance options out of range");
   std::size_t usable = 0;
   for (const auto& f : frames) usable += f.camera_T_target ? 1 : 0;
@@ -450,7 +521,10 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
   std::vector<Pose> hands;
   for (const auto& f : frames) hands.push_back(f.base_T_hand);
   std::optional<Fulcrum> fl;
-  if (o.fulcrum_mode == GuidanceOptions::FulcrumMode::given) fl = fulcrum_through(hands, o.fulcrum_point);
+  if (o.fulcrum_mode == GuidanceOptions::FulcrumMode::given) {
+    fl = fulcrum_through(hands, o.fulcrum_point);
+    fl->point_sigma = o.fulcrum_point_sigma;
+  }
   else if (o.fulcrum_mode == GuidanceOptions::FulcrumMode::automatic) fl = find_fulcrum(hands, o.fulcrum_tolerance);
 
   // The current estimate; a rough one from smaller rotations when the angle range leaves none.
@@ -488,6 +562,11 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
   p.tolerance = calibration.tolerance;
   p.fulcrum = fl;
   p.target_point = o.target_point;
+  p.camera = o.camera;
+  p.outline = o.target_outline;
+  p.image_margin = o.image_margin_px;
+  for (const auto& f : frames)
+    if (!f.camera_T_target) p.failed.push_back(f.base_T_hand);
   {
     std::vector<int> used(r->frames_used);
     std::sort(used.begin(), used.end());
@@ -499,12 +578,22 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
 
   // The views seen so far.
   double dmin = std::numeric_limits<double>::infinity(), dmax = 0, off = 0, tilt = 0;
+  std::vector<double> distances;
   for (const auto& f : p.used) {
     const Viewing v = viewing(*f.camera_T_target, p.target_point);
+    distances.push_back(v.distance);
     dmin = std::min(dmin, v.distance);
     dmax = std::max(dmax, v.distance);
     off = std::max(off, v.off_axis);
     tilt = std::max(tilt, v.tilt);
+  }
+  std::nth_element(distances.begin(), distances.begin() + std::ptrdiff_t(distances.size() / 2), distances.end());
+  p.typical_distance = distances[distances.size() / 2];
+  if (p.camera) {
+    // The predicted view is only as good as X and Y: widen the image margin by three sigma of
+    // where the target may appear.
+    const double sigma = r->uncertainty->rotation_deg * deg + r->uncertainty->translation / p.typical_distance;
+    p.image_margin += 3 * std::max(p.camera->fx, p.camera->fy) * sigma;
   }
   p.view = {dmin / (1 + o.distance_margin), dmax * (1 + o.distance_margin), off + o.angle_margin_deg * deg,
             std::min(tilt + o.angle_margin_deg * deg, 80 * deg)};
@@ -616,7 +705,7 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
     sug.base_T_hand = c.H;
     sug.base_T_hand.q = sug.base_T_hand.q.canonical();
     sug.camera_T_target = predicted_view(p, c.H);
-    const auto [rr, tt] = covariance_traces(p, frame_information(p, c.H));
+    const auto [rr, tt] = covariance_traces(p, frame_information(p, c.H, false));
     CalibrationResult::Uncertainty pred;
     pred.rotation_deg = sigma_r * std::sqrt(rr / p.old_rr);
     pred.translation = sigma_t * std::sqrt(tt / p.old_tt);

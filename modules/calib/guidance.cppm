@@ -10,7 +10,8 @@
 // off-axis and tilt angles already seen, plus a margin); the step from the nearest recorded pose
 // stays within the span of the session (or a given limit); and when a line fixed in the hand
 // (an endoscope's shaft) passes through one point in every recorded frame (a trocar), the
-// suggested pose passes through it too.
+// suggested pose passes through it too. Poses where the target was not found (frames without a
+// camera pose) are avoided.
 module;
 #include <Eigen/Core>
 #include <cstddef>
@@ -56,6 +57,14 @@ std::optional<Fulcrum> find_fulcrum(std::span<const Pose> base_T_hand, double to
 /// poses (for a fulcrum that the user gives).
 Fulcrum fulcrum_through(std::span<const Pose> base_T_hand, const Vector3<double>& point);
 
+/// The camera's image, for the view test: pinhole intrinsics (pixels) with OpenCV's distortion
+/// order k1 k2 p1 p2 [k3].
+struct CameraImage {
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  int width = 0, height = 0;
+  std::vector<double> distortion;
+};
+
 struct GuidanceOptions {
   /// Largest step from the nearest recorded pose; empty: the span of the recorded poses (the
   /// largest rotation and distance between two of them), at least 15 degrees.
@@ -63,6 +72,7 @@ struct GuidanceOptions {
   enum class FulcrumMode { automatic, off, given };
   FulcrumMode fulcrum_mode = FulcrumMode::automatic;
   Vector3<double> fulcrum_point = Vector3<double>::Zero();  ///< base frame, for FulcrumMode::given
+  double fulcrum_point_sigma = 0;  ///< its one-sigma uncertainty (0: exact, e.g. measured at the trocar)
   /// RMS distance (session unit) within which the recorded hand lines count as passing
   /// through one point.
   double fulcrum_tolerance = 2;
@@ -72,6 +82,11 @@ struct GuidanceOptions {
   double trocar_tolerance = 0.5;
   /// The point of the target that must stay in view, in the target frame (e.g. a board's centre).
   Vector3<double> target_point = Vector3<double>::Zero();
+  /// When both are given, every outline point (target frame) must also project into the image,
+  /// `image_margin_px` from its border: the whole target stays detectable, not only its centre.
+  std::optional<CameraImage> camera;
+  std::vector<Vector3<double>> target_outline;
+  double image_margin_px = 10;
   double distance_margin = 0.15;  ///< beyond the viewing distances seen, as a fraction
   double angle_margin_deg = 5;    ///< beyond the off-axis and tilt angles seen
   int candidates = 3000;          ///< feasible candidates scored

@@ -72,9 +72,6 @@ Pose pose_of(const Eigen::Matrix4d& m) { return Pose::from_matrix(m); }
 Eigen::Matrix4d matrix_of(const Pose& p) { return p.to_matrix(); }
 
 void set_detection_extra(SessionFrame& f, const FrameDetectionInfo& info) {
-  nlohmann::ordered_json extra = f.extra.empty() ? nlohmann::ordered_json::object()
-                                                 : nlohmann::ordered_json::parse(f.extra, nullptr, false);
-  if (!extra.is_object()) extra = nlohmann::ordered_json::object();
   nlohmann::ordered_json d = {{"found", info.found}};
   if (info.found) {
     d["reprojection_rms_px"] = info.reprojection_rms_px;
@@ -82,8 +79,7 @@ void set_detection_extra(SessionFrame& f, const FrameDetectionInfo& info) {
   } else {
     d["reason"] = info.reason;
   }
-  extra["detection"] = d;
-  f.extra = extra.dump();
+  set_frame_extra(f, "detection", d.dump());
 }
 
 std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& session_dir, bool recalibrate, bool quiet) {

@@ -1,6 +1,9 @@
 // `hec record`: records a calibration session from the robot and a camera (or the simulator):
 // joints read before and after each image and averaged, base_T_hand by the DH model, image
 // saved as PNG, pattern detected, session rewritten atomically after every frame (resumable).
+// After every frame it calibrates what it has and prints the verdict, the one-sigma uncertainty
+// and the next pose to record (hec.guidance); --guided drives a robot that takes motion
+// commands to that pose, --until stops once the uncertainty is small enough.
 #include <opencv2/imgcodecs.hpp>
 #include <nlohmann/json.hpp>
 #include <Eigen/LU>
@@ -10,6 +13,7 @@
 #include <filesystem>
 #include <fmt/core.h>
 #include <memory>
+#include <numbers>
 #include <optional>
 #include <string>
 #include <thread>
@@ -25,6 +29,7 @@ namespace hec::cli {
 namespace {
 
 namespace fs = std::filesystem;
+constexpr double deg = std::numbers::pi / 180;
 
 struct RecordArgs {
   std::string robot, camera = "sim", output, dh;
@@ -35,6 +40,10 @@ struct RecordArgs {
   double square = 10.0;
   hw::SimRobotOptions sim;
   int timeout_ms = 200, attempts = 5;
+  // Guidance.
+  bool guided = false, no_advice = false;
+  std::string until, tolerance, fulcrum = "auto";
+  double settle = 0.05, move_timeout = 60;
 };
 
 /// Writes the PNG to a temporary name, fsyncs it and renames it into place.
@@ -57,8 +66,65 @@ hw::JointValues average(const hw::JointValues& a, const hw::JointValues& b) {
   return q;
 }
 
+/// Runs a robot-link step; link failures become exit 4 naming how many frames are safe.
+template <class F>
+auto on_link(const Session& s, const fs::path& session_path, F&& step) {
+  try {
+    return step();
+  } catch (const hw::LinkError& e) {
+    throw Failure(exit_io, fmt::format("robot link: {} ({} frames are saved in {})", e.what(), s.frames.size(),
+                                       session_path.string()));
+  } catch (const hw::SerialError& e) {
+    throw Failure(exit_io, fmt::format("robot link: {} ({} frames are saved in {})", e.what(), s.frames.size(),
+                                       session_path.string()));
+  }
+}
+
+/// The advice after a frame: the calibration of what is recorded and the pose to record next.
+struct Advice {
+  std::optional<NextPose> next;
+  std::string failure;  ///< why there is no advice
+};
+
+Advice advise(const Session& s, const CalibrationOptions& cal, const GuidanceOptions& g) {
+  Advice a;
+  try {
+    a.next = suggest_next_pose(observations(s), s.setup, cal, g);
+  } catch (const CalibrationError& e) {
+    a.failure = e.what();
+  }
+  return a;
+}
+
+void print_advice(const Advice& a, const std::string& unit) {
+  if (!a.next) {
+    fmt::print(stderr, "hec record:   no advice yet: {}\n", a.failure);
+    return;
+  }
+  const NextPose& n = *a.next;
+  if (n.current && n.current->uncertainty) {
+    const auto& q = n.current->quality;
+    const auto reasons = q.reasons();
+    fmt::print(stderr, "hec record:   verdict {}, 1 sigma {:.4f} deg, {:.4f} {}{}\n", to_string(q.verdict),
+               n.current->uncertainty->rotation_deg, n.current->uncertainty->translation, unit,
+               reasons.empty() ? "" : fmt::format(": {}{}", reasons.front(),
+                                                  reasons.size() > 1 ? fmt::format(" (and {} more)", reasons.size() - 1) : ""));
+  } else {
+    fmt::print(stderr, "hec record:   no estimate yet ({})\n", n.generic_reason);
+  }
+  if (!n.suggestions.empty()) {
+    const auto& best = n.suggestions.front();
+    fmt::print(stderr, "hec record:   next: {}{}\n", best.instruction,
+               best.predicted ? fmt::format(" Predicted 1 sigma after it: {:.4f} deg, {:.4f} {}.", best.predicted->rotation_deg,
+                                            best.predicted->translation, unit)
+                              : "");
+  }
+}
+
 void run(const RecordArgs& a) {
   if (a.simulate == !a.robot.empty()) throw Failure(exit_usage, "give exactly one of --robot PATH and --simulate");
+  if (a.no_advice && (a.guided || !a.until.empty()))
+    throw Failure(exit_usage, "--no-advice leaves nothing to guide by: drop it, or --guided and --until");
   const fs::path dir = a.output;
   const fs::path session_path = dir / "session.json";
   std::error_code ec;
@@ -91,11 +157,21 @@ void run(const RecordArgs& a) {
     return;
   }
   const hw::ChessboardSpec spec = chessboard_of(s);
+
+  // Guidance settings (all lengths of the recorder are in mm).
+  CalibrationOptions cal;
+  cal.tolerance = default_tolerance(s.length_unit);
+  if (!a.tolerance.empty()) {
+    const auto t = parse_rotation_length(a.tolerance, "--tolerance", s.length_unit);
+    cal.tolerance = {t.rotation_deg, t.length, s.length_unit};
+  }
+  std::optional<RotationLength> until;
+  if (!a.until.empty()) until = parse_rotation_length(a.until, "--until", s.length_unit);
+
+  // The robot: a serial device, or the simulator on its own pseudo-terminal in this process.
   hw::SimRobotOptions sim_options = a.sim;
   sim_options.board_centre_x = 0.5 * (spec.cols - 1) * spec.square;
   sim_options.board_centre_y = 0.5 * (spec.rows - 1) * spec.square;
-
-  // The robot: a serial device, or the simulator on its own pseudo-terminal in this process.
   std::unique_ptr<hw::SimRobot> sim_robot;
   std::optional<hw::PtyPair> pty;
   std::atomic<bool> stop_server{false};
@@ -122,23 +198,29 @@ void run(const RecordArgs& a) {
   } catch (const hw::SerialError& e) {
     throw Failure(exit_io, e.what());
   }
-  hw::RobotClient client(port, hw::LinkOptions{std::chrono::milliseconds(a.timeout_ms), a.attempts});
+  hw::AesopLink aesop(port, hw::LinkOptions{std::chrono::milliseconds(a.timeout_ms), a.attempts});
+  hw::RobotLink& link = aesop;
 
-  // The camera.
+  // The camera. The synthetic one renders the simulator's world, which the simulator sends.
   std::unique_ptr<hw::FrameSource> source;
-  Eigen::Matrix4d truth_X = Eigen::Matrix4d::Identity(), truth_Y = Eigen::Matrix4d::Identity();
   if (sim_camera) {
-    // Same seed and path, same robot: the truth without a side channel (docs/aesop-protocol.md).
-    const hw::SimRobot truth(sim_options);
-    truth_X = truth.hand_T_camera();
-    truth_Y = truth.base_T_target();
+    hw::SimWorld world;
+    try {
+      world = link.read_sim_world();
+    } catch (const hw::LinkError& e) {
+      throw Failure(exit_usage, fmt::format("--camera sim needs a simulated robot that sends its world ({}); "
+                                            "with a real robot give a camera",
+                                            e.what()));
+    } catch (const hw::SerialError& e) {
+      throw Failure(exit_io, fmt::format("robot link: {}", e.what()));
+    }
     hw::SyntheticCamera cam(hw::default_sim_intrinsics(), spec, hw::RenderOptions{}, a.sim.seed + 1000u * s.frames.size());
-    source = hw::make_sim_source(std::move(cam), [&client, &model, truth_X, truth_Y] {
-      const hw::JointValues q = client.read_sim_truth();
-      return Eigen::Matrix4d((model.forward(q) * truth_X).inverse() * truth_Y);
+    source = hw::make_sim_source(std::move(cam), [&link, &model, world] {
+      const hw::JointValues q = link.read_sim_truth();
+      return Eigen::Matrix4d((model.forward(q) * world.hand_T_camera).inverse() * world.base_T_target);
     });
     s.camera = camera_info_of(*source->intrinsics());
-    s.ground_truth = GroundTruth{pose_of(truth_X), pose_of(truth_Y)};
+    s.ground_truth = GroundTruth{pose_of(world.hand_T_camera), pose_of(world.base_T_target)};
   } else {
     try {
       source = hw::open_frame_source(a.camera);
@@ -148,23 +230,33 @@ void run(const RecordArgs& a) {
   }
 
   const bool have_intrinsics = s.camera.has_value();
+  // (After the camera: with intrinsics the guidance keeps the whole board in the image.)
+  GuidanceOptions guidance = guidance_options_for(s, a.fulcrum, "", 2.0);
+  guidance.alternatives = 8;
   const auto start = std::chrono::steady_clock::now();
   const int todo = a.frames - static_cast<int>(s.frames.size());
+  std::optional<hw::JointValues> target;  // where --guided sends the robot before the next frame
+  std::optional<PoseSuggestion> target_suggestion;
+  bool reached = false, driving = false;
+  std::optional<Fulcrum> trocar;  // the last trocar point found in the frames
   for (int k = 0; k < todo; ++k) {
+    if (target) {
+      on_link(s, session_path, [&] {
+        link.move_to(*target);
+        hw::wait_until_ready(link, std::chrono::milliseconds(static_cast<long>(a.move_timeout * 1000)));
+      });
+      std::this_thread::sleep_for(std::chrono::duration<double>(a.settle));
+    }
     const auto frame_start = std::chrono::steady_clock::now();
     hw::JointValues before{}, after{};
     std::optional<cv::Mat> img;
     try {
-      before = client.read_joints();
-      const bool exposed = source->trigger();
-      after = client.read_joints();
-      if (exposed) img = source->retrieve();
-    } catch (const hw::LinkError& e) {
-      throw Failure(exit_io, fmt::format("robot link: {} ({} frames are saved in {})", e.what(), s.frames.size(),
-                                         session_path.string()));
-    } catch (const hw::SerialError& e) {
-      throw Failure(exit_io, fmt::format("robot link: {} ({} frames are saved in {})", e.what(), s.frames.size(),
-                                         session_path.string()));
+      on_link(s, session_path, [&] {
+        before = link.read_joints();
+        const bool exposed = source->trigger();
+        after = link.read_joints();
+        if (exposed) img = source->retrieve();
+      });
     } catch (const hw::CaptureError& e) {
       throw Failure(exit_io, fmt::format("camera: {} ({} frames are saved)", e.what(), s.frames.size()));
     }
@@ -203,12 +295,80 @@ void run(const RecordArgs& a) {
       info.reason = "no intrinsics yet (estimated when the recording ends)";
     }
     set_detection_extra(f, info);
+    if (target_suggestion) {
+      // Recorded at a suggestion: what next-pose predicted, to compare with what it gave.
+      nlohmann::ordered_json gj = {{"suggested_by", "hec next-pose"}};
+      if (target_suggestion->predicted)
+        gj["predicted_uncertainty"] = {{"rotation_deg", target_suggestion->predicted->rotation_deg},
+                                       {"translation", target_suggestion->predicted->translation}};
+      set_frame_extra(f, "guidance", gj.dump());
+    }
     s.frames.push_back(f);
     write_file_atomic(session_path.string(), to_json(s));
     fmt::print(stderr, "hec record: frame {} ({}/{}): {}\n", f.index, s.frames.size(), a.frames,
                info.found ? fmt::format("pattern found, {:.2f} px", info.reprojection_rms_px) : info.reason);
-    const auto next = frame_start + std::chrono::duration<double>(a.interval);
-    std::this_thread::sleep_until(next);
+
+    // What the frames so far give, and where to go next.
+    target.reset();
+    target_suggestion.reset();
+    if (have_intrinsics && !a.no_advice) {
+      const hw::JointValues now = q;
+      GuidanceOptions g = guidance;
+      if (a.guided) {
+        g.reachable = [&model, now](const Pose& H) {
+          const hw::IkResult ik = model.inverse(matrix_of(H), now, 300);
+          return ik.position_error < 0.2 && ik.rotation_error < 0.02 * deg && model.check_limits(ik.q).empty();
+        };
+      }
+      Advice advice = advise(s, cal, g);
+      if (advice.next && advice.next->fulcrum) {
+        trocar = advice.next->fulcrum;
+      } else if (trocar && guidance.fulcrum_mode == GuidanceOptions::FulcrumMode::automatic) {
+        // The trocar does not move: when spikes or near-still frames hide it, keep the last one.
+        g.fulcrum_mode = GuidanceOptions::FulcrumMode::given;
+        g.fulcrum_point = trocar->point;
+        g.fulcrum_point_sigma = trocar->point_sigma;
+        advice = advise(s, cal, g);
+      }
+      print_advice(advice, s.length_unit);
+      if (until && advice.next && advice.next->current && advice.next->current->uncertainty &&
+          advice.next->current->uncertainty->rotation_deg <= until->rotation_deg &&
+          advice.next->current->uncertainty->translation <= until->length) {
+        fmt::print(stderr, "hec record: the uncertainty is within --until ({:g} deg, {:g} {}): done\n", until->rotation_deg,
+                   until->length, s.length_unit);
+        reached = true;
+        break;
+      }
+      // Guided: go to the best reachable suggestion once there is an estimate of X and, unless
+      // told there is none, the trocar point is known; until then the robot's operator (or the
+      // simulator's path) moves it, following the generic first steps printed above.
+      const bool informed = advice.next && advice.next->basis == "information";
+      const bool trocar_known = guidance.fulcrum_mode != GuidanceOptions::FulcrumMode::automatic ||
+                                (advice.next && advice.next->fulcrum);
+      if (a.guided && informed && !trocar_known && !driving)
+        fmt::print(stderr, "hec record:   not driving yet: no trocar point found in the frames so far "
+                           "(give --fulcrum x,y,z, or --fulcrum none for a robot without one)\n");
+      // Once it has been driven, the robot stays where it is sent: it must be sent on.
+      if (a.guided && (informed || driving) && trocar_known && advice.next && !advice.next->suggestions.empty()) {
+        const PoseSuggestion& best = advice.next->suggestions.front();
+        const hw::IkResult ik = model.inverse(matrix_of(best.base_T_hand), now, 300);
+        if (ik.position_error < 0.2 && ik.rotation_error < 0.02 * deg && model.check_limits(ik.q).empty()) {
+          target = ik.q;
+          target_suggestion = best;
+        } else {
+          fmt::print(stderr, "hec record:   the suggested pose is out of the robot's reach\n");
+        }
+      }
+      if (a.guided && driving && !target)
+        throw Failure(exit_cannot_calibrate,
+                      fmt::format("guidance cannot go on ({}); {} frames are saved in {}",
+                                  !trocar_known ? "the trocar point is no longer found in the frames"
+                                  : advice.next ? "no reachable pose to record next"
+                                                : advice.failure,
+                                  s.frames.size(), session_path.string()));
+      driving |= target.has_value();
+    }
+    if (!target) std::this_thread::sleep_until(frame_start + std::chrono::duration<double>(a.interval));
   }
   // Final pass: intrinsics if missing (then detection over all frames), and one corner order for
   // the whole session, checked against the robot motions.
@@ -230,8 +390,9 @@ void run(const RecordArgs& a) {
     for (const auto& f : s.frames) found += f.camera_T_target ? 1 : 0;
   }
   write_file_atomic(session_path.string(), to_json(s));
-  fmt::print(stderr, "hec record: wrote {} ({} frames, pattern in {}; link retries {}, rejected frames {})\n",
-             session_path.string(), s.frames.size(), found, client.retries(), client.rejected_frames());
+  fmt::print(stderr, "hec record: wrote {} ({} frames, pattern in {}; link retries {}, rejected frames {}){}\n",
+             session_path.string(), s.frames.size(), found, link.retries(), link.rejected_frames(),
+             until && !reached ? "; --until was not reached" : "");
 }
 
 }  // namespace
@@ -253,11 +414,27 @@ void add_record_command(CLI::App& app) {
   c->add_option("--cols", args->cols, "Chessboard inner corners per row")->check(CLI::Range(2, 100))->capture_default_str();
   c->add_option("--rows", args->rows, "Chessboard inner corners per column")->check(CLI::Range(2, 100))->capture_default_str();
   c->add_option("--square", args->square, "Chessboard square [mm]")->check(CLI::PositiveNumber)->capture_default_str();
-  c->add_option("--seed", args->sim.seed, "Simulator seed (--simulate, or --camera sim: the sim-robot's seed)")->capture_default_str();
-  c->add_option("--path-frames", args->sim.path_frames, "Simulator path poses (must match the sim-robot's)")
+  c->add_option("--seed", args->sim.seed,
+                "Seed of the synthetic camera's noise (and, with --simulate, of the simulated robot)")
+      ->capture_default_str();
+  c->add_option("--path-frames", args->sim.path_frames, "Simulator path poses (--simulate)")
       ->check(CLI::Range(8, 100000))->capture_default_str();
   c->add_option("--period", args->sim.period, "Simulator seconds per path pose (--simulate)")->check(CLI::Range(0.001, 100.0))->capture_default_str();
   c->add_option("--spike-fraction", args->sim.spike_fraction, "Simulator spike fraction (--simulate)")->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  c->add_option("--joint-speed", args->sim.joint_speed_deg, "Simulator joint speed of commanded motions [deg/s] (--simulate)")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  c->add_flag("--guided", args->guided,
+              "Drive the robot to each suggested next pose (inverse kinematics of the DH model), record, repeat; "
+              "from the first estimate of X on (and, with --fulcrum auto, once the trocar point is found)");
+  c->add_option("--until", args->until, "Stop once the one-sigma uncertainty is within ROT_DEG,LENGTH (e.g. 0.05,0.3mm)");
+  c->add_option("--tolerance", args->tolerance, "Verdict tolerance ROT_DEG,LENGTH (default 0.1,1mm)");
+  c->add_option("--fulcrum", args->fulcrum, "Trocar point for the guidance: auto | none | x,y,z (base frame, mm)")
+      ->capture_default_str();
+  c->add_option("--settle", args->settle, "--guided: seconds to wait after the robot arrives")
+      ->check(CLI::Range(0.0, 60.0))->capture_default_str();
+  c->add_option("--move-timeout", args->move_timeout, "--guided: seconds a motion may take")
+      ->check(CLI::Range(0.1, 3600.0))->capture_default_str();
+  c->add_flag("--no-advice", args->no_advice, "Do not calibrate after each frame (no verdict, no next pose)");
   c->callback([args] { run(*args); });
 }
 

@@ -24,6 +24,8 @@ extern "C" void on_stop_signal(int) { stop_requested.store(true); }
 struct SimRobotArgs {
   std::string link;
   hw::SimRobotOptions o;
+  int cols = 9, rows = 6;
+  double square = 10;
 };
 
 void run(const SimRobotArgs& a) {
@@ -33,7 +35,11 @@ void run(const SimRobotArgs& a) {
   } else if (fs::exists(a.link, ec)) {
     throw Failure(exit_usage, fmt::format("--link {}: exists and is not a symlink; not replacing it", a.link));
   }
-  hw::SimRobot robot(a.o);
+  hw::SimRobotOptions o = a.o;
+  // The target point the simulated endoscope looks at: the board's centre.
+  o.board_centre_x = 0.5 * (a.cols - 1) * a.square;
+  o.board_centre_y = 0.5 * (a.rows - 1) * a.square;
+  hw::SimRobot robot(o);
   hw::PtyPair pty = hw::open_pty();
   // Keep the slave open ourselves, so that clients may come and go without a hang-up.
   hw::SerialPort keep = hw::SerialPort::open(pty.slave_path);
@@ -44,8 +50,8 @@ void run(const SimRobotArgs& a) {
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
-  fmt::print(stderr, "hec sim-robot: {} -> {} (seed {}, {} path poses, {} s each, IK residual up to {:.1f} mm)\n", a.link,
-             pty.slave_path, a.o.seed, a.o.path_frames, a.o.period, robot.max_ik_position_error());
+  fmt::print(stderr, "hec sim-robot: {} -> {} (seed {}, {} path poses, {} s each, {} out of reach)\n", a.link,
+             pty.slave_path, a.o.seed, a.o.path_frames, a.o.period, robot.unreachable_poses());
   hw::serve_sim_robot(pty.master, robot, stop_requested, std::chrono::steady_clock::now());
   fs::remove(a.link, ec);
   fmt::print(stderr, "hec sim-robot: stopped\n");
@@ -66,6 +72,14 @@ void add_sim_robot_command(CLI::App& app) {
   c->add_option("--spike-fraction", o.spike_fraction, "Fraction of path poses with a spike")->check(CLI::Range(0.0, 1.0))->capture_default_str();
   c->add_option("--spike-deg", o.spike_deg, "Spike on joints 2-4 [deg]")->check(CLI::NonNegativeNumber)->capture_default_str();
   c->add_option("--spike-mm", o.spike_mm, "Spike on joint 1 [mm]")->check(CLI::NonNegativeNumber)->capture_default_str();
+  c->add_option("--joint-speed", o.joint_speed_deg, "Speed of commanded motions, revolute joints [deg/s]")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  c->add_option("--slide-speed", o.slide_speed_mm, "Speed of commanded motions, joint 1 [mm/s]")
+      ->check(CLI::PositiveNumber)->capture_default_str();
+  c->add_option("--cols", args->cols, "Board the simulated camera looks at: inner corners per row")
+      ->check(CLI::Range(2, 100))->capture_default_str();
+  c->add_option("--rows", args->rows, "... inner corners per column")->check(CLI::Range(2, 100))->capture_default_str();
+  c->add_option("--square", args->square, "... square [mm]")->check(CLI::PositiveNumber)->capture_default_str();
   c->callback([args] { run(*args); });
 }
 

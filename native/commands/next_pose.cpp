@@ -1,13 +1,9 @@
 // `hec next-pose SESSION`: the robot pose to record next (hec.guidance), as a pose, a predicted
 // uncertainty and an instruction an operator can follow.
-#include <Eigen/Core>
 #include <fmt/core.h>
-#include <cmath>
 #include <memory>
 #include <optional>
-#include <sstream>
 #include <string>
-#include <vector>
 
 #include "commands.hpp"
 #include "../support.hpp"
@@ -25,25 +21,6 @@ struct NextPoseArgs {
   std::size_t alternatives = 4;
 };
 
-Vector3<double> parse_vector(const std::string& text, const std::string& option) {
-  std::vector<std::string> parts;
-  std::stringstream ss(text);
-  for (std::string part; std::getline(ss, part, ',');) parts.push_back(part);
-  Vector3<double> v;
-  bool ok = parts.size() == 3 && text.back() != ',';
-  for (std::size_t k = 0; ok && k < 3; ++k) {
-    std::size_t used = 0;
-    try {
-      v[static_cast<Eigen::Index>(k)] = std::stod(parts[k], &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    ok = used > 0 && used == parts[k].size() && std::isfinite(v[static_cast<Eigen::Index>(k)]);
-  }
-  if (!ok) throw Failure(exit_usage, fmt::format("{} {}: expected three numbers x,y,z", option, text));
-  return v;
-}
-
 void print_uncertainty(const char* label, const std::optional<CalibrationResult::Uncertainty>& u, const std::string& unit) {
   if (u)
     fmt::print("{}: rotation {:.4f} deg, translation {:.4f} {} (1 sigma)\n", label, u->rotation_deg, u->translation, unit);
@@ -60,26 +37,10 @@ void run(const NextPoseArgs& a) {
     const auto t = parse_rotation_length(a.tolerance, "--tolerance", unit);
     cal.tolerance = {t.rotation_deg, t.length, unit};
   }
-  GuidanceOptions g;
+  GuidanceOptions g = guidance_options_for(s, a.fulcrum, a.target_point, a.fulcrum_tolerance_mm);
   if (!a.max_step.empty()) {
     const auto m = parse_rotation_length(a.max_step, "--max-step", unit);
     g.max_step = StepLimit{m.rotation_deg, m.length};
-  }
-  if (a.fulcrum == "auto") {
-    g.fulcrum_mode = GuidanceOptions::FulcrumMode::automatic;
-  } else if (a.fulcrum == "none") {
-    g.fulcrum_mode = GuidanceOptions::FulcrumMode::off;
-  } else {
-    g.fulcrum_mode = GuidanceOptions::FulcrumMode::given;
-    g.fulcrum_point = parse_vector(a.fulcrum, "--fulcrum");
-  }
-  g.fulcrum_tolerance = a.fulcrum_tolerance_mm * metres_per_unit("mm") / metres_per_unit(unit);
-  if (!a.target_point.empty()) {
-    g.target_point = parse_vector(a.target_point, "--target-point");
-  } else if (s.target && s.target->type == "chessboard" && s.target->cols > 0 && s.target->rows > 0) {
-    // The board's centre, in the frame of its first inner corner.
-    g.target_point = Vector3<double>(0.5 * (s.target->cols - 1) * s.target->square,
-                                     0.5 * (s.target->rows - 1) * s.target->square, 0);
   }
   g.candidates = a.candidates;
   g.seed = a.seed;

@@ -61,6 +61,10 @@ TEST_CASE("round trip of every message type, whole and byte by byte") {
       {MessageType::ping, 0, {}},         {MessageType::read_joints, 1, {}}, {MessageType::read_status, 255, {}},
       {MessageType::pong, 3, {}},         sample_joints(4),                  {MessageType::status, 5, {1, 0}},
       {MessageType::error, 6, {3, 0x02}},
+      {MessageType::move_joints, 7, encode_joints_payload({10, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6})},
+      {MessageType::move_accepted, 8, {}},
+      {MessageType::sim_world, 9, {}},
+      {MessageType::sim_world_data, 10, encode_world_payload({1, 0, 0, 0, 1, 2, 3, 0.5, 0.5, 0.5, 0.5, -4, 5, -6})},
   };
   Bytes stream;
   for (const auto& m : msgs) {
@@ -93,6 +97,25 @@ TEST_CASE("joint payload round trip within the wire resolution") {
   CHECK_FALSE(decode_joints_payload(Bytes(27, 0)));
   CHECK_FALSE(decode_joints_payload(Bytes(29, 0)));
   CHECK_THROWS_AS(encode_joints_payload({1e12, 0, 0, 0, 0, 0, 0}), std::invalid_argument);
+}
+
+TEST_CASE("world payload round trip within the wire resolution, and its range") {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> unit(-1, 1), mm(-2000, 2000);
+  for (int k = 0; k < 100; ++k) {
+    WorldValues w{};
+    for (std::size_t pose = 0; pose < 2; ++pose) {
+      for (std::size_t i = 0; i < 4; ++i) w[7 * pose + i] = unit(rng);
+      for (std::size_t i = 4; i < 7; ++i) w[7 * pose + i] = mm(rng);
+    }
+    const auto back = decode_world_payload(encode_world_payload(w));
+    REQUIRE(back);
+    for (std::size_t i = 0; i < 14; ++i) CHECK(std::abs((*back)[i] - w[i]) <= (i % 7 < 4 ? 0.5e-9 : 0.5e-3) + 1e-12);
+  }
+  CHECK_FALSE(decode_world_payload(Bytes(55, 0)));
+  WorldValues far{};
+  far[4] = 3e6;  // 3 km: beyond the int32 micrometres
+  CHECK_THROWS_AS(encode_world_payload(far), std::invalid_argument);
 }
 
 TEST_CASE("encode rejects a payload that does not fit the type") {

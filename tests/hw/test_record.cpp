@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "process.hpp"
+#include "support/files.hpp"
 
 namespace fs = std::filesystem;
 using hec::testing::spawn;
@@ -122,4 +123,74 @@ TEST_CASE("sim-robot -> record -> calibrate lands within 0.2 degrees and 1 mm of
   MESSAGE("hand_T_camera error: " << rot_deg << " deg, " << trans << " mm");
   CHECK(rot_deg < 0.2);
   CHECK(trans < 1.0);
+}
+
+TEST_CASE("the synthetic camera renders the simulator's world, whatever the recorder's seed") {
+  // The world (hand_T_camera, base_T_target) comes over the link, so a recorder without the
+  // simulator's --seed records images of the board where the robot looks.
+  const fs::path dir = fresh_dir("seeds");
+  const fs::path link = dir / "robot";
+  const pid_t robot = spawn({hec_bin, "sim-robot", "--link", link.string(), "--seed", "9", "--period", "0.05"},
+                            (dir / "robot.log").string());
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (!fs::is_symlink(link) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  REQUIRE(fs::is_symlink(link));
+  const int rec = wait_for(spawn({hec_bin, "record", "--robot", link.string(), "--camera", "sim", "--frames", "30",
+                                  "--interval", "0.1", "--no-advice", "-o", (dir / "rec").string()},
+                                 (dir / "record.log").string()));
+  ::kill(robot, SIGTERM);
+  CHECK(wait_for(robot) == 0);
+  REQUIRE_MESSAGE(rec == 0, hec::testing::slurp(dir / "record.log"));
+  const fs::path session = dir / "rec" / "session.json";
+  const fs::path result = dir / "result.json";
+  REQUIRE(std::system(fmt::format("'{}' calibrate '{}' --json > '{}' 2> '{}'", hec_bin, session.string(), result.string(),
+                                  (dir / "calibrate.log").string()).c_str()) == 0);
+  const auto s = try_read(session);
+  const auto r = try_read(result);
+  REQUIRE(s);
+  REQUIRE(r);
+  std::size_t found = 0;
+  for (const auto& f : (*s)["frames"]) found += f["camera_T_target"].is_null() ? 0 : 1;
+  CHECK(found >= 20);
+  const auto& truth = (*s)["ground_truth"]["hand_T_camera"];
+  const double rot_deg = quat(truth["q"]).angularDistance(quat((*r)["hand_T_camera"]["q"])) * 180 / 3.14159265358979323846;
+  const double trans = (vec(truth["t"]) - vec((*r)["hand_T_camera"]["t"])).norm();
+  MESSAGE("sim-robot seed 9, recorder without a seed: " << rot_deg << " deg, " << trans << " mm");
+  CHECK(rot_deg < 0.2);
+  CHECK(trans < 1.0);
+}
+
+TEST_CASE("guided simulated recording: advice after every frame, --until reached, result within 3 sigma of the truth") {
+  const fs::path dir = fresh_dir("guided");
+  const int rec = wait_for(spawn({hec_bin, "record", "--simulate", "--guided", "--until", "0.05,0.3", "--frames", "45",
+                                  "--joint-speed", "300", "--seed", "3", "-o", (dir / "rec").string()},
+                                 (dir / "record.log").string()));
+  const std::string log = hec::testing::slurp(dir / "record.log");
+  INFO(log);
+  REQUIRE(rec == 0);
+  CHECK(log.find("the uncertainty is within --until (0.05 deg, 0.3 mm): done") != std::string::npos);
+  CHECK(log.find("hec record:   verdict ") != std::string::npos);
+  CHECK(log.find("hec record:   next: From the current pose") != std::string::npos);
+  const fs::path session = dir / "rec" / "session.json";
+  const auto s = try_read(session);
+  REQUIRE(s);
+  CHECK((*s)["frames"].size() < 45);
+  int guided = 0;
+  for (const auto& f : (*s)["frames"]) guided += f.contains("guidance") ? 1 : 0;
+  CHECK(guided >= 2);  // frames recorded where next-pose sent the robot
+  const fs::path result = dir / "result.json";
+  REQUIRE(std::system(fmt::format("'{}' calibrate '{}' --json > '{}' 2> '{}'", hec_bin, session.string(), result.string(),
+                                  (dir / "calibrate.log").string()).c_str()) == 0);
+  const auto r = try_read(result);
+  REQUIRE(r);
+  const auto& truth = (*s)["ground_truth"]["hand_T_camera"];
+  const double rot_deg = quat(truth["q"]).angularDistance(quat((*r)["hand_T_camera"]["q"])) * 180 / 3.14159265358979323846;
+  const double trans = (vec(truth["t"]) - vec((*r)["hand_T_camera"]["t"])).norm();
+  const double sr = (*r)["uncertainty"]["rotation_deg"].get<double>(), st = (*r)["uncertainty"]["translation"].get<double>();
+  MESSAGE("guided: " << (*s)["frames"].size() << " frames, error " << rot_deg << " deg / " << trans << " mm, one sigma " << sr
+                     << " deg / " << st << " mm");
+  CHECK(sr <= 0.05);
+  CHECK(st <= 0.3);
+  CHECK(rot_deg <= 3 * sr);
+  CHECK(trans <= 3 * st);
 }

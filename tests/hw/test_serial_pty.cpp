@@ -5,7 +5,12 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "hw/robot/robot_link.hpp"
@@ -47,7 +52,7 @@ void scripted_robot(SerialPort& master, std::atomic<bool>& stop, int mode) {
       const auto* m = std::get_if<Message>(&*ev);
       if (!m) continue;
       ++requests;
-      Bytes reply = codec.encode(robot_reply(*m, [] { return joints; }));
+      Bytes reply = codec.encode(robot_reply(*m, RobotBackend{[] { return joints; }, {}, {}, {}, {}}));
       if (requests == 1 && mode == 1) continue;                          // no reply: timeout
       if (requests == 1 && mode == 2) reply[8] ^= 0x10;                  // checksum failure
       if (requests == 1 && mode == 3) reply.insert(reply.begin(), {0x00, 0x13, 0xA5, 0x37});  // garbage first
@@ -102,7 +107,7 @@ TEST_CASE("robot client: joints through timeouts, checksum failures and garbage"
     SerialPort slave = SerialPort::open(pty.slave_path);
     std::atomic<bool> stop = false;
     std::thread robot(scripted_robot, std::ref(pty.master), std::ref(stop), mode);
-    RobotClient client(slave, LinkOptions{100ms, 4});
+    AesopLink client(slave, LinkOptions{100ms, 4});
     const JointValues q = client.read_joints();
     for (std::size_t i = 0; i < 7; ++i) CHECK(q[i] == doctest::Approx(joints[i]).epsilon(1e-6));
     if (mode == 1 || mode == 2) CHECK(client.retries() >= 1);
@@ -120,9 +125,140 @@ TEST_CASE("robot client: a silent robot gives a LinkError after the retries") {
   SerialPort slave = SerialPort::open(pty.slave_path);
   std::atomic<bool> stop = false;
   std::thread robot(scripted_robot, std::ref(pty.master), std::ref(stop), 4);
-  RobotClient client(slave, LinkOptions{50ms, 3});
+  AesopLink client(slave, LinkOptions{50ms, 3});
   CHECK_THROWS_AS((void)client.read_joints(), LinkError);
   CHECK(client.retries() == 2);
   stop = true;
   robot.join();
+}
+
+namespace {
+/// A codec that checks nothing: whatever follows the sync pair and a type byte is a message,
+/// however long. What a careless codec for another robot might do.
+class PermissiveCodec final : public FrameCodec {
+ public:
+  std::vector<std::uint8_t> encode(const Message& m) const override { return AesopCodec().encode(m); }
+  void feed(std::span<const std::uint8_t> bytes) override { buf_.insert(buf_.end(), bytes.begin(), bytes.end()); }
+  std::optional<DecodeEvent> poll() override {
+    // "Decode" frames of [type, seq, n, n bytes], no sync, no CRC.
+    if (buf_.size() < 3 || buf_.size() < 3 + std::size_t(buf_[2])) return std::nullopt;
+    Message m{static_cast<MessageType>(buf_[0]), buf_[1], Bytes(buf_.begin() + 3, buf_.begin() + 3 + buf_[2])};
+    buf_.erase(buf_.begin(), buf_.begin() + 3 + buf_[2]);
+    return m;
+  }
+  std::optional<DecodeError> reset() override {
+    buf_.clear();
+    return std::nullopt;
+  }
+
+ private:
+  Bytes buf_;
+};
+
+/// Answers every request on `master` with `reply(seq)` in the permissive framing.
+void raw_robot(SerialPort& master, std::atomic<bool>& stop, std::function<Bytes(std::uint8_t seq)> reply) {
+  AesopCodec codec;
+  while (!stop) {
+    std::uint8_t buf[256];
+    std::size_t n = 0;
+    try {
+      n = master.read_some(buf, 20ms);
+    } catch (const SerialError&) {
+      std::this_thread::sleep_for(5ms);
+      continue;
+    }
+    codec.feed(std::span(buf, n));
+    while (auto ev = codec.poll())
+      if (const auto* m = std::get_if<Message>(&*ev)) master.write_all(reply(m->seq));
+  }
+}
+}  // namespace
+
+TEST_CASE("the AESOP link checks every reply itself: a codec that checks less cannot pass a bad one through") {
+  // Replies of the right type with the wrong payload length, an error without a code, a status
+  // with an unknown state: each is refused (LinkError after the retries), never read past its end.
+  const std::vector<std::pair<std::string, std::function<Bytes(std::uint8_t)>>> bad = {
+      {"short joints", [](std::uint8_t seq) { return Bytes{0x82, seq, 3, 1, 2, 3}; }},
+      {"error without code", [](std::uint8_t seq) { return Bytes{0xFF, seq, 0}; }},
+      {"empty status", [](std::uint8_t seq) { return Bytes{0x83, seq, 0}; }},
+      {"unknown state", [](std::uint8_t seq) { return Bytes{0x83, seq, 2, 9, 0}; }},
+      {"short world", [](std::uint8_t seq) { return Bytes{0x91, seq, 1, 0}; }},
+  };
+  for (const auto& [name, reply] : bad) {
+    CAPTURE(name);
+    PtyPair pty = open_pty();
+    SerialPort slave = SerialPort::open(pty.slave_path);
+    std::atomic<bool> stop = false;
+    std::thread robot(raw_robot, std::ref(pty.master), std::ref(stop), reply);
+    AesopLink link(slave, LinkOptions{40ms, 2}, std::make_unique<PermissiveCodec>());
+    if (name == "short world") {
+      CHECK_THROWS_AS((void)link.read_sim_world(), LinkError);
+    } else if (name == "short joints" || name == "error without code") {
+      CHECK_THROWS_AS((void)link.read_joints(), LinkError);
+    } else {
+      CHECK_THROWS_AS((void)link.read_status(), LinkError);
+    }
+    stop = true;
+    robot.join();
+  }
+}
+
+TEST_CASE("motion commands and the simulator's world over the link; a robot without them refuses") {
+  PtyPair pty = open_pty();
+  SerialPort slave = SerialPort::open(pty.slave_path);
+  std::atomic<bool> stop = false;
+  JointValues commanded{};
+  const WorldValues world{1, 0, 0, 0, 1, 2, 300, 0, 1, 0, 0, 500, -20, 10};
+  auto serve = [&](bool simulator) {
+    AesopCodec codec;
+    while (!stop) {
+      std::uint8_t buf[256];
+      std::size_t n = 0;
+      try {
+        n = pty.master.read_some(buf, 20ms);
+      } catch (const SerialError&) {
+        std::this_thread::sleep_for(5ms);
+        continue;
+      }
+      codec.feed(std::span(buf, n));
+      while (auto ev = codec.poll()) {
+        const auto* m = std::get_if<Message>(&*ev);
+        if (!m) continue;
+        RobotBackend b{[] { return joints; }, {}, {}, {}, {}};
+        if (simulator) {
+          b.world = [&] { return std::optional<WorldValues>(world); };
+          b.move = [&](const JointValues& q) {
+            if (q[0] > 381) return RobotError::joint_limit;
+            commanded = q;
+            return RobotError::none;
+          };
+        }
+        pty.master.write_all(codec.encode(robot_reply(*m, b)));
+      }
+    }
+  };
+  for (bool simulator : {true, false}) {
+    CAPTURE(simulator);
+    stop = false;
+    std::thread robot(serve, simulator);
+    AesopLink link(slave, LinkOptions{100ms, 3});
+    const JointValues target{50, 0.1, -0.1, 0.2, 0, 0.3, 0};
+    if (simulator) {
+      link.move_to(target);
+      for (std::size_t i = 0; i < 7; ++i) CHECK(commanded[i] == doctest::Approx(target[i]).epsilon(1e-6));
+      JointValues too_far = target;
+      too_far[0] = 500;
+      CHECK_THROWS_WITH_AS(link.move_to(too_far), doctest::Contains("joint limit"), LinkError);
+      const SimWorld w = link.read_sim_world();
+      CHECK(w.hand_T_camera(2, 3) == doctest::Approx(300));
+      CHECK(w.base_T_target(0, 0) == doctest::Approx(1));
+      CHECK(w.base_T_target(1, 1) == doctest::Approx(-1));  // 180 deg about x
+      CHECK(w.base_T_target(0, 3) == doctest::Approx(500));
+    } else {
+      CHECK_THROWS_WITH_AS(link.move_to(target), doctest::Contains("unknown command"), LinkError);
+      CHECK_THROWS_WITH_AS((void)link.read_sim_world(), doctest::Contains("unknown command"), LinkError);
+    }
+    stop = true;
+    robot.join();
+  }
 }

@@ -4,8 +4,11 @@
 
 #include <Eigen/LU>
 #include <cmath>
+#include <vector>
 
 #include "hw/robot/sim_robot.hpp"
+
+import hec;
 
 using namespace hec::hw;
 
@@ -60,4 +63,41 @@ TEST_CASE("sim robot: the wide-angle camera sees the board centre in most path p
   MESSAGE("off-axis angle of the board centre: mean " << sum / 100 << " deg, worst " << worst << " deg");
   CHECK(in_view >= 40);
   CHECK(worst < 90);  // always in front of the camera
+}
+
+TEST_CASE("sim robot: every path pose passes the endoscope through one trocar point") {
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    CAPTURE(seed);
+    SimRobotOptions o;
+    o.seed = seed;
+    SimRobot robot(o);
+    std::vector<hec::Pose> poses;
+    for (int k = 0; k < 100; ++k) poses.push_back(hec::Pose::from_matrix(robot.model().forward(robot.true_joints(k * robot.period()))));
+    const auto f = hec::find_fulcrum(poses, 0.05);
+    REQUIRE(f);
+    CHECK(f->rms_distance < 0.01);
+  }
+}
+
+TEST_CASE("sim robot: a motion command leaves the path, moves at the joint speed and holds; out of range is refused") {
+  SimRobotOptions o;
+  o.spike_fraction = 0;
+  o.joint_speed_deg = 20;
+  o.slide_speed_mm = 20;
+  SimRobot robot(o);
+  const JointValues start = robot.true_joints(1.0);
+  JointValues target = start;
+  target[1] += 10 * 3.14159265358979 / 180;  // 10 degrees on joint 2: half a second at 20 deg/s
+  CHECK(robot.state(1.0) == RobotState::ready);
+  REQUIRE(robot.command(target, 1.0) == RobotError::none);
+  CHECK(robot.state(1.2) == RobotState::moving);
+  const JointValues mid = robot.true_joints(1.25);
+  CHECK(mid[1] == doctest::Approx(start[1] + 0.5 * (target[1] - start[1])).epsilon(1e-9));
+  CHECK(robot.state(1.6) == RobotState::ready);
+  for (double t : {1.6, 5.0, 50.0})
+    for (std::size_t j = 0; j < 7; ++j) CHECK(robot.true_joints(t)[j] == doctest::Approx(target[j]));
+  JointValues bad = target;
+  bad[0] = 1000;  // beyond the 381 mm slide
+  CHECK(robot.command(bad, 6.0) == RobotError::joint_limit);
+  CHECK(robot.true_joints(7.0)[0] == doctest::Approx(target[0]));  // the refused command changed nothing
 }

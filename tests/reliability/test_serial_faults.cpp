@@ -37,6 +37,7 @@ constexpr std::uint64_t seed = 3;
 constexpr int attempts = 3;
 constexpr int timeout_ms = 60;
 constexpr int requests_per_frame = 3;  // read_joints, read_sim_truth (camera), read_joints
+constexpr int startup_requests = 1;    // sim_world: the synthetic camera's world
 
 /// What the fake robot does wrong, starting with request number `from` (0-based).
 enum class Fault {
@@ -93,8 +94,11 @@ class FakeRobot {
         if (!m) continue;
         const int k = requests_++;
         const double t = now();
-        const hw::Message reply = hw::robot_reply(
-            *m, [&] { return robot_.measured_joints(t); }, hw::RobotState::ready, [&] { return robot_.true_joints(t); });
+        hw::RobotBackend backend;
+        backend.joints = [&] { return robot_.measured_joints(t); };
+        backend.truth = [&] { return robot_.true_joints(t); };
+        backend.world = [&] { return std::optional<hw::WorldValues>(robot_.world()); };
+        const hw::Message reply = hw::robot_reply(*m, backend);
         std::vector<std::uint8_t> bytes = codec.encode(reply);
         const bool faulty = k >= from_;
         if (faulty) {
@@ -192,7 +196,7 @@ void check_persistent_fault(Fault fault, const std::string& name, const std::str
   int requests = 0;
   Recording r;
   {
-    FakeRobot robot(fault, kept * requests_per_frame);
+    FakeRobot robot(fault, startup_requests + kept * requests_per_frame);
     r = record(robot, dir, total, "first.log");
     requests = robot.requests();
   }
@@ -205,7 +209,7 @@ void check_persistent_fault(Fault fault, const std::string& name, const std::str
     // The failed request was sent exactly `attempts` times, then the recorder gave up.
     CHECK(r.log.find(fmt::format("after {} attempts", attempts)) != std::string::npos);
     // A robot that is slow to answer may not have read the last attempt when the recorder quits.
-    if (counts_requests) CHECK(requests == kept * requests_per_frame + attempts);
+    if (counts_requests) CHECK(requests == startup_requests + kept * requests_per_frame + attempts);
   }
   const hec::Session s = session_in(dir);
   REQUIRE(s.frames.size() == static_cast<std::size_t>(kept));
@@ -281,4 +285,19 @@ TEST_CASE("a robot that answers too slowly: bounded retries, exit 4, frames kept
 
 TEST_CASE("the device vanishes mid-session: exit 4 at once, frames kept, resumable") {
   check_persistent_fault(Fault::vanish, "vanish", "vanished", false, false);
+}
+
+TEST_CASE("--guided against a robot that takes no motion commands: exit 4 naming the refusal, frames kept") {
+  const fs::path dir = fresh_dir("no-motion");
+  FakeRobot robot(Fault::none, 0);
+  const std::vector<std::string> cmd = {hec_bin, "record", "--robot", robot.path(), "--camera", "sim", "--frames", "25",
+                                        "--interval", "0.05", "--guided", "--fulcrum", "none", "-o", dir.string()};
+  const int status = hec::testing::wait_for(hec::testing::spawn(cmd, (dir / "record.log").string()), std::chrono::seconds(600));
+  const std::string log = slurp(dir / "record.log");
+  INFO(log);
+  CHECK(status == 4);
+  CHECK(log.find("robot refused move_joints: unknown command") != std::string::npos);
+  const hec::Session s = session_in(dir);
+  CHECK(s.frames.size() >= 3);
+  CHECK(log.find(fmt::format("({} frames are saved in ", s.frames.size())) != std::string::npos);
 }
