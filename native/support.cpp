@@ -126,9 +126,6 @@ RotationLength parse_rotation_length(const std::string& text, std::string_view o
   return {rot, len};
 }
 
-ResultTolerance default_tolerance(std::string_view length_unit) {
-  return {0.1, 1.0 * metres_per_unit("mm") / metres_per_unit(length_unit), std::string(length_unit)};
-}
 
 Vector3<double> parse_vector3(const std::string& text, std::string_view option) {
   std::vector<std::string> parts;
@@ -151,7 +148,7 @@ Vector3<double> parse_vector3(const std::string& text, std::string_view option) 
 
 GuidanceOptions guidance_options_for(const Session& s, const std::string& fulcrum, const std::string& target_point,
                                      double fulcrum_tolerance_mm) {
-  GuidanceOptions g;
+  GuidanceOptions g = guidance_defaults(s);
   if (fulcrum == "auto") {
     g.fulcrum_mode = GuidanceOptions::FulcrumMode::automatic;
   } else if (fulcrum == "none") {
@@ -160,25 +157,8 @@ GuidanceOptions guidance_options_for(const Session& s, const std::string& fulcru
     g.fulcrum_mode = GuidanceOptions::FulcrumMode::given;
     g.fulcrum_point = parse_vector3(fulcrum, "--fulcrum");
   }
-  const double mm = metres_per_unit("mm") / metres_per_unit(s.length_unit);
-  g.fulcrum_tolerance = fulcrum_tolerance_mm * mm;
-  g.trocar_tolerance *= mm;
-  if (!target_point.empty()) {
-    g.target_point = parse_vector3(target_point, "--target-point");
-  } else if (s.target && s.target->type == "chessboard" && s.target->cols > 0 && s.target->rows > 0) {
-    // The board's centre, in the frame of its first inner corner.
-    g.target_point = Vector3<double>(0.5 * (s.target->cols - 1) * s.target->square,
-                                     0.5 * (s.target->rows - 1) * s.target->square, 0);
-  }
-  if (s.camera && s.camera->width > 0 && s.camera->height > 0 && s.target && s.target->type == "chessboard" &&
-      s.target->cols > 0 && s.target->rows > 0) {
-    // The whole board must stay in the image: its inner corners, the squares around them and
-    // the white border that the corner detector needs (taken as one more square).
-    const auto& K = s.camera->K;
-    g.camera = CameraImage{K[0], K[4], K[2], K[5], s.camera->width, s.camera->height, s.camera->distortion};
-    const double q = s.target->square, w = (s.target->cols + 1) * q, h = (s.target->rows + 1) * q;
-    g.target_outline = {{-2 * q, -2 * q, 0}, {w, -2 * q, 0}, {w, h, 0}, {-2 * q, h, 0}};
-  }
+  g.fulcrum_tolerance = fulcrum_tolerance_mm * metres_per_unit("mm") / metres_per_unit(s.length_unit);
+  if (!target_point.empty()) g.target_point = parse_vector3(target_point, "--target-point");
   return g;
 }
 

@@ -66,15 +66,12 @@ struct RotationLength {
 };
 RotationLength parse_rotation_length(const std::string& text, std::string_view option, std::string_view length_unit);
 
-/// The default tolerance of a result (0.1 deg, 1 mm) in `length_unit`.
-ResultTolerance default_tolerance(std::string_view length_unit);
-
 /// Three numbers "x,y,z". Throws Failure(exit_usage) naming `option`.
 Vector3<double> parse_vector3(const std::string& text, std::string_view option);
 
-/// Guidance options from the command line's words: `fulcrum` is auto, none or x,y,z (base
-/// frame, session unit); `target_point` x,y,z in the target frame, or "" for the board centre of
-/// a chessboard target (else the target's origin); the fulcrum tolerance in mm.
+/// Guidance options from the command line's words on top of the session's defaults
+/// (guidance_defaults): `fulcrum` is auto, none or x,y,z (base frame, session unit);
+/// `target_point` x,y,z in the target frame, or "" for the default; the fulcrum tolerance in mm.
 GuidanceOptions guidance_options_for(const Session& s, const std::string& fulcrum, const std::string& target_point,
                                      double fulcrum_tolerance_mm);
 

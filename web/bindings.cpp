@@ -47,9 +47,11 @@ std::optional<double> number_field(const json& o, const char* name) {
   return it->get<double>();
 }
 
-/// Calibration options from the page's JSON (the fields the CLI exposes); "" means defaults.
-hec::CalibrationOptions parse_options(const std::string& text) {
+/// Calibration options from the page's JSON (the fields the CLI exposes); "" means defaults. The
+/// tolerance defaults to the CLI's (0.1 deg, 1 mm in the session's unit).
+hec::CalibrationOptions parse_options(const std::string& text, std::string_view length_unit) {
   hec::CalibrationOptions o;
+  o.tolerance = hec::default_tolerance(length_unit);
   if (text.empty()) return o;
   const json j = json::parse(text, nullptr, false);
   if (j.is_discarded() || !j.is_object()) throw std::invalid_argument("options: not a JSON object");
@@ -76,9 +78,55 @@ hec::CalibrationOptions parse_options(const std::string& text) {
     if (!it->is_boolean()) throw std::invalid_argument("options.refine: expected true or false");
     o.refine = it->get<bool>();
   }
+  if (const auto it = j.find("tolerance"); it != j.end() && !it->is_null()) {
+    if (!it->is_object()) throw std::invalid_argument("options.tolerance: expected {rotation_deg, translation}");
+    if (auto v = number_field(*it, "rotation_deg")) o.tolerance.rotation_deg = *v;
+    if (auto v = number_field(*it, "translation")) o.tolerance.translation = *v;
+    if (!(o.tolerance.rotation_deg > 0 && o.tolerance.translation > 0))
+      throw std::invalid_argument("options.tolerance: rotation_deg and translation must be positive");
+  }
   if (o.min_angle_deg >= o.max_angle_deg)
     throw std::invalid_argument("options.min_angle_deg must be below options.max_angle_deg");
   return o;
+}
+
+/// Guidance options from the page's JSON (as `hec next-pose`): fulcrum "auto" | "none" | [x, y, z],
+/// max_step {rotation_deg, translation}, candidates, seed; the session's defaults otherwise.
+hec::GuidanceOptions parse_guidance_options(const std::string& text, const hec::Session& session) {
+  hec::GuidanceOptions g = hec::guidance_defaults(session);
+  if (text.empty()) return g;
+  const json j = json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) throw std::invalid_argument("guidance options: not a JSON object");
+  if (const auto it = j.find("fulcrum"); it != j.end() && !it->is_null()) {
+    if (it->is_string() && *it == "auto") {
+      g.fulcrum_mode = hec::GuidanceOptions::FulcrumMode::automatic;
+    } else if (it->is_string() && *it == "none") {
+      g.fulcrum_mode = hec::GuidanceOptions::FulcrumMode::off;
+    } else if (it->is_array() && it->size() == 3 && std::all_of(it->begin(), it->end(), [](const json& v) {
+                 return v.is_number() && std::isfinite(v.get<double>());
+               })) {
+      g.fulcrum_mode = hec::GuidanceOptions::FulcrumMode::given;
+      g.fulcrum_point = hec::Vector3<double>((*it)[0].get<double>(), (*it)[1].get<double>(), (*it)[2].get<double>());
+    } else {
+      throw std::invalid_argument("guidance.fulcrum: expected \"auto\", \"none\" or [x, y, z]");
+    }
+  }
+  if (const auto it = j.find("max_step"); it != j.end() && !it->is_null()) {
+    const auto r = it->is_object() ? number_field(*it, "rotation_deg") : std::nullopt;
+    const auto t = it->is_object() ? number_field(*it, "translation") : std::nullopt;
+    if (!r || !t || !(*r > 0 && *t > 0))
+      throw std::invalid_argument("guidance.max_step: expected positive {rotation_deg, translation}");
+    g.max_step = hec::StepLimit{*r, *t};
+  }
+  if (auto v = number_field(j, "candidates")) {
+    if (*v < 1 || *v > 1e6 || *v != std::floor(*v)) throw std::invalid_argument("guidance.candidates: expected 1 to 1000000");
+    g.candidates = static_cast<int>(*v);
+  }
+  if (auto v = number_field(j, "seed")) {
+    if (*v < 0 || *v != std::floor(*v)) throw std::invalid_argument("guidance.seed: expected a non-negative integer");
+    g.seed = static_cast<unsigned>(*v);
+  }
+  return g;
 }
 
 /// Simulation options from JSON (field names as in hec::SimulationOptions).
@@ -214,7 +262,7 @@ std::string guarded(F&& body) {
 std::string calibrate_text(const std::string& session_text, const std::string& options_text) {
   return guarded([&] {
     const hec::Session session = hec::parse_session(session_text);
-    const hec::CalibrationOptions options = parse_options(options_text);
+    const hec::CalibrationOptions options = parse_options(options_text, session.length_unit);
     const auto obs = hec::observations(session);
     const auto r = hec::calibrate(obs, session.setup, options);
     return hec::result_to_json(r, session.length_unit, options);
@@ -226,7 +274,7 @@ std::string analyse(const std::string& session_text, const std::string& options_
                     const emscripten::val& progress) {
   return guarded([&] {
     const hec::Session session = hec::parse_session(session_text);
-    const hec::CalibrationOptions options = parse_options(options_text);
+    const hec::CalibrationOptions options = parse_options(options_text, session.length_unit);
     const auto obs = hec::observations(session);
     const auto r = hec::calibrate(obs, session.setup, options, js_progress(progress));
     json out;
@@ -249,7 +297,7 @@ std::string simulate_text(const std::string& options_text) {
 std::string demo_point(const std::string& simulation_text, const std::string& options_text) {
   return guarded([&] {
     const auto so = parse_simulation_options(simulation_text);
-    const auto co = parse_options(options_text);
+    const auto co = parse_options(options_text, "mm");
     const auto sim = hec::simulate(so);
     json out{{"cone_half_angle_deg", so.cone_half_angle_deg}};
     try {
@@ -266,6 +314,19 @@ std::string demo_point(const std::string& simulation_text, const std::string& op
   });
 }
 
+/// next_pose(sessionText, guidanceOptionsText, calibrationOptionsText) -> the text `hec next-pose
+/// --json` prints, or {"error"}.
+std::string next_pose_text(const std::string& session_text, const std::string& guidance_text,
+                           const std::string& options_text) {
+  return guarded([&] {
+    const hec::Session session = hec::parse_session(session_text);
+    hec::CalibrationOptions options = parse_options(options_text, session.length_unit);
+    const hec::GuidanceOptions g = parse_guidance_options(guidance_text, session);
+    const auto next = hec::suggest_next_pose(hec::observations(session), session.setup, options, g);
+    return hec::next_pose_to_json(next, session.setup, session.length_unit);
+  });
+}
+
 }  // namespace
 
 EMSCRIPTEN_BINDINGS(hec) {
@@ -273,4 +334,5 @@ EMSCRIPTEN_BINDINGS(hec) {
   emscripten::function("analyse", &analyse);
   emscripten::function("simulate", &simulate_text);
   emscripten::function("demo_point", &demo_point);
+  emscripten::function("next_pose", &next_pose_text);
 }

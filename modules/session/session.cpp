@@ -309,6 +309,32 @@ void check_unit(const std::string& unit, const std::string& path) {
 
 }  // namespace
 
+ResultTolerance default_tolerance(std::string_view length_unit) {
+  return {0.1, 1.0 * metres_per_unit("mm") / metres_per_unit(length_unit), std::string(length_unit)};
+}
+
+GuidanceOptions guidance_defaults(const Session& s) {
+  GuidanceOptions g;
+  const double mm = metres_per_unit("mm") / metres_per_unit(s.length_unit);
+  g.fulcrum_tolerance = 2 * mm;
+  g.trocar_tolerance = 0.5 * mm;
+  const bool board = s.target && s.target->type == "chessboard" && s.target->cols > 0 && s.target->rows > 0;
+  if (board) {
+    // The board's centre, in the frame of its first inner corner.
+    g.target_point = Vector3<double>(0.5 * (s.target->cols - 1) * s.target->square,
+                                     0.5 * (s.target->rows - 1) * s.target->square, 0);
+  }
+  if (board && s.camera && s.camera->width > 0 && s.camera->height > 0) {
+    // The whole board must stay in the image: its inner corners, the squares around them and
+    // the white border that the corner detector needs (taken as one more square).
+    const auto& K = s.camera->K;
+    g.camera = CameraImage{K[0], K[4], K[2], K[5], s.camera->width, s.camera->height, s.camera->distortion};
+    const double q = s.target->square, w = (s.target->cols + 1) * q, h = (s.target->rows + 1) * q;
+    g.target_outline = {{-2 * q, -2 * q, 0}, {w, -2 * q, 0}, {w, h, 0}, {-2 * q, h, 0}};
+  }
+  return g;
+}
+
 std::string_view x_name(Setup setup) { return setup == Setup::eye_in_hand ? "hand_T_camera" : "base_T_camera"; }
 std::string_view y_name(Setup setup) { return setup == Setup::eye_in_hand ? "base_T_target" : "hand_T_target"; }
 

@@ -87,6 +87,15 @@ double metres_per_unit(std::string_view length_unit);
 /// The same session with every length (translations, target square, truth) in `length_unit`.
 Session with_length_unit(const Session& session, std::string_view length_unit);
 
+/// The default tolerance of a result, 0.1 deg and 1 mm, with the length in `length_unit`.
+ResultTolerance default_tolerance(std::string_view length_unit);
+
+/// Guidance options that follow from a session: lengths (fulcrum tolerance 2 mm, trocar
+/// tolerance 0.5 mm) in its unit; the target point kept in view at a chessboard's centre; and,
+/// with intrinsics and a chessboard, the whole board (with a square of white border) kept inside
+/// the image.
+GuidanceOptions guidance_defaults(const Session& session);
+
 /// Name of the unknown X in files: "hand_T_camera" or "base_T_camera".
 std::string_view x_name(Setup setup);
 /// Name of the by-product Y in files: "base_T_target" or "hand_T_target".

@@ -67,6 +67,16 @@ test('upload a session: #result-json equals hec calibrate --json, views drawn', 
   assert.equal(sigma.length, 5);
   assert.ok(Math.abs(parseFloat(sigma[0]) - shown.uncertainty.rotation_deg) <= 1e-4 + 1e-3 * shown.uncertainty.rotation_deg, sigma[0]);
   assert.ok(Math.abs(parseFloat(sigma[1]) - shown.uncertainty.translation_xyz[0]) <= 1e-4 + 1e-3 * shown.uncertainty.translation_xyz[0], sigma[1]);
+  // The verdict with its reasons at the top of the result, as in the JSON.
+  assert.equal((await page.textContent('#verdict b')).trim(), `Verdict: ${shown.quality.verdict}`);
+  const reasons = await page.$$eval('#verdict li', (li) => li.map((e) => e.textContent));
+  assert.deepEqual(reasons, shown.quality.reasons);
+  // The next-pose suggestion: the instruction hec next-pose prints, and the pose in the 3D view.
+  const next = JSON.parse(run_cli(['next-pose', file, '--json']).stdout);
+  await page.waitForFunction(() => document.querySelector('#next-pose-body .instruction'), null, { timeout: 60000 });
+  assert.equal(await page.textContent('#next-pose-body .instruction'), next.instruction);
+  const shown_next = await page.evaluate(() => window.hec_viewer.state.next_pose);
+  assert.deepEqual(json_differences(shown_next.base_T_hand, next.base_T_hand, 1e-6, 1e-9), []);
   await page.waitForTimeout(300);
   for (const sel of ['#view-3d canvas', '#view-axes canvas', '#plot-rotation canvas', '#plot-translation canvas'])
     assert.ok(await canvas_drawn(sel), `${sel} is empty`);

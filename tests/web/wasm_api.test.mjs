@@ -116,3 +116,24 @@ test('analyse returns the CLI text plus views that agree with it', () => {
   assert.equal(v.motions.filter((m) => m[4] & 4).length <= r.motions_inlier, true);
   for (const m of v.motions) assert.ok(Math.abs(Math.hypot(...m[2]) - 1) < 1e-9, 'rotation axes are unit vectors');
 });
+
+test('next_pose gives what hec next-pose --json prints, for simulated and real sessions', () => {
+  const file = path.join(dir, 'next.json');
+  const r = run_cli(['simulate', '--frames', '20', '--seed', '4', '-o', file]);
+  assert.equal(r.status, 0, r.stderr);
+  for (const f of [file, ...examples]) {
+    const native = run_cli(['next-pose', f, '--json']);
+    assert.equal(native.status, 0, native.stderr);
+    const out = JSON.parse(hec.next_pose(fs.readFileSync(f, 'utf8'), '{}', '{}'));
+    assert.equal(out.error, undefined, `${path.basename(f)}: ${out.error}`);
+    assert.deepEqual(json_differences(out, JSON.parse(native.stdout), 1e-6, 1e-9), [], path.basename(f));
+  }
+  // Options as the CLI's: a given trocar point, a step limit.
+  const native = run_cli(['next-pose', file, '--json', '--fulcrum', '600,0,300', '--max-step', '10,20']);
+  const out = JSON.parse(hec.next_pose(fs.readFileSync(file, 'utf8'), JSON.stringify({ fulcrum: [600, 0, 300], max_step: { rotation_deg: 10, translation: 20 } }), '{}'));
+  assert.deepEqual(json_differences(out, JSON.parse(native.stdout), 1e-6, 1e-9), []);
+  assert.equal(out.fulcrum.source, 'option');
+  // Bad options and sessions: {"error"}.
+  assert.match(JSON.parse(hec.next_pose(fs.readFileSync(file, 'utf8'), '{"fulcrum": [1, 2]}', '{}')).error, /guidance.fulcrum/);
+  assert.equal(JSON.parse(hec.next_pose('{"format": 1}', '{}', '{}')).kind, 'session');
+});

@@ -43,7 +43,7 @@ const demo_solver = new Solver();
 const current_solver = new Solver();
 
 // ---- review tab ---------------------------------------------------------------------------
-const state = { session_text: null, session_name: '', result_text: '' };
+const state = { session_text: null, session_name: '', result_text: '', views: null, next_pose: null, next_pose_text: '' };
 let views3d = null, views_axes = null;
 
 function show_error(message) {
@@ -73,6 +73,18 @@ function read_options() {
 
 const fmt = (v, d = 6) => (Number.isFinite(v) ? v.toFixed(d) : String(v));
 
+const esc = (t) => String(t).replace(/[&<>"]/g, (c) => ({ '&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;' })[c]);
+
+// The verdict (hec.quality) with its reasons and notes, at the top of the result.
+function verdict_html(q, u) {
+  if (!q) return '';
+  const tol = `tolerance ${q.tolerance.rotation_deg}°, ${q.tolerance.translation} ${u}`;
+  const three = q.three_sigma ? `; 3σ ${q.three_sigma.rotation_deg.toPrecision(3)}°, ${q.three_sigma.translation.toPrecision(3)} ${u}` : '';
+  const reasons = q.reasons.length ? `<ul class="reasons">${q.reasons.map((r) => `<li>${esc(r)}</li>`).join('')}</ul>` : '';
+  const notes = q.notes.length ? `<p class="notes">${q.notes.map(esc).join('<br>')}</p>` : '';
+  return `<div id="verdict" class="verdict ${q.verdict}"><b>Verdict: ${q.verdict}</b> (${tol}${three})${reasons}${notes}</div>`;
+}
+
 function summary_html(r) {
   const xname = r.hand_T_camera ? 'hand_T_camera' : 'base_T_camera';
   const X = r[xname], u = r.length_unit;
@@ -80,7 +92,7 @@ function summary_html(r) {
   const R = quat_to_matrix(q), aa = quat_to_axis_angle(q), rpy = matrix_to_rpy(R);
   const M = [...R.map((row, i) => [...row, X.t[i]]), [0, 0, 0, 1]];
   const cells = (vals, d) => vals.map((v) => `<td>${fmt(v, d)}</td>`).join('');
-  return `<div class="summary">
+  return `${verdict_html(r.quality, u)}<div class="summary">
     <div><h4>${xname} (${u})</h4><table>
       <tr><th>quaternion w x y z</th>${cells(q, 9)}</tr>
       <tr><th>axis</th>${cells(aa.axis, 6)}<td></td></tr>
@@ -109,22 +121,57 @@ function uncertainty_rows(unc, u) {
       <tr class="uncertainty"><th>1 sigma translation [${u}]</th>${unc.translation_xyz.map((v) => `<td>${fmt(v, 4)}</td>`).join('')}<td>length ${fmt(unc.translation, 4)}</td></tr>`;
 }
 
+// The next-pose suggestion as text, and as poses in the 3D view.
+function next_pose_html(n) {
+  const u = n.length_unit;
+  const sigma = (s) => (s ? `${s.rotation_deg.toFixed(4)}° / ${s.translation.toFixed(4)} ${u}` : 'not known yet');
+  const generic = n.basis === 'generic' ? `<p class="hint">Generic first step: ${esc(n.generic_reason)}</p>` : '';
+  const fulcrum = n.fulcrum ? `<tr><th>trocar point (${n.fulcrum.source === 'option' ? 'given' : 'found in the session'})</th>
+      <td>${n.fulcrum.point.map((v) => v.toFixed(1)).join(', ')} ${u}</td></tr>` : '';
+  return `<p class="instruction">${esc(n.instruction)}</p>${generic}<table>
+      <tr><th>1σ now</th><td>${sigma(n.current_uncertainty)}</td></tr>
+      <tr><th>1σ predicted after it</th><td>${sigma(n.predicted_uncertainty)}</td></tr>
+      <tr><th>base_T_hand t</th><td>${n.base_T_hand.t.map((v) => v.toFixed(2)).join(', ')} ${u}</td></tr>
+      <tr><th>base_T_hand q (w x y z)</th><td>${n.base_T_hand.q.map((v) => v.toFixed(6)).join(', ')}</td></tr>${fulcrum}</table>`;
+}
+
+function show_next_pose(text) {
+  const n = JSON.parse(text);
+  state.next_pose_text = n.error ? '' : text;
+  if (n.error) {
+    $('next-pose-body').innerHTML = `<p class="error">${esc(n.error)}</p>`;
+    state.next_pose = null;
+  } else {
+    $('next-pose-body').innerHTML = next_pose_html(n);
+    state.next_pose = n;
+  }
+  if (state.views) {
+    views3d.set(trajectory_scene(state.views, state.next_pose));
+    views_axes.set(axes_scene(state.views, state.next_pose));
+  }
+}
+
 function show_result(result_text, views) {
   const r = JSON.parse(result_text);
+  state.views = views;
   state.result_text = result_text;
   $('result-json').textContent = result_text;
   $('download-json').disabled = false;
   $('result-summary').innerHTML = summary_html(r);
   views3d ??= new View3D($('view-3d'));
   views_axes ??= new View3D($('view-axes'));
-  views3d.set(trajectory_scene(views));
-  views_axes.set(axes_scene(views));
+  views3d.set(trajectory_scene(views, null));
+  views_axes.set(axes_scene(views, null));
   frame_error_plots(r, $('plot-rotation'), $('plot-translation'));
   singular_value_chart($('plot-singular'), r.singular_values, r.condition_number);
 }
 
 function clear_result() {
   state.result_text = '';
+  state.views = null;
+  state.next_pose = null;
+  state.next_pose_text = '';
+  $('next-pose-body').innerHTML = '<p class="hint">No suggestion without a result.</p>';
   $('result-json').textContent = '';
   $('download-json').disabled = true;
   // No stale views of an earlier session next to an error.
@@ -155,6 +202,10 @@ async function run_review() {
   }
   set_progress(`done in ${((performance.now() - t0) / 1000).toFixed(2)} s`, 1);
   show_result(out.result, out.views);
+  $('next-pose-body').innerHTML = '<p class="hint">computing the next pose…</p>';
+  const next = await review_solver.run({ type: 'next_pose', session: state.session_text, options: read_options() });
+  if (next === null) return;  // cancelled by a newer run
+  show_next_pose(next);
 }
 
 function open_session(text, name) {

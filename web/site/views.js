@@ -4,7 +4,7 @@ import * as THREE from 'three';
 import { OrbitControls } from './vendor/OrbitControls.js';
 import uPlot from 'uplot';
 
-export const colours = { hand: '#6b7280', camera: '#2563eb', pre: '#f59e0b', sel: '#ef4444', inl: '#16a34a', out: '#cbd5e1' };
+export const colours = { hand: '#6b7280', camera: '#2563eb', pre: '#f59e0b', sel: '#ef4444', inl: '#16a34a', out: '#cbd5e1', next: '#f97316' };
 
 // ---- rotation display helpers (formatting of the solver's quaternion, no solving here) ----
 /** Rotation matrix of a unit quaternion [w, x, y, z] (Hamilton), row-major 3x3. */
@@ -181,8 +181,17 @@ export class View3D {
   }
 }
 
-/** Scene of the hand and camera (or target) trajectories with the calibrated frame. */
-export function trajectory_scene(views) {
+function compose(a, b) {
+  const Ra = quat_to_matrix(a.q), Rb = quat_to_matrix(b.q);
+  const R = Ra.map((row) => [0, 1, 2].map((j) => row[0] * Rb[0][j] + row[1] * Rb[1][j] + row[2] * Rb[2][j]));
+  const t = [0, 1, 2].map((i) => Ra[i][0] * b.t[0] + Ra[i][1] * b.t[1] + Ra[i][2] * b.t[2] + a.t[i]);
+  return { R, t };
+}
+
+/** Scene of the hand and camera (or target) trajectories with the calibrated frame, and the
+ * next pose to record (`next`, hec next-pose's JSON) in orange: the hand there, the camera (or
+ * target) there, and the way from the current hand pose. */
+export function trajectory_scene(views, next) {
   const hand = views.base_T_hand.map((p) => p.t);
   const moving = (views.base_T_camera || views.base_T_target).map((p) => p.t);
   const size = scene_bounds({ lines: [{ points: hand }, { points: moving }], points: [], triads: [] }).radius * 0.15;
@@ -193,11 +202,19 @@ export function trajectory_scene(views) {
   const step = Math.max(1, Math.ceil(cams.length / 12));
   for (let i = 0; i < cams.length; i += step) triads.push({ pose: cams[i], size });
   if (views.setup === 'eye-to-hand') triads.push({ pose: views.X, size: size * 2 });
-  return {
-    lines: [{ points: hand, colour: colours.hand }, { points: moving, colour: colours.camera }],
-    points: [...hand.map((p) => ({ p, colour: colours.hand })), ...moving.map((p) => ({ p, colour: colours.camera }))],
-    triads,
-  };
+  const lines = [{ points: hand, colour: colours.hand }, { points: moving, colour: colours.camera }];
+  const points = [...hand.map((p) => ({ p, colour: colours.hand })), ...moving.map((p) => ({ p, colour: colours.camera }))];
+  if (next && next.base_T_hand) {
+    const h = next.base_T_hand;
+    const other = compose(h, views.setup === 'eye-in-hand' ? views.X : views.Y);
+    triads.push({ pose: h, size: size * 1.5, next: true });
+    lines.push({ points: [hand[hand.length - 1], h.t], colour: colours.next, width: 2 });
+    lines.push({ points: [h.t, other.t], colour: colours.next, width: 2 });
+    // The camera's (or target's) z axis at the next pose.
+    lines.push({ points: [other.t, other.t.map((v, i) => v + other.R[i][2] * size)], colour: colours.next, width: 3 });
+    points.push({ p: h.t, colour: colours.next }, { p: other.t, colour: colours.next });
+  }
+  return { lines, points, triads };
 }
 
 /** Motion status bits (bindings.cpp): 1 pre-selected, 2 selected, 4 inlier. */
@@ -208,11 +225,19 @@ export function status_colour(bits) {
   return colours.out;
 }
 
-/** Scene of the camera rotation axes of the relative motions on the unit sphere. */
-export function axes_scene(views) {
+/** Scene of the camera rotation axes of the relative motions on the unit sphere, with the axis
+ * of the suggested next motion (orange, both signs) when `next` is given. */
+export function axes_scene(views, next) {
   // Draw the unselected first so that the selected and inliers stay on top.
   const ms = [...views.motions].sort((a, b) => a[4] - b[4]);
-  return { lines: [], points: ms.map((m) => ({ p: m[2], colour: status_colour(m[4]) })), triads: [], unit_sphere: true };
+  const points = ms.map((m) => ({ p: m[2], colour: status_colour(m[4]) }));
+  const lines = [];
+  const a = next?.camera_rotation_axis;
+  if (a) {
+    lines.push({ points: [a.map((v) => -v), a], colour: colours.next, width: 2 });
+    points.push({ p: a, colour: colours.next }, { p: a.map((v) => -v), colour: colours.next });
+  }
+  return { lines, points, triads: [], unit_sphere: true };
 }
 
 // ---- plots -----------------------------------------------------------------------------------

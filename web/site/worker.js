@@ -29,6 +29,8 @@ self.onmessage = async (event) => {
   if (msg.type === 'analyse') {
     const data = hec.analyse(msg.session, JSON.stringify(msg.options || {}), throttled_progress(msg.id));
     postMessage({ id: msg.id, type: 'done', data });
+  } else if (msg.type === 'next_pose') {
+    postMessage({ id: msg.id, type: 'done', data: hec.next_pose(msg.session, JSON.stringify(msg.guidance || {}), JSON.stringify(msg.options || {})) });
   } else if (msg.type === 'simulate') {
     postMessage({ id: msg.id, type: 'done', data: hec.simulate(JSON.stringify(msg.simulation)) });
   } else if (msg.type === 'demo') {
