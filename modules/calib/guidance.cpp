@@ -510,6 +510,22 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
       (o.max_step && !(o.max_step->rotation_deg > 0 && o.max_step->translation > 0)) || !(o.fulcrum_tolerance > 0) ||
       !(o.trocar_tolerance > 0) || !(o.fulcrum_point_sigma >= 0))
     throw CalibrationError(CalibrationError::Kind::invalid_input, "guidance options out of range");
+  // The same input checks as calibrate(): finite poses, unit quaternions up to drift, positions
+  // that can be squared; then the quaternions normalised.
+  std::vector<Observation> checked(frames.begin(), frames.end());
+  for (auto& f : checked) {
+    for (Pose* p : {&f.base_T_hand, f.camera_T_target ? &*f.camera_T_target : nullptr}) {
+      if (!p) continue;
+      if (!p->q.wxyz().allFinite() || !p->t.allFinite() || !(std::abs(p->q.norm() - 1) <= 0.1) ||
+          !(p->t.lpNorm<Eigen::Infinity>() < 1e150))
+        throw CalibrationError(CalibrationError::Kind::invalid_input,
+                               "frame " + std::to_string(f.index) + ": " +
+                                   (p == &f.base_T_hand ? "base_T_hand" : "camera_T_target") +
+                                   " is not a finite rigid transform with a unit quaternion");
+      p->q = p->q.normalized();
+    }
+  }
+  frames = checked;
   std::size_t usable = 0;
   for (const auto& f : frames) usable += f.camera_T_target ? 1 : 0;
   if (usable == 0)

@@ -14,21 +14,12 @@
 #include "support/synthetic.hpp"
 
 using namespace hec;
+using hec::testing::mm_options;
+using hec::testing::start_frames;
 
 namespace {
 constexpr double deg = std::numbers::pi / 180;
 
-std::vector<Observation> start_frames(const GuidanceScenario& g) {
-  std::vector<Observation> out;
-  for (std::size_t i = 0; i < g.start.size(); ++i) out.push_back(observe(g, g.start[i], static_cast<int>(i)));
-  return out;
-}
-
-CalibrationOptions mm_options() {
-  CalibrationOptions o;
-  o.tolerance = {0.1, 1.0, "mm"};
-  return o;
-}
 
 GuidanceOptions options_for(const GuidanceScenario& g) {
   GuidanceOptions o;

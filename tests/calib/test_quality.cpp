@@ -12,6 +12,8 @@
 #include "support/synthetic.hpp"
 
 using namespace hec;
+using hec::testing::mm_options;
+using hec::testing::start_frames;
 
 namespace {
 constexpr double deg = std::numbers::pi / 180;
@@ -24,17 +26,6 @@ bool has_code(const QualityReport& q, const std::string& code) {
   return std::any_of(q.findings.begin(), q.findings.end(), [&](const QualityFinding& f) { return f.code == code; });
 }
 
-std::vector<Observation> start_frames(const GuidanceScenario& g) {
-  std::vector<Observation> out;
-  for (std::size_t i = 0; i < g.start.size(); ++i) out.push_back(observe(g, g.start[i], static_cast<int>(i)));
-  return out;
-}
-
-CalibrationOptions mm_options() {
-  CalibrationOptions o;
-  o.tolerance = {0.1, 1.0, "mm"};
-  return o;
-}
 
 /// Angle between two directions taken as lines (sign-free), degrees.
 double line_angle_deg(const Vector3<double>& a, const Vector3<double>& b) {

@@ -2,7 +2,8 @@
 // poses, finite and non-finite. The first bytes choose the setup, method, refinement and the
 // number of frames (at most 24, so one run stays fast); every number then comes from one
 // selector byte: small values, extremes (1e308, denormals, NaN, infinities) or 8 raw bytes.
-// calibrate must throw CalibrationError or return finite transforms with unit quaternions.
+// calibrate must throw CalibrationError or return finite transforms with unit quaternions; so
+// must the next-pose guidance (hec.guidance) on the same frames, when flag bit 6 asks for it.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -12,6 +13,7 @@
 #include <vector>
 
 import hec.calibrate;
+import hec.guidance;
 
 namespace {
 struct Reader {
@@ -84,6 +86,18 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const hec::CalibrationResult res = hec::calibrate(frames, setup, options);
     if (!finite_unit(res.X)) std::abort();
   } catch (const hec::CalibrationError&) {
+  }
+  if (flags & 64) {
+    hec::GuidanceOptions g;
+    g.candidates = 40;
+    g.alternatives = 1;
+    try {
+      const hec::NextPose next = hec::suggest_next_pose(frames, setup, options, g);
+      if (next.suggestions.empty()) std::abort();
+      for (const auto& s : next.suggestions)
+        if (!finite_unit(s.base_T_hand)) std::abort();
+    } catch (const hec::CalibrationError&) {
+    }
   }
   return 0;
 }

@@ -13,6 +13,7 @@
 #include <set>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "process.hpp"
 #include "support/files.hpp"
@@ -43,6 +44,38 @@ Eigen::Quaterniond quat(const nlohmann::json& q) {
   return Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>()).normalized();
 }
 Eigen::Vector3d vec(const nlohmann::json& t) { return {t[0].get<double>(), t[1].get<double>(), t[2].get<double>()}; }
+
+/// `hec sim-robot` on the symlink `link` with `args`; returns its pid once the link exists.
+pid_t start_sim_robot(const fs::path& link, std::vector<std::string> args, const fs::path& log) {
+  std::vector<std::string> cmd = {hec_bin, "sim-robot", "--link", link.string()};
+  cmd.insert(cmd.end(), args.begin(), args.end());
+  const pid_t robot = spawn(cmd, log.string());
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+  while (!fs::is_symlink(link) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  return robot;
+}
+
+/// A recorded session calibrated by `hec calibrate --json`, against its ground truth.
+struct Calibrated {
+  nlohmann::json session, result;
+  double rotation_error_deg = 0, translation_error = 0;
+};
+Calibrated calibrate_recording(const fs::path& dir) {
+  const fs::path session = dir / "rec" / "session.json";
+  const fs::path result = dir / "result.json";
+  const int rc = std::system(fmt::format("'{}' calibrate '{}' --json > '{}' 2> '{}'", hec_bin, session.string(),
+                                         result.string(), (dir / "calibrate.log").string()).c_str());
+  REQUIRE_MESSAGE(rc == 0, hec::testing::slurp(dir / "calibrate.log"));
+  const auto s = try_read(session);
+  const auto r = try_read(result);
+  REQUIRE(s);
+  REQUIRE(r);
+  const auto& truth = (*s)["ground_truth"]["hand_T_camera"];
+  Calibrated c{*s, *r};
+  c.rotation_error_deg = quat(truth["q"]).angularDistance(quat((*r)["hand_T_camera"]["q"])) * 180 / 3.14159265358979323846;
+  c.translation_error = (vec(truth["t"]) - vec((*r)["hand_T_camera"]["t"])).norm();
+  return c;
+}
 }  // namespace
 
 TEST_CASE("recorder killed mid-session keeps every finished frame and resumes") {
@@ -96,10 +129,7 @@ TEST_CASE("recorder killed mid-session keeps every finished frame and resumes") 
 TEST_CASE("sim-robot -> record -> calibrate lands within 0.2 degrees and 1 mm of the truth") {
   const fs::path dir = fresh_dir("e2e");
   const fs::path link = dir / "robot";
-  const pid_t robot = spawn({hec_bin, "sim-robot", "--link", link.string(), "--seed", "3", "--period", "0.05"},
-                            (dir / "robot.log").string());
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  while (!fs::is_symlink(link) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  const pid_t robot = start_sim_robot(link, {"--seed", "3", "--period", "0.05"}, dir / "robot.log");
   REQUIRE(fs::is_symlink(link));
   const int rec = wait_for(spawn({hec_bin, "record", "--robot", link.string(), "--camera", "sim", "--seed", "3", "--frames",
                                   "40", "--interval", "0.1", "-o", (dir / "rec").string()},
@@ -108,21 +138,10 @@ TEST_CASE("sim-robot -> record -> calibrate lands within 0.2 degrees and 1 mm of
   CHECK(wait_for(robot) == 0);       // ends cleanly on SIGTERM
   CHECK_FALSE(fs::exists(link));     // and removes its link
   REQUIRE(rec == 0);
-
-  const fs::path session = dir / "rec" / "session.json";
-  const fs::path result = dir / "result.json";
-  REQUIRE(std::system(fmt::format("'{}' calibrate '{}' --json > '{}' 2> '{}'", hec_bin, session.string(), result.string(),
-                                  (dir / "calibrate.log").string()).c_str()) == 0);
-  const auto s = try_read(session);
-  const auto r = try_read(result);
-  REQUIRE(s);
-  REQUIRE(r);
-  const auto& truth = (*s)["ground_truth"]["hand_T_camera"];
-  const double rot_deg = quat(truth["q"]).angularDistance(quat((*r)["hand_T_camera"]["q"])) * 180 / 3.14159265358979323846;
-  const double trans = (vec(truth["t"]) - vec((*r)["hand_T_camera"]["t"])).norm();
-  MESSAGE("hand_T_camera error: " << rot_deg << " deg, " << trans << " mm");
-  CHECK(rot_deg < 0.2);
-  CHECK(trans < 1.0);
+  const Calibrated c = calibrate_recording(dir);
+  MESSAGE("hand_T_camera error: " << c.rotation_error_deg << " deg, " << c.translation_error << " mm");
+  CHECK(c.rotation_error_deg < 0.2);
+  CHECK(c.translation_error < 1.0);
 }
 
 TEST_CASE("the synthetic camera renders the simulator's world, whatever the recorder's seed") {
@@ -130,10 +149,7 @@ TEST_CASE("the synthetic camera renders the simulator's world, whatever the reco
   // simulator's --seed records images of the board where the robot looks.
   const fs::path dir = fresh_dir("seeds");
   const fs::path link = dir / "robot";
-  const pid_t robot = spawn({hec_bin, "sim-robot", "--link", link.string(), "--seed", "9", "--period", "0.05"},
-                            (dir / "robot.log").string());
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  while (!fs::is_symlink(link) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  const pid_t robot = start_sim_robot(link, {"--seed", "9", "--period", "0.05"}, dir / "robot.log");
   REQUIRE(fs::is_symlink(link));
   const int rec = wait_for(spawn({hec_bin, "record", "--robot", link.string(), "--camera", "sim", "--frames", "30",
                                   "--interval", "0.1", "--no-advice", "-o", (dir / "rec").string()},
@@ -141,23 +157,13 @@ TEST_CASE("the synthetic camera renders the simulator's world, whatever the reco
   ::kill(robot, SIGTERM);
   CHECK(wait_for(robot) == 0);
   REQUIRE_MESSAGE(rec == 0, hec::testing::slurp(dir / "record.log"));
-  const fs::path session = dir / "rec" / "session.json";
-  const fs::path result = dir / "result.json";
-  REQUIRE(std::system(fmt::format("'{}' calibrate '{}' --json > '{}' 2> '{}'", hec_bin, session.string(), result.string(),
-                                  (dir / "calibrate.log").string()).c_str()) == 0);
-  const auto s = try_read(session);
-  const auto r = try_read(result);
-  REQUIRE(s);
-  REQUIRE(r);
+  const Calibrated c = calibrate_recording(dir);
   std::size_t found = 0;
-  for (const auto& f : (*s)["frames"]) found += f["camera_T_target"].is_null() ? 0 : 1;
+  for (const auto& f : c.session["frames"]) found += f["camera_T_target"].is_null() ? 0 : 1;
   CHECK(found >= 20);
-  const auto& truth = (*s)["ground_truth"]["hand_T_camera"];
-  const double rot_deg = quat(truth["q"]).angularDistance(quat((*r)["hand_T_camera"]["q"])) * 180 / 3.14159265358979323846;
-  const double trans = (vec(truth["t"]) - vec((*r)["hand_T_camera"]["t"])).norm();
-  MESSAGE("sim-robot seed 9, recorder without a seed: " << rot_deg << " deg, " << trans << " mm");
-  CHECK(rot_deg < 0.2);
-  CHECK(trans < 1.0);
+  MESSAGE("sim-robot seed 9, recorder without a seed: " << c.rotation_error_deg << " deg, " << c.translation_error << " mm");
+  CHECK(c.rotation_error_deg < 0.2);
+  CHECK(c.translation_error < 1.0);
 }
 
 TEST_CASE("guided simulated recording: advice after every frame, --until reached, result within 3 sigma of the truth") {
@@ -171,26 +177,16 @@ TEST_CASE("guided simulated recording: advice after every frame, --until reached
   CHECK(log.find("the uncertainty is within --until (0.05 deg, 0.3 mm): done") != std::string::npos);
   CHECK(log.find("hec record:   verdict ") != std::string::npos);
   CHECK(log.find("hec record:   next: From the current pose") != std::string::npos);
-  const fs::path session = dir / "rec" / "session.json";
-  const auto s = try_read(session);
-  REQUIRE(s);
-  CHECK((*s)["frames"].size() < 45);
+  const Calibrated c = calibrate_recording(dir);
+  CHECK(c.session["frames"].size() < 45);
   int guided = 0;
-  for (const auto& f : (*s)["frames"]) guided += f.contains("guidance") ? 1 : 0;
+  for (const auto& f : c.session["frames"]) guided += f.contains("guidance") ? 1 : 0;
   CHECK(guided >= 2);  // frames recorded where next-pose sent the robot
-  const fs::path result = dir / "result.json";
-  REQUIRE(std::system(fmt::format("'{}' calibrate '{}' --json > '{}' 2> '{}'", hec_bin, session.string(), result.string(),
-                                  (dir / "calibrate.log").string()).c_str()) == 0);
-  const auto r = try_read(result);
-  REQUIRE(r);
-  const auto& truth = (*s)["ground_truth"]["hand_T_camera"];
-  const double rot_deg = quat(truth["q"]).angularDistance(quat((*r)["hand_T_camera"]["q"])) * 180 / 3.14159265358979323846;
-  const double trans = (vec(truth["t"]) - vec((*r)["hand_T_camera"]["t"])).norm();
-  const double sr = (*r)["uncertainty"]["rotation_deg"].get<double>(), st = (*r)["uncertainty"]["translation"].get<double>();
-  MESSAGE("guided: " << (*s)["frames"].size() << " frames, error " << rot_deg << " deg / " << trans << " mm, one sigma " << sr
-                     << " deg / " << st << " mm");
+  const double sr = c.result["uncertainty"]["rotation_deg"].get<double>(), st = c.result["uncertainty"]["translation"].get<double>();
+  MESSAGE("guided: " << c.session["frames"].size() << " frames, error " << c.rotation_error_deg << " deg / " << c.translation_error
+                     << " mm, one sigma " << sr << " deg / " << st << " mm");
   CHECK(sr <= 0.05);
   CHECK(st <= 0.3);
-  CHECK(rot_deg <= 3 * sr);
-  CHECK(trans <= 3 * st);
+  CHECK(c.rotation_error_deg <= 3 * sr);
+  CHECK(c.translation_error <= 3 * st);
 }

@@ -34,10 +34,9 @@ Bytes read_exactly(SerialPort& p, std::size_t n, std::chrono::milliseconds timeo
 
 const JointValues joints = {100.0, 0.1, -0.2, 0.3, -0.4, 0.5, -0.6};
 
-/// A robot on the pty master that misbehaves on purpose: `mode` picks the fault for the first request.
-void scripted_robot(SerialPort& master, std::atomic<bool>& stop, int mode) {
+/// Decodes the requests arriving on `master` and hands each to `on_request` until `stop`.
+void serve_requests(SerialPort& master, std::atomic<bool>& stop, const std::function<void(const Message&)>& on_request) {
   AesopCodec codec;
-  int requests = 0;
   while (!stop) {
     std::uint8_t buf[256];
     std::size_t n = 0;
@@ -48,18 +47,24 @@ void scripted_robot(SerialPort& master, std::atomic<bool>& stop, int mode) {
       continue;
     }
     codec.feed(std::span(buf, n));
-    while (auto ev = codec.poll()) {
-      const auto* m = std::get_if<Message>(&*ev);
-      if (!m) continue;
-      ++requests;
-      Bytes reply = codec.encode(robot_reply(*m, RobotBackend{[] { return joints; }, {}, {}, {}, {}}));
-      if (requests == 1 && mode == 1) continue;                          // no reply: timeout
-      if (requests == 1 && mode == 2) reply[8] ^= 0x10;                  // checksum failure
-      if (requests == 1 && mode == 3) reply.insert(reply.begin(), {0x00, 0x13, 0xA5, 0x37});  // garbage first
-      if (mode == 4) continue;                                           // never answers
-      master.write_all(reply);
-    }
+    while (auto ev = codec.poll())
+      if (const auto* m = std::get_if<Message>(&*ev)) on_request(*m);
   }
+}
+
+/// A robot on the pty master that misbehaves on purpose: `mode` picks the fault for the first request.
+void scripted_robot(SerialPort& master, std::atomic<bool>& stop, int mode) {
+  AesopCodec codec;
+  int requests = 0;
+  serve_requests(master, stop, [&](const Message& m) {
+    ++requests;
+    Bytes reply = codec.encode(robot_reply(m, RobotBackend{[] { return joints; }, {}, {}, {}, {}}));
+    if (requests == 1 && mode == 1) return;                            // no reply: timeout
+    if (requests == 1 && mode == 2) reply[8] ^= 0x10;                  // checksum failure
+    if (requests == 1 && mode == 3) reply.insert(reply.begin(), {0x00, 0x13, 0xA5, 0x37});  // garbage first
+    if (mode == 4) return;                                             // never answers
+    master.write_all(reply);
+  });
 }
 }  // namespace
 
@@ -157,20 +162,7 @@ class PermissiveCodec final : public FrameCodec {
 
 /// Answers every request on `master` with `reply(seq)` in the permissive framing.
 void raw_robot(SerialPort& master, std::atomic<bool>& stop, std::function<Bytes(std::uint8_t seq)> reply) {
-  AesopCodec codec;
-  while (!stop) {
-    std::uint8_t buf[256];
-    std::size_t n = 0;
-    try {
-      n = master.read_some(buf, 20ms);
-    } catch (const SerialError&) {
-      std::this_thread::sleep_for(5ms);
-      continue;
-    }
-    codec.feed(std::span(buf, n));
-    while (auto ev = codec.poll())
-      if (const auto* m = std::get_if<Message>(&*ev)) master.write_all(reply(m->seq));
-  }
+  serve_requests(master, stop, [&](const Message& m) { master.write_all(reply(m.seq)); });
 }
 }  // namespace
 
@@ -211,31 +203,18 @@ TEST_CASE("motion commands and the simulator's world over the link; a robot with
   const WorldValues world{1, 0, 0, 0, 1, 2, 300, 0, 1, 0, 0, 500, -20, 10};
   auto serve = [&](bool simulator) {
     AesopCodec codec;
-    while (!stop) {
-      std::uint8_t buf[256];
-      std::size_t n = 0;
-      try {
-        n = pty.master.read_some(buf, 20ms);
-      } catch (const SerialError&) {
-        std::this_thread::sleep_for(5ms);
-        continue;
+    serve_requests(pty.master, stop, [&](const Message& m) {
+      RobotBackend b{[] { return joints; }, {}, {}, {}, {}};
+      if (simulator) {
+        b.world = [&] { return std::optional<WorldValues>(world); };
+        b.move = [&](const JointValues& q) {
+          if (q[0] > 381) return RobotError::joint_limit;
+          commanded = q;
+          return RobotError::none;
+        };
       }
-      codec.feed(std::span(buf, n));
-      while (auto ev = codec.poll()) {
-        const auto* m = std::get_if<Message>(&*ev);
-        if (!m) continue;
-        RobotBackend b{[] { return joints; }, {}, {}, {}, {}};
-        if (simulator) {
-          b.world = [&] { return std::optional<WorldValues>(world); };
-          b.move = [&](const JointValues& q) {
-            if (q[0] > 381) return RobotError::joint_limit;
-            commanded = q;
-            return RobotError::none;
-          };
-        }
-        pty.master.write_all(codec.encode(robot_reply(*m, b)));
-      }
-    }
+      pty.master.write_all(codec.encode(robot_reply(m, b)));
+    });
   };
   for (bool simulator : {true, false}) {
     CAPTURE(simulator);

@@ -49,6 +49,20 @@ inline Synthetic make_synthetic(int n, unsigned seed, Setup setup = Setup::eye_i
   return s;
 }
 
+/// The frames of a guidance scenario's start session, as recorded (with noise).
+inline std::vector<Observation> start_frames(const GuidanceScenario& g) {
+  std::vector<Observation> out;
+  for (std::size_t i = 0; i < g.start.size(); ++i) out.push_back(observe(g, g.start[i], static_cast<int>(i)));
+  return out;
+}
+
+/// Calibration options for sessions in millimetres, with the tool's default tolerance.
+inline CalibrationOptions mm_options() {
+  CalibrationOptions o;
+  o.tolerance = {0.1, 1.0, "mm"};
+  return o;
+}
+
 inline double rotation_error_deg(const Pose& a, const Pose& b) {
   return angle_between(a.q, b.q) * 180 / std::numbers::pi;
 }
