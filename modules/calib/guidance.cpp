@@ -356,6 +356,11 @@ std::optional<Candidate> sample(const Problem& p, Random& rng, const Pose& from,
   if (!in_view(viewing(view, p.target_point), p.view) || !outline_in_image(p, view)) return std::nullopt;
   for (const auto& F : p.failed)
     if (angle_between(F.q, H.q) < 6 * deg && (F.t - H.t).norm() < 0.1 * p.step.translation) return std::nullopt;
+  // No second frame at (nearly) a recorded pose: it forms no motion with it, and where a pose
+  // reads wrong (a spike) two frames there would agree with each other against the rest.
+  const double apart = std::min(5.0, 0.5 * p.step.rotation_deg) * deg;
+  for (const auto& f : p.used)
+    if (angle_between(f.base_T_hand.q, H.q) < apart) return std::nullopt;
   const int near = within_step(p, H);
   if (near < 0) return std::nullopt;
   return Candidate{H, 0, near};
@@ -701,6 +706,14 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
       pool.push_back(best);
     }
     std::sort(pool.begin(), pool.end(), [](const Candidate& a, const Candidate& b) { return a.score < b.score; });
+    // Of the candidates within 2 % of the best score, the one closest to where the robot is now
+    // goes first: as good, and less to travel.
+    const Pose& here = frames.back().base_T_hand;
+    const auto travel = [&](const Candidate& c) {
+      return angle_between(here.q, c.H.q) / (p.step.rotation_deg * deg) + (here.t - c.H.t).norm() / p.step.translation;
+    };
+    const auto end = std::find_if(pool.begin(), pool.end(), [&](const Candidate& c) { return c.score > pool.front().score * 1.02; });
+    std::stable_sort(pool.begin(), end, [&](const Candidate& a, const Candidate& b) { return travel(a) < travel(b); });
   } else {
     pool[0].score = score_of(p, pool[0].H);
   }
