@@ -26,6 +26,10 @@ demo: build
 	@echo && echo "== Simulated endoscope, 100 frames, 10 % robot pose spikes: the robust method rejects them =="
 	$(BUILD)/bin/hec simulate --frames 100 --spike-fraction 0.1 --seed 1 -o $(BUILD)/demo/endoscope.json
 	$(BUILD)/bin/hec calibrate $(BUILD)/demo/endoscope.json
+	@echo && echo "== A session whose camera rotation axes are nearly parallel: the verdict says so, next-pose says what to record =="
+	$(BUILD)/bin/hec simulate --scenario free-robot --seed 1 -o $(BUILD)/demo/poor.json
+	$(BUILD)/bin/hec calibrate $(BUILD)/demo/poor.json | sed -n '/^Verdict/,$$p'
+	$(BUILD)/bin/hec next-pose $(BUILD)/demo/poor.json | sed -n '/^Predicted/,/^From/p'
 	@echo && echo "== The same kind of data, method by method (the paper's Table 1) =="
 	$(BUILD)/bin/hec experiment table1 --seeds 1
 

@@ -560,6 +560,8 @@ std::string next_pose_to_json(const NextPose& n, Setup setup, std::string_view l
                     {"line_point", vec3_json(f.line_point)},
                     {"line_direction", vec3_json(f.line_direction)},
                     {"rms_distance", f.rms_distance},
+                    {"point_sigma", f.point_sigma},
+                    {"uncertain_direction", vec3_json(f.uncertain_direction)},
                     {"source", f.given ? "option" : "session"}};
   } else {
     j["fulcrum"] = nullptr;

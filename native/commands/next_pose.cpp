@@ -61,6 +61,10 @@ void run(const NextPoseArgs& a) {
                "{:.3g} {} RMS\n",
                n.fulcrum->given ? "given" : "found in the session", n.fulcrum->point.x(), n.fulcrum->point.y(),
                n.fulcrum->point.z(), unit, n.fulcrum->rms_distance, unit);
+  if (n.fulcrum && n.fulcrum->point_sigma > 0)
+    fmt::print("  known to {:.3g} {} (1 sigma) along {}: steps are limited to {:.3g} deg of rotation until a pose out of "
+               "the recorded plane pins it down (or give --fulcrum x,y,z)\n",
+               n.fulcrum->point_sigma, unit, describe_direction(n.fulcrum->uncertain_direction), n.step_limit.rotation_deg);
   if (n.basis != "information") fmt::print("Generic suggestion: {}\n", n.generic_reason);
   const PoseSuggestion& best = n.suggestions.front();
   fmt::print("\nNext pose, base_T_hand:\n{}", describe_pose(best.base_T_hand, unit, "  "));

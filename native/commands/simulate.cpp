@@ -17,12 +17,46 @@ struct SimulateArgs {
   std::string output;
   std::string mode = "endoscope";
   std::string setup = "eye-in-hand";
-  std::string preset;
+  std::string preset, scenario;
   SimulationOptions o;
   bool frames_given = false;
 };
 
+/// `--scenario`: the poor start session of a guidance scenario (hec.simulate), with its truth.
+void write_scenario(const SimulateArgs& a) {
+  const bool trocar = a.scenario == "trocar";
+  const int frames = a.frames_given ? a.o.frames : 6;
+  if (frames < 3 || frames > 1000) throw Failure(exit_usage, "--frames must be 3 to 1000 with --scenario");
+  const GuidanceScenario g = guidance_scenario(trocar ? GuidanceScenarioKind::trocar : GuidanceScenarioKind::free_robot,
+                                               a.o.seed, frames);
+  Session s;
+  s.length_unit = "mm";
+  s.setup = g.setup;
+  s.robot_model = trocar ? "simulated endoscope robot" : "simulated robot arm";
+  // The free robot looks at a 9 x 6 board of 25 mm squares (next-pose keeps its centre in view).
+  if (!trocar) s.target = TargetInfo{"chessboard", 9, 6, 25.0};
+  for (std::size_t i = 0; i < g.start.size(); ++i) {
+    const Observation o = observe(g, g.start[i], static_cast<int>(i));
+    SessionFrame f;
+    f.index = o.index;
+    f.base_T_hand = o.base_T_hand;
+    f.camera_T_target = o.camera_T_target;
+    s.frames.push_back(f);
+  }
+  s.ground_truth = GroundTruth{g.hand_T_camera, g.base_T_target};
+  nlohmann::ordered_json info = {{"scenario", a.scenario}, {"seed", a.o.seed}};
+  if (g.fulcrum) info["trocar_point"] = {g.fulcrum->x(), g.fulcrum->y(), g.fulcrum->z()};
+  s.extra = nlohmann::ordered_json{{"simulation", info}}.dump();
+  write_file_atomic(a.output, to_json(s));
+  fmt::print(stderr, "hec: wrote {} ({} frames of the {} scenario: camera rotation axes in a narrow cone, lengths in mm)\n",
+             a.output, s.frames.size(), a.scenario);
+}
+
 void run(SimulateArgs a) {
+  if (!a.scenario.empty()) {
+    write_scenario(a);
+    return;
+  }
   if (!a.preset.empty()) {
     // Keep explicitly given flags; the preset fills in the rest.
     const int frames = a.preset == "alf1" ? 55 : 100;
@@ -74,6 +108,10 @@ void add_simulate_command(CLI::App& app) {
       ->check(CLI::IsMember({"eye-in-hand", "eye-to-hand"}))->capture_default_str();
   c->add_option("--preset", args->preset, "alf1 (55 frames) | alf2 (100 frames): the paper's sequences; other flags are ignored")
       ->check(CLI::IsMember({"alf1", "alf2"}));
+  c->add_option("--scenario", args->scenario,
+                 "free-robot | trocar: the poor start session of a guidance scenario (axes in a narrow cone; 6 frames "
+                 "unless --frames), to try hec next-pose on")
+      ->check(CLI::IsMember({"free-robot", "trocar"}));
   c->add_option("--frames", o.frames, "Number of frames")->check(CLI::Range(2, 100000))->capture_default_str();
   c->add_option("--seed", o.seed, "Random seed")->capture_default_str();
   c->add_option("--camera-rotation-noise", o.camera_rotation_noise_deg, "Camera rotation noise std dev [deg]")
@@ -92,7 +130,10 @@ void add_simulate_command(CLI::App& app) {
       ->check(CLI::Range(0.0, 90.0))->capture_default_str();
   c->add_option("--waypoints", o.waypoints, "Endoscope mode: path waypoints (0 = frames/8, at least 4)")
       ->check(CLI::NonNegativeNumber)->capture_default_str();
-  c->callback([args] { run(*args); });
+  c->callback([args, c] {
+    args->frames_given = c->count("--frames") > 0;
+    run(*args);
+  });
 }
 
 }  // namespace hec::cli
