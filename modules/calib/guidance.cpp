@@ -376,8 +376,11 @@ std::string instruction_for(const Problem* p, const std::optional<Fulcrum>& fl, 
   if (fl) {
     const Vector3<double> a = now.q.rotate(fl->line_direction), b = next.q.rotate(fl->line_direction);
     const double tilt = std::acos(std::clamp(a.dot(b), -1.0, 1.0));
-    // Roll: what is left of the rotation after turning the shaft direction a onto b.
-    const Quat align = tilt > 1e-9 ? Quat::from_axis_angle(a.cross(b), tilt) : Quat::identity();
+    // Roll: what is left of the rotation after turning the shaft direction a onto b (about
+    // a x b; when the two are parallel to rounding, about any axis normal to a).
+    const Vector3<double> normal = a.cross(b);
+    const Quat align = tilt < 1e-9 ? Quat::identity()
+                                   : Quat::from_axis_angle(normal.norm() > 1e-12 ? normal : orthogonal(a), tilt);
     const Quat rest = next.q * (align * now.q).conjugate();
     const auto aa = rest.canonical().to_axis_angle();
     const double roll = aa.angle * (aa.axis.dot(b) >= 0 ? 1 : -1);

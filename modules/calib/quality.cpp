@@ -62,10 +62,11 @@ std::pair<Vector3<double>, double> largest(const Matrix3<double>& m) {
 std::string parent_frame(Setup s) { return s == Setup::eye_in_hand ? "hand" : "base"; }
 std::string x_label(Setup s) { return s == Setup::eye_in_hand ? "hand_T_camera" : "base_T_camera"; }
 
-/// Frames needed for `sigma` to shrink to tolerance / 3 with frames like these (sigma ~ 1/sqrt(n)).
-std::size_t frames_needed(std::size_t n, double three_sigma, double tolerance) {
+/// Frames needed for `sigma` to shrink to tolerance / 3 with frames like these (sigma ~ 1/sqrt(n)),
+/// as a double: far beyond any count when the tolerance is far below the uncertainty.
+double frames_needed(std::size_t n, double three_sigma, double tolerance) {
   const double r = three_sigma / tolerance;
-  return static_cast<std::size_t>(std::ceil(double(n) * r * r));
+  return std::ceil(double(n) * r * r);
 }
 
 }  // namespace
@@ -148,11 +149,12 @@ QualityReport assess_quality(const QualityInputs& in) {
         true);
 
   // More frames of the same kind help only when the motions are well spread and the gap is small.
-  const bool parallel = !q.findings.empty() && q.findings.back().code == "parallel_axes";
+  const bool parallel =
+      std::any_of(q.findings.begin(), q.findings.end(), [](const QualityFinding& f) { return f.code == "parallel_axes"; });
   auto more_frames = [&](double three_sigma, double tolerance) -> std::string {
-    const std::size_t n = frames_needed(in.frames_used, three_sigma, tolerance);
-    if (parallel || n > 4 * std::max<std::size_t>(in.frames_used, 1)) return "";
-    return ", or record more frames (about " + std::to_string(n) + " like these in all would do)";
+    const double n = frames_needed(in.frames_used, three_sigma, tolerance);
+    if (parallel || !(n <= 4.0 * double(std::max<std::size_t>(in.frames_used, 1)))) return "";
+    return ", or record more frames (about " + std::to_string(static_cast<std::size_t>(n)) + " like these in all would do)";
   };
   const bool rotation_fails = q.rotation_3sigma_deg && *q.rotation_3sigma_deg > in.tolerance.rotation_deg;
   const bool translation_fails = q.translation_3sigma && *q.translation_3sigma > in.tolerance.translation;

@@ -141,6 +141,12 @@ TEST_CASE("too few frames, no refinement, tight tolerances") {
   CHECK(*tight.quality.translation_3sigma == doctest::Approx(3 * tight.uncertainty->translation));
   o.tolerance = {1.0, 10.0, "mm"};
   CHECK(calibrate(s60.frames, s60.setup, o).quality.verdict == Verdict::good);
+  // A tolerance far below any uncertainty (found by fuzz_calibrate: the count of frames that
+  // would do overflowed): weak, with the reasons, and no count.
+  o.tolerance = {1e-300, 1e-300, "mm"};
+  const auto absurd = calibrate(s60.frames, s60.setup, o);
+  CHECK(absurd.quality.verdict == Verdict::weak);
+  for (const auto& r : absurd.quality.reasons()) CHECK(r.find("like these in all would do") == std::string::npos);
 }
 
 TEST_CASE("the noise split points at the sensor that carries the noise") {

@@ -120,6 +120,20 @@ test('a malformed file shows the CLI message in the page', async () => {
   await page.screenshot({ path: path.join(artifacts, 'web-error.png') });
 });
 
+test('data that cannot be calibrated: the CLI reason, and a first step to record', async () => {
+  const file = path.join(dir, 'parallel.json');
+  assert.equal(run_cli(['simulate', '--mode', 'cone', '--cone-half-angle', '0', '--frames', '12', '-o', file]).status, 0);
+  const native = run_cli(['calibrate', file, '--json']);
+  assert.equal(native.status, 3);
+  await page.setInputFiles('#session-file', file);
+  await page.waitForSelector('#error:not([hidden])', { timeout: 30000 });
+  assert.equal(`hec: ${await page.textContent('#error')}\n`, native.stderr);
+  await page.waitForFunction(() => document.querySelector('#next-pose-body .instruction'), null, { timeout: 30000 });
+  const next = JSON.parse(run_cli(['next-pose', file, '--json']).stdout);
+  assert.equal(next.basis, 'generic');
+  assert.equal(await page.textContent('#next-pose-body .instruction'), next.instruction);
+});
+
 test('a bundled real example loads', async () => {
   await page.selectOption('#example', 'examples/visp-poses-eye-in-hand.json');
   await page.waitForFunction(() => document.getElementById('result-json').textContent.length > 0, null, { timeout: 30000 });

@@ -198,6 +198,11 @@ async function run_review() {
     $('result-summary').innerHTML = '<p class="hint">No result.</p>';
     // As the CLI prints it: session errors name the file.
     show_error(out.kind === 'session' ? `${state.session_name}: ${out.error}` : out.error);
+    // Data that cannot be calibrated yet still gets advice on what to record.
+    if (out.kind === 'calibration') {
+      const next = await review_solver.run({ type: 'next_pose', session: state.session_text, options: read_options() });
+      if (next !== null && !JSON.parse(next).error) $('next-pose-body').innerHTML = next_pose_html(JSON.parse(next));
+    }
     return;
   }
   set_progress(`done in ${((performance.now() - t0) / 1000).toFixed(2)} s`, 1);
