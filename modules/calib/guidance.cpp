@@ -441,17 +441,21 @@ NextPose generic(std::span<const Observation> frames, Setup setup, const Guidanc
     }
   Vector3<double> axis = Vector3<double>::UnitX();
   if (S.trace() > 0) axis = symmetric_eigen(S).vectors.col(0);
-  double angle = std::min(30.0, o.max_step ? o.max_step->rotation_deg : 30.0) * deg;
-  if (fl && 3 * fl->point_sigma > o.trocar_tolerance)  // as in suggest_next_pose: keep the shaft on the trocar
-    angle = std::min(angle, 2 * std::asin(std::min(1.0, o.trocar_tolerance / (2 * 3 * fl->point_sigma))));
+  const double angle = std::min(30.0, o.max_step ? o.max_step->rotation_deg : 30.0) * deg;
   Pose next;
+  std::string trocar_note;
   if (fl) {
-    // Through the trocar: turn about an axis through it, perpendicular to the shaft.
+    // Through the trocar: tilt about an axis through it, perpendicular to the shaft. Not capped
+    // by how well the point is known (as suggest_next_pose's steps are): a first step is for the
+    // operator, who pivots about the real trocar; the note says how far off the pose may be.
     const Vector3<double> shaft = now.base_T_hand.q.rotate(fl->line_direction);
     Vector3<double> a = setup == Setup::eye_in_hand ? now.base_T_hand.q.rotate(axis) : axis;
     a -= shaft * shaft.dot(a);
     if (a.norm() < 1e-6) a = orthogonal(shaft);
     next = rotate_about(now.base_T_hand, fl->point, Quat::from_axis_angle(a.normalized(), angle));
+    if (3 * fl->point_sigma > o.trocar_tolerance)
+      trocar_note = "; the trocar point is known to " + num(3 * fl->point_sigma, 1) + (unit.empty() ? "" : " " + unit) +
+                    " (3 sigma) only: pivot about the real one";
   } else if (setup == Setup::eye_in_hand) {
     next = now.base_T_hand * Pose{Quat::from_axis_angle(axis, angle), Vector3<double>::Zero()};
   } else {
@@ -463,7 +467,7 @@ NextPose generic(std::span<const Observation> frames, Setup setup, const Guidanc
   sug.step_rotation_deg = angle / deg;
   sug.step_translation = (next.t - now.base_T_hand.t).norm();
   sug.instruction = instruction_for(nullptr, fl, now.base_T_hand, next, now.index, unit, setup) +
-                    " (A generic first step: " + out.generic_reason + "; keep the target in view.)";
+                    " (A generic first step: " + out.generic_reason + "; keep the target in view" + trocar_note + ".)";
   out.suggestions.push_back(sug);
   return out;
 }
@@ -471,7 +475,9 @@ NextPose generic(std::span<const Observation> frames, Setup setup, const Guidanc
 }  // namespace
 
 std::optional<Fulcrum> find_fulcrum(std::span<const Pose> poses_in, double tolerance) {
-  if (poses_in.size() < 4) return std::nullopt;
+  // 7 unknowns, 2 equations per pose: from 6 poses on the point's uncertainty is itself known
+  // (with 4 or 5 it is often underestimated tenfold: the fit follows the noise).
+  if (poses_in.size() < 6) return std::nullopt;
   std::vector<Pose> poses = thinned(poses_in, 200);
   // Robot pose spikes put single poses off the line: fit, drop the poses far from it (beyond
   // three times the median distance and the tolerance), fit again; at most a fifth may go.
@@ -489,7 +495,7 @@ std::optional<Fulcrum> find_fulcrum(std::span<const Pose> poses_in, double toler
     std::vector<Pose> kept;
     for (std::size_t j = 0; j < poses.size(); ++j)
       if (dist[j] <= cut) kept.push_back(poses[j]);
-    if (kept.size() == poses.size() || kept.size() < 4 || 5 * kept.size() < 4 * std::min<std::size_t>(poses_in.size(), 200)) {
+    if (kept.size() == poses.size() || kept.size() < 6 || 5 * kept.size() < 4 * std::min<std::size_t>(poses_in.size(), 200)) {
       const Fulcrum fl = make_fulcrum(poses, d, fit, false);
       if (!(fl.rms_distance <= tolerance)) return std::nullopt;
       if (!std::isfinite(fit.cost)) return std::nullopt;

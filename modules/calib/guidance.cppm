@@ -49,7 +49,7 @@ struct Fulcrum {
 
 /// Finds a fulcrum in a sequence of hand poses: the base point and the hand-fixed line that
 /// minimise the squared distances between the point and the line in every pose. Returns it when
-/// at least 4 poses are given, the line's direction varies by at least 5 degrees between them
+/// at least 6 poses are given, the line's direction varies by at least 5 degrees between them
 /// and the RMS distance is within `tolerance` (session unit); empty otherwise.
 std::optional<Fulcrum> find_fulcrum(std::span<const Pose> base_T_hand, double tolerance);
 

@@ -226,6 +226,35 @@ TEST_CASE("too little data: a generic suggestion about a new axis; no usable fra
   }
 }
 
+TEST_CASE("generic first steps at a trocar: a real motion through the trocar, and a note when the point is poorly known") {
+  // Six poses through the trocar in a narrow cone, two of them with the target seen: too little
+  // for an estimate. The step is a 30-degree pivot about the trocar point found (not shrunk to
+  // nothing by its uncertainty: the operator pivots about the real one), and says how well the
+  // point is known when that is worse than the trocar tolerance.
+  int noted = 0;
+  for (unsigned seed = 1; seed <= 10; ++seed) {
+    CAPTURE(seed);
+    const auto g = guidance_scenario(GuidanceScenarioKind::trocar, seed, 6, 1.0);
+    auto frames = start_frames(g);
+    for (std::size_t i = 0; i < 4; ++i) frames[i].camera_T_target.reset();
+    const NextPose n = suggest_next_pose(frames, g.setup, mm_options(), options_for(g));
+    REQUIRE(n.basis == "generic");
+    REQUIRE(n.fulcrum);
+    const PoseSuggestion& s = n.suggestions.front();
+    CHECK(s.step_rotation_deg == doctest::Approx(30));
+    CHECK(angle_between(s.base_T_hand.q, frames.back().base_T_hand.q) / deg == doctest::Approx(30));
+    // The suggested shaft passes the trocar point found as closely as the recorded ones do.
+    const Vector3<double> u = s.base_T_hand.q.rotate(n.fulcrum->line_direction);
+    const Vector3<double> v = n.fulcrum->point - s.base_T_hand * n.fulcrum->line_point;
+    CHECK((v - u * u.dot(v)).norm() < 3 * n.fulcrum->rms_distance + 1e-6);
+    CHECK(s.instruction.find("tilt the endoscope by 30 deg about the trocar point") != std::string::npos);
+    const bool poor = 3 * n.fulcrum->point_sigma > GuidanceOptions{}.trocar_tolerance;
+    CHECK((s.instruction.find("only: pivot about the real one") != std::string::npos) == poor);
+    noted += poor ? 1 : 0;
+  }
+  CHECK(noted > 0);  // a 1-degree cone leaves the point poorly known
+}
+
 TEST_CASE("same seed, same suggestion; eye-to-hand sessions get one too") {
   const auto g = guidance_scenario(GuidanceScenarioKind::trocar, 4);
   const auto frames = start_frames(g);
@@ -248,3 +277,4 @@ TEST_CASE("same seed, same suggestion; eye-to-hand sessions get one too") {
   CHECK(C.t.z() > 0);
   CHECK(n.suggestions.front().predicted->translation < n.current->uncertainty->translation);
 }
+

@@ -160,7 +160,9 @@ TEST_CASE("the synthetic camera renders the simulator's world, whatever the reco
   const Calibrated c = calibrate_recording(dir);
   std::size_t found = 0;
   for (const auto& f : c.session["frames"]) found += f["camera_T_target"].is_null() ? 0 : 1;
-  CHECK(found >= 20);
+  // The simulator's path takes the board partly out of view at some poses (a quarter of the
+  // frames or so, depending on when they are taken); with a world the recorder made up, none.
+  CHECK(found >= 15);
   MESSAGE("sim-robot seed 9, recorder without a seed: " << c.rotation_error_deg << " deg, " << c.translation_error << " mm");
   CHECK(c.rotation_error_deg < 0.2);
   CHECK(c.translation_error < 1.0);
