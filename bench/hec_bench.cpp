@@ -694,7 +694,7 @@ int run_all(const Options& opt) {
     session.length_unit = "mm";
     session.setup = s.setup;
     session.frames = frames_from_observations(s.frames);
-    session.ground_truth = GroundTruth{s.truth_X(), s.truth_Y()};
+    session.ground_truth = GroundTruth{s.truth_X(), s.truth_Y(), std::nullopt};
     const fs::path file = work / fmt::format("speed-{}.json", n);
     std::ofstream(file) << to_json(session);
     std::vector<double> walls;

@@ -15,6 +15,7 @@ export import hec.refine;
 export import hec.metrics;
 export import hec.quality;
 export import hec.calibrate;
+export import hec.stream;
 export import hec.guidance;
 export import hec.simulate;
 export import hec.session;

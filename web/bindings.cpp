@@ -179,7 +179,7 @@ hec::Session session_from_simulation(const hec::SimulatedSession& sim, const hec
   s.robot_model = o.mode == hec::SimulationMode::endoscope ? "simulated endoscope robot" : "simulated (cone)";
   s.frames = hec::frames_from_observations(sim.frames);
   for (std::size_t i = 0; i < s.frames.size() && i < sim.times.size(); ++i) s.frames[i].time = sim.times[i];
-  s.ground_truth = hec::GroundTruth{sim.truth_X(), sim.truth_Y()};
+  s.ground_truth = hec::GroundTruth{sim.truth_X(), sim.truth_Y(), std::nullopt};
   json extra;
   extra["simulation"] = {{"mode", o.mode == hec::SimulationMode::cone ? "cone" : "endoscope"},
                          {"seed", o.seed},

@@ -354,6 +354,12 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
           K.topRightCorner<3, 3>() = (rot_s ? S : C).topRightCorner<3, 3>() * L;
           K.bottomLeftCorner<3, 3>() = (rot_s ? S : C).bottomLeftCorner<3, 3>() * L;
         }
+        if (opt.added_X_covariance) {
+          K += *opt.added_X_covariance;
+          res.uncertainty = CalibrationResult::Uncertainty{std::sqrt(K.topLeftCorner<3, 3>().trace()) / deg,
+                                                           std::sqrt(K.bottomRightCorner<3, 3>().trace()),
+                                                           K.bottomRightCorner<3, 3>().diagonal().cwiseSqrt()};
+        }
         res.X_covariance = K;
       }
     }

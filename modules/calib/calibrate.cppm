@@ -45,6 +45,10 @@ struct CalibrationOptions {
   bool refine = true;           ///< non-linear refinement after the linear robust estimate
   /// What the quality verdict calls good enough; translation in the session's length unit.
   ResultTolerance tolerance;
+  /// Covariance of X from outside the frames (rotation vector in radians, then translation in
+  /// the session's unit, as CalibrationResult::X_covariance), added to the refinement's before
+  /// the uncertainty and the verdict: e.g. what an estimated time offset adds (hec.stream).
+  std::optional<Eigen::Matrix<double, 6, 6>> added_X_covariance;
 };
 
 struct CalibrationResult {
@@ -53,7 +57,8 @@ struct CalibrationResult {
   Pose Y;  ///< base_T_target (eye-in-hand) or hand_T_target (eye-to-hand)
   std::vector<int> frames_used;
   std::vector<int> frames_rejected;  ///< pose spikes found by RANSAC
-  std::vector<int> frames_skipped;   ///< no camera pose
+  std::vector<int> frames_skipped;   ///< no camera pose (or, with a robot stream, no hand pose)
+  std::vector<int> frames_uncovered; ///< robot stream: frames outside it or in a gap (also skipped)
   std::size_t motions_total = 0;       ///< relative motions built from the usable frames
   std::size_t motions_preselected = 0; ///< passing the rotation-angle range
   std::size_t pairs_selected = 0;      ///< movement pairs in M
@@ -95,6 +100,16 @@ struct CalibrationResult {
     bool preselected = false, selected = false, inlier = false;
   };
   std::vector<MotionInfo> motions;
+  /// Robot stream: the time offset used (the image stamped t was taken at robot time t + it).
+  struct TimeOffset {
+    double seconds = 0;
+    bool estimated = false;             ///< false: given
+    std::optional<double> uncertainty;  ///< one sigma, seconds (estimated only)
+    double coarse_seconds = 0;          ///< from the angular-speed correlation
+    double correlation_peak = 0;
+    std::vector<double> curve_offsets, curve_correlation;  ///< the correlation curve, for views
+  };
+  std::optional<TimeOffset> time_offset;
 };
 
 /// Why the data cannot determine the answer.

@@ -245,19 +245,41 @@ void append_extras(json& obj, const std::string& extra) {
     if (!obj.contains(it.key())) obj[it.key()] = it.value();
 }
 
-SessionFrame parse_frame(const json& j, const std::string& path) {
+SessionFrame parse_frame(const json& j, const std::string& path, bool has_stream) {
   require_object(j, path);
   SessionFrame f;
   f.index = get_int(require(j, "index", path), join(path, "index"));
   if (f.index < 0) fail(join(path, "index"), "negative frame index " + std::to_string(f.index));
   if (const json* t = optional_member(j, "time")) f.time = get_number(*t, join(path, "time"));
-  f.base_T_hand = get_pose(require(j, "base_T_hand", path), join(path, "base_T_hand"));
+  else if (has_stream) fail(join(path, "time"), "missing (frames of a session with a robot_stream need their time)");
+  if (const json* h = has_stream ? optional_member(j, "base_T_hand") : &require(j, "base_T_hand", path))
+    f.base_T_hand = get_pose(*h, join(path, "base_T_hand"));
   if (const json* c = optional_member(j, "camera_T_target"))
     f.camera_T_target = get_pose(*c, join(path, "camera_T_target"));
   if (const json* q = optional_member(j, "joints")) f.joints = get_numbers(*q, join(path, "joints"));
   if (const json* im = optional_member(j, "image")) f.image = get_string(*im, join(path, "image"));
   f.extra = extras_of(j, {"index", "time", "base_T_hand", "camera_T_target", "joints", "image"});
   return f;
+}
+
+std::vector<StreamSample> parse_stream(const json& j) {
+  const std::string path = "robot_stream";
+  if (!j.is_array()) fail(path, "expected an array, got " + describe(j));
+  if (j.size() < 2) fail(path, "holds " + std::to_string(j.size()) + " pose(s), at least 2 are needed to interpolate");
+  std::vector<StreamSample> out;
+  out.reserve(j.size());
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    const std::string p = at_index(path, i);
+    require_object(j[i], p);
+    StreamSample sample;
+    sample.time = get_number(require(j[i], "time", p), join(p, "time"));
+    if (!out.empty() && !(sample.time > out.back().time))
+      fail(join(p, "time"), "not increasing (" + json(sample.time).dump() + " after " + json(out.back().time).dump() + ")");
+    sample.base_T_hand = get_pose(require(j[i], "base_T_hand", p), join(p, "base_T_hand"));
+    if (const json* q = optional_member(j[i], "joints")) sample.joints = get_numbers(*q, join(p, "joints"));
+    out.push_back(std::move(sample));
+  }
+  return out;
 }
 
 CameraInfo parse_camera(const json& j) {
@@ -300,6 +322,7 @@ GroundTruth parse_truth(const json& j, Setup setup) {
   GroundTruth g;
   g.X = get_pose(require(j, x_name(setup), path), join(path, x_name(setup)));
   if (const json* y = optional_member(j, y_name(setup))) g.Y = get_pose(*y, join(path, y_name(setup)));
+  if (const json* t = optional_member(j, "time_offset")) g.time_offset = get_number(*t, join(path, "time_offset"));
   return g;
 }
 
@@ -382,6 +405,7 @@ Session parse_session_checked(std::string_view json_text) {
   if (const json* c = optional_member(doc, "camera")) s.camera = parse_camera(*c);
   if (const json* t = optional_member(doc, "target")) s.target = parse_target(*t);
 
+  if (const json* r = optional_member(doc, "robot_stream")) s.robot_stream = parse_stream(*r);
   const json& frames = require(doc, "frames", "");
   if (!frames.is_array()) fail("frames", "expected an array, got " + describe(frames));
   if (frames.empty()) fail("frames", "empty (a session needs at least one frame)");
@@ -389,7 +413,7 @@ Session parse_session_checked(std::string_view json_text) {
   s.frames.reserve(frames.size());
   for (std::size_t i = 0; i < frames.size(); ++i) {
     const std::string path = at_index("frames", i);
-    SessionFrame f = parse_frame(frames[i], path);
+    SessionFrame f = parse_frame(frames[i], path, !s.robot_stream.empty());
     const auto [it, inserted] = seen.emplace(f.index, i);
     if (!inserted)
       fail(join(path, "index"), "duplicate frame index " + std::to_string(f.index) + " (also in frames[" +
@@ -398,7 +422,7 @@ Session parse_session_checked(std::string_view json_text) {
   }
   if (const json* g = optional_member(doc, "ground_truth")) s.ground_truth = parse_truth(*g, s.setup);
   s.extra = extras_of(doc, {"format", "version", "length_unit", "setup", "robot", "camera", "target", "frames",
-                            "ground_truth"});
+                            "robot_stream", "ground_truth"});
   return s;
 }
 
@@ -431,7 +455,7 @@ std::string to_json(const Session& s) {
     json j = json::object();
     j["index"] = f.index;
     if (f.time) j["time"] = *f.time;
-    j["base_T_hand"] = pose_json(f.base_T_hand);
+    if (f.base_T_hand) j["base_T_hand"] = pose_json(*f.base_T_hand);
     j["camera_T_target"] = f.camera_T_target ? pose_json(*f.camera_T_target) : json(nullptr);
     if (f.joints) j["joints"] = *f.joints;
     if (f.image) j["image"] = *f.image;
@@ -439,20 +463,43 @@ std::string to_json(const Session& s) {
     frames.push_back(std::move(j));
   }
   doc["frames"] = std::move(frames);
+  if (!s.robot_stream.empty()) {
+    json stream = json::array();
+    for (const StreamSample& r : s.robot_stream) {
+      json j = json::object();
+      j["time"] = r.time;
+      j["base_T_hand"] = pose_json(r.base_T_hand);
+      if (!r.joints.empty()) j["joints"] = r.joints;
+      stream.push_back(std::move(j));
+    }
+    doc["robot_stream"] = std::move(stream);
+  }
   if (s.ground_truth) {
     json g = json::object();
     g[std::string(x_name(s.setup))] = pose_json(s.ground_truth->X);
     if (s.ground_truth->Y) g[std::string(y_name(s.setup))] = pose_json(*s.ground_truth->Y);
+    if (s.ground_truth->time_offset) g["time_offset"] = *s.ground_truth->time_offset;
     doc["ground_truth"] = g;
   }
   append_extras(doc, s.extra);
   return doc.dump(2) + "\n";
 }
 
-std::vector<Observation> observations(const Session& s) {
+std::vector<Observation> observations(const Session& s, double time_offset) {
+  if (!s.robot_stream.empty()) {
+    const std::vector<TimedFrame> timed = timed_frames(s);
+    return stream_observations(s.robot_stream, timed, time_offset, default_max_gap(s.robot_stream));
+  }
   std::vector<Observation> out;
   out.reserve(s.frames.size());
-  for (const SessionFrame& f : s.frames) out.push_back({f.index, f.base_T_hand, f.camera_T_target});
+  for (const SessionFrame& f : s.frames) out.push_back({f.index, f.base_T_hand.value_or(Pose::identity()), f.camera_T_target});
+  return out;
+}
+
+std::vector<TimedFrame> timed_frames(const Session& s) {
+  std::vector<TimedFrame> out;
+  out.reserve(s.frames.size());
+  for (const SessionFrame& f : s.frames) out.push_back({f.index, f.time.value_or(0), f.camera_T_target});
   return out;
 }
 
@@ -475,9 +522,10 @@ Session with_length_unit(const Session& s, std::string_view length_unit) {
   out.length_unit = std::string(length_unit);
   if (k == 1.0) return out;
   for (SessionFrame& f : out.frames) {
-    f.base_T_hand = f.base_T_hand.scaled(k);
+    if (f.base_T_hand) f.base_T_hand = f.base_T_hand->scaled(k);
     if (f.camera_T_target) f.camera_T_target = f.camera_T_target->scaled(k);
   }
+  for (StreamSample& r : out.robot_stream) r.base_T_hand = r.base_T_hand.scaled(k);
   if (out.target) out.target->square *= k;
   if (out.ground_truth) {
     out.ground_truth->X = out.ground_truth->X.scaled(k);
@@ -605,6 +653,19 @@ json result_object(const CalibrationResult& r, std::string_view length_unit) {
                           {"translation_xyz", json::array({u.translation_xyz.x(), u.translation_xyz.y(), u.translation_xyz.z()})}};
   }
   doc["quality"] = quality_json(r.quality);
+  if (r.time_offset) {
+    const auto& t = *r.time_offset;
+    json o = json::object();
+    o["seconds"] = t.seconds;
+    o["uncertainty"] = t.uncertainty ? json(*t.uncertainty) : json(nullptr);
+    o["estimated"] = t.estimated;
+    if (t.estimated) {
+      o["coarse_seconds"] = t.coarse_seconds;
+      o["correlation_peak"] = t.correlation_peak;
+    }
+    doc["time_offset"] = std::move(o);
+    doc["frames_uncovered"] = r.frames_uncovered;
+  }
   json errors = json::array();
   for (const FrameError& e : r.frame_errors) {
     json j = json::object();
@@ -661,6 +722,10 @@ ResultTransforms parse_result(std::string_view json_text) {
   check_unit(r.length_unit, "length_unit");
   r.X = get_pose(doc[std::string(x_name(r.setup))], std::string(x_name(r.setup)));
   if (const json* y = optional_member(doc, y_name(r.setup))) r.Y = get_pose(*y, std::string(y_name(r.setup)));
+  if (const json* t = optional_member(doc, "time_offset")) {
+    require_object(*t, "time_offset");
+    r.time_offset = get_number(require(*t, "seconds", "time_offset"), "time_offset.seconds");
+  }
   return r;
 }
 

@@ -13,6 +13,7 @@ export module hec.session;
 export import hec.observation;
 export import hec.calibrate;
 export import hec.guidance;
+export import hec.stream;
 
 export namespace hec {
 
@@ -40,8 +41,10 @@ struct TargetInfo {
 /// One recorded frame of a session.
 struct SessionFrame {
   int index = 0;                              ///< as recorded; unique within a session
-  std::optional<double> time;                 ///< seconds
-  Pose base_T_hand;                           ///< from the robot
+  std::optional<double> time;                 ///< seconds (required with a robot stream)
+  /// From the robot; may be missing when the session has a robot stream, which then gives the
+  /// hand pose (and wins over this one).
+  std::optional<Pose> base_T_hand;
   std::optional<Pose> camera_T_target;        ///< empty (null in the file): pattern not found
   std::optional<std::vector<double>> joints;  ///< robot joint values
   std::optional<std::string> image;           ///< path relative to the session file
@@ -52,6 +55,7 @@ struct SessionFrame {
 struct GroundTruth {
   Pose X;                   ///< hand_T_camera (eye-in-hand) or base_T_camera (eye-to-hand)
   std::optional<Pose> Y;    ///< by-product: base_T_target (eye-in-hand) or hand_T_target (eye-to-hand)
+  std::optional<double> time_offset;  ///< seconds, of a simulated robot stream
 };
 
 /// A whole session file in memory.
@@ -62,6 +66,9 @@ struct Session {
   std::optional<CameraInfo> camera;
   std::optional<TargetInfo> target;
   std::vector<SessionFrame> frames;
+  /// Robot poses on the robot's clock (robot_stream in the file), times increasing; empty when
+  /// every frame holds its own hand pose.
+  std::vector<StreamSample> robot_stream;
   std::optional<GroundTruth> ground_truth;
   std::string extra;                          ///< unknown top-level fields as a JSON object text
 };
@@ -75,8 +82,13 @@ Session parse_session(std::string_view json_text);
 /// The session as pretty JSON with a stable field order; parse_session(to_json(s)) == s.
 std::string to_json(const Session& session);
 
-/// The frames as the calibration consumes them, in file order.
-std::vector<Observation> observations(const Session& session);
+/// The frames as the calibration consumes them, in file order. With a robot stream, each
+/// frame's hand pose is the stream at its time plus `time_offset` (seconds), frames the stream
+/// does not cover (default gap: 5 periods) without a camera pose.
+std::vector<Observation> observations(const Session& session, double time_offset = 0);
+
+/// The frames of a session with a robot stream, as hec.stream takes them.
+std::vector<TimedFrame> timed_frames(const Session& session);
 
 /// Builds session frames (index, poses) from observations, e.g. from the simulator.
 std::vector<SessionFrame> frames_from_observations(const std::vector<Observation>& obs);
@@ -121,6 +133,7 @@ struct ResultTransforms {
   std::string length_unit = "mm";
   Pose X;                  ///< hand_T_camera or base_T_camera
   std::optional<Pose> Y;   ///< base_T_target or hand_T_target, when present
+  std::optional<double> time_offset;  ///< seconds, when the result came from a robot stream
 };
 
 /// Parses a result object. Throws SessionError naming the field.

@@ -14,6 +14,7 @@ module hec.simulate;
 
 import hec.check;
 import hec.random;
+import hec.dualquat;
 
 namespace hec {
 namespace {
@@ -334,6 +335,79 @@ Observation observe(const GuidanceScenario& g, const Pose& true_base_T_hand, int
   const Pose robot_noise = noise_pose(rng, g.robot_rotation_noise_deg * deg, g.robot_translation_noise);
   const Pose camera_noise = noise_pose(rng, g.camera_rotation_noise_deg * deg, g.camera_translation_noise);
   return {index, true_base_T_hand * robot_noise, camera_T_target * camera_noise};
+}
+
+Pose SimulatedStream::true_base_T_hand(double t) const {
+  const double u = std::clamp(t, 0.0, double(truth_path.size() - 1) / 1000.0) * 1000.0;
+  const std::size_t i = std::min(static_cast<std::size_t>(u), truth_path.size() - 1);
+  if (i + 1 >= truth_path.size()) return truth_path.back();
+  return sclerp(DualQuat::from_transform(truth_path[i]), DualQuat::from_transform(truth_path[i + 1]), u - double(i))
+      .to_transform();
+}
+
+SimulatedStream simulate_stream(const StreamSimulationOptions& o) {
+  auto finite_positive = [](double x) { return std::isfinite(x) && x > 0; };
+  ensure(finite_positive(o.duration) && finite_positive(o.robot_rate) && finite_positive(o.camera_rate) &&
+             finite_positive(o.segment_seconds),
+         "simulate_stream: duration, rates and segment time must be positive");
+  ensure(o.duration * o.robot_rate <= 1e6 && o.duration * 1000 <= 1e7 && o.duration * o.camera_rate <= 1e6,
+         "simulate_stream: at most 10^6 robot samples and camera frames");
+  ensure(std::isfinite(o.time_offset) && std::abs(o.time_offset) < o.duration,
+         "simulate_stream: the time offset must be shorter than the duration");
+  ensure(non_negative(o.camera_rotation_noise_deg) && non_negative(o.camera_translation_noise) &&
+             non_negative(o.robot_rotation_noise_deg) && non_negative(o.robot_translation_noise) &&
+             non_negative(o.spike_rotation_deg) && non_negative(o.spike_translation),
+         "simulate_stream: noise and spike magnitudes must be >= 0");
+  ensure(o.spike_fraction >= 0 && o.spike_fraction <= 1, "simulate_stream: spike_fraction must be in [0, 1]");
+  Random path_rng(stream_seed(o.seed, 11));
+  Random robot_noise_rng(stream_seed(o.seed, 12));
+  Random camera_noise_rng(stream_seed(o.seed, 13));
+  Random spike_rng(stream_seed(o.seed, 14));
+
+  SimulatedStream s;
+  s.time_offset = o.time_offset;
+  s.hand_T_camera = default_endoscope_hand_T_camera();
+  const Pose camera_T_target_nominal{rpy_deg(8.0, -12.0, 25.0), Vector3<double>(-6.0, 4.0, 130.0)};
+  s.base_T_target = endoscope_base_T_hand({}) * s.hand_T_camera * camera_T_target_nominal;
+  // The truth at 1 kHz: the endoscope path with a waypoint every segment_seconds.
+  const int truth_samples = static_cast<int>(std::lround(o.duration * 1000)) + 1;
+  const int waypoints = std::max(2, static_cast<int>(std::ceil(o.duration / o.segment_seconds)) + 1);
+  s.truth_path = o.still ? std::vector<Pose>(static_cast<std::size_t>(truth_samples), endoscope_base_T_hand({}))
+                         : endoscope_path(truth_samples, std::min(waypoints, truth_samples), path_rng);
+
+  const int samples = static_cast<int>(std::floor(o.duration * o.robot_rate + 1e-9)) + 1;
+  const int spikes = static_cast<int>(std::lround(o.spike_fraction * samples));
+  std::vector<char> spiked(static_cast<std::size_t>(samples), 0);
+  for (int k = 0; k < spikes; ++k) {
+    int j = static_cast<int>(spike_rng.uniform(0.0, double(samples)));
+    j = std::clamp(j, 0, samples - 1);
+    if (spiked[static_cast<std::size_t>(j)]) continue;
+    spiked[static_cast<std::size_t>(j)] = 1;
+    s.spike_samples.push_back(j);
+  }
+  std::sort(s.spike_samples.begin(), s.spike_samples.end());
+  s.robot_stream.reserve(static_cast<std::size_t>(samples));
+  for (int j = 0; j < samples; ++j) {
+    const double t = j / o.robot_rate;
+    Pose H = s.true_base_T_hand(t);
+    if (spiked[static_cast<std::size_t>(j)]) {
+      const Vector3<double> axis = spike_rng.unit_vector(), direction = spike_rng.unit_vector();
+      H = H * Pose{Quat::from_axis_angle(axis, o.spike_rotation_deg * deg), direction * o.spike_translation};
+    }
+    H = H * noise_pose(robot_noise_rng, o.robot_rotation_noise_deg * deg, o.robot_translation_noise);
+    s.robot_stream.push_back({t, H, {}});
+  }
+  // Images stamped t on the camera clock, taken at robot time t + offset within the stream.
+  const double first = std::max(0.0, -o.time_offset), last = o.duration - std::max(0.0, o.time_offset);
+  const Pose X_inverse = s.hand_T_camera.inverse();
+  for (int k = 0;; ++k) {
+    const double t = first + k / o.camera_rate;
+    if (t > last) break;
+    const Pose C = X_inverse * s.true_base_T_hand(t + o.time_offset).inverse() * s.base_T_target;
+    s.frames.push_back(
+        {k, t, C * noise_pose(camera_noise_rng, o.camera_rotation_noise_deg * deg, o.camera_translation_noise)});
+  }
+  return s;
 }
 
 SimulationOptions alf_like_options(int frames, std::uint64_t seed) {

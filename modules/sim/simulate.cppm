@@ -20,6 +20,7 @@ module;
 export module hec.simulate;
 
 export import hec.observation;
+export import hec.stream;
 
 export namespace hec {
 
@@ -110,6 +111,42 @@ GuidanceScenario guidance_scenario(GuidanceScenarioKind kind, std::uint64_t seed
 /// The frame recorded at a true hand pose: camera_T_target from the truth with camera noise,
 /// base_T_hand with robot noise (as simulate() draws them), the noise drawn from (seed, index).
 Observation observe(const GuidanceScenario& scenario, const Pose& true_base_T_hand, int index);
+
+/// A continuous recording: the endoscope of the endoscope mode moving smoothly through random
+/// waypoints (at rest at each), the robot reporting its pose at `robot_rate`, the camera taking
+/// images at `camera_rate` stamped by a clock that is `time_offset` behind the robot's: the
+/// image stamped t shows the hand at robot time t + time_offset. Noise as in SimulationOptions,
+/// drawn per robot sample and per image; spikes on a fraction of the robot samples. Lengths in
+/// mm, times in seconds.
+struct StreamSimulationOptions {
+  std::uint64_t seed = 1;
+  double duration = 30;          ///< seconds of robot stream
+  double robot_rate = 100;       ///< Hz
+  double camera_rate = 25;       ///< Hz
+  double time_offset = 0;        ///< seconds
+  double segment_seconds = 3;    ///< time between two waypoints of the path
+  double camera_rotation_noise_deg = 0.03, camera_translation_noise = 0.1;
+  double robot_rotation_noise_deg = 0.02, robot_translation_noise = 0.1;
+  double spike_fraction = 0;     ///< of the robot samples, in [0, 1]
+  double spike_rotation_deg = 2.0, spike_translation = 5.0;
+  bool still = false;            ///< the robot does not move (for the refusal of still streams)
+};
+
+struct SimulatedStream {
+  std::vector<StreamSample> robot_stream;  ///< noisy (+spikes), robot clock
+  std::vector<TimedFrame> frames;          ///< noisy camera_T_target, camera clock
+  Pose hand_T_camera, base_T_target;       ///< truth
+  double time_offset = 0;                  ///< truth
+  std::vector<int> spike_samples;          ///< indices into robot_stream, sorted
+  /// The true hand pose at robot time t (within [0, duration]).
+  std::vector<Pose> truth_path;            ///< at 1 kHz
+  Pose true_base_T_hand(double t) const;
+};
+
+/// Simulates a continuous recording. Preconditions (hec::ensure): duration, rates and
+/// segment_seconds positive and finite, at most 10^6 robot samples, the offset finite and
+/// shorter than the duration, noise and spike magnitudes >= 0, spike_fraction in [0, 1].
+SimulatedStream simulate_stream(const StreamSimulationOptions& options);
 
 /// Presets like the paper's sequences: ALF1-like (55 frames) and ALF2-like (100 frames).
 SimulationOptions alf_like_options(int frames, std::uint64_t seed);

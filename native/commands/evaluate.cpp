@@ -26,14 +26,14 @@ Pose predict(Setup setup, const Pose& X, const Pose& Y, const Pose& base_T_hand)
 }
 
 /// Y from X, averaged over the frames (quaternions sign-aligned to the first, then normalised).
-std::optional<Pose> estimate_Y(const Session& s, const Pose& X) {
+std::optional<Pose> estimate_Y(const std::vector<Observation>& frames, Setup setup, const Pose& X) {
   Quat sum = Quat::zero();
   Eigen::Vector3d t = Eigen::Vector3d::Zero();
   std::optional<Quat> first;
   int n = 0;
-  for (const auto& f : s.frames) {
+  for (const auto& f : frames) {
     if (!f.camera_T_target) continue;
-    const Pose Yi = s.setup == Setup::eye_in_hand ? f.base_T_hand * X * *f.camera_T_target
+    const Pose Yi = setup == Setup::eye_in_hand ? f.base_T_hand * X * *f.camera_T_target
                                                   : f.base_T_hand.inverse() * X * *f.camera_T_target;
     if (!first) first = Yi.q;
     sum = sum + (first->dot(Yi.q) < 0 ? -Yi.q : Yi.q);
@@ -58,6 +58,7 @@ void run(const EvaluateArgs& a) {
   std::optional<Pose> Y;
   std::string ref_unit;
   std::string source;
+  double time_offset = 0;  // robot stream: the result's (or the simulation's) offset
   try {
     if (ref_text.find("\"hec-session\"") != std::string::npos) {
       const Session truth = parse_session(ref_text);
@@ -65,6 +66,7 @@ void run(const EvaluateArgs& a) {
       if (truth.setup != s.setup) throw Failure(exit_bad_input, a.reference_path + ": setup: differs from the session's");
       X = truth.ground_truth->X;
       Y = truth.ground_truth->Y;
+      time_offset = truth.ground_truth->time_offset.value_or(0);
       ref_unit = truth.length_unit;
       source = "ground truth";
     } else {
@@ -72,6 +74,7 @@ void run(const EvaluateArgs& a) {
       if (r.setup != s.setup) throw Failure(exit_bad_input, a.reference_path + ": setup: differs from the session's");
       X = r.X;
       Y = r.Y;
+      time_offset = r.time_offset.value_or(0);
       ref_unit = r.length_unit;
       source = "calibration result";
     }
@@ -81,13 +84,14 @@ void run(const EvaluateArgs& a) {
   const double k = metres_per_unit(ref_unit) / metres_per_unit(s.length_unit);
   X = X.scaled(k);
   if (Y) Y = Y->scaled(k);
-  if (!Y) Y = estimate_Y(s, X);
+  const std::vector<Observation> frames = observations(s, time_offset);
+  if (!Y) Y = estimate_Y(frames, s.setup, X);
   if (!Y) throw Failure(exit_cannot_calibrate, a.session_path + ": no frame has a camera pose");
 
   const double deg = 180.0 / std::numbers::pi;
   std::vector<Row> rows;
   std::optional<Pose> prev_meas, prev_pred;
-  for (const auto& f : s.frames) {
+  for (const auto& f : frames) {
     Row r;
     r.index = f.index;
     r.has_camera = f.camera_T_target.has_value();

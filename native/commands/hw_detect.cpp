@@ -137,8 +137,9 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
   const hw::Intrinsics intr = intrinsics_of(*s.camera);
   std::vector<std::optional<Eigen::Matrix4d>> cams(n);
   std::vector<Eigen::Matrix4d> hands(n);
+  const std::vector<Observation> robot = observations(s);  // the hand poses (a robot stream at offset 0)
   for (std::size_t i = 0; i < n; ++i) {
-    hands[i] = matrix_of(s.frames[i].base_T_hand);
+    hands[i] = matrix_of(robot[i].base_T_hand);
     if (!corners[i].found()) continue;
     const hw::TargetPose p = pattern.apriltag ? hw::solve_apriltag_pose(corners[i].corners, pattern.tag, intr)
                                               : hw::solve_target_pose(corners[i].corners, spec, intr);

@@ -220,7 +220,7 @@ void run(const RecordArgs& a) {
       return Eigen::Matrix4d((model.forward(q) * world.hand_T_camera).inverse() * world.base_T_target);
     });
     s.camera = camera_info_of(*source->intrinsics());
-    s.ground_truth = GroundTruth{pose_of(world.hand_T_camera), pose_of(world.base_T_target)};
+    s.ground_truth = GroundTruth{pose_of(world.hand_T_camera), pose_of(world.base_T_target), std::nullopt};
   } else {
     try {
       source = hw::open_frame_source(a.camera);
@@ -380,7 +380,7 @@ void run(const RecordArgs& a) {
     std::vector<Eigen::Matrix4d> hands;
     for (const auto& f : s.frames) {
       cams.push_back(f.camera_T_target ? std::optional<Eigen::Matrix4d>(matrix_of(*f.camera_T_target)) : std::nullopt);
-      hands.push_back(matrix_of(f.base_T_hand));
+      hands.push_back(matrix_of(f.base_T_hand.value_or(Pose::identity())));  // the recorder writes every one
     }
     for (std::size_t i : hw::orient_by_motion(cams, hands, s.setup == Setup::eye_in_hand, spec)) {
       s.frames[i].camera_T_target = pose_of(*cams[i]);

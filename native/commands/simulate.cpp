@@ -43,7 +43,7 @@ void write_scenario(const SimulateArgs& a) {
     f.camera_T_target = o.camera_T_target;
     s.frames.push_back(f);
   }
-  s.ground_truth = GroundTruth{g.hand_T_camera, g.base_T_target};
+  s.ground_truth = GroundTruth{g.hand_T_camera, g.base_T_target, std::nullopt};
   nlohmann::ordered_json info = {{"scenario", a.scenario}, {"seed", a.o.seed}};
   if (g.fulcrum) info["trocar_point"] = {g.fulcrum->x(), g.fulcrum->y(), g.fulcrum->z()};
   s.extra = nlohmann::ordered_json{{"simulation", info}}.dump();
@@ -77,7 +77,7 @@ void run(SimulateArgs a) {
   s.robot_model = a.o.mode == SimulationMode::endoscope ? "simulated endoscope robot" : "simulated robot (cone mode)";
   s.frames = frames_from_observations(sim.frames);
   for (std::size_t i = 0; i < s.frames.size() && i < sim.times.size(); ++i) s.frames[i].time = sim.times[i];
-  s.ground_truth = GroundTruth{sim.hand_T_camera, sim.base_T_target};
+  s.ground_truth = GroundTruth{sim.hand_T_camera, sim.base_T_target, std::nullopt};
   nlohmann::ordered_json info = nlohmann::ordered_json::object();
   info["mode"] = a.mode;
   info["seed"] = a.o.seed;

@@ -232,7 +232,7 @@ void check_persistent_fault(Fault fault, const std::string& name, const std::str
   REQUIRE(done.frames.size() == static_cast<std::size_t>(total));
   for (int i = 0; i < kept; ++i) {
     CHECK(done.frames[i].index == s.frames[i].index);
-    CHECK((done.frames[i].base_T_hand.t - s.frames[i].base_T_hand.t).norm() < 1e-9);
+    CHECK((done.frames[i].base_T_hand->t - s.frames[i].base_T_hand->t).norm() < 1e-9);
   }
   const std::string cmd = fmt::format("'{}' calibrate '{}' > '{}' 2>&1", hec_bin, (dir / "session.json").string(),
                                       (dir / "calibrate.log").string());

@@ -42,11 +42,11 @@ TEST_CASE("a minimal session parses with the documented meaning") {
   CHECK(s.setup == Setup::eye_in_hand);
   REQUIRE(s.frames.size() == 2);
   CHECK(s.frames[1].index == 1);
-  CHECK(s.frames[1].base_T_hand.t.y() == -20.5);
+  CHECK(s.frames[1].base_T_hand->t.y() == -20.5);
   CHECK(s.frames[0].camera_T_target.has_value());
   CHECK_FALSE(s.frames[1].camera_T_target.has_value());
   // Scalar first: (cos 45, sin 45, 0, 0) is 90 degrees about x, mapping y to z.
-  const auto y = s.frames[1].base_T_hand.q.rotate({0, 1, 0});
+  const auto y = s.frames[1].base_T_hand->q.rotate({0, 1, 0});
   CHECK(std::abs(y.z() - 1.0) < 1e-12);
   const auto obs = observations(s);
   REQUIRE(obs.size() == 2);
@@ -84,7 +84,7 @@ TEST_CASE("the documented example document parses, and its optional parts surviv
   const std::string text = to_json(s);
   const Session r = parse_session(text);
   CHECK(to_json(r) == text);  // stable
-  CHECK(r.frames[0].base_T_hand.t.z() == 0.30000000000000004);  // full precision
+  CHECK(r.frames[0].base_T_hand->t.z() == 0.30000000000000004);  // full precision
   CHECK(r.camera->distortion[1] == -0.2);
   // Unknown fields are kept, at the top level and in frames.
   CHECK(text.find("\"recorder\"") != std::string::npos);
@@ -93,7 +93,7 @@ TEST_CASE("the documented example document parses, and its optional parts surviv
 
 TEST_CASE("quaternions are normalised on reading") {
   const Session s = parse_session(frame0(R"({"q": [1.05, 0, 0, 0], "t": [0, 0, 0]})"));
-  CHECK(std::abs(s.frames[0].base_T_hand.q.norm() - 1) < 1e-15);
+  CHECK(std::abs(s.frames[0].base_T_hand->q.norm() - 1) < 1e-15);
 }
 
 TEST_CASE("writing and reading again is a fixed point, also for quaternions a little off unit") {
@@ -105,7 +105,7 @@ TEST_CASE("writing and reading again is a fixed point, also for quaternions a li
     const std::string once = to_json(s);
     const std::string twice = to_json(parse_session(once));
     CHECK_MESSAGE(once == twice, q);
-    const Quat r = parse_session(once).frames[0].base_T_hand.q;
+    const Quat r = parse_session(once).frames[0].base_T_hand->q;
     CHECK(std::abs(r.norm() - 1.0) < 1e-15);
   }
 }
@@ -162,11 +162,11 @@ TEST_CASE("changing the length unit scales every length and nothing else") {
   const Session mm = parse_session(minimal());
   const Session m = with_length_unit(mm, "m");
   CHECK(m.length_unit == "m");
-  CHECK(m.frames[1].base_T_hand.t.x() == doctest::Approx(0.010).epsilon(1e-15));
+  CHECK(m.frames[1].base_T_hand->t.x() == doctest::Approx(0.010).epsilon(1e-15));
   CHECK(m.frames[0].camera_T_target->t.z() == doctest::Approx(0.5).epsilon(1e-15));
-  CHECK(m.frames[1].base_T_hand.q == mm.frames[1].base_T_hand.q);
+  CHECK(m.frames[1].base_T_hand->q == mm.frames[1].base_T_hand->q);
   const Session back = with_length_unit(m, "mm");
-  CHECK(back.frames[1].base_T_hand.t.y() == doctest::Approx(-20.5).epsilon(1e-15));
+  CHECK(back.frames[1].base_T_hand->t.y() == doctest::Approx(-20.5).epsilon(1e-15));
   CHECK_THROWS_AS(with_length_unit(mm, "km"), SessionError);
   CHECK(metres_per_unit("mm") == 0.001);
 }

@@ -209,19 +209,19 @@ TEST_CASE("visp importer on the ViSP tutorial poses: documented result, and Open
   REQUIRE(s.frames.size() == 8);
   CHECK(s.frames.front().index == 1);
   // pose_fPe_1.yaml: 0.400422 -0.0262847 0.365594 | 3.12734 -0.0857978 -0.0168582 (negative numbers kept).
-  CHECK(s.frames[0].base_T_hand.t.y() == -0.0262847);
-  CHECK(s.frames[0].base_T_hand.q.to_rotation_vector().x() == doctest::Approx(3.12734).epsilon(1e-12));
+  CHECK(s.frames[0].base_T_hand->t.y() == -0.0262847);
+  CHECK(s.frames[0].base_T_hand->q.to_rotation_vector().x() == doctest::Approx(3.12734).epsilon(1e-12));
 
   // The imported poses, handed to OpenCV's Tsai solver, give the documented ViSP result: the
   // importer's conventions (fPe = base_T_hand, cPo = camera_T_target, theta-u) are right.
   std::vector<cv::Mat> R_g, t_g, R_c, t_c;
   for (const auto& f : s.frames) {
     cv::Mat r1, r2;
-    cv::eigen2cv(Eigen::Matrix3d(f.base_T_hand.rotation_matrix()), r1);
+    cv::eigen2cv(Eigen::Matrix3d(f.base_T_hand->rotation_matrix()), r1);
     cv::eigen2cv(Eigen::Matrix3d(f.camera_T_target->rotation_matrix()), r2);
     R_g.push_back(r1);
     R_c.push_back(r2);
-    t_g.push_back((cv::Mat_<double>(3, 1) << f.base_T_hand.t.x(), f.base_T_hand.t.y(), f.base_T_hand.t.z()));
+    t_g.push_back((cv::Mat_<double>(3, 1) << f.base_T_hand->t.x(), f.base_T_hand->t.y(), f.base_T_hand->t.z()));
     t_c.push_back((cv::Mat_<double>(3, 1) << f.camera_T_target->t.x(), f.camera_T_target->t.y(), f.camera_T_target->t.z()));
   }
   cv::Mat R_x, t_x;
@@ -298,8 +298,8 @@ TEST_CASE("visp importer on the Franka folder: robot poses, intrinsics, target a
     CHECK(fs::exists(fs::path(session).parent_path() / *f.image));
   }
   // franka_pose_rPe_1.yaml: 0.335091 -0.0321497 0.30857 | -3.01226 0.0236777 -0.451343
-  CHECK(s.frames[0].base_T_hand.t.x() == 0.335091);
-  CHECK(s.frames[0].base_T_hand.q.to_rotation_vector().z() == doctest::Approx(-0.451343).epsilon(1e-9));
+  CHECK(s.frames[0].base_T_hand->t.x() == 0.335091);
+  CHECK(s.frames[0].base_T_hand->q.to_rotation_vector().z() == doctest::Approx(-0.451343).epsilon(1e-9));
   const Run r = run_hec("calibrate " + quoted(session));
   CHECK(r.status == 3);
   CHECK(lines(r.err) == 1);
@@ -312,7 +312,7 @@ TEST_CASE("csv and tum importers: the ViSP poses written as ethz-asl CSV and TUM
   char buf[512];
   for (std::size_t i = 0; i < visp.frames.size(); ++i) {
     const double time = 100.0 + 0.5 * double(i);
-    const hec::Pose& h = visp.frames[i].base_T_hand;
+    const hec::Pose& h = *visp.frames[i].base_T_hand;
     const hec::Pose c = visp.frames[i].camera_T_target->inverse();  // target_T_camera: camera pose in the target frame
     std::snprintf(buf, sizeof buf, "%.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g\n", time, h.t.x(), h.t.y(), h.t.z(),
                   h.q.x, h.q.y, h.q.z, h.q.w);
@@ -342,8 +342,8 @@ TEST_CASE("csv and tum importers: the ViSP poses written as ethz-asl CSV and TUM
     for (std::size_t i = 0; i < visp.frames.size(); ++i) {
       const auto& a = visp.frames[i];
       const auto& b = s->frames[i];
-      CHECK((a.base_T_hand.t - b.base_T_hand.t).norm() < 1e-12);
-      CHECK(hec::angle_between(a.base_T_hand.q, b.base_T_hand.q) < 1e-9);
+      CHECK((a.base_T_hand->t - b.base_T_hand->t).norm() < 1e-12);
+      CHECK(hec::angle_between(a.base_T_hand->q, b.base_T_hand->q) < 1e-9);
       REQUIRE(b.camera_T_target);
       CHECK((a.camera_T_target->t - b.camera_T_target->t).norm() < 1e-12);
       CHECK(hec::angle_between(a.camera_T_target->q, b.camera_T_target->q) < 1e-9);
