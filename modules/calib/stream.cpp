@@ -129,40 +129,55 @@ SpeedCorrelation correlate_angular_speed(std::span<const StreamSample> stream, s
                            "the time offset needs at least 10 pairs of consecutive frames with the pattern, found " +
                                std::to_string(pairs.size()) + "; give --time-offset");
   out.camera_speed_rms_deg = std::sqrt(sq / double(pairs.size())) / deg;
-  if (out.camera_speed_rms_deg < 0.5)
+  // How far the camera turns in all: from its first orientation, the largest angle reached.
+  double range = 0;
+  for (const auto& f : seen) range = std::max(range, angle_between(seen.front().camera_T_target->q, f.camera_T_target->q));
+  if (range < 5 * deg)
     throw CalibrationError(CalibrationError::Kind::degenerate,
-                           "the camera hardly turns (RMS angular speed " + num(out.camera_speed_rms_deg, 2) +
-                               " deg/s over " + std::to_string(pairs.size()) +
-                               " frame pairs): a still recording shows no time offset; move while recording, or "
-                               "give --time-offset");
+                           "the camera hardly turns (at most " + num(range / deg, 2) + " deg from its first pose over " +
+                               std::to_string(seen.size()) +
+                               " frames): a still recording shows no time offset; move while recording, or give "
+                               "--time-offset");
   // Grid: a quarter of the finer of the two periods, at most 4001 offsets.
   const double period = stream_period(stream);
   double step = 0.25 * std::min(camera_period, period > 0 ? period : camera_period);
   step = std::max({step, 2 * max_offset / 4000, 1e-6});
   const int half = static_cast<int>(std::ceil(max_offset / step));
+  // Spearman's rank correlation: a robot pose spike makes one speed huge, which would dominate
+  // a plain correlation; its rank is merely the highest.
+  auto ranks = [](const std::vector<double>& v) {
+    std::vector<std::size_t> order(v.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return v[a] < v[b]; });
+    std::vector<double> r(v.size());
+    for (std::size_t i = 0; i < order.size(); ++i) r[order[i]] = double(i);
+    return r;
+  };
   double best = -2;
   int best_i = -1;
+  std::vector<double> robot_speed, camera_speed;
   for (int i = -half; i <= half; ++i) {
     const double d = i * step;
-    double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
-    std::size_t n = 0;
+    robot_speed.clear();
+    camera_speed.clear();
     for (const auto& p : pairs) {
       const auto a = interpolate_stream(stream, p.t0 + d, max_gap);
       const auto b = a ? interpolate_stream(stream, p.t1 + d, max_gap) : std::nullopt;
       if (!b) continue;
-      const double r = angle_between(a->q, b->q) / (p.t1 - p.t0);
-      sx += r;
-      sy += p.camera_speed;
-      sxx += r * r;
-      syy += p.camera_speed * p.camera_speed;
-      sxy += r * p.camera_speed;
-      ++n;
+      robot_speed.push_back(angle_between(a->q, b->q) / (p.t1 - p.t0));
+      camera_speed.push_back(p.camera_speed);
     }
     double c = std::numeric_limits<double>::quiet_NaN();
-    if (n >= 10) {
-      const double dn = double(n);
-      const double vx = sxx - sx * sx / dn, vy = syy - sy * sy / dn;
-      if (vx > 0 && vy > 0) c = (sxy - sx * sy / dn) / std::sqrt(vx * vy);
+    if (robot_speed.size() >= 10) {
+      const std::vector<double> rx = ranks(robot_speed), ry = ranks(camera_speed);
+      const double n = double(rx.size()), mean = 0.5 * (n - 1);
+      double sxy = 0, sxx = 0, syy = 0;
+      for (std::size_t k = 0; k < rx.size(); ++k) {
+        sxy += (rx[k] - mean) * (ry[k] - mean);
+        sxx += (rx[k] - mean) * (rx[k] - mean);
+        syy += (ry[k] - mean) * (ry[k] - mean);
+      }
+      if (sxx > 0 && syy > 0) c = sxy / std::sqrt(sxx * syy);
     }
     out.offsets.push_back(d);
     out.correlation.push_back(c);
@@ -175,6 +190,13 @@ SpeedCorrelation correlate_angular_speed(std::span<const StreamSample> stream, s
     throw CalibrationError(CalibrationError::Kind::too_few_frames,
                            "the robot stream covers too few of the camera frames at any time offset within " +
                                num(max_offset, 3) + " s");
+  if (best < 0.5)
+    throw CalibrationError(CalibrationError::Kind::degenerate,
+                           "the robot's and the camera's angular speeds do not match at any time offset within " +
+                               num(max_offset, 3) + " s (best rank correlation " + num(best, 2) + " at " +
+                               num(out.offsets[std::size_t(best_i)], 4) +
+                               " s): are the two streams from the same recording? A larger --max-offset, or give "
+                               "--time-offset");
   out.best_offset = out.offsets[std::size_t(best_i)];
   out.peak = best;
   // Parabola through the peak and its neighbours.
@@ -232,7 +254,11 @@ CalibrationResult calibrate_stream(std::span<const StreamSample> stream, std::sp
   const std::set<int> used(r0.frames_used.begin(), r0.frames_used.end());
   const double period = stream_period(stream);
   const double w = 2 * period;  // half-window of the velocity
-  const double window = 4 * grid + 2 * w;
+  // The coarse peak is broad (its error up to a few tens of ms): search within two camera
+  // periods or 8 grid steps of it.
+  const double camera_period = frames.size() > 1 ? std::abs(frames.back().time - frames.front().time) / double(frames.size() - 1) : 0;
+  const double radius = std::max(8 * grid, 2 * camera_period);
+  const double window = radius + 2 * w;
   std::vector<TimedFrame> kept;
   for (const auto& f : frames)
     if (f.camera_T_target && used.count(f.index) &&
@@ -294,8 +320,8 @@ CalibrationResult calibrate_stream(std::span<const StreamSample> stream, std::sp
     const auto [step, schur, b] = offset_step(L);
     (void)b;
     if (!(schur > 0) || !std::isfinite(step)) break;
-    const double next = best + std::clamp(step, -2 * grid, 2 * grid);
-    if (std::abs(next - corr.best_offset) > window - 2 * w) break;  // left the window: keep the last
+    const double next = best + std::clamp(step, -0.5 * radius, 0.5 * radius);
+    if (std::abs(next - corr.best_offset) > radius) break;  // left the window: keep the last
     best = next;
     L = linearise(best);
     if (std::abs(step) < 1e-8) break;
