@@ -209,9 +209,25 @@ std::vector<Stamped> read_stamped(const std::string& path, bool csv) {
     rows.push_back({v[0], Pose{checked_quat(v[7], v[4], v[5], v[6], where), Eigen::Vector3d(v[1], v[2], v[3])}});
   }
   if (rows.empty()) bad(path, "no poses");
-  for (std::size_t i = 1; i < rows.size(); ++i)
-    if (!(rows[i].time > rows[i - 1].time))
-      bad(path, fmt::format("timestamps not strictly increasing at row {} ({} after {})", i + 1, rows[i].time, rows[i - 1].time));
+  // Logged streams arrive out of order or with repeated (rounded) time stamps: sorted by time,
+  // the first of equal stamps kept, and said so.
+  std::size_t unordered = 0;
+  for (std::size_t i = 1; i < rows.size(); ++i) unordered += rows[i].time < rows[i - 1].time ? 1 : 0;
+  std::vector<std::size_t> order(rows.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return rows[a].time < rows[b].time || (rows[a].time == rows[b].time && a < b);
+  });
+  std::vector<Stamped> sorted;
+  sorted.reserve(rows.size());
+  for (std::size_t i : order) sorted.push_back(rows[i]);
+  rows = std::move(sorted);
+  const std::size_t before = rows.size();
+  rows.erase(std::unique(rows.begin(), rows.end(), [](const Stamped& a, const Stamped& b) { return a.time == b.time; }),
+             rows.end());
+  if (unordered > 0 || rows.size() < before)
+    fmt::print(stderr, "hec: {}: {} rows out of time order sorted, {} rows repeating a time stamp dropped\n", path, unordered,
+               before - rows.size());
   return rows;
 }
 
@@ -222,6 +238,20 @@ Session import_stamped(const std::string& hand_file, const std::string& camera_f
   s.length_unit = o.input_unit;
   metres_per_unit(s.length_unit);
   s.setup = o.setup.value_or(Setup::eye_in_hand);
+  if (!o.nearest_pairs) {
+    // Two streams on their own clocks: the hand poses are the robot stream, every camera pose a
+    // frame at its time; hec calibrate interpolates and finds the time offset.
+    if (hand.size() < 2) bad(hand_file, "a robot stream needs at least 2 poses, found 1");
+    for (const Stamped& h : hand) s.robot_stream.push_back({h.time, h.pose, {}});
+    for (const Stamped& c : cam) {
+      SessionFrame f;
+      f.index = static_cast<int>(s.frames.size());
+      f.time = c.time;
+      f.camera_T_target = o.camera_files_hold_target_T_camera ? c.pose.inverse() : c.pose;
+      s.frames.push_back(std::move(f));
+    }
+    return finish(std::move(s), o);
+  }
   std::vector<bool> used(cam.size(), false);
   for (const Stamped& h : hand) {
     const auto it = std::lower_bound(cam.begin(), cam.end(), h.time, [](const Stamped& c, double t) { return c.time < t; });

@@ -106,27 +106,35 @@ std::vector<Observation> stream_observations(std::span<const StreamSample> strea
 SpeedCorrelation correlate_angular_speed(std::span<const StreamSample> stream, std::span<const TimedFrame> frames,
                                          double max_offset, double max_gap) {
   const std::vector<TimedFrame> seen = seen_in_time_order(frames);
-  // Pairs of consecutive frames with the pattern, not across a gap in the camera's frames.
+  // Pairs of frames with the pattern about 0.2 s apart (at least two camera periods; not across
+  // a gap): over a longer interval the rotation outgrows the camera poses' noise, which over
+  // one period can be as large as the rotation itself.
   std::vector<double> dts;
   for (std::size_t k = 1; k < seen.size(); ++k) dts.push_back(seen[k].time - seen[k - 1].time);
   const double camera_period = median(dts);
+  const double interval = std::max(2 * camera_period, 0.2);
   struct SpeedPair {
     double t0, t1, camera_speed;
   };
   std::vector<SpeedPair> pairs;
   double sq = 0;
-  for (std::size_t k = 1; k < seen.size(); ++k) {
-    const double dt = seen[k].time - seen[k - 1].time;
-    if (!(dt > 0) || dt > 3 * camera_period) continue;
-    const double angle = angle_between(seen[k - 1].camera_T_target->q, seen[k].camera_T_target->q);
-    pairs.push_back({seen[k - 1].time, seen[k].time, angle / dt});
+  std::size_t far = 0;
+  for (std::size_t k = 0; k < seen.size(); ++k) {
+    far = std::max(far, k + 1);
+    while (far < seen.size() && seen[far].time - seen[k].time < interval) ++far;
+    if (far >= seen.size()) break;
+    const double dt = seen[far].time - seen[k].time;
+    if (!(dt > 0) || dt > 1.5 * interval + 3 * camera_period) continue;
+    const double angle = angle_between(seen[k].camera_T_target->q, seen[far].camera_T_target->q);
+    pairs.push_back({seen[k].time, seen[far].time, angle / dt});
     sq += (angle / dt) * (angle / dt);
   }
   SpeedCorrelation out;
   out.speed_pairs = pairs.size();
   if (pairs.size() < 10)
     throw CalibrationError(CalibrationError::Kind::too_few_frames,
-                           "the time offset needs at least 10 pairs of consecutive frames with the pattern, found " +
+                           "the time offset needs at least 10 pairs of frames with the pattern about " + num(interval, 2) +
+                               " s apart, found " +
                                std::to_string(pairs.size()) + "; give --time-offset");
   out.camera_speed_rms_deg = std::sqrt(sq / double(pairs.size())) / deg;
   // How far the camera turns in all: from its first orientation, the largest angle reached.

@@ -1,7 +1,10 @@
 // `hec calibrate SESSION`: the robust pipeline of Schmidt et al. 2003 and a readable report.
 #include <fmt/core.h>
 #include <fmt/ranges.h>
+#include <cmath>
 #include <memory>
+#include <optional>
+#include <stdexcept>
 #include <numbers>
 #include <string>
 
@@ -20,7 +23,24 @@ struct CalibrateArgs {
   bool json = false, no_refine = false, frames_table = false;
   std::string output;
   std::string tolerance;
+  std::string time_offset = "auto";
+  double max_offset = 1.0, max_gap = 0;
 };
+
+/// "auto" or seconds.
+std::optional<double> parse_time_offset(const std::string& text) {
+  if (text == "auto") return std::nullopt;
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || !std::isfinite(v))
+    throw Failure(exit_usage, "--time-offset: expected auto or seconds (e.g. 0.035), got \"" + text + "\"");
+  return v;
+}
 
 std::string index_list(const std::vector<int>& v) {
   if (v.empty()) return "none";
@@ -45,6 +65,19 @@ void print_report(const Session& s, const std::string& path, const CalibrationRe
              r.frames_rejected.size(), index_list(r.frames_rejected), r.frames_skipped.size(), index_list(r.frames_skipped));
   fmt::print("Motions:  {} relative motions, {} in the angle range, {} movement pairs selected, {} motions selected, {} inliers\n",
              r.motions_total, r.motions_preselected, r.pairs_selected, r.motions_selected, r.motions_inlier);
+  if (r.time_offset) {
+    const auto& t = *r.time_offset;
+    if (t.estimated)
+      fmt::print("Time offset: {:.3f} ms{} (the image stamped t shows the robot at t + offset; from the angular speeds "
+                 "{:.1f} ms, rank correlation {:.3f}, then refined with {})\n",
+                 t.seconds * 1e3, t.uncertainty ? fmt::format(" +- {:.3f} ms (1 sigma)", *t.uncertainty * 1e3) : "",
+                 t.coarse_seconds * 1e3, t.correlation_peak, x_name(r.setup));
+    else
+      fmt::print("Time offset: {:.3f} ms (given)\n", t.seconds * 1e3);
+    if (!r.frames_uncovered.empty())
+      fmt::print("          {} frames outside the robot stream or in its gaps (skipped): {}\n", r.frames_uncovered.size(),
+                 index_list(r.frames_uncovered));
+  }
   fmt::print("Condition number {:.4g} (singular values {:.4g})\n", r.condition_number, fmt::join(r.singular_values, ", "));
   fmt::print("Residuals (RMS over the inlier motions): rotation {:.4f} deg, translation {:.4f} {}\n", r.rotation_rms_deg,
              r.translation_rms, u);
@@ -86,9 +119,19 @@ void run(const CalibrateArgs& a_in) {
     const auto t = parse_rotation_length(a.tolerance, "--tolerance", s.length_unit);
     a.options.tolerance = {t.rotation_deg, t.length, s.length_unit};
   }
-  const auto obs = observations(s);
+  const std::optional<double> offset = parse_time_offset(a.time_offset);
   ProgressPrinter progress;
-  const CalibrationResult r = calibrate(obs, s.setup, a.options, progress.callback());
+  CalibrationResult r;
+  if (!s.robot_stream.empty()) {
+    StreamOptions so;
+    so.time_offset = offset;
+    so.max_offset = a.max_offset;
+    if (a.max_gap > 0) so.max_gap = a.max_gap;
+    r = calibrate_stream(s.robot_stream, timed_frames(s), s.setup, a.options, so, progress.callback());
+  } else {
+    if (offset) throw Failure(exit_usage, "--time-offset: " + a.session_path + " has no robot_stream (its frames hold their own hand poses)");
+    r = calibrate(observations(s), s.setup, a.options, progress.callback());
+  }
   const std::string json = result_to_json(r, s.length_unit, a.options);
   if (!a.output.empty()) write_file_atomic(a.output, json);
   if (a.json) fmt::print("{}", json);
@@ -120,6 +163,13 @@ void add_calibrate_command(CLI::App& app) {
   c->add_option("--tolerance", args->tolerance,
                  "Verdict tolerance ROT_DEG,LENGTH: good when 3 sigma is within it; LENGTH in the session's unit or "
                  "with mm/m (default 0.1,1mm)");
+  c->add_option("--time-offset", args->time_offset,
+                 "Robot stream: auto (estimate it) or SECONDS: the image stamped t was taken at robot time t + offset")
+      ->capture_default_str();
+  c->add_option("--max-offset", args->max_offset, "Robot stream: search the offset within +-SECONDS")
+      ->check(CLI::Range(0.0, 3600.0))->capture_default_str();
+  c->add_option("--max-gap", args->max_gap, "Robot stream: largest gap to interpolate across [s] (default 5 stream periods)")
+      ->check(CLI::PositiveNumber);
   c->add_flag("--no-refine", args->no_refine, "Skip the non-linear refinement");
   c->add_flag("--json", args->json, "Print the result as JSON (SESSION_FORMAT.md) instead of the report");
   c->add_flag("--frames", args->frames_table, "Add the per-frame error table to the report");

@@ -20,6 +20,7 @@ struct ImportArgs {
   std::string camera_poses = "target_T_camera";
   std::string robot_model;
   double max_dt = 0.01;
+  std::string pairing = "stream";
 };
 
 void run(const ImportArgs& a) {
@@ -31,6 +32,7 @@ void run(const ImportArgs& a) {
   o.input_unit = a.unit;
   if (!a.session_unit.empty()) o.session_unit = a.session_unit;
   o.max_time_difference = a.max_dt;
+  o.nearest_pairs = a.pairing == "nearest";
   o.camera_files_hold_target_T_camera = a.camera_poses == "target_T_camera";
   o.output_path = a.output;
   const auto need_inputs = [&](std::size_t n, const char* what) {
@@ -56,8 +58,9 @@ void run(const ImportArgs& a) {
   write_file_atomic(a.output, to_json(s));
   std::size_t with_camera = 0;
   for (const auto& f : s.frames) with_camera += f.camera_T_target ? 1 : 0;
-  fmt::print(stderr, "hec: wrote {} ({} frames, {} with a camera pose, {}, lengths in {})\n", a.output, s.frames.size(),
-             with_camera, to_string(s.setup), s.length_unit);
+  fmt::print(stderr, "hec: wrote {} ({} frames, {} with a camera pose{}, {}, lengths in {})\n", a.output, s.frames.size(),
+             with_camera, s.robot_stream.empty() ? "" : fmt::format(", a robot stream of {} poses", s.robot_stream.size()),
+             to_string(s.setup), s.length_unit);
 }
 
 }  // namespace
@@ -80,8 +83,13 @@ void add_import_command(CLI::App& app) {
   c->add_option("--camera-poses", args->camera_poses,
                 "csv, tum: the second file holds target_T_camera (camera pose in the target frame) or camera_T_target")
       ->check(CLI::IsMember({"target_T_camera", "camera_T_target"}))->capture_default_str();
-  c->add_option("--max-dt", args->max_dt, "csv, tum: largest time difference of a matched pair [s]")
+  auto* pairing = c->add_option("--pairing", args->pairing,
+                                "csv, tum: stream (the hand file as a robot stream, hec calibrate finds the time offset) "
+                                "| nearest (pairs by nearest time stamp within --max-dt)")
+                      ->check(CLI::IsMember({"stream", "nearest"}))->capture_default_str();
+  c->add_option("--max-dt", args->max_dt, "csv, tum with --pairing nearest: largest time difference of a pair [s]")
       ->check(CLI::PositiveNumber)->capture_default_str();
+  (void)pairing;
   c->add_option("--robot-model", args->robot_model, "Robot model written to the session");
   c->callback([args] { run(*args); });
 }

@@ -1,6 +1,7 @@
 // `hec simulate -o SESSION`: a simulated session (endoscope or cone mode) with ground truth.
 #include <nlohmann/json.hpp>
 #include <fmt/core.h>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -20,7 +21,52 @@ struct SimulateArgs {
   std::string preset, scenario;
   SimulationOptions o;
   bool frames_given = false;
+  bool stream = false;
+  StreamSimulationOptions so;
 };
+
+/// `--stream`: a continuous recording, robot stream and camera frames on their own clocks.
+void write_stream(const SimulateArgs& a) {
+  StreamSimulationOptions o = a.so;
+  o.seed = a.o.seed;
+  o.camera_rotation_noise_deg = a.o.camera_rotation_noise_deg;
+  o.camera_translation_noise = a.o.camera_translation_noise;
+  o.robot_rotation_noise_deg = a.o.robot_rotation_noise_deg;
+  o.robot_translation_noise = a.o.robot_translation_noise;
+  o.spike_fraction = a.o.spike_fraction;
+  o.spike_rotation_deg = a.o.spike_rotation_deg;
+  o.spike_translation = a.o.spike_translation;
+  if (!(std::abs(o.time_offset) < 0.5 * o.duration))
+    throw Failure(exit_usage, "--time-offset must be shorter than half the --duration");
+  if (o.duration * o.robot_rate > 1e6 || o.duration * o.camera_rate > 1e6 || o.duration > 1e4)
+    throw Failure(exit_usage, "--duration x rate: at most 10^6 robot poses and images, 10^4 s");
+  const SimulatedStream sim = simulate_stream(o);
+  Session s;
+  s.length_unit = "mm";
+  s.setup = Setup::eye_in_hand;
+  s.robot_model = "simulated endoscope robot";
+  for (const TimedFrame& f : sim.frames) {
+    SessionFrame sf;
+    sf.index = f.index;
+    sf.time = f.time;
+    sf.camera_T_target = f.camera_T_target;
+    s.frames.push_back(std::move(sf));
+  }
+  s.robot_stream = sim.robot_stream;
+  s.ground_truth = GroundTruth{sim.hand_T_camera, sim.base_T_target, sim.time_offset};
+  nlohmann::ordered_json info = {{"mode", "stream"},
+                                 {"seed", o.seed},
+                                 {"duration", o.duration},
+                                 {"robot_rate", o.robot_rate},
+                                 {"camera_rate", o.camera_rate},
+                                 {"time_offset", o.time_offset},
+                                 {"spike_samples", sim.spike_samples}};
+  s.extra = nlohmann::ordered_json{{"simulation", info}}.dump();
+  write_file_atomic(a.output, to_json(s));
+  fmt::print(stderr, "hec: wrote {} ({} images at {:g} Hz, {} robot poses at {:g} Hz, time offset {:g} s, {} spiked poses)\n",
+             a.output, s.frames.size(), o.camera_rate, s.robot_stream.size(), o.robot_rate, o.time_offset,
+             sim.spike_samples.size());
+}
 
 /// `--scenario`: the poor start session of a guidance scenario (hec.simulate), with its truth.
 void write_scenario(const SimulateArgs& a) {
@@ -130,8 +176,24 @@ void add_simulate_command(CLI::App& app) {
       ->check(CLI::Range(0.0, 90.0))->capture_default_str();
   c->add_option("--waypoints", o.waypoints, "Endoscope mode: path waypoints (0 = frames/8, at least 4)")
       ->check(CLI::NonNegativeNumber)->capture_default_str();
+  c->add_flag("--stream", args->stream,
+              "A continuous recording: robot stream and camera images with their own rates and clocks");
+  c->add_option("--duration", args->so.duration, "--stream: seconds recorded")->check(CLI::Range(1.0, 1e4))->capture_default_str();
+  c->add_option("--robot-rate", args->so.robot_rate, "--stream: robot poses per second")
+      ->check(CLI::Range(1.0, 1e5))->capture_default_str();
+  c->add_option("--camera-rate", args->so.camera_rate, "--stream: images per second")
+      ->check(CLI::Range(0.1, 1e4))->capture_default_str();
+  c->add_option("--time-offset", args->so.time_offset,
+                "--stream: seconds the camera clock is behind (the image stamped t shows the robot at t + offset)")
+      ->capture_default_str();
   c->callback([args, c] {
     args->frames_given = c->count("--frames") > 0;
+    if (args->stream) {
+      if (!args->scenario.empty() || !args->preset.empty() || args->mode != "endoscope")
+        throw Failure(exit_usage, "--stream is an endoscope recording: without --scenario, --preset or --mode cone");
+      write_stream(*args);
+      return;
+    }
     run(*args);
   });
 }
