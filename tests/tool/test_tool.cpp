@@ -155,6 +155,9 @@ TEST_CASE("bad session files: exit 2, one line naming the field and frame or the
     return doc("mm", R"([{"index": 0, "base_T_hand": )" + pose + R"(}, {"index": 1, "base_T_hand": )" + bad_pose + "}]");
   };
   const std::string good = doc("mm", R"([{"index": 0, "base_T_hand": )" + pose + "}]");
+  const auto stream_doc = [&](const std::string& stream) {
+    return doc("mm", R"([{"index": 0, "time": 0.005, "camera_T_target": )" + pose + R"(}], "robot_stream": )" + stream);
+  };
   struct Case {
     const char* name;
     std::string text;
@@ -184,6 +187,16 @@ TEST_CASE("bad session files: exit 2, one line naming the field and frame or the
       {"duplicate", doc("mm", R"([{"index": 3, "base_T_hand": )" + pose + R"(}, {"index": 3, "base_T_hand": )" + pose + "}]"),
        "frames[1].index: duplicate frame index 3 (also in frames[0])"},
       {"missing-index", doc("mm", R"([{"base_T_hand": )" + pose + "}]"), "frames[0].index: missing"},
+      // Robot streams.
+      {"stream-order", stream_doc(R"([{"time": 0, "base_T_hand": )" + pose + R"(}, {"time": 0.02, "base_T_hand": )" + pose +
+                                  R"(}, {"time": 0.01, "base_T_hand": )" + pose + "}]"),
+       "robot_stream[2].time: not increasing (0.01 after 0.02)"},
+      {"stream-nan", stream_doc(R"([{"time": 0, "base_T_hand": )" + pose + R"(}, {"time": 0.01, "base_T_hand": {"q": [1, 0, 0, 0], "t": [0, 1e999, 0]}}])"),
+       "robot_stream[1].base_T_hand.t[1]: non-finite number 1e999"},
+      {"stream-short", stream_doc(R"([{"time": 0, "base_T_hand": )" + pose + "}]"), "robot_stream: holds 1 pose(s), at least 2"},
+      {"stream-no-time", doc("mm", R"([{"index": 0, "camera_T_target": )" + pose + R"(}], "robot_stream": [{"time": 0, "base_T_hand": )" +
+                                       pose + R"(}, {"time": 1, "base_T_hand": )" + pose + "}]"),
+       "frames[0].time: missing (frames of a session with a robot_stream need their time)"},
   };
   for (const Case& c : cases) {
     const std::string path = tmp(std::string("bad-") + c.name + ".json");
@@ -333,9 +346,10 @@ TEST_CASE("csv and tum importers: the ViSP poses written as ethz-asl CSV and TUM
   write(tmp("camera.csv"), cam_csv);
   write(tmp("hand.tum"), hand_tum);
   write(tmp("camera.tum"), cam_tum);
-  const hec::Session csv = hec::parse_session(slurp(import("csv", quoted(tmp("hand.csv")) + " " + quoted(tmp("camera.csv")), "csv.json")));
-  const hec::Session tum = hec::parse_session(
-      slurp(import("tum", quoted(tmp("hand.tum")) + " " + quoted(tmp("camera.tum")), "tum.json", "--unit mm --session-unit m")));
+  const hec::Session csv = hec::parse_session(
+      slurp(import("csv", quoted(tmp("hand.csv")) + " " + quoted(tmp("camera.csv")), "csv.json", "--pairing nearest")));
+  const hec::Session tum = hec::parse_session(slurp(import("tum", quoted(tmp("hand.tum")) + " " + quoted(tmp("camera.tum")), "tum.json",
+                                                           "--pairing nearest --unit mm --session-unit m")));
   for (const hec::Session* s : {&csv, &tum}) {
     REQUIRE(s->frames.size() == visp.frames.size());
     CHECK(s->length_unit == "m");
@@ -350,10 +364,82 @@ TEST_CASE("csv and tum importers: the ViSP poses written as ethz-asl CSV and TUM
     }
   }
   // Tolerance: nothing matches within 1 ms.
-  const Run none = run_hec("import csv " + quoted(tmp("hand.csv")) + " " + quoted(tmp("camera.csv")) + " --max-dt 0.001 -o " +
-                       quoted(tmp("none.json")));
+  const Run none = run_hec("import csv " + quoted(tmp("hand.csv")) + " " + quoted(tmp("camera.csv")) +
+                           " --pairing nearest --max-dt 0.001 -o " + quoted(tmp("none.json")));
   CHECK(none.status == 2);
   CHECK(none.err.find("no timestamp within") != std::string::npos);
+
+  // As streams (the default): the hand file is the robot stream, every camera row a frame. The
+  // camera rows are stamped 3 ms late, so at the offset -3 ms the interpolated hand poses are
+  // the ViSP ones and the result is ViSP's.
+  const std::string stream_path = import("csv", quoted(tmp("hand.csv")) + " " + quoted(tmp("camera.csv")), "csv-stream.json");
+  const hec::Session stream = hec::parse_session(slurp(stream_path));
+  CHECK(stream.robot_stream.size() == visp.frames.size());
+  CHECK(stream.frames.size() == visp.frames.size() + 1);  // with the unmatched row, outside the stream
+  CHECK_FALSE(stream.frames[0].base_T_hand);
+  const json a = calibrate_json(stream_path, "--time-offset -0.003");
+  const json b = calibrate_json(tmp("visp-ref.json"));
+  CHECK(a["time_offset"]["seconds"].get<double>() == -0.003);
+  CHECK(a["time_offset"]["estimated"] == false);
+  CHECK(a["frames_uncovered"] == json::array({int(visp.frames.size())}));
+  CHECK((vec3(a["hand_T_camera"]["t"]) - vec3(b["hand_T_camera"]["t"])).norm() < 1e-9);
+  CHECK(quat(a["hand_T_camera"]["q"]).angularDistance(quat(b["hand_T_camera"]["q"])) < 1e-9);
+  // A session without a stream takes no offset.
+  const Run no_stream = run_hec("calibrate " + quoted(tmp("visp-ref.json")) + " --time-offset 0.01");
+  CHECK(no_stream.status == 1);
+  CHECK(no_stream.err.find("has no robot_stream") != std::string::npos);
+}
+
+TEST_CASE("streams: simulate --stream, calibrate finds the time offset; the ethz-asl sets import and calibrate") {
+  const std::string sim = tmp("stream.json");
+  REQUIRE(run_hec("simulate --stream --duration 12 --time-offset -0.071 --seed 4 -o " + quoted(sim)).status == 0);
+  const json r = calibrate_json(sim);
+  CHECK(std::abs(r["time_offset"]["seconds"].get<double>() + 0.071) < 1e-3);
+  CHECK(r["time_offset"]["uncertainty"].get<double>() < 1e-3);
+  CHECK(r["time_offset"]["estimated"] == true);
+  const Run text = run_hec("calibrate " + quoted(sim));
+  CHECK(text.out.find("Time offset: -71.") != std::string::npos);
+  // The truth in the session, for evaluate: its time offset is used for the hand poses.
+  const Run ev = run_hec("evaluate " + quoted(sim) + " " + quoted(sim));
+  CHECK(ev.status == 0);
+
+  // A still recording: exit 3, one line with the reason.
+  const std::string still = tmp("still.json");
+  {
+    hec::Session s = hec::parse_session(slurp(sim));
+    for (auto& f : s.frames) f.camera_T_target = s.frames.front().camera_T_target;
+    for (auto& p : s.robot_stream) p.base_T_hand = s.robot_stream.front().base_T_hand;
+    write(still, hec::to_json(s));
+  }
+  const Run st = run_hec("calibrate " + quoted(still));
+  CHECK(st.status == 3);
+  CHECK(st.err.find("hardly turns") != std::string::npos);
+  CHECK(lines(st.err) == 1);
+
+  // The ethz-asl example sets (tests/data/ethz-asl, BSD 3-Clause): streams on their own clocks.
+  struct Set {
+    const char* name;
+    const char* hand;
+    const char* camera;
+  };
+  const std::string d = data_dir + "/ethz-asl/";
+  for (const Set& set : {Set{"robot_arm_sim", "robot_arm_sim/robot_arm_sim_hand.csv", "robot_arm_sim/robot_arm_sim_camera.csv"},
+                         Set{"robot_arm_real", "robot_arm_real/robot_arm_complete_bag_color_and_ir_base_link_sr300_hinge.csv",
+                             "robot_arm_real/robot_arm_complete_bag_color_and_ir_target_ir.csv"},
+                         Set{"prime_sense_1", "prime_sense_1/2017-04-09-18-13-10_vicon_prime_sense.csv",
+                             "prime_sense_1/2017-04-09-18-13-10_W_camera_rgb_image_raw.csv"}}) {
+    const std::string name = set.name;
+    CAPTURE(name);
+    const std::string path = import("csv", quoted(d + set.hand) + " " + quoted(d + set.camera), std::string(set.name) + ".json");
+    const json e = calibrate_json(path);
+    const double offset = e["time_offset"]["seconds"].get<double>();
+    MESSAGE(name << ": time offset " << offset * 1e3 << " ms +- " << e["time_offset"]["uncertainty"].get<double>() * 1e3
+                     << " ms, " << e["frames_used"].get<int>() << " frames used, rotation RMS "
+                     << e["rotation_rms_deg"].get<double>() << " deg");
+    CHECK(std::abs(offset) < 0.1);
+    CHECK(e["time_offset"]["uncertainty"].get<double>() < 2e-3);
+    CHECK(e["frames_used"].get<int>() > 900);
+  }
 }
 
 TEST_CASE("bad importer input: exit 2 naming the file and line or sample") {
