@@ -40,6 +40,7 @@
 #include <fmt/format.h>
 
 #include "guidance_study.hpp"
+#include "stream_study.hpp"
 
 import hec;
 import hec.session;
@@ -570,7 +571,7 @@ std::string ms(double seconds) { return std::isfinite(seconds) ? num(seconds * 1
 
 struct Options {
   bool quick = false;
-  std::string study = "all";  ///< all | guidance
+  std::string study = "all";  ///< all | guidance | stream
   std::string out_md, plots_dir, data_dir, cli = HEC_CLI_PATH, datasets;
   int seeds = 5;
   std::vector<int> sizes = {25, 50, 100, 200, 500, 1000, 2000};
@@ -596,6 +597,29 @@ bench::GuidanceStudyOptions guidance_options(const Options& opt) {
   g.seeds = opt.quick ? 3 : std::max(20, opt.seeds);
   if (opt.quick) g.max_added = 12;
   return g;
+}
+
+bench::StreamStudyOptions stream_options(const Options& opt) {
+  bench::StreamStudyOptions s;
+  s.seeds = opt.quick ? 2 : 10;
+  s.duration = opt.quick ? 12 : 30;
+  s.cli = opt.cli;
+  s.datasets = opt.datasets;
+  s.work = (fs::path(opt.data_dir) / "work").string();
+  fs::create_directories(s.work);
+  return s;
+}
+
+/// `--study stream`: only the stream study, its section and targets written to opt.out_md.
+int run_stream_only(const Options& opt) {
+  const double t0 = now_s();
+  const auto r = bench::run_stream_study(stream_options(opt));
+  std::string md = "# Stream study (hec_bench --study stream)\n\n| target | measured | met |\n|---|---|---|\n";
+  for (const auto& t : r.targets) md += fmt::format("| {} | {} | {} |\n", t.what, t.measured, t.met ? "yes" : "**no**");
+  md += "\n" + r.markdown;
+  std::ofstream(opt.out_md) << md;
+  fmt::print("wrote {} ({:.0f} s)\n", opt.out_md, now_s() - t0);
+  return 0;
 }
 
 /// `--study guidance`: only the guidance study, its section and targets written to opt.out_md.
@@ -840,6 +864,9 @@ int run_all(const Options& opt) {
   fmt::print("guidance study: {} seeds per scenario\n", guidance_options(opt).seeds);
   std::fflush(stdout);
   const bench::GuidanceStudyResult guidance = bench::run_guidance_study(guidance_options(opt));
+  fmt::print("stream study\n");
+  std::fflush(stdout);
+  const bench::StreamStudyResult streams = bench::run_stream_study(stream_options(opt));
 
   // ---- targets -------------------------------------------------------------------------------------
   auto summary = [&](std::size_t i, const std::string& row) {
@@ -870,6 +897,7 @@ int run_all(const Options& opt) {
   };
   std::vector<Target> targets;
   for (const auto& t : guidance.targets) targets.push_back({t.what, t.measured, t.met});
+  for (const auto& t : streams.targets) targets.push_back({t.what, t.measured, t.met});
   {
     const Err r = summary(3, "hec robust"), o = summary(3, "oracle");
     const auto [cvr, cvrn] = best_cv(3, true);
@@ -1095,6 +1123,7 @@ int run_all(const Options& opt) {
                     std::isfinite(r.same) ? (r.same == 1 ? "yes" : "**no**") : "—"));
   w("\n![pair selection time](plots/selection.svg)\n\n");
   w(guidance.markdown);
+  w(streams.markdown);
   if (!plotted) w("\n(gnuplot was not available in this run: the plots are from an earlier run.)\n");
 
   std::ofstream(opt.out_md) << md;
@@ -1127,7 +1156,8 @@ int main(int argc, char** argv) {
   app.add_option("--datasets", opt.datasets, "Folder of the real data sets")->capture_default_str();
   app.add_option("--seeds", opt.seeds, "Seeds per accuracy cell")->check(CLI::Range(1, 100));
   app.add_option("--sizes", opt.sizes, "Frame counts of the speed study")->check(CLI::Range(10, 5000));
-  app.add_option("--study", opt.study, "all | guidance (only the guidance study)")->check(CLI::IsMember({"all", "guidance"}))
+  app.add_option("--study", opt.study, "all | guidance | stream (only that study)")
+      ->check(CLI::IsMember({"all", "guidance", "stream"}))
       ->capture_default_str();
   app.add_option("--probe", probe, "Internal: one measurement in this child process")->expected(1, 4);
   try {
@@ -1160,7 +1190,7 @@ int main(int argc, char** argv) {
     if (!sizes_given) opt.sizes = {25, 50, 100, 200, 500};
   }
   try {
-    return opt.study == "guidance" ? run_guidance_only(opt) : run_all(opt);
+    return opt.study == "guidance" ? run_guidance_only(opt) : opt.study == "stream" ? run_stream_only(opt) : run_all(opt);
   } catch (const std::exception& e) {
     fmt::print(stderr, "hec_bench: {}\n", e.what());
     return 1;

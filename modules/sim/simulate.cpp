@@ -398,7 +398,10 @@ SimulatedStream simulate_stream(const StreamSimulationOptions& o) {
     s.robot_stream.push_back({t, H, {}});
   }
   // Images stamped t on the camera clock, taken at robot time t + offset within the stream.
-  const double first = std::max(0.0, -o.time_offset), last = o.duration - std::max(0.0, o.time_offset);
+  // The first image comes at a random moment between two robot samples (the two clocks tick
+  // independently), not in step with them.
+  const double phase = Random(stream_seed(o.seed, 15)).uniform(0.0, 1.0) / o.robot_rate;
+  const double first = std::max(0.0, -o.time_offset) + phase, last = o.duration - std::max(0.0, o.time_offset);
   const Pose X_inverse = s.hand_T_camera.inverse();
   for (int k = 0;; ++k) {
     const double t = first + k / o.camera_rate;
