@@ -3,7 +3,8 @@
 // saved as PNG, pattern detected, session rewritten atomically after every frame (resumable).
 // After every frame it calibrates what it has and prints the verdict, the one-sigma uncertainty
 // and the next pose to record (hec.guidance); --guided drives a robot that takes motion
-// commands to that pose, --until stops once the uncertainty is small enough.
+// commands to that pose, --until stops once the uncertainty is small enough. --stream records
+// continuously instead: the robot stream at the link's rate, images with their capture times.
 #include <opencv2/imgcodecs.hpp>
 #include <nlohmann/json.hpp>
 #include <Eigen/LU>
@@ -13,6 +14,7 @@
 #include <filesystem>
 #include <fmt/core.h>
 #include <memory>
+#include <mutex>
 #include <numbers>
 #include <optional>
 #include <string>
@@ -44,6 +46,9 @@ struct RecordArgs {
   bool guided = false, no_advice = false;
   std::string until, tolerance, fulcrum = "auto";
   double settle = 0.05, move_timeout = 60;
+  // Continuous recording.
+  bool stream = false;
+  double camera_latency_ms = 0, robot_period = 0.005;
 };
 
 /// Writes the PNG to a temporary name, fsyncs it and renames it into place.
@@ -121,10 +126,150 @@ void print_advice(const Advice& a, const std::string& unit) {
   }
 }
 
+/// --stream: a thread reads the joints as fast as the link answers (at most every
+/// --robot-period) into the session's robot stream; the main loop takes an image every
+/// --interval, stamped with its capture time (plus --camera-latency-ms for the synthetic
+/// camera, whose image then shows the robot that much earlier), and detects the pattern. The
+/// session is rewritten atomically every second and at the end; a resumed recording continues
+/// the stream and the frames one second after their last time stamps (never interpolated across).
+void record_stream(const RecordArgs& a, Session& s, const fs::path& session_path, hw::RobotLink& link,
+                   std::mutex& link_mutex, hw::FrameSource& source, const hw::DhModel& model,
+                   const hw::ChessboardSpec& spec, bool sim_camera) {
+  if (!s.frames.empty() && s.robot_stream.empty())
+    throw Failure(exit_usage, fmt::format("{} holds frames recorded one by one; record a stream into a new folder",
+                                          session_path.string()));
+  double base = 0;
+  int next_index = 0;
+  if (!s.robot_stream.empty()) base = s.robot_stream.back().time + 1.0;
+  for (const auto& f : s.frames) {
+    next_index = std::max(next_index, f.index + 1);
+    if (f.time) base = std::max(base, *f.time + 1.0);
+  }
+  const double latency = a.camera_latency_ms * 1e-3;
+  if (sim_camera && s.ground_truth) s.ground_truth->time_offset = -latency;
+  const auto start = std::chrono::steady_clock::now();
+  auto clock = [&] { return base + std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+
+  std::mutex samples_mutex;
+  std::vector<StreamSample> fresh;
+  std::atomic<bool> stop{false};
+  std::string link_error;
+  std::thread robot([&] {
+    try {
+      while (!stop) {
+        const auto t0 = std::chrono::steady_clock::now();
+        hw::JointValues q;
+        double t = 0;
+        {
+          std::lock_guard lock(link_mutex);
+          const double before = clock();
+          q = link.read_joints();
+          t = 0.5 * (before + clock());  // the middle of the request
+        }
+        StreamSample sample{t, pose_of(model.forward(q)), std::vector<double>(q.begin(), q.end())};
+        {
+          std::lock_guard lock(samples_mutex);
+          fresh.push_back(std::move(sample));
+        }
+        std::this_thread::sleep_until(t0 + std::chrono::duration<double>(a.robot_period));
+      }
+    } catch (const std::exception& e) {
+      std::lock_guard lock(samples_mutex);
+      link_error = e.what();
+      stop = true;
+    }
+  });
+  struct Join {
+    std::atomic<bool>& stop;
+    std::thread& t;
+    ~Join() {
+      stop = true;
+      if (t.joinable()) t.join();
+    }
+  } join{stop, robot};
+
+  auto flush = [&] {
+    std::lock_guard lock(samples_mutex);
+    for (auto& x : fresh) s.robot_stream.push_back(std::move(x));
+    fresh.clear();
+  };
+  auto write = [&] {
+    flush();
+    if (s.robot_stream.size() >= 2) write_file_atomic(session_path.string(), to_json(s));
+  };
+  const int todo = a.frames - static_cast<int>(s.frames.size());
+  std::size_t found = 0;
+  auto last_write = std::chrono::steady_clock::now();
+  for (int k = 0; k < todo && !stop; ++k) {
+    const auto frame_start = std::chrono::steady_clock::now();
+    std::optional<cv::Mat> img;
+    double exposed_at = 0;
+    try {
+      exposed_at = clock();
+      if (source.trigger()) img = source.retrieve();
+    } catch (const hw::CaptureError& e) {
+      throw Failure(exit_io, fmt::format("camera: {} ({} frames are saved)", e.what(), s.frames.size()));
+    }
+    if (!img) {
+      fmt::print(stderr, "hec record: the camera source ended after {} frames\n", s.frames.size());
+      break;
+    }
+    SessionFrame f;
+    f.index = next_index++;
+    f.time = exposed_at + latency;
+    const std::string rel = fmt::format("frames/{:06d}.png", f.index);
+    save_png_atomic(session_path.parent_path() / rel, *img);
+    f.image = rel;
+    FrameDetectionInfo info;
+    if (s.camera) {
+      const auto corners = hw::detect_chessboard(*img, spec);
+      if (corners.found()) {
+        const auto p = hw::solve_target_pose(corners.corners, spec, intrinsics_of(*s.camera));
+        if (p.camera_T_target) {
+          f.camera_T_target = pose_of(*p.camera_T_target);
+          info.found = true;
+          info.reprojection_rms_px = p.reprojection_rms_px;
+          ++found;
+        } else {
+          info.reason = p.reason;
+        }
+      } else {
+        info.reason = corners.reason;
+      }
+    } else {
+      info.reason = "no intrinsics (give a camera with them, or run hec detect on the recording)";
+    }
+    set_detection_extra(f, info);
+    s.frames.push_back(std::move(f));
+    if (std::chrono::steady_clock::now() - last_write > std::chrono::seconds(1)) {
+      write();
+      last_write = std::chrono::steady_clock::now();
+    }
+    std::this_thread::sleep_until(frame_start + std::chrono::duration<double>(a.interval));
+  }
+  stop = true;
+  if (robot.joinable()) robot.join();
+  write();
+  if (!link_error.empty())
+    throw Failure(exit_io, fmt::format("robot link: {} ({} frames and {} robot poses are saved in {})", link_error,
+                                       s.frames.size(), s.robot_stream.size(), session_path.string()));
+  const double span = s.robot_stream.size() >= 2 ? s.robot_stream.back().time - s.robot_stream.front().time : 0;
+  fmt::print(stderr,
+             "hec record: wrote {} ({} frames, pattern in {}; a robot stream of {} poses over {:.1f} s, {:.0f} per second; "
+             "link retries {}){}\n",
+             session_path.string(), s.frames.size(), found, s.robot_stream.size(), span,
+             span > 0 ? double(s.robot_stream.size() - 1) / span : 0.0, link.retries(),
+             latency != 0 ? fmt::format("; simulated camera latency {:g} ms", a.camera_latency_ms) : "");
+}
+
 void run(const RecordArgs& a) {
   if (a.simulate == !a.robot.empty()) throw Failure(exit_usage, "give exactly one of --robot PATH and --simulate");
   if (a.no_advice && (a.guided || !a.until.empty()))
     throw Failure(exit_usage, "--no-advice leaves nothing to guide by: drop it, or --guided and --until");
+  if (a.stream && (a.guided || !a.until.empty()))
+    throw Failure(exit_usage, "--stream records continuously; --guided and --until work frame by frame: drop one");
+  if (a.camera_latency_ms != 0 && !(a.simulate || a.camera == "sim"))
+    throw Failure(exit_usage, "--camera-latency-ms simulates a latency of the synthetic camera: with --simulate or --camera sim");
   const fs::path dir = a.output;
   const fs::path session_path = dir / "session.json";
   std::error_code ec;
@@ -200,6 +345,7 @@ void run(const RecordArgs& a) {
   }
   hw::AesopLink aesop(port, hw::LinkOptions{std::chrono::milliseconds(a.timeout_ms), a.attempts});
   hw::RobotLink& link = aesop;
+  std::mutex link_mutex;  // --stream: the robot stream and the synthetic camera share the link
 
   // The camera. The synthetic one renders the simulator's world, which the simulator sends.
   std::unique_ptr<hw::FrameSource> source;
@@ -215,8 +361,11 @@ void run(const RecordArgs& a) {
       throw Failure(exit_io, fmt::format("robot link: {}", e.what()));
     }
     hw::SyntheticCamera cam(hw::default_sim_intrinsics(), spec, hw::RenderOptions{}, a.sim.seed + 1000u * s.frames.size());
-    source = hw::make_sim_source(std::move(cam), [&link, &model, world] {
-      const hw::JointValues q = link.read_sim_truth();
+    source = hw::make_sim_source(std::move(cam), [&link, &link_mutex, &model, world] {
+      const hw::JointValues q = [&] {
+        std::lock_guard lock(link_mutex);
+        return link.read_sim_truth();
+      }();
       return Eigen::Matrix4d((model.forward(q) * world.hand_T_camera).inverse() * world.base_T_target);
     });
     s.camera = camera_info_of(*source->intrinsics());
@@ -230,6 +379,10 @@ void run(const RecordArgs& a) {
   }
 
   const bool have_intrinsics = s.camera.has_value();
+  if (a.stream) {
+    record_stream(a, s, session_path, link, link_mutex, *source, model, spec, sim_camera);
+    return;
+  }
   // (After the camera: with intrinsics the guidance keeps the whole board in the image.)
   GuidanceOptions guidance = guidance_options_for(s, a.fulcrum, "", 2.0);
   guidance.alternatives = 8;
@@ -435,6 +588,14 @@ void add_record_command(CLI::App& app) {
   c->add_option("--move-timeout", args->move_timeout, "--guided: seconds a motion may take")
       ->check(CLI::Range(0.1, 3600.0))->capture_default_str();
   c->add_flag("--no-advice", args->no_advice, "Do not calibrate after each frame (no verdict, no next pose)");
+  c->add_flag("--stream", args->stream,
+              "Record continuously: the robot stream at the link's rate and images every --interval with their capture "
+              "times (hec calibrate finds the time offset)");
+  c->add_option("--robot-period", args->robot_period, "--stream: shortest time between two joint readings [s]")
+      ->check(CLI::Range(0.0, 10.0))->capture_default_str();
+  c->add_option("--camera-latency-ms", args->camera_latency_ms,
+                "--stream with the synthetic camera: stamp each image this much after it was taken")
+      ->check(CLI::Range(-1000.0, 1000.0))->capture_default_str();
   c->callback([args] { run(*args); });
 }
 

@@ -192,3 +192,33 @@ TEST_CASE("guided simulated recording: advice after every frame, --until reached
   CHECK(c.rotation_error_deg <= 3 * sr);
   CHECK(c.translation_error <= 3 * st);
 }
+
+TEST_CASE("stream recording: robot stream and timed images; calibrate finds the simulated camera latency; resumable") {
+  const fs::path dir = fresh_dir("stream");
+  const std::vector<std::string> cmd = {hec_bin, "record", "--simulate", "--stream", "--frames", "40", "--interval", "0.05",
+                                        "--camera-latency-ms", "40", "--seed", "3", "-o", (dir / "rec").string()};
+  const int rc = wait_for(spawn(cmd, (dir / "record.log").string()));
+  REQUIRE_MESSAGE(rc == 0, hec::testing::slurp(dir / "record.log"));
+  const Calibrated c = calibrate_recording(dir);
+  REQUIRE(c.session["robot_stream"].size() > 200);
+  CHECK_FALSE(c.session["frames"][0].contains("base_T_hand"));
+  CHECK(c.session["ground_truth"]["time_offset"].get<double>() == -0.04);
+  // The image stamped t was taken 40 ms earlier: the offset is -40 ms (the link's own delay
+  // is a fraction of a millisecond).
+  const double offset = c.result["time_offset"]["seconds"].get<double>();
+  MESSAGE("stream: offset " << offset * 1e3 << " ms, error " << c.rotation_error_deg << " deg, " << c.translation_error << " mm");
+  CHECK(std::abs(offset + 0.04) < 2e-3);
+  CHECK(c.rotation_error_deg < 0.2);
+  CHECK(c.translation_error < 1.0);
+
+  // Resumed: more frames, the stream continued after a pause longer than any interpolation gap.
+  std::vector<std::string> more = cmd;
+  more[5] = "50";
+  REQUIRE(wait_for(spawn(more, (dir / "resume.log").string())) == 0);
+  const auto s = try_read(dir / "rec" / "session.json");
+  REQUIRE(s);
+  CHECK((*s)["frames"].size() == 50);
+  CHECK((*s)["robot_stream"].size() > c.session["robot_stream"].size());
+  for (std::size_t i = 0; i < c.session["robot_stream"].size(); ++i)
+    REQUIRE((*s)["robot_stream"][i]["time"] == c.session["robot_stream"][i]["time"]);  // kept as recorded
+}
