@@ -189,6 +189,34 @@ hec::Session session_from_simulation(const hec::SimulatedSession& sim, const hec
   return s;
 }
 
+/// NaN (no value) as null, which JSON can hold.
+json nan_to_null(const std::vector<double>& v) {
+  json a = json::array();
+  for (double x : v) a.push_back(std::isfinite(x) ? json(x) : json(nullptr));
+  return a;
+}
+
+/// The robot-stream options (time_offset "auto" or seconds, max_offset, max_gap) of the options JSON.
+hec::StreamOptions parse_stream_options(const std::string& text) {
+  hec::StreamOptions o;
+  if (text.empty()) return o;
+  const json j = json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) return o;
+  if (const auto it = j.find("time_offset"); it != j.end() && !it->is_null()) {
+    if (it->is_number() && std::isfinite(it->get<double>())) o.time_offset = it->get<double>();
+    else if (!(it->is_string() && *it == "auto")) throw std::invalid_argument("options.time_offset: expected \"auto\" or seconds");
+  }
+  if (auto v = number_field(j, "max_offset")) {
+    if (!(*v >= 0 && *v <= 3600)) throw std::invalid_argument("options.max_offset: expected 0 to 3600 s");
+    o.max_offset = *v;
+  }
+  if (auto v = number_field(j, "max_gap")) {
+    if (!(*v > 0)) throw std::invalid_argument("options.max_gap: expected a positive number of seconds");
+    o.max_gap = *v;
+  }
+  return o;
+}
+
 /// What the views need beyond the CLI's JSON: trajectories and all motion axes.
 json views_json(const hec::Session& session, const std::vector<hec::Observation>& obs,
                 const hec::CalibrationResult& r) {
@@ -232,6 +260,18 @@ json views_json(const hec::Session& session, const std::vector<hec::Observation>
   v["frames_used"] = r.frames_used;
   v["frames_rejected"] = r.frames_rejected;
   v["frames_skipped"] = r.frames_skipped;
+  if (r.time_offset) {
+    const auto& t = *r.time_offset;
+    v["time_offset"] = {{"seconds", t.seconds},
+                        {"uncertainty", t.uncertainty ? json(*t.uncertainty) : json(nullptr)},
+                        {"estimated", t.estimated},
+                        {"coarse_seconds", t.coarse_seconds},
+                        {"correlation_peak", t.correlation_peak},
+                        {"curve_offsets", t.curve_offsets},
+                        {"curve_correlation", nan_to_null(t.curve_correlation)},
+                        {"frames_uncovered", r.frames_uncovered},
+                        {"robot_stream_poses", session.robot_stream.size()}};
+  }
   return v;
 }
 
@@ -263,8 +303,7 @@ std::string calibrate_text(const std::string& session_text, const std::string& o
   return guarded([&] {
     const hec::Session session = hec::parse_session(session_text);
     const hec::CalibrationOptions options = parse_options(options_text, session.length_unit);
-    const auto obs = hec::observations(session);
-    const auto r = hec::calibrate(obs, session.setup, options);
+    const auto r = hec::calibrate_session(session, options, parse_stream_options(options_text));
     return hec::result_to_json(r, session.length_unit, options);
   });
 }
@@ -275,8 +314,8 @@ std::string analyse(const std::string& session_text, const std::string& options_
   return guarded([&] {
     const hec::Session session = hec::parse_session(session_text);
     const hec::CalibrationOptions options = parse_options(options_text, session.length_unit);
-    const auto obs = hec::observations(session);
-    const auto r = hec::calibrate(obs, session.setup, options, js_progress(progress));
+    const auto r = hec::calibrate_session(session, options, parse_stream_options(options_text), js_progress(progress));
+    const auto obs = hec::observations(session, r);
     json out;
     out["result"] = hec::result_to_json(r, session.length_unit, options);
     out["views"] = views_json(session, obs, r);
@@ -322,7 +361,7 @@ std::string next_pose_text(const std::string& session_text, const std::string& g
     const hec::Session session = hec::parse_session(session_text);
     hec::CalibrationOptions options = parse_options(options_text, session.length_unit);
     const hec::GuidanceOptions g = parse_guidance_options(guidance_text, session);
-    const auto next = hec::suggest_next_pose(hec::observations(session), session.setup, options, g);
+    const auto next = hec::suggest_next_pose(hec::observations_at_estimated_offset(session, options), session.setup, options, g);
     return hec::next_pose_to_json(next, session.setup, session.length_unit);
   });
 }

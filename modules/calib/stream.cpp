@@ -332,7 +332,7 @@ CalibrationResult calibrate_stream(std::span<const StreamSample> stream, std::sp
     if (std::abs(next - corr.best_offset) > radius) break;  // left the window: keep the last
     best = next;
     L = linearise(best);
-    if (std::abs(step) < 1e-8) break;
+    if (std::abs(step) < 1e-12) break;
   }
   if (progress) progress("time offset", 1);
 

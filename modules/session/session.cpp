@@ -496,6 +496,25 @@ std::vector<Observation> observations(const Session& s, double time_offset) {
   return out;
 }
 
+CalibrationResult calibrate_session(const Session& s, const CalibrationOptions& options, const StreamOptions& stream,
+                                    const Progress& progress) {
+  if (s.robot_stream.empty()) return calibrate(observations(s), s.setup, options, progress);
+  return calibrate_stream(s.robot_stream, timed_frames(s), s.setup, options, stream, progress);
+}
+
+std::vector<Observation> observations(const Session& s, const CalibrationResult& r) {
+  return observations(s, r.time_offset ? r.time_offset->seconds : 0.0);
+}
+
+std::vector<Observation> observations_at_estimated_offset(const Session& s, const CalibrationOptions& options) {
+  if (s.robot_stream.empty()) return observations(s);
+  try {
+    return observations(s, calibrate_session(s, options));
+  } catch (const CalibrationError&) {
+    return observations(s);
+  }
+}
+
 std::vector<TimedFrame> timed_frames(const Session& s) {
   std::vector<TimedFrame> out;
   out.reserve(s.frames.size());

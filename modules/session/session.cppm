@@ -90,6 +90,18 @@ std::vector<Observation> observations(const Session& session, double time_offset
 /// The frames of a session with a robot stream, as hec.stream takes them.
 std::vector<TimedFrame> timed_frames(const Session& session);
 
+/// Calibrates a session: calibrate() on its frames, or, with a robot stream, calibrate_stream()
+/// (the time offset estimated unless `stream` gives it). Throws CalibrationError.
+CalibrationResult calibrate_session(const Session& session, const CalibrationOptions& options = {},
+                                    const StreamOptions& stream = {}, const Progress& progress = {});
+
+/// The frames as a result saw them: with a robot stream, at the result's time offset.
+std::vector<Observation> observations(const Session& session, const CalibrationResult& result);
+
+/// The frames for the next-pose guidance: with a robot stream at the time offset that
+/// calibrate_session estimates (at zero when that fails), otherwise as they are.
+std::vector<Observation> observations_at_estimated_offset(const Session& session, const CalibrationOptions& options);
+
 /// Builds session frames (index, poses) from observations, e.g. from the simulator.
 std::vector<SessionFrame> frames_from_observations(const std::vector<Observation>& obs);
 

@@ -121,17 +121,13 @@ void run(const CalibrateArgs& a_in) {
   }
   const std::optional<double> offset = parse_time_offset(a.time_offset);
   ProgressPrinter progress;
-  CalibrationResult r;
-  if (!s.robot_stream.empty()) {
-    StreamOptions so;
-    so.time_offset = offset;
-    so.max_offset = a.max_offset;
-    if (a.max_gap > 0) so.max_gap = a.max_gap;
-    r = calibrate_stream(s.robot_stream, timed_frames(s), s.setup, a.options, so, progress.callback());
-  } else {
-    if (offset) throw Failure(exit_usage, "--time-offset: " + a.session_path + " has no robot_stream (its frames hold their own hand poses)");
-    r = calibrate(observations(s), s.setup, a.options, progress.callback());
-  }
+  if (offset && s.robot_stream.empty())
+    throw Failure(exit_usage, "--time-offset: " + a.session_path + " has no robot_stream (its frames hold their own hand poses)");
+  StreamOptions so;
+  so.time_offset = offset;
+  so.max_offset = a.max_offset;
+  if (a.max_gap > 0) so.max_gap = a.max_gap;
+  const CalibrationResult r = calibrate_session(s, a.options, so, progress.callback());
   const std::string json = result_to_json(r, s.length_unit, a.options);
   if (!a.output.empty()) write_file_atomic(a.output, json);
   if (a.json) fmt::print("{}", json);

@@ -46,7 +46,7 @@ void run(const NextPoseArgs& a) {
   g.seed = a.seed;
   g.alternatives = a.alternatives;
 
-  const NextPose n = suggest_next_pose(observations(s), s.setup, cal, g);
+  const NextPose n = suggest_next_pose(observations_at_estimated_offset(s, cal), s.setup, cal, g);
   if (a.json) {
     fmt::print("{}", next_pose_to_json(n, s.setup, unit));
     return;

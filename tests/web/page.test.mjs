@@ -89,6 +89,27 @@ test('upload a session: #result-json equals hec calibrate --json, views drawn', 
   assert.deepEqual(json_differences(JSON.parse(fs.readFileSync(saved, 'utf8')), shown), []);
 });
 
+test('a robot-stream session: the time offset with its sigma and the correlation curve', async () => {
+  const file = path.join(dir, 'stream.json');
+  const r = run_cli(['simulate', '--stream', '--duration', '12', '--time-offset', '-0.0427', '--seed', '3', '-o', file]);
+  assert.equal(r.status, 0, r.stderr);
+  await page.setInputFiles('#session-file', file);
+  await page.waitForFunction(() => !document.getElementById('time-offset').hidden, null, { timeout: 60000 });
+  const shown = JSON.parse(await page.textContent('#result-json'));
+  const native = JSON.parse(cli_calibrate(file));
+  const { rel, floor } = tolerance.refined;
+  assert.deepEqual(json_differences(shown, native, rel, floor), []);
+  const text = await page.textContent('#time-offset-value');
+  assert.ok(text.includes(`${(native.time_offset.seconds * 1e3).toFixed(3)} ms`), text);
+  assert.ok(Math.abs(native.time_offset.seconds + 0.0427) < 1e-3);
+  await page.waitForTimeout(300);
+  assert.ok(await canvas_drawn('#plot-time-offset canvas'), 'the correlation curve is empty');
+  await page.screenshot({ path: path.join(artifacts, 'web-stream.png'), fullPage: true });
+  // A session without a stream hides the card again.
+  await page.setInputFiles('#session-file', session_file);
+  await page.waitForFunction(() => document.getElementById('time-offset').hidden, null, { timeout: 60000 });
+});
+
 test('changing an option re-runs the solver with it, same numbers as the CLI with that option', async () => {
   const option_shown = (key, value) => page.waitForFunction(([k, v]) => {
     const t = document.getElementById('result-json').textContent;

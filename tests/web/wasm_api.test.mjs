@@ -137,3 +137,25 @@ test('next_pose gives what hec next-pose --json prints, for simulated and real s
   assert.match(JSON.parse(hec.next_pose(fs.readFileSync(file, 'utf8'), '{"fulcrum": [1, 2]}', '{}')).error, /guidance.fulcrum/);
   assert.equal(JSON.parse(hec.next_pose('{"format": 1}', '{}', '{}')).kind, 'session');
 });
+
+test('a robot-stream session: the same time offset and result as hec calibrate, the correlation curve in the views', () => {
+  const file = path.join(dir, 'stream.json');
+  const r = run_cli(['simulate', '--stream', '--duration', '12', '--time-offset', '0.0613', '--seed', '6', '-o', file]);
+  assert.equal(r.status, 0, r.stderr);
+  const wasm = same_as_cli(file);
+  assert.ok(Math.abs(wasm.time_offset.seconds - 0.0613) < 1e-3, `offset ${wasm.time_offset.seconds}`);
+  const out = JSON.parse(hec.analyse(fs.readFileSync(file, 'utf8'), '{}', null));
+  assert.equal(out.error, undefined, out.error);
+  const t = out.views.time_offset;
+  assert.equal(t.seconds, JSON.parse(out.result).time_offset.seconds);
+  assert.equal(t.curve_offsets.length, t.curve_correlation.length);
+  // The curve peaks near the offset found.
+  let best = 0;
+  t.curve_correlation.forEach((c, i) => { if (c !== null && c > t.curve_correlation[best]) best = i; });
+  assert.ok(Math.abs(t.curve_offsets[best] - t.seconds) < 0.01, `peak at ${t.curve_offsets[best]}`);
+  // A given offset, as --time-offset.
+  const given = JSON.parse(hec.calibrate(fs.readFileSync(file, 'utf8'), JSON.stringify({ time_offset: 0.05 })));
+  assert.equal(given.time_offset.seconds, 0.05);
+  assert.equal(given.time_offset.estimated, false);
+  assert.match(JSON.parse(hec.calibrate(fs.readFileSync(file, 'utf8'), JSON.stringify({ time_offset: 'soon' }))).error, /time_offset/);
+});

@@ -151,6 +151,24 @@ function show_next_pose(text) {
   }
 }
 
+// A session with a robot stream: the offset found, with its one sigma, and the correlation curve.
+function show_time_offset(views) {
+  const t = views.time_offset;
+  $('time-offset').hidden = !t;
+  if (!t) return;
+  const sigma = t.uncertainty === null ? '' : ` ± ${(t.uncertainty * 1e3).toFixed(3)} ms (1σ)`;
+  const how = t.estimated
+    ? `estimated: ${(t.coarse_seconds * 1e3).toFixed(1)} ms from the angular speeds (rank correlation ${t.correlation_peak.toFixed(3)}), then refined`
+    : 'given';
+  const uncovered = t.frames_uncovered.length ? `; frames outside the robot stream: ${t.frames_uncovered.join(', ')}` : '';
+  $('time-offset-body').innerHTML = `<p id="time-offset-value"><b>${(t.seconds * 1e3).toFixed(3)} ms</b>${sigma}: the image
+    stamped t shows the robot at t + offset. ${how}; ${t.robot_stream_poses} robot poses${esc(uncovered)}.</p>`;
+  if (t.curve_offsets.length)
+    line_plot($('plot-time-offset'), t.curve_offsets.map((d) => d * 1e3), [t.curve_correlation],
+      [{ label: 'rank correlation', stroke: '#2563eb' }], { xlabel: 'offset [ms]', ylabel: 'correlation', marker_x: t.seconds * 1e3 });
+  else $('plot-time-offset').replaceChildren();
+}
+
 function show_result(result_text, views) {
   const r = JSON.parse(result_text);
   state.views = views;
@@ -164,6 +182,7 @@ function show_result(result_text, views) {
   views_axes.set(axes_scene(views, null));
   frame_error_plots(r, $('plot-rotation'), $('plot-translation'));
   singular_value_chart($('plot-singular'), r.singular_values, r.condition_number);
+  show_time_offset(views);
 }
 
 function clear_result() {
@@ -178,7 +197,8 @@ function clear_result() {
   const empty = { lines: [], points: [], triads: [] };
   views3d?.set(empty);
   views_axes?.set({ ...empty, unit_sphere: true });
-  for (const id of ['plot-rotation', 'plot-translation', 'plot-singular']) $(id).replaceChildren();
+  for (const id of ['plot-rotation', 'plot-translation', 'plot-singular', 'plot-time-offset']) $(id).replaceChildren();
+  $('time-offset').hidden = true;
 }
 
 async function run_review() {
