@@ -217,9 +217,33 @@ SpeedCorrelation correlate_angular_speed(std::span<const StreamSample> stream, s
   return out;
 }
 
-CalibrationResult calibrate_stream(std::span<const StreamSample> stream, std::span<const TimedFrame> frames, Setup setup,
+CalibrationResult calibrate_stream(std::span<const StreamSample> stream_in, std::span<const TimedFrame> frames_in, Setup setup,
                                    const CalibrationOptions& calibration, const StreamOptions& options,
                                    const Progress& progress) {
+  // The input checks of calibrate(), for the stream and the frames: finite times, increasing
+  // along the stream; finite poses with unit quaternions up to drift (then normalised).
+  auto bad = [](const std::string& what) { throw CalibrationError(CalibrationError::Kind::invalid_input, what); };
+  auto checked = [&](Pose p, const std::string& where) {
+    const double n2 = p.q.w * p.q.w + p.q.x * p.q.x + p.q.y * p.q.y + p.q.z * p.q.z;
+    if (!std::isfinite(n2) || !p.t.allFinite() || !(p.t.cwiseAbs().maxCoeff() < 1e150))
+      bad(where + ": non-finite or too large pose");
+    if (!(std::abs(std::sqrt(n2) - 1) <= 0.1)) bad(where + ": quaternion norm outside [0.9, 1.1]");
+    p.q = p.q.normalized();
+    return p;
+  };
+  std::vector<StreamSample> stream(stream_in.begin(), stream_in.end());
+  for (std::size_t i = 0; i < stream.size(); ++i) {
+    const std::string where = "robot stream sample " + std::to_string(i);
+    if (!std::isfinite(stream[i].time) || std::abs(stream[i].time) > 1e12) bad(where + ": time not finite");
+    if (i > 0 && !(stream[i].time > stream[i - 1].time)) bad(where + ": time not increasing");
+    stream[i].base_T_hand = checked(stream[i].base_T_hand, where);
+  }
+  std::vector<TimedFrame> frames(frames_in.begin(), frames_in.end());
+  for (auto& f : frames) {
+    const std::string where = "frame " + std::to_string(f.index);
+    if (!std::isfinite(f.time) || std::abs(f.time) > 1e12) bad(where + ": time not finite");
+    if (f.camera_T_target) f.camera_T_target = checked(*f.camera_T_target, where);
+  }
   if (stream.size() < 2)
     throw CalibrationError(CalibrationError::Kind::too_few_frames,
                            "the robot stream holds " + std::to_string(stream.size()) + " pose(s), at least 2 are needed");

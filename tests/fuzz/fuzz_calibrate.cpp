@@ -3,7 +3,8 @@
 // number of frames (at most 24, so one run stays fast); every number then comes from one
 // selector byte: small values, extremes (1e308, denormals, NaN, infinities) or 8 raw bytes.
 // calibrate must throw CalibrationError or return finite transforms with unit quaternions; so
-// must the next-pose guidance (hec.guidance) on the same frames, when flag bit 6 asks for it.
+// must the next-pose guidance (hec.guidance) on the same frames, when flag bit 6 asks for it,
+// and calibrate_stream (hec.stream) with the hand poses as a robot stream, when bit 7 does.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -14,6 +15,7 @@
 
 import hec.calibrate;
 import hec.guidance;
+import hec.stream;
 
 namespace {
 struct Reader {
@@ -86,6 +88,28 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const hec::CalibrationResult res = hec::calibrate(frames, setup, options);
     if (!finite_unit(res.X)) std::abort();
   } catch (const hec::CalibrationError&) {
+  }
+  if (flags & 128) {
+    // The hand poses as a robot stream and the camera poses as timed frames, times from the
+    // input (increasing or not), the offset estimated or given.
+    std::vector<hec::StreamSample> stream;
+    std::vector<hec::TimedFrame> timed;
+    double t = 0;
+    for (const auto& f : frames) {
+      t += r.number();
+      stream.push_back({t, f.base_T_hand, {}});
+      timed.push_back({f.index, t + r.number(), f.camera_T_target});
+    }
+    hec::StreamOptions so;
+    const std::uint8_t how = r.byte();
+    if (how & 1) so.time_offset = r.number();
+    if (how & 2) so.max_offset = r.number();
+    if (how & 4) so.max_gap = r.number();
+    try {
+      const hec::CalibrationResult res = hec::calibrate_stream(stream, timed, setup, options, so);
+      if (!finite_unit(res.X) || !res.time_offset || !std::isfinite(res.time_offset->seconds)) std::abort();
+    } catch (const hec::CalibrationError&) {
+    }
   }
   if (flags & 64) {
     hec::GuidanceOptions g;
