@@ -1,5 +1,6 @@
 // Guidance study (see guidance_study.hpp): guided against random next poses, many seeds.
 #include "guidance_study.hpp"
+#include "stats.hpp"
 
 #include <fmt/core.h>
 #include <fmt/format.h>
@@ -20,17 +21,6 @@ namespace {
 
 constexpr double deg = std::numbers::pi / 180;
 
-double median(std::vector<double> v) {
-  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-double rms(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x * x;
-  return v.empty() ? std::numeric_limits<double>::quiet_NaN() : std::sqrt(s / double(v.size()));
-}
 
 /// One run: the start session, then frames at the strategy's poses.
 struct Run {

@@ -610,28 +610,27 @@ bench::StreamStudyOptions stream_options(const Options& opt) {
   return s;
 }
 
-/// `--study stream`: only the stream study, its section and targets written to opt.out_md.
-int run_stream_only(const Options& opt) {
-  const double t0 = now_s();
-  const auto r = bench::run_stream_study(stream_options(opt));
-  std::string md = "# Stream study (hec_bench --study stream)\n\n| target | measured | met |\n|---|---|---|\n";
-  for (const auto& t : r.targets) md += fmt::format("| {} | {} | {} |\n", t.what, t.measured, t.met ? "yes" : "**no**");
-  md += "\n" + r.markdown;
+/// One study alone (`--study guidance|stream`): its targets and section written to opt.out_md.
+int write_study(const Options& opt, const std::string& title, const std::vector<bench::StudyTarget>& targets,
+                const std::string& markdown, double t0) {
+  std::string md = "# " + title + "\n\n| target | measured | met |\n|---|---|---|\n";
+  for (const auto& t : targets) md += fmt::format("| {} | {} | {} |\n", t.what, t.measured, t.met ? "yes" : "**no**");
+  md += "\n" + markdown;
   std::ofstream(opt.out_md) << md;
   fmt::print("wrote {} ({:.0f} s)\n", opt.out_md, now_s() - t0);
   return 0;
 }
 
-/// `--study guidance`: only the guidance study, its section and targets written to opt.out_md.
+int run_stream_only(const Options& opt) {
+  const double t0 = now_s();
+  const auto r = bench::run_stream_study(stream_options(opt));
+  return write_study(opt, "Stream study (hec_bench --study stream)", r.targets, r.markdown, t0);
+}
+
 int run_guidance_only(const Options& opt) {
   const double t0 = now_s();
   const auto r = bench::run_guidance_study(guidance_options(opt));
-  std::string md = "# Guidance study (hec_bench --study guidance)\n\n| target | measured | met |\n|---|---|---|\n";
-  for (const auto& t : r.targets) md += fmt::format("| {} | {} | {} |\n", t.what, t.measured, t.met ? "yes" : "**no**");
-  md += "\n" + r.markdown;
-  std::ofstream(opt.out_md) << md;
-  fmt::print("wrote {} ({:.0f} s)\n", opt.out_md, now_s() - t0);
-  return 0;
+  return write_study(opt, "Guidance study (hec_bench --study guidance)", r.targets, r.markdown, t0);
 }
 
 int run_all(const Options& opt) {

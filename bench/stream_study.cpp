@@ -1,5 +1,6 @@
 // Stream study (see stream_study.hpp).
 #include "stream_study.hpp"
+#include "stats.hpp"
 
 #include <fmt/core.h>
 
@@ -23,17 +24,6 @@ namespace {
 constexpr double deg = std::numbers::pi / 180;
 constexpr double nan_v = std::numeric_limits<double>::quiet_NaN();
 
-double median(std::vector<double> v) {
-  if (v.empty()) return nan_v;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-double rms(const std::vector<double>& v) {
-  double s = 0;
-  for (double x : v) s += x * x;
-  return v.empty() ? nan_v : std::sqrt(s / double(v.size()));
-}
 std::string fixed(double v, int digits) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, digits) : "—"; }
 
 std::string slurp(const std::string& path) {

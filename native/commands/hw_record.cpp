@@ -85,6 +85,32 @@ auto on_link(const Session& s, const fs::path& session_path, F&& step) {
   }
 }
 
+/// The chessboard in a recorded image: camera_T_target into the frame when found, and the
+/// detection extra (found, reprojection RMS or the reason) either way.
+FrameDetectionInfo detect_into(SessionFrame& f, const cv::Mat& img, const Session& s, const hw::ChessboardSpec& spec,
+                               const std::string& without_intrinsics) {
+  FrameDetectionInfo info;
+  if (s.camera) {
+    const auto corners = hw::detect_chessboard(img, spec);
+    if (corners.found()) {
+      const auto p = hw::solve_target_pose(corners.corners, spec, intrinsics_of(*s.camera));
+      if (p.camera_T_target) {
+        f.camera_T_target = pose_of(*p.camera_T_target);
+        info.found = true;
+        info.reprojection_rms_px = p.reprojection_rms_px;
+      } else {
+        info.reason = p.reason;
+      }
+    } else {
+      info.reason = corners.reason;
+    }
+  } else {
+    info.reason = without_intrinsics;
+  }
+  set_detection_extra(f, info);
+  return info;
+}
+
 /// The advice after a frame: the calibration of what is recorded and the pose to record next.
 struct Advice {
   std::optional<NextPose> next;
@@ -220,26 +246,9 @@ void record_stream(const RecordArgs& a, Session& s, const fs::path& session_path
     const std::string rel = fmt::format("frames/{:06d}.png", f.index);
     save_png_atomic(session_path.parent_path() / rel, *img);
     f.image = rel;
-    FrameDetectionInfo info;
-    if (s.camera) {
-      const auto corners = hw::detect_chessboard(*img, spec);
-      if (corners.found()) {
-        const auto p = hw::solve_target_pose(corners.corners, spec, intrinsics_of(*s.camera));
-        if (p.camera_T_target) {
-          f.camera_T_target = pose_of(*p.camera_T_target);
-          info.found = true;
-          info.reprojection_rms_px = p.reprojection_rms_px;
-          ++found;
-        } else {
-          info.reason = p.reason;
-        }
-      } else {
-        info.reason = corners.reason;
-      }
-    } else {
-      info.reason = "no intrinsics (give a camera with them, or run hec detect on the recording)";
-    }
-    set_detection_extra(f, info);
+    const FrameDetectionInfo info =
+        detect_into(f, *img, s, spec, "no intrinsics (give a camera with them, or run hec detect on the recording)");
+    found += info.found ? 1 : 0;
     s.frames.push_back(std::move(f));
     if (std::chrono::steady_clock::now() - last_write > std::chrono::seconds(1)) {
       write();
@@ -426,28 +435,10 @@ void run(const RecordArgs& a) {
     const std::string rel = fmt::format("frames/{:06d}.png", f.index);
     save_png_atomic(dir / rel, *img);
     f.image = rel;
-    FrameDetectionInfo info;
     if (const std::string lim = model.check_limits(q); !lim.empty()) {
       fmt::print(stderr, "hec record: frame {}: warning: {}\n", f.index, lim);
     }
-    if (s.camera) {
-      const auto corners = hw::detect_chessboard(*img, spec);
-      if (corners.found()) {
-        const auto p = hw::solve_target_pose(corners.corners, spec, intrinsics_of(*s.camera));
-        if (p.camera_T_target) {
-          f.camera_T_target = pose_of(*p.camera_T_target);
-          info.found = true;
-          info.reprojection_rms_px = p.reprojection_rms_px;
-        } else {
-          info.reason = p.reason;
-        }
-      } else {
-        info.reason = corners.reason;
-      }
-    } else {
-      info.reason = "no intrinsics yet (estimated when the recording ends)";
-    }
-    set_detection_extra(f, info);
+    const FrameDetectionInfo info = detect_into(f, *img, s, spec, "no intrinsics yet (estimated when the recording ends)");
     if (target_suggestion) {
       // Recorded at a suggestion: what next-pose predicted, to compare with what it gave.
       nlohmann::ordered_json gj = {{"suggested_by", "hec next-pose"}};
