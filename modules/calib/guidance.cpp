@@ -136,7 +136,11 @@ std::pair<Vector3<double>, LineFit> best_line(std::span<const Pose> poses, const
     const double r = std::sqrt(std::max(0.0, 1 - z * z));
     consider(Vector3<double>(r * std::cos(golden * i), r * std::sin(golden * i), z));
   }
-  for (double step = 3 * deg; step > 1e-5 * deg;) {
+  // Pattern search from the best grid point; bounded, since on wild poses the cost can keep
+  // falling by rounding-sized amounts for a long time.
+  int moves = 0;
+  for (double step = 3 * deg; step > 1e-5 * deg && moves < 300;) {
+    ++moves;
     const Vector3<double> a = orthogonal(best_d), b = best_d.cross(a);
     bool moved = false;
     for (const Vector3<double>& axis : {a, b, Vector3<double>(-a), Vector3<double>(-b)})
