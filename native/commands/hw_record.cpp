@@ -111,6 +111,22 @@ FrameDetectionInfo detect_into(SessionFrame& f, const cv::Mat& img, const Sessio
   return info;
 }
 
+/// One corner order of the chessboard for all frames, checked against the robot motions (the
+/// board looks the same turned by 180 degrees about its centre; hw::orient_by_motion).
+void orient_frames(Session& s, const hw::ChessboardSpec& spec) {
+  std::vector<std::optional<Eigen::Matrix4d>> cams;
+  std::vector<Eigen::Matrix4d> hands;
+  for (const auto& f : s.frames) {
+    cams.push_back(f.camera_T_target ? std::optional<Eigen::Matrix4d>(matrix_of(*f.camera_T_target)) : std::nullopt);
+    hands.push_back(matrix_of(f.base_T_hand.value_or(Pose::identity())));  // the recorder writes every one
+  }
+  for (std::size_t i : hw::orient_by_motion(cams, hands, s.setup == Setup::eye_in_hand, spec)) {
+    s.frames[i].camera_T_target = pose_of(*cams[i]);
+    fmt::print(stderr, "hec record: frame {}: corner order turned by 180 degrees to match the robot motion\n",
+               s.frames[i].index);
+  }
+}
+
 /// The advice after a frame: the calibration of what is recorded and the pose to record next.
 struct Advice {
   std::optional<NextPose> next;
@@ -160,7 +176,9 @@ void print_advice(const Advice& a, const std::string& unit) {
 /// the stream and the frames one second after their last time stamps (never interpolated across).
 void record_stream(const RecordArgs& a, Session& s, const fs::path& session_path, hw::RobotLink& link,
                    std::mutex& link_mutex, hw::FrameSource& source, const hw::DhModel& model,
-                   const hw::ChessboardSpec& spec, bool sim_camera) {
+                   const hw::ChessboardSpec& spec,
+                   const std::optional<std::chrono::steady_clock::time_point>* sim_exposure) {
+  const bool sim_camera = sim_exposure != nullptr;
   if (!s.frames.empty() && s.robot_stream.empty())
     throw Failure(exit_usage, fmt::format("{} holds frames recorded one by one; record a stream into a new folder",
                                           session_path.string()));
@@ -233,6 +251,10 @@ void record_stream(const RecordArgs& a, Session& s, const fs::path& session_path
     try {
       exposed_at = clock();
       if (source.trigger()) img = source.retrieve();
+      // The synthetic camera knows when its image was taken: the middle of its truth request
+      // (after waiting for the link, which the robot stream shares).
+      if (sim_exposure && *sim_exposure)
+        exposed_at = base + std::chrono::duration<double>(**sim_exposure - start).count();
     } catch (const hw::CaptureError& e) {
       throw Failure(exit_io, fmt::format("camera: {} ({} frames are saved)", e.what(), s.frames.size()));
     }
@@ -355,6 +377,7 @@ void run(const RecordArgs& a) {
   hw::AesopLink aesop(port, hw::LinkOptions{std::chrono::milliseconds(a.timeout_ms), a.attempts});
   hw::RobotLink& link = aesop;
   std::mutex link_mutex;  // --stream: the robot stream and the synthetic camera share the link
+  std::optional<std::chrono::steady_clock::time_point> sim_exposure;  // of the synthetic camera's last image
 
   // The camera. The synthetic one renders the simulator's world, which the simulator sends.
   std::unique_ptr<hw::FrameSource> source;
@@ -370,10 +393,13 @@ void run(const RecordArgs& a) {
       throw Failure(exit_io, fmt::format("robot link: {}", e.what()));
     }
     hw::SyntheticCamera cam(hw::default_sim_intrinsics(), spec, hw::RenderOptions{}, a.sim.seed + 1000u * s.frames.size());
-    source = hw::make_sim_source(std::move(cam), [&link, &link_mutex, &model, world] {
+    source = hw::make_sim_source(std::move(cam), [&link, &link_mutex, &sim_exposure, &model, world] {
       const hw::JointValues q = [&] {
         std::lock_guard lock(link_mutex);
-        return link.read_sim_truth();
+        const auto before = std::chrono::steady_clock::now();
+        const hw::JointValues truth = link.read_sim_truth();
+        sim_exposure = before + (std::chrono::steady_clock::now() - before) / 2;  // the image shows this moment
+        return truth;
       }();
       return Eigen::Matrix4d((model.forward(q) * world.hand_T_camera).inverse() * world.base_T_target);
     });
@@ -389,7 +415,7 @@ void run(const RecordArgs& a) {
 
   const bool have_intrinsics = s.camera.has_value();
   if (a.stream) {
-    record_stream(a, s, session_path, link, link_mutex, *source, model, spec, sim_camera);
+    record_stream(a, s, session_path, link, link_mutex, *source, model, spec, sim_camera ? &sim_exposure : nullptr);
     return;
   }
   // (After the camera: with intrinsics the guidance keeps the whole board in the image.)
@@ -448,6 +474,9 @@ void run(const RecordArgs& a) {
       set_frame_extra(f, "guidance", gj.dump());
     }
     s.frames.push_back(f);
+    // The advice calibrates: every frame in one corner order first (a roll past 90 degrees turns
+    // the detected board by 180), as the final pass does.
+    if (have_intrinsics && f.camera_T_target) orient_frames(s, spec);
     write_file_atomic(session_path.string(), to_json(s));
     fmt::print(stderr, "hec record: frame {} ({}/{}): {}\n", f.index, s.frames.size(), a.frames,
                info.found ? fmt::format("pattern found, {:.2f} px", info.reprojection_rms_px) : info.reason);
@@ -520,17 +549,7 @@ void run(const RecordArgs& a) {
   if (!have_intrinsics) {
     for (const auto& r : detect_session(s, dir, false, true)) found += r.found ? 1 : 0;
   } else {
-    std::vector<std::optional<Eigen::Matrix4d>> cams;
-    std::vector<Eigen::Matrix4d> hands;
-    for (const auto& f : s.frames) {
-      cams.push_back(f.camera_T_target ? std::optional<Eigen::Matrix4d>(matrix_of(*f.camera_T_target)) : std::nullopt);
-      hands.push_back(matrix_of(f.base_T_hand.value_or(Pose::identity())));  // the recorder writes every one
-    }
-    for (std::size_t i : hw::orient_by_motion(cams, hands, s.setup == Setup::eye_in_hand, spec)) {
-      s.frames[i].camera_T_target = pose_of(*cams[i]);
-      fmt::print(stderr, "hec record: frame {}: corner order turned by 180 degrees to match the robot motion\n",
-                 s.frames[i].index);
-    }
+    orient_frames(s, spec);
     for (const auto& f : s.frames) found += f.camera_T_target ? 1 : 0;
   }
   write_file_atomic(session_path.string(), to_json(s));

@@ -170,25 +170,25 @@ TEST_CASE("the synthetic camera renders the simulator's world, whatever the reco
 
 TEST_CASE("guided simulated recording: advice after every frame, --until reached, result within 3 sigma of the truth") {
   const fs::path dir = fresh_dir("guided");
-  const int rec = wait_for(spawn({hec_bin, "record", "--simulate", "--guided", "--until", "0.05,0.3", "--frames", "45",
+  const int rec = wait_for(spawn({hec_bin, "record", "--simulate", "--guided", "--until", "0.04,0.25", "--frames", "45",
                                   "--joint-speed", "300", "--seed", "3", "-o", (dir / "rec").string()},
                                  (dir / "record.log").string()));
   const std::string log = hec::testing::slurp(dir / "record.log");
   INFO(log);
   REQUIRE(rec == 0);
-  CHECK(log.find("the uncertainty is within --until (0.05 deg, 0.3 mm): done") != std::string::npos);
+  CHECK(log.find("the uncertainty is within --until (0.04 deg, 0.25 mm): done") != std::string::npos);
   CHECK(log.find("hec record:   verdict ") != std::string::npos);
   CHECK(log.find("hec record:   next: From the current pose") != std::string::npos);
   const Calibrated c = calibrate_recording(dir);
   CHECK(c.session["frames"].size() < 45);
   int guided = 0;
   for (const auto& f : c.session["frames"]) guided += f.contains("guidance") ? 1 : 0;
-  CHECK(guided >= 2);  // frames recorded where next-pose sent the robot
+  CHECK(guided >= 1);  // frames recorded where next-pose sent the robot (one may reach --until)
   const double sr = c.result["uncertainty"]["rotation_deg"].get<double>(), st = c.result["uncertainty"]["translation"].get<double>();
   MESSAGE("guided: " << c.session["frames"].size() << " frames, error " << c.rotation_error_deg << " deg / " << c.translation_error
                      << " mm, one sigma " << sr << " deg / " << st << " mm");
-  CHECK(sr <= 0.05);
-  CHECK(st <= 0.3);
+  CHECK(sr <= 0.04);
+  CHECK(st <= 0.25);
   CHECK(c.rotation_error_deg <= 3 * sr);
   CHECK(c.translation_error <= 3 * st);
 }
