@@ -160,9 +160,11 @@ TEST_CASE("the synthetic camera renders the simulator's world, whatever the reco
   const Calibrated c = calibrate_recording(dir);
   std::size_t found = 0;
   for (const auto& f : c.session["frames"]) found += f["camera_T_target"].is_null() ? 0 : 1;
-  // The simulator's path takes the board partly out of view at some poses (a quarter of the
-  // frames or so, depending on when they are taken); with a world the recorder made up, none.
-  CHECK(found >= 15);
+  // The simulator's path takes the board partly out of view at many poses: which part of the
+  // path 30 frames see depends on how fast the recorder runs (natively about 22 of 30 frames
+  // show the whole board, under the sanitizers 8 to 24). With a world the recorder made up,
+  // none would, and the calibration below would fail.
+  CHECK(found >= 6);
   MESSAGE("sim-robot seed 9, recorder without a seed: " << c.rotation_error_deg << " deg, " << c.translation_error << " mm");
   CHECK(c.rotation_error_deg < 0.2);
   CHECK(c.translation_error < 1.0);
