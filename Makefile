@@ -30,6 +30,9 @@ demo: build
 	$(BUILD)/bin/hec simulate --scenario free-robot --seed 1 -o $(BUILD)/demo/poor.json
 	$(BUILD)/bin/hec calibrate $(BUILD)/demo/poor.json | sed -n '/^Verdict/,$$p'
 	$(BUILD)/bin/hec next-pose $(BUILD)/demo/poor.json | sed -n '/^Predicted/,/^From/p'
+	@echo && echo "== A continuous recording: robot poses at 100 Hz, images at 25 Hz stamped 35 ms late; calibrate finds the offset =="
+	$(BUILD)/bin/hec simulate --stream --time-offset -0.035 --seed 2 -o $(BUILD)/demo/stream.json
+	$(BUILD)/bin/hec calibrate $(BUILD)/demo/stream.json | grep -E '^(Time offset|Against)'
 	@echo && echo "== The same kind of data, method by method (the paper's Table 1) =="
 	$(BUILD)/bin/hec experiment table1 --seeds 1
 
