@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <numbers>
 #include <regex>
 #include <sstream>
 
@@ -91,7 +92,12 @@ Pose read_visp_pose(const fs::path& file) {
   }
   if (!in_data) bad(display(file), "no data: list (not a ViSP pose file)");
   if (v.size() != 6) bad(display(file), fmt::format("expected 6 numbers [tx ty tz tux tuy tuz], got {}", v.size()));
-  return Pose{Quat::from_rotation_vector({v[3], v[4], v[5]}), Eigen::Vector3d(v[0], v[1], v[2])};
+  const Eigen::Vector3d theta_u(v[3], v[4], v[5]);
+  // ViSP writes angles in [0, pi]; far beyond, the quaternion cannot be formed (the norm overflows).
+  const double angle = theta_u.cwiseAbs().maxCoeff() > 1e100 ? HUGE_VAL : theta_u.norm();
+  if (!(angle <= 2 * std::numbers::pi))
+    bad(display(file), fmt::format("theta-u angle {:.3g} rad is not a rotation angle (expected at most pi)", angle));
+  return Pose{Quat::from_rotation_vector(theta_u), Eigen::Vector3d(v[0], v[1], v[2])};
 }
 
 /// The text between <tag> and </tag>, as a number.
