@@ -33,4 +33,11 @@ inline std::string short_number(double v) {
   return buf;
 }
 
+/// A number with `digits` decimals, as messages and instructions show it: "12.35".
+inline std::string fixed_number(double v, int digits) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+  return buf;
+}
+
 }  // namespace hec

@@ -20,17 +20,14 @@ import hec.random;
 import hec.refine;
 import hec.linalg;
 
+import hec.check;
+
 namespace hec {
 namespace {
 
 constexpr double deg = std::numbers::pi / 180;
 using Mat12 = Eigen::Matrix<double, 12, 12>;
 
-std::string num(double v, int digits) {
-  char buf[48];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
 
 /// The pose `H` turned by `R` about the base point `pivot`.
 Pose rotate_about(const Pose& H, const Vector3<double>& pivot, const Quat& R) {
@@ -393,13 +390,13 @@ std::string instruction_for(const Problem* p, const std::optional<Fulcrum>& fl, 
     const double deeper = depth_now - depth_next;  // the hand comes closer to the trocar: deeper in
     std::vector<std::string> parts;
     if (tilt > 0.5 * deg)
-      parts.push_back("tilt the endoscope by " + num(tilt / deg, 0) + " deg about the trocar point, so that its tip moves towards " +
+      parts.push_back("tilt the endoscope by " + fixed_number(tilt / deg, 0) + " deg about the trocar point, so that its tip moves towards " +
                       describe_direction(b - a) + " of the base");
     if (std::abs(roll) > 0.5 * deg)
-      parts.push_back(std::string("roll it by ") + num(std::abs(roll) / deg, 0) + " deg about the shaft (" +
+      parts.push_back(std::string("roll it by ") + fixed_number(std::abs(roll) / deg, 0) + " deg about the shaft (" +
                       (roll > 0 ? "counter-clockwise" : "clockwise") + " seen from the tip)");
     if (std::abs(deeper) > 0.005 * std::max(1e-12, std::abs(depth_now)))
-      parts.push_back((deeper > 0 ? "insert it " : "pull it back ") + num(std::abs(deeper), 1) + u +
+      parts.push_back((deeper > 0 ? "insert it " : "pull it back ") + fixed_number(std::abs(deeper), 1) + u +
                       (deeper > 0 ? " deeper" : ""));
     if (parts.empty()) parts.push_back("keep the pose");
     for (std::size_t i = 0; i < parts.size(); ++i) s += (i == 0 ? "" : (i + 1 == parts.size() ? ", then " : ", ")) + parts[i];
@@ -407,12 +404,12 @@ std::string instruction_for(const Problem* p, const std::optional<Fulcrum>& fl, 
     const Quat rel = (now.q.conjugate() * next.q).canonical();
     const auto aa = rel.to_axis_angle();
     const Vector3<double> move = next.t - now.t;
-    s += "rotate the hand by " + num(aa.angle / deg, 0) + " deg about its axis " + describe_direction(aa.axis) +
+    s += "rotate the hand by " + fixed_number(aa.angle / deg, 0) + " deg about its axis " + describe_direction(aa.axis) +
          " (hand frame)";
-    if (move.norm() > 0) s += " and move it by " + num(move.norm(), 1) + u + " towards " + describe_direction(move) + " of the base";
+    if (move.norm() > 0) s += " and move it by " + fixed_number(move.norm(), 1) + u + " towards " + describe_direction(move) + " of the base";
     if (p) s += setup == Setup::eye_in_hand ? ", pivoting the camera about the target" : ", turning the target about its centre";
   }
-  s += "; the hand then stands at (" + num(next.t.x(), 1) + ", " + num(next.t.y(), 1) + ", " + num(next.t.z(), 1) + ")" + u +
+  s += "; the hand then stands at (" + fixed_number(next.t.x(), 1) + ", " + fixed_number(next.t.y(), 1) + ", " + fixed_number(next.t.z(), 1) + ")" + u +
        " in the base frame.";
   return s;
 }
@@ -458,7 +455,7 @@ NextPose generic(std::span<const Observation> frames, Setup setup, const Guidanc
     if (a.norm() < 1e-6) a = orthogonal(shaft);
     next = rotate_about(now.base_T_hand, fl->point, Quat::from_axis_angle(a.normalized(), angle));
     if (3 * fl->point_sigma > o.trocar_tolerance)
-      trocar_note = "; the trocar point is known to " + num(3 * fl->point_sigma, 1) + (unit.empty() ? "" : " " + unit) +
+      trocar_note = "; the trocar point is known to " + fixed_number(3 * fl->point_sigma, 1) + (unit.empty() ? "" : " " + unit) +
                     " (3 sigma) only: pivot about the real one";
   } else if (setup == Setup::eye_in_hand) {
     next = now.base_T_hand * Pose{Quat::from_axis_angle(axis, angle), Vector3<double>::Zero()};

@@ -16,6 +16,8 @@ module hec.quality;
 import hec.linalg;
 import hec.metrics;
 
+import hec.check;
+
 namespace hec {
 namespace {
 
@@ -36,11 +38,6 @@ constexpr double dominant_share = 0.75;
 /// (it is determined through (R_A - I), whose size is 2 sin(angle / 2)).
 constexpr double small_rotation_deg = 25;
 
-std::string num(double v, int digits) {
-  char buf[48];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
 /// Two significant digits for uncertainties and tolerances: "0.031", "1.2", "240".
 std::string sig(double v) {
   char buf[48];
@@ -77,7 +74,7 @@ std::string describe_direction(const Vector3<double>& v_in) {
   std::string axes;
   for (int k = 0; k < 3; ++k)
     if (std::abs(v[k]) >= 0.5 * m) axes += std::string(v[k] >= 0 ? "+" : "-") + "xyz"[k];
-  return "(" + num(v.x(), 2) + ", " + num(v.y(), 2) + ", " + num(v.z(), 2) + "), about " + axes;
+  return "(" + fixed_number(v.x(), 2) + ", " + fixed_number(v.y(), 2) + ", " + fixed_number(v.z(), 2) + "), about " + axes;
 }
 
 std::vector<std::string> QualityReport::reasons() const {
@@ -142,7 +139,7 @@ QualityReport assess_quality(const QualityInputs& in) {
 
   if (!in.camera_axes.empty() && q.axis_spread_deg < min_axis_spread_deg)
     add("parallel_axes",
-        "the camera rotation axes span only " + num(q.axis_spread_deg, 1) + " degrees: they all lie near the " + frame +
+        "the camera rotation axes span only " + fixed_number(q.axis_spread_deg, 1) + " degrees: they all lie near the " + frame +
             "'s axis " + describe_direction(principal_parent) + ", so the rotation about it and the translation along it "
             "are poorly determined; record motions that rotate about a perpendicular axis, e.g. the " + frame + "'s " +
             describe_direction(q.missing_rotation_axis) + ", by 30 degrees or more",
@@ -180,7 +177,7 @@ QualityReport assess_quality(const QualityInputs& in) {
                          describe_direction(ld.translation_direction) + " (1 sigma " + sig(ld.translation) + unit +
                          "): add rotations about axes perpendicular to it";
       if (q.median_rotation_deg > 0 && q.median_rotation_deg < small_rotation_deg)
-        text += " and larger rotations (the motions used rotate by " + num(q.median_rotation_deg, 0) +
+        text += " and larger rotations (the motions used rotate by " + fixed_number(q.median_rotation_deg, 0) +
                 " degrees in the median; 30 to 90 is better)";
       text += more_frames(*q.translation_3sigma, in.tolerance.translation);
       add("translation_uncertain", std::move(text), true);
@@ -208,13 +205,13 @@ QualityReport assess_quality(const QualityInputs& in) {
     const bool fails = rotation_fails || translation_fails;
     if (ns.camera_share >= dominant_share)
       add("camera_noise",
-          "the frame residuals point at the camera: " + num(100 * ns.camera_share, 0) +
+          "the frame residuals point at the camera: " + fixed_number(100 * ns.camera_share, 0) +
               " % of the rotation noise fits errors of the camera poses rather than of the robot poses" +
               (fails ? "; a larger or closer target, sharper images or recalibrated intrinsics reduce it" : ""),
           fails);
     else if (ns.robot_share >= dominant_share)
       add("robot_noise",
-          "the frame residuals point at the robot: " + num(100 * ns.robot_share, 0) +
+          "the frame residuals point at the robot: " + fixed_number(100 * ns.robot_share, 0) +
               " % of the rotation noise fits errors of the robot poses rather than of the camera poses" +
               (fails ? "; record at rest and check the robot's kinematic calibration" : ""),
           fails);

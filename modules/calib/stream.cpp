@@ -17,16 +17,13 @@ module hec.stream;
 import hec.dualquat;
 import hec.refine;
 
+import hec.check;
+
 namespace hec {
 namespace {
 
 constexpr double deg = std::numbers::pi / 180;
 
-std::string num(double v, int digits) {
-  char buf[48];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
-}
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
@@ -133,7 +130,7 @@ SpeedCorrelation correlate_angular_speed(std::span<const StreamSample> stream, s
   out.speed_pairs = pairs.size();
   if (pairs.size() < 10)
     throw CalibrationError(CalibrationError::Kind::too_few_frames,
-                           "the time offset needs at least 10 pairs of frames with the pattern about " + num(interval, 2) +
+                           "the time offset needs at least 10 pairs of frames with the pattern about " + fixed_number(interval, 2) +
                                " s apart, found " +
                                std::to_string(pairs.size()) + "; give --time-offset");
   out.camera_speed_rms_deg = std::sqrt(sq / double(pairs.size())) / deg;
@@ -142,7 +139,7 @@ SpeedCorrelation correlate_angular_speed(std::span<const StreamSample> stream, s
   for (const auto& f : seen) range = std::max(range, angle_between(seen.front().camera_T_target->q, f.camera_T_target->q));
   if (range < 5 * deg)
     throw CalibrationError(CalibrationError::Kind::degenerate,
-                           "the camera hardly turns (at most " + num(range / deg, 2) + " deg from its first pose over " +
+                           "the camera hardly turns (at most " + fixed_number(range / deg, 2) + " deg from its first pose over " +
                                std::to_string(seen.size()) +
                                " frames): a still recording shows no time offset; move while recording, or give "
                                "--time-offset");
@@ -197,12 +194,12 @@ SpeedCorrelation correlate_angular_speed(std::span<const StreamSample> stream, s
   if (best_i < 0)
     throw CalibrationError(CalibrationError::Kind::too_few_frames,
                            "the robot stream covers too few of the camera frames at any time offset within " +
-                               num(max_offset, 3) + " s");
+                               fixed_number(max_offset, 3) + " s");
   if (best < 0.5)
     throw CalibrationError(CalibrationError::Kind::degenerate,
                            "the robot's and the camera's angular speeds do not match at any time offset within " +
-                               num(max_offset, 3) + " s (best rank correlation " + num(best, 2) + " at " +
-                               num(out.offsets[std::size_t(best_i)], 4) +
+                               fixed_number(max_offset, 3) + " s (best rank correlation " + fixed_number(best, 2) + " at " +
+                               fixed_number(out.offsets[std::size_t(best_i)], 4) +
                                " s): are the two streams from the same recording? A larger --max-offset, or give "
                                "--time-offset");
   out.best_offset = out.offsets[std::size_t(best_i)];
@@ -301,7 +298,7 @@ CalibrationResult calibrate_stream(std::span<const StreamSample> stream_in, std:
     throw CalibrationError(CalibrationError::Kind::too_few_frames,
                            "the robot stream covers only " + std::to_string(kept.size()) +
                                " of the frames kept by the robust estimate around the offset found (" +
-                               num(corr.best_offset, 4) + " s)");
+                               fixed_number(corr.best_offset, 4) + " s)");
   Profile profile{stream, kept, setup, max_gap, r0.frame_rotation_scale, r0.frame_translation_scale, r0.X, r0.Y};
   using Mat13 = Eigen::Matrix<double, 13, 13>;
   using Vec13 = Eigen::Matrix<double, 13, 1>;
