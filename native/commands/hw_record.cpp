@@ -9,7 +9,9 @@
 #include <nlohmann/json.hpp>
 #include <Eigen/LU>
 #include <atomic>
+#include <algorithm>
 #include <chrono>
+#include <deque>
 #include <fcntl.h>
 #include <filesystem>
 #include <fmt/core.h>
@@ -20,6 +22,7 @@
 #include <string>
 #include <thread>
 #include <unistd.h>
+#include <vector>
 
 #include "commands.hpp"
 #include "hw/capture/frame_source.hpp"
@@ -49,6 +52,30 @@ struct RecordArgs {
   // Continuous recording.
   bool stream = false;
   double camera_latency_ms = 0, robot_period = 0.005;
+};
+
+/// Judges the round trip of each timed link request against the recent ones. A reading is
+/// stamped with the middle of its request, so its stamp is uncertain by half the round trip; a
+/// request that took clearly longer than usual (the process or the link was held up) gives a
+/// stamp too uncertain for a continuous recording.
+class RoundTripJudge {
+public:
+  /// True when `seconds` is at most `slack` above the median of the last requests.
+  bool usual(double seconds) {
+    bool ok = true;
+    if (recent_.size() >= 5) {
+      std::vector<double> sorted(recent_.begin(), recent_.end());
+      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+      ok = seconds <= sorted[sorted.size() / 2] + slack;
+    }
+    recent_.push_back(seconds);  // also the slow ones: a link that becomes slower is followed
+    if (recent_.size() > 64) recent_.pop_front();
+    return ok;
+  }
+
+private:
+  static constexpr double slack = 1e-3;
+  std::deque<double> recent_;
 };
 
 /// Writes the PNG to a temporary name, fsyncs it and renames it into place.
@@ -198,17 +225,27 @@ void record_stream(const RecordArgs& a, Session& s, const fs::path& session_path
   std::vector<StreamSample> fresh;
   std::atomic<bool> stop{false};
   std::string link_error;
+  std::atomic<std::size_t> slow_readings{0};
   std::thread robot([&] {
+    RoundTripJudge judge;
     try {
       while (!stop) {
         const auto t0 = std::chrono::steady_clock::now();
         hw::JointValues q;
         double t = 0;
+        bool usual = true;
         {
           std::lock_guard lock(link_mutex);
           const double before = clock();
           q = link.read_joints();
-          t = 0.5 * (before + clock());  // the middle of the request
+          const double after = clock();
+          t = 0.5 * (before + after);  // the middle of the request
+          usual = judge.usual(after - before);
+        }
+        if (!usual) {  // its time stamp is uncertain: left out
+          ++slow_readings;
+          std::this_thread::sleep_until(t0 + std::chrono::duration<double>(a.robot_period));
+          continue;
         }
         StreamSample sample{t, pose_of(model.forward(q)), std::vector<double>(q.begin(), q.end())};
         {
@@ -286,10 +323,10 @@ void record_stream(const RecordArgs& a, Session& s, const fs::path& session_path
                                        s.frames.size(), s.robot_stream.size(), session_path.string()));
   const double span = s.robot_stream.size() >= 2 ? s.robot_stream.back().time - s.robot_stream.front().time : 0;
   fmt::print(stderr,
-             "hec record: wrote {} ({} frames, pattern in {}; a robot stream of {} poses over {:.1f} s, {:.0f} per second; "
-             "link retries {}){}\n",
+             "hec record: wrote {} ({} frames, pattern in {}; a robot stream of {} poses over {:.1f} s, {:.0f} per second, "
+             "{} readings left out for a slow round trip; link retries {}){}\n",
              session_path.string(), s.frames.size(), found, s.robot_stream.size(), span,
-             span > 0 ? double(s.robot_stream.size() - 1) / span : 0.0, link.retries(),
+             span > 0 ? double(s.robot_stream.size() - 1) / span : 0.0, slow_readings.load(), link.retries(),
              latency != 0 ? fmt::format("; simulated camera latency {:g} ms", a.camera_latency_ms) : "");
 }
 
@@ -393,12 +430,18 @@ void run(const RecordArgs& a) {
       throw Failure(exit_io, fmt::format("robot link: {}", e.what()));
     }
     hw::SyntheticCamera cam(hw::default_sim_intrinsics(), spec, hw::RenderOptions{}, a.sim.seed + 1000u * s.frames.size());
-    source = hw::make_sim_source(std::move(cam), [&link, &link_mutex, &sim_exposure, &model, world] {
+    auto judge = std::make_shared<RoundTripJudge>();
+    source = hw::make_sim_source(std::move(cam), [&link, &link_mutex, &sim_exposure, &model, world, judge] {
       const hw::JointValues q = [&] {
         std::lock_guard lock(link_mutex);
-        const auto before = std::chrono::steady_clock::now();
-        const hw::JointValues truth = link.read_sim_truth();
-        sim_exposure = before + (std::chrono::steady_clock::now() - before) / 2;  // the image shows this moment
+        hw::JointValues truth{};
+        for (int attempt = 0; attempt < 5; ++attempt) {  // asked again while the request was held up
+          const auto before = std::chrono::steady_clock::now();
+          truth = link.read_sim_truth();
+          const auto after = std::chrono::steady_clock::now();
+          sim_exposure = before + (after - before) / 2;  // the image shows this moment
+          if (judge->usual(std::chrono::duration<double>(after - before).count())) break;
+        }
         return truth;
       }();
       return Eigen::Matrix4d((model.forward(q) * world.hand_T_camera).inverse() * world.base_T_target);
