@@ -1,9 +1,11 @@
-// hec.linalg: the symmetric eigen-decompositions the library needs, in one place.
+// hec.linalg: the symmetric eigen-decompositions, the QR and the SVD the library needs, in one place.
 // (Eigen's Eigenvalues header is included here only: clang-19 mis-merges its templates when
 // several modules that import each other include it in their global module fragments.)
 module;
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
+#include <Eigen/QR>
+#include <Eigen/SVD>
 export module hec.linalg;
 
 export namespace hec {
@@ -27,6 +29,53 @@ SymmetricEigen<4> symmetric_eigen(const Eigen::Matrix<double, 4, 4>& m) {
 SymmetricEigen<8> symmetric_eigen(const Eigen::Matrix<double, 8, 8>& m) {
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 8, 8>> es(m);
   return {es.eigenvalues(), es.eigenvectors(), es.info() == Eigen::Success};
+}
+
+/// The 8 x 8 upper-triangular factor R of a tall matrix T with 8 columns whose rows arrive in
+/// blocks (T = Q R, so T and R have the same singular values and right singular vectors, and
+/// nothing is squared as in T^T T). Rows are gathered and folded into R by Householder QR every
+/// `fold_rows` rows, so memory stays fixed however many rows arrive.
+class TriangularFactor8 {
+ public:
+  static constexpr int fold_rows = 240;
+
+  template <int Rows>
+  void add(const Eigen::Matrix<double, Rows, 8>& rows) {
+    if (used_ + Rows > buffer_.rows()) fold();
+    buffer_.middleRows<Rows>(used_) = rows;
+    used_ += Rows;
+  }
+
+  /// R; T^T T = R^T R.
+  Eigen::Matrix<double, 8, 8> factor() {
+    fold();
+    return buffer_.topRows<8>();
+  }
+
+ private:
+  void fold() {
+    if (used_ <= 8) return;
+    const Eigen::HouseholderQR<Eigen::Matrix<double, Eigen::Dynamic, 8>> qr(buffer_.topRows(used_));
+    const Eigen::Matrix<double, 8, 8> R = qr.matrixQR().topRows<8>().template triangularView<Eigen::Upper>();
+    buffer_.topRows<8>() = R;
+    used_ = 8;
+  }
+
+  Eigen::Matrix<double, fold_rows + 8, 8> buffer_ = Eigen::Matrix<double, fold_rows + 8, 8>::Zero();
+  int used_ = 8;  // the first 8 rows hold R (zero at first)
+};
+
+/// Singular values (descending) and right singular vectors (matching columns) of an 8 x 8 matrix,
+/// by one-sided Jacobi rotations: accurate also for the smallest values.
+struct SingularValues8 {
+  Eigen::Matrix<double, 8, 1> values;
+  Eigen::Matrix<double, 8, 8> V;
+  bool ok = true;
+};
+
+SingularValues8 singular_values(const Eigen::Matrix<double, 8, 8>& m) {
+  const Eigen::JacobiSVD<Eigen::Matrix<double, 8, 8>> svd(m, Eigen::ComputeFullV);
+  return {svd.singularValues(), svd.matrixV(), svd.info() == Eigen::Success && svd.singularValues().allFinite()};
 }
 
 }  // namespace hec

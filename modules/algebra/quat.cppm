@@ -30,12 +30,14 @@ struct Tolerance;
 template <>
 struct Tolerance<double> {
   static constexpr double small_angle = 1e-10;  ///< below this, use Taylor expansions
+  static constexpr double log_series = 1e-5;    ///< |v| / w below which the log map's series is exact to rounding
   static constexpr double unit = 1e-9;          ///< |q| - 1 accepted as unit
   static constexpr double test = 1e-12;         ///< round trips in tests
 };
 template <>
 struct Tolerance<float> {
   static constexpr float small_angle = 1e-5f;
+  static constexpr float log_series = 1e-2f;
   static constexpr float unit = 1e-5f;
   static constexpr float test = 1e-5f;
 };
@@ -158,9 +160,10 @@ struct Quaternion {
   Vector3<S> to_rotation_vector() const {
     const Quaternion q = canonical();
     const S n = q.vec().norm();
-    // Small angle: theta/sin(theta/2) -> 2/w * (1 + n^2 / (6 w^2)) (Taylor in n).
-    const S k = n < Tolerance<S>::small_angle ? S(2) / q.w * (S(1) + n * n / (S(6) * q.w * q.w))
-                                              : S(2) * std::atan2(n, q.w) / n;
+    // theta / n = 2 atan(n / w) / n = 2 / w * (1 - n^2 / (3 w^2) + n^4 / (5 w^4) - ...); the
+    // first two terms are exact to rounding while (n / w)^4 / 5 < eps (as Sophus' logAndTheta).
+    const S k = n < Tolerance<S>::log_series * q.w ? S(2) / q.w * (S(1) - n * n / (S(3) * q.w * q.w))
+                                                   : S(2) * std::atan2(n, q.w) / n;
     return q.vec() * k;
   }
 

@@ -4,6 +4,7 @@ module;
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <numbers>
 #include <optional>
 #include <span>
@@ -43,8 +44,6 @@ namespace {
 constexpr double deg = std::numbers::pi / 180;
 /// Axis spread (see axis_spread) below which the rotation axes count as parallel: about 0.2 deg.
 constexpr double min_axis_spread = 2.5e-3;
-/// Beyond this sigma_1 / sigma_6 the linear system does not determine X.
-constexpr double max_condition_number = 1e10;
 /// A frame is a pose spike when more than this share of its motions is inconsistent...
 constexpr double frame_outlier_share = 0.5;
 /// ... where inconsistent, for this attribution, means beyond this many RANSAC thresholds: a
@@ -76,32 +75,80 @@ std::string fmt_deg(double rad) { return std::to_string(static_cast<int>(std::lr
 struct Selection {
   std::vector<MotionPair> pairs;
   std::vector<std::uint32_t> motions;  ///< distinct, ascending
+  /// pairs followed by the next best ones (robust method): what a selection after dropping
+  /// frames is taken from instead of selecting again.
+  std::vector<MotionPair> ranked;
 };
 
-Selection select(const std::vector<RelativeMotion>& motions, Method method, const CalibrationOptions& opt) {
-  Selection sel;
+/// |M| for m motions (eq. 11's set size).
+std::size_t selection_size(std::size_t m, const CalibrationOptions& opt) {
+  return opt.pair_count ? *opt.pair_count : std::min(opt.max_pairs, pair_budget(m, opt.pair_fraction));
+}
+
+/// The distinct motions of `pairs`, ascending.
+std::vector<std::uint32_t> motions_of(std::span<const MotionPair> pairs, std::size_t motion_count) {
+  std::vector<char> used(motion_count, 0);
+  for (const auto& p : pairs) used[p.first] = used[p.second] = 1;
+  std::vector<std::uint32_t> out;
+  for (std::uint32_t j = 0; j < motion_count; ++j)
+    if (used[j]) out.push_back(j);
+  return out;
+}
+
+/// The `count` best pairs of the motions' camera axes (eq. 10, 11).
+std::vector<MotionPair> best_pairs(const std::vector<RelativeMotion>& motions, std::size_t count) {
   std::vector<Vector3<double>> axes;
   axes.reserve(motions.size());
   for (const auto& m : motions) axes.push_back(m.camera_axis);
+  // Both give the same set; the vectorised enumeration is quicker while m^2 / 2 is small.
+  const double all = 0.5 * double(motions.size()) * double(motions.size() - 1);
+  return all <= 4e6 ? select_pairs_brute_force(axes, count) : select_pairs_scalable(axes, count);
+}
+
+/// Spare pairs ranked beyond |M| by the robust method, as a multiple of |M|: enough to take the
+/// selection after dropping up to a quarter of the frames as pose spikes (a pair survives when
+/// its four frames do: 0.75^4 = 0.32 of them) from this ranking instead of selecting again.
+constexpr std::size_t ranked_multiple = 3;
+
+Selection select(const std::vector<RelativeMotion>& motions, Method method, const CalibrationOptions& opt) {
+  Selection sel;
   if (method == Method::temporal) {
+    std::vector<Vector3<double>> axes;
+    for (const auto& m : motions) axes.push_back(m.camera_axis);
     sel.pairs = consecutive_pairs(axes);
-  } else if (method == Method::all_pairs) {
-    sel.pairs = {};
-  } else {
-    const std::size_t budget = opt.pair_count ? *opt.pair_count
-                                              : std::min(opt.max_pairs, pair_budget(motions.size(), opt.pair_fraction));
-    const double all = 0.5 * double(motions.size()) * double(motions.size() - 1);
-    // Both give the same set; brute force is simpler and quicker while m^2 is small.
-    sel.pairs = all <= 2e6 ? select_pairs_brute_force(axes, budget) : select_pairs_scalable(axes, budget);
+  } else if (method != Method::all_pairs) {
+    const std::size_t budget = selection_size(motions.size(), opt);
+    const std::size_t all = motions.size() * (motions.size() - 1) / 2;
+    sel.ranked = best_pairs(motions, method == Method::robust ? std::min(all, ranked_multiple * budget) : budget);
+    sel.pairs.assign(sel.ranked.begin(), sel.ranked.begin() + std::ptrdiff_t(std::min(budget, sel.ranked.size())));
   }
   if (method == Method::all_pairs || method == Method::temporal) {
     for (std::uint32_t j = 0; j < motions.size(); ++j) sel.motions.push_back(j);
   } else {
-    std::vector<char> used(motions.size(), 0);
-    for (const auto& p : sel.pairs) used[p.first] = used[p.second] = 1;
-    for (std::uint32_t j = 0; j < motions.size(); ++j)
-      if (used[j]) sel.motions.push_back(j);
+    sel.motions = motions_of(sel.pairs, motions.size());
   }
+  return sel;
+}
+
+/// After frames are dropped: the motions that do not involve them (`keep`, ascending) and the
+/// selection among those. The ranking is the best pairs of all motions, so the pairs of kept
+/// motions in it are the best pairs among the kept motions: when at least |M| of them remain
+/// (or it ranked every pair), they are the selection a fresh one would make. Else nothing.
+std::optional<Selection> reselect_from_ranking(const Selection& before, std::span<const std::uint32_t> keep,
+                                               std::size_t motion_count, const CalibrationOptions& opt) {
+  constexpr auto gone = std::numeric_limits<std::uint32_t>::max();
+  std::vector<std::uint32_t> renumbered(motion_count, gone);
+  for (std::uint32_t j = 0; j < keep.size(); ++j) renumbered[keep[j]] = j;
+  const std::size_t budget = selection_size(keep.size(), opt);
+  const bool ranked_all = before.ranked.size() == motion_count * (motion_count - 1) / 2;
+  Selection sel;
+  for (const auto& p : before.ranked) {
+    if (sel.pairs.size() == budget) break;
+    const std::uint32_t a = renumbered[p.first], b = renumbered[p.second];
+    if (a != gone && b != gone) sel.pairs.push_back({a, b, p.rating});  // renumbering keeps the order
+  }
+  if (sel.pairs.size() < budget && !ranked_all) return std::nullopt;
+  sel.motions = motions_of(sel.pairs, keep.size());
   return sel;
 }
 
@@ -110,9 +157,7 @@ void check_determined(const std::vector<RelativeMotion>& motions, std::span<cons
   if (use.size() < 2)
     fail(CalibrationError::Kind::too_few_motions,
          "fewer than two relative motions to solve from (" + std::to_string(use.size()) + ")");
-  std::vector<RelativeMotion> used;
-  for (auto j : use) used.push_back(motions[j]);
-  const double spread = axis_spread(used);
+  const double spread = axis_spread(motions, use);
   if (spread < min_axis_spread)
     fail(CalibrationError::Kind::degenerate,
          "degenerate motion: all camera rotation axes are parallel (spread " + std::to_string(spread) +
@@ -123,7 +168,7 @@ DaniilidisSolution solve_or_fail(const std::vector<RelativeMotion>& motions, std
   check_determined(motions, use);
   const auto sol = solve_daniilidis(motions, use);
   if (!sol) fail(CalibrationError::Kind::degenerate, "the motions admit no rigid hand-eye transform");
-  if (!(sol->condition_number < max_condition_number))
+  if (!(sol->condition_number < degenerate_condition_number))
     fail(CalibrationError::Kind::degenerate,
          "degenerate motion: condition number " + std::to_string(sol->condition_number) + " of the linear system");
   return *sol;
@@ -150,10 +195,11 @@ Scales residual_scales(const Pose& X, const std::vector<RelativeMotion>& motions
 
 std::vector<std::uint32_t> consistent(const Pose& X, const std::vector<RelativeMotion>& motions,
                                       std::span<const std::uint32_t> use, double thr_r, double thr_t) {
+  const double sq_r = MotionResidualSquares::half_sin2_of(thr_r), sq_t = thr_t * thr_t;
   std::vector<std::uint32_t> in;
   for (auto j : use) {
-    const auto e = motion_residual(X, motions[j]);
-    if (e.rotation <= thr_r && e.translation <= thr_t) in.push_back(j);
+    const auto e = motion_residual_squares(X, motions[j]);
+    if (e.rotation_half_sin2 <= sq_r && e.translation2 <= sq_t) in.push_back(j);
   }
   return in;
 }
@@ -225,6 +271,10 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
 
   // Builds motions of the frames not rejected; positions in `kept` map back to frames.
   std::vector<std::uint32_t> kept;
+  auto no_motions = [&] {
+    fail(CalibrationError::Kind::too_few_motions, "no relative motion has a camera rotation between " +
+                                                      fmt_deg(min_angle) + " and " + fmt_deg(max_angle) + " degrees");
+  };
   auto build = [&] {
     kept.clear();
     std::vector<Observation> sub;
@@ -242,12 +292,26 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
       m.i = kept[m.i];
       m.k = kept[m.k];
     }
-    if (motions.empty())
-      fail(CalibrationError::Kind::too_few_motions,
-           "no relative motion has a camera rotation between " + fmt_deg(min_angle) + " and " + fmt_deg(max_angle) +
-               " degrees");
+    if (motions.empty()) no_motions();
     report("pair selection", 0.2);
     sel = select(motions, opt.method, opt);
+  };
+  // After frames are rejected. When every frame pair formed a motion, the motions of the frames
+  // that remain are those already built without the rejected frames (bit for bit), and their
+  // selection comes from the ranking; otherwise the subsampled motion graph is built anew.
+  auto drop_rejected = [&] {
+    const bool complete = opt.max_motions == 0 || frames.size() * (frames.size() - 1) / 2 <= opt.max_motions;
+    if (!complete) return build();
+    std::vector<std::uint32_t> keep;
+    for (std::uint32_t j = 0; j < motions.size(); ++j)
+      if (!rejected[motions[j].i] && !rejected[motions[j].k]) keep.push_back(j);
+    if (keep.empty()) no_motions();
+    auto again = reselect_from_ranking(sel, keep, motions.size(), opt);
+    std::vector<RelativeMotion> remaining;
+    remaining.reserve(keep.size());
+    for (auto j : keep) remaining.push_back(motions[j]);
+    motions = std::move(remaining);
+    sel = again ? std::move(*again) : select(motions, opt.method, opt);
   };
 
   build();
@@ -269,9 +333,11 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
     // Attribute inconsistent motions to frames (pose spikes happen at single frames): over all
     // pre-selected motions, a frame most of whose motions are inconsistent is rejected.
     std::vector<std::uint32_t> total(frames.size(), 0), bad(frames.size(), 0);
+    const double sq_r = MotionResidualSquares::half_sin2_of(frame_outlier_margin * thr_r),
+                 sq_t = frame_outlier_margin * thr_t * frame_outlier_margin * thr_t;
     for (const auto& m : motions) {
-      const auto e = motion_residual(rr.X, m);
-      const bool ok = e.rotation <= frame_outlier_margin * thr_r && e.translation <= frame_outlier_margin * thr_t;
+      const auto e = motion_residual_squares(rr.X, m);
+      const bool ok = e.rotation_half_sin2 <= sq_r && e.translation2 <= sq_t;
       ++total[m.i];
       ++total[m.k];
       if (!ok) {
@@ -285,7 +351,7 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
     if (std::count(rejected.begin(), rejected.end(), false) < 3)
       fail(CalibrationError::Kind::too_few_frames, "fewer than 3 frames are consistent with each other");
     // Re-run on the frames that remain.
-    if (any) build();
+    if (any) drop_rejected();
     const auto sol = solve_or_fail(motions, sel.motions);
     X = sol.X;
     inliers = consistent(X, motions, sel.motions, thr_r, thr_t);

@@ -24,6 +24,13 @@ struct DaniilidisSolution {
   double condition_number = 0;            ///< sigma_1 / sigma_6 (sigma_7, sigma_8 ~ 0 ideally)
 };
 
+/// Beyond this sigma_1 / sigma_6 the stacked system does not determine X: sigma_6 is then within
+/// about 1e-12 sigma_1, where rounding of a system of thousands of motions already lies
+/// (eps sqrt(6n) is 8e-14 at n = 20000 motions, the largest set hec builds by default).
+/// Without noise the condition number is about 1 / (axis spread in radians), so data reach it
+/// only with axes parallel to about 1e-12 rad.
+constexpr double degenerate_condition_number = 1e12;
+
 namespace detail {
 Matrix3<double> skew(const Vector3<double>& v) {
   Matrix3<double> m;
@@ -54,28 +61,26 @@ Eigen::Matrix<double, 6, 8> motion_block(const RelativeMotion& m) {
 /// Solves A X = X B from the motions listed in `use` (indices into `motions`; all when empty).
 /// The two right singular vectors v7, v8 of the (near-)zero singular values span the solution;
 /// x = l1 v7 + l2 v8 with the unit constraints |q| = 1, q . q' = 0 (Daniilidis eq. 34-35).
-/// The singular vectors come from the 8 x 8 normal matrix T^T T (accumulated, so memory does
-/// not grow with the motion count). Returns nothing when the constraints have no real solution.
+/// The singular vectors come from an SVD of the triangular factor R of the stacked 6n x 8
+/// system T (T = Q R, folded in block by block, so memory does not grow with the motion count
+/// and small singular values resolve to rounding of T rather than of T^T T). Returns nothing
+/// when the constraints have no real solution.
 std::optional<DaniilidisSolution> solve_daniilidis(std::span<const RelativeMotion> motions,
                                                    std::span<const std::uint32_t> use = {}) {
-  Eigen::Matrix<double, 8, 8> N = Eigen::Matrix<double, 8, 8>::Zero();
-  auto add = [&](const RelativeMotion& m) {
-    const Eigen::Matrix<double, 6, 8> T = detail::motion_block(m);
-    N.noalias() += T.transpose() * T;
-  };
+  TriangularFactor8 T;
   if (use.empty()) {
-    for (const auto& m : motions) add(m);
+    for (const auto& m : motions) T.add(detail::motion_block(m));
   } else {
-    for (auto i : use) add(motions[i]);
+    for (auto i : use) T.add(detail::motion_block(motions[i]));
   }
-  const auto es = symmetric_eigen(N);
-  if (!es.ok) return std::nullopt;
-  // Eigenvalues ascending: columns 0 and 1 belong to the two smallest singular values.
+  const auto svd = singular_values(T.factor());
+  if (!svd.ok) return std::nullopt;
   DaniilidisSolution sol;
-  for (int j = 0; j < 8; ++j) sol.singular_values[std::size_t(j)] = std::sqrt(std::max(0.0, es.values[7 - j]));
+  for (int j = 0; j < 8; ++j) sol.singular_values[std::size_t(j)] = svd.values[j];
   sol.condition_number = sol.singular_values[5] > 0 ? sol.singular_values[0] / sol.singular_values[5]
                                                     : std::numeric_limits<double>::infinity();
-  const Eigen::Matrix<double, 8, 1> v1 = es.vectors.col(1), v2 = es.vectors.col(0);
+  // Columns 6 and 7 belong to the two smallest singular values.
+  const Eigen::Matrix<double, 8, 1> v1 = svd.V.col(6), v2 = svd.V.col(7);
   const Vector4<double> u1 = v1.head<4>(), w1 = v1.tail<4>(), u2 = v2.head<4>(), w2 = v2.tail<4>();
   // q . q' = 0:  l1^2 u1.w1 + l1 l2 (u1.w2 + u2.w1) + l2^2 u2.w2 = 0.
   const double a = u1.dot(w1), b = u1.dot(w2) + u2.dot(w1), c = u2.dot(w2);

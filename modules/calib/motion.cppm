@@ -3,6 +3,7 @@
 // residuals of a candidate X on a motion.
 module;
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <numbers>
@@ -133,12 +134,36 @@ MotionResidual motion_residual(const Pose& X, const RelativeMotion& m) {
   return {angle_between(ax, xb), t.norm()};
 }
 
-/// How far the camera rotation axes are from all being parallel: sqrt(lambda_2 / trace) of the
+/// The same residuals as monotone stand-ins without transcendental functions, for comparisons
+/// and ranks: sin^2(rotation / 2) (of the unit difference quaternion, increasing on [0, pi])
+/// and the squared translation residual. to_residual maps them back.
+struct MotionResidualSquares {
+  double rotation_half_sin2 = 0;
+  double translation2 = 0;
+  static double half_sin2_of(double angle) {
+    const double s = std::sin(angle / 2);
+    return angle >= std::numbers::pi ? 1.0 : s * s;
+  }
+  static double angle_of(double half_sin2) { return 2 * std::asin(std::sqrt(std::clamp(half_sin2, 0.0, 1.0))); }
+};
+
+MotionResidualSquares motion_residual_squares(const Pose& X, const RelativeMotion& m) {
+  const Quat d = (m.A.q * X.q).conjugate() * (X.q * m.B.q);
+  const double v2 = d.vec().squaredNorm(), w2 = d.w * d.w;
+  const Vector3<double> t = m.A.q.rotate(X.t) + m.A.t - X.q.rotate(m.B.t) - X.t;
+  return {v2 + w2 > 0 ? v2 / (v2 + w2) : 0.0, t.squaredNorm()};
+}
+
+/// How far the camera rotation axes (of the motions listed in `use`; all when empty) are from all being parallel: sqrt(lambda_2 / trace) of the
 /// axis scatter matrix sum(a a^T) (sign-free, so a and -a count alike). 0 means all parallel;
 /// for axes spread by a small angle delta around one direction it is about sin(delta)/sqrt(2).
-double axis_spread(std::span<const RelativeMotion> motions) {
+double axis_spread(std::span<const RelativeMotion> motions, std::span<const std::uint32_t> use = {}) {
   Matrix3<double> S = Matrix3<double>::Zero();
-  for (const auto& m : motions) S += m.camera_axis * m.camera_axis.transpose();
+  if (use.empty()) {
+    for (const auto& m : motions) S += m.camera_axis * m.camera_axis.transpose();
+  } else {
+    for (auto j : use) S += motions[j].camera_axis * motions[j].camera_axis.transpose();
+  }
   if (S.trace() <= 0) return 0;
   const auto es = symmetric_eigen(S);
   const double l2 = std::max(0.0, es.values[1]);  // ascending: [0] smallest, [1] middle

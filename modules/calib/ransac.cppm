@@ -60,16 +60,21 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
                              std::span<const std::uint32_t> candidates, const RansacOptions& opt) {
   std::mt19937_64 rng(opt.seed);
   RansacResult best;
+  // Residuals as monotone stand-ins (motion_residual_squares): consensus compares them with the
+  // thresholds mapped the same way, and quantiles of them map back to the residuals' quantiles.
+  using Sq = MotionResidualSquares;
   auto residuals = [&](const Pose& X, std::span<const std::uint32_t> idx, std::vector<double>& r,
                        std::vector<double>& t) {
     r.resize(idx.size());
     t.resize(idx.size());
     for (std::size_t j = 0; j < idx.size(); ++j) {
-      const auto e = motion_residual(X, motions[idx[j]]);
-      r[j] = e.rotation;
-      t[j] = e.translation;
+      const auto e = motion_residual_squares(X, motions[idx[j]]);
+      r[j] = e.rotation_half_sin2;
+      t[j] = e.translation2;
     }
   };
+  auto rotation_quantile = [](const std::vector<double>& r, double p) { return Sq::angle_of(detail::quantile(r, p)); };
+  auto translation_quantile = [](const std::vector<double>& t, double p) { return std::sqrt(detail::quantile(t, p)); };
   auto sample_model = [&](const MotionPair& p) {
     const std::uint32_t use[2] = {p.first, p.second};
     return solve_daniilidis(motions, use);
@@ -93,7 +98,7 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
       const auto sol = sample_model(pairs.size() <= 100 ? pairs[s] : pairs[detail::draw(rng, pairs.size())]);
       if (!sol) continue;
       residuals(sol->X, scoring, r, t);
-      scored.push_back({sol->X, detail::quantile(r, 0.25), detail::quantile(t, 0.25)});
+      scored.push_back({sol->X, rotation_quantile(r, 0.25), translation_quantile(t, 0.25)});
     }
     best.samples += n_samples;
     if (scored.empty()) return best;
@@ -113,9 +118,10 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
 
   auto consensus = [&](const Pose& X) {
     residuals(X, candidates, r, t);
+    const double sq_r = Sq::half_sin2_of(thr_r), sq_t = thr_t * thr_t;
     std::vector<std::uint32_t> in;
     for (std::size_t j = 0; j < candidates.size(); ++j)
-      if (r[j] <= thr_r && t[j] <= thr_t) in.push_back(candidates[j]);
+      if (r[j] <= sq_r && t[j] <= sq_t) in.push_back(candidates[j]);
     return in;
   };
   // Samples needed for confidence P once a share w of the motions is consistent:
@@ -155,9 +161,9 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
     if (!opt.rotation_threshold || !opt.translation_threshold) {
       residuals(best.X, best.inliers, r, t);
       if (!opt.rotation_threshold)
-        thr_r = std::max(detail::min_rotation_threshold, detail::inlier_sigmas * detail::quantile(r, 0.5) / detail::maxwell_median);
+        thr_r = std::max(detail::min_rotation_threshold, detail::inlier_sigmas * rotation_quantile(r, 0.5) / detail::maxwell_median);
       if (!opt.translation_threshold)
-        thr_t = std::max(detail::min_translation_threshold, detail::inlier_sigmas * detail::quantile(t, 0.5) / detail::maxwell_median);
+        thr_t = std::max(detail::min_translation_threshold, detail::inlier_sigmas * translation_quantile(t, 0.5) / detail::maxwell_median);
     }
     auto in = consensus(best.X);
     const bool same = in == best.inliers;

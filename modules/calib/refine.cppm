@@ -59,22 +59,69 @@ std::pair<Pose, Pose> perturb_joint(const Pose& X, const Pose& Y, const Eigen::M
   return {detail::perturb(X, d.head<6>()), detail::perturb(Y, d.tail<6>())};
 }
 
-/// Jacobian of joint_residual with respect to (X, Y) perturbed as in perturb_joint, by central
-/// differences: h ~ eps^(1/3) balances truncation (h^2) and rounding (eps / h).
+namespace detail {
+Matrix3<double> cross_matrix(const Vector3<double>& v) {
+  Matrix3<double> m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
+/// Inverse of SO(3)'s left Jacobian at the rotation vector w: d log(exp(e) exp(w)) / de at e = 0,
+///   J_l^-1(w) = I - [w]x / 2 + (1 / t^2 - (1 + cos t) / (2 t sin t)) [w]x^2,  t = |w|
+/// (Barfoot, State Estimation for Robotics, section 7.1.3; Sophus' SO3::leftJacobianInverse). The
+/// coefficient tends to 1/12 + t^2 / 720 for small t.
+Matrix3<double> so3_left_jacobian_inverse(const Vector3<double>& w) {
+  const double t = w.norm();
+  const Matrix3<double> W = cross_matrix(w);
+  const double c = t < 1e-4 ? 1.0 / 12 + t * t / 720 : 1 / (t * t) - (1 + std::cos(t)) / (2 * t * std::sin(t));
+  return Matrix3<double>::Identity() - W * 0.5 + (W * W) * c;
+}
+}  // namespace detail
+
+/// The residual of joint_residual and its Jacobian with respect to (X, Y) perturbed as in
+/// perturb_joint, analytically. With C the measured and P the predicted camera_T_target,
+/// P = X^-1 G Y where G = base_T_hand^-1 (eye-in-hand) or base_T_hand (eye-to-hand), and
+/// E = C^-1 P, perturbing X = (R_x, t_x) to (exp(phi_x) R_x, t_x + d_x) and Y likewise gives
+///   rotation of P:     exp(-R_x^T phi_x) and exp(R_x^T R_G phi_y) on the left,
+///   translation of P:  t_P = R_x^T (t_GY - t_x) moves by R_x^T [t_GY - t_x]x phi_x - R_x^T d_x
+///                      + R_x^T R_G d_y,
+/// and the residual (log R_E / s_r, t_E / s_t), R_E = R_C^T R_P, t_E = R_C^T (t_P - t_C), moves by
+/// J_l^-1(log R_E) R_C^T (rotation of P) / s_r and R_C^T (translation of P) / s_t.
+struct JointResidualJacobian {
+  Eigen::Matrix<double, 6, 1> residual;
+  Eigen::Matrix<double, 6, 12> J;
+};
+
+JointResidualJacobian joint_residual_with_jacobian(const Pose& X, const Pose& Y, const Observation& f, Setup setup,
+                                                   double rotation_scale, double translation_scale) {
+  const Pose G = setup == Setup::eye_in_hand ? f.base_T_hand.inverse() : f.base_T_hand;
+  const Pose GY = G * Y;
+  const Pose P = X.inverse() * GY;
+  const Pose& C = *f.camera_T_target;
+  const Pose E = C.inverse() * P;
+  JointResidualJacobian out;
+  const Vector3<double> log_E = E.q.to_rotation_vector();
+  out.residual << log_E * (1 / rotation_scale), E.t * (1 / translation_scale);
+
+  const Matrix3<double> Rx_T = X.q.to_matrix().transpose();
+  const Matrix3<double> Rc_T = C.q.to_matrix().transpose();
+  const Matrix3<double> RcRx = Rc_T * Rx_T;
+  const Matrix3<double> RcRxRg = RcRx * G.q.to_matrix();
+  const Matrix3<double> rot = detail::so3_left_jacobian_inverse(log_E) * (1 / rotation_scale);
+  out.J.setZero();
+  out.J.block<3, 3>(0, 0) = -(rot * RcRx);
+  out.J.block<3, 3>(0, 6) = rot * RcRxRg;
+  const double k = 1 / translation_scale;
+  out.J.block<3, 3>(3, 0) = (RcRx * detail::cross_matrix(GY.t - X.t)) * k;
+  out.J.block<3, 3>(3, 3) = -(RcRx * k);
+  out.J.block<3, 3>(3, 9) = RcRxRg * k;
+  return out;
+}
+
+/// Jacobian of joint_residual with respect to (X, Y) perturbed as in perturb_joint.
 Eigen::Matrix<double, 6, 12> joint_residual_jacobian(const Pose& X, const Pose& Y, const Observation& f, Setup setup,
                                                      double rotation_scale, double translation_scale) {
-  constexpr double h = 5e-6;
-  Eigen::Matrix<double, 6, 12> J;
-  for (int d = 0; d < 12; ++d) {
-    Eigen::Matrix<double, 12, 1> delta = Eigen::Matrix<double, 12, 1>::Zero();
-    delta[d] = h;
-    const auto [Xp, Yp] = perturb_joint(X, Y, delta);
-    const auto [Xm, Ym] = perturb_joint(X, Y, -delta);
-    J.col(d) = (joint_residual(Xp, Yp, f, setup, rotation_scale, translation_scale) -
-                joint_residual(Xm, Ym, f, setup, rotation_scale, translation_scale)) /
-               (2 * h);
-  }
-  return J;
+  return joint_residual_with_jacobian(X, Y, f, setup, rotation_scale, translation_scale).J;
 }
 
 /// The Gauss-Newton information matrix J^T J of (X, Y) from `frames` (all with camera poses),
@@ -117,9 +164,7 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
     g.setZero();
     if (meat) meat->setZero();
     for (const auto& f : frames) {
-      const Eigen::Matrix<double, 6, 12> J =
-          joint_residual_jacobian(res.X, res.Y, f, setup, rotation_scale, translation_scale);
-      const Eigen::Matrix<double, 6, 1> r = residual(res.X, res.Y, f);
+      const auto [r, J] = joint_residual_with_jacobian(res.X, res.Y, f, setup, rotation_scale, translation_scale);
       const Vec12 gf = J.transpose() * r;  // this frame's share of the gradient
       H.noalias() += J.transpose() * J;
       g += gf;

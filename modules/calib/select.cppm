@@ -8,8 +8,8 @@ module;
 #include <cmath>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <numbers>
-#include <queue>
 #include <span>
 #include <vector>
 export module hec.select;
@@ -74,30 +74,95 @@ class BestPairs {
 };
 }  // namespace detail
 
+namespace detail {
+/// Axes as coordinate arrays, for ratings of one axis against a range of others in a
+/// vectorisable loop.
+struct AxisArrays {
+  std::vector<double> x, y, z;
+  template <typename Range>
+  explicit AxisArrays(const Range& axes) {
+    x.reserve(axes.size());
+    y.reserve(axes.size());
+    z.reserve(axes.size());
+    for (const auto& a : axes) {
+      x.push_back(a.x());
+      y.push_back(a.y());
+      z.push_back(a.z());
+    }
+  }
+  /// out[b - begin] = |a . axis_b| for b in [begin, end), possibly rounded differently from
+  /// pair_rating (fused multiply-adds).
+  void rate(const Vector3<double>& a, std::uint32_t begin, std::uint32_t end, double* out) const {
+    const double ax = a.x(), ay = a.y(), az = a.z();
+    const double *px = x.data(), *py = y.data(), *pz = z.data();
+    for (std::uint32_t b = begin; b < end; ++b) out[b - begin] = std::abs(ax * px[b] + ay * py[b] + az * pz[b]);
+  }
+};
+/// A fast rating above the worst kept one by more than this cannot belong to the set, however
+/// the fast pass rounded.
+constexpr double fast_rating_margin = 1e-14;
+}  // namespace detail
+
 /// Exact selection by enumerating all m(m-1)/2 pairs (the paper's O(m^2) procedure).
-/// Returns the `count` best pairs in ascending pair_less order.
+/// Returns the `count` best pairs in ascending pair_less order. The ratings of one motion
+/// against all later ones are computed in a vectorisable pass over coordinate arrays; only
+/// those that can enter the kept set are rated again by pair_rating (the exact expression,
+/// whatever the compiler does to the fast pass) and offered.
 std::vector<MotionPair> select_pairs_brute_force(std::span<const Vector3<double>> axes, std::size_t count) {
   detail::BestPairs best(count);
   const auto m = static_cast<std::uint32_t>(axes.size());
-  for (std::uint32_t a = 0; a < m; ++a)
-    for (std::uint32_t b = a + 1; b < m; ++b) best.offer({a, b, pair_rating(axes[a], axes[b])});
+  const detail::AxisArrays arrays(axes);
+  std::vector<double> rating(m);
+  for (std::uint32_t a = 0; a + 1 < m; ++a) {
+    arrays.rate(axes[a], a + 1, m, rating.data());
+    double limit = best.full() ? best.worst().rating + detail::fast_rating_margin : std::numeric_limits<double>::infinity();
+    for (std::uint32_t b = a + 1; b < m; ++b) {
+      if (rating[b - a - 1] > limit) continue;
+      best.offer({a, b, pair_rating(axes[a], axes[b])});
+      if (best.full()) limit = best.worst().rating + detail::fast_rating_margin;
+    }
+  }
   return std::move(best).sorted();
 }
 
 namespace detail {
+/// An angle in [0, pi) by its cosine and sine, so that angles add without acos and cos:
+/// cos(a + b) = cos a cos b - sin a sin b, sin(a + b) = sin a cos b + cos a sin b.
+struct Angle {
+  double cos = 1, sin = 0;
+  /// The angle whose cosine is c in [0, 1] (sin from c; near c = 1 it is exact to about 1e-8).
+  static Angle from_cos(double c) {
+    c = std::min(1.0, c);
+    return {c, std::sqrt(std::max(0.0, 1 - c * c))};
+  }
+  Angle operator+(const Angle& o) const { return {cos * o.cos - sin * o.sin, sin * o.cos + cos * o.sin}; }
+};
+
+/// For members a, b of two balls whose centres are `centres` apart (radii r1, r2):
+/// delta(a, b) <= centres + r1 + r2 (triangle inequality of delta(a, b) = acos|a . b|), so
+/// |a . b| = cos(delta) >= cos(centres + r1 + r2), or 0 once that sum reaches pi/2. Every term
+/// lies in [0, pi/2), so the partial sums stay below pi and a cosine <= 0 means pi/2 is reached.
+double rating_lower_bound(Angle centres, const Angle& r1, const Angle& r2) {
+  centres = centres + r1;
+  if (centres.cos <= 0) return 0;
+  centres = centres + r2;
+  return std::max(0.0, centres.cos - 1e-12);
+}
+
 /// A ball tree over axes-up-to-sign: each node covers a contiguous range of `order` and holds
 /// a centre and an angular radius in the metric delta(a, b) = acos|a . b|.
 struct AxisTree {
   struct Node {
     Vector3<double> centre;
-    double radius = 0;
+    Angle radius;
     std::uint32_t begin = 0, end = 0;  // range in `order`
     std::int32_t left = -1, right = -1;
     bool leaf() const { return left < 0; }
   };
   std::vector<Node> nodes;
   std::vector<std::uint32_t> order;
-  static constexpr std::uint32_t leaf_size = 12;
+  std::vector<Vector3<double>> ordered;  ///< the axes (sign-flipped into one hemisphere) in `order`, contiguous
+  static constexpr std::uint32_t leaf_size = 16;
 
   AxisTree(std::span<const Vector3<double>> axes) : order(axes.size()) {
     for (std::uint32_t i = 0; i < axes.size(); ++i) order[i] = i;
@@ -105,7 +170,11 @@ struct AxisTree {
     for (const auto& a : axes) flipped.push_back(a.z() < 0 ? Vector3<double>(-a) : a);  // hemisphere
     nodes.reserve(2 * axes.size() / leaf_size + 2);
     build(0, static_cast<std::uint32_t>(axes.size()), axes);
+    ordered.reserve(axes.size());
+    for (auto j : order) ordered.push_back(flipped[j]);
+    arrays = AxisArrays(ordered);
   }
+  AxisArrays arrays{std::vector<Vector3<double>>{}};  ///< `ordered` as coordinate arrays
 
  private:
   std::vector<Vector3<double>> flipped;
@@ -122,10 +191,12 @@ struct AxisTree {
       hi = hi.cwiseMax(f);
     }
     n.centre = c.norm() > 0 ? Vector3<double>(c.normalized()) : Vector3<double>(Vector3<double>::UnitZ());
-    for (std::uint32_t j = begin; j < end; ++j)
-      n.radius = std::max(n.radius, std::acos(std::min(1.0, std::abs(n.centre.dot(axes[order[j]])))));
-    // Padded: acos near 1 loses up to ~1.5e-8 rad, and a bound must never come out too high.
-    n.radius += 1e-7;
+    double cos_radius = 1;
+    for (std::uint32_t j = begin; j < end; ++j) cos_radius = std::min(cos_radius, std::abs(n.centre.dot(axes[order[j]])));
+    // Padded: an angle from its cosine near 1 is exact only to ~1.5e-8 rad, and a bound must
+    // never come out too high. (A radius of pi/2 or more, padded, bounds nothing: cosine <= 0.)
+    const double radius = std::acos(cos_radius) + 1e-7;
+    n.radius = {std::cos(radius), std::sin(radius)};
     const auto id = static_cast<std::int32_t>(nodes.size());
     nodes.push_back(n);
     if (end - begin > leaf_size) {
@@ -145,73 +216,115 @@ struct AxisTree {
 };
 }  // namespace detail
 
+namespace detail {
+/// A rating below which about three times `count` of the m(m-1)/2 pairs lie, from a fixed
+/// sample of pairs (the density of |a . b| near 0 times the share wanted); 1 when the share is
+/// large or the sample shows no nearly orthogonal pair.
+double rating_threshold_estimate(std::span<const Vector3<double>> axes, std::size_t count) {
+  const double m = double(axes.size()), share = double(count) / (0.5 * m * (m - 1));
+  if (share > 0.05) return 1;
+  constexpr int samples = 4096;
+  constexpr double near = 0.05;
+  std::uint64_t state = 0x9E3779B97F4A7C15ull;  // a fixed sequence: the same estimate every run
+  auto next = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<std::size_t>(state >> 33) % axes.size();
+  };
+  int close = 0;
+  for (int j = 0; j < samples; ++j) {
+    const std::size_t a = next(), b = next();
+    if (a != b && pair_rating(axes[a], axes[b]) < near) ++close;
+  }
+  if (close == 0) return 1;
+  const double density = double(close) / (samples * near);  // pairs per unit of rating near 0
+  return std::min(1.0, 3 * share / density);
+}
+}  // namespace detail
+
 /// Exact selection without enumerating all pairs: a ball tree over the axes (a and -a alike)
-/// and a best-first walk over pairs of tree nodes, in increasing order of a lower bound on
-/// |a . b| for their members. The walk stops once that bound exceeds the worst pair kept, so it
-/// visits few more pairs than it returns. Returns the same set as select_pairs_brute_force.
+/// and a depth-first walk over pairs of tree nodes that skips those whose lower bound on
+/// |a . b| for their members exceeds a limit: the worst pair kept once `count` are kept, and
+/// before that a threshold estimated from a sample of pairs (raised and walked again in the
+/// rare case that fewer than `count` pairs lie below it). Child pairs with the lower bound are
+/// walked first, so the kept set tightens early. Returns the same set as
+/// select_pairs_brute_force.
 std::vector<MotionPair> select_pairs_scalable(std::span<const Vector3<double>> axes, std::size_t count) {
   if (axes.size() < 2 || count == 0) return {};
   const detail::AxisTree tree(axes);
   const auto& nodes = tree.nodes;
-  const double half_pi = std::numbers::pi / 2;
-  // delta(a, b) = acos|a . b| is a metric on axes-up-to-sign, so by the triangle inequality
-  // delta(a, b) <= delta(c_p, c_q) + r_p + r_q for members a, b; |a . b| = cos(delta) is then
-  // at least the cosine of that (0 once it reaches pi/2).
+  const auto& ax = tree.ordered;
+  // A lower bound on |a . b| for the members of two nodes (detail::rating_lower_bound).
   auto bound = [&](std::int32_t p, std::int32_t q) {
     const auto& P = nodes[std::size_t(p)];
     const auto& Q = nodes[std::size_t(q)];
-    const double d = p == q ? 0.0 : std::acos(std::min(1.0, std::abs(P.centre.dot(Q.centre))));
-    return std::max(0.0, std::cos(std::min(half_pi, d + P.radius + Q.radius)) - 1e-12);
+    const detail::Angle d = p == q ? detail::Angle{} : detail::Angle::from_cos(std::abs(P.centre.dot(Q.centre)));
+    return detail::rating_lower_bound(d, P.radius, Q.radius);
   };
-  struct Item {
-    double bound;
-    std::int32_t p, q;
-    bool operator>(const Item& o) const { return bound > o.bound; }
-  };
-  std::priority_queue<Item, std::vector<Item>, std::greater<Item>> queue;
-  queue.push({bound(0, 0), 0, 0});
-  detail::BestPairs best(count);
-  auto offer = [&](std::uint32_t a, std::uint32_t b) {
-    const auto i = std::min(a, b), k = std::max(a, b);
-    const double r = pair_rating(axes[i], axes[k]);
-    if (best.full() && r > best.worst().rating) return;  // quick reject before the heap
-    best.offer({i, k, r});
-  };
-  while (!queue.empty()) {
-    const Item it = queue.top();
-    queue.pop();
-    if (best.full() && it.bound > best.worst().rating) break;  // no member pair can do better
-    const auto& P = nodes[std::size_t(it.p)];
-    const auto& Q = nodes[std::size_t(it.q)];
-    if (P.leaf() && Q.leaf()) {
-      if (it.p == it.q) {
-        for (auto a = P.begin; a < P.end; ++a)
-          for (auto b = a + 1; b < P.end; ++b) offer(tree.order[a], tree.order[b]);
+  double threshold = detail::rating_threshold_estimate(axes, count);
+  for (;;) {
+    detail::BestPairs best(count);
+    auto limit = [&] { return best.full() ? std::min(threshold, best.worst().rating) : threshold; };
+    // Positions a, b in tree order; |a . b| is the same for flipped axes (negation is exact).
+    auto offer = [&](std::uint32_t a, std::uint32_t b) {
+      const double r = pair_rating(ax[a], ax[b]);
+      if (r > limit()) return;  // quick reject before the heap
+      const std::uint32_t i = tree.order[a], k = tree.order[b];
+      best.offer({std::min(i, k), std::max(i, k), r});
+    };
+    auto leaves = [&](const detail::AxisTree::Node& P, const detail::AxisTree::Node& Q, bool same) {
+      // One member against the other ball: delta(a, b) <= delta(a, c_q) + r_q, so no member of Q
+      // can rate below the limit when cos(delta(a, c_q) + r_q) - 1e-12 > limit, i.e.
+      // delta(a, c_q) < acos(limit + 1e-12) - r_q =: D, i.e. |a . c_q| > cos D. The limit only
+      // falls while the leaf is scanned, so D from its value now stays on the safe side.
+      double skip_above = 2;  // |a . c_q| beyond which a member is skipped (2: never)
+      if (!same) {
+        const detail::Angle lim = detail::Angle::from_cos(limit() + 1e-12);
+        if (lim.cos < Q.radius.cos)  // D > 0
+          skip_above = lim.cos * Q.radius.cos + lim.sin * Q.radius.sin;  // cos(lim - r_q)
+      }
+      // Fast ratings of a member against the other leaf, the exact one where it can count.
+      double rating[detail::AxisTree::leaf_size];
+      for (auto a = P.begin; a < P.end; ++a) {
+        const Vector3<double>& va = ax[a];
+        if (std::abs(va.dot(Q.centre)) > skip_above) continue;
+        const std::uint32_t from = same ? a + 1 : Q.begin;
+        tree.arrays.rate(va, from, Q.end, rating);
+        for (auto b = from; b < Q.end; ++b)
+          if (rating[b - from] <= limit() + detail::fast_rating_margin) offer(a, b);
+      }
+    };
+    auto walk = [&](auto& self, std::int32_t p, std::int32_t q, double b) -> void {
+      if (b > limit()) return;  // no member pair can rate below the limit
+      const auto& P = nodes[std::size_t(p)];
+      const auto& Q = nodes[std::size_t(q)];
+      if (P.leaf() && Q.leaf()) return leaves(P, Q, p == q);
+      // The children to pair: a node with itself gives both children with themselves and the
+      // two together; otherwise the larger (non-leaf) node is split.
+      std::int32_t c[3][2];
+      int n = 0;
+      if (p == q) {
+        c[n][0] = P.left, c[n++][1] = P.left;
+        c[n][0] = P.right, c[n++][1] = P.right;
+        c[n][0] = P.left, c[n++][1] = P.right;
       } else {
-        for (auto a = P.begin; a < P.end; ++a) {
-          const Vector3<double>& va = axes[tree.order[a]];
-          // One member against the other ball: delta(a, b) <= delta(a, c_q) + r_q.
-          if (best.full()) {
-            const double d = std::acos(std::min(1.0, std::abs(va.dot(Q.centre))));
-            if (std::cos(std::min(half_pi, d + Q.radius)) - 1e-12 > best.worst().rating) continue;
-          }
-          for (auto b = Q.begin; b < Q.end; ++b) offer(tree.order[a], tree.order[b]);
-        }
-      }    } else if (it.p == it.q) {
-      // A node with itself: both children with themselves, and the two children together.
-      queue.push({bound(P.left, P.left), P.left, P.left});
-      queue.push({bound(P.right, P.right), P.right, P.right});
-      queue.push({bound(P.left, P.right), P.left, P.right});
-    } else {
-      // Split the larger (non-leaf) node.
-      const bool split_p = !P.leaf() && (Q.leaf() || P.end - P.begin >= Q.end - Q.begin);
-      const detail::AxisTree::Node& S = split_p ? P : Q;
-      const std::int32_t other = split_p ? it.q : it.p;
-      queue.push({bound(S.left, other), S.left, other});
-      queue.push({bound(S.right, other), S.right, other});
-    }
+        const bool split_p = !P.leaf() && (Q.leaf() || P.end - P.begin >= Q.end - Q.begin);
+        const detail::AxisTree::Node& S = split_p ? P : Q;
+        const std::int32_t other = split_p ? q : p;
+        c[n][0] = S.left, c[n++][1] = other;
+        c[n][0] = S.right, c[n++][1] = other;
+      }
+      double cb[3];
+      int order[3] = {0, 1, 2};
+      for (int j = 0; j < n; ++j) cb[j] = bound(c[j][0], c[j][1]);
+      std::sort(order, order + n, [&](int x, int y) { return cb[x] < cb[y]; });
+      for (int j = 0; j < n; ++j) self(self, c[order[j]][0], c[order[j]][1], cb[order[j]]);
+    };
+    walk(walk, 0, 0, bound(0, 0));
+    // Every pair rating at most the threshold was offered: the set is exact once it is full
+    // (its worst is then at most the threshold) or when the threshold excluded nothing.
+    if (best.full() || threshold >= 1) return std::move(best).sorted();
+    threshold = std::min(1.0, 4 * threshold);
   }
-  return std::move(best).sorted();
 }
 
 /// Temporal order: consecutive motions (0,1), (1,2), ... as pairs, the paper's failure case.

@@ -117,12 +117,11 @@ json parse_text(std::string_view text, std::string_view what) {
     ++first;
   if (first == text.size()) fail("", std::string("empty input (no JSON ") + std::string(what) + ")");
   check_depth(text);
-  auto tracker = std::make_shared<PathTracker>();
+  // Parsed plainly: the callback parser, which tracks the field path for the message of a
+  // number out of range, costs time quadratic in the number of frames (it scans the parent
+  // container at every object end). Only such an error makes it read the text a second time.
   try {
-    return json::parse(text.begin(), text.end(),
-                       [tracker](int depth, json::parse_event_t event, json& parsed) {
-                         return (*tracker)(depth, event, parsed);
-                       });
+    return json::parse(text.begin(), text.end());
   } catch (const json::parse_error& e) {
     // e.what() is "[json.exception.parse_error.101] parse error at line L, column C: ..."; e.byte
     // counts the characters read, so the offending one is at offset byte - 1.
@@ -130,12 +129,20 @@ json parse_text(std::string_view text, std::string_view what) {
     const auto colon = msg.find(": ");
     if (colon != std::string::npos) msg = msg.substr(colon + 2);
     fail("", "invalid JSON at byte " + std::to_string(e.byte > 0 ? e.byte - 1 : 0) + ": " + msg);
-  } catch (const json::out_of_range& e) {
-    // A number too large for a double ("1e999").
-    const std::string msg = e.what();
-    const auto a = msg.find('\''), b = msg.rfind('\'');
-    const std::string token = a != std::string::npos && b > a ? msg.substr(a + 1, b - a - 1) : std::string();
-    fail(tracker->next_value_path(), "non-finite number " + token);
+  } catch (const json::out_of_range&) {
+    // A number too large for a double ("1e999"): read again, following the path to it.
+    auto tracker = std::make_shared<PathTracker>();
+    try {
+      (void)json::parse(text.begin(), text.end(), [tracker](int depth, json::parse_event_t event, json& parsed) {
+        return (*tracker)(depth, event, parsed);
+      });
+    } catch (const json::out_of_range& e) {
+      const std::string msg = e.what();
+      const auto a = msg.find('\''), b = msg.rfind('\'');
+      const std::string token = a != std::string::npos && b > a ? msg.substr(a + 1, b - a - 1) : std::string();
+      fail(tracker->next_value_path(), "non-finite number " + token);
+    }
+    fail("", "invalid JSON: a number out of range");
   } catch (const json::exception& e) {
     fail("", std::string("invalid JSON: ") + e.what());
   }

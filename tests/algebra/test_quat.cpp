@@ -100,6 +100,31 @@ TEST_CASE_TEMPLATE("quaternion round trips and algebra", S, double, float) {
   }
 }
 
+TEST_CASE_TEMPLATE("log map near the identity: the series branch agrees with 2 atan2(n, w) / n to rounding", S, double,
+                   float) {
+  using Q = Quaternion<S>;
+  const S eps = std::numeric_limits<S>::epsilon();
+  auto L = [](S v) { return static_cast<long double>(v); };
+  // Angles from far below to just above the series' threshold, about a skew axis.
+  const Eigen::Matrix<long double, 3, 1> axis = Eigen::Matrix<long double, 3, 1>(0.48L, -0.6L, 0.64L).normalized();
+  for (long double ratio = 0.97L * Tolerance<S>::log_series; ratio > 1e-9L; ratio /= 3) {
+    for (long double f : {1.0L, 1.05L}) {  // just below, and (for the largest) just above the threshold
+      const long double half = std::atan(ratio * f);
+      const Q q = Q::from_wxyz({S(std::cos(half)), S(std::sin(half) * axis.x()), S(std::sin(half) * axis.y()),
+                                S(std::sin(half) * axis.z())});
+      // Reference from the stored (rounded) quaternion, in long double.
+      const long double n = std::hypot(std::hypot(L(q.x), L(q.y)), L(q.z));
+      const long double k = 2 * std::atan2(n, L(q.w)) / n;
+      const auto rv = q.to_rotation_vector();
+      CAPTURE(ratio);
+      for (int i = 0; i < 3; ++i) {
+        const long double want = L(q.vec()[i]) * k;
+        CHECK(std::abs(L(rv[i]) - want) <= 4 * eps * std::abs(want));
+      }
+    }
+  }
+}
+
 TEST_CASE("angle between rotations and difference quaternion") {
   const auto a = hec::Quat::from_axis_angle({1, 2, 3}, 0.7);
   const auto b = a * hec::Quat::from_axis_angle({0, 1, 0}, 0.25);

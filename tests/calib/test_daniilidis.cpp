@@ -117,3 +117,34 @@ TEST_CASE("linear solve picks the right root in every length unit (noisy 8-frame
   CHECK(solved > 1500);
   CHECK(wrong == 0);
 }
+
+// The null space comes from an SVD of the stacked system's triangular factor, not from the
+// eigenvalues of T^T T, so a small sigma_6 is resolved down to rounding of T: the condition
+// number keeps growing as the axes close in (it levelled off near 1e8 with the normal matrix),
+// and exactly parallel axes give one beyond the degeneracy threshold.
+TEST_CASE("condition number of nearly parallel axes is resolved to rounding") {
+  const Pose X{Quat::from_axis_angle({1, 2, 3}, 0.4), {0.1, 0.2, 0.3}};
+  const Pose Y{Quat::from_axis_angle({0, 1, 0}, 0.3), {1, 0, 2}};
+  auto condition = [&](double spread) {
+    std::vector<Observation> frames;
+    for (int i = 0; i < 10; ++i) {
+      const double phi = 2.1 * i;  // axes on a cone of half-angle `spread` about z
+      const Vector3<double> axis(std::sin(spread) * std::cos(phi), std::sin(spread) * std::sin(phi), std::cos(spread));
+      const Pose H = Pose{Quat::from_axis_angle(axis, 0.3 + 0.25 * i), {0.1 * i, 0.2, -0.05 * i * i}};
+      frames.push_back({i, H, (H * X).inverse() * Y});
+    }
+    const auto motions = build_motions(frames, Setup::eye_in_hand, MotionGraph::all_pairs, 0.1, 3.1);
+    const auto sol = solve_daniilidis(motions);
+    return sol ? sol->condition_number : std::numeric_limits<double>::infinity();
+  };
+  // Without noise sigma_6 is proportional to the spread: condition * spread stays put over ten
+  // decades (the normal matrix lost it below a spread of about 1e-8).
+  const double reference = condition(1e-2) * 1e-2;
+  for (double spread = 1e-3; spread > 1e-13; spread /= 10) {
+    CAPTURE(spread);
+    CHECK(condition(spread) * spread == doctest::Approx(reference).epsilon(0.05));
+  }
+  // Exactly parallel: sigma_6 is rounding, far beyond the threshold at which solves are refused.
+  CHECK(condition(0) > 100 * degenerate_condition_number);
+  CHECK(condition(1e-10) < degenerate_condition_number);
+}

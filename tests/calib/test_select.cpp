@@ -67,6 +67,33 @@ TEST_CASE("scalable selection equals brute force on random inputs") {
   CHECK(cases > 90);
 }
 
+// The scalable walk starts from a rating threshold estimated from a sample of pairs. Data that
+// mislead the sample must still give the exact set: two tight clusters whose cross ratings all
+// lie near 0.03 (the sample sees many "nearly orthogonal" pairs, none of which is below the
+// first threshold, so the walk is repeated with a higher one), and one tight cluster alone
+// (the sample sees none: the walk visits everything the bounds allow).
+TEST_CASE("scalable selection stays exact when the sampled threshold misleads") {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n(0, 1);
+  auto cluster = [&](const Eigen::Vector3d& centre, std::size_t m, double spread) {
+    std::vector<Eigen::Vector3d> out;
+    for (std::size_t j = 0; j < m; ++j)
+      out.push_back(Eigen::Vector3d(centre.x() + spread * n(rng), centre.y() + spread * n(rng), centre.z() + spread * n(rng)).normalized());
+    return out;
+  };
+  const double tilt = std::acos(0.03);
+  auto two = cluster({0, 0, 1}, 1500, 1e-4);
+  for (const auto& a : cluster({std::sin(tilt), 0, std::cos(tilt)}, 1500, 1e-4)) two.push_back(a);
+  auto one = cluster(Eigen::Vector3d(1, 2, 3).normalized(), 2000, 1e-3);
+  for (const std::vector<Eigen::Vector3d>* axes : {&two, &one}) {
+    for (std::size_t count : {std::size_t(1), std::size_t(2000), std::size_t(40000)}) {
+      CAPTURE(axes->size());
+      CAPTURE(count);
+      CHECK(hec::select_pairs_brute_force(*axes, count) == hec::select_pairs_scalable(*axes, count));
+    }
+  }
+}
+
 TEST_CASE("ties are broken by index in both selections") {
   // Many exactly orthogonal and exactly parallel axes: ratings 0 and 1 repeat.
   std::vector<Eigen::Vector3d> axes;
