@@ -31,6 +31,10 @@ add_subdirectory(modules)
 if(HEC_NATIVE)
   enable_testing()
   find_package(fmt REQUIRED)
+  # fmt header-only: Debian has no static libfmt, and the `hec` tool is linked statically (its
+  # start-up then needs no dynamic loading; see native/CMakeLists.txt).
+  add_library(hec_fmt INTERFACE)
+  target_link_libraries(hec_fmt INTERFACE fmt::fmt-header-only)
   find_package(doctest REQUIRED)
   add_subdirectory(hw)
   add_subdirectory(native)

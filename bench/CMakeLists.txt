@@ -5,7 +5,7 @@ find_package(OpenCV REQUIRED COMPONENTS core calib3d)
 find_package(CLI11 REQUIRED)
 
 add_executable(hec_bench hec_bench.cpp guidance_study.cpp stream_study.cpp)
-target_link_libraries(hec_bench PRIVATE hec_core fmt::fmt CLI11::CLI11 ${OpenCV_LIBS})
+target_link_libraries(hec_bench PRIVATE hec_core hec_fmt CLI11::CLI11 ${OpenCV_LIBS})
 target_include_directories(hec_bench SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(hec_bench PRIVATE HEC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            HEC_CLI_PATH="$<TARGET_FILE:hec>")

@@ -574,7 +574,7 @@ struct Options {
   std::string study = "all";  ///< all | guidance | stream
   std::string out_md, plots_dir, data_dir, cli = HEC_CLI_PATH, datasets;
   int seeds = 5;
-  std::vector<int> sizes = {25, 50, 100, 200, 500, 1000, 2000};
+  std::vector<int> sizes = {10, 25, 50, 100, 200, 500, 1000, 2000, 10000};
 };
 
 struct SpeedRow {
@@ -925,17 +925,43 @@ int run_all(const Options& opt) {
     const double park = r->cv_s[1];
     targets.push_back({"`hec calibrate` process, 1000 frames: at most 1/4 of OpenCV Park's time",
                        fmt::format("{} of Park's {} ms", num(r->cli_s / park), ms(park)), r->cli_s <= 0.25 * park});
-    const double sel = get(r->core, "all_pairs") <= 2e6 ? get(r->core, "brute_s") : get(r->core, "scalable_s");
+    const double sel = get(r->core, "all_pairs") <= 4e6 ? get(r->core, "brute_s") : get(r->core, "scalable_s");
     const double core = sel + get(r->core, "ransac_s") + get(r->core, "refine_s");
     targets.push_back({"core, 1000 frames: pair selection + RANSAC + refinement under 1 s",
                        fmt::format("{} ms (the pipeline picks {} selection)", ms(core),
-                                   get(r->core, "all_pairs") <= 2e6 ? "brute-force" : "scalable"),
+                                   get(r->core, "all_pairs") <= 4e6 ? "brute-force" : "scalable"),
                        core < 1});
+  }
+  // Speed at every size (issue 16): whole process, in-process call against OpenCV Park's.
+  for (const auto& [n, limit_ms] : {std::pair{25, 8.0}, std::pair{100, 20.0}, std::pair{1000, 100.0}, std::pair{10000, 400.0}})
+    if (const SpeedRow* r = speed_at(n))
+      targets.push_back({fmt::format("`hec calibrate` process, {} frames: at most {} ms", n, limit_ms),
+                         fmt::format("{} ms", ms(r->cli_s)), r->cli_s * 1e3 <= limit_ms});
+  if (const SpeedRow* r = speed_at(10000))
+    targets.push_back({"`hec calibrate` process, 10000 frames: peak memory at most 64 MB",
+                       fmt::format("{} MB", num(r->cli_rss)), r->cli_rss <= 64});
+  if (const SpeedRow* r = speed_at(100))
+    targets.push_back({"`hec calibrate` process, 100 frames: at most 0.5x OpenCV Park's in-process call",
+                       fmt::format("{}x of Park's {} ms", num(r->cli_s / r->cv_s[1]), ms(r->cv_s[1])),
+                       r->cli_s <= 0.5 * r->cv_s[1]});
+  {
+    std::string cells;
+    bool all = true;
+    int compared = 0;
+    for (const auto& r : speed) {
+      if (!std::isfinite(r.cv_s[1])) continue;
+      const double ratio = get(r.core, "calibrate_s") / r.cv_s[1];
+      cells += fmt::format("{}{}: {}x", cells.empty() ? "" : ", ", r.n, num(ratio));
+      all = all && ratio <= 1;
+      ++compared;
+    }
+    targets.push_back({"calibrate() in-process: at most OpenCV Park's time at every size (10 frames up)",
+                       "calibrate() / Park: " + cells, all && compared > 0});
   }
   if (const SpeedRow* r = speed_at(100)) {
     targets.push_back({"`hec calibrate` process, 100 frames: under 150 ms", fmt::format("{} ms", ms(r->cli_s)),
                        r->cli_s < 0.15});
-    const double sel = get(r->core, "all_pairs") <= 2e6 ? get(r->core, "brute_s") : get(r->core, "scalable_s");
+    const double sel = get(r->core, "all_pairs") <= 4e6 ? get(r->core, "brute_s") : get(r->core, "scalable_s");
     const double core = sel + get(r->core, "ransac_s") + get(r->core, "refine_s");
     targets.push_back({"core, 100 frames: pair selection + RANSAC + refinement well under 50 ms",
                        fmt::format("{} ms", ms(core)), core < 0.05});
@@ -1065,7 +1091,7 @@ int run_all(const Options& opt) {
                 "Stages as `calibrate()` runs them with its defaults: pre-selection builds the relative motions\n"
                 "(capped at 20000 by spread frame offsets) and keeps camera rotations of 10..170 deg; pair rating +\n"
                 "selection picks min(2000, 30 %) pairs, by brute force and by the scalable ball-tree search (the\n"
-                "pipeline uses brute force up to 2e6 candidate pairs); RANSAC; the linear Daniilidis solve on the\n"
+                "pipeline uses brute force up to 4e6 candidate pairs); RANSAC; the linear Daniilidis solve on the\n"
                 "inliers; the joint X/Y refinement. `calibrate()` is the whole in-process call; `hec calibrate` is\n"
                 "the whole process (`hec calibrate S.json --json`: start-up, JSON parse, calibration, output),\n"
                 "median wall time of repeated runs. OpenCV's methods get the same frames. Times in ms.\n\n",
@@ -1154,7 +1180,7 @@ int main(int argc, char** argv) {
   app.add_option("--cli", opt.cli, "The hec tool")->capture_default_str();
   app.add_option("--datasets", opt.datasets, "Folder of the real data sets")->capture_default_str();
   app.add_option("--seeds", opt.seeds, "Seeds per accuracy cell")->check(CLI::Range(1, 100));
-  app.add_option("--sizes", opt.sizes, "Frame counts of the speed study")->check(CLI::Range(10, 5000));
+  app.add_option("--sizes", opt.sizes, "Frame counts of the speed study")->check(CLI::Range(10, 10000));
   app.add_option("--study", opt.study, "all | guidance | stream (only that study)")
       ->check(CLI::IsMember({"all", "guidance", "stream"}))
       ->capture_default_str();

@@ -10,7 +10,8 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 
 native_pkgs=(clang-19 lld-19 clang-tools-19 llvm-19 libclang-rt-19-dev
              libeigen3-dev libfmt-dev doctest-dev libopencv-dev libopencv-contrib-dev
-             nlohmann-json3-dev libcli11-dev libbenchmark-dev gnuplot-nox)
+             nlohmann-json3-dev libcli11-dev libbenchmark-dev gnuplot-nox
+             libc6-dev)  # libc.a: the hec tool is linked statically
 web_pkgs=(emscripten binaryen chromium)
 
 want=("${native_pkgs[@]}")

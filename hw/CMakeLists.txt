@@ -16,7 +16,7 @@ endforeach()
 
 add_library(hec_robot STATIC ${hec_robot_sources})
 target_include_directories(hec_robot PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(hec_robot PUBLIC hec_core Eigen3::Eigen fmt::fmt nlohmann_json::nlohmann_json)
+target_link_libraries(hec_robot PUBLIC hec_core Eigen3::Eigen hec_fmt nlohmann_json::nlohmann_json)
 target_compile_definitions(hec_robot PRIVATE HEC_HW_DEFAULT_DH="${CMAKE_CURRENT_SOURCE_DIR}/config/aesop3000_dh.json")
 hec_warnings(hec_robot)
 

@@ -10,7 +10,7 @@ file(GLOB hec_cli_commands CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/command
 list(REMOVE_ITEM hec_cli_commands ${hec_vision_command_sources})
 
 add_library(hec_cli STATIC support.cpp importers.cpp ${hec_cli_commands})
-target_link_libraries(hec_cli PUBLIC hec_core fmt::fmt CLI11::CLI11 hec_robot)
+target_link_libraries(hec_cli PUBLIC hec_core hec_fmt CLI11::CLI11 hec_robot)
 target_include_directories(hec_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 hec_warnings(hec_cli)
 
@@ -21,6 +21,13 @@ hec_warnings(hec_cli_vision)
 add_executable(hec main.cpp)
 target_link_libraries(hec PRIVATE hec_cli)
 hec_warnings(hec)
+# Linked statically (not with the sanitizers, which need the dynamic runtime): a process start
+# then costs about 1 ms instead of 3-4 ms of loading and relocating libstdc++, libm and libc,
+# which is a third of a whole `hec calibrate` run at 25 frames.
+option(HEC_STATIC_TOOL "Link the hec tool statically" ON)
+if(HEC_STATIC_TOOL AND NOT HEC_SANITIZE AND NOT HEC_FUZZ)
+  target_link_options(hec PRIVATE -static)
+endif()
 
 add_executable(hec-vision main.cpp)
 target_link_libraries(hec-vision PRIVATE hec_cli_vision)

@@ -74,7 +74,8 @@ struct SingularValues8 {
 };
 
 SingularValues8 singular_values(const Eigen::Matrix<double, 8, 8>& m) {
-  const Eigen::JacobiSVD<Eigen::Matrix<double, 8, 8>> svd(m, Eigen::ComputeFullV);
+  // Square: no QR preconditioning needed (the caller passes a triangular factor already).
+  const Eigen::JacobiSVD<Eigen::Matrix<double, 8, 8>, Eigen::NoQRPreconditioner> svd(m, Eigen::ComputeFullV);
   return {svd.singularValues(), svd.matrixV(), svd.info() == Eigen::Success && svd.singularValues().allFinite()};
 }
 

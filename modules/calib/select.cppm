@@ -109,20 +109,32 @@ constexpr double fast_rating_margin = 1e-14;
 /// those that can enter the kept set are rated again by pair_rating (the exact expression,
 /// whatever the compiler does to the fast pass) and offered.
 std::vector<MotionPair> select_pairs_brute_force(std::span<const Vector3<double>> axes, std::size_t count) {
-  detail::BestPairs best(count);
   const auto m = static_cast<std::uint32_t>(axes.size());
+  if (m < 2 || count == 0) return {};
   const detail::AxisArrays arrays(axes);
   std::vector<double> rating(m);
+  // Candidates gathered in a buffer; whenever it holds twice `count`, it is cut to the `count`
+  // best (nth_element), whose worst then bounds what can still enter: linear in the number of
+  // pairs, also when `count` is a large share of them (a heap would pay log(count) per pair).
+  std::vector<MotionPair> kept;
+  kept.reserve(2 * std::min<std::size_t>(count, std::size_t(m) * (m - 1) / 2) + 1);
+  double limit = std::numeric_limits<double>::infinity();
+  auto cut = [&] {
+    std::nth_element(kept.begin(), kept.begin() + std::ptrdiff_t(count - 1), kept.end(), pair_less);
+    kept.resize(count);
+    limit = std::max_element(kept.begin(), kept.end(), pair_less)->rating + detail::fast_rating_margin;
+  };
   for (std::uint32_t a = 0; a + 1 < m; ++a) {
     arrays.rate(axes[a], a + 1, m, rating.data());
-    double limit = best.full() ? best.worst().rating + detail::fast_rating_margin : std::numeric_limits<double>::infinity();
     for (std::uint32_t b = a + 1; b < m; ++b) {
       if (rating[b - a - 1] > limit) continue;
-      best.offer({a, b, pair_rating(axes[a], axes[b])});
-      if (best.full()) limit = best.worst().rating + detail::fast_rating_margin;
+      kept.push_back({a, b, pair_rating(axes[a], axes[b])});
+      if (kept.size() >= 2 * count) cut();
     }
   }
-  return std::move(best).sorted();
+  if (kept.size() > count) cut();
+  std::sort(kept.begin(), kept.end(), pair_less);
+  return kept;
 }
 
 namespace detail {
