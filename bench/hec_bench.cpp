@@ -301,6 +301,29 @@ int probe_core(int n, const Budget& b) {
   return 0;
 }
 
+/// Probe "session FILE": what the browser's calibrate(text) does, in-process and native: parse
+/// the session text, calibrate it with the defaults, write the result JSON (the median of
+/// repetitions; tests/web/bench.mjs sets the wasm call beside it).
+int probe_session(const std::string& path, const Budget& b) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot read");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string text = ss.str();
+  std::string out;
+  const double t = measure(
+      [&] {
+        const Session session = parse_session(text);
+        CalibrationOptions options;
+        options.tolerance = default_tolerance(session.length_unit);
+        out = result_to_json(calibrate_session(session, options), session.length_unit, options);
+      },
+      b);
+  g_sink = g_sink + double(out.size());
+  fmt::print("time_s {}\n", t);
+  return 0;
+}
+
 /// Probe "opencv METHOD N": one OpenCV method on the same N frames (all n(n-1)/2 pairs).
 int probe_opencv(int method, int n, const Budget& b) {
   const auto s = speed_session(n, 1);
@@ -1199,6 +1222,7 @@ int main(int argc, char** argv) {
         return 0;
       }
       if (probe[0] == "core" && probe.size() >= 2) return probe_core(std::stoi(probe[1]), b);
+      if (probe[0] == "session" && probe.size() >= 2) return probe_session(probe[1], b);
       if (probe[0] == "opencv" && probe.size() >= 3) {
         const int m = std::stoi(probe[1]);
         if (m >= 0 && m < int(cv_methods.size())) return probe_opencv(m, std::stoi(probe[2]), b);

@@ -55,14 +55,22 @@ class TriangularFactor8 {
  private:
   void fold() {
     if (used_ <= 8) return;
-    const Eigen::HouseholderQR<Eigen::Matrix<double, Eigen::Dynamic, 8>> qr(buffer_.topRows(used_));
+    // A bounded-size matrix type: no heap allocation per fold.
+    using Rows = Eigen::Matrix<double, Eigen::Dynamic, 8, Eigen::ColMajor, fold_rows + 8, 8>;
+    const Eigen::HouseholderQR<Rows> qr(Rows(buffer_.topRows(used_)));
     const Eigen::Matrix<double, 8, 8> R = qr.matrixQR().topRows<8>().template triangularView<Eigen::Upper>();
     buffer_.topRows<8>() = R;
     used_ = 8;
   }
 
-  Eigen::Matrix<double, fold_rows + 8, 8> buffer_ = Eigen::Matrix<double, fold_rows + 8, 8>::Zero();
-  int used_ = 8;  // the first 8 rows hold R (zero at first)
+  Eigen::Matrix<double, fold_rows + 8, 8> buffer_ = initial_buffer();
+  int used_ = 8;  // the first 8 rows hold R (zero at first); rows beyond used_ are not read
+
+  static Eigen::Matrix<double, fold_rows + 8, 8> initial_buffer() {
+    Eigen::Matrix<double, fold_rows + 8, 8> b;  // uninitialised but for R's rows
+    b.topRows<8>().setZero();
+    return b;
+  }
 };
 
 /// Singular values (descending) and right singular vectors (matching columns) of an 8 x 8 matrix,

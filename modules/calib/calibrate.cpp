@@ -106,9 +106,10 @@ std::vector<MotionPair> best_pairs(const std::vector<RelativeMotion>& motions, s
 }
 
 /// Spare pairs ranked beyond |M| by the robust method, as a multiple of |M|: enough to take the
-/// selection after dropping up to a quarter of the frames as pose spikes (a pair survives when
-/// its four frames do: 0.75^4 = 0.32 of them) from this ranking instead of selecting again.
-constexpr std::size_t ranked_multiple = 3;
+/// selection after dropping up to about 16 % of the frames as pose spikes (a pair survives when
+/// its four frames do: 0.84^4 = 0.5 of them) from this ranking instead of selecting again; with
+/// more spikes the selection is made again.
+constexpr std::size_t ranked_multiple = 2;
 
 Selection select(const std::vector<RelativeMotion>& motions, Method method, const CalibrationOptions& opt) {
   Selection sel;

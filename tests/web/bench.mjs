@@ -1,6 +1,6 @@
-// Benchmark (not a test): the wasm solver against the native CLI on the same 100-frame session,
-// side by side. Native time is `hec calibrate --json` as a process (start-up included, so it is
-// measured on an empty run too and subtracted); wasm time is the calibrate() call in node.
+// Benchmark (not a test): the wasm solver against the native library on the same session, side
+// by side, both in-process: wasm time is the calibrate() call in node (parse, calibrate, result
+// JSON); native time is the same three steps timed inside `hec_bench --probe session FILE`.
 //   node tests/web/bench.mjs [--frames 100] [--runs 5]
 import fs from 'node:fs';
 import path from 'node:path';
@@ -19,15 +19,13 @@ if (sim.status !== 0) { console.error(sim.stderr); process.exit(1); }
 const text = fs.readFileSync(file, 'utf8');
 
 const hec = await load_wasm();
-const wasm_ms = [], native_ms = [], startup_ms = [];
+const wasm_ms = [];
 hec.calibrate(text, '{}');  // warm-up (JIT)
-for (let k = 0; k < runs; ++k) {
-  wasm_ms.push(time(() => hec.calibrate(text, '{}')));
-  native_ms.push(time(() => execFileSync(cli, ['calibrate', file, '--json'], { maxBuffer: 1 << 28 })));
-  startup_ms.push(time(() => execFileSync(cli, ['--help'])));
-}
-const native = median(native_ms) - median(startup_ms), wasm = median(wasm_ms);
+for (let k = 0; k < runs; ++k) wasm_ms.push(time(() => hec.calibrate(text, '{}')));
+const bench = path.join(path.dirname(cli), 'hec_bench');
+const probe = execFileSync(bench, ['--probe', 'session', file], { encoding: 'utf8' });
+const native = Number(/time_s (\S+)/.exec(probe)[1]) * 1e3, wasm = median(wasm_ms);
 console.log(`session: ${frames} frames (${file})`);
-console.log(`native hec calibrate: ${native.toFixed(1)} ms (process ${median(native_ms).toFixed(1)} ms, start-up ${median(startup_ms).toFixed(1)} ms)`);
-console.log(`wasm calibrate():     ${wasm.toFixed(1)} ms`);
-console.log(`wasm / native:        ${(wasm / native).toFixed(2)} (goal: at most 2)`);
+console.log(`native in-process:    ${native.toFixed(2)} ms (hec_bench --probe session: parse, calibrate, result JSON)`);
+console.log(`wasm calibrate():     ${wasm.toFixed(2)} ms`);
+console.log(`wasm / native:        ${(wasm / native).toFixed(2)} (goal: at most 1.5)`);
