@@ -23,10 +23,12 @@ target_link_libraries(hec PRIVATE hec_cli)
 hec_warnings(hec)
 # Linked statically (not with the sanitizers, which need the dynamic runtime): a process start
 # then costs about 1 ms instead of 3-4 ms of loading and relocating libstdc++, libm and libc,
-# which is a third of a whole `hec calibrate` run at 25 frames.
+# which is a third of a whole `hec calibrate` run at 25 frames. As a static PIE: a plain static
+# link registers its unwind tables at start-up, and the first exception (every error message,
+# --help) then sorts all of them, a few milliseconds; a static PIE finds them by binary search.
 option(HEC_STATIC_TOOL "Link the hec tool statically" ON)
 if(HEC_STATIC_TOOL AND NOT HEC_SANITIZE AND NOT HEC_FUZZ)
-  target_link_options(hec PRIVATE -static)
+  target_link_options(hec PRIVATE -static-pie)
 endif()
 
 add_executable(hec-vision main.cpp)
