@@ -9,6 +9,7 @@
 // parent's peak (it survives exec), so `hec` is started by a small fresh spawner (this program
 // in --spawn mode), whose wait4() ru_maxrss then is the tool's own peak (floor: the spawner's).
 #include <fcntl.h>
+#include <spawn.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -171,20 +172,23 @@ ChildRun run_child(const std::vector<std::string>& args, bool capture) {
   std::vector<char*> argv;
   for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
   argv.push_back(nullptr);
+  // posix_spawn (vfork-like) rather than fork: copying this process's page tables (OpenCV is
+  // mapped) would be timed as part of the child's start-up.
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  if (capture) posix_spawn_file_actions_adddup2(&actions, fd[1], STDOUT_FILENO);
+  else posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addclose(&actions, fd[0]);
+  posix_spawn_file_actions_addclose(&actions, fd[1]);
   const double t0 = now_s();
-  const pid_t pid = fork();
-  if (pid < 0) return r;
-  if (pid == 0) {
-    if (capture) {
-      dup2(fd[1], STDOUT_FILENO);
-    } else {
-      const int null = open("/dev/null", O_WRONLY);
-      dup2(null, STDOUT_FILENO);
-    }
+  pid_t pid = -1;
+  const int spawned = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (spawned != 0) {
     close(fd[0]);
     close(fd[1]);
-    execv(argv[0], argv.data());
-    _exit(127);
+    r.exit_code = 127;
+    return r;
   }
   close(fd[1]);
   char buf[4096];
