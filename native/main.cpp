@@ -54,15 +54,29 @@ int main(int argc, char** argv) {
 #else
   for (const auto& c : vision_commands)
     if (argc > 1 && std::string_view(argv[1]) == c.name) run_vision_tool(argv);
-  add_calibrate_command(app);
-  add_next_pose_command(app);
-  add_import_command(app);
-  add_simulate_command(app);
-  add_evaluate_command(app);
-  add_experiment_command(app);
-  add_algebra_demo_command(app);
-  add_sim_robot_command(app);
-  for (const auto& c : vision_commands) app.add_subcommand(c.name, c.description);  // listed; run by hec-vision
+  struct Command {
+    const char* name;
+    void (*add)(CLI::App&);
+  };
+  constexpr Command commands[] = {
+      {"calibrate", add_calibrate_command},   {"next-pose", add_next_pose_command},
+      {"import", add_import_command},         {"simulate", add_simulate_command},
+      {"evaluate", add_evaluate_command},     {"experiment", add_experiment_command},
+      {"algebra-demo", add_algebra_demo_command}, {"sim-robot", add_sim_robot_command},
+  };
+  // Only the command asked for is set up (its options, checks and defaults), unless the whole
+  // help is asked for or the first argument names no command.
+  const Command* only = nullptr;
+  for (const auto& c : commands)
+    if (argc > 1 && std::string_view(argv[1]) == c.name) only = &c;
+  for (int i = 1; i < argc && only; ++i)
+    if (std::string_view(argv[i]) == "--help-all") only = nullptr;
+  if (only) {
+    only->add(app);
+  } else {
+    for (const auto& c : commands) c.add(app);
+    for (const auto& c : vision_commands) app.add_subcommand(c.name, c.description);  // listed; run by hec-vision
+  }
 #endif
 
   try {
