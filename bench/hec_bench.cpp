@@ -239,15 +239,6 @@ SimulatedSession speed_session(int n, std::uint64_t seed) {
   return simulate(so);
 }
 
-std::vector<std::uint32_t> used_motions(const std::vector<MotionPair>& pairs, std::size_t m) {
-  std::vector<char> used(m, 0);
-  for (const auto& p : pairs) used[p.first] = used[p.second] = 1;
-  std::vector<std::uint32_t> out;
-  for (std::uint32_t j = 0; j < m; ++j)
-    if (used[j]) out.push_back(j);
-  return out;
-}
-
 /// Probe "core N": every stage of the pipeline at N frames, as calibrate() runs them.
 int probe_core(int n, const Budget& b) {
   const auto s = speed_session(n, 1);
@@ -268,7 +259,7 @@ int probe_core(int n, const Budget& b) {
   if (all_pairs <= 2.5e8) t_brute = measure([&] { brute = select_pairs_brute_force(axes, budget); }, b);
   const double t_scal = measure([&] { scal = select_pairs_scalable(axes, budget); }, b);
   const double same = brute.empty() ? nan_v : (brute == scal ? 1.0 : 0.0);
-  const auto cand = used_motions(scal, motions.size());
+  const auto cand = motions_of_pairs(scal, motions.size());
   RansacOptions ro;
   ro.confidence = opt.ransac_confidence;
   ro.seed = opt.seed;

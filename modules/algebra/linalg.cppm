@@ -1,4 +1,5 @@
-// hec.linalg: the symmetric eigen-decompositions, the QR and the SVD the library needs, in one place.
+// hec.linalg: the symmetric eigen-decompositions, the QR and the SVD the library needs, in one place,
+// and the cross-product matrix.
 // (Eigen's Eigenvalues header is included here only: clang-19 mis-merges its templates when
 // several modules that import each other include it in their global module fragments.)
 module;
@@ -29,6 +30,13 @@ SymmetricEigen<4> symmetric_eigen(const Eigen::Matrix<double, 4, 4>& m) {
 SymmetricEigen<8> symmetric_eigen(const Eigen::Matrix<double, 8, 8>& m) {
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 8, 8>> es(m);
   return {es.eigenvalues(), es.eigenvectors(), es.info() == Eigen::Success};
+}
+
+/// [v]x, the matrix of the cross product: [v]x w = v x w.
+Eigen::Matrix<double, 3, 3> cross_matrix(const Eigen::Matrix<double, 3, 1>& v) {
+  Eigen::Matrix<double, 3, 3> m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
 }
 
 /// The 8 x 8 upper-triangular factor R of a tall matrix T with 8 columns whose rows arrive in

@@ -85,16 +85,6 @@ std::size_t selection_size(std::size_t m, const CalibrationOptions& opt) {
   return opt.pair_count ? *opt.pair_count : std::min(opt.max_pairs, pair_budget(m, opt.pair_fraction));
 }
 
-/// The distinct motions of `pairs`, ascending.
-std::vector<std::uint32_t> motions_of(std::span<const MotionPair> pairs, std::size_t motion_count) {
-  std::vector<char> used(motion_count, 0);
-  for (const auto& p : pairs) used[p.first] = used[p.second] = 1;
-  std::vector<std::uint32_t> out;
-  for (std::uint32_t j = 0; j < motion_count; ++j)
-    if (used[j]) out.push_back(j);
-  return out;
-}
-
 /// The `count` best pairs of the motions' camera axes (eq. 10, 11).
 std::vector<MotionPair> best_pairs(const std::vector<RelativeMotion>& motions, std::size_t count) {
   std::vector<Vector3<double>> axes;
@@ -126,7 +116,7 @@ Selection select(const std::vector<RelativeMotion>& motions, Method method, cons
   if (method == Method::all_pairs || method == Method::temporal) {
     for (std::uint32_t j = 0; j < motions.size(); ++j) sel.motions.push_back(j);
   } else {
-    sel.motions = motions_of(sel.pairs, motions.size());
+    sel.motions = motions_of_pairs(sel.pairs, motions.size());
   }
   return sel;
 }
@@ -149,7 +139,7 @@ std::optional<Selection> reselect_from_ranking(const Selection& before, std::spa
     if (a != gone && b != gone) sel.pairs.push_back({a, b, p.rating});  // renumbering keeps the order
   }
   if (sel.pairs.size() < budget && !ranked_all) return std::nullopt;
-  sel.motions = motions_of(sel.pairs, keep.size());
+  sel.motions = motions_of_pairs(sel.pairs, keep.size());
   return sel;
 }
 

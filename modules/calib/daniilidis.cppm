@@ -32,12 +32,6 @@ struct DaniilidisSolution {
 constexpr double degenerate_condition_number = 1e12;
 
 namespace detail {
-Matrix3<double> skew(const Vector3<double>& v) {
-  Matrix3<double> m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
-}
-
 /// The 6 x 8 block of one motion (Daniilidis 1999, eq. 31; Schmidt et al. 2003, eq. 9):
 ///   [ a - b     [a + b]x     0       0      ]  (q, q') = 0
 ///   [ a' - b'   [a' + b']x   a - b  [a + b]x ]
@@ -49,11 +43,11 @@ Eigen::Matrix<double, 6, 8> motion_block(const RelativeMotion& m) {
   const Vector3<double> b = db.real.vec(), bd = db.dual.vec();
   Eigen::Matrix<double, 6, 8> T = Eigen::Matrix<double, 6, 8>::Zero();
   T.block<3, 1>(0, 0) = a - b;
-  T.block<3, 3>(0, 1) = skew(a + b);
+  T.block<3, 3>(0, 1) = cross_matrix(a + b);
   T.block<3, 1>(3, 0) = ad - bd;
-  T.block<3, 3>(3, 1) = skew(ad + bd);
+  T.block<3, 3>(3, 1) = cross_matrix(ad + bd);
   T.block<3, 1>(3, 4) = a - b;
-  T.block<3, 3>(3, 5) = skew(a + b);
+  T.block<3, 3>(3, 5) = cross_matrix(a + b);
   return T;
 }
 }  // namespace detail

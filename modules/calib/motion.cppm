@@ -127,16 +127,20 @@ struct MotionResidual {
   double translation = 0;
 };
 
+namespace detail {
+/// t(A X) - t(X B) of one motion.
+Vector3<double> translation_residual(const Pose& X, const RelativeMotion& m) {
+  return m.A.q.rotate(X.t) + m.A.t - X.q.rotate(m.B.t) - X.t;
+}
+}  // namespace detail
+
 MotionResidual motion_residual(const Pose& X, const RelativeMotion& m) {
-  const Quat ax = m.A.q * X.q;
-  const Quat xb = X.q * m.B.q;
-  const Vector3<double> t = m.A.q.rotate(X.t) + m.A.t - X.q.rotate(m.B.t) - X.t;
-  return {angle_between(ax, xb), t.norm()};
+  return {angle_between(m.A.q * X.q, X.q * m.B.q), detail::translation_residual(X, m).norm()};
 }
 
 /// The same residuals as monotone stand-ins without transcendental functions, for comparisons
 /// and ranks: sin^2(rotation / 2) (of the unit difference quaternion, increasing on [0, pi])
-/// and the squared translation residual. to_residual maps them back.
+/// and the squared translation residual. angle_of and a square root map them back.
 struct MotionResidualSquares {
   double rotation_half_sin2 = 0;
   double translation2 = 0;
@@ -150,13 +154,13 @@ struct MotionResidualSquares {
 MotionResidualSquares motion_residual_squares(const Pose& X, const RelativeMotion& m) {
   const Quat d = (m.A.q * X.q).conjugate() * (X.q * m.B.q);
   const double v2 = d.vec().squaredNorm(), w2 = d.w * d.w;
-  const Vector3<double> t = m.A.q.rotate(X.t) + m.A.t - X.q.rotate(m.B.t) - X.t;
-  return {v2 + w2 > 0 ? v2 / (v2 + w2) : 0.0, t.squaredNorm()};
+  return {v2 + w2 > 0 ? v2 / (v2 + w2) : 0.0, detail::translation_residual(X, m).squaredNorm()};
 }
 
-/// How far the camera rotation axes (of the motions listed in `use`; all when empty) are from all being parallel: sqrt(lambda_2 / trace) of the
-/// axis scatter matrix sum(a a^T) (sign-free, so a and -a count alike). 0 means all parallel;
-/// for axes spread by a small angle delta around one direction it is about sin(delta)/sqrt(2).
+/// How far the camera rotation axes (of the motions listed in `use`; all when empty) are from
+/// all being parallel: sqrt(lambda_2 / trace) of the axis scatter matrix sum(a a^T) (sign-free,
+/// so a and -a count alike). 0 means all parallel; for axes spread by a small angle delta around
+/// one direction it is about sin(delta)/sqrt(2).
 double axis_spread(std::span<const RelativeMotion> motions, std::span<const std::uint32_t> use = {}) {
   Matrix3<double> S = Matrix3<double>::Zero();
   if (use.empty()) {

@@ -243,9 +243,7 @@ std::optional<NoiseSplit> noise_split(std::span<const Observation> frames, const
     // Robot noise at the hand, seen in the target frame: Ad(target_T_hand).
     const Pose target_T_hand = setup == Setup::eye_in_hand ? C.inverse() * X.inverse() : Y.inverse();
     const Matrix3<double> R = target_T_hand.rotation_matrix();
-    Matrix3<double> px;
-    const Vector3<double>& p = target_T_hand.t;
-    px << 0, -p.z(), p.y(), p.z(), 0, -p.x(), -p.y(), p.x(), 0;
+    const Matrix3<double> px = cross_matrix(target_T_hand.t);
     Eigen::Matrix<double, 6, 3> A;  // rotation noise column block of the weighted adjoint
     A.topRows<3>() = R;
     A.bottomRows<3>() = px * R * lever;

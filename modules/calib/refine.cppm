@@ -15,6 +15,7 @@ module;
 export module hec.refine;
 
 export import hec.observation;
+import hec.linalg;
 import hec.metrics;
 
 export namespace hec {
@@ -60,12 +61,6 @@ std::pair<Pose, Pose> perturb_joint(const Pose& X, const Pose& Y, const Eigen::M
 }
 
 namespace detail {
-Matrix3<double> cross_matrix(const Vector3<double>& v) {
-  Matrix3<double> m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
-}
-
 /// Inverse of SO(3)'s left Jacobian at the rotation vector w: d log(exp(e) exp(w)) / de at e = 0,
 ///   J_l^-1(w) = I - [w]x / 2 + (1 / t^2 - (1 + cos t) / (2 t sin t)) [w]x^2,  t = |w|
 /// (Barfoot, State Estimation for Robotics, section 7.1.3; Sophus' SO3::leftJacobianInverse). The
@@ -112,7 +107,7 @@ JointResidualJacobian joint_residual_with_jacobian(const Pose& X, const Pose& Y,
   out.J.block<3, 3>(0, 0) = -(rot * RcRx);
   out.J.block<3, 3>(0, 6) = rot * RcRxRg;
   const double k = 1 / translation_scale;
-  out.J.block<3, 3>(3, 0) = (RcRx * detail::cross_matrix(GY.t - X.t)) * k;
+  out.J.block<3, 3>(3, 0) = (RcRx * cross_matrix(GY.t - X.t)) * k;
   out.J.block<3, 3>(3, 3) = -(RcRx * k);
   out.J.block<3, 3>(3, 9) = RcRxRg * k;
   return out;

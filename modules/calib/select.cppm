@@ -150,6 +150,9 @@ struct Angle {
   Angle operator+(const Angle& o) const { return {cos * o.cos - sin * o.sin, sin * o.cos + cos * o.sin}; }
 };
 
+/// Lower bounds are lowered by this much, against rounding in their cosines and sines.
+constexpr double bound_margin = 1e-12;
+
 /// For members a, b of two balls whose centres are `centres` apart (radii r1, r2):
 /// delta(a, b) <= centres + r1 + r2 (triangle inequality of delta(a, b) = acos|a . b|), so
 /// |a . b| = cos(delta) >= cos(centres + r1 + r2), or 0 once that sum reaches pi/2. Every term
@@ -158,7 +161,7 @@ double rating_lower_bound(Angle centres, const Angle& r1, const Angle& r2) {
   centres = centres + r1;
   if (centres.cos <= 0) return 0;
   centres = centres + r2;
-  return std::max(0.0, centres.cos - 1e-12);
+  return std::max(0.0, centres.cos - bound_margin);
 }
 
 /// A ball tree over axes-up-to-sign: each node covers a contiguous range of `order` and holds
@@ -285,12 +288,12 @@ std::vector<MotionPair> select_pairs_scalable(std::span<const Vector3<double>> a
     };
     auto leaves = [&](const detail::AxisTree::Node& P, const detail::AxisTree::Node& Q, bool same) {
       // One member against the other ball: delta(a, b) <= delta(a, c_q) + r_q, so no member of Q
-      // can rate below the limit when cos(delta(a, c_q) + r_q) - 1e-12 > limit, i.e.
-      // delta(a, c_q) < acos(limit + 1e-12) - r_q =: D, i.e. |a . c_q| > cos D. The limit only
+      // can rate below the limit when cos(delta(a, c_q) + r_q) - bound_margin > limit, i.e.
+      // delta(a, c_q) < acos(limit + bound_margin) - r_q =: D, i.e. |a . c_q| > cos D. The limit only
       // falls while the leaf is scanned, so D from its value now stays on the safe side.
       double skip_above = 2;  // |a . c_q| beyond which a member is skipped (2: never)
       if (!same) {
-        const detail::Angle lim = detail::Angle::from_cos(limit() + 1e-12);
+        const detail::Angle lim = detail::Angle::from_cos(limit() + detail::bound_margin);
         if (lim.cos < Q.radius.cos)  // D > 0
           skip_above = lim.cos * Q.radius.cos + lim.sin * Q.radius.sin;  // cos(lim - r_q)
       }
@@ -337,6 +340,16 @@ std::vector<MotionPair> select_pairs_scalable(std::span<const Vector3<double>> a
     if (best.full() || threshold >= 1) return std::move(best).sorted();
     threshold = std::min(1.0, 4 * threshold);
   }
+}
+
+/// The distinct motions (of `motion_count`) that `pairs` use, ascending.
+std::vector<std::uint32_t> motions_of_pairs(std::span<const MotionPair> pairs, std::size_t motion_count) {
+  std::vector<char> used(motion_count, 0);
+  for (const auto& p : pairs) used[p.first] = used[p.second] = 1;
+  std::vector<std::uint32_t> out;
+  for (std::uint32_t j = 0; j < motion_count; ++j)
+    if (used[j]) out.push_back(j);
+  return out;
 }
 
 /// Temporal order: consecutive motions (0,1), (1,2), ... as pairs, the paper's failure case.

@@ -242,15 +242,12 @@ void record_stream(const RecordArgs& a, Session& s, const fs::path& session_path
           t = 0.5 * (before + after);  // the middle of the request
           usual = judge.usual(after - before);
         }
-        if (!usual) {  // its time stamp is uncertain: left out
-          ++slow_readings;
-          std::this_thread::sleep_until(t0 + std::chrono::duration<double>(a.robot_period));
-          continue;
-        }
-        StreamSample sample{t, pose_of(model.forward(q)), std::vector<double>(q.begin(), q.end())};
-        {
+        if (usual) {
+          StreamSample sample{t, pose_of(model.forward(q)), std::vector<double>(q.begin(), q.end())};
           std::lock_guard lock(samples_mutex);
           fresh.push_back(std::move(sample));
+        } else {
+          ++slow_readings;  // its time stamp is uncertain: left out
         }
         std::this_thread::sleep_until(t0 + std::chrono::duration<double>(a.robot_period));
       }
