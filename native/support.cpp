@@ -26,10 +26,12 @@ std::string read_file(const std::string& path) {
   if (std::filesystem::is_directory(path, ec)) throw Failure(exit_io, path + ": is a directory, expected a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Failure(exit_io, path + ": cannot open (" + std::strerror(errno) + ")");
-  std::ostringstream ss;
-  ss << in.rdbuf();
+  // In blocks straight into the string (no stream-buffer copy of the whole file).
+  std::string text;
+  char block[1 << 16];
+  while (in.read(block, sizeof block) || in.gcount() > 0) text.append(block, static_cast<std::size_t>(in.gcount()));
   if (in.bad()) throw Failure(exit_io, path + ": read error");
-  return ss.str();
+  return text;
 }
 
 void write_file_atomic(const std::string& path, std::string_view content) {

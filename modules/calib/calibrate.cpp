@@ -257,55 +257,36 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
   std::vector<RelativeMotion> motions;
   Selection sel;
   Pose X;
+  DaniilidisSolution linear;  ///< the linear solve on the inliers: X before refinement, and the system's figures
   std::vector<std::uint32_t> inliers;
   double thr_r = 0, thr_t = 0;
 
-  // Builds motions of the frames not rejected; positions in `kept` map back to frames.
-  std::vector<std::uint32_t> kept;
   auto no_motions = [&] {
     fail(CalibrationError::Kind::too_few_motions, "no relative motion has a camera rotation between " +
                                                       fmt_deg(min_angle) + " and " + fmt_deg(max_angle) + " degrees");
   };
-  auto build = [&] {
-    kept.clear();
-    std::vector<Observation> sub;
-    for (std::uint32_t j = 0; j < frames.size(); ++j)
-      if (!rejected[j]) {
-        kept.push_back(j);
-        sub.push_back(frames[j]);
-      }
-    report("relative motions", 0);
-    // Temporal order takes consecutive motions as they come: it is the paper's reference case.
-    motions = build_motions(sub, setup, temporal ? MotionGraph::consecutive : MotionGraph::all_pairs,
-                            temporal ? 0.0 : min_angle, temporal ? std::numbers::pi : max_angle,
-                            opt.max_motions);
-    for (auto& m : motions) {  // motion frame numbers refer to `frames`
-      m.i = kept[m.i];
-      m.k = kept[m.k];
-    }
-    if (motions.empty()) no_motions();
-    report("pair selection", 0.2);
-    sel = select(motions, opt.method, opt);
-  };
-  // After frames are rejected. When every frame pair formed a motion, the motions of the frames
-  // that remain are those already built without the rejected frames (bit for bit), and their
-  // selection comes from the ranking; otherwise the subsampled motion graph is built anew.
+  report("relative motions", 0);
+  // Temporal order takes consecutive motions as they come: it is the paper's reference case.
+  motions = build_motions(frames, setup, temporal ? MotionGraph::consecutive : MotionGraph::all_pairs,
+                          temporal ? 0.0 : min_angle, temporal ? std::numbers::pi : max_angle, opt.max_motions);
+  if (motions.empty()) no_motions();
+  report("pair selection", 0.2);
+  sel = select(motions, opt.method, opt);
+  // After frames are rejected: the motions already built that involve none of them (bit for bit
+  // what building them again would give, and with a subsampled motion graph the same graph less
+  // those frames), and their selection from the ranking made before.
   auto drop_rejected = [&] {
-    const bool complete = opt.max_motions == 0 || frames.size() * (frames.size() - 1) / 2 <= opt.max_motions;
-    if (!complete) return build();
     std::vector<std::uint32_t> keep;
     for (std::uint32_t j = 0; j < motions.size(); ++j)
       if (!rejected[motions[j].i] && !rejected[motions[j].k]) keep.push_back(j);
     if (keep.empty()) no_motions();
     auto again = reselect_from_ranking(sel, keep, motions.size(), opt);
-    std::vector<RelativeMotion> remaining;
-    remaining.reserve(keep.size());
-    for (auto j : keep) remaining.push_back(motions[j]);
-    motions = std::move(remaining);
+    // In place (keep is ascending): no second copy of what may be megabytes of motions.
+    for (std::size_t j = 0; j < keep.size(); ++j) motions[j] = motions[keep[j]];
+    motions.resize(keep.size());
     sel = again ? std::move(*again) : select(motions, opt.method, opt);
   };
 
-  build();
   res.motions_total = frames.size() * (frames.size() - 1) / 2;
   if (opt.method == Method::robust) {
     check_determined(motions, sel.motions);
@@ -347,11 +328,12 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
     X = sol.X;
     inliers = consistent(X, motions, sel.motions, thr_r, thr_t);
     if (inliers.size() < 2) inliers = sel.motions;
-    X = solve_or_fail(motions, inliers).X;
+    linear = solve_or_fail(motions, inliers);
   } else {
-    X = solve_or_fail(motions, sel.motions).X;
+    linear = solve_or_fail(motions, sel.motions);
     inliers = sel.motions;
   }
+  X = linear.X;
 
   // The by-product Y from the frames that are kept.
   auto kept_frames = [&] {
@@ -428,11 +410,8 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
   }
 
   // Final system and residuals.
-  const auto final_sol = solve_daniilidis(motions, inliers);
-  if (final_sol) {
-    res.singular_values.assign(final_sol->singular_values.begin(), final_sol->singular_values.end());
-    res.condition_number = final_sol->condition_number;
-  }
+  res.singular_values.assign(linear.singular_values.begin(), linear.singular_values.end());
+  res.condition_number = linear.condition_number;
   double sr = 0, st = 0;
   std::size_t n_in = 0;
   for (auto j : sel.motions) {
@@ -472,6 +451,7 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
   const std::size_t others = motions.size() - sel.motions.size();
   const std::size_t stride = others > 5000 ? others / 5000 + 1 : 1;
   std::size_t seen_other = 0;
+  res.motions.reserve(sel.motions.size() + std::min<std::size_t>(others, 5000) + 1);
   for (std::uint32_t j = 0; j < motions.size(); ++j) {
     if (!is_sel[j] && (seen_other++ % stride) != 0) continue;
     const auto& m = motions[j];

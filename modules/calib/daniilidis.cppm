@@ -52,29 +52,11 @@ Eigen::Matrix<double, 6, 8> motion_block(const RelativeMotion& m) {
 }
 }  // namespace detail
 
-/// Solves A X = X B from the motions listed in `use` (indices into `motions`; all when empty).
-/// The two right singular vectors v7, v8 of the (near-)zero singular values span the solution;
-/// x = l1 v7 + l2 v8 with the unit constraints |q| = 1, q . q' = 0 (Daniilidis eq. 34-35).
-/// The singular vectors come from an SVD of the triangular factor R of the stacked 6n x 8
-/// system T (T = Q R, folded in block by block, so memory does not grow with the motion count
-/// and small singular values resolve to rounding of T rather than of T^T T). Returns nothing
-/// when the constraints have no real solution.
-std::optional<DaniilidisSolution> solve_daniilidis(std::span<const RelativeMotion> motions,
-                                                   std::span<const std::uint32_t> use = {}) {
-  TriangularFactor8 T;
-  if (use.empty()) {
-    for (const auto& m : motions) T.add(detail::motion_block(m));
-  } else {
-    for (auto i : use) T.add(detail::motion_block(motions[i]));
-  }
-  const auto svd = singular_values(T.factor());
-  if (!svd.ok) return std::nullopt;
-  DaniilidisSolution sol;
-  for (int j = 0; j < 8; ++j) sol.singular_values[std::size_t(j)] = svd.values[j];
-  sol.condition_number = sol.singular_values[5] > 0 ? sol.singular_values[0] / sol.singular_values[5]
-                                                    : std::numeric_limits<double>::infinity();
-  // Columns 6 and 7 belong to the two smallest singular values.
-  const Eigen::Matrix<double, 8, 1> v1 = svd.V.col(6), v2 = svd.V.col(7);
+namespace detail {
+/// x = l1 v1 + l2 v2 with the unit constraints |q| = 1, q . q' = 0 (Daniilidis eq. 34-35), from
+/// the right singular vectors v1, v2 of the two smallest singular values (v2 the smallest).
+/// Nothing when the constraints have no real solution.
+std::optional<Pose> constrained_solution(const Eigen::Matrix<double, 8, 1>& v1, const Eigen::Matrix<double, 8, 1>& v2) {
   const Vector4<double> u1 = v1.head<4>(), w1 = v1.tail<4>(), u2 = v2.head<4>(), w2 = v2.tail<4>();
   // q . q' = 0:  l1^2 u1.w1 + l1 l2 (u1.w2 + u2.w1) + l2^2 u2.w2 = 0.
   const double a = u1.dot(w1), b = u1.dot(w2) + u2.dot(w1), c = u2.dot(w2);
@@ -116,8 +98,49 @@ std::optional<DaniilidisSolution> solve_daniilidis(std::span<const RelativeMotio
   const Quat q = Quat::from_wxyz((*best).head<4>());
   const Quat qd = Quat::from_wxyz((*best).tail<4>());
   const DualQuat h = DualQuat{q, qd}.normalized();
-  sol.X = {h.real.canonical(), h.translation()};
+  return Pose{h.real.canonical(), h.translation()};
+}
+}  // namespace detail
+
+/// Solves A X = X B from the motions listed in `use` (indices into `motions`; all when empty).
+/// The two right singular vectors v7, v8 of the (near-)zero singular values span the solution
+/// (detail::constrained_solution). They come from an SVD of the triangular factor R of the
+/// stacked 6n x 8 system T (T = Q R, folded in block by block, so memory does not grow with the
+/// motion count and small singular values resolve to rounding of T rather than of T^T T).
+/// Returns nothing when the constraints have no real solution.
+std::optional<DaniilidisSolution> solve_daniilidis(std::span<const RelativeMotion> motions,
+                                                   std::span<const std::uint32_t> use = {}) {
+  TriangularFactor8 T;
+  if (use.empty()) {
+    for (const auto& m : motions) T.add(detail::motion_block(m));
+  } else {
+    for (auto i : use) T.add(detail::motion_block(motions[i]));
+  }
+  const auto svd = singular_values(T.factor());
+  if (!svd.ok) return std::nullopt;
+  DaniilidisSolution sol;
+  for (int j = 0; j < 8; ++j) sol.singular_values[std::size_t(j)] = svd.values[j];
+  sol.condition_number = sol.singular_values[5] > 0 ? sol.singular_values[0] / sol.singular_values[5]
+                                                    : std::numeric_limits<double>::infinity();
+  // Columns 6 and 7 belong to the two smallest singular values.
+  const auto X = detail::constrained_solution(svd.V.col(6), svd.V.col(7));
+  if (!X) return std::nullopt;
+  sol.X = *X;
   return sol;
+}
+
+/// The same solve for one movement pair (a RANSAC sample, 12 x 8), from the eigenvectors of the
+/// normal matrix T^T T: about three times quicker than the SVD. Squaring the condition number
+/// moves the solution by about eps kappa^2 (1e-8 at kappa = 1e4), nothing next to the noise a
+/// hypothesis carries; the degeneracy figures, where it would matter, come from solve_daniilidis
+/// on the consensus set. Nothing when the constraints have no real solution.
+std::optional<Pose> solve_daniilidis_pair(const RelativeMotion& first, const RelativeMotion& second) {
+  const Eigen::Matrix<double, 6, 8> T1 = detail::motion_block(first), T2 = detail::motion_block(second);
+  const Eigen::Matrix<double, 8, 8> N = T1.transpose() * T1 + T2.transpose() * T2;
+  const auto eig = symmetric_eigen(N);
+  if (!eig.ok || !eig.values.allFinite()) return std::nullopt;
+  // Eigenvalues ascending: columns 1 and 0 are v7 and v8.
+  return detail::constrained_solution(eig.vectors.col(1), eig.vectors.col(0));
 }
 
 }  // namespace hec

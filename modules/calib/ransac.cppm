@@ -34,8 +34,8 @@ struct RansacResult {
 };
 
 namespace detail {
-/// Value at quantile p in [0, 1] (nth_element on a copy).
-double quantile(std::vector<double> v, double p) {
+/// Value at quantile p in [0, 1]; reorders v (nth_element).
+double quantile(std::vector<double>& v, double p) {
   if (v.empty()) return 0;
   const auto k = static_cast<std::size_t>(std::min<double>(double(v.size() - 1), p * double(v.size() - 1) + 0.5));
   std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(k), v.end());
@@ -46,6 +46,9 @@ double quantile(std::vector<double> v, double p) {
 /// distribution: its 25 % quantile is 1.10 sigma, its median 1.54 sigma. Inliers lie within
 /// 4 sigma (99.9 %).
 constexpr double maxwell_q25 = 1.102, maxwell_median = 1.538, inlier_sigmas = 4.0;
+
+/// Motions on which phase 1 scores its samples (an evenly spread subset of the candidates).
+constexpr std::size_t scoring_motions = 300;
 
 /// Floors keep noise-free data from getting a zero threshold.
 constexpr double min_rotation_threshold = 1e-9, min_translation_threshold = 1e-9;
@@ -73,32 +76,30 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
       t[j] = e.translation2;
     }
   };
-  auto rotation_quantile = [](const std::vector<double>& r, double p) { return Sq::angle_of(detail::quantile(r, p)); };
-  auto translation_quantile = [](const std::vector<double>& t, double p) { return std::sqrt(detail::quantile(t, p)); };
-  auto sample_model = [&](const MotionPair& p) {
-    const std::uint32_t use[2] = {p.first, p.second};
-    return solve_daniilidis(motions, use);
-  };
+  // (They reorder their argument: r and t are scratch, filled again before every use.)
+  auto rotation_quantile = [](std::vector<double>& r, double p) { return Sq::angle_of(detail::quantile(r, p)); };
+  auto translation_quantile = [](std::vector<double>& t, double p) { return std::sqrt(detail::quantile(t, p)); };
+  auto sample_model = [&](const MotionPair& p) { return solve_daniilidis_pair(motions[p.first], motions[p.second]); };
   std::vector<double> r, t;
   double thr_r = opt.rotation_threshold.value_or(0), thr_t = opt.translation_threshold.value_or(0);
 
   // Phase 1 (only when a threshold is to be found): least-quantile scoring of samples, then the
   // scale of the best one's residuals. The 25 % quantile tolerates up to 75 % outlying motions.
   if (!opt.rotation_threshold || !opt.translation_threshold) {
-    std::vector<std::uint32_t> scoring(candidates.begin(), candidates.end());
-    if (scoring.size() > 1000) {  // a fixed, evenly spread subset keeps scoring cheap
-      std::vector<std::uint32_t> sub;
-      for (std::size_t j = 0; j < 1000; ++j) sub.push_back(scoring[j * scoring.size() / 1000]);
-      scoring.swap(sub);
-    }
+    // A fixed, evenly spread subset keeps scoring cheap: the quantile of its residuals is
+    // within about 5 % of that over all candidates, enough to rank samples and to start the
+    // threshold that the rounds at the end set from all inliers.
+    std::vector<std::uint32_t> scoring;
+    const std::size_t n_scoring = std::min(candidates.size(), detail::scoring_motions);
+    for (std::size_t j = 0; j < n_scoring; ++j) scoring.push_back(candidates[j * candidates.size() / n_scoring]);
     struct Scored { Pose X; double qr, qt; };
     std::vector<Scored> scored;
     const std::size_t n_samples = std::min<std::size_t>(pairs.size(), 100);
     for (std::size_t s = 0; s < n_samples; ++s) {
       const auto sol = sample_model(pairs.size() <= 100 ? pairs[s] : pairs[detail::draw(rng, pairs.size())]);
       if (!sol) continue;
-      residuals(sol->X, scoring, r, t);
-      scored.push_back({sol->X, rotation_quantile(r, 0.25), translation_quantile(t, 0.25)});
+      residuals(*sol, scoring, r, t);
+      scored.push_back({*sol, rotation_quantile(r, 0.25), translation_quantile(t, 0.25)});
     }
     best.samples += n_samples;
     if (scored.empty()) return best;
@@ -144,10 +145,10 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
     const auto sol = sample_model(pairs[detail::draw(rng, pairs.size())]);
     ++best.samples;
     if (!sol) continue;
-    auto in = consensus(sol->X);
+    auto in = consensus(*sol);
     if (in.size() > best.inliers.size()) {
       best.inliers = std::move(in);
-      best.X = sol->X;
+      best.X = *sol;
       needed = samples_needed(best.inliers.size());
     }
   }

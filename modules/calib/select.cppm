@@ -92,6 +92,9 @@ struct AxisArrays {
   }
   /// out[b - begin] = |a . axis_b| for b in [begin, end), possibly rounded differently from
   /// pair_rating (fused multiply-adds).
+#if defined(__x86_64__) && !defined(__EMSCRIPTEN__)
+  __attribute__((target_clones("avx2", "default")))
+#endif
   void rate(const Vector3<double>& a, std::uint32_t begin, std::uint32_t end, double* out) const {
     const double ax = a.x(), ay = a.y(), az = a.z();
     const double *px = x.data(), *py = y.data(), *pz = z.data();
@@ -177,7 +180,7 @@ struct AxisTree {
   std::vector<Node> nodes;
   std::vector<std::uint32_t> order;
   std::vector<Vector3<double>> ordered;  ///< the axes (sign-flipped into one hemisphere) in `order`, contiguous
-  static constexpr std::uint32_t leaf_size = 16;
+  static constexpr std::uint32_t leaf_size = 32;
 
   AxisTree(std::span<const Vector3<double>> axes) : order(axes.size()) {
     for (std::uint32_t i = 0; i < axes.size(); ++i) order[i] = i;

@@ -135,8 +135,18 @@ TEST_CASE("robust method rejects spike frames of synthetic data") {
   const std::vector<int> spikes = {3, 11, 17, 25};
   std::mt19937 rng(5);
   for (int j : spikes) s.frames[std::size_t(j)].base_T_hand = s.frames[std::size_t(j)].base_T_hand * hec::testing::small_noise(rng, 0.05, 0.05);
-  const auto r = calibrate(s.frames, Setup::eye_in_hand, {});
-  CHECK(r.frames_rejected == spikes);
-  CHECK(rotation_error_deg(r.X, s.X) < 0.05);
-  CHECK(translation_error(r.X, s.X) < 0.005);
+  // Every frame pair as a motion, and a motion graph subsampled to a fifth of them (as for
+  // thousands of frames): after the spike frames are dropped, the second keeps its own motions
+  // less theirs.
+  for (std::size_t max_motions : {std::size_t(0), std::size_t(90)}) {
+    CAPTURE(max_motions);
+    CalibrationOptions opt;
+    opt.max_motions = max_motions;
+    const auto r = calibrate(s.frames, Setup::eye_in_hand, opt);
+    CHECK(r.frames_rejected == spikes);
+    CHECK(r.motions_total == 435);
+    CHECK(rotation_error_deg(r.X, s.X) < 0.05);
+    CHECK(translation_error(r.X, s.X) < 0.005);
+    if (max_motions) CHECK(r.motions_preselected < max_motions);
+  }
 }

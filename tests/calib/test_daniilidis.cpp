@@ -148,3 +148,31 @@ TEST_CASE("condition number of nearly parallel axes is resolved to rounding") {
   CHECK(condition(0) > 100 * degenerate_condition_number);
   CHECK(condition(1e-10) < degenerate_condition_number);
 }
+
+// RANSAC's samples are solved from the normal matrix of their 12 x 8 system: the same X as the
+// SVD-based solve of those two motions (to far below the noise), on noisy and on exact pairs.
+TEST_CASE("the movement-pair solve agrees with the general solve on the same two motions") {
+  int compared = 0;
+  double worst_rot = 0, worst_trans = 0;
+  for (unsigned seed = 0; seed < 40; ++seed) {
+    for (double noise : {0.0, 1e-3}) {
+      const auto s = make_synthetic(6, seed, Setup::eye_in_hand, noise, noise, 0, 0, 2.5);
+      const auto motions = build_motions(s.frames, Setup::eye_in_hand, MotionGraph::all_pairs, 0.2, 2.9);
+      for (std::uint32_t a = 0; a + 1 < motions.size(); ++a) {
+        const std::uint32_t b = a + 1, use[2] = {a, b};
+        const auto general = solve_daniilidis(motions, use);
+        const auto pair = solve_daniilidis_pair(motions[a], motions[b]);
+        // Well-conditioned pairs only: there both must solve, and alike.
+        if (!general || general->condition_number > 1e4) continue;
+        REQUIRE(pair);
+        ++compared;
+        worst_rot = std::max(worst_rot, rotation_error_deg(*pair, general->X));
+        worst_trans = std::max(worst_trans, translation_error(*pair, general->X));
+      }
+    }
+  }
+  MESSAGE(compared << " pairs compared, worst difference " << worst_rot << " deg, " << worst_trans);
+  CHECK(compared > 300);
+  CHECK(worst_rot < 1e-6);
+  CHECK(worst_trans < 1e-6);
+}
