@@ -4,6 +4,7 @@
 // several modules that import each other include it in their global module fragments.)
 module;
 #include <Eigen/Core>
+#include <cmath>
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <Eigen/SVD>
@@ -30,6 +31,54 @@ SymmetricEigen<4> symmetric_eigen(const Eigen::Matrix<double, 4, 4>& m) {
 SymmetricEigen<8> symmetric_eigen(const Eigen::Matrix<double, 8, 8>& m) {
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 8, 8>> es(m);
   return {es.eigenvalues(), es.eigenvectors(), es.info() == Eigen::Success};
+}
+
+/// Eigenvectors of the two smallest eigenvalues of a positive semi-definite 8 x 8 matrix (`smallest`
+/// first), by inverse subspace iteration on a Cholesky factor: about 2.5 times quicker than the full
+/// decomposition when those two lie far below the rest, as for the normal matrix of a hand-eye
+/// sample. Where the iteration does not settle (eigenvalues close together), or the matrix is not
+/// semi-definite, the full decomposition answers.
+struct SmallestPair8 {
+  Eigen::Matrix<double, 8, 1> smallest, next;
+  bool ok = true;
+};
+
+SmallestPair8 two_smallest_eigenvectors(const Eigen::Matrix<double, 8, 8>& m) {
+  using Basis = Eigen::Matrix<double, 8, 2>;
+  auto full = [&] {
+    const auto e = symmetric_eigen(m);
+    return SmallestPair8{e.vectors.col(0), e.vectors.col(1), e.ok && e.values.allFinite()};
+  };
+  // A shift far below any eigenvalue that matters keeps an exactly singular matrix factorable.
+  const double shift = 1e-13 * m.trace() + 1e-300;
+  const Eigen::LLT<Eigen::Matrix<double, 8, 8>> llt(m + shift * Eigen::Matrix<double, 8, 8>::Identity());
+  if (llt.info() != Eigen::Success || !std::isfinite(m.trace())) return full();
+  auto orthonormalise = [](Basis& b) {
+    b.col(0).normalize();
+    b.col(1) -= b.col(0).dot(b.col(1)) * b.col(0);
+    b.col(1).normalize();
+  };
+  Basis X;  // a fixed start, with a share of every direction but in contrived cases
+  for (int i = 0; i < 8; ++i) {
+    X(i, 0) = 1.0 + 0.1 * i;
+    X(i, 1) = (i % 2 ? -1.0 : 1.0) * (1.0 + 0.07 * i * i);
+  }
+  orthonormalise(X);
+  bool settled = false;
+  for (int it = 0; it < 60 && !settled; ++it) {
+    Basis Y = llt.solve(X);
+    orthonormalise(Y);
+    // The subspaces agree when X^T Y is a rotation: |det| = 1.
+    settled = std::abs(1 - std::abs((X.transpose() * Y).determinant())) < 1e-15;
+    X = Y;
+  }
+  if (!settled || !X.allFinite()) return full();
+  // Rayleigh-Ritz in the subspace found. (A start without a share of it would still get one
+  // from rounding, which each step then magnifies.)
+  const Eigen::Matrix2d small = X.transpose() * m * X;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es;
+  es.computeDirect(small);
+  return {X * es.eigenvectors().col(0), X * es.eigenvectors().col(1), true};
 }
 
 /// [v]x, the matrix of the cross product: [v]x w = v x w.
