@@ -26,8 +26,15 @@ std::string read_file(const std::string& path) {
   if (std::filesystem::is_directory(path, ec)) throw Failure(exit_io, path + ": is a directory, expected a file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Failure(exit_io, path + ": cannot open (" + std::strerror(errno) + ")");
-  // In blocks straight into the string (no stream-buffer copy of the whole file).
+  // Straight into a string of the file's size (no stream-buffer copy); blocks after that, for
+  // files that grow while read or report no size (pipes).
   std::string text;
+  const auto size = std::filesystem::file_size(path, ec);
+  if (!ec && size > 0) {
+    text.resize(static_cast<std::size_t>(size));
+    in.read(text.data(), static_cast<std::streamsize>(size));
+    text.resize(static_cast<std::size_t>(in.gcount()));
+  }
   char block[1 << 16];
   while (in.read(block, sizeof block) || in.gcount() > 0) text.append(block, static_cast<std::size_t>(in.gcount()));
   if (in.bad()) throw Failure(exit_io, path + ": read error");
