@@ -6,6 +6,9 @@ set(HEC_SITE_DIR ${CMAKE_BINARY_DIR}/site)
 # C++ exceptions carry the one-line error messages of bad sessions back to the page; Emscripten
 # disables catching by default, so enable it for the library and the bindings alike.
 target_compile_options(hec_core PUBLIC -fexceptions)
+# 128-bit SIMD (every current browser and node runs it): the vectorised loops of the native build,
+# the axis ratings of pair selection above all, vectorise here too.
+target_compile_options(hec_core PUBLIC -msimd128)
 
 add_executable(hec_wasm bindings.cpp)
 target_link_libraries(hec_wasm PRIVATE hec_core)
