@@ -19,9 +19,6 @@ import hec;
 namespace hec::bench {
 namespace {
 
-constexpr double deg = std::numbers::pi / 180;
-
-
 /// One run: the start session, then frames at the strategy's poses.
 struct Run {
   int frames_to_target = -1;  ///< added frames until the one-sigma target is met; -1: not within max_added

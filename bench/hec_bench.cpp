@@ -52,7 +52,6 @@ using namespace hec;
 namespace {
 
 constexpr double nan_v = std::numeric_limits<double>::quiet_NaN();
-constexpr double deg = std::numbers::pi / 180;
 volatile double g_sink = 0;  ///< results flow here so that no timed call is optimised away
 
 double now_s() {

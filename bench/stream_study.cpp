@@ -21,7 +21,6 @@ import hec;
 namespace hec::bench {
 namespace {
 
-constexpr double deg = std::numbers::pi / 180;
 constexpr double nan_v = std::numeric_limits<double>::quiet_NaN();
 
 std::string fixed(double v, int digits) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, digits) : "—"; }

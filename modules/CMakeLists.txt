@@ -1,13 +1,59 @@
-# hec_core: the library as C++20 named modules (no I/O, no OpenCV), built natively and for the
-# browser. Every *.cppm below this folder is a module interface unit; every *.cpp a module
-# implementation unit.
-file(GLOB_RECURSE hec_module_interfaces CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cppm)
-file(GLOB_RECURSE hec_module_implementations CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+# hec_core (hec::core): the library as C++20 named modules (no I/O, no OpenCV), built natively and
+# for the browser. Module interface units (*.cppm) and implementation units (*.cpp) by folder.
 add_library(hec_core)
+add_library(hec::core ALIAS hec_core)
 target_sources(hec_core
-  PUBLIC FILE_SET CXX_MODULES FILES ${hec_module_interfaces}
-  PRIVATE ${hec_module_implementations})
+  PUBLIC FILE_SET CXX_MODULES BASE_DIRS ${CMAKE_CURRENT_SOURCE_DIR} FILES
+    hec.cppm
+    algebra/check.cppm
+    algebra/random.cppm
+    algebra/quat.cppm
+    algebra/pose.cppm
+    algebra/dualquat.cppm
+    algebra/linalg.cppm
+    algebra/stats.cppm
+    calib/observation.cppm
+    calib/motion.cppm
+    calib/select.cppm
+    calib/daniilidis.cppm
+    calib/ransac.cppm
+    calib/metrics.cppm
+    calib/refine.cppm
+    calib/quality.cppm
+    calib/calibrate.cppm
+    calib/stream.cppm
+    calib/guidance.cppm
+    sim/simulate.cppm
+    session/session.cppm
+  PRIVATE
+    calib/calibrate.cpp
+    calib/quality.cpp
+    calib/stream.cpp
+    calib/guidance.cpp
+    sim/simulate.cpp
+    session/session.cpp)
+# nlohmann-json is used inside session.cpp only: not part of the interface.
 find_package(nlohmann_json 3 REQUIRED)
-target_link_libraries(hec_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json)
+target_link_libraries(hec_core PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json)
 target_compile_features(hec_core PUBLIC cxx_std_20)
+set_target_properties(hec_core PROPERTIES EXPORT_NAME core POSITION_INDEPENDENT_CODE ON)
 hec_warnings(hec_core)
+
+# `cmake --install`: the library, its module interface units (consumers build their own BMIs with
+# the same compiler) and a package configuration: find_package(hec) + hec::core + `import hec;`.
+if(NOT EMSCRIPTEN)
+  include(GNUInstallDirs)
+  include(CMakePackageConfigHelpers)
+  set(hec_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/hec)
+  install(TARGETS hec_core EXPORT hecTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    FILE_SET CXX_MODULES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/hec/modules)
+  install(EXPORT hecTargets NAMESPACE hec:: DESTINATION ${hec_cmake_dir}
+    CXX_MODULES_DIRECTORY cxx-modules)
+  configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/hecConfig.cmake.in
+    ${CMAKE_CURRENT_BINARY_DIR}/hecConfig.cmake INSTALL_DESTINATION ${hec_cmake_dir})
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/hecConfigVersion.cmake
+    COMPATIBILITY SameMinorVersion)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/hecConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/hecConfigVersion.cmake
+    DESTINATION ${hec_cmake_dir})
+endif()

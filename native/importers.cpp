@@ -45,7 +45,7 @@ double parse_number(const std::string& token, const std::string& where) {
 Quat checked_quat(double w, double x, double y, double z, const std::string& where) {
   const Quat q{w, x, y, z};
   const double n = q.norm();
-  if (!(n >= 0.9 && n <= 1.1)) bad(where, fmt::format("quaternion norm {:.3g} outside [0.9, 1.1]", n));
+  if (!(std::abs(n - 1) <= quaternion_norm_tolerance)) bad(where, fmt::format("quaternion norm {:.3g} outside [0.9, 1.1]", n));
   return q * (1.0 / n);
 }
 

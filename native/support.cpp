@@ -135,7 +135,6 @@ RotationLength parse_rotation_length(const std::string& text, std::string_view o
   return {rot, len};
 }
 
-
 Vector3<double> parse_vector3(const std::string& text, std::string_view option) {
   std::vector<std::string> parts;
   std::stringstream ss(text);
@@ -201,10 +200,9 @@ std::string describe_quality(const QualityReport& q, Setup setup, std::string_vi
 }
 
 std::string describe_pose(const Pose& pose, std::string_view unit, std::string_view indent) {
-  const double deg = 180.0 / std::numbers::pi;
   const Quat q = pose.q.canonical();
   const AxisAngle<double> aa = q.to_axis_angle();
-  const Eigen::Vector3d rpy = q.to_euler_rpy() * deg;
+  const Eigen::Vector3d rpy = q.to_euler_rpy() / deg;
   const Eigen::Vector3d tu = q.to_rotation_vector();
   const Eigen::Matrix4d m = pose.to_matrix();
   std::string out;
@@ -212,7 +210,7 @@ std::string describe_pose(const Pose& pose, std::string_view unit, std::string_v
   out += fmt::format("{}translation [{}]{:<{}} {:.6f} {:.6f} {:.6f}\n", indent, unit, "", 8 - unit.size(),
                      pose.t.x(), pose.t.y(), pose.t.z());
   out += fmt::format("{}axis-angle             axis ({:.6f}, {:.6f}, {:.6f}), angle {:.6f} deg\n", indent,
-                     aa.axis.x(), aa.axis.y(), aa.axis.z(), aa.angle * deg);
+                     aa.axis.x(), aa.axis.y(), aa.axis.z(), aa.angle / deg);
   out += fmt::format("{}theta-u [rad]          {:.9f} {:.9f} {:.9f}\n", indent, tu.x(), tu.y(), tu.z());
   out += fmt::format("{}Euler rpy [deg]        roll {:.6f}, pitch {:.6f}, yaw {:.6f}  (R = Rz(yaw) Ry(pitch) Rx(roll))\n",
                      indent, rpy.x(), rpy.y(), rpy.z());

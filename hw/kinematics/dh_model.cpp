@@ -17,6 +17,7 @@
 namespace hec::hw {
 
 namespace {
+
 constexpr double deg = std::numbers::pi / 180.0;
 
 Eigen::Matrix4d rot_z(double t) {

@@ -17,6 +17,13 @@ import hec.check;
 
 export namespace hec {
 
+/// One degree in radians: angles in degrees are written `30 * deg`, and `a / deg` gives degrees.
+inline constexpr double deg = std::numbers::pi / 180;
+
+/// How far from 1 the norm of a stored quaternion may be before it is refused rather than
+/// normalised (rounding of printed numbers and small drift): |q| in [0.9, 1.1].
+inline constexpr double quaternion_norm_tolerance = 0.1;
+
 template <std::floating_point S>
 using Vector3 = Eigen::Matrix<S, 3, 1>;
 template <std::floating_point S>

@@ -20,6 +20,7 @@ import hec.daniilidis;
 import hec.ransac;
 import hec.refine;
 import hec.check;
+import hec.stats;
 
 namespace hec {
 
@@ -41,7 +42,6 @@ std::optional<Method> method_from_string(std::string_view s) {
 
 namespace {
 
-constexpr double deg = std::numbers::pi / 180;
 /// Axis spread (see axis_spread) below which the rotation axes count as parallel: about 0.2 deg.
 constexpr double min_axis_spread = 2.5e-3;
 /// A frame is a pose spike when more than this share of its motions is inconsistent...
@@ -176,12 +176,8 @@ Scales residual_scales(const Pose& X, const std::vector<RelativeMotion>& motions
     r.push_back(e.rotation);
     t.push_back(e.translation);
   }
-  auto median = [](std::vector<double> v) {
-    std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
-    return v[v.size() / 2];
-  };
   // Median of a Maxwell-distributed error length is 1.54 sigma; floors for noise-free data.
-  return {std::max(1e-12, median(r) / 1.538), std::max(1e-12, median(t) / 1.538)};
+  return {std::max(1e-12, median(r) / maxwell_median), std::max(1e-12, median(t) / maxwell_median)};
 }
 
 std::vector<std::uint32_t> consistent(const Pose& X, const std::vector<RelativeMotion>& motions,
@@ -216,9 +212,9 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
   for (const auto& f : frames_in) {
     if (!finite(f.base_T_hand) || (f.camera_T_target && !finite(*f.camera_T_target)))
       fail(CalibrationError::Kind::invalid_input, "frame " + std::to_string(f.index) + ": non-finite pose");
-    // Quaternions must be unit up to rounding and small drift (the session format's [0.9, 1.1]).
+    // Quaternions must be unit up to rounding and small drift (quaternion_norm_tolerance).
     for (const auto* p : {&f.base_T_hand, f.camera_T_target ? &*f.camera_T_target : nullptr})
-      if (p && !(std::abs(p->q.norm() - 1.0) <= 0.1))
+      if (p && !(std::abs(p->q.norm() - 1.0) <= quaternion_norm_tolerance))
         fail(CalibrationError::Kind::invalid_input,
              "frame " + std::to_string(f.index) + ": " + (p == &f.base_T_hand ? "base_T_hand" : "camera_T_target") +
                  ".q has norm " + short_number(p->q.norm()) + ", not a unit quaternion");
@@ -359,10 +355,6 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
     fr.push_back(e.q.angle());
     ft.push_back(e.t.norm());
   }
-  auto median = [](std::vector<double> v) {
-    std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
-    return v[v.size() / 2];
-  };
   const double frame_rot_scale = std::max(1e-12, median(fr)), frame_trans_scale = std::max(1e-12, median(ft));
   res.frame_rotation_scale = frame_rot_scale;
   res.frame_translation_scale = frame_trans_scale * L;
@@ -474,6 +466,30 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
   res.quality = assess_quality(qi);
   report("done", 1);
   return res;
+}
+
+CalibrationResult calibrate(std::span<const Eigen::Matrix4d> base_T_hand, std::span<const Eigen::Matrix4d> camera_T_target,
+                            Setup setup, const CalibrationOptions& options) {
+  if (base_T_hand.size() != camera_T_target.size())
+    fail(CalibrationError::Kind::invalid_input, "base_T_hand has " + std::to_string(base_T_hand.size()) +
+                                                    " poses but camera_T_target " +
+                                                    std::to_string(camera_T_target.size()));
+  auto rigid = [](const Eigen::Matrix4d& m, std::size_t i, const char* name) {
+    const std::string where = std::string(name) + "[" + std::to_string(i) + "]";
+    if (!m.allFinite()) fail(CalibrationError::Kind::invalid_input, where + ": non-finite entries");
+    const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
+    if (!((R.transpose() * R - Eigen::Matrix3d::Identity()).lpNorm<Eigen::Infinity>() <= 1e-6) || !(R.determinant() > 0))
+      fail(CalibrationError::Kind::invalid_input, where + ": the upper-left 3x3 block is not a rotation");
+    if (!(m.row(3) == Eigen::RowVector4d(0, 0, 0, 1)))
+      fail(CalibrationError::Kind::invalid_input, where + ": the last row is not 0 0 0 1");
+    return Pose::from_matrix(m);
+  };
+  std::vector<Observation> frames;
+  frames.reserve(base_T_hand.size());
+  for (std::size_t i = 0; i < base_T_hand.size(); ++i)
+    frames.push_back({static_cast<int>(i), rigid(base_T_hand[i], i, "base_T_hand"),
+                      rigid(camera_T_target[i], i, "camera_T_target")});
+  return calibrate(frames, setup, options);
 }
 
 }  // namespace hec

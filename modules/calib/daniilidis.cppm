@@ -31,7 +31,10 @@ struct DaniilidisSolution {
 /// only with axes parallel to about 1e-12 rad.
 constexpr double degenerate_condition_number = 1e12;
 
-namespace detail {
+}  // namespace hec
+
+// Not exported: the implementation's own pieces.
+namespace hec::detail {
 /// The 6 x 8 block of one motion (Daniilidis 1999, eq. 31; Schmidt et al. 2003, eq. 9):
 ///   [ a - b     [a + b]x     0       0      ]  (q, q') = 0
 ///   [ a' - b'   [a' + b']x   a - b  [a + b]x ]
@@ -50,9 +53,7 @@ Eigen::Matrix<double, 6, 8> motion_block(const RelativeMotion& m) {
   T.block<3, 3>(3, 5) = cross_matrix(a + b);
   return T;
 }
-}  // namespace detail
 
-namespace detail {
 /// x = l1 v1 + l2 v2 with the unit constraints |q| = 1, q . q' = 0 (Daniilidis eq. 34-35), from
 /// the right singular vectors v1, v2 of the two smallest singular values (v2 the smallest).
 /// Nothing when the constraints have no real solution.
@@ -100,7 +101,9 @@ std::optional<Pose> constrained_solution(const Eigen::Matrix<double, 8, 1>& v1, 
   const DualQuat h = DualQuat{q, qd}.normalized();
   return Pose{h.real.canonical(), h.translation()};
 }
-}  // namespace detail
+}  // namespace hec::detail
+
+export namespace hec {
 
 /// Solves A X = X B from the motions listed in `use` (indices into `motions`; all when empty).
 /// The two right singular vectors v7, v8 of the (near-)zero singular values span the solution

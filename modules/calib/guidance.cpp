@@ -25,9 +25,7 @@ import hec.check;
 namespace hec {
 namespace {
 
-constexpr double deg = std::numbers::pi / 180;
 using Mat12 = Eigen::Matrix<double, 12, 12>;
-
 
 /// The pose `H` turned by `R` about the base point `pivot`.
 Pose rotate_about(const Pose& H, const Vector3<double>& pivot, const Quat& R) {

@@ -58,7 +58,6 @@ Pose mean_pose(std::span<const Pose> poses) {
 /// The relative errors compare each frame's motion from the previous one (in list order).
 std::vector<FrameError> frame_errors(std::span<const Observation> frames, std::span<const bool> rejected,
                                      const Pose& X, const Pose& Y, Setup setup) {
-  const double deg = 180 / std::numbers::pi;
   std::vector<FrameError> out;
   for (std::size_t j = 0; j < frames.size(); ++j) {
     const auto& f = frames[j];
@@ -69,7 +68,7 @@ std::vector<FrameError> frame_errors(std::span<const Observation> frames, std::s
     const Pose& meas = *f.camera_T_target;
     e.difference_norm = difference_norm(meas.q.normalized(), pred.q);
     e.euler_deg = euler_difference_deg(meas.q, pred.q);
-    e.rotation_deg = angle_between(meas.q, pred.q) * deg;
+    e.rotation_deg = angle_between(meas.q, pred.q) / deg;
     e.translation = (meas.t - pred.t).norm();
     if (j > 0) {
       // Fig. 2: the camera motion from the previous frame, measured vs predicted.
@@ -77,7 +76,7 @@ std::vector<FrameError> frame_errors(std::span<const Observation> frames, std::s
       const Pose prev_pred = predicted_camera_T_target(frames[j - 1].base_T_hand, X, Y, setup);
       const Pose m_meas = prev * meas.inverse();
       const Pose m_pred = prev_pred * pred.inverse();
-      e.relative_rotation_deg = angle_between(m_meas.q, m_pred.q) * deg;
+      e.relative_rotation_deg = angle_between(m_meas.q, m_pred.q) / deg;
       e.relative_translation = (m_meas.t - m_pred.t).norm();
     }
     out.push_back(e);

@@ -127,12 +127,17 @@ struct MotionResidual {
   double translation = 0;
 };
 
-namespace detail {
+}  // namespace hec
+
+// Not exported: the implementation's own pieces.
+namespace hec::detail {
 /// t(A X) - t(X B) of one motion.
 Vector3<double> translation_residual(const Pose& X, const RelativeMotion& m) {
   return m.A.q.rotate(X.t) + m.A.t - X.q.rotate(m.B.t) - X.t;
 }
-}  // namespace detail
+}  // namespace hec::detail
+
+export namespace hec {
 
 MotionResidual motion_residual(const Pose& X, const RelativeMotion& m) {
   return {angle_between(m.A.q * X.q, X.q * m.B.q), detail::translation_residual(X, m).norm()};

@@ -21,7 +21,6 @@ import hec.check;
 namespace hec {
 namespace {
 
-constexpr double deg = std::numbers::pi / 180;
 /// Axes of the motions used within this angle of one direction (95th percentile) are too
 /// close to parallel: the rotation about that direction and the translation along it rest on
 /// the few motions that leave it, and any systematic error is amplified (Schmidt et al. 2003,

@@ -15,6 +15,7 @@ export module hec.ransac;
 
 export import hec.daniilidis;
 export import hec.select;
+import hec.stats;
 
 export namespace hec {
 
@@ -33,19 +34,12 @@ struct RansacResult {
   std::size_t samples = 0;
 };
 
-namespace detail {
-/// Value at quantile p in [0, 1]; reorders v (nth_element).
-double quantile(std::vector<double>& v, double p) {
-  if (v.empty()) return 0;
-  const auto k = static_cast<std::size_t>(std::min<double>(double(v.size() - 1), p * double(v.size() - 1) + 0.5));
-  std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(k), v.end());
-  return v[k];
-}
+}  // namespace hec
 
-/// For a 3D isotropic Gaussian error of scale sigma, the error's length follows a Maxwell
-/// distribution: its 25 % quantile is 1.10 sigma, its median 1.54 sigma. Inliers lie within
-/// 4 sigma (99.9 %).
-constexpr double maxwell_q25 = 1.102, maxwell_median = 1.538, inlier_sigmas = 4.0;
+// Not exported: the implementation's own pieces.
+namespace hec::detail {
+/// Inliers lie within 4 sigma (99.9 % of a Maxwell-distributed error length, hec.stats).
+constexpr double inlier_sigmas = 4.0;
 
 /// Motions on which phase 1 scores its samples (an evenly spread subset of the candidates).
 constexpr std::size_t scoring_motions = 300;
@@ -55,7 +49,9 @@ constexpr double min_rotation_threshold = 1e-9, min_translation_threshold = 1e-9
 
 /// Deterministic index in [0, n) from the raw 64-bit engine (identical in every standard library).
 std::uint32_t draw(std::mt19937_64& rng, std::size_t n) { return static_cast<std::uint32_t>(rng() % n); }
-}  // namespace detail
+}  // namespace hec::detail
+
+export namespace hec {
 
 /// Robust estimate over the motions in `candidates` (indices into `motions`), sampling from
 /// `pairs` (whose indices also refer to `motions`). Precondition: pairs is not empty.
@@ -77,8 +73,8 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
     }
   };
   // (They reorder their argument: r and t are scratch, filled again before every use.)
-  auto rotation_quantile = [](std::vector<double>& r, double p) { return Sq::angle_of(detail::quantile(r, p)); };
-  auto translation_quantile = [](std::vector<double>& t, double p) { return std::sqrt(detail::quantile(t, p)); };
+  auto rotation_quantile = [](std::vector<double>& r, double p) { return Sq::angle_of(quantile(r, p)); };
+  auto translation_quantile = [](std::vector<double>& t, double p) { return std::sqrt(quantile(t, p)); };
   auto sample_model = [&](const MotionPair& p) { return solve_daniilidis_pair(motions[p.first], motions[p.second]); };
   std::vector<double> r, t;
   double thr_r = opt.rotation_threshold.value_or(0), thr_t = opt.translation_threshold.value_or(0);
@@ -95,8 +91,21 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
     struct Scored { Pose X; double qr, qt; };
     std::vector<Scored> scored;
     const std::size_t n_samples = std::min<std::size_t>(pairs.size(), 100);
+    // A pair drawn again scores as before: its entry is repeated rather than recomputed (with a
+    // few hundred pairs, a fifth of the draws repeat one).
+    constexpr std::int32_t unseen = -1, unsolvable = -2;
+    std::vector<std::int32_t> scored_at(pairs.size() > 100 ? pairs.size() : 0, unseen);
     for (std::size_t s = 0; s < n_samples; ++s) {
-      const auto sol = sample_model(pairs.size() <= 100 ? pairs[s] : pairs[detail::draw(rng, pairs.size())]);
+      const std::size_t p = pairs.size() <= 100 ? s : detail::draw(rng, pairs.size());
+      if (!scored_at.empty() && scored_at[p] != unseen) {
+        if (scored_at[p] != unsolvable) {
+          const Scored again = scored[std::size_t(scored_at[p])];
+          scored.push_back(again);
+        }
+        continue;
+      }
+      const auto sol = sample_model(pairs[p]);
+      if (!scored_at.empty()) scored_at[p] = sol ? static_cast<std::int32_t>(scored.size()) : unsolvable;
       if (!sol) continue;
       residuals(*sol, scoring, r, t);
       scored.push_back({*sol, rotation_quantile(r, 0.25), translation_quantile(t, 0.25)});
@@ -107,11 +116,11 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
     // neither the length unit nor the rotation/translation balance decides.
     std::vector<double> all_qr, all_qt;
     for (const auto& s : scored) { all_qr.push_back(s.qr); all_qt.push_back(s.qt); }
-    const double mr = std::max(detail::quantile(all_qr, 0.5), 1e-300), mt = std::max(detail::quantile(all_qt, 0.5), 1e-300);
+    const double mr = std::max(quantile(all_qr, 0.5), 1e-300), mt = std::max(quantile(all_qt, 0.5), 1e-300);
     const auto it = std::min_element(scored.begin(), scored.end(), [&](const Scored& a, const Scored& b) {
       return a.qr / mr + a.qt / mt < b.qr / mr + b.qt / mt;
     });
-    const double sigma_r = it->qr / detail::maxwell_q25, sigma_t = it->qt / detail::maxwell_q25;
+    const double sigma_r = it->qr / maxwell_q25, sigma_t = it->qt / maxwell_q25;
     if (!opt.rotation_threshold) thr_r = std::max(detail::min_rotation_threshold, detail::inlier_sigmas * sigma_r);
     if (!opt.translation_threshold) thr_t = std::max(detail::min_translation_threshold, detail::inlier_sigmas * sigma_t);
     best.X = it->X;
@@ -162,9 +171,9 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
     if (!opt.rotation_threshold || !opt.translation_threshold) {
       residuals(best.X, best.inliers, r, t);
       if (!opt.rotation_threshold)
-        thr_r = std::max(detail::min_rotation_threshold, detail::inlier_sigmas * rotation_quantile(r, 0.5) / detail::maxwell_median);
+        thr_r = std::max(detail::min_rotation_threshold, detail::inlier_sigmas * rotation_quantile(r, 0.5) / maxwell_median);
       if (!opt.translation_threshold)
-        thr_t = std::max(detail::min_translation_threshold, detail::inlier_sigmas * translation_quantile(t, 0.5) / detail::maxwell_median);
+        thr_t = std::max(detail::min_translation_threshold, detail::inlier_sigmas * translation_quantile(t, 0.5) / maxwell_median);
     }
     auto in = consensus(best.X);
     const bool same = in == best.inliers;

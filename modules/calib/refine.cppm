@@ -18,14 +18,15 @@ export import hec.observation;
 import hec.linalg;
 import hec.metrics;
 
-export namespace hec {
-
-namespace detail {
+// Not exported: the implementation's own pieces.
+namespace hec::detail {
 /// A pose perturbed by delta = (rotation vector, translation), applied on the left.
 Pose perturb(const Pose& X, const Eigen::Matrix<double, 6, 1>& delta) {
   return {(Quat::from_rotation_vector(delta.head<3>()) * X.q).normalized(), X.t + delta.tail<3>()};
 }
-}  // namespace detail
+}  // namespace hec::detail
+
+export namespace hec {
 
 /// Result of the joint refinement of X and Y.
 struct JointRefinementResult {
@@ -60,7 +61,10 @@ std::pair<Pose, Pose> perturb_joint(const Pose& X, const Pose& Y, const Eigen::M
   return {detail::perturb(X, d.head<6>()), detail::perturb(Y, d.tail<6>())};
 }
 
-namespace detail {
+}  // namespace hec
+
+// Not exported: the implementation's own pieces.
+namespace hec::detail {
 /// Inverse of SO(3)'s left Jacobian at the rotation vector w: d log(exp(e) exp(w)) / de at e = 0,
 ///   J_l^-1(w) = I - [w]x / 2 + (1 / t^2 - (1 + cos t) / (2 t sin t)) [w]x^2,  t = |w|
 /// (Barfoot, State Estimation for Robotics, section 7.1.3; Sophus' SO3::leftJacobianInverse). The
@@ -71,7 +75,9 @@ Matrix3<double> so3_left_jacobian_inverse(const Vector3<double>& w) {
   const double c = t < 1e-4 ? 1.0 / 12 + t * t / 720 : 1 / (t * t) - (1 + std::cos(t)) / (2 * t * std::sin(t));
   return Matrix3<double>::Identity() - W * 0.5 + (W * W) * c;
 }
-}  // namespace detail
+}  // namespace hec::detail
+
+export namespace hec {
 
 /// The residual of joint_residual and its Jacobian with respect to (X, Y) perturbed as in
 /// perturb_joint, analytically. With C the measured and P the predicted camera_T_target,

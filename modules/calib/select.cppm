@@ -45,7 +45,10 @@ std::size_t pair_budget(std::size_t motion_count, double fraction) {
   return all <= 0 ? 0 : std::max<std::size_t>(1, static_cast<std::size_t>(std::llround(all * fraction)));
 }
 
-namespace detail {
+}  // namespace hec
+
+// Not exported: the implementation's own pieces.
+namespace hec::detail {
 /// Keeps the `count` smallest pairs under pair_less (a bounded max-heap).
 class BestPairs {
  public:
@@ -72,9 +75,7 @@ class BestPairs {
   std::size_t count_;
   std::vector<MotionPair> heap_;
 };
-}  // namespace detail
 
-namespace detail {
 /// Axes as coordinate arrays, for ratings of one axis against a range of others in a
 /// vectorisable loop.
 struct AxisArrays {
@@ -104,7 +105,9 @@ struct AxisArrays {
 /// A fast rating above the worst kept one by more than this cannot belong to the set, however
 /// the fast pass rounded.
 constexpr double fast_rating_margin = 1e-14;
-}  // namespace detail
+}  // namespace hec::detail
+
+export namespace hec {
 
 /// Exact selection by enumerating all m(m-1)/2 pairs (the paper's O(m^2) procedure).
 /// Returns the `count` best pairs in ascending pair_less order. The ratings of one motion
@@ -140,7 +143,10 @@ std::vector<MotionPair> select_pairs_brute_force(std::span<const Vector3<double>
   return kept;
 }
 
-namespace detail {
+}  // namespace hec
+
+// Not exported: the implementation's own pieces.
+namespace hec::detail {
 /// An angle in [0, pi) by its cosine and sine, so that angles add without acos and cos:
 /// cos(a + b) = cos a cos b - sin a sin b, sin(a + b) = sin a cos b + cos a sin b.
 struct Angle {
@@ -232,9 +238,7 @@ struct AxisTree {
     return id;
   }
 };
-}  // namespace detail
 
-namespace detail {
 /// A rating below which about three times `count` of the m(m-1)/2 pairs lie, from a fixed
 /// sample of pairs (the density of |a . b| near 0 times the share wanted); 1 when the share is
 /// large or the sample shows no nearly orthogonal pair.
@@ -257,7 +261,9 @@ double rating_threshold_estimate(std::span<const Vector3<double>> axes, std::siz
   const double density = double(close) / (samples * near);  // pairs per unit of rating near 0
   return std::min(1.0, 3 * share / density);
 }
-}  // namespace detail
+}  // namespace hec::detail
+
+export namespace hec {
 
 /// Exact selection without enumerating all pairs: a ball tree over the axes (a and -a alike)
 /// and a depth-first walk over pairs of tree nodes that skips those whose lower bound on

@@ -22,9 +22,6 @@ import hec.check;
 namespace hec {
 namespace {
 
-constexpr double deg = std::numbers::pi / 180;
-
-
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
@@ -224,7 +221,7 @@ CalibrationResult calibrate_stream(std::span<const StreamSample> stream_in, std:
     const double n2 = p.q.w * p.q.w + p.q.x * p.q.x + p.q.y * p.q.y + p.q.z * p.q.z;
     if (!std::isfinite(n2) || !p.t.allFinite() || !(p.t.cwiseAbs().maxCoeff() < 1e150))
       bad(where + ": non-finite or too large pose");
-    if (!(std::abs(std::sqrt(n2) - 1) <= 0.1)) bad(where + ": quaternion norm outside [0.9, 1.1]");
+    if (!(std::abs(std::sqrt(n2) - 1) <= quaternion_norm_tolerance)) bad(where + ": quaternion norm outside [0.9, 1.1]");
     p.q = p.q.normalized();
     return p;
   };

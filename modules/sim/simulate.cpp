@@ -19,7 +19,6 @@ import hec.dualquat;
 namespace hec {
 namespace {
 
-constexpr double deg = std::numbers::pi / 180.0;
 constexpr double frame_period = 0.2;  // seconds between frames
 // Lever arm (mm per radian) that makes rotation and translation comparable when the direction of
 // motion is measured: about the length of the endoscope shaft.

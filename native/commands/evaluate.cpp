@@ -88,7 +88,6 @@ void run(const EvaluateArgs& a) {
   if (!Y) Y = estimate_Y(frames, s.setup, X);
   if (!Y) throw Failure(exit_cannot_calibrate, a.session_path + ": no frame has a camera pose");
 
-  const double deg = 180.0 / std::numbers::pi;
   std::vector<Row> rows;
   std::optional<Pose> prev_meas, prev_pred;
   for (const auto& f : frames) {
@@ -103,12 +102,12 @@ void run(const EvaluateArgs& a) {
       r.roll = e.x();
       r.pitch = e.y();
       r.yaw = e.z();
-      r.rot = angle_between(meas.q, pred.q) * deg;
+      r.rot = angle_between(meas.q, pred.q) / deg;
       r.trans = (meas.t - pred.t).norm();
       if (prev_meas) {
         // Motion of the camera from the previous frame: camera_prev_T_camera.
         const Pose bm = *prev_meas * meas.inverse(), bp = *prev_pred * pred.inverse();
-        r.rel_rot = angle_between(bm.q, bp.q) * deg;
+        r.rel_rot = angle_between(bm.q, bp.q) / deg;
         r.rel_trans = (bm.t - bp.t).norm();
       }
       prev_meas = meas;

@@ -48,7 +48,6 @@ void run(const ExperimentArgs& a) {
     const char* name;
     int frames;
   } sequences[] = {{"ALF1-like", 55}, {"ALF2-like", 100}};
-  const double deg = 180.0 / std::numbers::pi;
   ProgressPrinter progress;
   const int total = 2 * a.seeds * 6;
   int done = 0;
@@ -69,7 +68,7 @@ void run(const ExperimentArgs& a) {
           const CalibrationResult r = calibrate(sim.frames, sim.setup, o);
           st.runs++;
           st.dq += difference_norm(r.X.q, sim.hand_T_camera.q);
-          st.rot_deg += angle_between(r.X.q, sim.hand_T_camera.q) * deg;
+          st.rot_deg += angle_between(r.X.q, sim.hand_T_camera.q) / deg;
           st.trans += (r.X.t - sim.hand_T_camera.t).norm();
           st.rejected += double(r.frames_rejected.size());
           double fdq = 0, ft = 0;

@@ -34,7 +34,6 @@ namespace hec::cli {
 namespace {
 
 namespace fs = std::filesystem;
-constexpr double deg = std::numbers::pi / 180;
 
 struct RecordArgs {
   std::string robot, camera = "sim", output, dh;

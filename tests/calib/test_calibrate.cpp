@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -149,4 +150,41 @@ TEST_CASE("robust method rejects spike frames of synthetic data") {
     CHECK(translation_error(r.X, s.X) < 0.005);
     if (max_motions) CHECK(r.motions_preselected < max_motions);
   }
+}
+
+TEST_CASE("calibrate from 4x4 matrices: the same result as from poses, bad matrices named") {
+  const auto s = make_synthetic(15, 3, Setup::eye_in_hand, 0.001, 0.001, 0.0005, 0.0005);
+  std::vector<Eigen::Matrix4d> hand, camera;
+  for (const auto& f : s.frames) {
+    hand.push_back(f.base_T_hand.to_matrix());
+    camera.push_back(f.camera_T_target->to_matrix());
+  }
+  const auto from_matrices = calibrate(hand, camera, Setup::eye_in_hand);
+  std::vector<Observation> frames = s.frames;
+  for (std::size_t i = 0; i < frames.size(); ++i) frames[i].index = static_cast<int>(i);
+  const auto from_poses = calibrate(frames, Setup::eye_in_hand, {});
+  CHECK(rotation_error_deg(from_matrices.X, from_poses.X) < 1e-9);
+  CHECK(translation_error(from_matrices.X, from_poses.X) < 1e-9);
+  CHECK(rotation_error_deg(from_matrices.X, s.X) < 0.1);
+
+  auto refused = [&](std::vector<Eigen::Matrix4d> h, std::vector<Eigen::Matrix4d> c) -> std::string {
+    try {
+      calibrate(h, c, Setup::eye_in_hand);
+    } catch (const CalibrationError& e) {
+      CHECK(e.kind() == CalibrationError::Kind::invalid_input);
+      return e.what();
+    }
+    return "";
+  };
+  CHECK(refused(hand, std::vector<Eigen::Matrix4d>(camera.begin(), camera.end() - 1)) ==
+        "base_T_hand has 15 poses but camera_T_target 14");
+  auto sheared = hand;
+  sheared[4](0, 1) += 0.01;
+  CHECK(refused(sheared, camera) == "base_T_hand[4]: the upper-left 3x3 block is not a rotation");
+  auto projective = camera;
+  projective[2](3, 0) = 0.5;
+  CHECK(refused(hand, projective) == "camera_T_target[2]: the last row is not 0 0 0 1");
+  auto nan = hand;
+  nan[9](1, 3) = std::numeric_limits<double>::quiet_NaN();
+  CHECK(refused(nan, camera) == "base_T_hand[9]: non-finite entries");
 }

@@ -18,8 +18,6 @@ using hec::testing::mm_options;
 using hec::testing::start_frames;
 
 namespace {
-constexpr double deg = std::numbers::pi / 180;
-
 
 GuidanceOptions options_for(const GuidanceScenario& g) {
   GuidanceOptions o;

@@ -16,7 +16,6 @@ using hec::testing::mm_options;
 using hec::testing::start_frames;
 
 namespace {
-constexpr double deg = std::numbers::pi / 180;
 
 bool has(const QualityReport& q, const std::string& code, bool alarming) {
   return std::any_of(q.findings.begin(), q.findings.end(),
@@ -25,7 +24,6 @@ bool has(const QualityReport& q, const std::string& code, bool alarming) {
 bool has_code(const QualityReport& q, const std::string& code) {
   return std::any_of(q.findings.begin(), q.findings.end(), [&](const QualityFinding& f) { return f.code == code; });
 }
-
 
 /// Angle between two directions taken as lines (sign-free), degrees.
 double line_angle_deg(const Vector3<double>& a, const Vector3<double>& b) {

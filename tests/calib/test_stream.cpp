@@ -14,7 +14,6 @@ import hec;
 using namespace hec;
 
 namespace {
-constexpr double deg = std::numbers::pi / 180;
 
 /// 100 x rotation error in degrees + translation error in mm (as in the guidance tests).
 double error_of(const CalibrationResult& r, const SimulatedStream& s) {

@@ -22,10 +22,9 @@ using hec::Setup;
 using hec::SimulatedSession;
 using hec::SimulationMode;
 using hec::SimulationOptions;
+using hec::deg;
 
 namespace {
-
-constexpr double deg = std::numbers::pi / 180.0;
 
 SimulationOptions noise_free(SimulationOptions o) {
   o.camera_rotation_noise_deg = o.camera_translation_noise = 0;

@@ -29,7 +29,7 @@ using nlohmann::json;
 namespace {
 
 const std::string data_dir = HEC_SOURCE_DIR "/tests/data";
-constexpr double deg = 180.0 / std::numbers::pi;
+constexpr double degrees_per_radian = 180.0 / std::numbers::pi;
 
 fs::path tmp_dir() {
   static const fs::path dir = [] {
@@ -243,20 +243,20 @@ TEST_CASE("visp importer on the ViSP tutorial poses: documented result, and Open
   cv::cv2eigen(R_x, R_cv);
   const Eigen::Vector3d t_cv(t_x.at<double>(0), t_x.at<double>(1), t_x.at<double>(2));
   CHECK((t_cv - visp_t).norm() < 0.0015);
-  CHECK(Eigen::Quaterniond(R_cv).angularDistance(visp_q) * deg < 0.2);
+  CHECK(Eigen::Quaterniond(R_cv).angularDistance(visp_q) * degrees_per_radian < 0.2);
 
   const json res = calibrate_json(session);
   const Eigen::Vector3d t = vec3(res["hand_T_camera"]["t"]);
   const Eigen::Quaterniond q = quat(res["hand_T_camera"]["q"]);
   CHECK(res["length_unit"] == "m");
   CHECK(res["frames_used"] == 8);
-  INFO("hand_T_camera t = ", t.transpose(), ", rotation off by ", q.angularDistance(visp_q) * deg, " deg");
+  INFO("hand_T_camera t = ", t.transpose(), ", rotation off by ", q.angularDistance(visp_q) * degrees_per_radian, " deg");
   CHECK((t - visp_t).norm() < 0.0015);
-  CHECK(q.angularDistance(visp_q) * deg < 0.2);
+  CHECK(q.angularDistance(visp_q) * degrees_per_radian < 0.2);
   // ... and well within the uncertainty hec reports for its estimate on these 8 frames.
   REQUIRE(res.contains("uncertainty"));
   CHECK((t - visp_t).norm() < res["uncertainty"]["translation"].get<double>());
-  CHECK(q.angularDistance(visp_q) * deg < res["uncertainty"]["rotation_deg"].get<double>());
+  CHECK(q.angularDistance(visp_q) * degrees_per_radian < res["uncertainty"]["rotation_deg"].get<double>());
 }
 
 TEST_CASE("moveit importer on MoveIt's samples: documented result within 1 % and 1 degree") {
@@ -269,7 +269,7 @@ TEST_CASE("moveit importer on MoveIt's samples: documented result within 1 % and
   CHECK((t - t_doc).norm() < 0.01 * t_doc.norm());
   // Documented rotation as Eigen eulerAngles(0, 1, 2): R = Rx(a) Ry(b) Rz(c).
   const Eigen::Quaterniond q_doc(Eigen::Matrix3d(rodrigues(0.230, 0, 0) * rodrigues(0, -2.540, 0) * rodrigues(0, 0, 1.950)));
-  CHECK(quat(res["base_T_camera"]["q"]).angularDistance(q_doc) * deg < 1.0);
+  CHECK(quat(res["base_T_camera"]["q"]).angularDistance(q_doc) * degrees_per_radian < 1.0);
   for (const char* key : {"hand_T_target", "frames_rejected", "motions_selected", "motions_inlier", "condition_number",
                           "singular_values", "frame_errors", "options"})
     CHECK_MESSAGE(res.contains(key), key);
@@ -488,7 +488,7 @@ TEST_CASE("simulate, calibrate and evaluate: the robust method finds the truth d
   const Eigen::Vector3d t_true = vec3(doc["ground_truth"]["hand_T_camera"]["t"]);
 
   const json robust = calibrate_json(session);
-  CHECK(quat(robust["hand_T_camera"]["q"]).angularDistance(q_true) * deg < 0.1);
+  CHECK(quat(robust["hand_T_camera"]["q"]).angularDistance(q_true) * degrees_per_radian < 0.1);
   CHECK((vec3(robust["hand_T_camera"]["t"]) - t_true).norm() < 1.0);
   for (int f : robust["frames_rejected"].get<std::vector<int>>())
     CHECK_MESSAGE(std::find(spikes.begin(), spikes.end(), f) != spikes.end(), "rejected frame ", f, " had no spike");
@@ -529,7 +529,7 @@ TEST_CASE("simulate in cone mode: eye-to-hand is solved, parallel rotation axes 
   const json doc = json::parse(slurp(e2h));
   REQUIRE(doc["ground_truth"].contains("base_T_camera"));
   const json res = calibrate_json(e2h);
-  CHECK(quat(res["base_T_camera"]["q"]).angularDistance(quat(doc["ground_truth"]["base_T_camera"]["q"])) * deg < 0.1);
+  CHECK(quat(res["base_T_camera"]["q"]).angularDistance(quat(doc["ground_truth"]["base_T_camera"]["q"])) * degrees_per_radian < 0.1);
   CHECK((vec3(res["base_T_camera"]["t"]) - vec3(doc["ground_truth"]["base_T_camera"]["t"])).norm() < 1.0);
 
   const std::string parallel = tmp("cone-parallel.json");
