@@ -6,7 +6,7 @@ JOBS ?= $(shell nproc)
 BUILD ?= build
 CONFIGURE = cmake -S . -B $(1) -G Ninja -DCMAKE_CXX_COMPILER=clang++-19 $(2)
 
-.PHONY: setup build test demo asan test-asan clean web test-web bench bench-ci fuzz fuzz-build fuzz-ci
+.PHONY: setup build test demo asan test-asan clean web test-web bench bench-ci fuzz fuzz-build fuzz-ci python
 
 setup:
 	@bash cmake/setup.sh
@@ -14,6 +14,13 @@ setup:
 build: setup
 	@[ -f $(BUILD)/build.ninja ] || $(call CONFIGURE,$(BUILD),-DCMAKE_BUILD_TYPE=Release)
 	cmake --build $(BUILD) -j $(JOBS)
+
+# The Python package (python/): built with everything else into $(BUILD)/python/hec; this target
+# builds just it. Use it with PYTHONPATH=$(BUILD)/python, or install it into the interpreter's
+# site-packages with `cmake --install $(BUILD) --component python` (docs/library.md).
+python: setup
+	@[ -f $(BUILD)/build.ninja ] || $(call CONFIGURE,$(BUILD),-DCMAKE_BUILD_TYPE=Release)
+	cmake --build $(BUILD) -j $(JOBS) --target hec_python_package
 
 test: build
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)

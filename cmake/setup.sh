@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Installs what hec needs to build and test, and nothing that is already there.
-#   cmake/setup.sh          native build + tests (clang-19, Eigen, fmt, doctest, OpenCV, ...)
+#   cmake/setup.sh          native build + tests (clang-19, Eigen, fmt, doctest, OpenCV, pybind11, ...)
 #   cmake/setup.sh --web    also the browser build and its tests (Emscripten, Chromium)
 # Debian packages come from apt (`apt-get update` only when something is missing);
 # CMake 4 and Ninja come from npm, pinned by cmake/tools/package-lock.json, into
@@ -11,7 +11,8 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 native_pkgs=(clang-19 lld-19 clang-tools-19 llvm-19 libclang-rt-19-dev
              libeigen3-dev libfmt-dev doctest-dev libopencv-dev libopencv-contrib-dev
              nlohmann-json3-dev libcli11-dev libbenchmark-dev gnuplot-nox
-             libc6-dev)  # libc.a: the hec tool is linked statically
+             libc6-dev   # libc.a: the hec tool is linked statically
+             python3-dev pybind11-dev python3-numpy python3-pytest python3-opencv)  # the Python module
 web_pkgs=(emscripten binaryen chromium)
 
 want=("${native_pkgs[@]}")

@@ -469,11 +469,14 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
 }
 
 CalibrationResult calibrate(std::span<const Eigen::Matrix4d> base_T_hand, std::span<const Eigen::Matrix4d> camera_T_target,
-                            Setup setup, const CalibrationOptions& options) {
+                            Setup setup, const CalibrationOptions& options, std::span<const int> frame_index) {
   if (base_T_hand.size() != camera_T_target.size())
     fail(CalibrationError::Kind::invalid_input, "base_T_hand has " + std::to_string(base_T_hand.size()) +
                                                     " poses but camera_T_target " +
                                                     std::to_string(camera_T_target.size()));
+  if (!frame_index.empty() && frame_index.size() != base_T_hand.size())
+    fail(CalibrationError::Kind::invalid_input, "frame_index has " + std::to_string(frame_index.size()) +
+                                                    " entries for " + std::to_string(base_T_hand.size()) + " poses");
   auto rigid = [](const Eigen::Matrix4d& m, std::size_t i, const char* name) {
     const std::string where = std::string(name) + "[" + std::to_string(i) + "]";
     if (!m.allFinite()) fail(CalibrationError::Kind::invalid_input, where + ": non-finite entries");
@@ -487,7 +490,7 @@ CalibrationResult calibrate(std::span<const Eigen::Matrix4d> base_T_hand, std::s
   std::vector<Observation> frames;
   frames.reserve(base_T_hand.size());
   for (std::size_t i = 0; i < base_T_hand.size(); ++i)
-    frames.push_back({static_cast<int>(i), rigid(base_T_hand[i], i, "base_T_hand"),
+    frames.push_back({frame_index.empty() ? static_cast<int>(i) : frame_index[i], rigid(base_T_hand[i], i, "base_T_hand"),
                       rigid(camera_T_target[i], i, "camera_T_target")});
   return calibrate(frames, setup, options);
 }

@@ -135,10 +135,11 @@ CalibrationResult calibrate(std::span<const Observation> frames, Setup setup,
 
 /// The same from two equally long lists of 4x4 homogeneous transforms, frame i being
 /// base_T_hand[i] (the robot) and camera_T_target[i] (the pattern), as a program holding poses
-/// calls it. Frames are numbered 0..n-1 in the result. A matrix that is not rigid (rotation block
-/// not orthonormal within 1e-6, last row not 0 0 0 1) or not finite is refused with
-/// CalibrationError::Kind::invalid_input naming the frame.
+/// calls it. Frames are numbered frame_index[i] in the result (0..n-1 when it is empty). A matrix
+/// that is not rigid (rotation block not orthonormal within 1e-6, last row not 0 0 0 1) or not
+/// finite is refused with CalibrationError::Kind::invalid_input naming the frame.
 CalibrationResult calibrate(std::span<const Eigen::Matrix4d> base_T_hand, std::span<const Eigen::Matrix4d> camera_T_target,
-                            Setup setup = Setup::eye_in_hand, const CalibrationOptions& options = {});
+                            Setup setup = Setup::eye_in_hand, const CalibrationOptions& options = {},
+                            std::span<const int> frame_index = {});
 
 }  // namespace hec

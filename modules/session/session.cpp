@@ -218,7 +218,7 @@ Pose get_pose(const json& j, const std::string& path) {
   const auto t = get_fixed<3>(require(j, "t", path), join(path, "t"));
   const Quat quat{q[0], q[1], q[2], q[3]};
   const double n = quat.norm();
-  // SESSION_FORMAT.md: readers normalise q and reject |q| outside [0.9, 1.1].
+  // docs/session-format.md: readers normalise q and reject |q| outside [0.9, 1.1].
   if (!(std::abs(n - 1) <= quaternion_norm_tolerance))
     fail(join(path, "q"), "quaternion norm " + short_number(n) + " outside [0.9, 1.1]");
   // A quaternion that is unit to rounding is kept as written, so that reading what was written

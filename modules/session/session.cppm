@@ -127,7 +127,7 @@ std::string_view y_name(Setup setup);
 /// Setup from its file spelling ("eye-in-hand" / "eye-to-hand").
 std::optional<Setup> setup_from_string(std::string_view s);
 
-/// The object printed by `hec calibrate --json` (SESSION_FORMAT.md plus by-product, residuals,
+/// The object printed by `hec calibrate --json` (docs/session-format.md plus by-product, residuals,
 /// per-frame errors). Numbers round-trip exactly (shortest representation, up to 17 digits).
 std::string result_to_json(const CalibrationResult& result, std::string_view length_unit);
 /// The same, with the options that produced it under "options".

@@ -167,7 +167,7 @@ void add_calibrate_command(CLI::App& app) {
   c->add_option("--max-gap", args->max_gap, "Robot stream: largest gap to interpolate across [s] (default 5 stream periods)")
       ->check(CLI::PositiveNumber);
   c->add_flag("--no-refine", args->no_refine, "Skip the non-linear refinement");
-  c->add_flag("--json", args->json, "Print the result as JSON (SESSION_FORMAT.md) instead of the report");
+  c->add_flag("--json", args->json, "Print the result as JSON (docs/session-format.md) instead of the report");
   c->add_flag("--frames", args->frames_table, "Add the per-frame error table to the report");
   c->add_option("-o,--output", args->output, "Also write the result JSON to this file");
   c->callback([args] { run(*args); });

@@ -3,6 +3,7 @@
 #include <doctest/doctest.h>
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -33,15 +34,36 @@ TEST_CASE("every method recovers X from noise-free data, both setups") {
   }
 }
 
-TEST_CASE("noisy data: error shrinks with refinement and stays small") {
-  const auto s = make_synthetic(30, 4, Setup::eye_in_hand, 0.002, 0.005, 0.001, 0.001);
-  CalibrationOptions o;
-  const auto r = calibrate(s.frames, Setup::eye_in_hand, o);
-  CHECK(rotation_error_deg(r.X, s.X) < 0.05);
-  CHECK(translation_error(r.X, s.X) < 0.005);
-  CHECK(r.condition_number > 1);
-  CHECK(r.singular_values.size() == 8);
-  CHECK(r.motions_inlier > r.motions_selected / 2);
+TEST_CASE("noisy data: refinement lowers the rotation error, keeps the translation error, both small") {
+  // Over 12 seeds, against the same pipeline without the refinement (medians: one seed could go
+  // either way).
+  std::vector<double> rot_refined, rot_linear, trans_refined, trans_linear;
+  for (unsigned seed = 0; seed < 12; ++seed) {
+    const auto s = make_synthetic(30, seed, Setup::eye_in_hand, 0.002, 0.005, 0.001, 0.001);
+    CalibrationOptions o;
+    const auto r = calibrate(s.frames, Setup::eye_in_hand, o);
+    o.refine = false;
+    const auto linear = calibrate(s.frames, Setup::eye_in_hand, o);
+    rot_refined.push_back(rotation_error_deg(r.X, s.X));
+    trans_refined.push_back(translation_error(r.X, s.X));
+    rot_linear.push_back(rotation_error_deg(linear.X, s.X));
+    trans_linear.push_back(translation_error(linear.X, s.X));
+    CHECK(r.condition_number > 1);
+    CHECK(r.singular_values.size() == 8);
+    CHECK(r.motions_inlier > r.motions_selected / 2);
+  }
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  MESSAGE("median rotation error " << median(rot_refined) << " deg refined, " << median(rot_linear) << " linear; translation "
+                                   << median(trans_refined) << " refined, " << median(trans_linear) << " linear");
+  CHECK(median(rot_refined) < median(rot_linear));
+  // With robot noise as large as the camera's, translation gains nothing (the refinement weighs
+  // camera residuals); it must not lose more than a tenth.
+  CHECK(median(trans_refined) < 1.1 * median(trans_linear));
+  CHECK(median(rot_refined) < 0.05);
+  CHECK(median(trans_refined) < 0.005);
 }
 
 TEST_CASE("the result does not depend on the length unit") {

@@ -85,8 +85,11 @@ TEST_CASE("parallel rotation axes leave the system singular") {
   }
   const auto motions = build_motions(frames, Setup::eye_in_hand, MotionGraph::all_pairs, 0.1, 3.1);
   CHECK(axis_spread(motions) < 1e-7);  // sqrt of an eigenvalue that is zero up to rounding
+  // The solve may still return a combination, but its system must show the degeneracy.
   const auto sol = solve_daniilidis(motions);
-  if (sol) CHECK(sol->singular_values[5] < 3e-7 * sol->singular_values[0]);
+  REQUIRE(sol);
+  CHECK(sol->singular_values[5] < 3e-7 * sol->singular_values[0]);
+  CHECK(sol->condition_number > degenerate_condition_number);
 }
 
 // The two roots of the unit constraints give one solution and one spurious combination whose

@@ -9,4 +9,5 @@ hec_add_test(test_synthetic_camera test_synthetic_camera.cpp LIBS hec_hw)
 hec_add_test(test_sim_robot test_sim_robot.cpp LIBS hec_hw)
 hec_add_test(test_record test_record.cpp LIBS hec_hw)
 add_dependencies(test_record hec)
-set_tests_properties(test_record PROPERTIES TIMEOUT 1800)
+# Alone: its recordings run in real time, and time stamps suffer when other tests take the cores.
+set_tests_properties(test_record PROPERTIES TIMEOUT 1800 RUN_SERIAL TRUE)

@@ -105,7 +105,11 @@ TEST_CASE("recorder killed mid-session keeps every finished frame and resumes") 
     CHECK(f["joints"].size() == 7);
     CHECK(fs::exists(dir / f["image"].get<std::string>()));
   }
-  CHECK(std::system(fmt::format("'{}' evaluate --help > /dev/null 2>&1", hec_bin).c_str()) == 0);
+  // The calibration reads it: exit 0, or 3 where the frames so far cannot determine X; 2 would
+  // mean it refused the file.
+  const int read = std::system(fmt::format("'{}' calibrate '{}' --json > /dev/null 2>&1", hec_bin, session.string()).c_str());
+  REQUIRE(WIFEXITED(read));
+  CHECK((WEXITSTATUS(read) == 0 || WEXITSTATUS(read) == 3));
 
   // Resume: the same command completes the session; the first frames are untouched.
   REQUIRE(wait_for(spawn(cmd, (dir / "second.log").string())) == 0);

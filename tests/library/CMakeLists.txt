@@ -7,5 +7,6 @@ if(NOT HEC_SANITIZE)
            COMMAND ${CMAKE_COMMAND} -DHEC_BUILD=${PROJECT_BINARY_DIR} -DHEC_SOURCE=${PROJECT_SOURCE_DIR}
                    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consume -DCXX=${CMAKE_CXX_COMPILER}
                    -DMAKE_PROGRAM=${CMAKE_MAKE_PROGRAM} -P ${CMAKE_CURRENT_SOURCE_DIR}/consume.cmake)
-  set_tests_properties(library_install_and_consume PROPERTIES TIMEOUT 900)
+  # Alone: its compiles would take the cores from the real-time recording tests (tests/hw).
+  set_tests_properties(library_install_and_consume PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
 endif()

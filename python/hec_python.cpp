@@ -1,0 +1,224 @@
+// hec._core: the pybind11 extension behind the Python package `hec` (python/hec/__init__.py).
+// NumPy arrays in, the text of `hec calibrate --json` out (the package turns it into a Result),
+// so that Python and the command line give the same fields and the same numbers.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <Eigen/Core>
+#include <cmath>
+#include <optional>
+#include <string>
+#include <vector>
+
+import hec;
+
+namespace py = pybind11;
+
+namespace {
+
+using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+/// (N, 4, 4) -> N matrices; ValueError naming the argument for any other shape or a NaN/inf.
+std::vector<Eigen::Matrix4d> matrices(const Array& a, const char* name) {
+  if (a.ndim() != 3 || a.shape(1) != 4 || a.shape(2) != 4)
+    throw py::value_error(std::string(name) + ": expected an array of shape (N, 4, 4)");
+  std::vector<Eigen::Matrix4d> out(static_cast<std::size_t>(a.shape(0)));
+  const double* p = a.data();
+  for (std::size_t i = 0; i < out.size(); ++i)
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) {
+        const double v = *p++;
+        if (!std::isfinite(v))
+          throw py::value_error(std::string(name) + "[" + std::to_string(i) + "]: non-finite entries");
+        out[i](r, c) = v;
+      }
+  return out;
+}
+
+/// hec.CalibrationError(message, kind), or ValueError for input the library refused as invalid.
+[[noreturn]] void raise(const hec::CalibrationError& e) {
+  using Kind = hec::CalibrationError::Kind;
+  if (e.kind() == Kind::invalid_input) throw py::value_error(e.what());
+  const char* kind = e.kind() == Kind::too_few_frames    ? "too_few_frames"
+                     : e.kind() == Kind::too_few_motions ? "too_few_motions"
+                                                         : "degenerate";
+  const py::object cls = py::module_::import("hec").attr("CalibrationError");
+  PyErr_SetObject(cls.ptr(), cls(e.what(), kind).ptr());
+  throw py::error_already_set();
+}
+
+hec::Setup setup_of(const std::string& s) {
+  const auto setup = hec::setup_from_string(s);
+  if (!setup) throw py::value_error("setup: expected \"eye-in-hand\" or \"eye-to-hand\", not \"" + s + "\"");
+  return *setup;
+}
+
+/// Options as `hec calibrate` takes them; the tolerance's length in `length_unit`.
+hec::CalibrationOptions options_of(const py::dict& o, const std::string& length_unit) {
+  hec::CalibrationOptions opt;
+  opt.tolerance = hec::default_tolerance(length_unit);
+  for (const auto& [key, value] : o) {
+    const std::string k = py::str(key);
+    if (value.is_none()) continue;
+    if (k == "method") {
+      const auto m = hec::method_from_string(py::str(value).cast<std::string>());
+      if (!m) throw py::value_error("method: expected robust, best-pairs, all-pairs or temporal");
+      opt.method = *m;
+    } else if (k == "min_angle_deg") {
+      opt.min_angle_deg = value.cast<double>();
+    } else if (k == "max_angle_deg") {
+      opt.max_angle_deg = value.cast<double>();
+    } else if (k == "pair_fraction") {
+      opt.pair_fraction = value.cast<double>();
+    } else if (k == "pair_count") {
+      const long n = value.cast<long>();
+      if (n < 1) throw py::value_error("pair_count: expected a positive integer");
+      opt.pair_count = static_cast<std::size_t>(n);
+    } else if (k == "ransac_rotation_threshold_deg") {
+      opt.ransac_rotation_threshold_deg = value.cast<double>();
+    } else if (k == "ransac_translation_threshold") {
+      opt.ransac_translation_threshold = value.cast<double>();
+    } else if (k == "seed") {
+      const long s = value.cast<long>();
+      if (s < 0) throw py::value_error("seed: expected a non-negative integer");
+      opt.seed = static_cast<unsigned>(s);
+    } else if (k == "refine") {
+      opt.refine = value.cast<bool>();
+    } else if (k == "tolerance") {
+      const auto t = value.cast<std::pair<double, double>>();
+      opt.tolerance = {t.first, t.second};
+    } else {
+      throw py::type_error("calibrate() got an unexpected keyword argument '" + k + "'");
+    }
+  }
+  return opt;
+}
+
+std::string calibrate_arrays(const Array& base_T_hand, const Array& camera_T_target, const std::string& setup,
+                             const std::string& length_unit, const std::optional<std::vector<int>>& frame_index,
+                             const py::dict& options) {
+  const auto hand = matrices(base_T_hand, "base_T_hand");
+  const auto camera = matrices(camera_T_target, "camera_T_target");
+  if (hand.size() != camera.size())
+    throw py::value_error("base_T_hand has " + std::to_string(hand.size()) + " poses but camera_T_target " +
+                          std::to_string(camera.size()));
+  if (length_unit != "m" && length_unit != "mm") throw py::value_error("length_unit: expected \"m\" or \"mm\"");
+  const auto opt = options_of(options, length_unit);
+  try {
+    const std::vector<int> index = frame_index.value_or(std::vector<int>{});
+    hec::CalibrationResult r;
+    {
+      py::gil_scoped_release release;
+      r = hec::calibrate(hand, camera, setup_of(setup), opt, index);
+    }
+    return hec::result_to_json(r, length_unit, opt);
+  } catch (const hec::CalibrationError& e) {
+    raise(e);
+  }
+}
+
+/// The session file's text in, `hec calibrate --json`'s text out (robot streams included).
+std::string calibrate_session_text(const std::string& text, const py::dict& options) {
+  hec::Session session;
+  try {
+    session = hec::parse_session(text);
+  } catch (const std::exception& e) {
+    throw py::value_error(e.what());
+  }
+  const auto opt = options_of(options, session.length_unit);
+  try {
+    py::gil_scoped_release release;
+    return hec::result_to_json(hec::calibrate_session(session, opt), session.length_unit, opt);
+  } catch (const hec::CalibrationError& e) {  // (the GIL is back: the release ended with the try block)
+    raise(e);
+  }
+}
+
+/// A session's frames as arrays: a NaN matrix where a pose is missing.
+py::dict read_session_text(const std::string& text) {
+  hec::Session s;
+  try {
+    s = hec::parse_session(text);
+  } catch (const std::exception& e) {
+    throw py::value_error(e.what());
+  }
+  const auto n = static_cast<py::ssize_t>(s.frames.size());
+  Array hand({n, py::ssize_t(4), py::ssize_t(4)}), camera({n, py::ssize_t(4), py::ssize_t(4)});
+  std::vector<int> index;
+  auto put = [](Array& a, py::ssize_t i, const std::optional<hec::Pose>& p) {
+    const Eigen::Matrix4d m = p ? p->to_matrix() : Eigen::Matrix4d::Constant(std::nan(""));
+    double* d = a.mutable_data(i);
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) *d++ = m(r, c);
+  };
+  for (py::ssize_t i = 0; i < n; ++i) {
+    const auto& f = s.frames[std::size_t(i)];
+    index.push_back(f.index);
+    put(hand, i, f.base_T_hand);
+    put(camera, i, f.camera_T_target);
+  }
+  py::dict out;
+  out["frame_index"] = index;
+  out["base_T_hand"] = hand;
+  out["camera_T_target"] = camera;
+  out["setup"] = std::string(hec::to_string(s.setup));
+  out["length_unit"] = s.length_unit;
+  out["has_robot_stream"] = !s.robot_stream.empty();
+  return out;
+}
+
+/// Arrays to a session document (a NaN camera_T_target: the pattern was not found).
+std::string session_text(const Array& base_T_hand, const Array& camera_T_target, const std::string& setup,
+                         const std::string& length_unit, const std::optional<std::vector<int>>& frame_index) {
+  if (base_T_hand.ndim() != 3 || base_T_hand.shape(1) != 4 || base_T_hand.shape(2) != 4)
+    throw py::value_error("base_T_hand: expected an array of shape (N, 4, 4)");
+  if (camera_T_target.ndim() != 3 || camera_T_target.shape(1) != 4 || camera_T_target.shape(2) != 4 ||
+      camera_T_target.shape(0) != base_T_hand.shape(0))
+    throw py::value_error("camera_T_target: expected an array of shape (N, 4, 4) with base_T_hand's N");
+  if (length_unit != "m" && length_unit != "mm") throw py::value_error("length_unit: expected \"m\" or \"mm\"");
+  const auto n = static_cast<std::size_t>(base_T_hand.shape(0));
+  if (frame_index && frame_index->size() != n) throw py::value_error("frame_index: expected one index per frame");
+  auto matrix = [](const Array& a, std::size_t i) {
+    Eigen::Matrix4d m;
+    const double* d = a.data(static_cast<py::ssize_t>(i));
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) m(r, c) = *d++;
+    return m;
+  };
+  hec::Session s;
+  s.setup = setup_of(setup);
+  s.length_unit = length_unit;
+  const auto hand = matrices(base_T_hand, "base_T_hand");
+  for (std::size_t i = 0; i < n; ++i) {
+    hec::SessionFrame f;
+    f.index = frame_index ? (*frame_index)[i] : static_cast<int>(i);
+    f.base_T_hand = hec::Pose::from_matrix(hand[i]);
+    const Eigen::Matrix4d c = matrix(camera_T_target, i);
+    if (c.allFinite()) {
+      f.camera_T_target = hec::Pose::from_matrix(c);
+    } else if (!c.array().isNaN().all()) {
+      throw py::value_error("camera_T_target[" + std::to_string(i) + "]: non-finite entries (all NaN marks a frame without the pattern)");
+    }
+    s.frames.push_back(std::move(f));
+  }
+  const std::string text = hec::to_json(s);
+  try {
+    (void)hec::parse_session(text);  // the writer's own check: what it writes, hec reads
+  } catch (const std::exception& e) {
+    throw py::value_error(e.what());
+  }
+  return text;
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "hec's calibration core (use the package `hec`)";
+  m.def("calibrate_arrays", &calibrate_arrays, py::arg("base_T_hand"), py::arg("camera_T_target"), py::arg("setup"),
+        py::arg("length_unit"), py::arg("frame_index"), py::arg("options"));
+  m.def("calibrate_session_text", &calibrate_session_text, py::arg("text"), py::arg("options"));
+  m.def("read_session_text", &read_session_text, py::arg("text"));
+  m.def("session_text", &session_text, py::arg("base_T_hand"), py::arg("camera_T_target"), py::arg("setup"),
+        py::arg("length_unit"), py::arg("frame_index"));
+}

@@ -1,0 +1,149 @@
+"""The Python module against independent references: the command line on the same session,
+OpenCV's cv2.calibrateHandEye on the same poses, and the transform the poses were made from."""
+import json
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+import hec
+
+CLI = os.environ.get("HEC_CLI", "hec")
+
+
+def rotation(axis, angle):
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def transform(R, t):
+    m = np.eye(4)
+    m[:3, :3] = R
+    m[:3, 3] = t
+    return m
+
+
+def angle_deg(Ra, Rb):
+    c = (np.trace(Ra.T @ Rb) - 1) / 2
+    return np.degrees(np.arccos(np.clip(c, -1, 1)))
+
+
+def poses(n, seed, noise_rad=0.0, noise_m=0.0, spikes=()):
+    """n eye-in-hand frames from a known X = hand_T_camera and Y = base_T_target (metres)."""
+    rng = np.random.default_rng(seed)
+    X = transform(rotation([0.3, -0.5, 0.8], 0.7), [0.02, -0.01, 0.05])
+    Y = transform(rotation([0, 0, 1], 0.2), [0.6, 0.1, 0.0])
+    hand, camera = [], []
+    for i in range(n):
+        H = transform(rotation(rng.normal(size=3), rng.uniform(0.3, 1.2)), rng.uniform(-0.2, 0.2, 3) + [0.4, 0, 0.3])
+        C = np.linalg.inv(H @ X) @ Y
+        C = C @ transform(rotation(rng.normal(size=3), noise_rad * rng.normal()), noise_m * rng.normal(size=3))
+        if i in spikes:
+            H = H @ transform(rotation(rng.normal(size=3), np.radians(2)), [0.005, 0, 0])
+        hand.append(H)
+        camera.append(C)
+    return np.array(hand), np.array(camera), X
+
+
+def test_results_equal_the_command_line_on_the_same_session(tmp_path):
+    session = tmp_path / "s.json"
+    subprocess.run([CLI, "simulate", "--frames", "40", "--seed", "3", "--spike-fraction", "0.1", "-o", str(session)],
+                   check=True, capture_output=True)
+    cli = json.loads(subprocess.run([CLI, "calibrate", str(session), "--json"], check=True, capture_output=True,
+                                    text=True).stdout)
+    from_file = hec.calibrate_session(session)
+    s = hec.read_session(session)
+    from_arrays = hec.calibrate(s.base_T_hand, s.camera_T_target, s.setup, s.length_unit, s.frame_index)
+    for r in (from_file, from_arrays):
+        for key in ("q", "t"):
+            np.testing.assert_allclose(r.hand_T_camera[key], cli["hand_T_camera"][key], rtol=1e-9, atol=1e-12)
+        assert r.frames_rejected == cli["frames_rejected"]
+        assert r.frames_used_indices == cli["frames_used_indices"]
+        assert r.condition_number == pytest.approx(cli["condition_number"], rel=1e-9)
+        assert r.uncertainty["rotation_deg"] == pytest.approx(cli["uncertainty"]["rotation_deg"], rel=1e-9)
+        assert r.quality["verdict"] == cli["quality"]["verdict"]
+    # X as a matrix is the same transform as the JSON's quaternion and translation.
+    assert np.allclose(from_file.X[:3, 3], cli["hand_T_camera"]["t"])
+    assert np.allclose(from_file.X[:3, :3].T @ from_file.X[:3, :3], np.eye(3))
+
+
+def test_session_round_trip(tmp_path):
+    hand, camera, _ = poses(12, 1, 1e-4, 1e-4)
+    camera[5] = np.nan  # the pattern was not found in frame 5
+    path = tmp_path / "written.json"
+    hec.write_session(path, hand, camera, frame_index=range(100, 112))
+    s = hec.read_session(path)
+    assert list(s.frame_index) == list(range(100, 112))
+    np.testing.assert_allclose(s.base_T_hand, hand, atol=1e-12)
+    assert np.isnan(s.camera_T_target[5]).all()
+    np.testing.assert_allclose(np.delete(s.camera_T_target, 5, 0), np.delete(camera, 5, 0), atol=1e-12)
+    r = hec.calibrate_session(path)
+    assert r.frames_skipped == [105] and 105 not in r.frames_used_indices
+    assert [p.name for p in tmp_path.iterdir()] == ["written.json"]  # no temporary file left
+
+
+def cv2_inputs(hand, camera):
+    return ([h[:3, :3] for h in hand], [h[:3, 3:4] for h in hand], [c[:3, :3] for c in camera],
+            [c[:3, 3:4] for c in camera])
+
+
+def test_drop_in_for_opencv_on_clean_and_on_spiky_data():
+    cv2 = pytest.importorskip("cv2")
+    clean_hec, clean_park, spiky_hec, spiky_park = [], [], [], []
+    for seed in range(12):
+        for spikes, hec_err, park_err in (((), clean_hec, clean_park), ((3, 9, 14), spiky_hec, spiky_park)):
+            hand, camera, X = poses(20, seed, 2e-4, 2e-4, spikes)
+            args = cv2_inputs(hand, camera)
+            R, t = hec.calibrate_hand_eye(*args)
+            assert R.shape == (3, 3) and t.shape == (3, 1)  # OpenCV's return convention
+            Rp, tp = cv2.calibrateHandEye(*args, method=cv2.CALIB_HAND_EYE_PARK)
+            hec_err.append(angle_deg(R, X[:3, :3]))
+            park_err.append(angle_deg(Rp, X[:3, :3]))
+    # Clean data: within the noise of Park (medians over 12 seeds). Spikes: far better.
+    assert np.median(clean_hec) <= 1.5 * np.median(clean_park) + 1e-3
+    assert np.median(spiky_hec) * 5 < np.median(spiky_park)
+    # Rotation vectors are accepted as by OpenCV.
+    hand, camera, X = poses(15, 99, 1e-4, 1e-4)
+    Rg, tg, Rc, tc = cv2_inputs(hand, camera)
+    rv = [cv2.Rodrigues(r)[0] for r in Rg]
+    R, _ = hec.calibrate_hand_eye(rv, tg, Rc, tc)
+    assert angle_deg(R, X[:3, :3]) < 0.05
+
+
+def test_bad_shapes_and_non_finite_input_raise_value_error():
+    hand, camera, _ = poses(10, 2)
+    with pytest.raises(ValueError, match="shape"):
+        hec.calibrate(hand[:, :3, :], camera)
+    with pytest.raises(ValueError, match="9 poses|10 poses"):
+        hec.calibrate(hand, camera[:9])
+    bad = hand.copy()
+    bad[4, 0, 3] = np.nan
+    with pytest.raises(ValueError, match=r"base_T_hand\[4\]: non-finite"):
+        hec.calibrate(bad, camera)
+    sheared = camera.copy()
+    sheared[2, 0, 1] += 0.05
+    with pytest.raises(ValueError, match=r"camera_T_target\[2\]: the upper-left 3x3 block is not a rotation"):
+        hec.calibrate(hand, sheared)
+    with pytest.raises(ValueError, match="setup"):
+        hec.calibrate(hand, camera, setup="eye-on-shoulder")
+    with pytest.raises(TypeError, match="unexpected keyword"):
+        hec.calibrate(hand, camera, thresold=1)
+    with pytest.raises(ValueError, match=r"t_gripper2base\[0\]"):
+        hec.calibrate_hand_eye([np.eye(3)] * 3, [np.zeros(2)] * 3, [np.eye(3)] * 3, [np.zeros(3)] * 3)
+
+
+def test_degenerate_data_raise_calibration_error_with_its_kind():
+    # Every robot rotation about one axis: the rotation about it is undetermined.
+    X = transform(rotation([0.3, -0.5, 0.8], 0.7), [0.02, -0.01, 0.05])
+    Y = transform(np.eye(3), [0.6, 0.1, 0.0])
+    hand = np.array([transform(rotation([0, 0, 1], 0.3 * i), [0.1 * i, 0.05 * i * i, 0.2]) for i in range(8)])
+    camera = np.array([np.linalg.inv(H @ X) @ Y for H in hand])
+    with pytest.raises(hec.CalibrationError) as e:
+        hec.calibrate(hand, camera)
+    assert e.value.kind == "degenerate"
+    assert "parallel" in str(e.value)
+    with pytest.raises(hec.CalibrationError) as e:
+        hec.calibrate(hand[:2], camera[:2])
+    assert e.value.kind == "too_few_frames"
