@@ -17,6 +17,7 @@ target_sources(hec_core
     calib/select.cppm
     calib/daniilidis.cppm
     calib/ransac.cppm
+    calib/model.cppm
     calib/metrics.cppm
     calib/refine.cppm
     calib/quality.cppm
@@ -36,7 +37,12 @@ target_sources(hec_core
 find_package(nlohmann_json 3 REQUIRED)
 target_link_libraries(hec_core PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json)
 target_compile_features(hec_core PUBLIC cxx_std_20)
-set_target_properties(hec_core PROPERTIES EXPORT_NAME core POSITION_INDEPENDENT_CODE ON)
+set_target_properties(hec_core PROPERTIES EXPORT_NAME core)
+if(NOT EMSCRIPTEN)
+  # Position-independent: the Python extension links it into a shared object. (Not in wasm, where
+  # -fPIC changes the target features and the modules' BMIs would no longer match the bindings.)
+  set_target_properties(hec_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+endif()
 hec_warnings(hec_core)
 
 # `cmake --install`: the library, its module interface units (consumers build their own BMIs with

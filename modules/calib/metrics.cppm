@@ -1,6 +1,6 @@
 // hec.metrics: the error measures of Schmidt et al. 2003, Table 1 and Fig. 2. Per frame, the
 // camera pose measured from the pattern is compared with the pose predicted from the robot
-// through the estimated transforms.
+// through the estimated transforms (hec.model).
 module;
 #include <Eigen/Core>
 #include <cmath>
@@ -9,8 +9,7 @@ module;
 #include <vector>
 export module hec.metrics;
 
-import hec.linalg;
-export import hec.observation;
+export import hec.model;
 
 export namespace hec {
 
@@ -25,34 +24,6 @@ struct FrameError {
   double relative_rotation_deg = 0;  ///< error of the motion from the previous frame (Fig. 2)
   double relative_translation = 0;
 };
-
-/// camera_T_target predicted from the robot pose: eye-in-hand X = hand_T_camera,
-/// Y = base_T_target: (base_T_hand X)^-1 Y; eye-to-hand X = base_T_camera, Y = hand_T_target:
-/// X^-1 base_T_hand Y.
-Pose predicted_camera_T_target(const Pose& base_T_hand, const Pose& X, const Pose& Y, Setup setup) {
-  return setup == Setup::eye_in_hand ? (base_T_hand * X).inverse() * Y : X.inverse() * base_T_hand * Y;
-}
-
-/// The by-product Y seen from one frame: eye-in-hand base_T_hand X camera_T_target,
-/// eye-to-hand base_T_hand^-1 X camera_T_target.
-Pose target_from_frame(const Observation& f, const Pose& X, Setup setup) {
-  return setup == Setup::eye_in_hand ? f.base_T_hand * X * *f.camera_T_target
-                                     : f.base_T_hand.inverse() * X * *f.camera_T_target;
-}
-
-/// Mean of rigid transforms: rotation as the chordal L2 mean (dominant eigenvector of
-/// sum q q^T, sign-free), translation as the arithmetic mean. Precondition: not empty.
-Pose mean_pose(std::span<const Pose> poses) {
-  Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
-  Vector3<double> t = Vector3<double>::Zero();
-  for (const auto& p : poses) {
-    const Vector4<double> q = p.q.wxyz();
-    M += q * q.transpose();
-    t += p.t;
-  }
-  const auto es = symmetric_eigen(M);
-  return {Quat::from_wxyz(es.vectors.col(3)).normalized().canonical(), t / double(poses.size())};
-}
 
 /// Per-frame errors for `frames` (all with camera poses), Y given; `rejected[j]` flags frame j.
 /// The relative errors compare each frame's motion from the previous one (in list order).

@@ -14,7 +14,7 @@ module;
 module hec.quality;
 
 import hec.linalg;
-import hec.metrics;
+import hec.model;
 
 import hec.check;
 

@@ -16,7 +16,7 @@ export module hec.refine;
 
 export import hec.observation;
 import hec.linalg;
-import hec.metrics;
+import hec.model;
 
 // Not exported: the implementation's own pieces.
 namespace hec::detail {
