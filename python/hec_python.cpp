@@ -19,21 +19,35 @@ namespace {
 
 using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
-/// (N, 4, 4) -> N matrices; ValueError naming the argument for any other shape or a NaN/inf.
-std::vector<Eigen::Matrix4d> matrices(const Array& a, const char* name) {
+/// ValueError naming the argument unless `a` has shape (N, 4, 4).
+void require_poses_shape(const Array& a, const char* name) {
   if (a.ndim() != 3 || a.shape(1) != 4 || a.shape(2) != 4)
     throw py::value_error(std::string(name) + ": expected an array of shape (N, 4, 4)");
+}
+
+/// Matrix i of an (N, 4, 4) array.
+Eigen::Matrix4d matrix_at(const Array& a, std::size_t i) {
+  Eigen::Matrix4d m;
+  const double* d = a.data(static_cast<py::ssize_t>(i));
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) m(r, c) = *d++;
+  return m;
+}
+
+/// (N, 4, 4) -> N matrices; ValueError naming the argument for any other shape or a NaN/inf.
+std::vector<Eigen::Matrix4d> matrices(const Array& a, const char* name) {
+  require_poses_shape(a, name);
   std::vector<Eigen::Matrix4d> out(static_cast<std::size_t>(a.shape(0)));
-  const double* p = a.data();
-  for (std::size_t i = 0; i < out.size(); ++i)
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) {
-        const double v = *p++;
-        if (!std::isfinite(v))
-          throw py::value_error(std::string(name) + "[" + std::to_string(i) + "]: non-finite entries");
-        out[i](r, c) = v;
-      }
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    out[i] = matrix_at(a, i);
+    if (!out[i].allFinite())
+      throw py::value_error(std::string(name) + "[" + std::to_string(i) + "]: non-finite entries");
+  }
   return out;
+}
+
+void require_length_unit(const std::string& length_unit) {
+  if (length_unit != "m" && length_unit != "mm") throw py::value_error("length_unit: expected \"m\" or \"mm\"");
 }
 
 /// hec.CalibrationError(message, kind), or ValueError for input the library refused as invalid.
@@ -99,11 +113,8 @@ std::string calibrate_arrays(const Array& base_T_hand, const Array& camera_T_tar
                              const std::string& length_unit, const std::optional<std::vector<int>>& frame_index,
                              const py::dict& options) {
   const auto hand = matrices(base_T_hand, "base_T_hand");
-  const auto camera = matrices(camera_T_target, "camera_T_target");
-  if (hand.size() != camera.size())
-    throw py::value_error("base_T_hand has " + std::to_string(hand.size()) + " poses but camera_T_target " +
-                          std::to_string(camera.size()));
-  if (length_unit != "m" && length_unit != "mm") throw py::value_error("length_unit: expected \"m\" or \"mm\"");
+  const auto camera = matrices(camera_T_target, "camera_T_target");  // (unequal counts: hec::calibrate says so)
+  require_length_unit(length_unit);
   const auto opt = options_of(options, length_unit);
   try {
     const std::vector<int> index = frame_index.value_or(std::vector<int>{});
@@ -171,30 +182,21 @@ py::dict read_session_text(const std::string& text) {
 /// Arrays to a session document (a NaN camera_T_target: the pattern was not found).
 std::string session_text(const Array& base_T_hand, const Array& camera_T_target, const std::string& setup,
                          const std::string& length_unit, const std::optional<std::vector<int>>& frame_index) {
-  if (base_T_hand.ndim() != 3 || base_T_hand.shape(1) != 4 || base_T_hand.shape(2) != 4)
-    throw py::value_error("base_T_hand: expected an array of shape (N, 4, 4)");
-  if (camera_T_target.ndim() != 3 || camera_T_target.shape(1) != 4 || camera_T_target.shape(2) != 4 ||
-      camera_T_target.shape(0) != base_T_hand.shape(0))
+  const auto hand = matrices(base_T_hand, "base_T_hand");
+  require_poses_shape(camera_T_target, "camera_T_target");  // may hold NaN: read below
+  if (camera_T_target.shape(0) != base_T_hand.shape(0))
     throw py::value_error("camera_T_target: expected an array of shape (N, 4, 4) with base_T_hand's N");
-  if (length_unit != "m" && length_unit != "mm") throw py::value_error("length_unit: expected \"m\" or \"mm\"");
-  const auto n = static_cast<std::size_t>(base_T_hand.shape(0));
+  require_length_unit(length_unit);
+  const std::size_t n = hand.size();
   if (frame_index && frame_index->size() != n) throw py::value_error("frame_index: expected one index per frame");
-  auto matrix = [](const Array& a, std::size_t i) {
-    Eigen::Matrix4d m;
-    const double* d = a.data(static_cast<py::ssize_t>(i));
-    for (int r = 0; r < 4; ++r)
-      for (int c = 0; c < 4; ++c) m(r, c) = *d++;
-    return m;
-  };
   hec::Session s;
   s.setup = setup_of(setup);
   s.length_unit = length_unit;
-  const auto hand = matrices(base_T_hand, "base_T_hand");
   for (std::size_t i = 0; i < n; ++i) {
     hec::SessionFrame f;
     f.index = frame_index ? (*frame_index)[i] : static_cast<int>(i);
     f.base_T_hand = hec::Pose::from_matrix(hand[i]);
-    const Eigen::Matrix4d c = matrix(camera_T_target, i);
+    const Eigen::Matrix4d c = matrix_at(camera_T_target, i);
     if (c.allFinite()) {
       f.camera_T_target = hec::Pose::from_matrix(c);
     } else if (!c.array().isNaN().all()) {
