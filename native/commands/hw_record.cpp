@@ -169,6 +169,16 @@ Advice advise(const Session& s, const CalibrationOptions& cal, const GuidanceOpt
   return a;
 }
 
+/// --until is reached when the frames so far give X within both limits, and there are enough
+/// of them for that uncertainty itself to be known (no too_few_frames finding).
+bool within_until(const NextPose& next, const RotationLength& until) {
+  if (!next.current || !next.current->uncertainty) return false;
+  const auto& findings = next.current->quality.findings;
+  const bool too_few = std::any_of(findings.begin(), findings.end(), [](const QualityFinding& f) { return f.code == "too_few_frames"; });
+  return !too_few && next.current->uncertainty->rotation_deg <= until.rotation_deg &&
+         next.current->uncertainty->translation <= until.length;
+}
+
 void print_advice(const Advice& a, const std::string& unit) {
   if (!a.next) {
     fmt::print(stderr, "hec record:   no advice yet: {}\n", a.failure);
@@ -543,9 +553,7 @@ void run(const RecordArgs& a) {
         advice = advise(s, cal, g);
       }
       print_advice(advice, s.length_unit);
-      if (until && advice.next && advice.next->current && advice.next->current->uncertainty &&
-          advice.next->current->uncertainty->rotation_deg <= until->rotation_deg &&
-          advice.next->current->uncertainty->translation <= until->length) {
+      if (until && advice.next && within_until(*advice.next, *until)) {
         fmt::print(stderr, "hec record: the uncertainty is within --until ({:g} deg, {:g} {}): done\n", until->rotation_deg,
                    until->length, s.length_unit);
         reached = true;

@@ -176,33 +176,38 @@ TEST_CASE("the synthetic camera renders the simulator's world, whatever the reco
 
 TEST_CASE("guided simulated recording: advice after every frame, --until reached, result within 3 sigma of the truth") {
   const fs::path dir = fresh_dir("guided");
-  const int rec = wait_for(spawn({hec_bin, "record", "--simulate", "--guided", "--until", "0.04,0.25", "--frames", "45",
+  const int rec = wait_for(spawn({hec_bin, "record", "--simulate", "--guided", "--until", "0.03,0.2", "--frames", "45",
                                   "--joint-speed", "300", "--seed", "3", "-o", (dir / "rec").string()},
                                  (dir / "record.log").string()));
   const std::string log = hec::testing::slurp(dir / "record.log");
   INFO(log);
   REQUIRE(rec == 0);
-  CHECK(log.find("the uncertainty is within --until (0.04 deg, 0.25 mm): done") != std::string::npos);
+  CHECK(log.find("the uncertainty is within --until (0.03 deg, 0.2 mm): done") != std::string::npos);
   CHECK(log.find("hec record:   verdict ") != std::string::npos);
   CHECK(log.find("hec record:   next: From the current pose") != std::string::npos);
   const Calibrated c = calibrate_recording(dir);
   CHECK(c.session["frames"].size() < 45);
+  CHECK(c.session["frames"].size() >= 6);  // fewer leave the uncertainty itself unknown: not --until
   int guided = 0;
   for (const auto& f : c.session["frames"]) guided += f.contains("guidance") ? 1 : 0;
   CHECK(guided >= 1);  // frames recorded where next-pose sent the robot (one may reach --until)
   const double sr = c.result["uncertainty"]["rotation_deg"].get<double>(), st = c.result["uncertainty"]["translation"].get<double>();
   MESSAGE("guided: " << c.session["frames"].size() << " frames, error " << c.rotation_error_deg << " deg / " << c.translation_error
                      << " mm, one sigma " << sr << " deg / " << st << " mm");
-  CHECK(sr <= 0.04);
-  CHECK(st <= 0.25);
+  CHECK(sr <= 0.03);
+  CHECK(st <= 0.2);
   CHECK(c.rotation_error_deg <= 3 * sr);
   CHECK(c.translation_error <= 3 * st);
 }
 
 TEST_CASE("stream recording: robot stream and timed images; calibrate finds the simulated camera latency; resumable") {
   const fs::path dir = fresh_dir("stream");
+  // The frames span 3 to 10 s natively, longer under the sanitizers. At 0.05 s per path pose that
+  // is the whole simulated path; at the default 0.2 s it was a varying part of it, sometimes one
+  // that rotates about nearly one axis (then hec rightly reports parallel axes and a weak result).
   const std::vector<std::string> cmd = {hec_bin, "record", "--simulate", "--stream", "--frames", "40", "--interval", "0.05",
-                                        "--camera-latency-ms", "40", "--seed", "3", "-o", (dir / "rec").string()};
+                                        "--period", "0.05", "--camera-latency-ms", "40", "--seed", "3",
+                                        "-o", (dir / "rec").string()};
   const int rc = wait_for(spawn(cmd, (dir / "record.log").string()));
   REQUIRE_MESSAGE(rc == 0, hec::testing::slurp(dir / "record.log"));
   const Calibrated c = calibrate_recording(dir);
@@ -219,7 +224,7 @@ TEST_CASE("stream recording: robot stream and timed images; calibrate finds the 
 
   // Resumed: more frames, the stream continued after a pause longer than any interpolation gap.
   std::vector<std::string> more = cmd;
-  more[5] = "50";
+  more[5] = "50";  // --frames
   REQUIRE(wait_for(spawn(more, (dir / "resume.log").string())) == 0);
   const auto s = try_read(dir / "rec" / "session.json");
   REQUIRE(s);
