@@ -25,15 +25,21 @@ target_sources(hec_core
     calib/stream.cppm
     calib/guidance.cppm
     sim/simulate.cppm
+    session/error.cppm
     session/session.cppm
+  PRIVATE FILE_SET internal_partitions TYPE CXX_MODULES BASE_DIRS ${CMAKE_CURRENT_SOURCE_DIR} FILES
+    session/json_fields.cppm
   PRIVATE
     calib/calibrate.cpp
     calib/quality.cpp
     calib/stream.cpp
     calib/guidance.cpp
     sim/simulate.cpp
-    session/session.cpp)
-# nlohmann-json is used inside session.cpp only: not part of the interface.
+    session/session.cpp
+    session/session_read.cpp
+    session/session_write.cpp)
+# nlohmann-json is used inside hec.session's implementation only (its internal partition
+# json_fields, not installed, and the units that import it): not part of the interface.
 find_package(nlohmann_json 3 REQUIRED)
 target_link_libraries(hec_core PUBLIC Eigen3::Eigen PRIVATE nlohmann_json::nlohmann_json)
 target_compile_features(hec_core PUBLIC cxx_std_20)

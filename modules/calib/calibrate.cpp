@@ -4,6 +4,7 @@ module;
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <numbers>
 #include <optional>
@@ -191,13 +192,10 @@ std::vector<std::uint32_t> consistent(const Pose& X, const std::vector<RelativeM
   return in;
 }
 
-}  // namespace
+// ---- The stages of calibrate(), in order. ----
 
-CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup, const CalibrationOptions& opt,
-                            const Progress& progress) {
-  auto report = [&](std::string_view stage, double f) {
-    if (progress) progress(stage, f);
-  };
+/// Stage 0: options that no data can make valid.
+void check_options(const CalibrationOptions& opt) {
   if (!(opt.min_angle_deg >= 0 && opt.min_angle_deg < opt.max_angle_deg && opt.max_angle_deg <= 180))
     fail(CalibrationError::Kind::invalid_input, "angle range must satisfy 0 <= min < max <= 180 degrees");
   if (!(opt.pair_fraction > 0 && opt.pair_fraction <= 1))
@@ -205,245 +203,288 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
   if (!(opt.tolerance.rotation_deg > 0 && opt.tolerance.translation > 0 && std::isfinite(opt.tolerance.rotation_deg) &&
         std::isfinite(opt.tolerance.translation)))
     fail(CalibrationError::Kind::invalid_input, "tolerance must be positive and finite");
+}
 
-  CalibrationResult res;
-  res.setup = setup;
+/// The frames the solve works on: those with a camera pose, unit quaternions, positions in units
+/// of L (undone at the end: unit-invariant results).
+struct PreparedFrames {
   std::vector<Observation> frames;
+  std::vector<int> skipped;  ///< indices of frames without a camera pose
+  double L = 1;
+};
+
+/// Stage 1: validate the frames and bring them to the solve's unit.
+PreparedFrames prepare_frames(std::span<const Observation> frames_in) {
+  PreparedFrames p;
   for (const auto& f : frames_in) {
     if (!finite(f.base_T_hand) || (f.camera_T_target && !finite(*f.camera_T_target)))
       fail(CalibrationError::Kind::invalid_input, "frame " + std::to_string(f.index) + ": non-finite pose");
     // Quaternions must be unit up to rounding and small drift (quaternion_norm_tolerance).
-    for (const auto* p : {&f.base_T_hand, f.camera_T_target ? &*f.camera_T_target : nullptr})
-      if (p && !(std::abs(p->q.norm() - 1.0) <= quaternion_norm_tolerance))
+    for (const auto* q : {&f.base_T_hand, f.camera_T_target ? &*f.camera_T_target : nullptr})
+      if (q && !(std::abs(q->q.norm() - 1.0) <= quaternion_norm_tolerance))
         fail(CalibrationError::Kind::invalid_input,
-             "frame " + std::to_string(f.index) + ": " + (p == &f.base_T_hand ? "base_T_hand" : "camera_T_target") +
-                 ".q has norm " + short_number(p->q.norm()) + ", not a unit quaternion");
+             "frame " + std::to_string(f.index) + ": " + (q == &f.base_T_hand ? "base_T_hand" : "camera_T_target") +
+                 ".q has norm " + short_number(q->q.norm()) + ", not a unit quaternion");
     if (f.camera_T_target) {
-      frames.push_back(f);
+      p.frames.push_back(f);
     } else {
-      res.frames_skipped.push_back(f.index);
+      p.skipped.push_back(f.index);
     }
   }
-  if (frames.size() < 3)
+  if (p.frames.size() < 3)
     fail(CalibrationError::Kind::too_few_frames,
-         "too few usable frames: " + std::to_string(frames.size()) + " with a camera pose, at least 3 needed");
-  for (auto& f : frames) {
+         "too few usable frames: " + std::to_string(p.frames.size()) + " with a camera pose, at least 3 needed");
+  for (auto& f : p.frames) {
     f.base_T_hand.q = f.base_T_hand.q.normalized();
     f.camera_T_target->q = f.camera_T_target->q.normalized();
   }
-
-  // Work in units of a data-derived length (undone at the end): unit-invariant results.
-  const double L = characteristic_length(frames);
+  p.L = characteristic_length(p.frames);
   // Beyond this many spreads from the origin, products and differences of positions can overflow.
   constexpr double max_position = 1e150;
-  for (auto& f : frames) {
-    f.base_T_hand.t /= L;
-    f.camera_T_target->t /= L;
+  for (auto& f : p.frames) {
+    f.base_T_hand.t /= p.L;
+    f.camera_T_target->t /= p.L;
     for (const auto* t : {&f.base_T_hand.t, &f.camera_T_target->t})
       if (!(t->lpNorm<Eigen::Infinity>() < max_position))
         fail(CalibrationError::Kind::invalid_input,
              "frame " + std::to_string(f.index) + ": " + (t == &f.base_T_hand.t ? "base_T_hand" : "camera_T_target") +
-                 ".t is too large to compute with (" + short_number(t->lpNorm<Eigen::Infinity>() * L) +
+                 ".t is too large to compute with (" + short_number(t->lpNorm<Eigen::Infinity>() * p.L) +
                  "); positions must lie within 1e150 times their spread");
   }
+  return p;
+}
 
-  const double min_angle = opt.min_angle_deg * deg, max_angle = opt.max_angle_deg * deg;
-  const bool temporal = opt.method == Method::temporal;
-  std::vector<bool> rejected(frames.size(), false);
+[[noreturn]] void fail_no_motions(const CalibrationOptions& opt) {
+  fail(CalibrationError::Kind::too_few_motions, "no relative motion has a camera rotation between " +
+                                                    fmt_deg(opt.min_angle_deg * deg) + " and " +
+                                                    fmt_deg(opt.max_angle_deg * deg) + " degrees");
+}
+
+/// The relative motions (pre-selected by rotation angle) and the pairs chosen among them.
+struct MotionSet {
   std::vector<RelativeMotion> motions;
   Selection sel;
-  Pose X;
-  DaniilidisSolution linear;  ///< the linear solve on the inliers: X before refinement, and the system's figures
-  std::vector<std::uint32_t> inliers;
-  double thr_r = 0, thr_t = 0;
+};
 
-  auto no_motions = [&] {
-    fail(CalibrationError::Kind::too_few_motions, "no relative motion has a camera rotation between " +
-                                                      fmt_deg(min_angle) + " and " + fmt_deg(max_angle) + " degrees");
-  };
-  report("relative motions", 0);
-  // Temporal order takes consecutive motions as they come: it is the paper's reference case.
-  motions = build_motions(frames, setup, temporal ? MotionGraph::consecutive : MotionGraph::all_pairs,
-                          temporal ? 0.0 : min_angle, temporal ? std::numbers::pi : max_angle, opt.max_motions);
-  if (motions.empty()) no_motions();
-  report("pair selection", 0.2);
-  sel = select(motions, opt.method, opt);
-  // After frames are rejected: the motions already built that involve none of them (bit for bit
-  // what building them again would give, and with a subsampled motion graph the same graph less
-  // those frames), and their selection from the ranking made before.
-  auto drop_rejected = [&] {
-    std::vector<std::uint32_t> keep;
-    for (std::uint32_t j = 0; j < motions.size(); ++j)
-      if (!rejected[motions[j].i] && !rejected[motions[j].k]) keep.push_back(j);
-    if (keep.empty()) no_motions();
-    auto again = reselect_from_ranking(sel, keep, motions.size(), opt);
-    // In place (keep is ascending): no second copy of what may be megabytes of motions.
-    for (std::size_t j = 0; j < keep.size(); ++j) motions[j] = motions[keep[j]];
-    motions.resize(keep.size());
-    sel = again ? std::move(*again) : select(motions, opt.method, opt);
-  };
+/// Stage 2: relative motions between frames (all pairs, or consecutive ones for the paper's
+/// temporal reference case) and their selection (eq. 10, 11).
+MotionSet build_and_select(const std::vector<Observation>& frames, Setup setup, const CalibrationOptions& opt) {
+  const bool temporal = opt.method == Method::temporal;
+  MotionSet ms;
+  ms.motions = build_motions(frames, setup, temporal ? MotionGraph::consecutive : MotionGraph::all_pairs,
+                             temporal ? 0.0 : opt.min_angle_deg * deg, temporal ? std::numbers::pi : opt.max_angle_deg * deg,
+                             opt.max_motions);
+  if (ms.motions.empty()) fail_no_motions(opt);
+  return ms;
+}
 
-  res.motions_total = frames.size() * (frames.size() - 1) / 2;
-  if (opt.method == Method::robust) {
-    check_determined(motions, sel.motions);
-    report("RANSAC", 0.4);
-    RansacOptions ro;
-    if (opt.ransac_rotation_threshold_deg) ro.rotation_threshold = *opt.ransac_rotation_threshold_deg * deg;
-    if (opt.ransac_translation_threshold) ro.translation_threshold = *opt.ransac_translation_threshold / L;
-    ro.confidence = opt.ransac_confidence;
-    ro.seed = opt.seed;
-    const RansacResult rr = ransac_hand_eye(motions, sel.pairs, sel.motions, ro);
-    res.ransac_samples = rr.samples;
-    if (rr.inliers.size() < 2)
-      fail(CalibrationError::Kind::degenerate, "RANSAC found no consistent set of motions");
-    thr_r = rr.rotation_threshold;
-    thr_t = rr.translation_threshold;
-    // Attribute inconsistent motions to frames (pose spikes happen at single frames): over all
-    // pre-selected motions, a frame most of whose motions are inconsistent is rejected.
-    std::vector<std::uint32_t> total(frames.size(), 0), bad(frames.size(), 0);
-    const double sq_r = MotionResidualSquares::half_sin2_of(frame_outlier_margin * thr_r),
-                 sq_t = frame_outlier_margin * thr_t * frame_outlier_margin * thr_t;
-    for (const auto& m : motions) {
-      const auto e = motion_residual_squares(rr.X, m);
-      const bool ok = e.rotation_half_sin2 <= sq_r && e.translation2 <= sq_t;
-      ++total[m.i];
-      ++total[m.k];
-      if (!ok) {
-        ++bad[m.i];
-        ++bad[m.k];
-      }
+/// After frames are rejected: the motions already built that involve none of them (bit for bit
+/// what building them again would give, and with a subsampled motion graph the same graph less
+/// those frames), and their selection from the ranking made before.
+void drop_rejected_frames(MotionSet& ms, const std::vector<bool>& rejected, const CalibrationOptions& opt) {
+  std::vector<std::uint32_t> keep;
+  for (std::uint32_t j = 0; j < ms.motions.size(); ++j)
+    if (!rejected[ms.motions[j].i] && !rejected[ms.motions[j].k]) keep.push_back(j);
+  if (keep.empty()) fail_no_motions(opt);
+  auto again = reselect_from_ranking(ms.sel, keep, ms.motions.size(), opt);
+  // In place (keep is ascending): no second copy of what may be megabytes of motions.
+  for (std::size_t j = 0; j < keep.size(); ++j) ms.motions[j] = ms.motions[keep[j]];
+  ms.motions.resize(keep.size());
+  ms.sel = again ? std::move(*again) : select(ms.motions, opt.method, opt);
+}
+
+/// What the robust stage keeps.
+struct Inliers {
+  DaniilidisSolution linear;            ///< the linear solve on the inlier motions: X before refinement
+  std::vector<std::uint32_t> motions;   ///< inlier motions (indices into MotionSet::motions)
+  std::vector<bool> rejected;           ///< per frame: a pose spike
+  double rotation_threshold = 0, translation_threshold = 0;  ///< consistency thresholds [rad, L]
+  std::size_t ransac_samples = 0;
+};
+
+/// Pose spikes happen at single frames: over all pre-selected motions, a frame most of whose
+/// motions are inconsistent with X (beyond frame_outlier_margin thresholds) is rejected.
+std::vector<bool> spike_frames(const Pose& X, const std::vector<RelativeMotion>& motions, std::size_t frame_count,
+                               double thr_r, double thr_t) {
+  std::vector<std::uint32_t> total(frame_count, 0), bad(frame_count, 0);
+  const double sq_r = MotionResidualSquares::half_sin2_of(frame_outlier_margin * thr_r),
+               sq_t = frame_outlier_margin * thr_t * frame_outlier_margin * thr_t;
+  for (const auto& m : motions) {
+    const auto e = motion_residual_squares(X, m);
+    const bool ok = e.rotation_half_sin2 <= sq_r && e.translation2 <= sq_t;
+    ++total[m.i];
+    ++total[m.k];
+    if (!ok) {
+      ++bad[m.i];
+      ++bad[m.k];
     }
-    bool any = false;
-    for (std::size_t j = 0; j < frames.size(); ++j)
-      if (total[j] > 0 && double(bad[j]) > frame_outlier_share * double(total[j])) rejected[j] = any = true;
-    if (std::count(rejected.begin(), rejected.end(), false) < 3)
-      fail(CalibrationError::Kind::too_few_frames, "fewer than 3 frames are consistent with each other");
-    // Re-run on the frames that remain.
-    if (any) drop_rejected();
-    const auto sol = solve_or_fail(motions, sel.motions);
-    X = sol.X;
-    inliers = consistent(X, motions, sel.motions, thr_r, thr_t);
-    if (inliers.size() < 2) inliers = sel.motions;
-    linear = solve_or_fail(motions, inliers);
-  } else {
-    linear = solve_or_fail(motions, sel.motions);
-    inliers = sel.motions;
   }
-  X = linear.X;
+  std::vector<bool> rejected(frame_count, false);
+  for (std::size_t j = 0; j < frame_count; ++j)
+    rejected[j] = total[j] > 0 && double(bad[j]) > frame_outlier_share * double(total[j]);
+  return rejected;
+}
 
-  // The by-product Y from the frames that are kept.
-  auto kept_frames = [&] {
-    std::vector<Observation> out;
-    for (std::size_t j = 0; j < frames.size(); ++j)
-      if (!rejected[j]) out.push_back(frames[j]);
-    return out;
-  };
-  const std::vector<Observation> good = kept_frames();
-  auto mean_target = [&](const Pose& X_) {
-    std::vector<Pose> targets;
-    for (const auto& f : good) targets.push_back(target_from_frame(f, X_, setup));
-    return mean_pose(targets);
-  };
-  Pose Y = mean_target(X);
+/// Stage 3: RANSAC over the selected pairs (the paper's robust method), the pose-spike frames
+/// dropped and the linear solve (Daniilidis) on the consistent motions. The other methods solve
+/// on their selection and report which motions a 4-sigma threshold would call consistent.
+Inliers robust_inliers(MotionSet& ms, std::size_t frame_count, const CalibrationOptions& opt, double L,
+                       const Progress& report) {
+  Inliers in;
+  in.rejected.assign(frame_count, false);
+  if (opt.method != Method::robust) {
+    in.linear = solve_or_fail(ms.motions, ms.sel.motions);
+    in.motions = ms.sel.motions;
+    const Scales sc = residual_scales(in.linear.X, ms.motions, in.motions);
+    in.rotation_threshold = opt.ransac_rotation_threshold_deg ? *opt.ransac_rotation_threshold_deg * deg : 4 * sc.rotation;
+    in.translation_threshold = opt.ransac_translation_threshold ? *opt.ransac_translation_threshold / L : 4 * sc.translation;
+    return in;
+  }
+  check_determined(ms.motions, ms.sel.motions);
+  report("RANSAC", 0.4);
+  RansacOptions ro;
+  if (opt.ransac_rotation_threshold_deg) ro.rotation_threshold = *opt.ransac_rotation_threshold_deg * deg;
+  if (opt.ransac_translation_threshold) ro.translation_threshold = *opt.ransac_translation_threshold / L;
+  ro.confidence = opt.ransac_confidence;
+  ro.seed = opt.seed;
+  const RansacResult rr = ransac_hand_eye(ms.motions, ms.sel.pairs, ms.sel.motions, ro);
+  in.ransac_samples = rr.samples;
+  if (rr.inliers.size() < 2) fail(CalibrationError::Kind::degenerate, "RANSAC found no consistent set of motions");
+  in.rotation_threshold = rr.rotation_threshold;
+  in.translation_threshold = rr.translation_threshold;
+  in.rejected = spike_frames(rr.X, ms.motions, frame_count, in.rotation_threshold, in.translation_threshold);
+  if (std::count(in.rejected.begin(), in.rejected.end(), false) < 3)
+    fail(CalibrationError::Kind::too_few_frames, "fewer than 3 frames are consistent with each other");
+  // Again on the frames that remain.
+  if (std::find(in.rejected.begin(), in.rejected.end(), true) != in.rejected.end()) drop_rejected_frames(ms, in.rejected, opt);
+  const Pose X = solve_or_fail(ms.motions, ms.sel.motions).X;
+  in.motions = consistent(X, ms.motions, ms.sel.motions, in.rotation_threshold, in.translation_threshold);
+  if (in.motions.size() < 2) in.motions = ms.sel.motions;
+  in.linear = solve_or_fail(ms.motions, in.motions);
+  return in;
+}
 
-  // Non-linear refinement: X and Y together over the kept frames, weighted by the robust
-  // scales of the per-frame residuals (so the length unit does not matter).
-  const Scales sc = residual_scales(X, motions, inliers);
+/// X and Y after refinement, with the robust scales of the frame residuals that weight it.
+struct Refined {
+  Pose X, Y;
+  double frame_rotation_scale = 0, frame_translation_scale = 0;  ///< [rad, L]
+  int iterations = 0;
+  std::optional<CalibrationResult::Uncertainty> uncertainty;  ///< in the session's unit
+  std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;    ///< in the session's unit
+};
+
+/// The covariance of X reported: each block the larger of the model-based (C) and the sandwich
+/// estimate (S), so that it stays honest when the frame noise comes from the robot rather than
+/// the camera; back in the session's unit, plus a covariance the caller adds.
+void set_uncertainty(Refined& r, const Eigen::Matrix<double, 6, 6>& C, const Eigen::Matrix<double, 6, 6>& S, double L,
+                     const CalibrationOptions& opt) {
+  const CalibrationResult::Uncertainty u{
+      std::sqrt(std::max(C.topLeftCorner<3, 3>().trace(), S.topLeftCorner<3, 3>().trace())) / deg,
+      std::sqrt(std::max(C.bottomRightCorner<3, 3>().trace(), S.bottomRightCorner<3, 3>().trace())) * L,
+      C.bottomRightCorner<3, 3>().diagonal().cwiseMax(S.bottomRightCorner<3, 3>().diagonal()).cwiseSqrt() * L};
+  // A nearly singular system can round a variance below zero: then there is no figure to give.
+  if (!(std::isfinite(u.rotation_deg) && std::isfinite(u.translation) && u.translation_xyz.allFinite())) return;
+  r.uncertainty = u;
+  const bool rot_s = S.topLeftCorner<3, 3>().trace() > C.topLeftCorner<3, 3>().trace();
+  const bool trans_s = S.bottomRightCorner<3, 3>().trace() > C.bottomRightCorner<3, 3>().trace();
+  Eigen::Matrix<double, 6, 6> K = Eigen::Matrix<double, 6, 6>::Zero();
+  K.topLeftCorner<3, 3>() = (rot_s ? S : C).topLeftCorner<3, 3>();
+  K.bottomRightCorner<3, 3>() = (trans_s ? S : C).bottomRightCorner<3, 3>() * (L * L);
+  if (rot_s == trans_s) {
+    K.topRightCorner<3, 3>() = (rot_s ? S : C).topRightCorner<3, 3>() * L;
+    K.bottomLeftCorner<3, 3>() = (rot_s ? S : C).bottomLeftCorner<3, 3>() * L;
+  }
+  if (opt.added_X_covariance) {
+    K += *opt.added_X_covariance;
+    r.uncertainty = CalibrationResult::Uncertainty{std::sqrt(K.topLeftCorner<3, 3>().trace()) / deg,
+                                                   std::sqrt(K.bottomRightCorner<3, 3>().trace()),
+                                                   K.bottomRightCorner<3, 3>().diagonal().cwiseSqrt()};
+  }
+  r.X_covariance = K;
+}
+
+/// Stage 4: Y from the kept frames given the linear X, then X and Y refined together over them,
+/// weighted by the robust scales of the per-frame residuals (so the length unit does not matter),
+/// and the uncertainty of X.
+Refined refine_with_uncertainty(const Pose& X_linear, const std::vector<Observation>& good, Setup setup,
+                                const CalibrationOptions& opt, double L) {
+  Refined r;
+  r.X = X_linear;
+  std::vector<Pose> targets;
+  for (const auto& f : good) targets.push_back(target_from_frame(f, r.X, setup));
+  r.Y = mean_pose(targets);
   std::vector<double> fr, ft;
   for (const auto& f : good) {
-    const Pose e = f.camera_T_target->inverse() * predicted_camera_T_target(f.base_T_hand, X, Y, setup);
+    const Pose e = f.camera_T_target->inverse() * predicted_camera_T_target(f.base_T_hand, r.X, r.Y, setup);
     fr.push_back(e.q.angle());
     ft.push_back(e.t.norm());
   }
-  const double frame_rot_scale = std::max(1e-12, median(fr)), frame_trans_scale = std::max(1e-12, median(ft));
-  res.frame_rotation_scale = frame_rot_scale;
-  res.frame_translation_scale = frame_trans_scale * L;
-  if (opt.refine) {
-    report("refinement", 0.8);
-    const auto rf = refine_hand_eye_joint(X, Y, good, setup, frame_rot_scale, frame_trans_scale);
-    X = rf.X;
-    Y = rf.Y;
-    res.refinement_iterations = rf.iterations;
-    // Uncertainty: each figure the larger of the model-based and the sandwich estimate, so that
-    // it stays honest when the frame noise comes from the robot rather than the camera.
-    if (rf.X_covariance && rf.X_covariance_sandwich) {
-      const auto& C = *rf.X_covariance;
-      const auto& S = *rf.X_covariance_sandwich;
-      const CalibrationResult::Uncertainty u{
-          std::sqrt(std::max(C.topLeftCorner<3, 3>().trace(), S.topLeftCorner<3, 3>().trace())) / deg,
-          std::sqrt(std::max(C.bottomRightCorner<3, 3>().trace(), S.bottomRightCorner<3, 3>().trace())) * L,
-          C.bottomRightCorner<3, 3>().diagonal().cwiseMax(S.bottomRightCorner<3, 3>().diagonal()).cwiseSqrt() * L};
-      // A nearly singular system can round a variance below zero: then there is no figure to give.
-      if (std::isfinite(u.rotation_deg) && std::isfinite(u.translation) && u.translation_xyz.allFinite()) {
-        res.uncertainty = u;
-        const bool rot_s = S.topLeftCorner<3, 3>().trace() > C.topLeftCorner<3, 3>().trace();
-        const bool trans_s = S.bottomRightCorner<3, 3>().trace() > C.bottomRightCorner<3, 3>().trace();
-        Eigen::Matrix<double, 6, 6> K = Eigen::Matrix<double, 6, 6>::Zero();
-        K.topLeftCorner<3, 3>() = (rot_s ? S : C).topLeftCorner<3, 3>();
-        K.bottomRightCorner<3, 3>() = (trans_s ? S : C).bottomRightCorner<3, 3>() * (L * L);
-        if (rot_s == trans_s) {
-          K.topRightCorner<3, 3>() = (rot_s ? S : C).topRightCorner<3, 3>() * L;
-          K.bottomLeftCorner<3, 3>() = (rot_s ? S : C).bottomLeftCorner<3, 3>() * L;
-        }
-        if (opt.added_X_covariance) {
-          K += *opt.added_X_covariance;
-          res.uncertainty = CalibrationResult::Uncertainty{std::sqrt(K.topLeftCorner<3, 3>().trace()) / deg,
-                                                           std::sqrt(K.bottomRightCorner<3, 3>().trace()),
-                                                           K.bottomRightCorner<3, 3>().diagonal().cwiseSqrt()};
-        }
-        res.X_covariance = K;
-      }
-    }
-  }
-  if (opt.method != Method::robust) {
-    // Report which motions a robust threshold would call consistent (4 sigma).
-    thr_r = opt.ransac_rotation_threshold_deg ? *opt.ransac_rotation_threshold_deg * deg : 4 * sc.rotation;
-    thr_t = opt.ransac_translation_threshold ? *opt.ransac_translation_threshold / L : 4 * sc.translation;
-  }
+  r.frame_rotation_scale = std::max(1e-12, median(fr));
+  r.frame_translation_scale = std::max(1e-12, median(ft));
+  if (!opt.refine) return r;
+  const auto rf = refine_hand_eye_joint(r.X, r.Y, good, setup, r.frame_rotation_scale, r.frame_translation_scale);
+  r.X = rf.X;
+  r.Y = rf.Y;
+  r.iterations = rf.iterations;
+  if (rf.X_covariance && rf.X_covariance_sandwich) set_uncertainty(r, *rf.X_covariance, *rf.X_covariance_sandwich, L, opt);
+  return r;
+}
 
-  // Final system and residuals.
-  res.singular_values.assign(linear.singular_values.begin(), linear.singular_values.end());
-  res.condition_number = linear.condition_number;
+/// Stage 5: the figures of the result in the session's unit: the final system and its
+/// residuals, per-frame errors (Table 1, Fig. 2), the motion views and the verdict.
+void report_result(CalibrationResult& res, const PreparedFrames& p, const MotionSet& ms, const Inliers& in,
+                   const Refined& r, const std::vector<Observation>& good, Setup setup, const CalibrationOptions& opt) {
+  const double L = p.L;
+  const auto& frames = p.frames;
+  const auto& motions = ms.motions;
+  res.singular_values.assign(in.linear.singular_values.begin(), in.linear.singular_values.end());
+  res.condition_number = in.linear.condition_number;
   double sr = 0, st = 0;
   std::size_t n_in = 0;
-  for (auto j : sel.motions) {
-    const auto e = motion_residual(X, motions[j]);
-    if (e.rotation <= thr_r && e.translation <= thr_t) {
+  for (auto j : ms.sel.motions) {
+    const auto e = motion_residual(r.X, motions[j]);
+    if (e.rotation <= in.rotation_threshold && e.translation <= in.translation_threshold) {
       ++n_in;
       sr += e.rotation * e.rotation;
       st += e.translation * e.translation;
     }
   }
   res.motions_preselected = motions.size();
-  res.pairs_selected = sel.pairs.size();
-  res.motions_selected = sel.motions.size();
+  res.pairs_selected = ms.sel.pairs.size();
+  res.motions_selected = ms.sel.motions.size();
   res.motions_inlier = n_in;
   res.rotation_rms_deg = n_in ? std::sqrt(sr / double(n_in)) / deg : 0;
   res.translation_rms = n_in ? std::sqrt(st / double(n_in)) * L : 0;
-  res.rotation_threshold_deg = thr_r / deg;
-  res.translation_threshold = thr_t * L;
+  res.rotation_threshold_deg = in.rotation_threshold / deg;
+  res.translation_threshold = in.translation_threshold * L;
+  res.ransac_samples = in.ransac_samples;
+  res.refinement_iterations = r.iterations;
+  res.frame_rotation_scale = r.frame_rotation_scale;
+  res.frame_translation_scale = r.frame_translation_scale * L;
+  res.uncertainty = r.uncertainty;
+  res.X_covariance = r.X_covariance;
 
-  // Per-frame errors (Table 1, Fig. 2), back in the session's unit.
-  res.X = X.scaled(L);
-  res.Y = Y.scaled(L);
+  res.X = r.X.scaled(L);
+  res.Y = r.Y.scaled(L);
   std::vector<Observation> unit_frames(frames);
   for (auto& f : unit_frames) {
     f.base_T_hand.t *= L;
     f.camera_T_target->t *= L;
   }
   std::unique_ptr<bool[]> rej(new bool[frames.size()]);
-  for (std::size_t j = 0; j < frames.size(); ++j) rej[j] = rejected[j];
+  for (std::size_t j = 0; j < frames.size(); ++j) rej[j] = in.rejected[j];
   res.frame_errors = frame_errors(unit_frames, std::span<const bool>(rej.get(), frames.size()), res.X, res.Y, setup);
-  for (std::size_t j = 0; j < frames.size(); ++j) (rejected[j] ? res.frames_rejected : res.frames_used).push_back(frames[j].index);
+  for (std::size_t j = 0; j < frames.size(); ++j)
+    (in.rejected[j] ? res.frames_rejected : res.frames_used).push_back(frames[j].index);
 
   // Motion views: every selected motion, plus an even subset of the others (at most 5000 in all).
   std::vector<char> is_sel(motions.size(), 0), is_in(motions.size(), 0);
-  for (auto j : sel.motions) is_sel[j] = 1;
-  for (auto j : inliers) is_in[j] = 1;
-  const std::size_t others = motions.size() - sel.motions.size();
+  for (auto j : ms.sel.motions) is_sel[j] = 1;
+  for (auto j : in.motions) is_in[j] = 1;
+  const std::size_t others = motions.size() - ms.sel.motions.size();
   const std::size_t stride = others > 5000 ? others / 5000 + 1 : 1;
   std::size_t seen_other = 0;
-  res.motions.reserve(sel.motions.size() + std::min<std::size_t>(others, 5000) + 1);
+  res.motions.reserve(ms.sel.motions.size() + std::min<std::size_t>(others, 5000) + 1);
   for (std::uint32_t j = 0; j < motions.size(); ++j) {
     if (!is_sel[j] && (seen_other++ % stride) != 0) continue;
     const auto& m = motions[j];
@@ -454,16 +495,43 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
   QualityInputs qi;
   qi.setup = setup;
   qi.tolerance = opt.tolerance;
-  qi.X_rotation = X.q;
+  qi.X_rotation = r.X.q;
   qi.X_covariance = res.X_covariance;
-  for (auto j : inliers) {
+  for (auto j : in.motions) {
     qi.camera_axes.push_back(motions[j].camera_axis);
     qi.camera_angles.push_back(motions[j].camera_angle);
   }
   qi.frames_rejected = res.frames_rejected;
   qi.frames_used = res.frames_used.size();
-  qi.noise = noise_split(good, X, Y, setup, frame_rot_scale, frame_trans_scale);
+  qi.noise = noise_split(good, r.X, r.Y, setup, r.frame_rotation_scale, r.frame_translation_scale);
   res.quality = assess_quality(qi);
+}
+
+}  // namespace
+
+CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup, const CalibrationOptions& opt,
+                            const Progress& progress) {
+  const Progress report = [&](std::string_view stage, double f) {
+    if (progress) progress(stage, f);
+  };
+  check_options(opt);
+  const PreparedFrames p = prepare_frames(frames_in);
+  report("relative motions", 0);
+  MotionSet ms = build_and_select(p.frames, setup, opt);
+  report("pair selection", 0.2);
+  ms.sel = select(ms.motions, opt.method, opt);
+  const Inliers in = robust_inliers(ms, p.frames.size(), opt, p.L, report);
+  std::vector<Observation> good;
+  for (std::size_t j = 0; j < p.frames.size(); ++j)
+    if (!in.rejected[j]) good.push_back(p.frames[j]);
+  if (opt.refine) report("refinement", 0.8);
+  const Refined r = refine_with_uncertainty(in.linear.X, good, setup, opt, p.L);
+
+  CalibrationResult res;
+  res.setup = setup;
+  res.frames_skipped = p.skipped;
+  res.motions_total = p.frames.size() * (p.frames.size() - 1) / 2;
+  report_result(res, p, ms, in, r, good, setup, opt);
   report("done", 1);
   return res;
 }

@@ -14,15 +14,9 @@ export import hec.observation;
 export import hec.calibrate;
 export import hec.guidance;
 export import hec.stream;
+export import :error;
 
 export namespace hec {
-
-/// Malformed session or result text. The message is one line naming the field and the frame
-/// index (`frames[3].base_T_hand.q: ...`) or the byte offset for broken JSON.
-class SessionError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 /// Pinhole intrinsics of the camera (pixels).
 struct CameraInfo {
@@ -72,9 +66,6 @@ struct Session {
   std::optional<GroundTruth> ground_truth;
   std::string extra;                          ///< unknown top-level fields as a JSON object text
 };
-
-/// Deepest nesting of arrays/objects that parse_session and parse_result accept.
-inline constexpr int max_json_depth = 64;
 
 /// Parses and validates a session document. Throws SessionError.
 Session parse_session(std::string_view json_text);

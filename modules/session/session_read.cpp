@@ -1,0 +1,177 @@
+// hec.session: the session reader (docs/session-format.md, version 1) and the result reader.
+module;
+#include <nlohmann/json.hpp>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+module hec.session;
+
+import :json_fields;
+import hec.check;
+
+namespace hec {
+
+SessionFrame parse_frame(const json& j, const std::string& path, bool has_stream) {
+  require_object(j, path);
+  SessionFrame f;
+  f.index = get_int(require(j, "index", path), join(path, "index"));
+  if (f.index < 0) fail(join(path, "index"), "negative frame index " + std::to_string(f.index));
+  if (const json* t = optional_member(j, "time")) f.time = get_number(*t, join(path, "time"));
+  else if (has_stream) fail(join(path, "time"), "missing (frames of a session with a robot_stream need their time)");
+  if (const json* h = has_stream ? optional_member(j, "base_T_hand") : &require(j, "base_T_hand", path))
+    f.base_T_hand = get_pose(*h, join(path, "base_T_hand"));
+  if (const json* c = optional_member(j, "camera_T_target"))
+    f.camera_T_target = get_pose(*c, join(path, "camera_T_target"));
+  if (const json* q = optional_member(j, "joints")) f.joints = get_numbers(*q, join(path, "joints"));
+  if (const json* im = optional_member(j, "image")) f.image = get_string(*im, join(path, "image"));
+  f.extra = extras_of(j, {"index", "time", "base_T_hand", "camera_T_target", "joints", "image"});
+  return f;
+}
+
+std::vector<StreamSample> parse_stream(const json& j) {
+  const std::string path = "robot_stream";
+  if (!j.is_array()) fail(path, "expected an array, got " + describe(j));
+  if (j.size() < 2) fail(path, "holds " + std::to_string(j.size()) + " pose(s), at least 2 are needed to interpolate");
+  std::vector<StreamSample> out;
+  out.reserve(j.size());
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    const std::string p = at_index(path, i);
+    require_object(j[i], p);
+    StreamSample sample;
+    sample.time = get_number(require(j[i], "time", p), join(p, "time"));
+    if (!out.empty() && !(sample.time > out.back().time))
+      fail(join(p, "time"), "not increasing (" + json(sample.time).dump() + " after " + json(out.back().time).dump() + ")");
+    sample.base_T_hand = get_pose(require(j[i], "base_T_hand", p), join(p, "base_T_hand"));
+    if (const json* q = optional_member(j[i], "joints")) sample.joints = get_numbers(*q, join(p, "joints"));
+    out.push_back(std::move(sample));
+  }
+  return out;
+}
+
+CameraInfo parse_camera(const json& j) {
+  const std::string path = "camera";
+  require_object(j, path);
+  CameraInfo c;
+  c.width = get_int(require(j, "width", path), "camera.width");
+  c.height = get_int(require(j, "height", path), "camera.height");
+  if (c.width <= 0) fail("camera.width", "must be positive");
+  if (c.height <= 0) fail("camera.height", "must be positive");
+  c.K = get_fixed<9>(require(j, "K", path), "camera.K");
+  if (!(c.K[0] > 0 && c.K[4] > 0)) fail("camera.K", "focal lengths K[0] and K[4] must be positive");
+  if (const json* d = optional_member(j, "distortion")) c.distortion = get_numbers(*d, "camera.distortion");
+  return c;
+}
+
+TargetInfo parse_target(const json& j) {
+  const std::string path = "target";
+  require_object(j, path);
+  TargetInfo t;
+  t.type = get_string(require(j, "type", path), "target.type");
+  if (const json* c = optional_member(j, "cols")) t.cols = get_int(*c, "target.cols");
+  if (const json* r = optional_member(j, "rows")) t.rows = get_int(*r, "target.rows");
+  if (t.cols < 0) fail("target.cols", "must not be negative");
+  if (t.rows < 0) fail("target.rows", "must not be negative");
+  if (const json* s = optional_member(j, "square")) {
+    t.square = get_number(*s, "target.square");
+    if (!(t.square > 0)) fail("target.square", "must be positive");
+  }
+  return t;
+}
+
+GroundTruth parse_truth(const json& j, Setup setup) {
+  const std::string path = "ground_truth";
+  require_object(j, path);
+  const Setup other = setup == Setup::eye_in_hand ? Setup::eye_to_hand : Setup::eye_in_hand;
+  if (j.contains(x_name(other)) && !j.contains(x_name(setup)))
+    fail(join(path, x_name(other)),
+         std::string("given for an ") + std::string(to_string(setup)) + " session, expected " + std::string(x_name(setup)));
+  GroundTruth g;
+  g.X = get_pose(require(j, x_name(setup), path), join(path, x_name(setup)));
+  if (const json* y = optional_member(j, y_name(setup))) g.Y = get_pose(*y, join(path, y_name(setup)));
+  if (const json* t = optional_member(j, "time_offset")) g.time_offset = get_number(*t, join(path, "time_offset"));
+  return g;
+}
+
+Session parse_session_checked(std::string_view json_text);
+
+Session parse_session(std::string_view json_text) {
+  try {
+    return parse_session_checked(json_text);
+  } catch (const json::exception& e) {
+    // Every check above runs before nlohmann could throw; this is a safety net only.
+    throw SessionError(std::string("invalid session: ") + e.what());
+  }
+}
+
+Session parse_session_checked(std::string_view json_text) {
+  const json doc = parse_text(json_text, "session");
+  if (!doc.is_object()) fail("", "expected a JSON object at the top level, got " + describe(doc));
+  Session s;
+  const std::string format = get_string(require(doc, "format", ""), "format");
+  if (format != "hec-session") fail("format", "expected \"hec-session\", got \"" + format + "\"");
+  const int version = get_int(require(doc, "version", ""), "version");
+  if (version != 1) fail("version", "unsupported version " + std::to_string(version) + " (this reader knows 1)");
+  s.length_unit = get_string(require(doc, "length_unit", ""), "length_unit");
+  check_unit(s.length_unit, "length_unit");
+  const std::string setup = get_string(require(doc, "setup", ""), "setup");
+  const auto parsed_setup = setup_from_string(setup);
+  if (!parsed_setup) fail("setup", "unknown setup \"" + setup + "\" (expected \"eye-in-hand\" or \"eye-to-hand\")");
+  s.setup = *parsed_setup;
+  if (const json* r = optional_member(doc, "robot")) {
+    require_object(*r, "robot");
+    if (const json* m = optional_member(*r, "model")) s.robot_model = get_string(*m, "robot.model");
+  }
+  if (const json* c = optional_member(doc, "camera")) s.camera = parse_camera(*c);
+  if (const json* t = optional_member(doc, "target")) s.target = parse_target(*t);
+
+  if (const json* r = optional_member(doc, "robot_stream")) s.robot_stream = parse_stream(*r);
+  const json& frames = require(doc, "frames", "");
+  if (!frames.is_array()) fail("frames", "expected an array, got " + describe(frames));
+  if (frames.empty()) fail("frames", "empty (a session needs at least one frame)");
+  std::map<int, std::size_t> seen;
+  s.frames.reserve(frames.size());
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const std::string path = at_index("frames", i);
+    SessionFrame f = parse_frame(frames[i], path, !s.robot_stream.empty());
+    const auto [it, inserted] = seen.emplace(f.index, i);
+    if (!inserted)
+      fail(join(path, "index"), "duplicate frame index " + std::to_string(f.index) + " (also in frames[" +
+                                    std::to_string(it->second) + "])");
+    s.frames.push_back(std::move(f));
+  }
+  if (const json* g = optional_member(doc, "ground_truth")) s.ground_truth = parse_truth(*g, s.setup);
+  s.extra = extras_of(doc, {"format", "version", "length_unit", "setup", "robot", "camera", "target", "frames",
+                            "robot_stream", "ground_truth"});
+  return s;
+}
+
+ResultTransforms parse_result(std::string_view json_text) {
+  const json doc = parse_text(json_text, "result");
+  if (!doc.is_object()) fail("", "expected a JSON object at the top level, got " + describe(doc));
+  ResultTransforms r;
+  const bool in_hand = doc.contains("hand_T_camera"), to_hand = doc.contains("base_T_camera");
+  if (in_hand == to_hand) fail("", "expected exactly one of hand_T_camera or base_T_camera");
+  r.setup = in_hand ? Setup::eye_in_hand : Setup::eye_to_hand;
+  if (const json* s = optional_member(doc, "setup")) {
+    const auto st = setup_from_string(get_string(*s, "setup"));
+    if (!st || *st != r.setup) fail("setup", "does not match the transform given");
+  }
+  r.length_unit = get_string(require(doc, "length_unit", ""), "length_unit");
+  check_unit(r.length_unit, "length_unit");
+  r.X = get_pose(doc[std::string(x_name(r.setup))], std::string(x_name(r.setup)));
+  if (const json* y = optional_member(doc, y_name(r.setup))) r.Y = get_pose(*y, std::string(y_name(r.setup)));
+  if (const json* t = optional_member(doc, "time_offset")) {
+    require_object(*t, "time_offset");
+    r.time_offset = get_number(require(*t, "seconds", "time_offset"), "time_offset.seconds");
+  }
+  return r;
+}
+
+}  // namespace hec

@@ -1,0 +1,249 @@
+// hec.session: the session writer, and the JSON of `hec calibrate --json` and `hec next-pose --json`.
+module;
+#include <nlohmann/json.hpp>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+module hec.session;
+
+import :json_fields;
+import hec.check;
+
+namespace hec {
+
+std::string to_json(const Session& s) {
+  check_unit(s.length_unit, "length_unit");
+  json doc = json::object();
+  doc["format"] = "hec-session";
+  doc["version"] = 1;
+  doc["length_unit"] = s.length_unit;
+  doc["setup"] = std::string(to_string(s.setup));
+  if (s.robot_model) doc["robot"] = json{{"model", *s.robot_model}};
+  if (s.camera) {
+    json c = json::object();
+    c["width"] = s.camera->width;
+    c["height"] = s.camera->height;
+    c["K"] = s.camera->K;
+    c["distortion"] = s.camera->distortion;
+    doc["camera"] = c;
+  }
+  if (s.target) {
+    json t = json::object();
+    t["type"] = s.target->type;
+    t["cols"] = s.target->cols;
+    t["rows"] = s.target->rows;
+    t["square"] = s.target->square;
+    doc["target"] = t;
+  }
+  json frames = json::array();
+  for (const SessionFrame& f : s.frames) {
+    json j = json::object();
+    j["index"] = f.index;
+    if (f.time) j["time"] = *f.time;
+    if (f.base_T_hand) j["base_T_hand"] = pose_json(*f.base_T_hand);
+    j["camera_T_target"] = f.camera_T_target ? pose_json(*f.camera_T_target) : json(nullptr);
+    if (f.joints) j["joints"] = *f.joints;
+    if (f.image) j["image"] = *f.image;
+    append_extras(j, f.extra);
+    frames.push_back(std::move(j));
+  }
+  doc["frames"] = std::move(frames);
+  if (!s.robot_stream.empty()) {
+    json stream = json::array();
+    for (const StreamSample& r : s.robot_stream) {
+      json j = json::object();
+      j["time"] = r.time;
+      j["base_T_hand"] = pose_json(r.base_T_hand);
+      if (!r.joints.empty()) j["joints"] = r.joints;
+      stream.push_back(std::move(j));
+    }
+    doc["robot_stream"] = std::move(stream);
+  }
+  if (s.ground_truth) {
+    json g = json::object();
+    g[std::string(x_name(s.setup))] = pose_json(s.ground_truth->X);
+    if (s.ground_truth->Y) g[std::string(y_name(s.setup))] = pose_json(*s.ground_truth->Y);
+    if (s.ground_truth->time_offset) g["time_offset"] = *s.ground_truth->time_offset;
+    doc["ground_truth"] = g;
+  }
+  append_extras(doc, s.extra);
+  return doc.dump(2) + "\n";
+}
+
+std::string pose_to_json(const Pose& pose) { return pose_json(pose).dump(); }
+
+json quality_json(const QualityReport& q) {
+  json j = json::object();
+  j["verdict"] = std::string(to_string(q.verdict));
+  j["reasons"] = q.reasons();
+  j["notes"] = q.notes();
+  json findings = json::array();
+  for (const auto& f : q.findings) findings.push_back({{"code", f.code}, {"alarming", f.alarming}, {"text", f.text}});
+  j["findings"] = std::move(findings);
+  j["tolerance"] = {{"rotation_deg", q.tolerance.rotation_deg}, {"translation", q.tolerance.translation}};
+  j["three_sigma"] = q.rotation_3sigma_deg && q.translation_3sigma
+                         ? json{{"rotation_deg", *q.rotation_3sigma_deg}, {"translation", *q.translation_3sigma}}
+                         : json(nullptr);
+  if (q.least_determined) {
+    const auto& l = *q.least_determined;
+    j["least_determined"] = {{"rotation_axis", vec3_json(l.rotation_axis)},
+                             {"rotation_deg", l.rotation_deg},
+                             {"translation_direction", vec3_json(l.translation_direction)},
+                             {"translation", l.translation}};
+  } else {
+    j["least_determined"] = nullptr;
+  }
+  j["axis_spread_deg"] = q.axis_spread_deg;
+  j["principal_camera_axis"] = vec3_json(q.principal_camera_axis);
+  j["missing_rotation_axis"] = vec3_json(q.missing_rotation_axis);
+  j["median_rotation_deg"] = q.median_rotation_deg;
+  j["noise"] = q.noise ? json{{"camera_share", q.noise->camera_share}, {"robot_share", q.noise->robot_share}}
+                       : json(nullptr);
+  j["frames_used"] = q.frames_used;
+  j["frames_rejected"] = q.frames_rejected;
+  return j;
+}
+
+namespace {
+json uncertainty_json(const std::optional<CalibrationResult::Uncertainty>& u) {
+  if (!u) return nullptr;
+  return {{"rotation_deg", u->rotation_deg}, {"translation", u->translation}, {"translation_xyz", vec3_json(u->translation_xyz)}};
+}
+
+json suggestion_json(const PoseSuggestion& s) {
+  json j = json::object();
+  j["base_T_hand"] = pose_json(s.base_T_hand);
+  j["predicted_uncertainty"] = uncertainty_json(s.predicted);
+  j["camera_rotation_axis"] = s.camera_rotation_axis ? vec3_json(*s.camera_rotation_axis) : json(nullptr);
+  j["instruction"] = s.instruction;
+  j["from_frame"] = s.from_frame;
+  j["step"] = {{"rotation_deg", s.step_rotation_deg}, {"translation", s.step_translation}};
+  j["predicted_camera_T_target"] = s.predicted ? pose_json(s.camera_T_target) : json(nullptr);
+  j["score"] = s.score;
+  return j;
+}
+}  // namespace
+
+std::string next_pose_to_json(const NextPose& n, Setup setup, std::string_view length_unit) {
+  json j = json::object();
+  if (!n.suggestions.empty()) j = suggestion_json(n.suggestions.front());
+  j["current_uncertainty"] = uncertainty_json(n.current ? n.current->uncertainty : std::nullopt);
+  j["basis"] = n.basis;
+  if (n.basis != "information") j["generic_reason"] = n.generic_reason;
+  j["current_frame"] = n.current_frame;
+  j["setup"] = std::string(to_string(setup));
+  j["length_unit"] = std::string(length_unit);
+  j["step_limit"] = {{"rotation_deg", n.step_limit.rotation_deg}, {"translation", n.step_limit.translation}};
+  if (n.fulcrum) {
+    const auto& f = *n.fulcrum;
+    j["fulcrum"] = {{"point", vec3_json(f.point)},
+                    {"line_point", vec3_json(f.line_point)},
+                    {"line_direction", vec3_json(f.line_direction)},
+                    {"rms_distance", f.rms_distance},
+                    {"point_sigma", f.point_sigma},
+                    {"uncertain_direction", vec3_json(f.uncertain_direction)},
+                    {"source", f.given ? "option" : "session"}};
+  } else {
+    j["fulcrum"] = nullptr;
+  }
+  if (n.current) {
+    j[std::string(x_name(setup))] = pose_json(n.current->X);
+    j["quality"] = quality_json(n.current->quality);
+  } else {
+    j["quality"] = nullptr;
+  }
+  json alts = json::array();
+  for (std::size_t i = 1; i < n.suggestions.size(); ++i) alts.push_back(suggestion_json(n.suggestions[i]));
+  j["alternatives"] = std::move(alts);
+  return j.dump(2) + "\n";
+}
+
+namespace {
+json result_object(const CalibrationResult& r, std::string_view length_unit) {
+  json doc = json::object();
+  doc[std::string(x_name(r.setup))] = pose_json(r.X);
+  doc[std::string(y_name(r.setup))] = pose_json(r.Y);
+  doc["setup"] = std::string(to_string(r.setup));
+  doc["length_unit"] = std::string(length_unit);
+  doc["frames_used"] = r.frames_used.size();
+  doc["frames_rejected"] = r.frames_rejected;
+  doc["frames_skipped"] = r.frames_skipped;
+  doc["frames_used_indices"] = r.frames_used;
+  doc["motions_total"] = r.motions_total;
+  doc["motions_preselected"] = r.motions_preselected;
+  doc["pairs_selected"] = r.pairs_selected;
+  doc["motions_selected"] = r.motions_selected;
+  doc["motions_inlier"] = r.motions_inlier;
+  doc["condition_number"] = r.condition_number;
+  doc["singular_values"] = r.singular_values;
+  doc["rotation_rms_deg"] = r.rotation_rms_deg;
+  doc["translation_rms"] = r.translation_rms;
+  if (r.uncertainty) {
+    const auto& u = *r.uncertainty;
+    doc["uncertainty"] = {{"rotation_deg", u.rotation_deg},
+                          {"translation", u.translation},
+                          {"translation_xyz", json::array({u.translation_xyz.x(), u.translation_xyz.y(), u.translation_xyz.z()})}};
+  }
+  doc["quality"] = quality_json(r.quality);
+  if (r.time_offset) {
+    const auto& t = *r.time_offset;
+    json o = json::object();
+    o["seconds"] = t.seconds;
+    o["uncertainty"] = t.uncertainty ? json(*t.uncertainty) : json(nullptr);
+    o["estimated"] = t.estimated;
+    if (t.estimated) {
+      o["coarse_seconds"] = t.coarse_seconds;
+      o["correlation_peak"] = t.correlation_peak;
+    }
+    doc["time_offset"] = std::move(o);
+    doc["frames_uncovered"] = r.frames_uncovered;
+  }
+  json errors = json::array();
+  for (const FrameError& e : r.frame_errors) {
+    json j = json::object();
+    j["index"] = e.index;
+    j["rejected"] = e.rejected;
+    j["difference_norm"] = e.difference_norm;
+    j["euler_deg"] = json::array({e.euler_deg.x(), e.euler_deg.y(), e.euler_deg.z()});
+    j["rotation_deg"] = e.rotation_deg;
+    j["translation"] = e.translation;
+    j["relative_rotation_deg"] = e.relative_rotation_deg;
+    j["relative_translation"] = e.relative_translation;
+    errors.push_back(std::move(j));
+  }
+  doc["frame_errors"] = std::move(errors);
+  return doc;
+}
+}  // namespace
+
+std::string result_to_json(const CalibrationResult& r, std::string_view length_unit) {
+  return result_object(r, length_unit).dump(2) + "\n";
+}
+
+std::string result_to_json(const CalibrationResult& r, std::string_view length_unit,
+                           const CalibrationOptions& o) {
+  json doc = result_object(r, length_unit);
+  json opt = json::object();
+  opt["method"] = std::string(to_string(o.method));
+  opt["min_angle_deg"] = o.min_angle_deg;
+  opt["max_angle_deg"] = o.max_angle_deg;
+  opt["pair_fraction"] = o.pair_fraction;
+  opt["pair_count"] = o.pair_count ? json(*o.pair_count) : json(nullptr);
+  opt["ransac_rotation_threshold_deg"] = o.ransac_rotation_threshold_deg ? json(*o.ransac_rotation_threshold_deg) : json(nullptr);
+  opt["ransac_translation_threshold"] = o.ransac_translation_threshold ? json(*o.ransac_translation_threshold) : json(nullptr);
+  opt["ransac_confidence"] = o.ransac_confidence;
+  opt["seed"] = o.seed;
+  opt["refine"] = o.refine;
+  opt["tolerance"] = {{"rotation_deg", o.tolerance.rotation_deg}, {"translation", o.tolerance.translation}};
+  doc["options"] = std::move(opt);
+  return doc.dump(2) + "\n";
+}
+
+}  // namespace hec
