@@ -650,20 +650,20 @@ int run_guidance_only(const Options& opt) {
   return write_study(opt, "Guidance study (hec_bench --study guidance)", r.targets, r.markdown, t0);
 }
 
-int run_all(const Options& opt) {
-  const double t_start = now_s();
-  const fs::path work = fs::path(opt.data_dir) / "work";
-  fs::create_directories(work);
-  fs::create_directories(opt.plots_dir);
-  const std::string self = fs::read_symlink("/proc/self/exe").string();
-  if (!fs::exists(opt.cli)) {
-    fmt::print(stderr, "hec_bench: the hec tool is missing at {} (build it first)\n", opt.cli);
-    return 2;
-  }
+/// Results of the accuracy study: per case (simulated, then real), a cell per method row.
+struct AccuracyStudy {
+  std::size_t seeds = 0;
+  std::vector<std::string> rows;
+  std::vector<std::pair<std::string, std::map<std::string, Cell>>> results;
+  std::vector<RealSet> reals;
+};
+
+/// Simulated cases with known truth over seeds 1..opt.seeds, and the real data sets.
+AccuracyStudy run_accuracy(const Options& opt, const fs::path& work) {
+  AccuracyStudy acc;
   std::vector<std::uint64_t> seeds;
   for (int s = 1; s <= opt.seeds; ++s) seeds.push_back(std::uint64_t(s));
-
-  // ---- accuracy -------------------------------------------------------------------------------
+  acc.seeds = seeds.size();
   fmt::print("accuracy study: {} seeds per cell\n", seeds.size());
   std::vector<Case> cases;
   auto base = [](int n) {
@@ -693,30 +693,39 @@ int run_all(const Options& opt) {
   }
   for (int n : {55, 100, 300}) cases.push_back({fmt::format("endoscope path, {} frames (ALF-like)", n), alf_like_options(n, 1)});
 
-  const auto rows = all_rows();
-  std::vector<std::pair<std::string, std::map<std::string, Cell>>> results;
+  acc.rows = all_rows();
+  auto& results = acc.results;
   for (const auto& c : cases) {
     fmt::print("  {}\n", c.name);
     std::fflush(stdout);
     results.emplace_back(c.name, run_case(c, seeds));
   }
-  const auto reals = real_sets(opt.cli, opt.datasets, work);
-  for (const auto& r : reals) {
+  acc.reals = real_sets(opt.cli, opt.datasets, work);
+  for (const auto& r : acc.reals) {
     fmt::print("  {}{}\n", r.name, r.session ? "" : " (not available)");
     results.emplace_back("real: " + r.name, run_real(r));
   }
+  return acc;
+}
 
-  // ---- speed and scaling ------------------------------------------------------------------------
-  std::vector<SpeedRow> speed;
-  const double idle_mb = get(parse_probe(run_child({self, "--probe", "idle"}, true).out), "peak_mb");
-  double spawn_floor = nan_v;
+/// Results of the speed study: a row per session size, and the tool's start-up.
+struct SpeedStudy {
+  std::vector<SpeedRow> rows;
+  double idle_mb = nan_v, spawn_floor_mb = nan_v, startup_s = nan_v;
+};
+
+/// Each size in its own child process: the core stages, the whole `hec calibrate` process, and
+/// OpenCV's methods (skipped once their quadratic growth predicts too much time or memory).
+SpeedStudy run_speed(const Options& opt, const std::string& self, const fs::path& work) {
+  SpeedStudy sp;
+  sp.idle_mb = get(parse_probe(run_child({self, "--probe", "idle"}, true).out), "peak_mb");
   // Start-up of the tool alone: `hec --help`.
   std::vector<double> startup_walls;
   for (int rep = 0; rep < 6; ++rep) {
     const auto r = parse_probe(run_child({self, "--spawn", opt.cli, "--help"}, true).out);
     if (rep > 0) startup_walls.push_back(get(r, "wall_s"));
   }
-  const double startup_s = median(startup_walls);
+  sp.startup_s = median(startup_walls);
   std::vector<double> last_cv_s(cv_methods.size(), nan_v), last_cv_rss(cv_methods.size(), nan_v);
   int last_n = 0;
   const double cv_time_limit = opt.quick ? 3 : 35, cv_rss_limit_mb = 6000;
@@ -749,7 +758,7 @@ int run_all(const Options& opt) {
       if (rep > 0) walls.push_back(get(r, "wall_s"));  // rep 0 warms the file cache
       spent += get(r, "wall_s");
       rss = std::max(rss, get(r, "maxrss_mb"));
-      spawn_floor = get(r, "floor_mb");
+      sp.spawn_floor_mb = get(r, "floor_mb");
     }
     row.cli_s = median(walls);
     row.cli_rss = rss;
@@ -780,12 +789,20 @@ int run_all(const Options& opt) {
       last_cv_rss[j] = row.cv_rss.back();
     }
     last_n = n;
-    speed.push_back(row);
+    sp.rows.push_back(row);
   }
+  return sp;
+}
 
-  // ---- scalable vs brute-force pair selection -------------------------------------------------------
-  fmt::print("pair selection scaling\n");
-  std::vector<SelectionRow> sel_m, sel_k;
+/// Scalable against brute-force pair selection, by motion count m and by pair count k.
+struct SelectionStudy {
+  std::vector<SelectionRow> by_motions, by_pairs;
+};
+
+SelectionStudy run_selection(const Options& opt) {
+  SelectionStudy sel;
+  auto& sel_m = sel.by_motions;
+  auto& sel_k = sel.by_pairs;
   {
     const auto s = speed_session(opt.quick ? 500 : 2000, 1);
     const auto motions_all = build_motions(s.frames, s.setup, MotionGraph::all_pairs, 10 * deg, 170 * deg, 0);
@@ -827,8 +844,17 @@ int run_all(const Options& opt) {
       sel_k.push_back(r);
     }
   }
+  return sel;
+}
 
-  // ---- gnuplot data ------------------------------------------------------------------------------
+/// The gnuplot data files in opt.data_dir and the plots (bench/plots.gp) in opt.plots_dir;
+/// false when gnuplot failed.
+bool write_plots(const Options& opt, const AccuracyStudy& acc, const SpeedStudy& sp, const SelectionStudy& sel) {
+  const auto& rows = acc.rows;
+  const auto& results = acc.results;
+  const auto& speed = sp.rows;
+  const auto& sel_m = sel.by_motions;
+  const auto& sel_k = sel.by_pairs;
   const fs::path dd = opt.data_dir;
   {
     // Accuracy by spike fraction: the clean case (0 %) and the three spike cases.
@@ -875,16 +901,17 @@ int run_all(const Options& opt) {
                                            opt.plots_dir, gp);
   const bool plotted = std::system(plot_cmd.c_str()) == 0;
   if (!plotted) fmt::print(stderr, "hec_bench: gnuplot failed; plots not updated ({})\n", plot_cmd);
+  return plotted;
+}
 
-  // ---- guidance ------------------------------------------------------------------------------------
-  fmt::print("guidance study: {} seeds per scenario\n", guidance_options(opt).seeds);
-  std::fflush(stdout);
-  const bench::GuidanceStudyResult guidance = bench::run_guidance_study(guidance_options(opt));
-  fmt::print("stream study\n");
-  std::fflush(stdout);
-  const bench::StreamStudyResult streams = bench::run_stream_study(stream_options(opt));
-
-  // ---- targets -------------------------------------------------------------------------------------
+/// The targets of every study, each with what was measured in this run.
+std::vector<bench::StudyTarget> all_targets(const AccuracyStudy& acc, const SpeedStudy& sp, const SelectionStudy& selection,
+                                            const bench::GuidanceStudyResult& guidance,
+                                            const bench::StreamStudyResult& streams) {
+  const auto& results = acc.results;
+  const auto& speed = sp.rows;
+  const auto& sel_m = selection.by_motions;
+  const auto& sel_k = selection.by_pairs;
   auto summary = [&](std::size_t i, const std::string& row) {
     const auto it = results[i].second.find(row);
     return it == results[i].second.end() ? Err{} : it->second.summary();
@@ -907,11 +934,7 @@ int run_all(const Options& opt) {
       if (r.n == n) return &r;
     return nullptr;
   };
-  struct Target {
-    std::string what, measured;
-    bool met;
-  };
-  std::vector<Target> targets;
+  std::vector<bench::StudyTarget> targets;
   for (const auto& t : guidance.targets) targets.push_back({t.what, t.measured, t.met});
   for (const auto& t : streams.targets) targets.push_back({t.what, t.measured, t.met});
   {
@@ -920,7 +943,7 @@ int run_all(const Options& opt) {
     const auto [cvt, cvtn] = best_cv(3, false);
     targets.push_back({"20 % spikes: error within 1.1x of the oracle",
                        fmt::format("rotation {}x, translation {}x of the oracle ({})", num(r.rot_deg / o.rot_deg),
-                                   num(r.trans_mm / o.trans_mm), results[3].second["oracle"].note),
+                                   num(r.trans_mm / o.trans_mm), results[3].second.at("oracle").note),
                        r.rot_deg <= 1.1 * o.rot_deg && r.trans_mm <= 1.1 * o.trans_mm});
     targets.push_back({"20 % spikes: at least 5x lower error than the best OpenCV method",
                        fmt::format("rotation {}x lower than {}, translation {}x lower than {}", num(cvr / r.rot_deg), cvrn,
@@ -1021,8 +1044,20 @@ int run_all(const Options& opt) {
                                    sel_k.empty() ? 0 : sel_k.front().m),
                        std::isfinite(slope) && slope < 1.3});
   }
+  return targets;
+}
 
-  // ---- docs/benchmarks.md ---------------------------------------------------------------------------
+/// docs/benchmarks.md: the run's facts, the targets, then each study's tables and plots.
+std::string benchmarks_markdown(const Options& opt, double wall_s, const std::vector<bench::StudyTarget>& targets,
+                                const AccuracyStudy& acc, const SpeedStudy& sp, const SelectionStudy& sel,
+                                const bench::GuidanceStudyResult& guidance, const bench::StreamStudyResult& streams,
+                                bool plotted) {
+  const auto& rows = acc.rows;
+  const auto& results = acc.results;
+  const auto& reals = acc.reals;
+  const auto& speed = sp.rows;
+  const auto& sel_m = sel.by_motions;
+  const auto& sel_k = sel.by_pairs;
   std::string md;
   auto w = [&](const std::string& s) { md += s; };
   const std::string commit = shell_line(fmt::format("git -C '{}' rev-parse --short HEAD 2>/dev/null", HEC_SOURCE_DIR));
@@ -1044,7 +1079,7 @@ int run_all(const Options& opt) {
   w(fmt::format("- Date: {}\n- Commit: {}{}\n- Machine: {} x {} (nproc = {})\n- Mode: {}\n- Wall time of the run: {:.0f} s\n\n",
                 date, commit.empty() ? "unknown" : commit, dirty.empty() ? "" : " (working tree with uncommitted changes)",
                 sysconf(_SC_NPROCESSORS_ONLN), cpu_model(), sysconf(_SC_NPROCESSORS_ONLN),
-                opt.quick ? "quick (`--quick`: fewer seeds, sizes and repetitions)" : "full", now_s() - t_start));
+                opt.quick ? "quick (`--quick`: fewer seeds, sizes and repetitions)" : "full", wall_s));
   w("**Noise warning.** The machine has 2 cores shared with other work (compilers) while these numbers\n"
     "were taken; timings are medians of repetitions, but single cells can still be off by tens of per\n"
     "cent. Accuracy numbers are deterministic (fixed seeds).\n\n");
@@ -1066,14 +1101,14 @@ int run_all(const Options& opt) {
                 "the table below names it) — the floor a robust method can reach. Real data sets are compared\n"
                 "against their authors' documented results (themselves estimates, so no method reaches 0);\n"
                 "they have no oracle.\n\n",
-                seeds.size(), cv_names));
+                acc.seeds, cv_names));
   auto table = [&](const std::string& title, const std::function<std::string(const Err&)>& value) {
     w("### " + title + "\n\n| case |");
     for (const auto& r : rows) w(" " + r + " |");
     w("\n|---|");
     for (std::size_t j = 0; j < rows.size(); ++j) w("---|");
     w("\n");
-    for (auto& [name, cells] : results) {
+    for (const auto& [name, cells] : results) {
       w("| " + name + " |");
       for (const auto& r : rows) {
         const auto it = cells.find(r);
@@ -1089,8 +1124,8 @@ int run_all(const Options& opt) {
   w("Oracle's method per case: ");
   {
     std::vector<std::string> parts;
-    for (auto& [name, cells] : results)
-      if (cells.count("oracle")) parts.push_back(fmt::format("{}: {}", name, cells["oracle"].note));
+    for (const auto& [name, cells] : results)
+      if (cells.count("oracle")) parts.push_back(fmt::format("{}: {}", name, cells.at("oracle").note));
     w(fmt::format("{}.\n\n", fmt::join(parts, "; ")));
   }
   for (const auto& r : reals)
@@ -1112,7 +1147,7 @@ int run_all(const Options& opt) {
                 "inliers; the joint X/Y refinement. `calibrate()` is the whole in-process call; `hec calibrate` is\n"
                 "the whole process (`hec calibrate S.json --json`: start-up, JSON parse, calibration, output),\n"
                 "median wall time of repeated runs. OpenCV's methods get the same frames. Times in ms.\n\n",
-                idle_mb, spawn_floor));
+                sp.idle_mb, sp.spawn_floor_mb));
   w("| n | motions | pre-selection | brute force | scalable | same | RANSAC (samples) | linear solve | refinement | "
     "calibrate() | `hec calibrate` |");
   for (const auto& m : cv_methods) w(fmt::format(" OpenCV {} |", m.name));
@@ -1132,7 +1167,7 @@ int run_all(const Options& opt) {
   }
   w(fmt::format("\nStart-up of the tool alone (`hec --help`, median): {} ms, included in every `hec calibrate` "
                 "time above.\n",
-                ms(startup_s)));
+                ms(sp.startup_s)));
   w("\nRatios in this run (OpenCV method time / `hec calibrate` process time):\n\n| n |");
   for (const auto& m : cv_methods) w(fmt::format(" {} |", m.name));
   w("\n|---|");
@@ -1167,8 +1202,32 @@ int run_all(const Options& opt) {
   w(guidance.markdown);
   w(streams.markdown);
   if (!plotted) w("\n(gnuplot was not available in this run: the plots are from an earlier run.)\n");
+  return md;
+}
 
-  std::ofstream(opt.out_md) << md;
+int run_all(const Options& opt) {
+  const double t_start = now_s();
+  const fs::path work = fs::path(opt.data_dir) / "work";
+  fs::create_directories(work);
+  fs::create_directories(opt.plots_dir);
+  const std::string self = fs::read_symlink("/proc/self/exe").string();
+  if (!fs::exists(opt.cli)) {
+    fmt::print(stderr, "hec_bench: the hec tool is missing at {} (build it first)\n", opt.cli);
+    return 2;
+  }
+  const AccuracyStudy acc = run_accuracy(opt, work);
+  const SpeedStudy sp = run_speed(opt, self, work);
+  fmt::print("pair selection scaling\n");
+  const SelectionStudy sel = run_selection(opt);
+  const bool plotted = write_plots(opt, acc, sp, sel);
+  fmt::print("guidance study: {} seeds per scenario\n", guidance_options(opt).seeds);
+  std::fflush(stdout);
+  const bench::GuidanceStudyResult guidance = bench::run_guidance_study(guidance_options(opt));
+  fmt::print("stream study\n");
+  std::fflush(stdout);
+  const bench::StreamStudyResult streams = bench::run_stream_study(stream_options(opt));
+  const auto targets = all_targets(acc, sp, sel, guidance, streams);
+  std::ofstream(opt.out_md) << benchmarks_markdown(opt, now_s() - t_start, targets, acc, sp, sel, guidance, streams, plotted);
   fmt::print("wrote {} and plots in {} ({:.0f} s)\n", opt.out_md, opt.plots_dir, now_s() - t_start);
   return 0;
 }
