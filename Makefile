@@ -6,7 +6,7 @@ JOBS ?= $(shell nproc)
 BUILD ?= build
 CONFIGURE = cmake -S . -B $(1) -G Ninja -DCMAKE_CXX_COMPILER=clang++-19 $(2)
 
-.PHONY: setup build test demo asan test-asan clean web test-web bench bench-ci fuzz fuzz-build fuzz-ci python
+.PHONY: setup build test demo asan test-asan clean web test-web bench bench-ci fuzz fuzz-build fuzz-ci python format format-check
 
 setup:
 	@bash cmake/setup.sh
@@ -104,6 +104,16 @@ fuzz: fuzz-build
 
 fuzz-ci:
 	$(MAKE) --no-print-directory fuzz FUZZ_SECONDS=30 FUZZ_SEED=1
+
+# C++ layout by .clang-format (clang-format-19): `make format` applies it, `make format-check`
+# (part of CI) fails on any file that differs, naming it.
+FORMAT_FILES = $(shell git ls-files '*.cpp' '*.cppm' '*.hpp')
+format: setup
+	clang-format-19 -i $(FORMAT_FILES)
+
+format-check: setup
+	@clang-format-19 --dry-run -Werror $(FORMAT_FILES) 2>&1 | grep -E '^[^ ].*: error:' | cut -d: -f1 | sort -u | \
+	  sed 's/^/format-check: not formatted (make format): /' | { ! grep . ; } && echo "format-check: $(words $(FORMAT_FILES)) files formatted"
 
 clean:
 	rm -rf build build-asan build-web build-fuzz

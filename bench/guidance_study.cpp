@@ -79,18 +79,22 @@ GuidanceStudyResult run_guidance_study(const GuidanceStudyOptions& o) {
       "robot 0.02 deg / 0.1 mm). Then up to {} frames are added one at a time, either at the best `hec next-pose`\n"
       "suggestion (**guided**) or at a random pose drawn by the same sampler under the same constraints (target in\n"
       "view, step limit, trocar) (**random**); the robot reaches the pose and both sensors add their noise\n"
-      "(`hec::observe`). Both find the trocar point in the frames; while it is known only along a line (motions about one\n"
-      "axis leave it free to slide along that axis), both keep their steps small enough that turning about the estimate\n"
+      "(`hec::observe`). Both find the trocar point in the frames; while it is known only along a line (motions about "
+      "one\n"
+      "axis leave it free to slide along that axis), both keep their steps small enough that turning about the "
+      "estimate\n"
       "cannot move the shaft more than 0.5 mm off the true point (`trocar_tolerance`).\n"
       "Seeds 1..{} per scenario. Target: one-sigma uncertainty of X within {} deg and {} mm.\n"
       "Frames needed: added frames until the reported uncertainty meets the target ({}+ when not within {}).\n"
       "Error after {}: the error of X against the truth after {} added frames, RMS over the seeds. Prediction:\n"
       "the uncertainty next-pose predicted before the frame was recorded over the one reported after it, median\n"
       "over every guided step.\n\n",
-      o.max_added, o.seeds, o.target_rotation_deg, o.target_translation_mm, o.max_added + 1, o.max_added,
-      o.error_after, o.error_after);
-  md += "| scenario | strategy | frames needed (median) | reached | rotation error after 5 (deg) | translation error after 5 "
-        "(mm) | predicted / obtained (rotation, translation) |\n|---|---|---|---|---|---|---|\n";
+      o.max_added, o.seeds, o.target_rotation_deg, o.target_translation_mm, o.max_added + 1, o.max_added, o.error_after,
+      o.error_after);
+  md +=
+      "| scenario | strategy | frames needed (median) | reached | rotation error after 5 (deg) | translation error "
+      "after 5 "
+      "(mm) | predicted / obtained (rotation, translation) |\n|---|---|---|---|---|---|---|\n";
   for (const auto kind : {GuidanceScenarioKind::free_robot, GuidanceScenarioKind::trocar}) {
     const std::string name = kind == GuidanceScenarioKind::free_robot ? "free robot" : "endoscope through a trocar";
     double needed[2] = {0, 0}, rot_err[2] = {0, 0}, trans_err[2] = {0, 0};
@@ -124,10 +128,11 @@ GuidanceStudyResult run_guidance_study(const GuidanceStudyOptions& o) {
       (void)generic;
     }
     out.targets.push_back({fmt::format("guidance, {}: guided needs at most half the frames of random", name),
-                           fmt::format("{:g} vs {:g} frames (median)", needed[0], needed[1]), needed[0] <= 0.5 * needed[1]});
+                           fmt::format("{:g} vs {:g} frames (median)", needed[0], needed[1]),
+                           needed[0] <= 0.5 * needed[1]});
     out.targets.push_back({fmt::format("guidance, {}: error after 5 added frames at most half of random's", name),
-                           fmt::format("rotation {:.4f} vs {:.4f} deg, translation {:.4f} vs {:.4f} mm", rot_err[0], rot_err[1],
-                                       trans_err[0], trans_err[1]),
+                           fmt::format("rotation {:.4f} vs {:.4f} deg, translation {:.4f} vs {:.4f} mm", rot_err[0],
+                                       rot_err[1], trans_err[0], trans_err[1]),
                            rot_err[0] <= 0.5 * rot_err[1] && trans_err[0] <= 0.5 * trans_err[1]});
     const double mr = median(ratio_r), mt = median(ratio_t);
     out.targets.push_back({fmt::format("guidance, {}: predicted / obtained uncertainty, median within 0.7-1.4", name),

@@ -9,11 +9,11 @@ namespace hec::bench {
 
 struct GuidanceStudyOptions {
   int seeds = 20;
-  int max_added = 30;        ///< frames added at most per run
-  int error_after = 5;       ///< the error of X is compared after this many added frames
+  int max_added = 30;                 ///< frames added at most per run
+  int error_after = 5;                ///< the error of X is compared after this many added frames
   double target_rotation_deg = 0.02;  ///< one-sigma uncertainty to reach
   double target_translation_mm = 0.15;
-  int candidates = 3000;     ///< of next-pose
+  int candidates = 3000;  ///< of next-pose
 };
 
 /// One line of the targets table.

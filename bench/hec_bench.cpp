@@ -41,10 +41,12 @@
 #include <fmt/format.h>
 
 #include "guidance_study.hpp"
+#include "stats.hpp"
 #include "stream_study.hpp"
 
 import hec;
 import hec.session;
+import hec.stats;
 
 namespace fs = std::filesystem;
 using namespace hec;
@@ -54,23 +56,11 @@ namespace {
 constexpr double nan_v = std::numeric_limits<double>::quiet_NaN();
 volatile double g_sink = 0;  ///< results flow here so that no timed call is optimised away
 
-double now_s() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
+double now_s() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
 
-double median(std::vector<double> v) {
-  if (v.empty()) return nan_v;
-  std::sort(v.begin(), v.end());
-  const std::size_t h = v.size() / 2;
-  return v.size() % 2 ? v[h] : 0.5 * (v[h - 1] + v[h]);
-}
-
-double mean(const std::vector<double>& v) {
-  if (v.empty()) return nan_v;
-  double s = 0;
-  for (double x : v) s += x;
-  return s / double(v.size());
-}
+// Reporting statistics (bench/stats.hpp), not the pipeline's hec::median.
+using bench::mean;
+using bench::median;
 
 /// How long and how often to repeat one measurement.
 struct Budget {
@@ -175,8 +165,10 @@ ChildRun run_child(const std::vector<std::string>& args, bool capture) {
   // mapped) would be timed as part of the child's start-up.
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
-  if (capture) posix_spawn_file_actions_adddup2(&actions, fd[1], STDOUT_FILENO);
-  else posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
+  if (capture)
+    posix_spawn_file_actions_adddup2(&actions, fd[1], STDOUT_FILENO);
+  else
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, "/dev/null", O_WRONLY, 0);
   posix_spawn_file_actions_addclose(&actions, fd[0]);
   posix_spawn_file_actions_addclose(&actions, fd[1]);
   const double t0 = now_s();
@@ -282,7 +274,10 @@ int probe_core(int n, const Budget& b) {
   }
   JointRefinementResult jr;
   const double t_refine = measure(
-      [&] { jr = refine_hand_eye_joint(X, Y, good, s.setup, std::max(1e-12, median(fr)), std::max(1e-12, median(ft))); },
+      [&] {
+        jr = refine_hand_eye_joint(X, Y, good, s.setup, std::max(1e-12, hec::median(fr)),
+                                   std::max(1e-12, hec::median(ft)));
+      },
       b);
   CalibrationResult cr;
   const double t_calib = measure([&] { cr = calibrate(s.frames, s.setup, opt); }, b);
@@ -493,22 +488,28 @@ std::vector<RealSet> real_sets(const std::string& cli, const fs::path& datasets,
     out.push_back(r);
   }
   {
-    RealSet r{"ViSP Franka images, eye-in-hand (8)", "camera poses by `hec detect`; documented eMc (Tsai + refinement)",
-              {}, {}};
+    RealSet r{"ViSP Franka images, eye-in-hand (8)",
+              "camera poses by `hec detect`; documented eMc (Tsai + refinement)",
+              {},
+              {}};
     r.session = import_real(cli, "visp", datasets / "visp-franka-eye-in-hand", true, work, "visp-franka");
     r.truth = visp_pose(0.05771519632, -0.03392488515, -0.04227690244, 0.001783530191, 0.009173747947, 1.581782359);
     out.push_back(r);
   }
   {
-    RealSet r{"ViSP Franka AprilTag images, eye-to-hand (8)", "camera poses by `hec detect` (one AprilTag); documented rMc",
-              {}, {}};
-    r.session = import_real(cli, "visp", datasets / "visp-franka-eye-to-hand", true, work, "visp-franka-e2h", "eye-to-hand");
+    RealSet r{"ViSP Franka AprilTag images, eye-to-hand (8)",
+              "camera poses by `hec detect` (one AprilTag); documented rMc",
+              {},
+              {}};
+    r.session =
+        import_real(cli, "visp", datasets / "visp-franka-eye-to-hand", true, work, "visp-franka-e2h", "eye-to-hand");
     r.truth = visp_pose(0.9540358034, -0.05123574465, 0.4762201018, -1.104108108, -1.112745553, 1.289540899);
     out.push_back(r);
   }
   {
     RealSet r{"MoveIt samples, eye-to-hand (50)", "documented base_T_camera of MoveIt's own test", {}, {}};
-    r.session = import_real(cli, "moveit", datasets / "moveit-eye-to-hand" / "pose_samples.json", false, work, "moveit");
+    r.session =
+        import_real(cli, "moveit", datasets / "moveit-eye-to-hand" / "pose_samples.json", false, work, "moveit");
     // Eigen eulerAngles(0, 1, 2) = (a, b, c) means R = Rx(a) Ry(b) Rz(c).
     const Quat q = Quat::from_axis_angle(Eigen::Vector3d::UnitX(), 0.230) *
                    Quat::from_axis_angle(Eigen::Vector3d::UnitY(), -2.540) *
@@ -691,7 +692,8 @@ AccuracyStudy run_accuracy(const Options& opt, const fs::path& work) {
     o.cone_half_angle_deg = a;
     cases.push_back({fmt::format("cone of axes {:.0f} deg (100 frames)", a), o});
   }
-  for (int n : {55, 100, 300}) cases.push_back({fmt::format("endoscope path, {} frames (ALF-like)", n), alf_like_options(n, 1)});
+  for (int n : {55, 100, 300})
+    cases.push_back({fmt::format("endoscope path, {} frames (ALF-like)", n), alf_like_options(n, 1)});
 
   acc.rows = all_rows();
   auto& results = acc.results;
@@ -897,16 +899,16 @@ bool write_plots(const Options& opt, const AccuracyStudy& acc, const SpeedStudy&
     for (const auto& r : sel_k) g << r.m << ' ' << r.k << ' ' << r.brute_s * 1e3 << ' ' << r.scal_s * 1e3 << '\n';
   }
   const std::string gp = std::string(HEC_SOURCE_DIR) + "/bench/plots.gp";
-  const std::string plot_cmd = fmt::format("gnuplot -e \"datadir='{}'; outdir='{}'\" '{}'", dd.string(),
-                                           opt.plots_dir, gp);
+  const std::string plot_cmd =
+      fmt::format("gnuplot -e \"datadir='{}'; outdir='{}'\" '{}'", dd.string(), opt.plots_dir, gp);
   const bool plotted = std::system(plot_cmd.c_str()) == 0;
   if (!plotted) fmt::print(stderr, "hec_bench: gnuplot failed; plots not updated ({})\n", plot_cmd);
   return plotted;
 }
 
 /// The targets of every study, each with what was measured in this run.
-std::vector<bench::StudyTarget> all_targets(const AccuracyStudy& acc, const SpeedStudy& sp, const SelectionStudy& selection,
-                                            const bench::GuidanceStudyResult& guidance,
+std::vector<bench::StudyTarget> all_targets(const AccuracyStudy& acc, const SpeedStudy& sp,
+                                            const SelectionStudy& selection, const bench::GuidanceStudyResult& guidance,
                                             const bench::StreamStudyResult& streams) {
   const auto& results = acc.results;
   const auto& speed = sp.rows;
@@ -946,8 +948,8 @@ std::vector<bench::StudyTarget> all_targets(const AccuracyStudy& acc, const Spee
                                    num(r.trans_mm / o.trans_mm), results[3].second.at("oracle").note),
                        r.rot_deg <= 1.1 * o.rot_deg && r.trans_mm <= 1.1 * o.trans_mm});
     targets.push_back({"20 % spikes: at least 5x lower error than the best OpenCV method",
-                       fmt::format("rotation {}x lower than {}, translation {}x lower than {}", num(cvr / r.rot_deg), cvrn,
-                                   num(cvt / r.trans_mm), cvtn),
+                       fmt::format("rotation {}x lower than {}, translation {}x lower than {}", num(cvr / r.rot_deg),
+                                   cvrn, num(cvt / r.trans_mm), cvtn),
                        cvr >= 5 * r.rot_deg && cvt >= 5 * r.trans_mm});
   }
   {
@@ -960,8 +962,8 @@ std::vector<bench::StudyTarget> all_targets(const AccuracyStudy& acc, const Spee
                        r.rot_deg <= cvr && r.trans_mm <= cvt});
   }
   if (const SpeedRow* r = speed_at(1000)) {
-    targets.push_back({"`hec calibrate` process, 1000 frames: under 1 s", fmt::format("{} ms", ms(r->cli_s)),
-                       r->cli_s < 1});
+    targets.push_back(
+        {"`hec calibrate` process, 1000 frames: under 1 s", fmt::format("{} ms", ms(r->cli_s)), r->cli_s < 1});
     const double park = r->cv_s[1];
     targets.push_back({"`hec calibrate` process, 1000 frames: at most 1/4 of OpenCV Park's time",
                        fmt::format("{} of Park's {} ms", num(r->cli_s / park), ms(park)), r->cli_s <= 0.25 * park});
@@ -973,7 +975,8 @@ std::vector<bench::StudyTarget> all_targets(const AccuracyStudy& acc, const Spee
                        core < 1});
   }
   // Speed at every size (issue 16): whole process, in-process call against OpenCV Park's.
-  for (const auto& [n, limit_ms] : {std::pair{25, 8.0}, std::pair{100, 20.0}, std::pair{1000, 100.0}, std::pair{10000, 400.0}})
+  for (const auto& [n, limit_ms] :
+       {std::pair{25, 8.0}, std::pair{100, 20.0}, std::pair{1000, 100.0}, std::pair{10000, 400.0}})
     if (const SpeedRow* r = speed_at(n))
       targets.push_back({fmt::format("`hec calibrate` process, {} frames: at most {} ms", n, limit_ms),
                          fmt::format("{} ms", ms(r->cli_s)), r->cli_s * 1e3 <= limit_ms});
@@ -999,8 +1002,8 @@ std::vector<bench::StudyTarget> all_targets(const AccuracyStudy& acc, const Spee
                        "calibrate() / Park: " + cells, all && compared > 0});
   }
   if (const SpeedRow* r = speed_at(100)) {
-    targets.push_back({"`hec calibrate` process, 100 frames: under 150 ms", fmt::format("{} ms", ms(r->cli_s)),
-                       r->cli_s < 0.15});
+    targets.push_back(
+        {"`hec calibrate` process, 100 frames: under 150 ms", fmt::format("{} ms", ms(r->cli_s)), r->cli_s < 0.15});
     const double sel = get(r->core, "all_pairs") <= 4e6 ? get(r->core, "brute_s") : get(r->core, "scalable_s");
     const double core = sel + get(r->core, "ransac_s") + get(r->core, "refine_s");
     targets.push_back({"core, 100 frames: pair selection + RANSAC + refinement well under 50 ms",
@@ -1021,7 +1024,8 @@ std::vector<bench::StudyTarget> all_targets(const AccuracyStudy& acc, const Spee
           same = same && r.same == 1;
         }
     targets.push_back({"scalable selection: same pairs as brute force",
-                       fmt::format("identical in {} of {} comparisons", same ? compared : -1, compared), same && compared > 0});
+                       fmt::format("identical in {} of {} comparisons", same ? compared : -1, compared),
+                       same && compared > 0});
     // Log-log slope of time over pair count k (k >= 1000, where fixed costs no longer dominate).
     std::vector<double> x, y;
     for (const auto& r : sel_k)
@@ -1063,7 +1067,9 @@ std::string benchmarks_markdown(const Options& opt, double wall_s, const std::ve
   const std::string commit = shell_line(fmt::format("git -C '{}' rev-parse --short HEAD 2>/dev/null", HEC_SOURCE_DIR));
   // The program's own outputs (this file and the plots, written just before) do not count.
   const std::string dirty =
-      shell_line(fmt::format("git -C '{}' status --porcelain --untracked-files=no -- . ':!docs/benchmarks.md' ':!docs/plots' 2>/dev/null | head -1", HEC_SOURCE_DIR));
+      shell_line(fmt::format("git -C '{}' status --porcelain --untracked-files=no -- . ':!docs/benchmarks.md' "
+                             "':!docs/plots' 2>/dev/null | head -1",
+                             HEC_SOURCE_DIR));
   char date[64];
   const std::time_t tt = std::time(nullptr);
   std::strftime(date, sizeof date, "%Y-%m-%d %H:%M %Z", std::localtime(&tt));
@@ -1076,10 +1082,11 @@ std::string benchmarks_markdown(const Options& opt, double wall_s, const std::ve
   w("Written by `bench/hec_bench` (`make bench`; `make bench-ci` is a bounded quick run). Every number\n"
     "below comes from one run of that program; ratios compare numbers measured in the same run on\n"
     "the same data. Plots: `bench/plots.gp` (gnuplot) from the program's data files.\n\n");
-  w(fmt::format("- Date: {}\n- Commit: {}{}\n- Machine: {} x {} (nproc = {})\n- Mode: {}\n- Wall time of the run: {:.0f} s\n\n",
-                date, commit.empty() ? "unknown" : commit, dirty.empty() ? "" : " (working tree with uncommitted changes)",
-                sysconf(_SC_NPROCESSORS_ONLN), cpu_model(), sysconf(_SC_NPROCESSORS_ONLN),
-                opt.quick ? "quick (`--quick`: fewer seeds, sizes and repetitions)" : "full", wall_s));
+  w(fmt::format(
+      "- Date: {}\n- Commit: {}{}\n- Machine: {} x {} (nproc = {})\n- Mode: {}\n- Wall time of the run: {:.0f} s\n\n",
+      date, commit.empty() ? "unknown" : commit, dirty.empty() ? "" : " (working tree with uncommitted changes)",
+      sysconf(_SC_NPROCESSORS_ONLN), cpu_model(), sysconf(_SC_NPROCESSORS_ONLN),
+      opt.quick ? "quick (`--quick`: fewer seeds, sizes and repetitions)" : "full", wall_s));
   w("**Noise warning.** The machine has 2 cores shared with other work (compilers) while these numbers\n"
     "were taken; timings are medians of repetitions, but single cells can still be off by tens of per\n"
     "cent. Accuracy numbers are deterministic (fixed seeds).\n\n");
@@ -1087,21 +1094,22 @@ std::string benchmarks_markdown(const Options& opt, double wall_s, const std::ve
   w("## Targets\n\n| target | measured | met |\n|---|---|---|\n");
   for (const auto& t : targets) w(fmt::format("| {} | {} | {} |\n", t.what, t.measured, t.met ? "yes" : "**no**"));
 
-  w(fmt::format("\n## Accuracy\n\nSimulated sessions (`hec.simulate`, millimetres) with known truth, seeds 1..{} per cell;\n"
-                "errors of X = hand_T_camera (base_T_camera for MoveIt) as the MEAN over the seeds, times as the\n"
-                "median over the seeds of one call each (after a warm-up call). Default noise: camera 0.03 deg /\n"
-                "0.1 mm, robot 0.02 deg / 0.1 mm (per axis); OpenCV test noise: camera 0.002 rad / 5 mm, robot\n"
-                "0.001 rad / 1 mm. Spikes: 2 deg / 5 mm on the robot pose at the frames where the motion turns.\n"
-                "ALF-like paths: one sweep through 6 waypoints with 10 % spikes (`alf_like_options`).\n"
-                "Rows: `hec robust` is `hec calibrate`'s default (pre-selection, best pairs, RANSAC, joint\n"
-                "refinement); `best-pairs` skips RANSAC; `temporal` uses consecutive frames only; the OpenCV\n"
-                "methods ({}) get all frames (translations in metres, the unit of OpenCV's own tests) and use\n"
-                "all n(n-1)/2 motion pairs. The **oracle** is the best of hec best-pairs, hec all-pairs and\n"
-                "the five OpenCV methods when given only the true inlier frames (lowest mean rotation error;\n"
-                "the table below names it) — the floor a robust method can reach. Real data sets are compared\n"
-                "against their authors' documented results (themselves estimates, so no method reaches 0);\n"
-                "they have no oracle.\n\n",
-                acc.seeds, cv_names));
+  w(fmt::format(
+      "\n## Accuracy\n\nSimulated sessions (`hec.simulate`, millimetres) with known truth, seeds 1..{} per cell;\n"
+      "errors of X = hand_T_camera (base_T_camera for MoveIt) as the MEAN over the seeds, times as the\n"
+      "median over the seeds of one call each (after a warm-up call). Default noise: camera 0.03 deg /\n"
+      "0.1 mm, robot 0.02 deg / 0.1 mm (per axis); OpenCV test noise: camera 0.002 rad / 5 mm, robot\n"
+      "0.001 rad / 1 mm. Spikes: 2 deg / 5 mm on the robot pose at the frames where the motion turns.\n"
+      "ALF-like paths: one sweep through 6 waypoints with 10 % spikes (`alf_like_options`).\n"
+      "Rows: `hec robust` is `hec calibrate`'s default (pre-selection, best pairs, RANSAC, joint\n"
+      "refinement); `best-pairs` skips RANSAC; `temporal` uses consecutive frames only; the OpenCV\n"
+      "methods ({}) get all frames (translations in metres, the unit of OpenCV's own tests) and use\n"
+      "all n(n-1)/2 motion pairs. The **oracle** is the best of hec best-pairs, hec all-pairs and\n"
+      "the five OpenCV methods when given only the true inlier frames (lowest mean rotation error;\n"
+      "the table below names it) — the floor a robust method can reach. Real data sets are compared\n"
+      "against their authors' documented results (themselves estimates, so no method reaches 0);\n"
+      "they have no oracle.\n\n",
+      acc.seeds, cv_names));
   auto table = [&](const std::string& title, const std::function<std::string(const Err&)>& value) {
     w("### " + title + "\n\n| case |");
     for (const auto& r : rows) w(" " + r + " |");
@@ -1130,24 +1138,27 @@ std::string benchmarks_markdown(const Options& opt, double wall_s, const std::ve
   }
   for (const auto& r : reals)
     w(fmt::format("- {}: {}{}\n", r.name, r.note, r.session ? "" : " — **not available** (import/detection failed)"));
-  w(fmt::format("\nOn the eye-to-hand sets OpenCV {}'s Tsai, Horaud and Daniilidis land 110-180 deg off. This is the OpenCV\n"
-                "problem reported as opencv/opencv#24871, where only Park and Andreff work in all cases; the fix proposed there\n"
-                "(#24896) gives the quaternions of each motion pair the same sign for Horaud and Daniilidis and drops pairs of small\n"
-                "rotation for Tsai.\n\n",
-                CV_VERSION));
+  w(fmt::format(
+      "\nOn the eye-to-hand sets OpenCV {}'s Tsai, Horaud and Daniilidis land 110-180 deg off. This is the OpenCV\n"
+      "problem reported as opencv/opencv#24871, where only Park and Andreff work in all cases; the fix proposed there\n"
+      "(#24896) gives the quaternions of each motion pair the same sign for Horaud and Daniilidis and drops pairs of "
+      "small\n"
+      "rotation for Tsai.\n\n",
+      CV_VERSION));
   w("![rotation error by spike fraction](plots/accuracy_spikes.svg)\n\n");
 
-  w(fmt::format("## Speed and scaling\n\nEndoscope sessions with 10 % spikes at n frames. Each n runs in a fresh child process\n"
-                "(peak memory: the probe's own VmHWM; a probe that only starts up peaks at {:.0f} MB, which is\n"
-                "included; for `hec calibrate` the wait4 ru_maxrss under a fresh spawner, floor {:.0f} MB).\n"
-                "Stages as `calibrate()` runs them with its defaults: pre-selection builds the relative motions\n"
-                "(capped at 20000 by spread frame offsets) and keeps camera rotations of 10..170 deg; pair rating +\n"
-                "selection picks min(2000, 30 %) pairs, by brute force and by the scalable ball-tree search (the\n"
-                "pipeline uses brute force up to 4e6 candidate pairs); RANSAC; the linear Daniilidis solve on the\n"
-                "inliers; the joint X/Y refinement. `calibrate()` is the whole in-process call; `hec calibrate` is\n"
-                "the whole process (`hec calibrate S.json --json`: start-up, JSON parse, calibration, output),\n"
-                "median wall time of repeated runs. OpenCV's methods get the same frames. Times in ms.\n\n",
-                sp.idle_mb, sp.spawn_floor_mb));
+  w(fmt::format(
+      "## Speed and scaling\n\nEndoscope sessions with 10 % spikes at n frames. Each n runs in a fresh child process\n"
+      "(peak memory: the probe's own VmHWM; a probe that only starts up peaks at {:.0f} MB, which is\n"
+      "included; for `hec calibrate` the wait4 ru_maxrss under a fresh spawner, floor {:.0f} MB).\n"
+      "Stages as `calibrate()` runs them with its defaults: pre-selection builds the relative motions\n"
+      "(capped at 20000 by spread frame offsets) and keeps camera rotations of 10..170 deg; pair rating +\n"
+      "selection picks min(2000, 30 %) pairs, by brute force and by the scalable ball-tree search (the\n"
+      "pipeline uses brute force up to 4e6 candidate pairs); RANSAC; the linear Daniilidis solve on the\n"
+      "inliers; the joint X/Y refinement. `calibrate()` is the whole in-process call; `hec calibrate` is\n"
+      "the whole process (`hec calibrate S.json --json`: start-up, JSON parse, calibration, output),\n"
+      "median wall time of repeated runs. OpenCV's methods get the same frames. Times in ms.\n\n",
+      sp.idle_mb, sp.spawn_floor_mb));
   w("| n | motions | pre-selection | brute force | scalable | same | RANSAC (samples) | linear solve | refinement | "
     "calibrate() | `hec calibrate` |");
   for (const auto& m : cv_methods) w(fmt::format(" OpenCV {} |", m.name));
@@ -1165,9 +1176,10 @@ std::string benchmarks_markdown(const Options& opt, double wall_s, const std::ve
       w(" " + (std::isfinite(r.cv_s[j]) ? ms(r.cv_s[j]) : r.cv_note[j]) + " |");
     w("\n");
   }
-  w(fmt::format("\nStart-up of the tool alone (`hec --help`, median): {} ms, included in every `hec calibrate` "
-                "time above.\n",
-                ms(sp.startup_s)));
+  w(
+      fmt::format("\nStart-up of the tool alone (`hec --help`, median): {} ms, included in every `hec calibrate` "
+                  "time above.\n",
+                  ms(sp.startup_s)));
   w("\nRatios in this run (OpenCV method time / `hec calibrate` process time):\n\n| n |");
   for (const auto& m : cv_methods) w(fmt::format(" {} |", m.name));
   w("\n|---|");
@@ -1227,7 +1239,8 @@ int run_all(const Options& opt) {
   std::fflush(stdout);
   const bench::StreamStudyResult streams = bench::run_stream_study(stream_options(opt));
   const auto targets = all_targets(acc, sp, sel, guidance, streams);
-  std::ofstream(opt.out_md) << benchmarks_markdown(opt, now_s() - t_start, targets, acc, sp, sel, guidance, streams, plotted);
+  std::ofstream(opt.out_md) << benchmarks_markdown(opt, now_s() - t_start, targets, acc, sp, sel, guidance, streams,
+                                                   plotted);
   fmt::print("wrote {} and plots in {} ({:.0f} s)\n", opt.out_md, opt.plots_dir, now_s() - t_start);
   return 0;
 }
@@ -1292,7 +1305,9 @@ int main(int argc, char** argv) {
     if (!sizes_given) opt.sizes = {25, 50, 100, 200, 500};
   }
   try {
-    return opt.study == "guidance" ? run_guidance_only(opt) : opt.study == "stream" ? run_stream_only(opt) : run_all(opt);
+    return opt.study == "guidance" ? run_guidance_only(opt)
+           : opt.study == "stream" ? run_stream_only(opt)
+                                   : run_all(opt);
   } catch (const std::exception& e) {
     fmt::print(stderr, "hec_bench: {}\n", e.what());
     return 1;

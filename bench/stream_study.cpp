@@ -34,7 +34,8 @@ std::string slurp(const std::string& path) {
 
 /// The nearest stream sample within max_dt (what pairing by time stamp gives), or none.
 std::optional<Pose> nearest_sample(const std::vector<StreamSample>& stream, double t, double max_dt) {
-  const auto it = std::lower_bound(stream.begin(), stream.end(), t, [](const StreamSample& s, double v) { return s.time < v; });
+  const auto it =
+      std::lower_bound(stream.begin(), stream.end(), t, [](const StreamSample& s, double v) { return s.time < v; });
   std::optional<Pose> best;
   double best_dt = max_dt;
   for (auto c = (it == stream.begin() ? it : it - 1); c != stream.end() && c <= it; ++c)
@@ -54,7 +55,8 @@ struct Prediction {
 /// Calibrates on the training blocks and predicts the camera poses of the held-out blocks
 /// (alternate blocks of 60 frames), the hand poses given by `hand_at` (a method's pairing).
 template <class HandAt>
-Prediction held_out(const Session& s, const std::vector<bool>& train, HandAt hand_at, const std::optional<double>& estimate_offset_from) {
+Prediction held_out(const Session& s, const std::vector<bool>& train, HandAt hand_at,
+                    const std::optional<double>& estimate_offset_from) {
   Prediction p;
   std::vector<TimedFrame> timed = timed_frames(s);
   std::vector<TimedFrame> train_frames;
@@ -102,12 +104,15 @@ StreamStudyResult run_stream_study(const StreamStudyOptions& o) {
   md += "## Unsynchronised streams: the time offset\n\n";
   md += fmt::format(
       "Simulated continuous recordings (`hec simulate --stream`: {:g} s of endoscope motion through random waypoints, "
-      "robot poses at 100 Hz, images at 25 Hz, default noise), {} seeds per offset. `hec calibrate` estimates the offset "
+      "robot poses at 100 Hz, images at 25 Hz, default noise), {} seeds per offset. `hec calibrate` estimates the "
+      "offset "
       "(angular-speed correlation, then the offset as a 13th unknown of the joint refinement); the error of X is "
       "`100 x rotation error [deg] + translation error [mm]` against the truth, compared with calibrating at the true "
       "offset and at zero offset (the same interpolated streams).\n\n",
       o.duration, o.seeds);
-  md += "| true offset [ms] | offset error, median / max [ms] | RMS (error / 1 sigma) | X error: estimated / true offset (median) | X error at zero offset / true offset (median) |\n|---|---|---|---|---|\n";
+  md +=
+      "| true offset [ms] | offset error, median / max [ms] | RMS (error / 1 sigma) | X error: estimated / true offset "
+      "(median) | X error at zero offset / true offset (median) |\n|---|---|---|---|---|\n";
   double worst = 0;
   std::vector<double> all_z, all_ratio;
   int row = 0;
@@ -135,7 +140,8 @@ StreamStudyResult run_stream_study(const StreamStudyOptions& o) {
         if (r.time_offset->uncertainty) z.push_back((r.time_offset->seconds - offset) / *r.time_offset->uncertainty);
         ratio.push_back(x_error(r) / x_error(t));
         try {
-          zero_ratio.push_back(x_error(calibrate_stream(sim.robot_stream, sim.frames, Setup::eye_in_hand, {}, at_zero)) / x_error(t));
+          zero_ratio.push_back(
+              x_error(calibrate_stream(sim.robot_stream, sim.frames, Setup::eye_in_hand, {}, at_zero)) / x_error(t));
         } catch (const CalibrationError&) {
           zero_ratio.push_back(std::numeric_limits<double>::infinity());
         }
@@ -159,28 +165,32 @@ StreamStudyResult run_stream_study(const StreamStudyOptions& o) {
                          rms(all_z) > 0.5 && rms(all_z) < 2});
 
   // ---- the ethz-asl example sets ----
-  md += "\nThe ethz-asl example sets (tests/data/ethz-asl, BSD 3-Clause; Furrer et al., FSR 2017), imported with "
-        "`hec import csv` as a robot stream and timed camera frames. The frames are split into alternate blocks of 60 "
-        "(about 2 s); X is calibrated on one half and predicts the camera poses of the other (median rotation and "
-        "translation error of the held-out frames), with: the offset estimated on the training half; the same "
-        "interpolation at zero offset; and pairs by nearest time stamp (within 10 ms, what `--pairing nearest` and "
-        "most tools do). The ethz-asl tools report no offsets for these sets that we could compare with.\n\n";
-  md += "| set | frames | offset found [ms] | held-out error, estimated offset | zero offset | nearest-time pairs |\n|---|---|---|---|---|---|\n";
+  md +=
+      "\nThe ethz-asl example sets (tests/data/ethz-asl, BSD 3-Clause; Furrer et al., FSR 2017), imported with "
+      "`hec import csv` as a robot stream and timed camera frames. The frames are split into alternate blocks of 60 "
+      "(about 2 s); X is calibrated on one half and predicts the camera poses of the other (median rotation and "
+      "translation error of the held-out frames), with: the offset estimated on the training half; the same "
+      "interpolation at zero offset; and pairs by nearest time stamp (within 10 ms, what `--pairing nearest` and "
+      "most tools do). The ethz-asl tools report no offsets for these sets that we could compare with.\n\n";
+  md +=
+      "| set | frames | offset found [ms] | held-out error, estimated offset | zero offset | nearest-time pairs "
+      "|\n|---|---|---|---|---|---|\n";
   struct Set {
     const char* name;
     const char* hand;
     const char* camera;
   };
   int better = 0, sets = 0;
-  for (const Set& set : {Set{"robot_arm_sim", "robot_arm_sim/robot_arm_sim_hand.csv", "robot_arm_sim/robot_arm_sim_camera.csv"},
-                         Set{"robot_arm_real", "robot_arm_real/robot_arm_complete_bag_color_and_ir_base_link_sr300_hinge.csv",
-                             "robot_arm_real/robot_arm_complete_bag_color_and_ir_target_ir.csv"},
-                         Set{"prime_sense_1", "prime_sense_1/2017-04-09-18-13-10_vicon_prime_sense.csv",
-                             "prime_sense_1/2017-04-09-18-13-10_W_camera_rgb_image_raw.csv"}}) {
+  for (const Set& set :
+       {Set{"robot_arm_sim", "robot_arm_sim/robot_arm_sim_hand.csv", "robot_arm_sim/robot_arm_sim_camera.csv"},
+        Set{"robot_arm_real", "robot_arm_real/robot_arm_complete_bag_color_and_ir_base_link_sr300_hinge.csv",
+            "robot_arm_real/robot_arm_complete_bag_color_and_ir_target_ir.csv"},
+        Set{"prime_sense_1", "prime_sense_1/2017-04-09-18-13-10_vicon_prime_sense.csv",
+            "prime_sense_1/2017-04-09-18-13-10_W_camera_rgb_image_raw.csv"}}) {
     const std::string d = o.datasets + "/ethz-asl/";
     const std::string path = o.work + "/ethz-" + set.name + ".json";
-    const std::string cmd = fmt::format("'{}' import csv '{}' '{}' -o '{}' --session-unit mm 2>/dev/null", o.cli, d + set.hand,
-                                        d + set.camera, path);
+    const std::string cmd = fmt::format("'{}' import csv '{}' '{}' -o '{}' --session-unit mm 2>/dev/null", o.cli,
+                                        d + set.hand, d + set.camera, path);
     if (std::system(cmd.c_str()) != 0) {
       md += fmt::format("| {} | import failed | | | | |\n", set.name);
       continue;
@@ -195,17 +205,20 @@ StreamStudyResult run_stream_study(const StreamStudyOptions& o) {
     const Prediction zero = held_out(s, train, interpolated, std::nullopt);
     const Prediction near = held_out(s, train, nearest, std::nullopt);
     auto cell = [](const Prediction& p) {
-      return p.ok ? fmt::format("{} deg, {} mm", fixed(p.rotation_deg, 3), fixed(p.translation, 2)) : std::string("fails");
+      return p.ok ? fmt::format("{} deg, {} mm", fixed(p.rotation_deg, 3), fixed(p.translation, 2))
+                  : std::string("fails");
     };
-    md += fmt::format("| {} | {} | {} | {} | {} | {} |\n", set.name, s.frames.size(), fixed(est.offset * 1e3, 2), cell(est),
-                      cell(zero), cell(near));
+    md += fmt::format("| {} | {} | {} | {} | {} | {} |\n", set.name, s.frames.size(), fixed(est.offset * 1e3, 2),
+                      cell(est), cell(zero), cell(near));
     ++sets;
-    if (est.ok && (!zero.ok || est.rotation_deg <= zero.rotation_deg * 1.001) && (!near.ok || est.rotation_deg <= near.rotation_deg * 1.001))
+    if (est.ok && (!zero.ok || est.rotation_deg <= zero.rotation_deg * 1.001) &&
+        (!near.ok || est.rotation_deg <= near.rotation_deg * 1.001))
       ++better;
   }
-  out.targets.push_back({"stream: ethz-asl sets, held-out rotation error with the estimated offset no worse than zero offset "
-                         "and nearest pairs",
-                         fmt::format("{} of {} sets", better, sets), sets > 0 && better == sets});
+  out.targets.push_back(
+      {"stream: ethz-asl sets, held-out rotation error with the estimated offset no worse than zero offset "
+       "and nearest pairs",
+       fmt::format("{} of {} sets", better, sets), sets > 0 && better == sets});
   md += "\n";
   return out;
 }

@@ -11,10 +11,10 @@ namespace hec::bench {
 
 struct StreamStudyOptions {
   int seeds = 10;
-  double duration = 30;            ///< seconds per simulated recording
-  std::string cli;                 ///< the hec tool (imports the ethz-asl sets)
-  std::string datasets;            ///< tests/data
-  std::string work;                ///< folder for imported sessions
+  double duration = 30;  ///< seconds per simulated recording
+  std::string cli;       ///< the hec tool (imports the ethz-asl sets)
+  std::string datasets;  ///< tests/data
+  std::string work;      ///< folder for imported sessions
 };
 
 struct StreamStudyResult {

@@ -45,14 +45,17 @@ double parse_number(const std::string& token, const std::string& where) {
 Quat checked_quat(double w, double x, double y, double z, const std::string& where) {
   const Quat q{w, x, y, z};
   const double n = q.norm();
-  if (!(std::abs(n - 1) <= quaternion_norm_tolerance)) bad(where, fmt::format("quaternion norm {:.3g} outside [0.9, 1.1]", n));
+  if (!(std::abs(n - 1) <= quaternion_norm_tolerance))
+    bad(where, fmt::format("quaternion norm {:.3g} outside [0.9, 1.1]", n));
   return q * (1.0 / n);
 }
 
 Pose checked_matrix_pose(const Eigen::Matrix4d& m, const std::string& where) {
   const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
   const double orth = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  if (orth > 1e-3 || R.determinant() < 0) bad(where, fmt::format("rotation block is not a rotation (|R^T R - I| = {:.3g}, det {:.3g})", orth, R.determinant()));
+  if (orth > 1e-3 || R.determinant() < 0)
+    bad(where,
+        fmt::format("rotation block is not a rotation (|R^T R - I| = {:.3g}, det {:.3g})", orth, R.determinant()));
   if (std::abs(m(3, 0)) + std::abs(m(3, 1)) + std::abs(m(3, 2)) > 1e-9 || std::abs(m(3, 3) - 1) > 1e-9)
     bad(where, "last row is not [0 0 0 1]");
   return Pose::from_matrix(m);
@@ -208,8 +211,8 @@ std::vector<Stamped> read_stamped(const std::string& path, bool csv) {
       if (!f0.empty() && end == f0.c_str()) continue;
     }
     if (fields.size() != 8)
-      bad(where, fmt::format("expected 8 {} values (t x y z qx qy qz qw), got {}", csv ? "comma-separated" : "space-separated",
-                             fields.size()));
+      bad(where, fmt::format("expected 8 {} values (t x y z qx qy qz qw), got {}",
+                             csv ? "comma-separated" : "space-separated", fields.size()));
     double v[8];
     for (std::size_t i = 0; i < 8; ++i) v[i] = parse_number(fields[i], fmt::format("{} column {}", where, i + 1));
     rows.push_back({v[0], Pose{checked_quat(v[7], v[4], v[5], v[6], where), Eigen::Vector3d(v[1], v[2], v[3])}});
@@ -232,8 +235,8 @@ std::vector<Stamped> read_stamped(const std::string& path, bool csv) {
   rows.erase(std::unique(rows.begin(), rows.end(), [](const Stamped& a, const Stamped& b) { return a.time == b.time; }),
              rows.end());
   if (unordered > 0 || rows.size() < before)
-    fmt::print(stderr, "hec: {}: {} rows out of time order sorted, {} rows repeating a time stamp dropped\n", path, unordered,
-               before - rows.size());
+    fmt::print(stderr, "hec: {}: {} rows out of time order sorted, {} rows repeating a time stamp dropped\n", path,
+               unordered, before - rows.size());
   return rows;
 }
 
@@ -260,7 +263,8 @@ Session import_stamped(const std::string& hand_file, const std::string& camera_f
   }
   std::vector<bool> used(cam.size(), false);
   for (const Stamped& h : hand) {
-    const auto it = std::lower_bound(cam.begin(), cam.end(), h.time, [](const Stamped& c, double t) { return c.time < t; });
+    const auto it =
+        std::lower_bound(cam.begin(), cam.end(), h.time, [](const Stamped& c, double t) { return c.time < t; });
     std::size_t best = cam.size();
     double best_dt = o.max_time_difference;
     for (auto c = (it == cam.begin() ? it : it - 1); c != cam.end() && c <= it; ++c) {
@@ -297,8 +301,10 @@ Session import_visp(const std::string& folder, const ImportOptions& o) {
   for (const auto& entry : fs::directory_iterator(dir, ec)) {
     const std::string name = entry.path().filename().string();
     std::smatch m;
-    if (std::regex_match(name, m, fpe_re)) fpe[std::stoi(m[1].str())] = entry.path();
-    else if (std::regex_match(name, m, cpo_re)) cpo[std::stoi(m[1].str())] = entry.path();
+    if (std::regex_match(name, m, fpe_re))
+      fpe[std::stoi(m[1].str())] = entry.path();
+    else if (std::regex_match(name, m, cpo_re))
+      cpo[std::stoi(m[1].str())] = entry.path();
     else if (std::regex_match(name, m, rpe_re)) {
       prefix = m[1].str();
       rpe[std::stoi(m[2].str())] = entry.path();
@@ -332,8 +338,10 @@ Session import_visp(const std::string& folder, const ImportOptions& o) {
     }
     const fs::path camera = dir / (prefix + "_camera.xml");
     if (fs::exists(camera, ec)) s.camera = read_visp_camera(camera);
-    if (fs::exists(dir / "chessboard-data.txt", ec)) s.target = read_visp_target(dir / "chessboard-data.txt", false);
-    else if (fs::exists(dir / "apriltag-data.txt", ec)) s.target = read_visp_target(dir / "apriltag-data.txt", true);
+    if (fs::exists(dir / "chessboard-data.txt", ec))
+      s.target = read_visp_target(dir / "chessboard-data.txt", false);
+    else if (fs::exists(dir / "apriltag-data.txt", ec))
+      s.target = read_visp_target(dir / "apriltag-data.txt", true);
   } else {
     bad(folder, "no ViSP pose files (pose_fPe_N.yaml or *_pose_rPe_N.yaml)");
   }

@@ -10,13 +10,13 @@ namespace hec::cli {
 
 /// What the command line says where a format does not.
 struct ImportOptions {
-  std::optional<Setup> setup;          ///< empty: the format's default
-  std::string input_unit = "m";        ///< csv, tum: unit of the translations in the files
-  std::optional<std::string> session_unit;  ///< unit written; empty: the input's unit
-  bool nearest_pairs = false;          ///< csv, tum: pair by nearest time stamp instead of a robot stream
-  double max_time_difference = 0.01;   ///< csv, tum, nearest pairs: pairing tolerance in seconds
+  std::optional<Setup> setup;                     ///< empty: the format's default
+  std::string input_unit = "m";                   ///< csv, tum: unit of the translations in the files
+  std::optional<std::string> session_unit;        ///< unit written; empty: the input's unit
+  bool nearest_pairs = false;                     ///< csv, tum: pair by nearest time stamp instead of a robot stream
+  double max_time_difference = 0.01;              ///< csv, tum, nearest pairs: pairing tolerance in seconds
   bool camera_files_hold_target_T_camera = true;  ///< csv, tum: second file is the camera pose in the target frame
-  std::string output_path;             ///< where the session goes (image paths are relative to it)
+  std::string output_path;                        ///< where the session goes (image paths are relative to it)
 };
 
 /// A folder of ViSP pose files (pose_fPe_N + pose_cPo_N, or *_pose_rPe_N with images).

@@ -48,7 +48,8 @@ void write_file_atomic(const std::string& path, std::string_view content) {
   std::random_device rd;
   const std::string tmp = (dir / ("." + target.filename().string() + ".tmp" + std::to_string(rd()))).string();
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-  if (fd < 0) throw Failure(exit_io, path + ": cannot create a file in " + dir.string() + " (" + std::strerror(errno) + ")");
+  if (fd < 0)
+    throw Failure(exit_io, path + ": cannot create a file in " + dir.string() + " (" + std::strerror(errno) + ")");
   std::size_t done = 0;
   while (done < content.size()) {
     const ssize_t n = ::write(fd, content.data() + done, content.size() - done);
@@ -171,16 +172,16 @@ GuidanceOptions guidance_options_for(const Session& s, const std::string& fulcru
 }
 
 void set_frame_extra(SessionFrame& f, std::string_view key, std::string_view value) {
-  nlohmann::ordered_json extra = f.extra.empty() ? nlohmann::ordered_json::object()
-                                                 : nlohmann::ordered_json::parse(f.extra, nullptr, false);
+  nlohmann::ordered_json extra =
+      f.extra.empty() ? nlohmann::ordered_json::object() : nlohmann::ordered_json::parse(f.extra, nullptr, false);
   if (!extra.is_object()) extra = nlohmann::ordered_json::object();
   extra[std::string(key)] = nlohmann::ordered_json::parse(value);
   f.extra = extra.dump();
 }
 
 std::string describe_quality(const QualityReport& q, Setup setup, std::string_view unit) {
-  std::string out = fmt::format("Verdict: {} (tolerance {:g} deg, {:g} {}", to_string(q.verdict), q.tolerance.rotation_deg,
-                                q.tolerance.translation, unit);
+  std::string out = fmt::format("Verdict: {} (tolerance {:g} deg, {:g} {}", to_string(q.verdict),
+                                q.tolerance.rotation_deg, q.tolerance.translation, unit);
   if (q.rotation_3sigma_deg && q.translation_3sigma)
     out += fmt::format("; 3 sigma {:.3g} deg, {:.3g} {}", *q.rotation_3sigma_deg, *q.translation_3sigma, unit);
   out += ")\n";
@@ -189,10 +190,11 @@ std::string describe_quality(const QualityReport& q, Setup setup, std::string_vi
   if (q.least_determined) {
     const auto& l = *q.least_determined;
     const char* frame = setup == Setup::eye_in_hand ? "hand" : "base";
-    out += fmt::format("Least determined ({} frame): rotation about {} (1 sigma {:.3g} deg), translation along {} "
-                       "(1 sigma {:.3g} {})\n",
-                       frame, describe_direction(l.rotation_axis), l.rotation_deg, describe_direction(l.translation_direction),
-                       l.translation, unit);
+    out += fmt::format(
+        "Least determined ({} frame): rotation about {} (1 sigma {:.3g} deg), translation along {} "
+        "(1 sigma {:.3g} {})\n",
+        frame, describe_direction(l.rotation_axis), l.rotation_deg, describe_direction(l.translation_direction),
+        l.translation, unit);
   }
   out += fmt::format("Camera rotation axes: within {:.1f} deg of {} (camera frame); median rotation {:.0f} deg\n",
                      q.axis_spread_deg, describe_direction(q.principal_camera_axis), q.median_rotation_deg);
@@ -207,13 +209,14 @@ std::string describe_pose(const Pose& pose, std::string_view unit, std::string_v
   const Eigen::Matrix4d m = pose.to_matrix();
   std::string out;
   out += fmt::format("{}quaternion (w x y z)   {:.9f} {:.9f} {:.9f} {:.9f}\n", indent, q.w, q.x, q.y, q.z);
-  out += fmt::format("{}translation [{}]{:<{}} {:.6f} {:.6f} {:.6f}\n", indent, unit, "", 8 - unit.size(),
-                     pose.t.x(), pose.t.y(), pose.t.z());
-  out += fmt::format("{}axis-angle             axis ({:.6f}, {:.6f}, {:.6f}), angle {:.6f} deg\n", indent,
-                     aa.axis.x(), aa.axis.y(), aa.axis.z(), aa.angle / deg);
+  out += fmt::format("{}translation [{}]{:<{}} {:.6f} {:.6f} {:.6f}\n", indent, unit, "", 8 - unit.size(), pose.t.x(),
+                     pose.t.y(), pose.t.z());
+  out += fmt::format("{}axis-angle             axis ({:.6f}, {:.6f}, {:.6f}), angle {:.6f} deg\n", indent, aa.axis.x(),
+                     aa.axis.y(), aa.axis.z(), aa.angle / deg);
   out += fmt::format("{}theta-u [rad]          {:.9f} {:.9f} {:.9f}\n", indent, tu.x(), tu.y(), tu.z());
-  out += fmt::format("{}Euler rpy [deg]        roll {:.6f}, pitch {:.6f}, yaw {:.6f}  (R = Rz(yaw) Ry(pitch) Rx(roll))\n",
-                     indent, rpy.x(), rpy.y(), rpy.z());
+  out +=
+      fmt::format("{}Euler rpy [deg]        roll {:.6f}, pitch {:.6f}, yaw {:.6f}  (R = Rz(yaw) Ry(pitch) Rx(roll))\n",
+                  indent, rpy.x(), rpy.y(), rpy.z());
   out += fmt::format("{}4x4 matrix\n", indent);
   for (int r = 0; r < 4; ++r)
     out += fmt::format("{}  [{:12.8f} {:12.8f} {:12.8f} {:14.8f}]\n", indent, m(r, 0), m(r, 1), m(r, 2), m(r, 3));

@@ -15,11 +15,11 @@ namespace hec::cli {
 /// Exit status of `hec` (docs/cli.md).
 enum ExitCode : int {
   exit_ok = 0,
-  exit_usage = 1,         ///< bad command line
-  exit_bad_input = 2,     ///< malformed input file
+  exit_usage = 1,             ///< bad command line
+  exit_bad_input = 2,         ///< malformed input file
   exit_cannot_calibrate = 3,  ///< the data cannot determine the answer
-  exit_io = 4,            ///< cannot read or write a file
-  exit_internal = 5,      ///< unexpected internal error
+  exit_io = 4,                ///< cannot read or write a file
+  exit_internal = 5,          ///< unexpected internal error
 };
 
 /// A command's failure: printed as one line `hec: <message>` on stderr, exit with `code`.

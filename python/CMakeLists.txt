@@ -32,3 +32,8 @@ add_test(NAME python_module
          COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${CMAKE_BINARY_DIR}/python HEC_CLI=$<TARGET_FILE:hec>
                  HEC_SOURCE_DIR=${PROJECT_SOURCE_DIR}
                  ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${PROJECT_SOURCE_DIR}/tests/python)
+
+# `pip install --no-build-isolation .` (pyproject.toml, setup.py) into a fresh venv, reusing this
+# build tree, and the same pytest suite against the installed package.
+add_test(NAME python_pip_install
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/python/pip_install.sh ${CMAKE_BINARY_DIR} ${PROJECT_SOURCE_DIR} $<TARGET_FILE:hec>)

@@ -200,7 +200,8 @@ std::string session_text(const Array& base_T_hand, const Array& camera_T_target,
     if (c.allFinite()) {
       f.camera_T_target = hec::Pose::from_matrix(c);
     } else if (!c.array().isNaN().all()) {
-      throw py::value_error("camera_T_target[" + std::to_string(i) + "]: non-finite entries (all NaN marks a frame without the pattern)");
+      throw py::value_error("camera_T_target[" + std::to_string(i) +
+                            "]: non-finite entries (all NaN marks a frame without the pattern)");
     }
     s.frames.push_back(std::move(f));
   }

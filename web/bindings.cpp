@@ -34,9 +34,7 @@ json error_json(std::string_view what, std::string_view kind) {
 
 json vec3(const hec::Vector3<double>& v) { return json::array({v.x(), v.y(), v.z()}); }
 
-json pose_json(const hec::Pose& p) {
-  return json{{"q", json::array({p.q.w, p.q.x, p.q.y, p.q.z})}, {"t", vec3(p.t)}};
-}
+json pose_json(const hec::Pose& p) { return json{{"q", json::array({p.q.w, p.q.x, p.q.y, p.q.z})}, {"t", vec3(p.t)}}; }
 
 /// Reads an optional number field; throws std::invalid_argument naming the field.
 std::optional<double> number_field(const json& o, const char* name) {
@@ -119,7 +117,8 @@ hec::GuidanceOptions parse_guidance_options(const std::string& text, const hec::
     g.max_step = hec::StepLimit{*r, *t};
   }
   if (auto v = number_field(j, "candidates")) {
-    if (*v < 1 || *v > 1e6 || *v != std::floor(*v)) throw std::invalid_argument("guidance.candidates: expected 1 to 1000000");
+    if (*v < 1 || *v > 1e6 || *v != std::floor(*v))
+      throw std::invalid_argument("guidance.candidates: expected 1 to 1000000");
     g.candidates = static_cast<int>(*v);
   }
   if (auto v = number_field(j, "seed")) {
@@ -144,9 +143,12 @@ hec::SimulationOptions parse_simulation_options(const std::string& text) {
   }
   if (const auto it = j.find("mode"); it != j.end()) {
     const std::string m = it->is_string() ? it->get<std::string>() : "";
-    if (m == "endoscope") o.mode = hec::SimulationMode::endoscope;
-    else if (m == "cone") o.mode = hec::SimulationMode::cone;
-    else throw std::invalid_argument("simulation.mode: expected endoscope or cone");
+    if (m == "endoscope")
+      o.mode = hec::SimulationMode::endoscope;
+    else if (m == "cone")
+      o.mode = hec::SimulationMode::cone;
+    else
+      throw std::invalid_argument("simulation.mode: expected endoscope or cone");
   }
   if (const auto it = j.find("setup"); it != j.end()) {
     const auto s = it->is_string() ? hec::setup_from_string(it->get<std::string>()) : std::nullopt;
@@ -203,8 +205,10 @@ hec::StreamOptions parse_stream_options(const std::string& text) {
   const json j = json::parse(text, nullptr, false);
   if (j.is_discarded() || !j.is_object()) return o;
   if (const auto it = j.find("time_offset"); it != j.end() && !it->is_null()) {
-    if (it->is_number() && std::isfinite(it->get<double>())) o.time_offset = it->get<double>();
-    else if (!(it->is_string() && *it == "auto")) throw std::invalid_argument("options.time_offset: expected \"auto\" or seconds");
+    if (it->is_number() && std::isfinite(it->get<double>()))
+      o.time_offset = it->get<double>();
+    else if (!(it->is_string() && *it == "auto"))
+      throw std::invalid_argument("options.time_offset: expected \"auto\" or seconds");
   }
   if (auto v = number_field(j, "max_offset")) {
     if (!(*v >= 0 && *v <= 3600)) throw std::invalid_argument("options.max_offset: expected 0 to 3600 s");
@@ -252,8 +256,11 @@ json views_json(const hec::Session& session, const std::vector<hec::Observation>
   v["motions_total"] = n;
   json fe = json::array();
   for (const auto& e : r.frame_errors)
-    fe.push_back({{"index", e.index}, {"rejected", e.rejected}, {"difference_norm", e.difference_norm},
-                  {"rotation_deg", e.rotation_deg}, {"translation", e.translation},
+    fe.push_back({{"index", e.index},
+                  {"rejected", e.rejected},
+                  {"difference_norm", e.difference_norm},
+                  {"rotation_deg", e.rotation_deg},
+                  {"translation", e.translation},
                   {"relative_rotation_deg", e.relative_rotation_deg},
                   {"relative_translation", e.relative_translation}});
   v["frame_errors"] = std::move(fe);
@@ -309,8 +316,7 @@ std::string calibrate_text(const std::string& session_text, const std::string& o
 }
 
 /// analyse(sessionText, optionsText, progress) -> {"result": "<CLI JSON text>", "views": {...}}.
-std::string analyse(const std::string& session_text, const std::string& options_text,
-                    const emscripten::val& progress) {
+std::string analyse(const std::string& session_text, const std::string& options_text, const emscripten::val& progress) {
   return guarded([&] {
     const hec::Session session = hec::parse_session(session_text);
     const hec::CalibrationOptions options = parse_options(options_text, session.length_unit);
@@ -361,7 +367,8 @@ std::string next_pose_text(const std::string& session_text, const std::string& g
     const hec::Session session = hec::parse_session(session_text);
     hec::CalibrationOptions options = parse_options(options_text, session.length_unit);
     const hec::GuidanceOptions g = parse_guidance_options(guidance_text, session);
-    const auto next = hec::suggest_next_pose(hec::observations_at_estimated_offset(session, options), session.setup, options, g);
+    const auto next =
+        hec::suggest_next_pose(hec::observations_at_estimated_offset(session, options), session.setup, options, g);
     return hec::next_pose_to_json(next, session.setup, session.length_unit);
   });
 }

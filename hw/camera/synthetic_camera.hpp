@@ -13,9 +13,9 @@ namespace hec::hw {
 
 /// Rendering options.
 struct RenderOptions {
-  int supersampling = 3;        ///< sub-samples per pixel and axis (anti-aliasing)
-  double noise_sigma = 2.0;     ///< Gaussian image noise, grey levels
-  double blur_sigma = 0.6;      ///< optical blur, pixels (0 = none)
+  int supersampling = 3;     ///< sub-samples per pixel and axis (anti-aliasing)
+  double noise_sigma = 2.0;  ///< Gaussian image noise, grey levels
+  double blur_sigma = 0.6;   ///< optical blur, pixels (0 = none)
   std::uint8_t black = 30, white = 220, background = 110;
 };
 

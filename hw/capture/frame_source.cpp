@@ -15,7 +15,8 @@ namespace fs = std::filesystem;
 
 class VideoSource final : public FrameSource {
  public:
-  VideoSource(cv::VideoCapture cap, std::string name, bool live) : cap_(std::move(cap)), name_(std::move(name)), live_(live) {}
+  VideoSource(cv::VideoCapture cap, std::string name, bool live)
+      : cap_(std::move(cap)), name_(std::move(name)), live_(live) {}
   bool trigger() override {
     if (!cap_.grab()) {
       if (live_) throw CaptureError(fmt::format("{}: camera delivered no frame", name_));
@@ -40,13 +41,16 @@ class FolderSource final : public FrameSource {
   explicit FolderSource(const fs::path& dir) {
     for (const auto& e : fs::directory_iterator(dir)) {
       std::string ext = e.path().extension().string();
-      std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-      if (e.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tif" || ext == ".tiff")) {
+      std::transform(ext.begin(), ext.end(), ext.begin(),
+                     [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+      if (e.is_regular_file() &&
+          (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".bmp" || ext == ".tif" || ext == ".tiff")) {
         files_.push_back(e.path());
       }
     }
     std::sort(files_.begin(), files_.end());
-    if (files_.empty()) throw CaptureError(fmt::format("{}: no images (png, jpg, bmp, tif) in the folder", dir.string()));
+    if (files_.empty())
+      throw CaptureError(fmt::format("{}: no images (png, jpg, bmp, tif) in the folder", dir.string()));
   }
   bool trigger() override { return next_ < files_.size() && (++next_, true); }
   cv::Mat retrieve() override {
@@ -63,7 +67,8 @@ class FolderSource final : public FrameSource {
 
 class SimSource final : public FrameSource {
  public:
-  SimSource(SyntheticCamera camera, std::function<Eigen::Matrix4d()> pose) : camera_(std::move(camera)), pose_(std::move(pose)) {}
+  SimSource(SyntheticCamera camera, std::function<Eigen::Matrix4d()> pose)
+      : camera_(std::move(camera)), pose_(std::move(pose)) {}
   bool trigger() override {
     exposed_ = pose_();
     return true;
@@ -91,7 +96,8 @@ std::unique_ptr<FrameSource> open_frame_source(const std::string& spec) {
   if (!fs::exists(spec, ec)) throw CaptureError(fmt::format("{}: no such camera, video file or folder", spec));
   const bool device = spec.rfind("/dev/", 0) == 0;
   cv::VideoCapture cap(spec, device ? cv::CAP_V4L2 : cv::CAP_ANY);
-  if (!cap.isOpened()) throw CaptureError(fmt::format("{}: cannot open as {}", spec, device ? "a V4L2 camera" : "a video file"));
+  if (!cap.isOpened())
+    throw CaptureError(fmt::format("{}: cannot open as {}", spec, device ? "a V4L2 camera" : "a video file"));
   return std::make_unique<VideoSource>(std::move(cap), spec, device);
 }
 

@@ -22,19 +22,25 @@ constexpr double deg = std::numbers::pi / 180.0;
 
 Eigen::Matrix4d rot_z(double t) {
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-  m(0, 0) = std::cos(t); m(0, 1) = -std::sin(t);
-  m(1, 0) = std::sin(t); m(1, 1) = std::cos(t);
+  m(0, 0) = std::cos(t);
+  m(0, 1) = -std::sin(t);
+  m(1, 0) = std::sin(t);
+  m(1, 1) = std::cos(t);
   return m;
 }
 Eigen::Matrix4d rot_x(double t) {
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-  m(1, 1) = std::cos(t); m(1, 2) = -std::sin(t);
-  m(2, 1) = std::sin(t); m(2, 2) = std::cos(t);
+  m(1, 1) = std::cos(t);
+  m(1, 2) = -std::sin(t);
+  m(2, 1) = std::sin(t);
+  m(2, 2) = std::cos(t);
   return m;
 }
 Eigen::Matrix4d trans(double x, double y, double z) {
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();
-  m(0, 3) = x; m(1, 3) = y; m(2, 3) = z;
+  m(0, 3) = x;
+  m(1, 3) = y;
+  m(2, 3) = z;
   return m;
 }
 
@@ -130,7 +136,8 @@ IkResult DhModel::inverse(const Eigen::Matrix4d& target, const JointValues& star
       qp[i] += h;
       J.col(static_cast<Eigen::Index>(i)) = (e - error(qp)) / h;  // d(forward)/dq = -d(error)/dq
     }
-    const Eigen::Matrix<double, 6, 6> JJt = J * J.transpose() + Eigen::Matrix<double, 6, 6>::Identity() * (lambda * lambda);
+    const Eigen::Matrix<double, 6, 6> JJt =
+        J * J.transpose() + Eigen::Matrix<double, 6, 6>::Identity() * (lambda * lambda);
     const Eigen::Matrix<double, 7, 1> dq = J.transpose() * JJt.inverse() * e;
     JointValues qn = r.q;
     for (std::size_t i = 0; i < 7; ++i) qn[i] += dq[static_cast<Eigen::Index>(i)];
@@ -167,8 +174,10 @@ DhModel parse_dh_model(std::string_view json_text, std::string_view source) {
   }
   const std::string lu = j.value("length_unit", std::string("mm"));
   const std::string au = j.value("angle_unit", std::string("deg"));
-  if (lu != "mm" && lu != "m") throw ConfigError(fmt::format("{}: field 'length_unit' must be \"mm\" or \"m\"", source));
-  if (au != "deg" && au != "rad") throw ConfigError(fmt::format("{}: field 'angle_unit' must be \"deg\" or \"rad\"", source));
+  if (lu != "mm" && lu != "m")
+    throw ConfigError(fmt::format("{}: field 'length_unit' must be \"mm\" or \"m\"", source));
+  if (au != "deg" && au != "rad")
+    throw ConfigError(fmt::format("{}: field 'angle_unit' must be \"deg\" or \"rad\"", source));
   const double ls = lu == "m" ? 1000.0 : 1.0;
   const double as = au == "deg" ? deg : 1.0;
   DhModel m;
@@ -181,7 +190,8 @@ DhModel parse_dh_model(std::string_view json_text, std::string_view source) {
     const std::string where = fmt::format("{}: joints[{}]", source, i);
     if (!jj.is_object()) throw ConfigError(fmt::format("{}: must be an object", where));
     DhJoint d;
-    d.name = jj.contains("name") && jj.at("name").is_string() ? jj.at("name").get<std::string>() : fmt::format("j{}", i + 1);
+    d.name =
+        jj.contains("name") && jj.at("name").is_string() ? jj.at("name").get<std::string>() : fmt::format("j{}", i + 1);
     const std::string type = jj.contains("type") && jj.at("type").is_string() ? jj.at("type").get<std::string>() : "";
     if (type != "prismatic" && type != "revolute") {
       throw ConfigError(fmt::format("{}: field 'type' must be \"prismatic\" or \"revolute\"", where));
@@ -201,8 +211,10 @@ DhModel parse_dh_model(std::string_view json_text, std::string_view source) {
     t.topRightCorner<3, 1>() *= ls;
     return t;
   };
-  if (j.contains("base_T_joint0")) m.base_T_joint0 = scale_t(pose_field(j.at("base_T_joint0"), fmt::format("{}: base_T_joint0", source)));
-  if (j.contains("flange_T_hand")) m.flange_T_hand = scale_t(pose_field(j.at("flange_T_hand"), fmt::format("{}: flange_T_hand", source)));
+  if (j.contains("base_T_joint0"))
+    m.base_T_joint0 = scale_t(pose_field(j.at("base_T_joint0"), fmt::format("{}: base_T_joint0", source)));
+  if (j.contains("flange_T_hand"))
+    m.flange_T_hand = scale_t(pose_field(j.at("flange_T_hand"), fmt::format("{}: flange_T_hand", source)));
   return m;
 }
 

@@ -29,8 +29,8 @@ struct DhJoint {
 /// Result of the inverse kinematics.
 struct IkResult {
   JointValues q{};
-  double position_error = 0;   ///< mm
-  double rotation_error = 0;   ///< radians
+  double position_error = 0;  ///< mm
+  double rotation_error = 0;  ///< radians
   int iterations = 0;
   bool converged = false;
 };
@@ -39,7 +39,7 @@ struct IkResult {
 class DhModel {
  public:
   std::string robot;
-  std::vector<DhJoint> joints;                              ///< exactly 7
+  std::vector<DhJoint> joints;  ///< exactly 7
   Eigen::Matrix4d base_T_joint0 = Eigen::Matrix4d::Identity();
   Eigen::Matrix4d flange_T_hand = Eigen::Matrix4d::Identity();  ///< last DH frame to the endoscope plug
 

@@ -9,64 +9,110 @@ namespace hec::hw {
 
 bool is_known_type(std::uint8_t type) {
   switch (type) {
-    case 0x01: case 0x02: case 0x03: case 0x04: case 0x10: case 0x11:
-    case 0x81: case 0x82: case 0x83: case 0x84: case 0x90: case 0x91: case 0xFF: return true;
-    default: return false;
+    case 0x01:
+    case 0x02:
+    case 0x03:
+    case 0x04:
+    case 0x10:
+    case 0x11:
+    case 0x81:
+    case 0x82:
+    case 0x83:
+    case 0x84:
+    case 0x90:
+    case 0x91:
+    case 0xFF:
+      return true;
+    default:
+      return false;
   }
 }
 
 std::string_view to_string(MessageType t) {
   switch (t) {
-    case MessageType::ping: return "ping";
-    case MessageType::read_joints: return "read_joints";
-    case MessageType::read_status: return "read_status";
-    case MessageType::sim_truth: return "sim_truth";
-    case MessageType::sim_truth_joints: return "sim_truth_joints";
-    case MessageType::move_joints: return "move_joints";
-    case MessageType::move_accepted: return "move_accepted";
-    case MessageType::sim_world: return "sim_world";
-    case MessageType::sim_world_data: return "sim_world_data";
-    case MessageType::pong: return "pong";
-    case MessageType::joints: return "joints";
-    case MessageType::status: return "status";
-    case MessageType::error: return "error";
+    case MessageType::ping:
+      return "ping";
+    case MessageType::read_joints:
+      return "read_joints";
+    case MessageType::read_status:
+      return "read_status";
+    case MessageType::sim_truth:
+      return "sim_truth";
+    case MessageType::sim_truth_joints:
+      return "sim_truth_joints";
+    case MessageType::move_joints:
+      return "move_joints";
+    case MessageType::move_accepted:
+      return "move_accepted";
+    case MessageType::sim_world:
+      return "sim_world";
+    case MessageType::sim_world_data:
+      return "sim_world_data";
+    case MessageType::pong:
+      return "pong";
+    case MessageType::joints:
+      return "joints";
+    case MessageType::status:
+      return "status";
+    case MessageType::error:
+      return "error";
   }
   return "unknown";
 }
 
 std::size_t payload_length(MessageType t) {
   switch (t) {
-    case MessageType::joints: return 28;
-    case MessageType::sim_truth_joints: return 28;
-    case MessageType::move_joints: return 28;
-    case MessageType::sim_world_data: return 56;
-    case MessageType::status: return 2;
-    case MessageType::error: return 2;
-    default: return 0;
+    case MessageType::joints:
+      return 28;
+    case MessageType::sim_truth_joints:
+      return 28;
+    case MessageType::move_joints:
+      return 28;
+    case MessageType::sim_world_data:
+      return 56;
+    case MessageType::status:
+      return 2;
+    case MessageType::error:
+      return 2;
+    default:
+      return 0;
   }
 }
 
 std::string_view to_string(DecodeErrorKind k) {
   switch (k) {
-    case DecodeErrorKind::garbage: return "garbage";
-    case DecodeErrorKind::bad_length: return "bad length";
-    case DecodeErrorKind::unknown_type: return "unknown type";
-    case DecodeErrorKind::payload_mismatch: return "payload length mismatch";
-    case DecodeErrorKind::bad_checksum: return "bad checksum";
-    case DecodeErrorKind::truncated: return "truncated";
-    case DecodeErrorKind::trailing_bytes: return "trailing bytes";
+    case DecodeErrorKind::garbage:
+      return "garbage";
+    case DecodeErrorKind::bad_length:
+      return "bad length";
+    case DecodeErrorKind::unknown_type:
+      return "unknown type";
+    case DecodeErrorKind::payload_mismatch:
+      return "payload length mismatch";
+    case DecodeErrorKind::bad_checksum:
+      return "bad checksum";
+    case DecodeErrorKind::truncated:
+      return "truncated";
+    case DecodeErrorKind::trailing_bytes:
+      return "trailing bytes";
   }
   return "unknown";
 }
 
 std::string_view to_string(RobotError e) {
   switch (e) {
-    case RobotError::none: return "none";
-    case RobotError::unknown_command: return "unknown command";
-    case RobotError::bad_frame: return "bad frame";
-    case RobotError::busy: return "busy";
-    case RobotError::joint_limit: return "joint limit";
-    case RobotError::hardware: return "hardware fault";
+    case RobotError::none:
+      return "none";
+    case RobotError::unknown_command:
+      return "unknown command";
+    case RobotError::bad_frame:
+      return "bad frame";
+    case RobotError::busy:
+      return "busy";
+    case RobotError::joint_limit:
+      return "joint limit";
+    case RobotError::hardware:
+      return "hardware fault";
   }
   return "unknown error code";
 }

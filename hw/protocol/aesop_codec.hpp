@@ -18,19 +18,19 @@ namespace hec::hw {
 
 /// Message types of the link. Requests have bit 7 clear, replies have it set.
 enum class MessageType : std::uint8_t {
-  ping = 0x01,          ///< request: are you there? (empty payload)
-  read_joints = 0x02,   ///< request: the 7 joint values (empty payload)
-  read_status = 0x03,   ///< request: status word (empty payload)
-  move_joints = 0x04,   ///< request, modelled: move to these joints (7 x int32 like `joints`)
-  sim_truth = 0x10,     ///< request, simulator only: noise-free joints now (empty payload)
-  sim_world = 0x11,     ///< request, simulator only: where camera and target are (empty payload)
-  pong = 0x81,          ///< reply to ping (empty payload)
-  joints = 0x82,        ///< reply: 7 x int32 little-endian joint values
-  status = 0x83,        ///< reply: state byte, error byte
-  move_accepted = 0x84, ///< reply to move_joints: the motion has started (empty payload)
+  ping = 0x01,              ///< request: are you there? (empty payload)
+  read_joints = 0x02,       ///< request: the 7 joint values (empty payload)
+  read_status = 0x03,       ///< request: status word (empty payload)
+  move_joints = 0x04,       ///< request, modelled: move to these joints (7 x int32 like `joints`)
+  sim_truth = 0x10,         ///< request, simulator only: noise-free joints now (empty payload)
+  sim_world = 0x11,         ///< request, simulator only: where camera and target are (empty payload)
+  pong = 0x81,              ///< reply to ping (empty payload)
+  joints = 0x82,            ///< reply: 7 x int32 little-endian joint values
+  status = 0x83,            ///< reply: state byte, error byte
+  move_accepted = 0x84,     ///< reply to move_joints: the motion has started (empty payload)
   sim_truth_joints = 0x90,  ///< reply, simulator only: 7 x int32 like `joints`
   sim_world_data = 0x91,    ///< reply, simulator only: hand_T_camera and base_T_target (56 bytes)
-  error = 0xFF,         ///< reply: error code byte, type of the rejected request
+  error = 0xFF,             ///< reply: error code byte, type of the rejected request
 };
 
 /// Whether `type` is one of the defined message types.
@@ -50,21 +50,21 @@ struct Message {
 
 /// Why bytes were rejected by the decoder.
 enum class DecodeErrorKind {
-  garbage,          ///< bytes before a sync pattern were skipped
-  bad_length,       ///< length byte larger than the maximum payload
-  unknown_type,     ///< type byte not defined
-  payload_mismatch, ///< payload length does not match the type
-  bad_checksum,     ///< CRC-16 mismatch
-  truncated,        ///< the input ended inside a frame (only from decode_frame / finish)
-  trailing_bytes,   ///< bytes after a complete frame (only from decode_frame)
+  garbage,           ///< bytes before a sync pattern were skipped
+  bad_length,        ///< length byte larger than the maximum payload
+  unknown_type,      ///< type byte not defined
+  payload_mismatch,  ///< payload length does not match the type
+  bad_checksum,      ///< CRC-16 mismatch
+  truncated,         ///< the input ended inside a frame (only from decode_frame / finish)
+  trailing_bytes,    ///< bytes after a complete frame (only from decode_frame)
 };
 std::string_view to_string(DecodeErrorKind k);
 
 /// A rejected frame or skipped bytes: kind, byte offset in the stream, human-readable reason.
 struct DecodeError {
   DecodeErrorKind kind = DecodeErrorKind::garbage;
-  std::size_t offset = 0;   ///< position in the fed stream where the bad bytes started
-  std::size_t bytes = 0;    ///< how many bytes were dropped
+  std::size_t offset = 0;  ///< position in the fed stream where the bad bytes started
+  std::size_t bytes = 0;   ///< how many bytes were dropped
   std::string reason;
 };
 
@@ -133,7 +133,12 @@ std::optional<WorldValues> decode_world_payload(std::span<const std::uint8_t> pa
 enum class RobotState : std::uint8_t { ready = 0, moving = 1, fault = 2 };
 /// Error codes of `error` replies and of the status' error byte.
 enum class RobotError : std::uint8_t {
-  none = 0, unknown_command = 1, bad_frame = 2, busy = 3, joint_limit = 4, hardware = 5,
+  none = 0,
+  unknown_command = 1,
+  bad_frame = 2,
+  busy = 3,
+  joint_limit = 4,
+  hardware = 5,
 };
 std::string_view to_string(RobotError e);
 

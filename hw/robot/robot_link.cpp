@@ -69,9 +69,8 @@ Message AesopLink::transact(MessageType request, MessageType reply, std::vector<
         break;
       }
       std::array<std::uint8_t, 256> buf{};
-      const std::size_t n =
-          port_.read_some(buf, std::chrono::duration_cast<std::chrono::milliseconds>(deadline - now) +
-                                   std::chrono::milliseconds(1));
+      const std::size_t n = port_.read_some(
+          buf, std::chrono::duration_cast<std::chrono::milliseconds>(deadline - now) + std::chrono::milliseconds(1));
       codec_->feed(std::span(buf.data(), n));
     }
   }
@@ -87,7 +86,9 @@ JointValues joints_of(const Message& m, const std::string& device) {
 }
 }  // namespace
 
-JointValues AesopLink::read_joints() { return joints_of(transact(MessageType::read_joints, MessageType::joints), name()); }
+JointValues AesopLink::read_joints() {
+  return joints_of(transact(MessageType::read_joints, MessageType::joints), name());
+}
 
 JointValues AesopLink::read_sim_truth() {
   return joints_of(transact(MessageType::sim_truth, MessageType::sim_truth_joints), name());
@@ -114,17 +115,19 @@ SimWorld AesopLink::read_sim_world() {
 
 Message robot_reply(const Message& request, const RobotBackend& robot) {
   const auto err = [&](RobotError e) {
-    return Message{MessageType::error, request.seq,
-                   {static_cast<std::uint8_t>(e), static_cast<std::uint8_t>(request.type)}};
+    return Message{
+        MessageType::error, request.seq, {static_cast<std::uint8_t>(e), static_cast<std::uint8_t>(request.type)}};
   };
   const RobotState state = robot.state ? robot.state() : RobotState::ready;
   switch (request.type) {
-    case MessageType::ping: return Message{MessageType::pong, request.seq, {}};
+    case MessageType::ping:
+      return Message{MessageType::pong, request.seq, {}};
     case MessageType::read_joints:
       if (state == RobotState::fault) return err(RobotError::hardware);
       return Message{MessageType::joints, request.seq, encode_joints_payload(robot.joints())};
     case MessageType::read_status:
-      return Message{MessageType::status, request.seq,
+      return Message{MessageType::status,
+                     request.seq,
                      {static_cast<std::uint8_t>(state),
                       static_cast<std::uint8_t>(state == RobotState::fault ? RobotError::hardware : RobotError::none)}};
     case MessageType::move_joints: {
@@ -144,7 +147,8 @@ Message robot_reply(const Message& request, const RobotBackend& robot) {
       if (!w) return err(RobotError::unknown_command);
       return Message{MessageType::sim_world_data, request.seq, encode_world_payload(*w)};
     }
-    default: return err(RobotError::unknown_command);
+    default:
+      return err(RobotError::unknown_command);
   }
 }
 

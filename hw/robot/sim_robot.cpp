@@ -12,7 +12,8 @@ import hec.simulate;
 
 namespace hec::hw {
 
-SimRobot::SimRobot(const SimRobotOptions& options) : options_(options), model_(default_aesop_model()), rng_(options.seed) {
+SimRobot::SimRobot(const SimRobotOptions& options)
+    : options_(options), model_(default_aesop_model()), rng_(options.seed) {
   SimulationOptions so;
   so.mode = SimulationMode::endoscope;
   so.setup = Setup::eye_in_hand;
@@ -99,13 +100,15 @@ JointValues SimRobot::true_joints(double t) const {
 
 JointValues SimRobot::measured_joints(double t) {
   JointValues q = true_joints(t);
-  std::normal_distribution<double> mm(0, options_.joint_noise_mm), dg(0, options_.joint_noise_deg * std::numbers::pi / 180);
+  std::normal_distribution<double> mm(0, options_.joint_noise_mm),
+      dg(0, options_.joint_noise_deg * std::numbers::pi / 180);
   q[0] += mm(rng_);
   for (std::size_t j = 1; j < 7; ++j) q[j] += dg(rng_);
   const double s = path_position(t);
   const int nearest = static_cast<int>(std::lround(s));
-  const bool spike = commanded_ ? spiked_ && t >= t1_
-                                : std::binary_search(spikes_.begin(), spikes_.end(), nearest) && std::abs(s - nearest) < 0.25;
+  const bool spike = commanded_
+                         ? spiked_ && t >= t1_
+                         : std::binary_search(spikes_.begin(), spikes_.end(), nearest) && std::abs(s - nearest) < 0.25;
   if (spike) {
     // A spike: the encoders (or the controller's interpolation) jump while the direction changes.
     const double d = options_.spike_deg * std::numbers::pi / 180;

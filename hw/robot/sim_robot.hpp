@@ -18,18 +18,18 @@ namespace hec::hw {
 /// Parameters of the simulated robot.
 struct SimRobotOptions {
   std::uint64_t seed = 1;
-  int path_frames = 100;            ///< poses along the simulated path
-  double period = 0.2;              ///< seconds per path pose (the robot's speed)
-  double joint_noise_mm = 0.02;     ///< std dev of joint 1 readings
-  double joint_noise_deg = 0.005;   ///< std dev of joints 2..7 readings
-  double spike_fraction = 0.1;      ///< fraction of path poses (direction changes) with a spike
-  double spike_deg = 1.0;           ///< joint offset of a spike on joints 2..4
-  double spike_mm = 3.0;            ///< joint-1 offset of a spike
+  int path_frames = 100;           ///< poses along the simulated path
+  double period = 0.2;             ///< seconds per path pose (the robot's speed)
+  double joint_noise_mm = 0.02;    ///< std dev of joint 1 readings
+  double joint_noise_deg = 0.005;  ///< std dev of joints 2..7 readings
+  double spike_fraction = 0.1;     ///< fraction of path poses (direction changes) with a spike
+  double spike_deg = 1.0;          ///< joint offset of a spike on joints 2..4
+  double spike_mm = 3.0;           ///< joint-1 offset of a spike
   /// Where the simulator's target point lies in the board frame (first inner corner = origin):
   /// the board's centre, so that the camera sees the whole board (default: 9 x 6, 10 mm squares).
   double board_centre_x = 40.0, board_centre_y = 25.0;
-  double joint_speed_deg = 30;   ///< commanded motion: speed of the revolute joints [deg/s]
-  double slide_speed_mm = 30;    ///< commanded motion: speed of joint 1 [mm/s]
+  double joint_speed_deg = 30;  ///< commanded motion: speed of the revolute joints [deg/s]
+  double slide_speed_mm = 30;   ///< commanded motion: speed of joint 1 [mm/s]
 };
 
 /// Deterministic for a given seed: the recorder's synthetic camera builds the same robot to know

@@ -28,22 +28,33 @@ void configure_raw(int fd, const std::string& name, int baud) {
   const auto speed = static_cast<speed_t>(baud_constant(baud));
   ::cfsetispeed(&tio, speed);
   ::cfsetospeed(&tio, speed);
-  if (::tcsetattr(fd, TCSANOW, &tio) != 0) throw SerialError(fmt::format("{}: tcsetattr failed: {}", name, errno_text()));
+  if (::tcsetattr(fd, TCSANOW, &tio) != 0)
+    throw SerialError(fmt::format("{}: tcsetattr failed: {}", name, errno_text()));
 }
 }  // namespace
 
 unsigned baud_constant(int baud) {
   switch (baud) {
-    case 1200: return B1200;
-    case 2400: return B2400;
-    case 4800: return B4800;
-    case 9600: return B9600;
-    case 19200: return B19200;
-    case 38400: return B38400;
-    case 57600: return B57600;
-    case 115200: return B115200;
-    case 230400: return B230400;
-    default: throw std::invalid_argument(fmt::format("unsupported baud rate {}", baud));
+    case 1200:
+      return B1200;
+    case 2400:
+      return B2400;
+    case 4800:
+      return B4800;
+    case 9600:
+      return B9600;
+    case 19200:
+      return B19200;
+    case 38400:
+      return B38400;
+    case 57600:
+      return B57600;
+    case 115200:
+      return B115200;
+    case 230400:
+      return B230400;
+    default:
+      throw std::invalid_argument(fmt::format("unsupported baud rate {}", baud));
   }
 }
 

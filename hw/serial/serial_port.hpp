@@ -37,7 +37,8 @@ class SerialPort {
   /// SerialError when the device is gone (hang-up, EIO) or reading fails.
   std::size_t read_some(std::span<std::uint8_t> out, std::chrono::milliseconds timeout);
   /// Writes all bytes or throws SerialError (also on timeout).
-  void write_all(std::span<const std::uint8_t> bytes, std::chrono::milliseconds timeout = std::chrono::milliseconds(1000));
+  void write_all(std::span<const std::uint8_t> bytes,
+                 std::chrono::milliseconds timeout = std::chrono::milliseconds(1000));
   /// Discards unread input and unwritten output.
   void flush();
   void close();
@@ -49,8 +50,8 @@ class SerialPort {
 
 /// A pseudo-terminal pair: the master side (the simulated robot) and the slave path.
 struct PtyPair {
-  SerialPort master;        ///< the robot side
-  std::string slave_path;   ///< what a client opens, e.g. /dev/pts/3
+  SerialPort master;       ///< the robot side
+  std::string slave_path;  ///< what a client opens, e.g. /dev/pts/3
 };
 /// Opens a new pseudo-terminal master (raw) and returns it with its slave's path.
 PtyPair open_pty();

@@ -26,9 +26,12 @@ std::vector<cv::Point2f> flipped_corners(const std::vector<cv::Point2f>& corners
 
 cv::Mat gray8(const cv::Mat& image) {
   cv::Mat gray;
-  if (image.channels() == 3) cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
-  else if (image.channels() == 4) cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
-  else gray = image;
+  if (image.channels() == 3)
+    cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  else if (image.channels() == 4)
+    cv::cvtColor(image, gray, cv::COLOR_BGRA2GRAY);
+  else
+    gray = image;
   if (gray.depth() != CV_8U) gray.convertTo(gray, CV_8U);
   return gray;
 }
@@ -49,8 +52,8 @@ CornerDetection detect_chessboard(const cv::Mat& image, const ChessboardSpec& sp
   // findChessboardCorners + cornerSubPix: on the real ViSP images its corners give OpenCV's own
   // hand-eye solvers 0.02 deg / 0.1 mm from the documented result (tests/hw). The sector-based
   // detector was less accurate there and takes seconds on images without a board.
-  bool ok = cv::findChessboardCorners(gray, pattern, corners,
-                                      cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK);
+  bool ok = cv::findChessboardCorners(
+      gray, pattern, corners, cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK);
   if (ok) {
     cv::cornerSubPix(gray, corners, cv::Size(5, 5), cv::Size(-1, -1),
                      cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 100, 1e-4));

@@ -41,8 +41,8 @@ struct TargetPose {
 /// The 3D corner positions in the target frame, in the order of the detected corners.
 std::vector<cv::Point3f> chessboard_points(const ChessboardSpec& spec);
 
-/// Finds the inner corners (findChessboardCorners + cornerSubPix) and puts them in the canonical order: the first row runs towards +x in the
-/// image. For a board with cols != rows only a 180-degree ambiguity remains, which this removes
+/// Finds the inner corners (findChessboardCorners + cornerSubPix) and puts them in the canonical order: the first row
+/// runs towards +x in the image. For a board with cols != rows only a 180-degree ambiguity remains, which this removes
 /// for camera rotations about the optical axis below 90 degrees; see orient_by_motion().
 CornerDetection detect_chessboard(const cv::Mat& image, const ChessboardSpec& spec);
 
@@ -59,8 +59,9 @@ TargetPose solve_target_pose(const std::vector<cv::Point2f>& corners, const Ches
 
 /// camera_T_target of any planar target from matched target points and image points: PnP with
 /// `pnp_method` (a cv::SOLVEPNP_* flag), refined by Levenberg-Marquardt; the RMS reprojection error.
-TargetPose solve_planar_pose(const std::vector<cv::Point3f>& target_points, const std::vector<cv::Point2f>& image_points,
-                             const Intrinsics& intrinsics, int pnp_method);
+TargetPose solve_planar_pose(const std::vector<cv::Point3f>& target_points,
+                             const std::vector<cv::Point2f>& image_points, const Intrinsics& intrinsics,
+                             int pnp_method);
 
 /// The image as 8-bit grey (colour and deeper images converted).
 cv::Mat gray8(const cv::Mat& image);

@@ -18,11 +18,9 @@ class PreconditionError : public std::logic_error {
 
 /// Checks a precondition; throws PreconditionError naming the condition and the call site.
 /// Always on (cheap checks only), so that tests can observe it.
-inline void ensure(bool condition, const char* what,
-                   std::source_location where = std::source_location::current()) {
+inline void ensure(bool condition, const char* what, std::source_location where = std::source_location::current()) {
   if (!condition) {
-    throw PreconditionError(std::string("precondition failed: ") + what + " (" +
-                            where.function_name() + ")");
+    throw PreconditionError(std::string("precondition failed: ") + what + " (" + where.function_name() + ")");
   }
 }
 

@@ -37,9 +37,10 @@ struct Tolerance;
 template <>
 struct Tolerance<double> {
   static constexpr double small_angle = 1e-10;  ///< below this, use Taylor expansions
-  static constexpr double log_series = 1e-5;    ///< |v| / w below which the log map's series is exact to rounding
-  static constexpr double unit = 1e-9;          ///< |q| - 1 accepted as unit
-  static constexpr double test = 1e-12;         ///< round trips in tests
+  /// |v| / w below which the log map's series is exact to rounding
+  static constexpr double log_series = 1e-5;
+  static constexpr double unit = 1e-9;   ///< |q| - 1 accepted as unit
+  static constexpr double test = 1e-12;  ///< round trips in tests
 };
 template <>
 struct Tolerance<float> {
@@ -86,15 +87,12 @@ struct Quaternion {
   static Quaternion from_rotation_vector(const Vector3<S>& theta_u) {
     const S theta = theta_u.norm();
     // Small angle: sin(theta/2)/theta = 1/2 - theta^2/48 + O(theta^4).
-    const S k = theta < Tolerance<S>::small_angle ? S(0.5) - theta * theta / S(48)
-                                                  : std::sin(theta / S(2)) / theta;
+    const S k = theta < Tolerance<S>::small_angle ? S(0.5) - theta * theta / S(48) : std::sin(theta / S(2)) / theta;
     return {std::cos(theta / S(2)), k * theta_u.x(), k * theta_u.y(), k * theta_u.z()};
   }
 
   /// From a rotation matrix (orthonormal, det +1). Result has w >= 0.
-  static Quaternion from_matrix(const Matrix3<S>& R) {
-    return from_eigen(Eigen::Quaternion<S>(R)).canonical();
-  }
+  static Quaternion from_matrix(const Matrix3<S>& R) { return from_eigen(Eigen::Quaternion<S>(R)).canonical(); }
 
   /// From Euler angles (radians), R = Rz(yaw) * Ry(pitch) * Rx(roll) (aerospace / ROS rpy).
   static Quaternion from_euler_rpy(S roll, S pitch, S yaw) {
@@ -191,10 +189,12 @@ struct Quaternion {
 
   friend Quaternion operator*(const Quaternion& a, const Quaternion& b) {
     // Hamilton product.
+    // clang-format off
     return {a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z,
             a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
             a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x,
             a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w};
+    // clang-format on
   }
   friend Quaternion operator+(const Quaternion& a, const Quaternion& b) {
     return {a.w + b.w, a.x + b.x, a.y + b.y, a.z + b.z};
@@ -214,20 +214,24 @@ using Quat = Quaternion<double>;
 template <std::floating_point S>
 Eigen::Matrix<S, 4, 4> left_matrix(const Quaternion<S>& a) {
   Eigen::Matrix<S, 4, 4> m;
+  // clang-format off
   m << a.w, -a.x, -a.y, -a.z,
        a.x,  a.w, -a.z,  a.y,
        a.y,  a.z,  a.w, -a.x,
        a.z, -a.y,  a.x,  a.w;
+  // clang-format on
   return m;
 }
 /// Right-multiplication matrix: (a * b).wxyz() == right_matrix(b) * a.wxyz().
 template <std::floating_point S>
 Eigen::Matrix<S, 4, 4> right_matrix(const Quaternion<S>& b) {
   Eigen::Matrix<S, 4, 4> m;
+  // clang-format off
   m << b.w, -b.x, -b.y, -b.z,
        b.x,  b.w,  b.z, -b.y,
        b.y, -b.z,  b.w,  b.x,
        b.z,  b.y, -b.x,  b.w;
+  // clang-format on
   return m;
 }
 

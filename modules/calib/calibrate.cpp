@@ -27,10 +27,14 @@ namespace hec {
 
 std::string_view to_string(Method m) {
   switch (m) {
-    case Method::robust: return "robust";
-    case Method::best_pairs: return "best-pairs";
-    case Method::all_pairs: return "all-pairs";
-    case Method::temporal: return "temporal";
+    case Method::robust:
+      return "robust";
+    case Method::best_pairs:
+      return "best-pairs";
+    case Method::all_pairs:
+      return "all-pairs";
+    case Method::temporal:
+      return "temporal";
   }
   return "robust";
 }
@@ -272,8 +276,8 @@ MotionSet build_and_select(const std::vector<Observation>& frames, Setup setup, 
   const bool temporal = opt.method == Method::temporal;
   MotionSet ms;
   ms.motions = build_motions(frames, setup, temporal ? MotionGraph::consecutive : MotionGraph::all_pairs,
-                             temporal ? 0.0 : opt.min_angle_deg * deg, temporal ? std::numbers::pi : opt.max_angle_deg * deg,
-                             opt.max_motions);
+                             temporal ? 0.0 : opt.min_angle_deg * deg,
+                             temporal ? std::numbers::pi : opt.max_angle_deg * deg, opt.max_motions);
   if (ms.motions.empty()) fail_no_motions(opt);
   return ms;
 }
@@ -295,9 +299,9 @@ void drop_rejected_frames(MotionSet& ms, const std::vector<bool>& rejected, cons
 
 /// What the robust stage keeps.
 struct Inliers {
-  DaniilidisSolution linear;            ///< the linear solve on the inlier motions: X before refinement
-  std::vector<std::uint32_t> motions;   ///< inlier motions (indices into MotionSet::motions)
-  std::vector<bool> rejected;           ///< per frame: a pose spike
+  DaniilidisSolution linear;           ///< the linear solve on the inlier motions: X before refinement
+  std::vector<std::uint32_t> motions;  ///< inlier motions (indices into MotionSet::motions)
+  std::vector<bool> rejected;          ///< per frame: a pose spike
   double rotation_threshold = 0, translation_threshold = 0;  ///< consistency thresholds [rad, L]
   std::size_t ransac_samples = 0;
 };
@@ -336,8 +340,10 @@ Inliers robust_inliers(MotionSet& ms, std::size_t frame_count, const Calibration
     in.linear = solve_or_fail(ms.motions, ms.sel.motions);
     in.motions = ms.sel.motions;
     const Scales sc = residual_scales(in.linear.X, ms.motions, in.motions);
-    in.rotation_threshold = opt.ransac_rotation_threshold_deg ? *opt.ransac_rotation_threshold_deg * deg : 4 * sc.rotation;
-    in.translation_threshold = opt.ransac_translation_threshold ? *opt.ransac_translation_threshold / L : 4 * sc.translation;
+    in.rotation_threshold =
+        opt.ransac_rotation_threshold_deg ? *opt.ransac_rotation_threshold_deg * deg : 4 * sc.rotation;
+    in.translation_threshold =
+        opt.ransac_translation_threshold ? *opt.ransac_translation_threshold / L : 4 * sc.translation;
     return in;
   }
   check_determined(ms.motions, ms.sel.motions);
@@ -356,7 +362,8 @@ Inliers robust_inliers(MotionSet& ms, std::size_t frame_count, const Calibration
   if (std::count(in.rejected.begin(), in.rejected.end(), false) < 3)
     fail(CalibrationError::Kind::too_few_frames, "fewer than 3 frames are consistent with each other");
   // Again on the frames that remain.
-  if (std::find(in.rejected.begin(), in.rejected.end(), true) != in.rejected.end()) drop_rejected_frames(ms, in.rejected, opt);
+  if (std::find(in.rejected.begin(), in.rejected.end(), true) != in.rejected.end())
+    drop_rejected_frames(ms, in.rejected, opt);
   const Pose X = solve_or_fail(ms.motions, ms.sel.motions).X;
   in.motions = consistent(X, ms.motions, ms.sel.motions, in.rotation_threshold, in.translation_threshold);
   if (in.motions.size() < 2) in.motions = ms.sel.motions;
@@ -426,7 +433,8 @@ Refined refine_with_uncertainty(const Pose& X_linear, const std::vector<Observat
   r.X = rf.X;
   r.Y = rf.Y;
   r.iterations = rf.iterations;
-  if (rf.X_covariance && rf.X_covariance_sandwich) set_uncertainty(r, *rf.X_covariance, *rf.X_covariance_sandwich, L, opt);
+  if (rf.X_covariance && rf.X_covariance_sandwich)
+    set_uncertainty(r, *rf.X_covariance, *rf.X_covariance_sandwich, L, opt);
   return r;
 }
 
@@ -536,8 +544,9 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
   return res;
 }
 
-CalibrationResult calibrate(std::span<const Eigen::Matrix4d> base_T_hand, std::span<const Eigen::Matrix4d> camera_T_target,
-                            Setup setup, const CalibrationOptions& options, std::span<const int> frame_index) {
+CalibrationResult calibrate(std::span<const Eigen::Matrix4d> base_T_hand,
+                            std::span<const Eigen::Matrix4d> camera_T_target, Setup setup,
+                            const CalibrationOptions& options, std::span<const int> frame_index) {
   if (base_T_hand.size() != camera_T_target.size())
     fail(CalibrationError::Kind::invalid_input, "base_T_hand has " + std::to_string(base_T_hand.size()) +
                                                     " poses but camera_T_target " +
@@ -549,7 +558,8 @@ CalibrationResult calibrate(std::span<const Eigen::Matrix4d> base_T_hand, std::s
     const std::string where = std::string(name) + "[" + std::to_string(i) + "]";
     if (!m.allFinite()) fail(CalibrationError::Kind::invalid_input, where + ": non-finite entries");
     const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
-    if (!((R.transpose() * R - Eigen::Matrix3d::Identity()).lpNorm<Eigen::Infinity>() <= 1e-6) || !(R.determinant() > 0))
+    if (!((R.transpose() * R - Eigen::Matrix3d::Identity()).lpNorm<Eigen::Infinity>() <= 1e-6) ||
+        !(R.determinant() > 0))
       fail(CalibrationError::Kind::invalid_input, where + ": the upper-left 3x3 block is not a rotation");
     if (!(m.row(3) == Eigen::RowVector4d(0, 0, 0, 1)))
       fail(CalibrationError::Kind::invalid_input, where + ": the last row is not 0 0 0 1");
@@ -558,8 +568,8 @@ CalibrationResult calibrate(std::span<const Eigen::Matrix4d> base_T_hand, std::s
   std::vector<Observation> frames;
   frames.reserve(base_T_hand.size());
   for (std::size_t i = 0; i < base_T_hand.size(); ++i)
-    frames.push_back({frame_index.empty() ? static_cast<int>(i) : frame_index[i], rigid(base_T_hand[i], i, "base_T_hand"),
-                      rigid(camera_T_target[i], i, "camera_T_target")});
+    frames.push_back({frame_index.empty() ? static_cast<int>(i) : frame_index[i],
+                      rigid(base_T_hand[i], i, "base_T_hand"), rigid(camera_T_target[i], i, "camera_T_target")});
   return calibrate(frames, setup, options);
 }
 

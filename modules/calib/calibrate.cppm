@@ -29,20 +29,20 @@ std::optional<Method> method_from_string(std::string_view s);
 
 struct CalibrationOptions {
   Method method = Method::robust;
-  double min_angle_deg = 10;    ///< pre-selection: camera rotation angle range (section 4.1)
+  double min_angle_deg = 10;  ///< pre-selection: camera rotation angle range (section 4.1)
   double max_angle_deg = 170;
-  double pair_fraction = 0.3;   ///< size of the selected pair set M, as a fraction of all pairs
-  std::optional<std::size_t> pair_count;  ///< ... or as an absolute count (wins over the fraction)
+  double pair_fraction = 0.3;                           ///< size of the selected pair set M, as a fraction of all pairs
+  std::optional<std::size_t> pair_count;                ///< ... or as an absolute count (wins over the fraction)
   std::optional<double> ransac_rotation_threshold_deg;  ///< empty: chosen from the data (MAD)
   std::optional<double> ransac_translation_threshold;   ///< in the session's length unit; empty: auto
-  std::size_t max_pairs = 2000;  ///< cap on |M| when it is given as a fraction (large sessions)
+  std::size_t max_pairs = 2000;                         ///< cap on |M| when it is given as a fraction (large sessions)
   /// Cap on the relative motions built: when n(n-1)/2 exceeds it, each frame is paired with
   /// frames at evenly spread time offsets instead of with all others (see build_motions).
   /// 0: no cap.
   std::size_t max_motions = 20000;
   double ransac_confidence = 0.99;
-  unsigned seed = 1;            ///< RANSAC's random seed: same seed, same result
-  bool refine = true;           ///< non-linear refinement after the linear robust estimate
+  unsigned seed = 1;   ///< RANSAC's random seed: same seed, same result
+  bool refine = true;  ///< non-linear refinement after the linear robust estimate
   /// What the quality verdict calls good enough; translation in the session's length unit.
   ResultTolerance tolerance;
   /// Covariance of X from outside the frames (rotation vector in radians, then translation in
@@ -56,22 +56,22 @@ struct CalibrationResult {
   Pose X;  ///< hand_T_camera (eye-in-hand) or base_T_camera (eye-to-hand)
   Pose Y;  ///< base_T_target (eye-in-hand) or hand_T_target (eye-to-hand)
   std::vector<int> frames_used;
-  std::vector<int> frames_rejected;  ///< pose spikes found by RANSAC
-  std::vector<int> frames_skipped;   ///< no camera pose (or, with a robot stream, no hand pose)
-  std::vector<int> frames_uncovered; ///< robot stream: frames outside it or in a gap (also skipped)
-  std::size_t motions_total = 0;       ///< relative motions built from the usable frames
-  std::size_t motions_preselected = 0; ///< passing the rotation-angle range
-  std::size_t pairs_selected = 0;      ///< movement pairs in M
-  std::size_t motions_selected = 0;    ///< distinct motions in the selected pairs
-  std::size_t motions_inlier = 0;      ///< consistent with the final estimate
-  std::vector<double> singular_values; ///< of the final Daniilidis system, descending
-  double condition_number = 0;         ///< sigma_1 / sigma_6
-  double rotation_rms_deg = 0;         ///< relative-motion residuals over the inliers
+  std::vector<int> frames_rejected;     ///< pose spikes found by RANSAC
+  std::vector<int> frames_skipped;      ///< no camera pose (or, with a robot stream, no hand pose)
+  std::vector<int> frames_uncovered;    ///< robot stream: frames outside it or in a gap (also skipped)
+  std::size_t motions_total = 0;        ///< relative motions built from the usable frames
+  std::size_t motions_preselected = 0;  ///< passing the rotation-angle range
+  std::size_t pairs_selected = 0;       ///< movement pairs in M
+  std::size_t motions_selected = 0;     ///< distinct motions in the selected pairs
+  std::size_t motions_inlier = 0;       ///< consistent with the final estimate
+  std::vector<double> singular_values;  ///< of the final Daniilidis system, descending
+  double condition_number = 0;          ///< sigma_1 / sigma_6
+  double rotation_rms_deg = 0;          ///< relative-motion residuals over the inliers
   double translation_rms = 0;
-  double rotation_threshold_deg = 0;   ///< RANSAC inlier thresholds used (given or from the data)
+  double rotation_threshold_deg = 0;  ///< RANSAC inlier thresholds used (given or from the data)
   double translation_threshold = 0;
   std::size_t ransac_samples = 0;
-  int refinement_iterations = 0;       ///< 0 when refinement is off
+  int refinement_iterations = 0;  ///< 0 when refinement is off
   /// One-sigma uncertainty of X from the refinement (first order, from the spread of the frame
   /// residuals); empty when refinement is off or the frames leave no degree of freedom.
   struct Uncertainty {
@@ -130,16 +130,16 @@ using Progress = std::function<void(std::string_view stage, double fraction)>;
 /// (kind invalid_input) for non-finite poses, quaternions whose norm is off 1 by more than 0.1,
 /// and positions too large to compute with. Translations may be in any unit; the result is in
 /// the same unit and does not depend on it.
-CalibrationResult calibrate(std::span<const Observation> frames, Setup setup,
-                            const CalibrationOptions& options = {}, const Progress& progress = {});
+CalibrationResult calibrate(std::span<const Observation> frames, Setup setup, const CalibrationOptions& options = {},
+                            const Progress& progress = {});
 
 /// The same from two equally long lists of 4x4 homogeneous transforms, frame i being
 /// base_T_hand[i] (the robot) and camera_T_target[i] (the pattern), as a program holding poses
 /// calls it. Frames are numbered frame_index[i] in the result (0..n-1 when it is empty). A matrix
 /// that is not rigid (rotation block not orthonormal within 1e-6, last row not 0 0 0 1) or not
 /// finite is refused with CalibrationError::Kind::invalid_input naming the frame.
-CalibrationResult calibrate(std::span<const Eigen::Matrix4d> base_T_hand, std::span<const Eigen::Matrix4d> camera_T_target,
-                            Setup setup = Setup::eye_in_hand, const CalibrationOptions& options = {},
-                            std::span<const int> frame_index = {});
+CalibrationResult calibrate(std::span<const Eigen::Matrix4d> base_T_hand,
+                            std::span<const Eigen::Matrix4d> camera_T_target, Setup setup = Setup::eye_in_hand,
+                            const CalibrationOptions& options = {}, std::span<const int> frame_index = {});
 
 }  // namespace hec

@@ -49,7 +49,8 @@ struct LineFit {
   bool ok = false;
 };
 
-LineFit fit_line(std::span<const Pose> poses, const Vector3<double>& d, const std::optional<Vector3<double>>& fixed_point) {
+LineFit fit_line(std::span<const Pose> poses, const Vector3<double>& d,
+                 const std::optional<Vector3<double>>& fixed_point) {
   const Vector3<double> b1 = orthogonal(d), b2 = d.cross(b1);
   Eigen::Matrix<double, 3, 2> B;
   B << b1, b2;
@@ -110,7 +111,8 @@ constexpr double min_line_spread_deg = 5;
 
 /// The hand-fixed line direction that fits best: a grid over the half sphere, then a shrinking
 /// pattern search, among the directions that turn by at least min_line_spread_deg.
-std::pair<Vector3<double>, LineFit> best_line(std::span<const Pose> poses, const std::optional<Vector3<double>>& fixed) {
+std::pair<Vector3<double>, LineFit> best_line(std::span<const Pose> poses,
+                                              const std::optional<Vector3<double>>& fixed) {
   Vector3<double> best_d = Vector3<double>::UnitZ();
   LineFit best;
   best.cost = std::numeric_limits<double>::infinity();
@@ -208,8 +210,8 @@ Fulcrum make_fulcrum(std::span<const Pose> poses, const Vector3<double>& d_in, c
 /// Where the target must be seen: the ranges of the recorded views, widened by the margins.
 struct ViewLimits {
   double min_distance = 0, max_distance = 0;  ///< of the target point from the camera
-  double max_off_axis = 0;                     ///< angle of the target point from the optical axis, radians
-  double max_tilt = 0;                         ///< angle between the target's normal and the line of sight
+  double max_off_axis = 0;                    ///< angle of the target point from the optical axis, radians
+  double max_tilt = 0;                        ///< angle between the target's normal and the line of sight
 };
 
 struct Viewing {
@@ -337,9 +339,9 @@ double score_of(const Problem& p, const Pose& H) {
 /// A candidate: a recorded (or given) pose turned about the pivot by up to `max_angle`,
 /// shifted along the fulcrum line or a little in space. Empty when it breaks a constraint.
 std::optional<Candidate> sample(const Problem& p, Random& rng, const Pose& from, double max_angle, double shift) {
-  const Vector3<double> pivot = p.fulcrum ? p.fulcrum->point
-                                          : (p.setup == Setup::eye_in_hand ? p.Y * p.target_point
-                                                                           : from * (p.Y * p.target_point));
+  const Vector3<double> pivot =
+      p.fulcrum ? p.fulcrum->point
+                : (p.setup == Setup::eye_in_hand ? p.Y * p.target_point : from * (p.Y * p.target_point));
   const Quat R = Quat::from_axis_angle(rng.unit_vector(), rng.uniform(0.1, 1.0) * max_angle);
   Pose H = rotate_about(from, pivot, R);
   if (p.fulcrum) {
@@ -378,8 +380,8 @@ std::string instruction_for(const Problem* p, const std::optional<Fulcrum>& fl, 
     // Roll: what is left of the rotation after turning the shaft direction a onto b (about
     // a x b; when the two are parallel to rounding, about any axis normal to a).
     const Vector3<double> normal = a.cross(b);
-    const Quat align = tilt < 1e-9 ? Quat::identity()
-                                   : Quat::from_axis_angle(normal.norm() > 1e-12 ? normal : orthogonal(a), tilt);
+    const Quat align =
+        tilt < 1e-9 ? Quat::identity() : Quat::from_axis_angle(normal.norm() > 1e-12 ? normal : orthogonal(a), tilt);
     const Quat rest = next.q * (align * now.q).conjugate();
     const auto aa = rest.canonical().to_axis_angle();
     const double roll = aa.angle * (aa.axis.dot(b) >= 0 ? 1 : -1);
@@ -388,8 +390,9 @@ std::string instruction_for(const Problem* p, const std::optional<Fulcrum>& fl, 
     const double deeper = depth_now - depth_next;  // the hand comes closer to the trocar: deeper in
     std::vector<std::string> parts;
     if (tilt > 0.5 * deg)
-      parts.push_back("tilt the endoscope by " + fixed_number(tilt / deg, 0) + " deg about the trocar point, so that its tip moves towards " +
-                      describe_direction(b - a) + " of the base");
+      parts.push_back("tilt the endoscope by " + fixed_number(tilt / deg, 0) +
+                      " deg about the trocar point, so that its tip moves towards " + describe_direction(b - a) +
+                      " of the base");
     if (std::abs(roll) > 0.5 * deg)
       parts.push_back(std::string("roll it by ") + fixed_number(std::abs(roll) / deg, 0) + " deg about the shaft (" +
                       (roll > 0 ? "counter-clockwise" : "clockwise") + " seen from the tip)");
@@ -397,18 +400,23 @@ std::string instruction_for(const Problem* p, const std::optional<Fulcrum>& fl, 
       parts.push_back((deeper > 0 ? "insert it " : "pull it back ") + fixed_number(std::abs(deeper), 1) + u +
                       (deeper > 0 ? " deeper" : ""));
     if (parts.empty()) parts.push_back("keep the pose");
-    for (std::size_t i = 0; i < parts.size(); ++i) s += (i == 0 ? "" : (i + 1 == parts.size() ? ", then " : ", ")) + parts[i];
+    for (std::size_t i = 0; i < parts.size(); ++i)
+      s += (i == 0 ? "" : (i + 1 == parts.size() ? ", then " : ", ")) + parts[i];
   } else {
     const Quat rel = (now.q.conjugate() * next.q).canonical();
     const auto aa = rel.to_axis_angle();
     const Vector3<double> move = next.t - now.t;
-    s += "rotate the hand by " + fixed_number(aa.angle / deg, 0) + " deg about its axis " + describe_direction(aa.axis) +
-         " (hand frame)";
-    if (move.norm() > 0) s += " and move it by " + fixed_number(move.norm(), 1) + u + " towards " + describe_direction(move) + " of the base";
-    if (p) s += setup == Setup::eye_in_hand ? ", pivoting the camera about the target" : ", turning the target about its centre";
+    s += "rotate the hand by " + fixed_number(aa.angle / deg, 0) + " deg about its axis " +
+         describe_direction(aa.axis) + " (hand frame)";
+    if (move.norm() > 0)
+      s += " and move it by " + fixed_number(move.norm(), 1) + u + " towards " + describe_direction(move) +
+           " of the base";
+    if (p)
+      s += setup == Setup::eye_in_hand ? ", pivoting the camera about the target"
+                                       : ", turning the target about its centre";
   }
-  s += "; the hand then stands at (" + fixed_number(next.t.x(), 1) + ", " + fixed_number(next.t.y(), 1) + ", " + fixed_number(next.t.z(), 1) + ")" + u +
-       " in the base frame.";
+  s += "; the hand then stands at (" + fixed_number(next.t.x(), 1) + ", " + fixed_number(next.t.y(), 1) + ", " +
+       fixed_number(next.t.z(), 1) + ")" + u + " in the base frame.";
   return s;
 }
 
@@ -453,8 +461,8 @@ NextPose generic(std::span<const Observation> frames, Setup setup, const Guidanc
     if (a.norm() < 1e-6) a = orthogonal(shaft);
     next = rotate_about(now.base_T_hand, fl->point, Quat::from_axis_angle(a.normalized(), angle));
     if (3 * fl->point_sigma > o.trocar_tolerance)
-      trocar_note = "; the trocar point is known to " + fixed_number(3 * fl->point_sigma, 1) + (unit.empty() ? "" : " " + unit) +
-                    " (3 sigma) only: pivot about the real one";
+      trocar_note = "; the trocar point is known to " + fixed_number(3 * fl->point_sigma, 1) +
+                    (unit.empty() ? "" : " " + unit) + " (3 sigma) only: pivot about the real one";
   } else if (setup == Setup::eye_in_hand) {
     next = now.base_T_hand * Pose{Quat::from_axis_angle(axis, angle), Vector3<double>::Zero()};
   } else {
@@ -494,7 +502,8 @@ std::optional<Fulcrum> find_fulcrum(std::span<const Pose> poses_in, double toler
     std::vector<Pose> kept;
     for (std::size_t j = 0; j < poses.size(); ++j)
       if (dist[j] <= cut) kept.push_back(poses[j]);
-    if (kept.size() == poses.size() || kept.size() < 6 || 5 * kept.size() < 4 * std::min<std::size_t>(poses_in.size(), 200)) {
+    if (kept.size() == poses.size() || kept.size() < 6 ||
+        5 * kept.size() < 4 * std::min<std::size_t>(poses_in.size(), 200)) {
       const Fulcrum fl = make_fulcrum(poses, d, fit, false);
       if (!(fl.rms_distance <= tolerance)) return std::nullopt;
       if (!std::isfinite(fit.cost)) return std::nullopt;
@@ -553,8 +562,8 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
   if (o.fulcrum_mode == GuidanceOptions::FulcrumMode::given) {
     fl = fulcrum_through(hands, o.fulcrum_point);
     fl->point_sigma = o.fulcrum_point_sigma;
-  }
-  else if (o.fulcrum_mode == GuidanceOptions::FulcrumMode::automatic) fl = find_fulcrum(hands, o.fulcrum_tolerance);
+  } else if (o.fulcrum_mode == GuidanceOptions::FulcrumMode::automatic)
+    fl = find_fulcrum(hands, o.fulcrum_tolerance);
 
   // The current estimate; a rough one from smaller rotations when the angle range leaves none.
   CalibrationOptions cal = calibration;
@@ -562,7 +571,8 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
   std::optional<CalibrationResult> r;
   std::string why;
   if (usable < 3) {
-    why = std::to_string(usable) + (usable == 1 ? " usable frame" : " usable frames") + ", at least 3 are needed for an estimate";
+    why = std::to_string(usable) + (usable == 1 ? " usable frame" : " usable frames") +
+          ", at least 3 are needed for an estimate";
   } else {
     for (int attempt = 0; attempt < 2 && !r; ++attempt) {
       try {
@@ -643,9 +653,9 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
     // Turning about the pivot by that angle moves the hand by the chord: allow it.
     std::vector<double> lever;
     for (const auto& f : p.used) {
-      const Vector3<double> pivot = fl ? fl->point
-                                       : (setup == Setup::eye_in_hand ? p.Y * p.target_point
-                                                                      : f.base_T_hand * (p.Y * p.target_point));
+      const Vector3<double> pivot =
+          fl ? fl->point
+             : (setup == Setup::eye_in_hand ? p.Y * p.target_point : f.base_T_hand * (p.Y * p.target_point));
       lever.push_back((f.base_T_hand.t - pivot).norm());
     }
     std::nth_element(lever.begin(), lever.begin() + std::ptrdiff_t(lever.size() / 2), lever.end());
@@ -687,7 +697,8 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
     if (o.random && !pool.empty()) break;
   }
   if (pool.empty()) {
-    NextPose g = generic(frames, setup, o, "no candidate pose keeps the target in view within the step limit", fl, unit);
+    NextPose g =
+        generic(frames, setup, o, "no candidate pose keeps the target in view within the step limit", fl, unit);
     g.current = r;
     return g;
   }
@@ -720,7 +731,8 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
     const auto travel = [&](const Candidate& c) {
       return angle_between(here.q, c.H.q) / (p.step.rotation_deg * deg) + (here.t - c.H.t).norm() / p.step.translation;
     };
-    const auto end = std::find_if(pool.begin(), pool.end(), [&](const Candidate& c) { return c.score > pool.front().score * 1.02; });
+    const auto end =
+        std::find_if(pool.begin(), pool.end(), [&](const Candidate& c) { return c.score > pool.front().score * 1.02; });
     std::stable_sort(pool.begin(), end, [&](const Candidate& a, const Candidate& b) { return travel(a) < travel(b); });
   } else {
     pool[0].score = score_of(p, pool[0].H);
@@ -734,7 +746,8 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
     if (out.suggestions.size() > o.alternatives) break;
     bool distinct = true;
     for (const auto& s : out.suggestions)
-      if (angle_between(s.base_T_hand.q, c.H.q) < 5 * deg && (s.base_T_hand.t - c.H.t).norm() < 0.05 * p.step.translation)
+      if (angle_between(s.base_T_hand.q, c.H.q) < 5 * deg &&
+          (s.base_T_hand.t - c.H.t).norm() < 0.05 * p.step.translation)
         distinct = false;
     if (!distinct) continue;
     if (o.reachable && !o.reachable(c.H)) continue;

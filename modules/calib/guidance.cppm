@@ -39,12 +39,12 @@ struct Fulcrum {
   Vector3<double> point = Vector3<double>::Zero();            ///< base frame
   Vector3<double> line_point = Vector3<double>::Zero();       ///< a point of the line, hand frame
   Vector3<double> line_direction = Vector3<double>::UnitZ();  ///< unit, hand frame, towards the point
-  double rms_distance = 0;  ///< of the recorded lines from the point (session unit)
+  double rms_distance = 0;                                    ///< of the recorded lines from the point (session unit)
   /// One-sigma uncertainty of the point along its worst direction (0 when given). Motions that
   /// all turn about one axis leave the point free to slide along that axis.
   double point_sigma = 0;
   Vector3<double> uncertain_direction = Vector3<double>::UnitX();  ///< base frame
-  bool given = false;       ///< the point was given, not found in the session
+  bool given = false;                                              ///< the point was given, not found in the session
 };
 
 /// Finds a fulcrum in a sequence of hand poses: the base point and the hand-fixed line that
@@ -101,13 +101,13 @@ struct GuidanceOptions {
 /// One suggested pose.
 struct PoseSuggestion {
   Pose base_T_hand;
-  Pose camera_T_target;  ///< predicted view of the target (when X is known)
+  Pose camera_T_target;                                     ///< predicted view of the target (when X is known)
   std::optional<CalibrationResult::Uncertainty> predicted;  ///< one sigma after recording it
   std::optional<Vector3<double>> camera_rotation_axis;  ///< of the camera motion from the current pose, camera frame
-  int from_frame = 0;    ///< the nearest recorded frame (the step limit is kept to it)
-  double step_rotation_deg = 0, step_translation = 0;  ///< from the current pose (last frame)
-  std::string instruction;  ///< what to do at the robot, from the current pose
-  double score = 0;         ///< predicted sum of (variance / tolerance^2) of X; lower is better
+  int from_frame = 0;                                   ///< the nearest recorded frame (the step limit is kept to it)
+  double step_rotation_deg = 0, step_translation = 0;   ///< from the current pose (last frame)
+  std::string instruction;                              ///< what to do at the robot, from the current pose
+  double score = 0;  ///< predicted sum of (variance / tolerance^2) of X; lower is better
 };
 
 /// The advice for the next frame.
@@ -115,11 +115,11 @@ struct NextPose {
   /// "information": predicted from the joint refinement; "generic": too little data for an
   /// estimate of X, a rotation about a new axis is suggested.
   std::string basis = "information";
-  std::string generic_reason;  ///< why the suggestion is generic
+  std::string generic_reason;                ///< why the suggestion is generic
   std::optional<CalibrationResult> current;  ///< the calibration of the recorded frames
   std::optional<Fulcrum> fulcrum;
   StepLimit step_limit;
-  int current_frame = 0;  ///< index of the last recorded frame: the robot's pose now
+  int current_frame = 0;                    ///< index of the last recorded frame: the robot's pose now
   std::vector<PoseSuggestion> suggestions;  ///< best first
 };
 

@@ -16,19 +16,19 @@ export namespace hec {
 /// Per-frame error of the calibrated model.
 struct FrameError {
   int index = 0;
-  bool rejected = false;             ///< attributed to a pose spike by RANSAC
-  double difference_norm = 0;        ///< |q_measured - q_predicted| of camera_T_target (Table 1)
+  bool rejected = false;                                ///< attributed to a pose spike by RANSAC
+  double difference_norm = 0;                           ///< |q_measured - q_predicted| of camera_T_target (Table 1)
   Vector3<double> euler_deg = Vector3<double>::Zero();  ///< |roll|, |pitch|, |yaw| differences
-  double rotation_deg = 0;           ///< angle between measured and predicted
-  double translation = 0;            ///< |t_measured - t_predicted|, session unit
-  double relative_rotation_deg = 0;  ///< error of the motion from the previous frame (Fig. 2)
+  double rotation_deg = 0;                              ///< angle between measured and predicted
+  double translation = 0;                               ///< |t_measured - t_predicted|, session unit
+  double relative_rotation_deg = 0;                     ///< error of the motion from the previous frame (Fig. 2)
   double relative_translation = 0;
 };
 
 /// Per-frame errors for `frames` (all with camera poses), Y given; `rejected[j]` flags frame j.
 /// The relative errors compare each frame's motion from the previous one (in list order).
-std::vector<FrameError> frame_errors(std::span<const Observation> frames, std::span<const bool> rejected,
-                                     const Pose& X, const Pose& Y, Setup setup) {
+std::vector<FrameError> frame_errors(std::span<const Observation> frames, std::span<const bool> rejected, const Pose& X,
+                                     const Pose& Y, Setup setup) {
   std::vector<FrameError> out;
   for (std::size_t j = 0; j < frames.size(); ++j) {
     const auto& f = frames[j];

@@ -73,7 +73,8 @@ std::string describe_direction(const Vector3<double>& v_in) {
   std::string axes;
   for (int k = 0; k < 3; ++k)
     if (std::abs(v[k]) >= 0.5 * m) axes += std::string(v[k] >= 0 ? "+" : "-") + "xyz"[k];
-  return "(" + fixed_number(v.x(), 2) + ", " + fixed_number(v.y(), 2) + ", " + fixed_number(v.z(), 2) + "), about " + axes;
+  return "(" + fixed_number(v.x(), 2) + ", " + fixed_number(v.y(), 2) + ", " + fixed_number(v.z(), 2) + "), about " +
+         axes;
 }
 
 std::vector<std::string> QualityReport::reasons() const {
@@ -132,25 +133,29 @@ QualityReport assess_quality(const QualityInputs& in) {
 
   if (in.frames_used < min_frames)
     add("too_few_frames",
-        "only " + std::to_string(in.frames_used) + " frames were used: with so few, even the uncertainty is poorly known; "
-        "record at least " + std::to_string(min_frames) + " (10 to 20 is typical)",
+        "only " + std::to_string(in.frames_used) +
+            " frames were used: with so few, even the uncertainty is poorly known; "
+            "record at least " +
+            std::to_string(min_frames) + " (10 to 20 is typical)",
         true);
 
   if (!in.camera_axes.empty() && q.axis_spread_deg < min_axis_spread_deg)
     add("parallel_axes",
-        "the camera rotation axes span only " + fixed_number(q.axis_spread_deg, 1) + " degrees: they all lie near the " + frame +
-            "'s axis " + describe_direction(principal_parent) + ", so the rotation about it and the translation along it "
-            "are poorly determined; record motions that rotate about a perpendicular axis, e.g. the " + frame + "'s " +
-            describe_direction(q.missing_rotation_axis) + ", by 30 degrees or more",
+        "the camera rotation axes span only " + fixed_number(q.axis_spread_deg, 1) +
+            " degrees: they all lie near the " + frame + "'s axis " + describe_direction(principal_parent) +
+            ", so the rotation about it and the translation along it "
+            "are poorly determined; record motions that rotate about a perpendicular axis, e.g. the " +
+            frame + "'s " + describe_direction(q.missing_rotation_axis) + ", by 30 degrees or more",
         true);
 
   // More frames of the same kind help only when the motions are well spread and the gap is small.
-  const bool parallel =
-      std::any_of(q.findings.begin(), q.findings.end(), [](const QualityFinding& f) { return f.code == "parallel_axes"; });
+  const bool parallel = std::any_of(q.findings.begin(), q.findings.end(),
+                                    [](const QualityFinding& f) { return f.code == "parallel_axes"; });
   auto more_frames = [&](double three_sigma, double tolerance) -> std::string {
     const double n = frames_needed(in.frames_used, three_sigma, tolerance);
     if (parallel || !(n <= 4.0 * double(std::max<std::size_t>(in.frames_used, 1)))) return "";
-    return ", or record more frames (about " + std::to_string(static_cast<std::size_t>(n)) + " like these in all would do)";
+    return ", or record more frames (about " + std::to_string(static_cast<std::size_t>(n)) +
+           " like these in all would do)";
   };
   const bool rotation_fails = q.rotation_3sigma_deg && *q.rotation_3sigma_deg > in.tolerance.rotation_deg;
   const bool translation_fails = q.translation_3sigma && *q.translation_3sigma > in.tolerance.translation;
@@ -163,15 +168,15 @@ QualityReport assess_quality(const QualityInputs& in) {
     const auto& ld = *q.least_determined;
     if (rotation_fails)
       add("rotation_uncertain",
-          "the rotation of " + X + " is uncertain by " + sig(*q.rotation_3sigma_deg) + " deg (3 sigma), above the tolerance of " +
-              sig(in.tolerance.rotation_deg) + " deg; it is least determined about the " + frame + "'s axis " +
-              describe_direction(ld.rotation_axis) + " (1 sigma " + sig(ld.rotation_deg) +
-              " deg): add motions that rotate about axes perpendicular to it" +
+          "the rotation of " + X + " is uncertain by " + sig(*q.rotation_3sigma_deg) +
+              " deg (3 sigma), above the tolerance of " + sig(in.tolerance.rotation_deg) +
+              " deg; it is least determined about the " + frame + "'s axis " + describe_direction(ld.rotation_axis) +
+              " (1 sigma " + sig(ld.rotation_deg) + " deg): add motions that rotate about axes perpendicular to it" +
               more_frames(*q.rotation_3sigma_deg, in.tolerance.rotation_deg),
           true);
     if (translation_fails) {
-      std::string text = "the translation of " + X + " is uncertain by " + sig(*q.translation_3sigma) +
-                         unit + " (3 sigma), above the tolerance of " + sig(in.tolerance.translation) + unit +
+      std::string text = "the translation of " + X + " is uncertain by " + sig(*q.translation_3sigma) + unit +
+                         " (3 sigma), above the tolerance of " + sig(in.tolerance.translation) + unit +
                          "; it is least determined along the " + frame + "'s direction " +
                          describe_direction(ld.translation_direction) + " (1 sigma " + sig(ld.translation) + unit +
                          "): add rotations about axes perpendicular to it";
@@ -191,9 +196,10 @@ QualityReport assess_quality(const QualityInputs& in) {
     if (in.frames_rejected.size() > 12) list += ", ...";
     const bool many = double(in.frames_rejected.size()) > max_spike_share * double(n);
     add("pose_spikes",
-        std::to_string(in.frames_rejected.size()) + " of " + std::to_string(n) + " frames were rejected as pose spikes (" +
-            list + ")" +
-            (many ? ": that many points at the robot's pose readings; record at rest, not while the robot changes direction, "
+        std::to_string(in.frames_rejected.size()) + " of " + std::to_string(n) +
+            " frames were rejected as pose spikes (" + list + ")" +
+            (many ? ": that many points at the robot's pose readings; record at rest, not while the robot changes "
+                    "direction, "
                     "and check the time stamps of robot and camera"
                   : "; the result rests on the others"),
         many);

@@ -65,7 +65,7 @@ struct QualityReport {
   double axis_spread_deg = 0;
   Vector3<double> principal_camera_axis = Vector3<double>::UnitZ();  ///< camera frame
   Vector3<double> missing_rotation_axis = Vector3<double>::UnitX();  ///< X's parent frame
-  double median_rotation_deg = 0;  ///< rotation angle of the camera motions used
+  double median_rotation_deg = 0;                                    ///< rotation angle of the camera motions used
   std::optional<NoiseSplit> noise;
   std::size_t frames_used = 0, frames_rejected = 0;
 

@@ -88,7 +88,10 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
     std::vector<std::uint32_t> scoring;
     const std::size_t n_scoring = std::min(candidates.size(), detail::scoring_motions);
     for (std::size_t j = 0; j < n_scoring; ++j) scoring.push_back(candidates[j * candidates.size() / n_scoring]);
-    struct Scored { Pose X; double qr, qt; };
+    struct Scored {
+      Pose X;
+      double qr, qt;
+    };
     std::vector<Scored> scored;
     const std::size_t n_samples = std::min<std::size_t>(pairs.size(), 100);
     // A pair drawn again scores as before: its entry is repeated rather than recomputed (with a
@@ -115,14 +118,18 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
     // Rank by the sum of both quantiles, each relative to its median over the samples, so that
     // neither the length unit nor the rotation/translation balance decides.
     std::vector<double> all_qr, all_qt;
-    for (const auto& s : scored) { all_qr.push_back(s.qr); all_qt.push_back(s.qt); }
+    for (const auto& s : scored) {
+      all_qr.push_back(s.qr);
+      all_qt.push_back(s.qt);
+    }
     const double mr = std::max(quantile(all_qr, 0.5), 1e-300), mt = std::max(quantile(all_qt, 0.5), 1e-300);
     const auto it = std::min_element(scored.begin(), scored.end(), [&](const Scored& a, const Scored& b) {
       return a.qr / mr + a.qt / mt < b.qr / mr + b.qt / mt;
     });
     const double sigma_r = it->qr / maxwell_q25, sigma_t = it->qt / maxwell_q25;
     if (!opt.rotation_threshold) thr_r = std::max(detail::min_rotation_threshold, detail::inlier_sigmas * sigma_r);
-    if (!opt.translation_threshold) thr_t = std::max(detail::min_translation_threshold, detail::inlier_sigmas * sigma_t);
+    if (!opt.translation_threshold)
+      thr_t = std::max(detail::min_translation_threshold, detail::inlier_sigmas * sigma_t);
     best.X = it->X;
   }
 
@@ -171,9 +178,11 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
     if (!opt.rotation_threshold || !opt.translation_threshold) {
       residuals(best.X, best.inliers, r, t);
       if (!opt.rotation_threshold)
-        thr_r = std::max(detail::min_rotation_threshold, detail::inlier_sigmas * rotation_quantile(r, 0.5) / maxwell_median);
+        thr_r = std::max(detail::min_rotation_threshold,
+                         detail::inlier_sigmas * rotation_quantile(r, 0.5) / maxwell_median);
       if (!opt.translation_threshold)
-        thr_t = std::max(detail::min_translation_threshold, detail::inlier_sigmas * translation_quantile(t, 0.5) / maxwell_median);
+        thr_t = std::max(detail::min_translation_threshold,
+                         detail::inlier_sigmas * translation_quantile(t, 0.5) / maxwell_median);
     }
     auto in = consensus(best.X);
     const bool same = in == best.inliers;

@@ -96,7 +96,8 @@ struct AxisArrays {
 #if defined(__x86_64__) && !defined(__EMSCRIPTEN__)
   __attribute__((target_clones("avx2", "default")))
 #endif
-  void rate(const Vector3<double>& a, std::uint32_t begin, std::uint32_t end, double* out) const {
+  void
+  rate(const Vector3<double>& a, std::uint32_t begin, std::uint32_t end, double* out) const {
     const double ax = a.x(), ay = a.y(), az = a.z();
     const double *px = x.data(), *py = y.data(), *pz = z.data();
     for (std::uint32_t b = begin; b < end; ++b) out[b - begin] = std::abs(ax * px[b] + ay * py[b] + az * pz[b]);
@@ -216,7 +217,8 @@ struct AxisTree {
     }
     n.centre = c.norm() > 0 ? Vector3<double>(c.normalized()) : Vector3<double>(Vector3<double>::UnitZ());
     double cos_radius = 1;
-    for (std::uint32_t j = begin; j < end; ++j) cos_radius = std::min(cos_radius, std::abs(n.centre.dot(axes[order[j]])));
+    for (std::uint32_t j = begin; j < end; ++j)
+      cos_radius = std::min(cos_radius, std::abs(n.centre.dot(axes[order[j]])));
     // Padded: an angle from its cosine near 1 is exact only to ~1.5e-8 rad, and a bound must
     // never come out too high. (A radius of pi/2 or more, padded, bounds nothing: cosine <= 0.)
     const double radius = std::acos(cos_radius) + 1e-7;
@@ -303,7 +305,7 @@ std::vector<MotionPair> select_pairs_scalable(std::span<const Vector3<double>> a
       double skip_above = 2;  // |a . c_q| beyond which a member is skipped (2: never)
       if (!same) {
         const detail::Angle lim = detail::Angle::from_cos(limit() + detail::bound_margin);
-        if (lim.cos < Q.radius.cos)  // D > 0
+        if (lim.cos < Q.radius.cos)                                      // D > 0
           skip_above = lim.cos * Q.radius.cos + lim.sin * Q.radius.sin;  // cos(lim - r_q)
       }
       // Fast ratings of a member against the other leaf, the exact one where it can count.

@@ -72,8 +72,8 @@ double default_max_gap(std::span<const StreamSample> stream) { return 5 * stream
 
 std::optional<Pose> interpolate_stream(std::span<const StreamSample> stream, double t, double max_gap) {
   if (stream.empty() || !(t >= stream.front().time) || !(t <= stream.back().time)) return std::nullopt;
-  const auto it = std::upper_bound(stream.begin(), stream.end(), t,
-                                   [](double v, const StreamSample& s) { return v < s.time; });
+  const auto it =
+      std::upper_bound(stream.begin(), stream.end(), t, [](double v, const StreamSample& s) { return v < s.time; });
   if (it == stream.end()) return stream.back().base_T_hand;  // t is the last time stamp
   const StreamSample& b = *it;
   const StreamSample& a = *(it - 1);
@@ -127,17 +127,18 @@ SpeedCorrelation correlate_angular_speed(std::span<const StreamSample> stream, s
   out.speed_pairs = pairs.size();
   if (pairs.size() < 10)
     throw CalibrationError(CalibrationError::Kind::too_few_frames,
-                           "the time offset needs at least 10 pairs of frames with the pattern about " + fixed_number(interval, 2) +
-                               " s apart, found " +
-                               std::to_string(pairs.size()) + "; give --time-offset");
+                           "the time offset needs at least 10 pairs of frames with the pattern about " +
+                               fixed_number(interval, 2) + " s apart, found " + std::to_string(pairs.size()) +
+                               "; give --time-offset");
   out.camera_speed_rms_deg = std::sqrt(sq / double(pairs.size())) / deg;
   // How far the camera turns in all: from its first orientation, the largest angle reached.
   double range = 0;
-  for (const auto& f : seen) range = std::max(range, angle_between(seen.front().camera_T_target->q, f.camera_T_target->q));
+  for (const auto& f : seen)
+    range = std::max(range, angle_between(seen.front().camera_T_target->q, f.camera_T_target->q));
   if (range < 5 * deg)
     throw CalibrationError(CalibrationError::Kind::degenerate,
-                           "the camera hardly turns (at most " + fixed_number(range / deg, 2) + " deg from its first pose over " +
-                               std::to_string(seen.size()) +
+                           "the camera hardly turns (at most " + fixed_number(range / deg, 2) +
+                               " deg from its first pose over " + std::to_string(seen.size()) +
                                " frames): a still recording shows no time offset; move while recording, or give "
                                "--time-offset");
   // Grid: a quarter of the finer of the two periods, at most 4001 offsets.
@@ -195,15 +196,16 @@ SpeedCorrelation correlate_angular_speed(std::span<const StreamSample> stream, s
   if (best < 0.5)
     throw CalibrationError(CalibrationError::Kind::degenerate,
                            "the robot's and the camera's angular speeds do not match at any time offset within " +
-                               fixed_number(max_offset, 3) + " s (best rank correlation " + fixed_number(best, 2) + " at " +
-                               fixed_number(out.offsets[std::size_t(best_i)], 4) +
+                               fixed_number(max_offset, 3) + " s (best rank correlation " + fixed_number(best, 2) +
+                               " at " + fixed_number(out.offsets[std::size_t(best_i)], 4) +
                                " s): are the two streams from the same recording? A larger --max-offset, or give "
                                "--time-offset");
   out.best_offset = out.offsets[std::size_t(best_i)];
   out.peak = best;
   // Parabola through the peak and its neighbours.
   const std::size_t i = std::size_t(best_i);
-  if (i > 0 && i + 1 < out.offsets.size() && std::isfinite(out.correlation[i - 1]) && std::isfinite(out.correlation[i + 1])) {
+  if (i > 0 && i + 1 < out.offsets.size() && std::isfinite(out.correlation[i - 1]) &&
+      std::isfinite(out.correlation[i + 1])) {
     const double cm = out.correlation[i - 1], c0 = out.correlation[i], cp = out.correlation[i + 1];
     const double den = cm - 2 * c0 + cp;
     if (den < 0) out.best_offset += std::clamp(0.5 * (cm - cp) / den, -0.5, 0.5) * step;
@@ -211,8 +213,8 @@ SpeedCorrelation correlate_angular_speed(std::span<const StreamSample> stream, s
   return out;
 }
 
-CalibrationResult calibrate_stream(std::span<const StreamSample> stream_in, std::span<const TimedFrame> frames_in, Setup setup,
-                                   const CalibrationOptions& calibration, const StreamOptions& options,
+CalibrationResult calibrate_stream(std::span<const StreamSample> stream_in, std::span<const TimedFrame> frames_in,
+                                   Setup setup, const CalibrationOptions& calibration, const StreamOptions& options,
                                    const Progress& progress) {
   // The input checks of calibrate(), for the stream and the frames: finite times, increasing
   // along the stream; finite poses with unit quaternions up to drift (then normalised).
@@ -221,7 +223,8 @@ CalibrationResult calibrate_stream(std::span<const StreamSample> stream_in, std:
     const double n2 = p.q.w * p.q.w + p.q.x * p.q.x + p.q.y * p.q.y + p.q.z * p.q.z;
     if (!std::isfinite(n2) || !p.t.allFinite() || !(p.t.cwiseAbs().maxCoeff() < 1e150))
       bad(where + ": non-finite or too large pose");
-    if (!(std::abs(std::sqrt(n2) - 1) <= quaternion_norm_tolerance)) bad(where + ": quaternion norm outside [0.9, 1.1]");
+    if (!(std::abs(std::sqrt(n2) - 1) <= quaternion_norm_tolerance))
+      bad(where + ": quaternion norm outside [0.9, 1.1]");
     p.q = p.q.normalized();
     return p;
   };
@@ -239,8 +242,9 @@ CalibrationResult calibrate_stream(std::span<const StreamSample> stream_in, std:
     if (f.camera_T_target) f.camera_T_target = checked(*f.camera_T_target, where);
   }
   if (stream.size() < 2)
-    throw CalibrationError(CalibrationError::Kind::too_few_frames,
-                           "the robot stream holds " + std::to_string(stream.size()) + " pose(s), at least 2 are needed");
+    throw CalibrationError(
+        CalibrationError::Kind::too_few_frames,
+        "the robot stream holds " + std::to_string(stream.size()) + " pose(s), at least 2 are needed");
   const double max_gap = options.max_gap ? *options.max_gap : default_max_gap(stream);
   if (!(max_gap >= 0)) throw CalibrationError(CalibrationError::Kind::invalid_input, "max gap must not be negative");
   if (!(options.max_offset >= 0) || !std::isfinite(options.max_offset))
@@ -256,7 +260,8 @@ CalibrationResult calibrate_stream(std::span<const StreamSample> stream_in, std:
     if (!std::isfinite(*options.time_offset))
       throw CalibrationError(CalibrationError::Kind::invalid_input, "the time offset must be a finite number");
     CalibrationResult r = with_offset(*options.time_offset, calibration);
-    r.time_offset = CalibrationResult::TimeOffset{*options.time_offset, false, std::nullopt, *options.time_offset, 0, {}, {}};
+    r.time_offset =
+        CalibrationResult::TimeOffset{*options.time_offset, false, std::nullopt, *options.time_offset, 0, {}, {}};
     return r;
   }
 
@@ -282,7 +287,8 @@ CalibrationResult calibrate_stream(std::span<const StreamSample> stream_in, std:
   const double w = 2 * period;  // half-window of the velocity
   // The coarse peak is broad (its error up to a few tens of ms): search within two camera
   // periods or 8 grid steps of it.
-  const double camera_period = frames.size() > 1 ? std::abs(frames.back().time - frames.front().time) / double(frames.size() - 1) : 0;
+  const double camera_period =
+      frames.size() > 1 ? std::abs(frames.back().time - frames.front().time) / double(frames.size() - 1) : 0;
   const double radius = std::max(8 * grid, 2 * camera_period);
   const double window = radius + 2 * w;
   std::vector<TimedFrame> kept;
@@ -322,9 +328,11 @@ CalibrationResult calibrate_stream(std::span<const StreamSample> stream_in, std:
         return joint_residual(rf.X, rf.Y, m, setup, profile.rotation_scale, profile.translation_scale);
       };
       Eigen::Matrix<double, 6, 13> J;
-      J.leftCols<12>() = joint_residual_jacobian(rf.X, rf.Y, o, setup, profile.rotation_scale, profile.translation_scale);
+      J.leftCols<12>() =
+          joint_residual_jacobian(rf.X, rf.Y, o, setup, profile.rotation_scale, profile.translation_scale);
       J.col(12) = (moved(h) - moved(-h)) / (2 * h);
-      const Eigen::Matrix<double, 6, 1> r = joint_residual(rf.X, rf.Y, o, setup, profile.rotation_scale, profile.translation_scale);
+      const Eigen::Matrix<double, 6, 1> r =
+          joint_residual(rf.X, rf.Y, o, setup, profile.rotation_scale, profile.translation_scale);
       L.H.noalias() += J.transpose() * J;
       L.g.noalias() += J.transpose() * r;
     }
@@ -374,9 +382,11 @@ CalibrationResult calibrate_stream(std::span<const StreamSample> stream_in, std:
   }
 
   CalibrationOptions last = calibration;
-  if (added) last.added_X_covariance = calibration.added_X_covariance ? *calibration.added_X_covariance + *added : *added;
+  if (added)
+    last.added_X_covariance = calibration.added_X_covariance ? *calibration.added_X_covariance + *added : *added;
   CalibrationResult r = with_offset(best, last);
-  r.time_offset = CalibrationResult::TimeOffset{best, true, sigma, corr.best_offset, corr.peak, corr.offsets, corr.correlation};
+  r.time_offset =
+      CalibrationResult::TimeOffset{best, true, sigma, corr.best_offset, corr.peak, corr.offsets, corr.correlation};
   return r;
 }
 

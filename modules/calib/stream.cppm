@@ -16,7 +16,7 @@ export namespace hec {
 
 /// One pose of the robot stream, on the robot's clock.
 struct StreamSample {
-  double time = 0;             ///< seconds, increasing along the stream
+  double time = 0;  ///< seconds, increasing along the stream
   Pose base_T_hand;
   std::vector<double> joints;  ///< joint values when the robot reports them (may be empty)
 };
@@ -76,8 +76,8 @@ struct StreamOptions {
 /// re-optimised at each offset, on the frames the linear robust estimate kept). The result's
 /// time_offset holds the offset and its one-sigma (from the cost's curvature), and the
 /// uncertainty of X includes what the offset's uncertainty adds. Throws CalibrationError.
-CalibrationResult calibrate_stream(std::span<const StreamSample> stream, std::span<const TimedFrame> frames, Setup setup,
-                                   const CalibrationOptions& calibration = {}, const StreamOptions& options = {},
-                                   const Progress& progress = {});
+CalibrationResult calibrate_stream(std::span<const StreamSample> stream, std::span<const TimedFrame> frames,
+                                   Setup setup, const CalibrationOptions& calibration = {},
+                                   const StreamOptions& options = {}, const Progress& progress = {});
 
 }  // namespace hec

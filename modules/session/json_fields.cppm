@@ -32,9 +32,7 @@ using json = nlohmann::ordered_json;
 std::string join(const std::string& path, std::string_view key) {
   return path.empty() ? std::string(key) : path + "." + std::string(key);
 }
-std::string at_index(const std::string& path, std::size_t i) {
-  return path + "[" + std::to_string(i) + "]";
-}
+std::string at_index(const std::string& path, std::size_t i) { return path + "[" + std::to_string(i) + "]"; }
 
 std::string describe(const json& j) {
   if (j.is_string()) return "a string";
@@ -52,12 +50,16 @@ void check_depth(std::string_view text) {
   for (std::size_t i = 0; i < text.size(); ++i) {
     const char c = text[i];
     if (in_string) {
-      if (escaped) escaped = false;
-      else if (c == '\\') escaped = true;
-      else if (c == '"') in_string = false;
+      if (escaped)
+        escaped = false;
+      else if (c == '\\')
+        escaped = true;
+      else if (c == '"')
+        in_string = false;
       continue;
     }
-    if (c == '"') in_string = true;
+    if (c == '"')
+      in_string = true;
     else if (c == '[' || c == '{') {
       if (++depth > max_json_depth)
         fail("", "nesting deeper than " + std::to_string(max_json_depth) + " levels at byte " + std::to_string(i));
@@ -98,8 +100,10 @@ class PathTracker {
     for (std::size_t i = 0; i < stack_.size(); ++i) {
       const Frame& f = stack_[i];
       const bool last = i + 1 == stack_.size();
-      if (f.is_array) p += "[" + std::to_string(last ? f.index + 1 : f.index) + "]";
-      else if (!f.key.empty()) p += (p.empty() ? "" : ".") + f.key;
+      if (f.is_array)
+        p += "[" + std::to_string(last ? f.index + 1 : f.index) + "]";
+      else if (!f.key.empty())
+        p += (p.empty() ? "" : ".") + f.key;
     }
     return p;
   }
@@ -118,7 +122,8 @@ class PathTracker {
 
 json parse_text(std::string_view text, std::string_view what) {
   std::size_t first = 0;
-  while (first < text.size() && (text[first] == ' ' || text[first] == '\n' || text[first] == '\r' || text[first] == '\t'))
+  while (first < text.size() &&
+         (text[first] == ' ' || text[first] == '\n' || text[first] == '\r' || text[first] == '\t'))
     ++first;
   if (first == text.size()) fail("", std::string("empty input (no JSON ") + std::string(what) + ")");
   check_depth(text);
@@ -210,8 +215,7 @@ std::vector<double> get_numbers(const json& j, const std::string& path) {
 template <std::size_t N>
 std::array<double, N> get_fixed(const json& j, const std::string& path) {
   if (!j.is_array()) fail(path, "expected an array of " + std::to_string(N) + " numbers, got " + describe(j));
-  if (j.size() != N)
-    fail(path, "expected " + std::to_string(N) + " numbers, got " + std::to_string(j.size()));
+  if (j.size() != N) fail(path, "expected " + std::to_string(N) + " numbers, got " + std::to_string(j.size()));
   std::array<double, N> out{};
   for (std::size_t i = 0; i < N; ++i) out[i] = get_number(j[i], at_index(path, i));
   return out;

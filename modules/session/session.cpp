@@ -66,7 +66,8 @@ std::vector<Observation> observations(const Session& s, double time_offset) {
   }
   std::vector<Observation> out;
   out.reserve(s.frames.size());
-  for (const SessionFrame& f : s.frames) out.push_back({f.index, f.base_T_hand.value_or(Pose::identity()), f.camera_T_target});
+  for (const SessionFrame& f : s.frames)
+    out.push_back({f.index, f.base_T_hand.value_or(Pose::identity()), f.camera_T_target});
   return out;
 }
 

@@ -21,21 +21,21 @@ export namespace hec {
 /// Pinhole intrinsics of the camera (pixels).
 struct CameraInfo {
   int width = 0, height = 0;
-  std::array<double, 9> K{};          ///< row-major [fx 0 cx; 0 fy cy; 0 0 1]
-  std::vector<double> distortion;     ///< OpenCV order k1 k2 p1 p2 [k3 ...]; may be empty
+  std::array<double, 9> K{};       ///< row-major [fx 0 cx; 0 fy cy; 0 0 1]
+  std::vector<double> distortion;  ///< OpenCV order k1 k2 p1 p2 [k3 ...]; may be empty
 };
 
 /// The calibration pattern.
 struct TargetInfo {
-  std::string type = "chessboard";    ///< e.g. "chessboard", "apriltag"
-  int cols = 0, rows = 0;             ///< inner corners (chessboard)
-  double square = 0;                  ///< square (or tag) size, in the session's length unit
+  std::string type = "chessboard";  ///< e.g. "chessboard", "apriltag"
+  int cols = 0, rows = 0;           ///< inner corners (chessboard)
+  double square = 0;                ///< square (or tag) size, in the session's length unit
 };
 
 /// One recorded frame of a session.
 struct SessionFrame {
-  int index = 0;                              ///< as recorded; unique within a session
-  std::optional<double> time;                 ///< seconds (required with a robot stream)
+  int index = 0;               ///< as recorded; unique within a session
+  std::optional<double> time;  ///< seconds (required with a robot stream)
   /// From the robot; may be missing when the session has a robot stream, which then gives the
   /// hand pose (and wins over this one).
   std::optional<Pose> base_T_hand;
@@ -47,16 +47,16 @@ struct SessionFrame {
 
 /// Known truth of a simulated session.
 struct GroundTruth {
-  Pose X;                   ///< hand_T_camera (eye-in-hand) or base_T_camera (eye-to-hand)
-  std::optional<Pose> Y;    ///< by-product: base_T_target (eye-in-hand) or hand_T_target (eye-to-hand)
+  Pose X;                             ///< hand_T_camera (eye-in-hand) or base_T_camera (eye-to-hand)
+  std::optional<Pose> Y;              ///< by-product: base_T_target (eye-in-hand) or hand_T_target (eye-to-hand)
   std::optional<double> time_offset;  ///< seconds, of a simulated robot stream
 };
 
 /// A whole session file in memory.
 struct Session {
-  std::string length_unit = "mm";             ///< "m" or "mm"
+  std::string length_unit = "mm";  ///< "m" or "mm"
   Setup setup = Setup::eye_in_hand;
-  std::optional<std::string> robot_model;     ///< robot.model
+  std::optional<std::string> robot_model;  ///< robot.model
   std::optional<CameraInfo> camera;
   std::optional<TargetInfo> target;
   std::vector<SessionFrame> frames;
@@ -64,7 +64,7 @@ struct Session {
   /// every frame holds its own hand pose.
   std::vector<StreamSample> robot_stream;
   std::optional<GroundTruth> ground_truth;
-  std::string extra;                          ///< unknown top-level fields as a JSON object text
+  std::string extra;  ///< unknown top-level fields as a JSON object text
 };
 
 /// Parses and validates a session document. Throws SessionError.
@@ -134,8 +134,8 @@ std::string next_pose_to_json(const NextPose& next, Setup setup, std::string_vie
 struct ResultTransforms {
   Setup setup = Setup::eye_in_hand;
   std::string length_unit = "mm";
-  Pose X;                  ///< hand_T_camera or base_T_camera
-  std::optional<Pose> Y;   ///< base_T_target or hand_T_target, when present
+  Pose X;                             ///< hand_T_camera or base_T_camera
+  std::optional<Pose> Y;              ///< base_T_target or hand_T_target, when present
   std::optional<double> time_offset;  ///< seconds, when the result came from a robot stream
 };
 

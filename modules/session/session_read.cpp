@@ -23,8 +23,10 @@ SessionFrame parse_frame(const json& j, const std::string& path, bool has_stream
   SessionFrame f;
   f.index = get_int(require(j, "index", path), join(path, "index"));
   if (f.index < 0) fail(join(path, "index"), "negative frame index " + std::to_string(f.index));
-  if (const json* t = optional_member(j, "time")) f.time = get_number(*t, join(path, "time"));
-  else if (has_stream) fail(join(path, "time"), "missing (frames of a session with a robot_stream need their time)");
+  if (const json* t = optional_member(j, "time"))
+    f.time = get_number(*t, join(path, "time"));
+  else if (has_stream)
+    fail(join(path, "time"), "missing (frames of a session with a robot_stream need their time)");
   if (const json* h = has_stream ? optional_member(j, "base_T_hand") : &require(j, "base_T_hand", path))
     f.base_T_hand = get_pose(*h, join(path, "base_T_hand"));
   if (const json* c = optional_member(j, "camera_T_target"))
@@ -47,7 +49,8 @@ std::vector<StreamSample> parse_stream(const json& j) {
     StreamSample sample;
     sample.time = get_number(require(j[i], "time", p), join(p, "time"));
     if (!out.empty() && !(sample.time > out.back().time))
-      fail(join(p, "time"), "not increasing (" + json(sample.time).dump() + " after " + json(out.back().time).dump() + ")");
+      fail(join(p, "time"),
+           "not increasing (" + json(sample.time).dump() + " after " + json(out.back().time).dump() + ")");
     sample.base_T_hand = get_pose(require(j[i], "base_T_hand", p), join(p, "base_T_hand"));
     if (const json* q = optional_member(j[i], "joints")) sample.joints = get_numbers(*q, join(p, "joints"));
     out.push_back(std::move(sample));
@@ -90,8 +93,8 @@ GroundTruth parse_truth(const json& j, Setup setup) {
   require_object(j, path);
   const Setup other = setup == Setup::eye_in_hand ? Setup::eye_to_hand : Setup::eye_in_hand;
   if (j.contains(x_name(other)) && !j.contains(x_name(setup)))
-    fail(join(path, x_name(other)),
-         std::string("given for an ") + std::string(to_string(setup)) + " session, expected " + std::string(x_name(setup)));
+    fail(join(path, x_name(other)), std::string("given for an ") + std::string(to_string(setup)) +
+                                        " session, expected " + std::string(x_name(setup)));
   GroundTruth g;
   g.X = get_pose(require(j, x_name(setup), path), join(path, x_name(setup)));
   if (const json* y = optional_member(j, y_name(setup))) g.Y = get_pose(*y, join(path, y_name(setup)));

@@ -104,8 +104,8 @@ json quality_json(const QualityReport& q) {
   j["principal_camera_axis"] = vec3_json(q.principal_camera_axis);
   j["missing_rotation_axis"] = vec3_json(q.missing_rotation_axis);
   j["median_rotation_deg"] = q.median_rotation_deg;
-  j["noise"] = q.noise ? json{{"camera_share", q.noise->camera_share}, {"robot_share", q.noise->robot_share}}
-                       : json(nullptr);
+  j["noise"] =
+      q.noise ? json{{"camera_share", q.noise->camera_share}, {"robot_share", q.noise->robot_share}} : json(nullptr);
   j["frames_used"] = q.frames_used;
   j["frames_rejected"] = q.frames_rejected;
   return j;
@@ -114,7 +114,9 @@ json quality_json(const QualityReport& q) {
 namespace {
 json uncertainty_json(const std::optional<CalibrationResult::Uncertainty>& u) {
   if (!u) return nullptr;
-  return {{"rotation_deg", u->rotation_deg}, {"translation", u->translation}, {"translation_xyz", vec3_json(u->translation_xyz)}};
+  return {{"rotation_deg", u->rotation_deg},
+          {"translation", u->translation},
+          {"translation_xyz", vec3_json(u->translation_xyz)}};
 }
 
 json suggestion_json(const PoseSuggestion& s) {
@@ -187,9 +189,10 @@ json result_object(const CalibrationResult& r, std::string_view length_unit) {
   doc["translation_rms"] = r.translation_rms;
   if (r.uncertainty) {
     const auto& u = *r.uncertainty;
-    doc["uncertainty"] = {{"rotation_deg", u.rotation_deg},
-                          {"translation", u.translation},
-                          {"translation_xyz", json::array({u.translation_xyz.x(), u.translation_xyz.y(), u.translation_xyz.z()})}};
+    doc["uncertainty"] = {
+        {"rotation_deg", u.rotation_deg},
+        {"translation", u.translation},
+        {"translation_xyz", json::array({u.translation_xyz.x(), u.translation_xyz.y(), u.translation_xyz.z()})}};
   }
   doc["quality"] = quality_json(r.quality);
   if (r.time_offset) {
@@ -227,8 +230,7 @@ std::string result_to_json(const CalibrationResult& r, std::string_view length_u
   return result_object(r, length_unit).dump(2) + "\n";
 }
 
-std::string result_to_json(const CalibrationResult& r, std::string_view length_unit,
-                           const CalibrationOptions& o) {
+std::string result_to_json(const CalibrationResult& r, std::string_view length_unit, const CalibrationOptions& o) {
   json doc = result_object(r, length_unit);
   json opt = json::object();
   opt["method"] = std::string(to_string(o.method));
@@ -236,8 +238,10 @@ std::string result_to_json(const CalibrationResult& r, std::string_view length_u
   opt["max_angle_deg"] = o.max_angle_deg;
   opt["pair_fraction"] = o.pair_fraction;
   opt["pair_count"] = o.pair_count ? json(*o.pair_count) : json(nullptr);
-  opt["ransac_rotation_threshold_deg"] = o.ransac_rotation_threshold_deg ? json(*o.ransac_rotation_threshold_deg) : json(nullptr);
-  opt["ransac_translation_threshold"] = o.ransac_translation_threshold ? json(*o.ransac_translation_threshold) : json(nullptr);
+  opt["ransac_rotation_threshold_deg"] =
+      o.ransac_rotation_threshold_deg ? json(*o.ransac_rotation_threshold_deg) : json(nullptr);
+  opt["ransac_translation_threshold"] =
+      o.ransac_translation_threshold ? json(*o.ransac_translation_threshold) : json(nullptr);
   opt["ransac_confidence"] = o.ransac_confidence;
   opt["seed"] = o.seed;
   opt["refine"] = o.refine;

@@ -27,9 +27,7 @@ constexpr double motion_lever = 300.0;
 Quat rot_x(double a) { return Quat::from_axis_angle(Vector3<double>::UnitX(), a); }
 Quat rot_y(double a) { return Quat::from_axis_angle(Vector3<double>::UnitY(), a); }
 Quat rot_z(double a) { return Quat::from_axis_angle(Vector3<double>::UnitZ(), a); }
-Quat rpy_deg(double roll, double pitch, double yaw) {
-  return Quat::from_euler_rpy(roll * deg, pitch * deg, yaw * deg);
-}
+Quat rpy_deg(double roll, double pitch, double yaw) { return Quat::from_euler_rpy(roll * deg, pitch * deg, yaw * deg); }
 
 /// Measurement noise: rotation by an angle ~ N(0, rotation_sigma) (radians) about a uniformly
 /// random axis, translation ~ N(0, translation_sigma) per axis. Always draws the same count of
@@ -46,11 +44,11 @@ Pose noise_pose(Random& rng, double rotation_sigma, double translation_sigma) {
 // The shaft passes through the fixed fulcrum; the shaft frame has its z axis along the shaft,
 // pointing into the body, and its origin at the plug (hand frame origin), outside the body.
 
-const Vector3<double> fulcrum(600.0, 0.0, 300.0);           // trocar point in the base frame
+const Vector3<double> fulcrum(600.0, 0.0, 300.0);                           // trocar point in the base frame
 const Quat base_R_nominal_shaft = rot_z(165.0 * deg) * rot_y(155.0 * deg);  // shaft down, inclined
-const Quat shaft_R_hand = rpy_deg(5.0, -8.0, 40.0);         // flange frame vs. shaft frame
-constexpr double nominal_tip_depth = 100.0;                 // tip below the fulcrum, mm
-constexpr double shaft_length = 300.0;                      // plug to tip, mm
+const Quat shaft_R_hand = rpy_deg(5.0, -8.0, 40.0);                         // flange frame vs. shaft frame
+constexpr double nominal_tip_depth = 100.0;                                 // tip below the fulcrum, mm
+constexpr double shaft_length = 300.0;                                      // plug to tip, mm
 
 /// The four degrees of freedom of the endoscope.
 struct EndoscopeParams {
@@ -126,8 +124,7 @@ Vector3<double> in_cone(const Vector3<double>& c, double h, Random& rng) {
 /// positions spread over a ball of 200 mm radius (relative translations of a few hundred mm).
 /// Eye-in-hand: base_T_hand_k+1 = base_T_hand_k * M_k (axis in the hand frame);
 /// eye-to-hand: base_T_hand_k+1 = M_k * base_T_hand_k (axis in the base frame).
-std::vector<Pose> cone_path(int frames, Setup setup, const Vector3<double>& axis, double half_angle,
-                            Random& rng) {
+std::vector<Pose> cone_path(int frames, Setup setup, const Vector3<double>& axis, double half_angle, Random& rng) {
   std::vector<Pose> path{cone_start_base_T_hand};
   const Vector3<double>& start = cone_start_base_T_hand.t;
   for (int i = 1; i < frames; ++i) {
@@ -204,8 +201,7 @@ void check_options(const SimulationOptions& o) {
          "cone_half_angle_deg must be in [0, 90]");
   ensure(o.waypoints == 0 || (o.waypoints >= 2 && o.waypoints <= o.frames),
          "waypoints must be 0 (automatic) or in [2, frames]");
-  ensure(o.mode == SimulationMode::cone || o.setup == Setup::eye_in_hand,
-         "endoscope simulation is eye-in-hand only");
+  ensure(o.mode == SimulationMode::cone || o.setup == Setup::eye_in_hand, "endoscope simulation is eye-in-hand only");
   if (o.hand_T_camera) {
     ensure(o.hand_T_camera->q.is_unit(1e-6) && o.hand_T_camera->t.allFinite(),
            "hand_T_camera must have a unit quaternion and a finite translation");
@@ -240,7 +236,7 @@ SimulatedSession simulate(const SimulationOptions& options) {
     s.true_base_T_hand = cone_path(n, s.setup, s.cone_axis, options.cone_half_angle_deg * deg, path_rng);
   } else {
     s.cone_axis = Vector3<double>(-0.3, 0.5, 0.81).normalized();
-    s.hand_T_camera = options.hand_T_camera.value_or(default_base_T_camera());  // base_T_camera
+    s.hand_T_camera = options.hand_T_camera.value_or(default_base_T_camera());              // base_T_camera
     s.base_T_target = Pose{rpy_deg(70.0, 68.0, 71.0), Vector3<double>(22.0, -5.0, -56.0)};  // hand_T_target
     s.true_base_T_hand = cone_path(n, s.setup, s.cone_axis, options.cone_half_angle_deg * deg, path_rng);
   }
@@ -263,9 +259,8 @@ SimulatedSession simulate(const SimulationOptions& options) {
     const Pose& base_T_hand = s.true_base_T_hand[u];
     // Eye-in-hand: camera_T_target = inverse(hand_T_camera) * inverse(base_T_hand) * base_T_target;
     // eye-to-hand: camera_T_target = inverse(base_T_camera) * base_T_hand * hand_T_target.
-    const Pose camera_T_target = s.setup == Setup::eye_in_hand
-                                     ? X_inverse * base_T_hand.inverse() * s.base_T_target
-                                     : X_inverse * base_T_hand * s.base_T_target;
+    const Pose camera_T_target = s.setup == Setup::eye_in_hand ? X_inverse * base_T_hand.inverse() * s.base_T_target
+                                                               : X_inverse * base_T_hand * s.base_T_target;
     Pose measured_base_T_hand = base_T_hand;
     if (spike[u]) measured_base_T_hand = measured_base_T_hand * *spike[u];
     measured_base_T_hand = measured_base_T_hand * noise_pose(robot_noise_rng, options.robot_rotation_noise_deg * deg,
@@ -322,7 +317,8 @@ GuidanceScenario guidance_scenario(GuidanceScenarioKind kind, std::uint64_t seed
       const Vector3<double> axis = in_cone(Vector3<double>::UnitX(), h, rng);
       const Quat R = Quat::from_axis_angle(axis, (-35.0 + 70.0 * s) * deg);
       // Held by hand, not on a fixture: the camera's position wanders by some 20 mm.
-      g.start.push_back({(R * base_T_hand0.q).normalized(), R.rotate(base_T_hand0.t - centre) + centre + rng.in_ball(20.0)});
+      g.start.push_back(
+          {(R * base_T_hand0.q).normalized(), R.rotate(base_T_hand0.t - centre) + centre + rng.in_ball(20.0)});
     }
   }
   return g;

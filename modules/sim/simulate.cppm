@@ -36,9 +36,9 @@ enum class SimulationMode {
 /// measured = true * noise.
 struct SimulationOptions {
   SimulationMode mode = SimulationMode::endoscope;
-  Setup setup = Setup::eye_in_hand;  ///< cone mode supports both; endoscope is eye-in-hand
-  int frames = 100;                  ///< number of frames, at least 2
-  std::uint64_t seed = 1;            ///< same seed and options, same session
+  Setup setup = Setup::eye_in_hand;         ///< cone mode supports both; endoscope is eye-in-hand
+  int frames = 100;                         ///< number of frames, at least 2
+  std::uint64_t seed = 1;                   ///< same seed and options, same session
   double camera_rotation_noise_deg = 0.03;  ///< std dev of the rotation noise on camera_T_target
   double camera_translation_noise = 0.1;    ///< per-axis std dev of its translation noise
   double robot_rotation_noise_deg = 0.02;   ///< std dev of the rotation noise on base_T_hand
@@ -61,8 +61,8 @@ struct SimulatedSession {
   std::vector<Observation> frames;  ///< index 0..n-1; base_T_hand noisy (+spikes), camera_T_target noisy
   std::vector<double> times;        ///< seconds, 0.2 s apart
   Setup setup = Setup::eye_in_hand;
-  Pose hand_T_camera;  ///< truth X: hand_T_camera (eye-in-hand) or base_T_camera (eye-to-hand)
-  Pose base_T_target;  ///< truth Y: base_T_target (eye-in-hand) or hand_T_target (eye-to-hand)
+  Pose hand_T_camera;                  ///< truth X: hand_T_camera (eye-in-hand) or base_T_camera (eye-to-hand)
+  Pose base_T_target;                  ///< truth Y: base_T_target (eye-in-hand) or hand_T_target (eye-to-hand)
   std::vector<int> spike_frames;       ///< indices that got a spike, sorted
   std::vector<Pose> true_base_T_hand;  ///< noise-free robot poses (for the hardware simulator)
   /// Cone mode: the unit cone axis, in the hand frame for eye-in-hand (axes of
@@ -91,11 +91,11 @@ enum class GuidanceScenarioKind {
 struct GuidanceScenario {
   GuidanceScenarioKind kind = GuidanceScenarioKind::free_robot;
   Setup setup = Setup::eye_in_hand;
-  Pose hand_T_camera;  ///< truth X
-  Pose base_T_target;  ///< truth Y
-  std::optional<Vector3<double>> fulcrum;  ///< trocar point (base frame), trocar scenario only
+  Pose hand_T_camera;                                      ///< truth X
+  Pose base_T_target;                                      ///< truth Y
+  std::optional<Vector3<double>> fulcrum;                  ///< trocar point (base frame), trocar scenario only
   Vector3<double> target_point = Vector3<double>::Zero();  ///< board centre, target frame
-  std::vector<Pose> start;  ///< true base_T_hand of the poor start session
+  std::vector<Pose> start;                                 ///< true base_T_hand of the poor start session
   std::uint64_t seed = 1;
   double camera_rotation_noise_deg = 0.03, camera_translation_noise = 0.1;  ///< as SimulationOptions
   double robot_rotation_noise_deg = 0.02, robot_translation_noise = 0.1;
@@ -120,16 +120,16 @@ Observation observe(const GuidanceScenario& scenario, const Pose& true_base_T_ha
 /// mm, times in seconds.
 struct StreamSimulationOptions {
   std::uint64_t seed = 1;
-  double duration = 30;          ///< seconds of robot stream
-  double robot_rate = 100;       ///< Hz
-  double camera_rate = 25;       ///< Hz
-  double time_offset = 0;        ///< seconds
-  double segment_seconds = 3;    ///< time between two waypoints of the path
+  double duration = 30;        ///< seconds of robot stream
+  double robot_rate = 100;     ///< Hz
+  double camera_rate = 25;     ///< Hz
+  double time_offset = 0;      ///< seconds
+  double segment_seconds = 3;  ///< time between two waypoints of the path
   double camera_rotation_noise_deg = 0.03, camera_translation_noise = 0.1;
   double robot_rotation_noise_deg = 0.02, robot_translation_noise = 0.1;
-  double spike_fraction = 0;     ///< of the robot samples, in [0, 1]
+  double spike_fraction = 0;  ///< of the robot samples, in [0, 1]
   double spike_rotation_deg = 2.0, spike_translation = 5.0;
-  bool still = false;            ///< the robot does not move (for the refusal of still streams)
+  bool still = false;  ///< the robot does not move (for the refusal of still streams)
 };
 
 struct SimulatedStream {
@@ -139,7 +139,7 @@ struct SimulatedStream {
   double time_offset = 0;                  ///< truth
   std::vector<int> spike_samples;          ///< indices into robot_stream, sorted
   /// The true hand pose at robot time t (within [0, duration]).
-  std::vector<Pose> truth_path;            ///< at 1 kHz
+  std::vector<Pose> truth_path;  ///< at 1 kHz
   Pose true_base_T_hand(double t) const;
 };
 

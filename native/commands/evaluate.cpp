@@ -34,7 +34,7 @@ std::optional<Pose> estimate_Y(const std::vector<Observation>& frames, Setup set
   for (const auto& f : frames) {
     if (!f.camera_T_target) continue;
     const Pose Yi = setup == Setup::eye_in_hand ? f.base_T_hand * X * *f.camera_T_target
-                                                  : f.base_T_hand.inverse() * X * *f.camera_T_target;
+                                                : f.base_T_hand.inverse() * X * *f.camera_T_target;
     if (!first) first = Yi.q;
     sum = sum + (first->dot(Yi.q) < 0 ? -Yi.q : Yi.q);
     t += Yi.t;
@@ -62,8 +62,10 @@ void run(const EvaluateArgs& a) {
   try {
     if (ref_text.find("\"hec-session\"") != std::string::npos) {
       const Session truth = parse_session(ref_text);
-      if (!truth.ground_truth) throw Failure(exit_bad_input, a.reference_path + ": ground_truth: missing (a session used as truth needs it)");
-      if (truth.setup != s.setup) throw Failure(exit_bad_input, a.reference_path + ": setup: differs from the session's");
+      if (!truth.ground_truth)
+        throw Failure(exit_bad_input, a.reference_path + ": ground_truth: missing (a session used as truth needs it)");
+      if (truth.setup != s.setup)
+        throw Failure(exit_bad_input, a.reference_path + ": setup: differs from the session's");
       X = truth.ground_truth->X;
       Y = truth.ground_truth->Y;
       time_offset = truth.ground_truth->time_offset.value_or(0);
@@ -117,15 +119,17 @@ void run(const EvaluateArgs& a) {
   }
 
   const std::string& u = s.length_unit;
-  std::string csv = fmt::format("index,has_camera_pose,difference_norm,roll_deg,pitch_deg,yaw_deg,rotation_deg,translation_{0},"
-                                "relative_rotation_deg,relative_translation_{0}\n", u);
+  std::string csv = fmt::format(
+      "index,has_camera_pose,difference_norm,roll_deg,pitch_deg,yaw_deg,rotation_deg,translation_{0},"
+      "relative_rotation_deg,relative_translation_{0}\n",
+      u);
   for (const Row& r : rows) {
     if (!r.has_camera) {
       csv += fmt::format("{},0,,,,,,,,\n", r.index);
       continue;
     }
-    csv += fmt::format("{},1,{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{},{}\n", r.index, r.dq, r.roll, r.pitch, r.yaw,
-                       r.rot, r.trans, r.rel_rot ? fmt::format("{:.17g}", *r.rel_rot) : "",
+    csv += fmt::format("{},1,{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{},{}\n", r.index, r.dq, r.roll, r.pitch,
+                       r.yaw, r.rot, r.trans, r.rel_rot ? fmt::format("{:.17g}", *r.rel_rot) : "",
                        r.rel_trans ? fmt::format("{:.17g}", *r.rel_trans) : "");
   }
   if (a.csv == "-") {
@@ -134,10 +138,11 @@ void run(const EvaluateArgs& a) {
   }
   if (!a.csv.empty()) write_file_atomic(a.csv, csv);
 
-  fmt::print("Per-frame errors of {} against the {} in {} (lengths in {})\n", a.session_path, source, a.reference_path, u);
+  fmt::print("Per-frame errors of {} against the {} in {} (lengths in {})\n", a.session_path, source, a.reference_path,
+             u);
   fmt::print("measured camera_T_target vs the one predicted from {} and {}\n\n", x_name(s.setup), y_name(s.setup));
-  fmt::print("{:>6} {:>10} {:>8} {:>8} {:>8} {:>9} {:>10} {:>10} {:>10}\n", "frame", "|dq|", "roll", "pitch", "yaw", "rot deg",
-             fmt::format("trans {}", u), "rel rot", fmt::format("rel {}", u));
+  fmt::print("{:>6} {:>10} {:>8} {:>8} {:>8} {:>9} {:>10} {:>10} {:>10}\n", "frame", "|dq|", "roll", "pitch", "yaw",
+             "rot deg", fmt::format("trans {}", u), "rel rot", fmt::format("rel {}", u));
   double sum_dq = 0, sum_roll = 0, sum_pitch = 0, sum_yaw = 0, sum_t = 0, sum_rr = 0, sum_rt = 0;
   int n = 0, nr = 0;
   for (const Row& r : rows) {
@@ -145,28 +150,33 @@ void run(const EvaluateArgs& a) {
       fmt::print("{:>6} {:>10}\n", r.index, "(no camera pose)");
       continue;
     }
-    fmt::print("{:>6} {:>10.6f} {:>8.4f} {:>8.4f} {:>8.4f} {:>9.4f} {:>10.4f} {:>10} {:>10}\n", r.index, r.dq, r.roll, r.pitch,
-               r.yaw, r.rot, r.trans, r.rel_rot ? fmt::format("{:.4f}", *r.rel_rot) : "-",
+    fmt::print("{:>6} {:>10.6f} {:>8.4f} {:>8.4f} {:>8.4f} {:>9.4f} {:>10.4f} {:>10} {:>10}\n", r.index, r.dq, r.roll,
+               r.pitch, r.yaw, r.rot, r.trans, r.rel_rot ? fmt::format("{:.4f}", *r.rel_rot) : "-",
                r.rel_trans ? fmt::format("{:.4f}", *r.rel_trans) : "-");
     sum_dq += r.dq, sum_roll += r.roll, sum_pitch += r.pitch, sum_yaw += r.yaw, sum_t += r.trans, ++n;
     if (r.rel_rot) sum_rr += *r.rel_rot, sum_rt += *r.rel_trans, ++nr;
   }
   if (n > 0) {
-    fmt::print("\nmean over {} frames (Table 1): |dq| {:.5f}, Euler |roll| {:.4f} |pitch| {:.4f} |yaw| {:.4f} deg, translation {:.4f} {}\n",
-               n, sum_dq / n, sum_roll / n, sum_pitch / n, sum_yaw / n, sum_t / n, u);
+    fmt::print(
+        "\nmean over {} frames (Table 1): |dq| {:.5f}, Euler |roll| {:.4f} |pitch| {:.4f} |yaw| {:.4f} deg, "
+        "translation {:.4f} {}\n",
+        n, sum_dq / n, sum_roll / n, sum_pitch / n, sum_yaw / n, sum_t / n, u);
   }
   if (nr > 0)
-    fmt::print("mean relative-motion error (Fig. 2): rotation {:.4f} deg, translation {:.4f} {}\n", sum_rr / nr, sum_rt / nr, u);
+    fmt::print("mean relative-motion error (Fig. 2): rotation {:.4f} deg, translation {:.4f} {}\n", sum_rr / nr,
+               sum_rt / nr, u);
 }
 
 }  // namespace
 
 void add_evaluate_command(CLI::App& app) {
   auto args = std::make_shared<EvaluateArgs>();
-  auto* c = app.add_subcommand("evaluate", "Per-frame errors (Table 1) and relative-motion errors (Fig. 2) of a calibration");
+  auto* c =
+      app.add_subcommand("evaluate", "Per-frame errors (Table 1) and relative-motion errors (Fig. 2) of a calibration");
   c->add_option("session", args->session_path, "Session file")->required();
   c->add_option("result_or_truth", args->reference_path,
-                "Result of `hec calibrate --json`, or a session whose ground_truth is used")->required();
+                "Result of `hec calibrate --json`, or a session whose ground_truth is used")
+      ->required();
   c->add_option("--csv", args->csv, "Also write the table as CSV to this file ('-': print only the CSV)");
   c->callback([args] { run(*args); });
 }

@@ -114,8 +114,9 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
   }
   const bool have_k = s.camera && s.camera->K[0] > 0 && s.camera->K[4] > 0;
   if ((!have_k || recalibrate) && pattern.apriltag) {
-    throw Failure(exit_bad_input, "an AprilTag target needs the session's camera intrinsics (camera.K); "
-                                  "intrinsic calibration (--calibrate-intrinsics) needs a chessboard");
+    throw Failure(exit_bad_input,
+                  "an AprilTag target needs the session's camera intrinsics (camera.K); "
+                  "intrinsic calibration (--calibrate-intrinsics) needs a chessboard");
   }
   if (!have_k || recalibrate) {
     std::vector<std::vector<cv::Point2f>> sets;
@@ -123,14 +124,16 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
       if (c.found()) sets.push_back(c.corners);
     }
     if (sets.size() < 3) {
-      throw Failure(exit_cannot_calibrate,
-                    fmt::format("intrinsic calibration needs the pattern in at least 3 images, found in {}", sets.size()));
+      throw Failure(
+          exit_cannot_calibrate,
+          fmt::format("intrinsic calibration needs the pattern in at least 3 images, found in {}", sets.size()));
     }
     hw::Intrinsics in;
     const double rms = hw::calibrate_intrinsics(sets, spec, size, in);
     s.camera = camera_info_of(in);
     if (!quiet) {
-      fmt::print(stderr, "hec detect: intrinsics from {} images: fx {:.2f} fy {:.2f} cx {:.2f} cy {:.2f}, rms {:.3f} px\n",
+      fmt::print(stderr,
+                 "hec detect: intrinsics from {} images: fx {:.2f} fy {:.2f} cx {:.2f} cy {:.2f}, rms {:.3f} px\n",
                  sets.size(), in.K(0, 0), in.K(1, 1), in.K(0, 2), in.K(1, 2), rms);
     }
   }
@@ -201,7 +204,8 @@ void run(const DetectArgs& a) {
 
 void add_detect_command(CLI::App& app) {
   auto args = std::make_shared<DetectArgs>();
-  auto* c = app.add_subcommand("detect", "Find the chessboard or AprilTag in the session's images: camera_T_target (and intrinsics)");
+  auto* c = app.add_subcommand(
+      "detect", "Find the chessboard or AprilTag in the session's images: camera_T_target (and intrinsics)");
   c->add_option("session", args->input, "Session file with images")->required();
   c->add_option("-o,--output", args->output, "Session file to write")->required();
   c->add_flag("--calibrate-intrinsics", args->recalibrate, "Estimate the intrinsics even if the session has them");

@@ -58,7 +58,7 @@ struct RecordArgs {
 /// request that took clearly longer than usual (the process or the link was held up) gives a
 /// stamp too uncertain for a continuous recording.
 class RoundTripJudge {
-public:
+ public:
   /// True when `seconds` is at most `slack` above the median of the last requests.
   bool usual(double seconds) {
     bool ok = true;
@@ -72,7 +72,7 @@ public:
     return ok;
   }
 
-private:
+ private:
   static constexpr double slack = 1e-3;
   std::deque<double> recent_;
 };
@@ -88,7 +88,8 @@ void save_png_atomic(const fs::path& path, const cv::Mat& img) {
   }
   std::error_code ec;
   fs::rename(tmp, path, ec);
-  if (ec) throw Failure(exit_io, fmt::format("{}: cannot rename the image into place: {}", path.string(), ec.message()));
+  if (ec)
+    throw Failure(exit_io, fmt::format("{}: cannot rename the image into place: {}", path.string(), ec.message()));
 }
 
 hw::JointValues average(const hw::JointValues& a, const hw::JointValues& b) {
@@ -174,7 +175,8 @@ Advice advise(const Session& s, const CalibrationOptions& cal, const GuidanceOpt
 bool within_until(const NextPose& next, const RotationLength& until) {
   if (!next.current || !next.current->uncertainty) return false;
   const auto& findings = next.current->quality.findings;
-  const bool too_few = std::any_of(findings.begin(), findings.end(), [](const QualityFinding& f) { return f.code == "too_few_frames"; });
+  const bool too_few =
+      std::any_of(findings.begin(), findings.end(), [](const QualityFinding& f) { return f.code == "too_few_frames"; });
   return !too_few && next.current->uncertainty->rotation_deg <= until.rotation_deg &&
          next.current->uncertainty->translation <= until.length;
 }
@@ -190,16 +192,18 @@ void print_advice(const Advice& a, const std::string& unit) {
     const auto reasons = q.reasons();
     fmt::print(stderr, "hec record:   verdict {}, 1 sigma {:.4f} deg, {:.4f} {}{}\n", to_string(q.verdict),
                n.current->uncertainty->rotation_deg, n.current->uncertainty->translation, unit,
-               reasons.empty() ? "" : fmt::format(": {}{}", reasons.front(),
-                                                  reasons.size() > 1 ? fmt::format(" (and {} more)", reasons.size() - 1) : ""));
+               reasons.empty()
+                   ? ""
+                   : fmt::format(": {}{}", reasons.front(),
+                                 reasons.size() > 1 ? fmt::format(" (and {} more)", reasons.size() - 1) : ""));
   } else {
     fmt::print(stderr, "hec record:   no estimate yet ({})\n", n.generic_reason);
   }
   if (!n.suggestions.empty()) {
     const auto& best = n.suggestions.front();
     fmt::print(stderr, "hec record:   next: {}{}\n", best.instruction,
-               best.predicted ? fmt::format(" Predicted 1 sigma after it: {:.4f} deg, {:.4f} {}.", best.predicted->rotation_deg,
-                                            best.predicted->translation, unit)
+               best.predicted ? fmt::format(" Predicted 1 sigma after it: {:.4f} deg, {:.4f} {}.",
+                                            best.predicted->rotation_deg, best.predicted->translation, unit)
                               : "");
   }
 }
@@ -328,12 +332,13 @@ void record_stream(const RecordArgs& a, Session& s, const fs::path& session_path
     throw Failure(exit_io, fmt::format("robot link: {} ({} frames and {} robot poses are saved in {})", link_error,
                                        s.frames.size(), s.robot_stream.size(), session_path.string()));
   const double span = s.robot_stream.size() >= 2 ? s.robot_stream.back().time - s.robot_stream.front().time : 0;
-  fmt::print(stderr,
-             "hec record: wrote {} ({} frames, pattern in {}; a robot stream of {} poses over {:.1f} s, {:.0f} per second, "
-             "{} readings left out for a slow round trip; link retries {}){}\n",
-             session_path.string(), s.frames.size(), found, s.robot_stream.size(), span,
-             span > 0 ? double(s.robot_stream.size() - 1) / span : 0.0, slow_readings.load(), link.retries(),
-             latency != 0 ? fmt::format("; simulated camera latency {:g} ms", a.camera_latency_ms) : "");
+  fmt::print(
+      stderr,
+      "hec record: wrote {} ({} frames, pattern in {}; a robot stream of {} poses over {:.1f} s, {:.0f} per second, "
+      "{} readings left out for a slow round trip; link retries {}){}\n",
+      session_path.string(), s.frames.size(), found, s.robot_stream.size(), span,
+      span > 0 ? double(s.robot_stream.size() - 1) / span : 0.0, slow_readings.load(), link.retries(),
+      latency != 0 ? fmt::format("; simulated camera latency {:g} ms", a.camera_latency_ms) : "");
 }
 
 void run(const RecordArgs& a) {
@@ -343,12 +348,14 @@ void run(const RecordArgs& a) {
   if (a.stream && (a.guided || !a.until.empty()))
     throw Failure(exit_usage, "--stream records continuously; --guided and --until work frame by frame: drop one");
   if (a.camera_latency_ms != 0 && !(a.simulate || a.camera == "sim"))
-    throw Failure(exit_usage, "--camera-latency-ms simulates a latency of the synthetic camera: with --simulate or --camera sim");
+    throw Failure(exit_usage,
+                  "--camera-latency-ms simulates a latency of the synthetic camera: with --simulate or --camera sim");
   const fs::path dir = a.output;
   const fs::path session_path = dir / "session.json";
   std::error_code ec;
   fs::create_directories(dir / "frames", ec);
-  if (ec) throw Failure(exit_io, fmt::format("{}: cannot create the folder: {}", (dir / "frames").string(), ec.message()));
+  if (ec)
+    throw Failure(exit_io, fmt::format("{}: cannot create the folder: {}", (dir / "frames").string(), ec.message()));
 
   const bool sim_camera = a.simulate || a.camera == "sim";
   const hw::DhModel model = a.dh.empty() ? hw::default_aesop_model() : hw::load_dh_model(a.dh);
@@ -400,7 +407,8 @@ void run(const RecordArgs& a) {
     sim_robot = std::make_unique<hw::SimRobot>(sim_options);
     pty = hw::open_pty();
     robot_path = pty->slave_path;
-    server = std::thread([&] { hw::serve_sim_robot(pty->master, *sim_robot, stop_server, std::chrono::steady_clock::now()); });
+    server = std::thread(
+        [&] { hw::serve_sim_robot(pty->master, *sim_robot, stop_server, std::chrono::steady_clock::now()); });
   }
   struct StopServer {
     std::atomic<bool>& stop;
@@ -435,7 +443,8 @@ void run(const RecordArgs& a) {
     } catch (const hw::SerialError& e) {
       throw Failure(exit_io, fmt::format("robot link: {}", e.what()));
     }
-    hw::SyntheticCamera cam(hw::default_sim_intrinsics(), spec, hw::RenderOptions{}, a.sim.seed + 1000u * s.frames.size());
+    hw::SyntheticCamera cam(hw::default_sim_intrinsics(), spec, hw::RenderOptions{},
+                            a.sim.seed + 1000u * s.frames.size());
     auto judge = std::make_shared<RoundTripJudge>();
     source = hw::make_sim_source(std::move(cam), [&link, &link_mutex, &sim_exposure, &model, world, judge] {
       const hw::JointValues q = [&] {
@@ -513,7 +522,8 @@ void run(const RecordArgs& a) {
     if (const std::string lim = model.check_limits(q); !lim.empty()) {
       fmt::print(stderr, "hec record: frame {}: warning: {}\n", f.index, lim);
     }
-    const FrameDetectionInfo info = detect_into(f, *img, s, spec, "no intrinsics yet (estimated when the recording ends)");
+    const FrameDetectionInfo info =
+        detect_into(f, *img, s, spec, "no intrinsics yet (estimated when the recording ends)");
     if (target_suggestion) {
       // Recorded at a suggestion: what next-pose predicted, to compare with what it gave.
       nlohmann::ordered_json gj = {{"suggested_by", "hec next-pose"}};
@@ -554,8 +564,8 @@ void run(const RecordArgs& a) {
       }
       print_advice(advice, s.length_unit);
       if (until && advice.next && within_until(*advice.next, *until)) {
-        fmt::print(stderr, "hec record: the uncertainty is within --until ({:g} deg, {:g} {}): done\n", until->rotation_deg,
-                   until->length, s.length_unit);
+        fmt::print(stderr, "hec record: the uncertainty is within --until ({:g} deg, {:g} {}): done\n",
+                   until->rotation_deg, until->length, s.length_unit);
         reached = true;
         break;
       }
@@ -563,11 +573,12 @@ void run(const RecordArgs& a) {
       // told there is none, the trocar point is known; until then the robot's operator (or the
       // simulator's path) moves it, following the generic first steps printed above.
       const bool informed = advice.next && advice.next->basis == "information";
-      const bool trocar_known = guidance.fulcrum_mode != GuidanceOptions::FulcrumMode::automatic ||
-                                (advice.next && advice.next->fulcrum);
+      const bool trocar_known =
+          guidance.fulcrum_mode != GuidanceOptions::FulcrumMode::automatic || (advice.next && advice.next->fulcrum);
       if (a.guided && informed && !trocar_known && !driving)
-        fmt::print(stderr, "hec record:   not driving yet: no trocar point found in the frames so far "
-                           "(give --fulcrum x,y,z, or --fulcrum none for a robot without one)\n");
+        fmt::print(stderr,
+                   "hec record:   not driving yet: no trocar point found in the frames so far "
+                   "(give --fulcrum x,y,z, or --fulcrum none for a robot without one)\n");
       // Once it has been driven, the robot stays where it is sent: it must be sent on.
       if (a.guided && (informed || driving) && trocar_known && advice.next && !advice.next->suggestions.empty()) {
         const PoseSuggestion& best = advice.next->suggestions.front();
@@ -612,47 +623,69 @@ void add_record_command(CLI::App& app) {
   auto* c = app.add_subcommand("record", "Record a session from the robot and a camera (crash-safe, resumable)");
   c->add_option("--robot", args->robot, "Serial device of the robot (e.g. /dev/ttyUSB0 or a sim-robot link)");
   c->add_flag("--simulate", args->simulate, "Simulated robot on its own pseudo-terminal and the synthetic camera");
-  c->add_option("--camera", args->camera, "sim | camera index | /dev/videoN | video file | folder of images")->capture_default_str();
+  c->add_option("--camera", args->camera, "sim | camera index | /dev/videoN | video file | folder of images")
+      ->capture_default_str();
   c->add_option("--frames", args->frames, "Frames to record in all (a resumed session counts its frames)")
-      ->check(CLI::Range(1, 1000000))->capture_default_str();
+      ->check(CLI::Range(1, 1000000))
+      ->capture_default_str();
   c->add_option("-o,--output", args->output, "Output folder (session.json and frames/)")->required();
-  c->add_option("--interval", args->interval, "Seconds between frames")->check(CLI::Range(0.0, 3600.0))->capture_default_str();
+  c->add_option("--interval", args->interval, "Seconds between frames")
+      ->check(CLI::Range(0.0, 3600.0))
+      ->capture_default_str();
   c->add_option("--dh", args->dh, "DH configuration file (default: the shipped AESOP 3000 model)");
   c->add_option("--baud", args->baud, "Baud rate")->capture_default_str();
-  c->add_option("--timeout-ms", args->timeout_ms, "Reply timeout per attempt [ms]")->check(CLI::Range(1, 60000))->capture_default_str();
+  c->add_option("--timeout-ms", args->timeout_ms, "Reply timeout per attempt [ms]")
+      ->check(CLI::Range(1, 60000))
+      ->capture_default_str();
   c->add_option("--attempts", args->attempts, "Attempts per request")->check(CLI::Range(1, 100))->capture_default_str();
-  c->add_option("--cols", args->cols, "Chessboard inner corners per row")->check(CLI::Range(2, 100))->capture_default_str();
-  c->add_option("--rows", args->rows, "Chessboard inner corners per column")->check(CLI::Range(2, 100))->capture_default_str();
+  c->add_option("--cols", args->cols, "Chessboard inner corners per row")
+      ->check(CLI::Range(2, 100))
+      ->capture_default_str();
+  c->add_option("--rows", args->rows, "Chessboard inner corners per column")
+      ->check(CLI::Range(2, 100))
+      ->capture_default_str();
   c->add_option("--square", args->square, "Chessboard square [mm]")->check(CLI::PositiveNumber)->capture_default_str();
   c->add_option("--seed", args->sim.seed,
                 "Seed of the synthetic camera's noise (and, with --simulate, of the simulated robot)")
       ->capture_default_str();
   c->add_option("--path-frames", args->sim.path_frames, "Simulator path poses (--simulate)")
-      ->check(CLI::Range(8, 100000))->capture_default_str();
-  c->add_option("--period", args->sim.period, "Simulator seconds per path pose (--simulate)")->check(CLI::Range(0.001, 100.0))->capture_default_str();
-  c->add_option("--spike-fraction", args->sim.spike_fraction, "Simulator spike fraction (--simulate)")->check(CLI::Range(0.0, 1.0))->capture_default_str();
-  c->add_option("--joint-speed", args->sim.joint_speed_deg, "Simulator joint speed of commanded motions [deg/s] (--simulate)")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(CLI::Range(8, 100000))
+      ->capture_default_str();
+  c->add_option("--period", args->sim.period, "Simulator seconds per path pose (--simulate)")
+      ->check(CLI::Range(0.001, 100.0))
+      ->capture_default_str();
+  c->add_option("--spike-fraction", args->sim.spike_fraction, "Simulator spike fraction (--simulate)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  c->add_option("--joint-speed", args->sim.joint_speed_deg,
+                "Simulator joint speed of commanded motions [deg/s] (--simulate)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   c->add_flag("--guided", args->guided,
               "Drive the robot to each suggested next pose (inverse kinematics of the DH model), record, repeat; "
               "from the first estimate of X on (and, with --fulcrum auto, once the trocar point is found)");
-  c->add_option("--until", args->until, "Stop once the one-sigma uncertainty is within ROT_DEG,LENGTH (e.g. 0.05,0.3mm)");
+  c->add_option("--until", args->until,
+                "Stop once the one-sigma uncertainty is within ROT_DEG,LENGTH (e.g. 0.05,0.3mm)");
   c->add_option("--tolerance", args->tolerance, "Verdict tolerance ROT_DEG,LENGTH (default 0.1,1mm)");
   c->add_option("--fulcrum", args->fulcrum, "Trocar point for the guidance: auto | none | x,y,z (base frame, mm)")
       ->capture_default_str();
   c->add_option("--settle", args->settle, "--guided: seconds to wait after the robot arrives")
-      ->check(CLI::Range(0.0, 60.0))->capture_default_str();
+      ->check(CLI::Range(0.0, 60.0))
+      ->capture_default_str();
   c->add_option("--move-timeout", args->move_timeout, "--guided: seconds a motion may take")
-      ->check(CLI::Range(0.1, 3600.0))->capture_default_str();
+      ->check(CLI::Range(0.1, 3600.0))
+      ->capture_default_str();
   c->add_flag("--no-advice", args->no_advice, "Do not calibrate after each frame (no verdict, no next pose)");
   c->add_flag("--stream", args->stream,
               "Record continuously: the robot stream at the link's rate and images every --interval with their capture "
               "times (hec calibrate finds the time offset)");
   c->add_option("--robot-period", args->robot_period, "--stream: shortest time between two joint readings [s]")
-      ->check(CLI::Range(0.0, 10.0))->capture_default_str();
+      ->check(CLI::Range(0.0, 10.0))
+      ->capture_default_str();
   c->add_option("--camera-latency-ms", args->camera_latency_ms,
                 "--stream with the synthetic camera: stamp each image this much after it was taken")
-      ->check(CLI::Range(-1000.0, 1000.0))->capture_default_str();
+      ->check(CLI::Range(-1000.0, 1000.0))
+      ->capture_default_str();
   c->callback([args] { run(*args); });
 }
 

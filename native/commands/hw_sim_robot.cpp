@@ -45,7 +45,7 @@ void run(const SimRobotArgs& a) {
   hw::SerialPort keep = hw::SerialPort::open(pty.slave_path);
   fs::create_symlink(pty.slave_path, a.link, ec);
   if (ec) throw Failure(exit_io, fmt::format("--link {}: cannot create the symlink: {}", a.link, ec.message()));
-  struct sigaction sa {};
+  struct sigaction sa{};
   sa.sa_handler = on_stop_signal;
   sigemptyset(&sa.sa_mask);
   sigaction(SIGINT, &sa, nullptr);
@@ -65,19 +65,34 @@ void add_sim_robot_command(CLI::App& app) {
   auto* c = app.add_subcommand("sim-robot", "Simulated AESOP robot on a pseudo-terminal (ends on SIGINT/SIGTERM)");
   c->add_option("--link", args->link, "Symlink to create to the robot's serial device")->required();
   c->add_option("--seed", o.seed, "Random seed of the path and the noise")->capture_default_str();
-  c->add_option("--path-frames", o.path_frames, "Poses along the simulated path")->check(CLI::Range(8, 100000))->capture_default_str();
+  c->add_option("--path-frames", o.path_frames, "Poses along the simulated path")
+      ->check(CLI::Range(8, 100000))
+      ->capture_default_str();
   c->add_option("--period", o.period, "Seconds per path pose")->check(CLI::Range(0.001, 100.0))->capture_default_str();
-  c->add_option("--joint-noise-mm", o.joint_noise_mm, "Std dev of joint 1 [mm]")->check(CLI::NonNegativeNumber)->capture_default_str();
-  c->add_option("--joint-noise-deg", o.joint_noise_deg, "Std dev of joints 2-7 [deg]")->check(CLI::NonNegativeNumber)->capture_default_str();
-  c->add_option("--spike-fraction", o.spike_fraction, "Fraction of path poses with a spike")->check(CLI::Range(0.0, 1.0))->capture_default_str();
-  c->add_option("--spike-deg", o.spike_deg, "Spike on joints 2-4 [deg]")->check(CLI::NonNegativeNumber)->capture_default_str();
-  c->add_option("--spike-mm", o.spike_mm, "Spike on joint 1 [mm]")->check(CLI::NonNegativeNumber)->capture_default_str();
+  c->add_option("--joint-noise-mm", o.joint_noise_mm, "Std dev of joint 1 [mm]")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  c->add_option("--joint-noise-deg", o.joint_noise_deg, "Std dev of joints 2-7 [deg]")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  c->add_option("--spike-fraction", o.spike_fraction, "Fraction of path poses with a spike")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  c->add_option("--spike-deg", o.spike_deg, "Spike on joints 2-4 [deg]")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  c->add_option("--spike-mm", o.spike_mm, "Spike on joint 1 [mm]")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   c->add_option("--joint-speed", o.joint_speed_deg, "Speed of commanded motions, revolute joints [deg/s]")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   c->add_option("--slide-speed", o.slide_speed_mm, "Speed of commanded motions, joint 1 [mm/s]")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   c->add_option("--cols", args->cols, "Board the simulated camera looks at: inner corners per row")
-      ->check(CLI::Range(2, 100))->capture_default_str();
+      ->check(CLI::Range(2, 100))
+      ->capture_default_str();
   c->add_option("--rows", args->rows, "... inner corners per column")->check(CLI::Range(2, 100))->capture_default_str();
   c->add_option("--square", args->square, "... square [mm]")->check(CLI::PositiveNumber)->capture_default_str();
   c->callback([args] { run(*args); });

@@ -13,7 +13,7 @@ namespace hec::cli {
 /// Outcome of detecting the pattern in one session frame.
 struct FrameDetectionInfo {
   bool found = false;
-  std::string reason;          ///< why there is no camera pose
+  std::string reason;  ///< why there is no camera pose
   double reprojection_rms_px = 0;
   bool flipped_by_motion = false;
 };

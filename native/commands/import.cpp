@@ -36,7 +36,9 @@ void run(const ImportArgs& a) {
   o.camera_files_hold_target_T_camera = a.camera_poses == "target_T_camera";
   o.output_path = a.output;
   const auto need_inputs = [&](std::size_t n, const char* what) {
-    if (a.inputs.size() != n) throw Failure(exit_usage, fmt::format("import {}: expected {}, got {} input(s)", a.format, what, a.inputs.size()));
+    if (a.inputs.size() != n)
+      throw Failure(exit_usage,
+                    fmt::format("import {}: expected {}, got {} input(s)", a.format, what, a.inputs.size()));
   };
   Session s;
   if (a.format == "visp") {
@@ -58,8 +60,9 @@ void run(const ImportArgs& a) {
   write_file_atomic(a.output, to_json(s));
   std::size_t with_camera = 0;
   for (const auto& f : s.frames) with_camera += f.camera_T_target ? 1 : 0;
-  fmt::print(stderr, "hec: wrote {} ({} frames, {} with a camera pose{}, {}, lengths in {})\n", a.output, s.frames.size(),
-             with_camera, s.robot_stream.empty() ? "" : fmt::format(", a robot stream of {} poses", s.robot_stream.size()),
+  fmt::print(stderr, "hec: wrote {} ({} frames, {} with a camera pose{}, {}, lengths in {})\n", a.output,
+             s.frames.size(), with_camera,
+             s.robot_stream.empty() ? "" : fmt::format(", a robot stream of {} poses", s.robot_stream.size()),
              to_string(s.setup), s.length_unit);
 }
 
@@ -69,26 +72,33 @@ void add_import_command(CLI::App& app) {
   auto args = std::make_shared<ImportArgs>();
   auto* c = app.add_subcommand("import", "Convert another tool's data into a session file");
   c->add_option("format", args->format, "visp | moveit | csv | tum")
-      ->required()->check(CLI::IsMember({"visp", "moveit", "csv", "tum"}));
+      ->required()
+      ->check(CLI::IsMember({"visp", "moveit", "csv", "tum"}));
   c->add_option("inputs", args->inputs,
                 "visp: a folder; moveit: pose_samples.json; csv, tum: hand-pose file then camera-pose file")
       ->required();
   c->add_option("-o,--output", args->output, "Session file to write")->required();
-  c->add_option("--setup", args->setup, "eye-in-hand | eye-to-hand (default: visp, csv, tum eye-in-hand; moveit eye-to-hand)")
+  c->add_option("--setup", args->setup,
+                "eye-in-hand | eye-to-hand (default: visp, csv, tum eye-in-hand; moveit eye-to-hand)")
       ->check(CLI::IsMember({"eye-in-hand", "eye-to-hand"}));
   c->add_option("--unit", args->unit, "csv, tum: length unit of the input files")
-      ->check(CLI::IsMember({"m", "mm"}))->capture_default_str();
+      ->check(CLI::IsMember({"m", "mm"}))
+      ->capture_default_str();
   c->add_option("--session-unit", args->session_unit, "Length unit written to the session (default: the input's)")
       ->check(CLI::IsMember({"m", "mm"}));
   c->add_option("--camera-poses", args->camera_poses,
                 "csv, tum: the second file holds target_T_camera (camera pose in the target frame) or camera_T_target")
-      ->check(CLI::IsMember({"target_T_camera", "camera_T_target"}))->capture_default_str();
-  auto* pairing = c->add_option("--pairing", args->pairing,
-                                "csv, tum: stream (the hand file as a robot stream, hec calibrate finds the time offset) "
-                                "| nearest (pairs by nearest time stamp within --max-dt)")
-                      ->check(CLI::IsMember({"stream", "nearest"}))->capture_default_str();
+      ->check(CLI::IsMember({"target_T_camera", "camera_T_target"}))
+      ->capture_default_str();
+  auto* pairing =
+      c->add_option("--pairing", args->pairing,
+                    "csv, tum: stream (the hand file as a robot stream, hec calibrate finds the time offset) "
+                    "| nearest (pairs by nearest time stamp within --max-dt)")
+          ->check(CLI::IsMember({"stream", "nearest"}))
+          ->capture_default_str();
   c->add_option("--max-dt", args->max_dt, "csv, tum with --pairing nearest: largest time difference of a pair [s]")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   (void)pairing;
   c->add_option("--robot-model", args->robot_model, "Robot model written to the session");
   c->callback([args] { run(*args); });

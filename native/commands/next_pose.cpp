@@ -21,9 +21,11 @@ struct NextPoseArgs {
   std::size_t alternatives = 4;
 };
 
-void print_uncertainty(const char* label, const std::optional<CalibrationResult::Uncertainty>& u, const std::string& unit) {
+void print_uncertainty(const char* label, const std::optional<CalibrationResult::Uncertainty>& u,
+                       const std::string& unit) {
   if (u)
-    fmt::print("{}: rotation {:.4f} deg, translation {:.4f} {} (1 sigma)\n", label, u->rotation_deg, u->translation, unit);
+    fmt::print("{}: rotation {:.4f} deg, translation {:.4f} {} (1 sigma)\n", label, u->rotation_deg, u->translation,
+               unit);
   else
     fmt::print("{}: not known yet\n", label);
 }
@@ -57,14 +59,16 @@ void run(const NextPoseArgs& a) {
   }
   print_uncertainty("Now", n.current ? n.current->uncertainty : std::nullopt, unit);
   if (n.fulcrum)
-    fmt::print("Trocar point ({}): ({:.2f}, {:.2f}, {:.2f}) {} in the base frame; the recorded shaft lines pass it within "
-               "{:.3g} {} RMS\n",
-               n.fulcrum->given ? "given" : "found in the session", n.fulcrum->point.x(), n.fulcrum->point.y(),
-               n.fulcrum->point.z(), unit, n.fulcrum->rms_distance, unit);
+    fmt::print(
+        "Trocar point ({}): ({:.2f}, {:.2f}, {:.2f}) {} in the base frame; the recorded shaft lines pass it within "
+        "{:.3g} {} RMS\n",
+        n.fulcrum->given ? "given" : "found in the session", n.fulcrum->point.x(), n.fulcrum->point.y(),
+        n.fulcrum->point.z(), unit, n.fulcrum->rms_distance, unit);
   if (n.fulcrum && n.fulcrum->point_sigma > 0)
-    fmt::print("  known to {:.3g} {} (1 sigma) along {}: steps are limited to {:.3g} deg of rotation until a pose out of "
-               "the recorded plane pins it down (or give --fulcrum x,y,z)\n",
-               n.fulcrum->point_sigma, unit, describe_direction(n.fulcrum->uncertain_direction), n.step_limit.rotation_deg);
+    fmt::print(
+        "  known to {:.3g} {} (1 sigma) along {}: steps are limited to {:.3g} deg of rotation until a pose out of "
+        "the recorded plane pins it down (or give --fulcrum x,y,z)\n",
+        n.fulcrum->point_sigma, unit, describe_direction(n.fulcrum->uncertain_direction), n.step_limit.rotation_deg);
   if (n.basis != "information") fmt::print("Generic suggestion: {}\n", n.generic_reason);
   const PoseSuggestion& best = n.suggestions.front();
   fmt::print("\nNext pose, base_T_hand:\n{}", describe_pose(best.base_T_hand, unit, "  "));
@@ -75,7 +79,8 @@ void run(const NextPoseArgs& a) {
     for (std::size_t i = 1; i < n.suggestions.size(); ++i) {
       const auto& s2 = n.suggestions[i];
       fmt::print("  {}. ", i);
-      if (s2.predicted) fmt::print("predicted {:.4f} deg, {:.4f} {}: ", s2.predicted->rotation_deg, s2.predicted->translation, unit);
+      if (s2.predicted)
+        fmt::print("predicted {:.4f} deg, {:.4f} {}: ", s2.predicted->rotation_deg, s2.predicted->translation, unit);
       fmt::print("{}\n", s2.instruction);
     }
   }
@@ -85,10 +90,12 @@ void run(const NextPoseArgs& a) {
 
 void add_next_pose_command(CLI::App& app) {
   auto args = std::make_shared<NextPoseArgs>();
-  auto* c = app.add_subcommand("next-pose", "The robot pose to record next: largest predicted gain in accuracy, target in view");
+  auto* c = app.add_subcommand("next-pose",
+                               "The robot pose to record next: largest predicted gain in accuracy, target in view");
   c->add_option("session", args->session_path, "Session file (hec-session JSON)")->required();
   c->add_flag("--json", args->json, "Print the suggestion as JSON (docs/cli.md) instead of the text");
-  c->add_option("--tolerance", args->tolerance, "Tolerance ROT_DEG,LENGTH that weighs rotation against translation (default 0.1,1mm)");
+  c->add_option("--tolerance", args->tolerance,
+                "Tolerance ROT_DEG,LENGTH that weighs rotation against translation (default 0.1,1mm)");
   c->add_option("--max-step", args->max_step,
                 "Largest step DEG,LENGTH from the nearest recorded pose (default: the span of the session)");
   c->add_option("--fulcrum", args->fulcrum,
@@ -96,12 +103,17 @@ void add_next_pose_command(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--fulcrum-tolerance", args->fulcrum_tolerance_mm,
                 "RMS distance [mm] within which the recorded hand lines count as passing one point")
-      ->check(CLI::PositiveNumber)->capture_default_str();
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   c->add_option("--target-point", args->target_point,
                 "Point of the target kept in view, x,y,z in the target frame (default: the board centre)");
-  c->add_option("--candidates", args->candidates, "Candidate poses scored")->check(CLI::Range(1, 1000000))->capture_default_str();
+  c->add_option("--candidates", args->candidates, "Candidate poses scored")
+      ->check(CLI::Range(1, 1000000))
+      ->capture_default_str();
   c->add_option("--seed", args->seed, "Random seed of the candidates")->capture_default_str();
-  c->add_option("--alternatives", args->alternatives, "Further suggestions printed")->check(CLI::Range(0, 50))->capture_default_str();
+  c->add_option("--alternatives", args->alternatives, "Further suggestions printed")
+      ->check(CLI::Range(0, 50))
+      ->capture_default_str();
   c->callback([args] { run(*args); });
 }
 

@@ -63,7 +63,8 @@ void write_stream(const SimulateArgs& a) {
                                  {"spike_samples", sim.spike_samples}};
   s.extra = nlohmann::ordered_json{{"simulation", info}}.dump();
   write_file_atomic(a.output, to_json(s));
-  fmt::print(stderr, "hec: wrote {} ({} images at {:g} Hz, {} robot poses at {:g} Hz, time offset {:g} s, {} spiked poses)\n",
+  fmt::print(stderr,
+             "hec: wrote {} ({} images at {:g} Hz, {} robot poses at {:g} Hz, time offset {:g} s, {} spiked poses)\n",
              a.output, s.frames.size(), o.camera_rate, s.robot_stream.size(), o.robot_rate, o.time_offset,
              sim.spike_samples.size());
 }
@@ -73,8 +74,8 @@ void write_scenario(const SimulateArgs& a) {
   const bool trocar = a.scenario == "trocar";
   const int frames = a.frames_given ? a.o.frames : 6;
   if (frames < 3 || frames > 1000) throw Failure(exit_usage, "--frames must be 3 to 1000 with --scenario");
-  const GuidanceScenario g = guidance_scenario(trocar ? GuidanceScenarioKind::trocar : GuidanceScenarioKind::free_robot,
-                                               a.o.seed, frames);
+  const GuidanceScenario g =
+      guidance_scenario(trocar ? GuidanceScenarioKind::trocar : GuidanceScenarioKind::free_robot, a.o.seed, frames);
   Session s;
   s.length_unit = "mm";
   s.setup = g.setup;
@@ -94,7 +95,8 @@ void write_scenario(const SimulateArgs& a) {
   if (g.fulcrum) info["trocar_point"] = {g.fulcrum->x(), g.fulcrum->y(), g.fulcrum->z()};
   s.extra = nlohmann::ordered_json{{"simulation", info}}.dump();
   write_file_atomic(a.output, to_json(s));
-  fmt::print(stderr, "hec: wrote {} ({} frames of the {} scenario: camera rotation axes in a narrow cone, lengths in mm)\n",
+  fmt::print(stderr,
+             "hec: wrote {} ({} frames of the {} scenario: camera rotation axes in a narrow cone, lengths in mm)\n",
              a.output, s.frames.size(), a.scenario);
 }
 
@@ -138,8 +140,8 @@ void run(SimulateArgs a) {
   info["spike_frames"] = sim.spike_frames;
   s.extra = nlohmann::ordered_json{{"simulation", info}}.dump();
   write_file_atomic(a.output, to_json(s));
-  fmt::print(stderr, "hec: wrote {} ({} frames, {} with robot pose spikes, {}, lengths in mm)\n", a.output, s.frames.size(),
-             sim.spike_frames.size(), to_string(s.setup));
+  fmt::print(stderr, "hec: wrote {} ({} frames, {} with robot pose spikes, {}, lengths in mm)\n", a.output,
+             s.frames.size(), sim.spike_frames.size(), to_string(s.setup));
 }
 
 }  // namespace
@@ -149,40 +151,59 @@ void add_simulate_command(CLI::App& app) {
   SimulationOptions& o = args->o;
   auto* c = app.add_subcommand("simulate", "Write a simulated session with ground truth (lengths in mm)");
   c->add_option("-o,--output", args->output, "Session file to write")->required();
-  c->add_option("--mode", args->mode, "endoscope | cone")->check(CLI::IsMember({"endoscope", "cone"}))->capture_default_str();
+  c->add_option("--mode", args->mode, "endoscope | cone")
+      ->check(CLI::IsMember({"endoscope", "cone"}))
+      ->capture_default_str();
   c->add_option("--setup", args->setup, "eye-in-hand | eye-to-hand (cone mode only)")
-      ->check(CLI::IsMember({"eye-in-hand", "eye-to-hand"}))->capture_default_str();
-  c->add_option("--preset", args->preset, "alf1 (55 frames) | alf2 (100 frames): the paper's sequences; other flags are ignored")
+      ->check(CLI::IsMember({"eye-in-hand", "eye-to-hand"}))
+      ->capture_default_str();
+  c->add_option("--preset", args->preset,
+                "alf1 (55 frames) | alf2 (100 frames): the paper's sequences; other flags are ignored")
       ->check(CLI::IsMember({"alf1", "alf2"}));
   c->add_option("--scenario", args->scenario,
-                 "free-robot | trocar: the poor start session of a guidance scenario (axes in a narrow cone; 6 frames "
-                 "unless --frames), to try hec next-pose on")
+                "free-robot | trocar: the poor start session of a guidance scenario (axes in a narrow cone; 6 frames "
+                "unless --frames), to try hec next-pose on")
       ->check(CLI::IsMember({"free-robot", "trocar"}));
   c->add_option("--frames", o.frames, "Number of frames")->check(CLI::Range(2, 100000))->capture_default_str();
   c->add_option("--seed", o.seed, "Random seed")->capture_default_str();
   c->add_option("--camera-rotation-noise", o.camera_rotation_noise_deg, "Camera rotation noise std dev [deg]")
-      ->check(CLI::NonNegativeNumber)->capture_default_str();
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   c->add_option("--camera-translation-noise", o.camera_translation_noise, "Camera translation noise std dev [mm]")
-      ->check(CLI::NonNegativeNumber)->capture_default_str();
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   c->add_option("--robot-rotation-noise", o.robot_rotation_noise_deg, "Robot rotation noise std dev [deg]")
-      ->check(CLI::NonNegativeNumber)->capture_default_str();
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   c->add_option("--robot-translation-noise", o.robot_translation_noise, "Robot translation noise std dev [mm]")
-      ->check(CLI::NonNegativeNumber)->capture_default_str();
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   c->add_option("--spike-fraction", o.spike_fraction, "Fraction of frames with a robot pose spike")
-      ->check(CLI::Range(0.0, 1.0))->capture_default_str();
-  c->add_option("--spike-rotation", o.spike_rotation_deg, "Rotation of a spike [deg]")->check(CLI::NonNegativeNumber)->capture_default_str();
-  c->add_option("--spike-translation", o.spike_translation, "Translation of a spike [mm]")->check(CLI::NonNegativeNumber)->capture_default_str();
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  c->add_option("--spike-rotation", o.spike_rotation_deg, "Rotation of a spike [deg]")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  c->add_option("--spike-translation", o.spike_translation, "Translation of a spike [mm]")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   c->add_option("--cone-half-angle", o.cone_half_angle_deg, "Cone mode: half-angle of the rotation axes' cone [deg]")
-      ->check(CLI::Range(0.0, 90.0))->capture_default_str();
+      ->check(CLI::Range(0.0, 90.0))
+      ->capture_default_str();
   c->add_option("--waypoints", o.waypoints, "Endoscope mode: path waypoints (0 = frames/8, at least 4)")
-      ->check(CLI::NonNegativeNumber)->capture_default_str();
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   c->add_flag("--stream", args->stream,
               "A continuous recording: robot stream and camera images with their own rates and clocks");
-  c->add_option("--duration", args->so.duration, "--stream: seconds recorded")->check(CLI::Range(1.0, 1e4))->capture_default_str();
+  c->add_option("--duration", args->so.duration, "--stream: seconds recorded")
+      ->check(CLI::Range(1.0, 1e4))
+      ->capture_default_str();
   c->add_option("--robot-rate", args->so.robot_rate, "--stream: robot poses per second")
-      ->check(CLI::Range(1.0, 1e5))->capture_default_str();
+      ->check(CLI::Range(1.0, 1e5))
+      ->capture_default_str();
   c->add_option("--camera-rate", args->so.camera_rate, "--stream: images per second")
-      ->check(CLI::Range(0.1, 1e4))->capture_default_str();
+      ->check(CLI::Range(0.1, 1e4))
+      ->capture_default_str();
   c->add_option("--time-offset", args->so.time_offset,
                 "--stream: seconds the camera clock is behind (the image stamped t shows the robot at t + offset)")
       ->capture_default_str();

@@ -21,7 +21,8 @@ M8 with_spectrum(const Eigen::Matrix<double, 8, 1>& values, std::mt19937& rng) {
   M8 Q = M8::Zero();  // Gram-Schmidt of G's columns
   for (int j = 0; j < 8; ++j) {
     Eigen::Matrix<double, 8, 1> v = G.col(j);
-    for (int k = 0; k < j; ++k) v -= Q.col(k) * Q.col(k).dot(v);  // (matrix * scalar: clang-19 modules mis-link scalar * matrix)
+    for (int k = 0; k < j; ++k)
+      v -= Q.col(k) * Q.col(k).dot(v);  // (matrix * scalar: clang-19 modules mis-link scalar * matrix)
     Q.col(j) = v.normalized();
   }
   return Q * values.asDiagonal() * Q.transpose();

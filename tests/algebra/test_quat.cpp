@@ -146,9 +146,10 @@ TEST_CASE("euler differences in degrees") {
   CHECK(d.y() == doctest::Approx(0).epsilon(1e-9));
   CHECK(d.z() == doctest::Approx(0).epsilon(1e-9));
   // Order: R = Rz(yaw) Ry(pitch) Rx(roll), matching Eigen's AngleAxis composition.
-  const Eigen::Matrix3d R = (Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()) *
-                             Eigen::AngleAxisd(-0.2, Eigen::Vector3d::UnitY()) *
-                             Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitX())).toRotationMatrix();
+  const Eigen::Matrix3d R =
+      (Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(-0.2, Eigen::Vector3d::UnitY()) *
+       Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
   CHECK((a.to_matrix() - R).norm() < 1e-14);
   CHECK((a.to_euler_rpy() - Eigen::Vector3d(0.1, -0.2, 0.3)).norm() < 1e-14);
 }

@@ -174,9 +174,9 @@ TEST_CASE("reported uncertainty matches the spread of the estimate") {
           var_t += std::pow(r.uncertainty->translation, 2);
         }
         const double ratio_r = err_r / var_r, ratio_t = err_t / var_t;
-        MESSAGE(std::string(robot_noise ? "robot" : "camera") << " noise, " << to_string(setup) << ", " << n
-                                                   << " frames: squared error / reported variance: rotation " << ratio_r
-                                                   << ", translation " << ratio_t);
+        MESSAGE(std::string(robot_noise ? "robot" : "camera")
+                << " noise, " << to_string(setup) << ", " << n
+                << " frames: squared error / reported variance: rotation " << ratio_r << ", translation " << ratio_t);
         CHECK(ratio_r > 0.5);
         CHECK(ratio_r < 1.6);
         CHECK(ratio_t > 0.5);

@@ -56,8 +56,9 @@ TEST_CASE("noisy data: refinement lowers the rotation error, keeps the translati
     std::nth_element(v.begin(), v.begin() + std::ptrdiff_t(v.size() / 2), v.end());
     return v[v.size() / 2];
   };
-  MESSAGE("median rotation error " << median(rot_refined) << " deg refined, " << median(rot_linear) << " linear; translation "
-                                   << median(trans_refined) << " refined, " << median(trans_linear) << " linear");
+  MESSAGE("median rotation error " << median(rot_refined) << " deg refined, " << median(rot_linear)
+                                   << " linear; translation " << median(trans_refined) << " refined, "
+                                   << median(trans_linear) << " linear");
   CHECK(median(rot_refined) < median(rot_linear));
   // With robot noise as large as the camera's, translation gains nothing (the refinement weighs
   // camera residuals); it must not lose more than a tenth.
@@ -157,7 +158,9 @@ TEST_CASE("robust method rejects spike frames of synthetic data") {
   auto s = make_synthetic(30, 12, Setup::eye_in_hand, 0.001, 0.002, 0.0005, 0.001);
   const std::vector<int> spikes = {3, 11, 17, 25};
   std::mt19937 rng(5);
-  for (int j : spikes) s.frames[std::size_t(j)].base_T_hand = s.frames[std::size_t(j)].base_T_hand * hec::testing::small_noise(rng, 0.05, 0.05);
+  for (int j : spikes)
+    s.frames[std::size_t(j)].base_T_hand =
+        s.frames[std::size_t(j)].base_T_hand * hec::testing::small_noise(rng, 0.05, 0.05);
   // Every frame pair as a motion, and a motion graph subsampled to a fifth of them (as for
   // thousands of frames): after the spike frames are dropped, the second keeps its own motions
   // less theirs.

@@ -186,9 +186,10 @@ TEST_CASE("guided poses shrink the error of X faster than random poses under the
       }
     }
     CAPTURE(int(kind));
-    MESSAGE("after 4 added frames, median over 10 seeds of (100 x rotation error in deg + translation error in mm): guided "
-            << median(err[0]) << ", random " << median(err[1]) << "; of the same for one sigma: guided " << median(sigma[0])
-            << ", random " << median(sigma[1]));
+    MESSAGE(
+        "after 4 added frames, median over 10 seeds of (100 x rotation error in deg + translation error in mm): guided "
+        << median(err[0]) << ", random " << median(err[1]) << "; of the same for one sigma: guided " << median(sigma[0])
+        << ", random " << median(sigma[1]));
     CHECK(median(err[0]) < 0.7 * median(err[1]));
     CHECK(median(sigma[0]) < 0.6 * median(sigma[1]));
   }
@@ -201,7 +202,8 @@ TEST_CASE("too little data: a generic suggestion about a new axis; no usable fra
   const NextPose one = suggest_next_pose(frames, g.setup, mm_options(), options_for(g));
   CHECK(one.basis == "generic");
   REQUIRE(one.suggestions.size() == 1);
-  CHECK(angle_between(one.suggestions[0].base_T_hand.q, frames[0].base_T_hand.q) / deg == doctest::Approx(30).epsilon(1e-6));
+  CHECK(angle_between(one.suggestions[0].base_T_hand.q, frames[0].base_T_hand.q) / deg ==
+        doctest::Approx(30).epsilon(1e-6));
   CHECK_FALSE(one.suggestions[0].predicted);
 
   frames = start_frames(g);
@@ -211,7 +213,8 @@ TEST_CASE("too little data: a generic suggestion about a new axis; no usable fra
   // The hand's rotation axes, recorded and suggested: perpendicular.
   const Quat recorded = frames[0].base_T_hand.q.conjugate() * frames[1].base_T_hand.q;
   const Quat suggested = frames[1].base_T_hand.q.conjugate() * two.suggestions[0].base_T_hand.q;
-  const double cosine = std::abs(recorded.canonical().to_axis_angle().axis.dot(suggested.canonical().to_axis_angle().axis));
+  const double cosine =
+      std::abs(recorded.canonical().to_axis_angle().axis.dot(suggested.canonical().to_axis_angle().axis));
   CHECK(cosine < 0.05);
 
   for (auto& f : frames) f.camera_T_target.reset();
@@ -224,7 +227,8 @@ TEST_CASE("too little data: a generic suggestion about a new axis; no usable fra
   }
 }
 
-TEST_CASE("generic first steps at a trocar: a real motion through the trocar, and a note when the point is poorly known") {
+TEST_CASE(
+    "generic first steps at a trocar: a real motion through the trocar, and a note when the point is poorly known") {
   // Six poses through the trocar in a narrow cone, two of them with the target seen: too little
   // for an estimate. The step is a 30-degree pivot about the trocar point found (not shrunk to
   // nothing by its uncertainty: the operator pivots about the real one), and says how well the
@@ -275,4 +279,3 @@ TEST_CASE("same seed, same suggestion; eye-to-hand sessions get one too") {
   CHECK(C.t.z() > 0);
   CHECK(n.suggestions.front().predicted->translation < n.current->uncertainty->translation);
 }
-

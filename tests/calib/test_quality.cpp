@@ -40,8 +40,9 @@ TEST_CASE("parallel camera axes: weak with a reason that names them; a well-spre
     CHECK(has(weak.quality, "parallel_axes", true));
     CHECK(weak.quality.axis_spread_deg < 15);
     const auto reasons = weak.quality.reasons();
-    CHECK(std::any_of(reasons.begin(), reasons.end(),
-                      [](const std::string& r) { return r.find("camera rotation axes span only") != std::string::npos; }));
+    CHECK(std::any_of(reasons.begin(), reasons.end(), [](const std::string& r) {
+      return r.find("camera rotation axes span only") != std::string::npos;
+    }));
 
     SimulationOptions so;
     so.frames = 60;
@@ -84,8 +85,8 @@ TEST_CASE("the least-determined directions are the cone axis, and their sigma ma
     ++n;
   }
   const double rms = std::sqrt(sum_sq / n), rms_t = std::sqrt(sum_sq_t / n);
-  MESSAGE("error along the least-determined directions / reported sigma, RMS over 40 seeds: rotation " << rms
-                                                                                                      << ", translation " << rms_t);
+  MESSAGE("error along the least-determined directions / reported sigma, RMS over 40 seeds: rotation "
+          << rms << ", translation " << rms_t);
   CHECK(rms > 0.5);
   CHECK(rms < 1.6);
   CHECK(rms_t > 0.5);
@@ -186,7 +187,8 @@ TEST_CASE("the verdict does not depend on the length unit") {
     const auto a = calibrate(s.frames, s.setup, o_mm), b = calibrate(metres, s.setup, o_m);
     CHECK(a.quality.verdict == b.quality.verdict);
     REQUIRE(a.quality.findings.size() == b.quality.findings.size());
-    for (std::size_t i = 0; i < a.quality.findings.size(); ++i) CHECK(a.quality.findings[i].code == b.quality.findings[i].code);
+    for (std::size_t i = 0; i < a.quality.findings.size(); ++i)
+      CHECK(a.quality.findings[i].code == b.quality.findings[i].code);
     CHECK(*a.quality.translation_3sigma == doctest::Approx(*b.quality.translation_3sigma * 1000).epsilon(1e-6));
   }
 }

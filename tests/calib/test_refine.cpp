@@ -15,8 +15,8 @@ using hec::testing::make_synthetic;
 namespace {
 /// Central differences of joint_residual in the coordinates of perturb_joint, with the step
 /// that balances truncation (h^2) and rounding (eps / h).
-Eigen::Matrix<double, 6, 12> numeric_jacobian(const Pose& X, const Pose& Y, const Observation& f, Setup setup, double sr,
-                                              double st) {
+Eigen::Matrix<double, 6, 12> numeric_jacobian(const Pose& X, const Pose& Y, const Observation& f, Setup setup,
+                                              double sr, double st) {
   constexpr double h = 5e-6;
   Eigen::Matrix<double, 6, 12> J;
   for (int d = 0; d < 12; ++d) {
@@ -38,8 +38,9 @@ TEST_CASE("analytic Jacobian of the joint residual equals central differences") 
     const auto s = make_synthetic(12, 3, setup, 0.05, 0.002, 0.05, 0.002);
     // Estimates off the truth by up to ~170 degrees, so the residual rotations cover (0, pi).
     for (double off : {0.0, 0.01, 0.3, 1.5, 2.9}) {
-      const Pose X{(Quat::from_rotation_vector(Vector3<double>(n(rng), n(rng), n(rng)).normalized() * off) * s.X.q).normalized(),
-                   s.X.t + Vector3<double>(n(rng), n(rng), n(rng)) * (0.05 * off)};
+      const Pose X{
+          (Quat::from_rotation_vector(Vector3<double>(n(rng), n(rng), n(rng)).normalized() * off) * s.X.q).normalized(),
+          s.X.t + Vector3<double>(n(rng), n(rng), n(rng)) * (0.05 * off)};
       const Pose Y{s.Y.q, s.Y.t + Vector3<double>(n(rng), n(rng), n(rng)) * (0.05 * off)};
       for (const auto& f : s.frames) {
         for (double scale : {1.0, 1e-3}) {  // the residual weights, as the refinement's robust scales

@@ -78,7 +78,9 @@ TEST_CASE("scalable selection stays exact when the sampled threshold misleads") 
   auto cluster = [&](const Eigen::Vector3d& centre, std::size_t m, double spread) {
     std::vector<Eigen::Vector3d> out;
     for (std::size_t j = 0; j < m; ++j)
-      out.push_back(Eigen::Vector3d(centre.x() + spread * n(rng), centre.y() + spread * n(rng), centre.z() + spread * n(rng)).normalized());
+      out.push_back(
+          Eigen::Vector3d(centre.x() + spread * n(rng), centre.y() + spread * n(rng), centre.z() + spread * n(rng))
+              .normalized());
     return out;
   };
   const double tilt = std::acos(0.03);
@@ -97,7 +99,10 @@ TEST_CASE("scalable selection stays exact when the sampled threshold misleads") 
 TEST_CASE("ties are broken by index in both selections") {
   // Many exactly orthogonal and exactly parallel axes: ratings 0 and 1 repeat.
   std::vector<Eigen::Vector3d> axes;
-  for (int i = 0; i < 300; ++i) axes.push_back(i % 3 == 0 ? Eigen::Vector3d(1, 0, 0) : i % 3 == 1 ? Eigen::Vector3d(0, 1, 0) : Eigen::Vector3d(0, 0, -1));
+  for (int i = 0; i < 300; ++i)
+    axes.push_back(i % 3 == 0   ? Eigen::Vector3d(1, 0, 0)
+                   : i % 3 == 1 ? Eigen::Vector3d(0, 1, 0)
+                                : Eigen::Vector3d(0, 0, -1));
   for (std::size_t count : {1ul, 50ul, 1000ul, 20000ul}) {
     CAPTURE(count);
     CHECK(hec::select_pairs_brute_force(axes, count) == hec::select_pairs_scalable(axes, count));

@@ -82,7 +82,7 @@ TEST_CASE("offsets from -200 to +200 ms are found within 1 ms, and X as well as 
   for (double v : z) zz += v * v;
   const double rms_z = std::sqrt(zz / double(z.size()));
   MESSAGE("20 recordings: median error ratio (estimated / true offset) " << median(ratio)
-                                                                          << ", RMS of offset error / sigma " << rms_z);
+                                                                         << ", RMS of offset error / sigma " << rms_z);
   CHECK(median(ratio) <= 1.1);
   // The one-sigma is honest: the errors are about that size, neither far smaller nor larger.
   CHECK(rms_z > 0.4);
@@ -100,7 +100,8 @@ TEST_CASE("zero offset is found as zero; robot pose spikes in the stream are sti
   int spoiled = 0;
   for (const auto& f : s.frames) {
     double weight = 0;
-    for (int j : s.spike_samples) weight = std::max(weight, 1 - std::abs(f.time - s.robot_stream[std::size_t(j)].time) / 0.01);
+    for (int j : s.spike_samples)
+      weight = std::max(weight, 1 - std::abs(f.time - s.robot_stream[std::size_t(j)].time) / 0.01);
     if (weight < 0.5) continue;
     ++spoiled;
     CHECK(std::find(r.frames_rejected.begin(), r.frames_rejected.end(), f.index) != r.frames_rejected.end());

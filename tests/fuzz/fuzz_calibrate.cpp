@@ -26,17 +26,28 @@ struct Reader {
     const std::uint8_t sel = byte();
     if (sel < 160) return (static_cast<double>(sel) - 80.0) / 16.0;  // -5 .. 5, steps of 1/16
     switch (sel) {
-      case 160: return 1e308;
-      case 161: return -1e308;
-      case 162: return std::numeric_limits<double>::denorm_min();
-      case 163: return 4.9e-320;
-      case 164: return std::numeric_limits<double>::quiet_NaN();
-      case 165: return std::numeric_limits<double>::infinity();
-      case 166: return -std::numeric_limits<double>::infinity();
-      case 167: return 1e-12;
-      case 168: return 1e12;
-      case 169: return std::numeric_limits<double>::epsilon();
-      default: break;
+      case 160:
+        return 1e308;
+      case 161:
+        return -1e308;
+      case 162:
+        return std::numeric_limits<double>::denorm_min();
+      case 163:
+        return 4.9e-320;
+      case 164:
+        return std::numeric_limits<double>::quiet_NaN();
+      case 165:
+        return std::numeric_limits<double>::infinity();
+      case 166:
+        return -std::numeric_limits<double>::infinity();
+      case 167:
+        return 1e-12;
+      case 168:
+        return 1e12;
+      case 169:
+        return std::numeric_limits<double>::epsilon();
+      default:
+        break;
     }
     if (sel < 240) return (static_cast<double>(sel) - 200.0) * 25.0;  // -1000 .. 975
     std::uint8_t raw[8] = {};

@@ -28,7 +28,7 @@ hec::Session run(const std::vector<std::string>& parts, const hec::cli::ImportOp
 #elif HEC_FUZZ_FORMAT == 2  // moveit: one pose_samples.json
   hec::fuzz::write_file(dir / "pose_samples.json", parts[0]);
   return hec::cli::import_moveit((dir / "pose_samples.json").string(), o);
-#else  // csv (3) and tum (4): hand file, NUL, camera file
+#else                       // csv (3) and tum (4): hand file, NUL, camera file
   const fs::path hand = dir / "hand.txt", camera = dir / "camera.txt";
   hec::fuzz::write_file(hand, parts[0]);
   hec::fuzz::write_file(camera, parts.size() > 1 ? parts[1] : std::string());

@@ -36,8 +36,8 @@ inline std::vector<std::string> split_parts(std::string_view text, std::size_t m
 inline const std::filesystem::path& scratch_dir() {
   static const std::filesystem::path dir = [] {
     const char* base = std::getenv("TMPDIR");
-    std::filesystem::path d = std::filesystem::path(base && *base ? base : "/tmp") /
-                              ("hec-fuzz-" + std::to_string(::getpid()));
+    std::filesystem::path d =
+        std::filesystem::path(base && *base ? base : "/tmp") / ("hec-fuzz-" + std::to_string(::getpid()));
     std::filesystem::create_directories(d);
     return d;
   }();

@@ -58,8 +58,12 @@ TEST_CASE("frame layout of a read_joints request") {
 TEST_CASE("round trip of every message type, whole and byte by byte") {
   AesopCodec c;
   std::vector<Message> msgs = {
-      {MessageType::ping, 0, {}},         {MessageType::read_joints, 1, {}}, {MessageType::read_status, 255, {}},
-      {MessageType::pong, 3, {}},         sample_joints(4),                  {MessageType::status, 5, {1, 0}},
+      {MessageType::ping, 0, {}},
+      {MessageType::read_joints, 1, {}},
+      {MessageType::read_status, 255, {}},
+      {MessageType::pong, 3, {}},
+      sample_joints(4),
+      {MessageType::status, 5, {1, 0}},
       {MessageType::error, 6, {3, 0x02}},
       {MessageType::move_joints, 7, encode_joints_payload({10, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6})},
       {MessageType::move_accepted, 8, {}},
@@ -229,7 +233,10 @@ TEST_CASE("fuzz: random bytes and corrupted streams never crash nor forge a fram
   for (int k = 0; k < 3000; ++k) {
     Bytes b(static_cast<std::size_t>(len(rng)));
     for (auto& x : b) x = static_cast<std::uint8_t>(byte(rng));
-    if (k % 3 == 0 && b.size() > 2) { b[0] = 0xA5; b[1] = 0x5A; }
+    if (k % 3 == 0 && b.size() > 2) {
+      b[0] = 0xA5;
+      b[1] = 0x5A;
+    }
     std::size_t accounted = 0;
     AesopCodec c;
     c.feed(b);

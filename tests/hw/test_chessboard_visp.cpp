@@ -24,8 +24,8 @@ const std::string dir = std::string(HEC_SOURCE_DIR) + "/tests/data/visp-franka-e
 Eigen::Matrix4d pose_from_tu(const double v[6]) {
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
   const Eigen::Vector3d tu(v[3], v[4], v[5]);
-  T.topLeftCorner<3, 3>() = tu.norm() > 0 ? Eigen::AngleAxisd(tu.norm(), tu.normalized()).toRotationMatrix()
-                                          : Eigen::Matrix3d::Identity();
+  T.topLeftCorner<3, 3>() =
+      tu.norm() > 0 ? Eigen::AngleAxisd(tu.norm(), tu.normalized()).toRotationMatrix() : Eigen::Matrix3d::Identity();
   T.topRightCorner<3, 1>() = Eigen::Vector3d(v[0], v[1], v[2]);
   return T;
 }

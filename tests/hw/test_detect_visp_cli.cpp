@@ -34,18 +34,21 @@ nlohmann::json read_json(const fs::path& p) {
 }
 
 Eigen::Quaterniond quat(const nlohmann::json& q) {
-  return Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>()).normalized();
+  return Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>())
+      .normalized();
 }
 Eigen::Vector3d vec(const nlohmann::json& t) { return {t[0].get<double>(), t[1].get<double>(), t[2].get<double>()}; }
 
 /// `hec import visp` + `hec detect` of one data set in tests/data (once per run).
-fs::path detected_session(const std::string& name = "visp-franka-eye-in-hand", const std::string& setup = "eye-in-hand") {
+fs::path detected_session(const std::string& name = "visp-franka-eye-in-hand",
+                          const std::string& setup = "eye-in-hand") {
   static std::map<std::string, fs::path> done;
   if (done.count(name)) return done[name];
   const fs::path dir = fs::path(HEC_BINARY_DIR) / ("test-hw-" + name);
   fs::create_directories(dir);
   const std::string data = std::string(HEC_SOURCE_DIR) + "/tests/data/" + name;
-  REQUIRE(run(fmt::format("'{}' import visp '{}' --setup {} -o '{}'", hec_bin, data, setup, (dir / "visp.json").string())) == 0);
+  REQUIRE(run(fmt::format("'{}' import visp '{}' --setup {} -o '{}'", hec_bin, data, setup,
+                          (dir / "visp.json").string())) == 0);
   REQUIRE(run(fmt::format("'{}' detect '{}' -o '{}'", hec_bin, (dir / "visp.json").string(),
                           (dir / "detected.json").string())) == 0);
   return done[name] = dir / "detected.json";
@@ -77,12 +80,14 @@ std::pair<Eigen::Matrix3d, Eigen::Vector3d> opencv_park(const nlohmann::json& s,
   cv::Mat R, t;
   cv::calibrateHandEye(Rg, tg, Rc, tc, R, t, cv::CALIB_HAND_EYE_PARK);
   Eigen::Matrix3d Re;
-  for (int r = 0; r < 3; ++r) for (int c = 0; c < 3; ++c) Re(r, c) = R.at<double>(r, c);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) Re(r, c) = R.at<double>(r, c);
   return {Re, Eigen::Vector3d(t.at<double>(0), t.at<double>(1), t.at<double>(2))};
 }
 }  // namespace
 
-TEST_CASE("hec detect: every ViSP image gets a camera pose; OpenCV's Park solver on them matches the documented result") {
+TEST_CASE(
+    "hec detect: every ViSP image gets a camera pose; OpenCV's Park solver on them matches the documented result") {
   const auto [Re, te] = opencv_park(read_json(detected_session()), true);
   const double rot_deg = Eigen::Quaterniond(Re).angularDistance(doc_q) * 180 / 3.14159265358979323846;
   const double trans_mm = (te - doc_t).norm() * 1000;
@@ -145,19 +150,23 @@ TEST_CASE("hec detect + hec calibrate land within 1 mm of the documented result"
 // tag's frame is defined, so it is compared with the documented rMc directly.
 namespace {
 const Eigen::Vector3d e2h_doc_t(0.9540358034, -0.05123574465, 0.4762201018);
-const Eigen::Quaterniond e2h_doc_q(Eigen::AngleAxisd(Eigen::Vector3d(-1.104108108, -1.112745553, 1.289540899).norm(),
-                                                     Eigen::Vector3d(-1.104108108, -1.112745553, 1.289540899).normalized()));
+const Eigen::Quaterniond e2h_doc_q(
+    Eigen::AngleAxisd(Eigen::Vector3d(-1.104108108, -1.112745553, 1.289540899).norm(),
+                      Eigen::Vector3d(-1.104108108, -1.112745553, 1.289540899).normalized()));
 }  // namespace
 
 // One tag's 4 corners give much noisier camera poses than a 54-corner chessboard (motion
 // residuals about 1.5 deg): OpenCV's Park, which keeps every motion, lands about 1.4 deg / 0.7 mm
 // from the documented result on them, hec (below) 0.5 deg / 0.9 mm.
-TEST_CASE("hec detect on AprilTag images (ViSP eye-to-hand): a tag in every image, Park on the poses near the documented result") {
+TEST_CASE(
+    "hec detect on AprilTag images (ViSP eye-to-hand): a tag in every image, Park on the poses near the documented "
+    "result") {
   const fs::path det = detected_session("visp-franka-eye-to-hand", "eye-to-hand");
   const auto [Re, te] = opencv_park(read_json(det), false);
   const double rot_deg = Eigen::Quaterniond(Re).angularDistance(e2h_doc_q) * 180 / 3.14159265358979323846;
   const double trans_mm = (te - e2h_doc_t).norm() * 1000;
-  MESSAGE("Park on hec's AprilTag poses: " << rot_deg << " deg, " << trans_mm << " mm from the documented base_T_camera");
+  MESSAGE("Park on hec's AprilTag poses: " << rot_deg << " deg, " << trans_mm
+                                           << " mm from the documented base_T_camera");
   CHECK(rot_deg < 2.0);
   CHECK(trans_mm < 5.0);
 }

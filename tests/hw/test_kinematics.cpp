@@ -47,7 +47,9 @@ TEST_CASE("planar arm: x = a1 cos q1 + a2 cos(q1+q2), z = d + slide") {
 
 TEST_CASE("base and tool transforms from the file wrap the chain") {
   const DhModel m = parse_dh_model(
-      two_link_config(R"("base_T_joint0":{"rpy_deg":[0,0,90],"t":[1,2,3]},"flange_T_hand":{"rpy_deg":[0,0,0],"t":[0,0,100]},)"), "test");
+      two_link_config(
+          R"("base_T_joint0":{"rpy_deg":[0,0,90],"t":[1,2,3]},"flange_T_hand":{"rpy_deg":[0,0,0],"t":[0,0,100]},)"),
+      "test");
   const Eigen::Matrix4d T = m.forward({0, 0, 0, 0, 0, 0, 0});
   // Arm along x (500 mm), rotated 90 deg about z -> along y; plus the base offset; tool 100 mm up.
   CHECK(T(0, 3) == doctest::Approx(1));
@@ -139,8 +141,10 @@ TEST_CASE("DH configuration errors name the field") {
   CHECK(err("{").find("not valid JSON") != std::string::npos);
   CHECK(err(R"({"format":"x"})").find("format") != std::string::npos);
   std::string c = two_link_config();
-  CHECK(err(std::string(c).replace(c.find("\"a\":300"), 7, "\"a\":\"x\"")).find("joints[1]: field 'a'") != std::string::npos);
-  CHECK(err(std::string(c).replace(c.find("prismatic"), 9, "sliding")).find("joints[0]: field 'type'") != std::string::npos);
+  CHECK(err(std::string(c).replace(c.find("\"a\":300"), 7, "\"a\":\"x\"")).find("joints[1]: field 'a'") !=
+        std::string::npos);
+  CHECK(err(std::string(c).replace(c.find("prismatic"), 9, "sliding")).find("joints[0]: field 'type'") !=
+        std::string::npos);
   CHECK(err(std::string(c).replace(c.find("\"max\":400"), 9, "\"max\":-1")).find("min") != std::string::npos);
   CHECK_THROWS_AS((void)load_dh_model("/nonexistent/dh.json"), ConfigError);
 }

@@ -41,7 +41,8 @@ std::optional<nlohmann::json> try_read(const fs::path& p) {
 }
 
 Eigen::Quaterniond quat(const nlohmann::json& q) {
-  return Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>()).normalized();
+  return Eigen::Quaterniond(q[0].get<double>(), q[1].get<double>(), q[2].get<double>(), q[3].get<double>())
+      .normalized();
 }
 Eigen::Vector3d vec(const nlohmann::json& t) { return {t[0].get<double>(), t[1].get<double>(), t[2].get<double>()}; }
 
@@ -51,7 +52,8 @@ pid_t start_sim_robot(const fs::path& link, std::vector<std::string> args, const
   cmd.insert(cmd.end(), args.begin(), args.end());
   const pid_t robot = spawn(cmd, log.string());
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  while (!fs::is_symlink(link) && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  while (!fs::is_symlink(link) && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
   return robot;
 }
 
@@ -64,7 +66,8 @@ Calibrated calibrate_recording(const fs::path& dir) {
   const fs::path session = dir / "rec" / "session.json";
   const fs::path result = dir / "result.json";
   const int rc = std::system(fmt::format("'{}' calibrate '{}' --json > '{}' 2> '{}'", hec_bin, session.string(),
-                                         result.string(), (dir / "calibrate.log").string()).c_str());
+                                         result.string(), (dir / "calibrate.log").string())
+                                 .c_str());
   REQUIRE_MESSAGE(rc == 0, hec::testing::slurp(dir / "calibrate.log"));
   const auto s = try_read(session);
   const auto r = try_read(result);
@@ -72,7 +75,8 @@ Calibrated calibrate_recording(const fs::path& dir) {
   REQUIRE(r);
   const auto& truth = (*s)["ground_truth"]["hand_T_camera"];
   Calibrated c{*s, *r};
-  c.rotation_error_deg = quat(truth["q"]).angularDistance(quat((*r)["hand_T_camera"]["q"])) * 180 / 3.14159265358979323846;
+  c.rotation_error_deg =
+      quat(truth["q"]).angularDistance(quat((*r)["hand_T_camera"]["q"])) * 180 / 3.14159265358979323846;
   c.translation_error = (vec(truth["t"]) - vec((*r)["hand_T_camera"]["t"])).norm();
   return c;
 }
@@ -81,8 +85,8 @@ Calibrated calibrate_recording(const fs::path& dir) {
 TEST_CASE("recorder killed mid-session keeps every finished frame and resumes") {
   const fs::path dir = fresh_dir("kill");
   const fs::path session = dir / "session.json";
-  const std::vector<std::string> cmd = {hec_bin, "record", "--simulate", "--frames", "12", "--interval", "0.05",
-                                        "--seed", "4", "-o", dir.string()};
+  const std::vector<std::string> cmd = {hec_bin, "record", "--simulate", "--frames", "12",        "--interval",
+                                        "0.05",  "--seed", "4",          "-o",       dir.string()};
   const pid_t pid = spawn(cmd, (dir / "first.log").string());
   // Wait until a few frames are on disk, then kill without warning.
   std::size_t seen = 0;
@@ -107,7 +111,8 @@ TEST_CASE("recorder killed mid-session keeps every finished frame and resumes") 
   }
   // The calibration reads it: exit 0, or 3 where the frames so far cannot determine X; 2 would
   // mean it refused the file.
-  const int read = std::system(fmt::format("'{}' calibrate '{}' --json > /dev/null 2>&1", hec_bin, session.string()).c_str());
+  const int read =
+      std::system(fmt::format("'{}' calibrate '{}' --json > /dev/null 2>&1", hec_bin, session.string()).c_str());
   REQUIRE(WIFEXITED(read));
   CHECK((WEXITSTATUS(read) == 0 || WEXITSTATUS(read) == 3));
 
@@ -135,12 +140,12 @@ TEST_CASE("sim-robot -> record -> calibrate lands within 0.2 degrees and 1 mm of
   const fs::path link = dir / "robot";
   const pid_t robot = start_sim_robot(link, {"--seed", "3", "--period", "0.05"}, dir / "robot.log");
   REQUIRE(fs::is_symlink(link));
-  const int rec = wait_for(spawn({hec_bin, "record", "--robot", link.string(), "--camera", "sim", "--seed", "3", "--frames",
-                                  "40", "--interval", "0.1", "-o", (dir / "rec").string()},
+  const int rec = wait_for(spawn({hec_bin, "record", "--robot", link.string(), "--camera", "sim", "--seed", "3",
+                                  "--frames", "40", "--interval", "0.1", "-o", (dir / "rec").string()},
                                  (dir / "record.log").string()));
   ::kill(robot, SIGTERM);
-  CHECK(wait_for(robot) == 0);       // ends cleanly on SIGTERM
-  CHECK_FALSE(fs::exists(link));     // and removes its link
+  CHECK(wait_for(robot) == 0);    // ends cleanly on SIGTERM
+  CHECK_FALSE(fs::exists(link));  // and removes its link
   REQUIRE(rec == 0);
   const Calibrated c = calibrate_recording(dir);
   MESSAGE("hand_T_camera error: " << c.rotation_error_deg << " deg, " << c.translation_error << " mm");
@@ -169,7 +174,8 @@ TEST_CASE("the synthetic camera renders the simulator's world, whatever the reco
   // show the whole board, under the sanitizers 8 to 24). With a world the recorder made up,
   // none would, and the calibration below would fail.
   CHECK(found >= 6);
-  MESSAGE("sim-robot seed 9, recorder without a seed: " << c.rotation_error_deg << " deg, " << c.translation_error << " mm");
+  MESSAGE("sim-robot seed 9, recorder without a seed: " << c.rotation_error_deg << " deg, " << c.translation_error
+                                                        << " mm");
   CHECK(c.rotation_error_deg < 0.2);
   CHECK(c.translation_error < 1.0);
 }
@@ -191,9 +197,10 @@ TEST_CASE("guided simulated recording: advice after every frame, --until reached
   int guided = 0;
   for (const auto& f : c.session["frames"]) guided += f.contains("guidance") ? 1 : 0;
   CHECK(guided >= 1);  // frames recorded where next-pose sent the robot (one may reach --until)
-  const double sr = c.result["uncertainty"]["rotation_deg"].get<double>(), st = c.result["uncertainty"]["translation"].get<double>();
-  MESSAGE("guided: " << c.session["frames"].size() << " frames, error " << c.rotation_error_deg << " deg / " << c.translation_error
-                     << " mm, one sigma " << sr << " deg / " << st << " mm");
+  const double sr = c.result["uncertainty"]["rotation_deg"].get<double>(),
+               st = c.result["uncertainty"]["translation"].get<double>();
+  MESSAGE("guided: " << c.session["frames"].size() << " frames, error " << c.rotation_error_deg << " deg / "
+                     << c.translation_error << " mm, one sigma " << sr << " deg / " << st << " mm");
   CHECK(sr <= 0.03);
   CHECK(st <= 0.2);
   CHECK(c.rotation_error_deg <= 3 * sr);
@@ -205,9 +212,9 @@ TEST_CASE("stream recording: robot stream and timed images; calibrate finds the 
   // The frames span 3 to 10 s natively, longer under the sanitizers. At 0.05 s per path pose that
   // is the whole simulated path; at the default 0.2 s it was a varying part of it, sometimes one
   // that rotates about nearly one axis (then hec rightly reports parallel axes and a weak result).
-  const std::vector<std::string> cmd = {hec_bin, "record", "--simulate", "--stream", "--frames", "40", "--interval", "0.05",
-                                        "--period", "0.05", "--camera-latency-ms", "40", "--seed", "3",
-                                        "-o", (dir / "rec").string()};
+  const std::vector<std::string> cmd = {
+      hec_bin,    "record", "--simulate",          "--stream", "--frames", "40", "--interval", "0.05",
+      "--period", "0.05",   "--camera-latency-ms", "40",       "--seed",   "3",  "-o",         (dir / "rec").string()};
   const int rc = wait_for(spawn(cmd, (dir / "record.log").string()));
   REQUIRE_MESSAGE(rc == 0, hec::testing::slurp(dir / "record.log"));
   const Calibrated c = calibrate_recording(dir);
@@ -217,7 +224,8 @@ TEST_CASE("stream recording: robot stream and timed images; calibrate finds the 
   // The image stamped t was taken 40 ms earlier: the offset is -40 ms (the link's own delay
   // is a fraction of a millisecond).
   const double offset = c.result["time_offset"]["seconds"].get<double>();
-  MESSAGE("stream: offset " << offset * 1e3 << " ms, error " << c.rotation_error_deg << " deg, " << c.translation_error << " mm");
+  MESSAGE("stream: offset " << offset * 1e3 << " ms, error " << c.rotation_error_deg << " deg, " << c.translation_error
+                            << " mm");
   CHECK(std::abs(offset + 0.04) < 2e-3);
   CHECK(c.rotation_error_deg < 0.2);
   CHECK(c.translation_error < 1.0);

@@ -35,7 +35,8 @@ Bytes read_exactly(SerialPort& p, std::size_t n, std::chrono::milliseconds timeo
 const JointValues joints = {100.0, 0.1, -0.2, 0.3, -0.4, 0.5, -0.6};
 
 /// Decodes the requests arriving on `master` and hands each to `on_request` until `stop`.
-void serve_requests(SerialPort& master, std::atomic<bool>& stop, const std::function<void(const Message&)>& on_request) {
+void serve_requests(SerialPort& master, std::atomic<bool>& stop,
+                    const std::function<void(const Message&)>& on_request) {
   AesopCodec codec;
   while (!stop) {
     std::uint8_t buf[256];
@@ -59,10 +60,10 @@ void scripted_robot(SerialPort& master, std::atomic<bool>& stop, int mode) {
   serve_requests(master, stop, [&](const Message& m) {
     ++requests;
     Bytes reply = codec.encode(robot_reply(m, RobotBackend{[] { return joints; }, {}, {}, {}, {}}));
-    if (requests == 1 && mode == 1) return;                            // no reply: timeout
-    if (requests == 1 && mode == 2) reply[8] ^= 0x10;                  // checksum failure
+    if (requests == 1 && mode == 1) return;                                                 // no reply: timeout
+    if (requests == 1 && mode == 2) reply[8] ^= 0x10;                                       // checksum failure
     if (requests == 1 && mode == 3) reply.insert(reply.begin(), {0x00, 0x13, 0xA5, 0x37});  // garbage first
-    if (mode == 4) return;                                             // never answers
+    if (mode == 4) return;                                                                  // never answers
     master.write_all(reply);
   });
 }

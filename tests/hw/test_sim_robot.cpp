@@ -16,7 +16,8 @@ TEST_CASE("sim robot: reachable path, smooth joints within limits, target in vie
   SimRobotOptions o;
   o.path_frames = 60;
   SimRobot robot(o);
-  MESSAGE("IK residual along the path: " << robot.max_ik_position_error() << " mm, " << robot.max_ik_rotation_error() << " rad");
+  MESSAGE("IK residual along the path: " << robot.max_ik_position_error() << " mm, " << robot.max_ik_rotation_error()
+                                         << " rad");
   // The AESOP joint ranges (wrist 90 / 180 degrees) do not reach every pose of the simulator's
   // path; the robot follows it closely and the truth is always the forward kinematics.
   CHECK(robot.max_ik_position_error() < 50.0);
@@ -26,7 +27,7 @@ TEST_CASE("sim robot: reachable path, smooth joints within limits, target in vie
     CHECK(robot.model().check_limits(q).empty());
     const Eigen::Matrix4d camera_T_target =
         (robot.model().forward(q) * robot.hand_T_camera()).inverse() * robot.base_T_target();
-    CHECK(camera_T_target(2, 3) > 50);   // in front of the camera, at endoscope distance
+    CHECK(camera_T_target(2, 3) > 50);  // in front of the camera, at endoscope distance
     CHECK(camera_T_target(2, 3) < 250);
   }
   // Same seed, same robot (the recorder's synthetic camera relies on it).
@@ -72,7 +73,8 @@ TEST_CASE("sim robot: every path pose passes the endoscope through one trocar po
     o.seed = seed;
     SimRobot robot(o);
     std::vector<hec::Pose> poses;
-    for (int k = 0; k < 100; ++k) poses.push_back(hec::Pose::from_matrix(robot.model().forward(robot.true_joints(k * robot.period()))));
+    for (int k = 0; k < 100; ++k)
+      poses.push_back(hec::Pose::from_matrix(robot.model().forward(robot.true_joints(k * robot.period()))));
     const auto f = hec::find_fulcrum(poses, 0.05);
     REQUIRE(f);
     CHECK(f->rms_distance < 0.01);

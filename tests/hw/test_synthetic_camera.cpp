@@ -15,13 +15,16 @@ using namespace hec::hw;
 namespace {
 Eigen::Matrix4d pose(double rx, double ry, double rz, double x, double y, double z) {
   Eigen::Matrix4d T = Eigen::Matrix4d::Identity();
-  T.topLeftCorner<3, 3>() = (Eigen::AngleAxisd(rz, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(ry, Eigen::Vector3d::UnitY()) *
-                             Eigen::AngleAxisd(rx, Eigen::Vector3d::UnitX())).toRotationMatrix();
+  T.topLeftCorner<3, 3>() =
+      (Eigen::AngleAxisd(rz, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(ry, Eigen::Vector3d::UnitY()) *
+       Eigen::AngleAxisd(rx, Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
   T.topRightCorner<3, 1>() = Eigen::Vector3d(x, y, z);
   return T;
 }
 double rot_deg(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b) {
-  return Eigen::AngleAxisd(Eigen::Matrix3d(a.topLeftCorner<3, 3>().transpose() * b.topLeftCorner<3, 3>())).angle() * 57.29577951308232;
+  return Eigen::AngleAxisd(Eigen::Matrix3d(a.topLeftCorner<3, 3>().transpose() * b.topLeftCorner<3, 3>())).angle() *
+         57.29577951308232;
 }
 }  // namespace
 

@@ -44,8 +44,10 @@ Pose opencv_calibrate(const std::vector<Observation>& frames, cv::HandEyeCalibra
 
 TEST_CASE("at OpenCV's test noise hec is at least as accurate as the best OpenCV method") {
   const std::vector<std::pair<std::string, cv::HandEyeCalibrationMethod>> methods = {
-      {"Tsai", cv::CALIB_HAND_EYE_TSAI}, {"Park", cv::CALIB_HAND_EYE_PARK},
-      {"Horaud", cv::CALIB_HAND_EYE_HORAUD}, {"Andreff", cv::CALIB_HAND_EYE_ANDREFF},
+      {"Tsai", cv::CALIB_HAND_EYE_TSAI},
+      {"Park", cv::CALIB_HAND_EYE_PARK},
+      {"Horaud", cv::CALIB_HAND_EYE_HORAUD},
+      {"Andreff", cv::CALIB_HAND_EYE_ANDREFF},
       {"Daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
   std::vector<double> cv_rot(methods.size(), 0), cv_t(methods.size(), 0);
   double hec_rot = 0, hec_t = 0;

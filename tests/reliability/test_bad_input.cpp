@@ -86,8 +86,10 @@ const Eigen::Isometry3d Y = make({0.5, 0.1, -0.2}, {500, 100, -50});
 json session(const std::vector<Eigen::Isometry3d>& hands) {
   json frames = json::array();
   for (std::size_t i = 0; i < hands.size(); ++i)
-    frames.push_back({{"index", i}, {"base_T_hand", pose(hands[i])}, {"camera_T_target", pose((hands[i] * X).inverse() * Y)}});
-  return {{"format", "hec-session"}, {"version", 1}, {"length_unit", "mm"}, {"setup", "eye-in-hand"}, {"frames", frames}};
+    frames.push_back(
+        {{"index", i}, {"base_T_hand", pose(hands[i])}, {"camera_T_target", pose((hands[i] * X).inverse() * Y)}});
+  return {
+      {"format", "hec-session"}, {"version", 1}, {"length_unit", "mm"}, {"setup", "eye-in-hand"}, {"frames", frames}};
 }
 
 /// `n` robot poses with random rotations (about 35 degrees per axis) and translations (100 mm).
@@ -126,7 +128,8 @@ void check_refused(const Run& r, int status, const std::string& what) {
 }  // namespace
 
 TEST_CASE("a single frame: exit 3, too few frames") {
-  check_refused(calibrate("single", session(random_hands(1)).dump()), 3, "too few usable frames: 1 with a camera pose, at least 3 needed");
+  check_refused(calibrate("single", session(random_hands(1)).dump()), 3,
+                "too few usable frames: 1 with a camera pose, at least 3 needed");
 }
 
 TEST_CASE("two frames: exit 3, one motion cannot determine the rotation") {
@@ -158,13 +161,15 @@ TEST_CASE("pure translations: exit 3, rotations too small to calibrate") {
 }
 
 TEST_CASE("pure rotations about the hand origin: solvable, lands on the truth") {
-  check_lands_on_truth(calibrate("pure-rotations", session(random_hands(10, true, false)).dump(), "--json"), 1e-3, 1e-3);
+  check_lands_on_truth(calibrate("pure-rotations", session(random_hands(10, true, false)).dump(), "--json"), 1e-3,
+                       1e-3);
 }
 
 TEST_CASE("rotations about a single axis: exit 3, degenerate") {
   std::vector<Eigen::Isometry3d> h;
   for (int i = 0; i < 10; ++i) h.push_back(make(Eigen::Vector3d(0, 0, 0.3 * i), Eigen::Vector3d(10.0 * i, 0, 0)));
-  check_refused(calibrate("one-axis", session(h).dump()), 3, "degenerate motion: all camera rotation axes are parallel");
+  check_refused(calibrate("one-axis", session(h).dump()), 3,
+                "degenerate motion: all camera rotation axes are parallel");
 }
 
 TEST_CASE("1e308 in one robot translation: refused or rejected, never a non-finite transform") {
@@ -173,8 +178,10 @@ TEST_CASE("1e308 in one robot translation: refused or rejected, never a non-fini
   const Run r = calibrate("big-one", s.dump(), "--json");
   INFO(r.err);
   CHECK(r.status != -1);
-  if (r.status == 0) check_lands_on_truth(r, 1e-3, 1e-3);
-  else check_refused(r, 3, "frame 3: base_T_hand.t is too large to compute with (1e+308)");
+  if (r.status == 0)
+    check_lands_on_truth(r, 1e-3, 1e-3);
+  else
+    check_refused(r, 3, "frame 3: base_T_hand.t is too large to compute with (1e+308)");
 }
 
 TEST_CASE("1e308 in every translation: exit 3, never a non-finite transform") {

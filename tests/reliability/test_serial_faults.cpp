@@ -42,14 +42,14 @@ constexpr int startup_requests = 1;    // sim_world: the synthetic camera's worl
 /// What the fake robot does wrong, starting with request number `from` (0-based).
 enum class Fault {
   none,
-  garbage,            ///< random bytes (with stray sync bytes) around every reply
-  flaky_checksum,     ///< every second reply has a wrong CRC
-  flaky_truncated,    ///< every third reply stops half-way
-  bad_checksum,       ///< every reply has a wrong CRC
-  stall,              ///< reads requests, never answers again
-  vanish,             ///< closes the device
-  slow,               ///< answers every request, but after 3 reply timeouts
-  slightly_slow,      ///< answers every request after half a reply timeout
+  garbage,          ///< random bytes (with stray sync bytes) around every reply
+  flaky_checksum,   ///< every second reply has a wrong CRC
+  flaky_truncated,  ///< every third reply stops half-way
+  bad_checksum,     ///< every reply has a wrong CRC
+  stall,            ///< reads requests, never answers again
+  vanish,           ///< closes the device
+  slow,             ///< answers every request, but after 3 reply timeouts
+  slightly_slow,    ///< answers every request after half a reply timeout
 };
 
 class FakeRobot {
@@ -103,7 +103,8 @@ class FakeRobot {
         const bool faulty = k >= from_;
         if (faulty) {
           switch (fault_) {
-            case Fault::none: break;
+            case Fault::none:
+              break;
             case Fault::garbage: {
               std::vector<std::uint8_t> noisy;
               for (int i = 0; i < 9; ++i) noisy.push_back(static_cast<std::uint8_t>(rng()));
@@ -121,14 +122,21 @@ class FakeRobot {
             case Fault::flaky_truncated:
               if (k % 3 == 0) bytes.resize(bytes.size() / 2);
               break;
-            case Fault::bad_checksum: bytes.back() ^= 0x01; break;
-            case Fault::stall: continue;
+            case Fault::bad_checksum:
+              bytes.back() ^= 0x01;
+              break;
+            case Fault::stall:
+              continue;
             case Fault::vanish:
               pty_.master.close();
               stop_ = true;
               return;
-            case Fault::slow: std::this_thread::sleep_for(std::chrono::milliseconds(3 * timeout_ms)); break;
-            case Fault::slightly_slow: std::this_thread::sleep_for(std::chrono::milliseconds(timeout_ms / 2)); break;
+            case Fault::slow:
+              std::this_thread::sleep_for(std::chrono::milliseconds(3 * timeout_ms));
+              break;
+            case Fault::slightly_slow:
+              std::this_thread::sleep_for(std::chrono::milliseconds(timeout_ms / 2));
+              break;
           }
         }
         try {
@@ -165,10 +173,15 @@ struct Recording {
 
 /// Runs `hec record` against `robot` until the session holds `frames` frames (or it fails).
 Recording record(const FakeRobot& robot, const fs::path& dir, int frames, const std::string& log_name) {
-  const std::vector<std::string> cmd = {hec_bin, "record", "--robot", robot.path(), "--camera", "sim",
-                                        "--frames", std::to_string(frames), "--interval", "0",
-                                        "--timeout-ms", std::to_string(timeout_ms), "--attempts", std::to_string(attempts),
-                                        "--seed", std::to_string(seed), "-o", dir.string()};
+  const std::vector<std::string> cmd = {hec_bin,        "record",
+                                        "--robot",      robot.path(),
+                                        "--camera",     "sim",
+                                        "--frames",     std::to_string(frames),
+                                        "--interval",   "0",
+                                        "--timeout-ms", std::to_string(timeout_ms),
+                                        "--attempts",   std::to_string(attempts),
+                                        "--seed",       std::to_string(seed),
+                                        "-o",           dir.string()};
   const fs::path log = dir / log_name;
   Recording r;
   r.status = hec::testing::wait_for(hec::testing::spawn(cmd, log.string()), std::chrono::seconds(600));
@@ -290,9 +303,11 @@ TEST_CASE("the device vanishes mid-session: exit 4 at once, frames kept, resumab
 TEST_CASE("--guided against a robot that takes no motion commands: exit 4 naming the refusal, frames kept") {
   const fs::path dir = fresh_dir("no-motion");
   FakeRobot robot(Fault::none, 0);
-  const std::vector<std::string> cmd = {hec_bin, "record", "--robot", robot.path(), "--camera", "sim", "--frames", "25",
-                                        "--interval", "0.05", "--guided", "--fulcrum", "none", "-o", dir.string()};
-  const int status = hec::testing::wait_for(hec::testing::spawn(cmd, (dir / "record.log").string()), std::chrono::seconds(600));
+  const std::vector<std::string> cmd = {hec_bin,    "record",    "--robot", robot.path(), "--camera",
+                                        "sim",      "--frames",  "25",      "--interval", "0.05",
+                                        "--guided", "--fulcrum", "none",    "-o",         dir.string()};
+  const int status =
+      hec::testing::wait_for(hec::testing::spawn(cmd, (dir / "record.log").string()), std::chrono::seconds(600));
   const std::string log = slurp(dir / "record.log");
   INFO(log);
   CHECK(status == 4);

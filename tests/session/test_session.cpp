@@ -83,7 +83,7 @@ TEST_CASE("the documented example document parses, and its optional parts surviv
 
   const std::string text = to_json(s);
   const Session r = parse_session(text);
-  CHECK(to_json(r) == text);  // stable
+  CHECK(to_json(r) == text);                                     // stable
   CHECK(r.frames[0].base_T_hand->t.z() == 0.30000000000000004);  // full precision
   CHECK(r.camera->distortion[1] == -0.2);
   // Unknown fields are kept, at the top level and in frames.
@@ -131,12 +131,15 @@ TEST_CASE("malformed sessions: one line naming the field and frame, or the byte 
   CHECK(error_of(minimal(R"([{"index": 0, "time": -1e500, "base_T_hand": {"q": [1,0,0,0], "t": [0,0,0]}}])")) ==
         "frames[0].time: non-finite number -1e500");
   CHECK(error_of(R"({"a": [[1, 2], [3, 1e400]]})") == "a[1][1]: non-finite number 1e400");
-  CHECK(error_of("{\"a\": 1, \"b\": ") == "invalid JSON at byte 14: syntax error while parsing value - unexpected end of input; "
-                                              "expected '[', '{', or a literal");
+  CHECK(error_of("{\"a\": 1, \"b\": ") ==
+        "invalid JSON at byte 14: syntax error while parsing value - unexpected end of input; "
+        "expected '[', '{', or a literal");
   CHECK(error_of(frame0(R"({"q": [1, 0, 0, 0], "t": ["0", 0, 0]})")) ==
         "frames[0].base_T_hand.t[0]: expected a number, got a string");
-  CHECK(error_of(frame0(R"({"q": [1, 0, 0, 0], "t": [0, 0]})")) == "frames[0].base_T_hand.t: expected 3 numbers, got 2");
-  CHECK(error_of(frame0(R"({"q": [1, 0, 0], "t": [0, 0, 0]})")) == "frames[0].base_T_hand.q: expected 4 numbers, got 3");
+  CHECK(error_of(frame0(R"({"q": [1, 0, 0, 0], "t": [0, 0]})")) ==
+        "frames[0].base_T_hand.t: expected 3 numbers, got 2");
+  CHECK(error_of(frame0(R"({"q": [1, 0, 0], "t": [0, 0, 0]})")) ==
+        "frames[0].base_T_hand.q: expected 4 numbers, got 3");
   CHECK(error_of(frame0(R"({"q": [0, 0, 0, 0], "t": [0, 0, 0]})")) ==
         "frames[0].base_T_hand.q: quaternion norm 0 outside [0.9, 1.1]");
   CHECK(error_of(frame0(R"({"q": [2, 0, 0, 0], "t": [0, 0, 0]})")) ==
@@ -149,7 +152,8 @@ TEST_CASE("malformed sessions: one line naming the field and frame, or the byte 
   CHECK(error_of(minimal(R"([{"index": 4, "base_T_hand": )" + p + R"(}, {"index": 5, "base_T_hand": )" + p +
                          R"(}, {"index": 4, "base_T_hand": )" + p + "}]")) ==
         "frames[2].index: duplicate frame index 4 (also in frames[0])");
-  CHECK(error_of(minimal(R"([{"index": 0, "base_T_hand": )" + p + R"(, "camera_T_target": {"q": [1,0,0,0], "t": [0,0,"x"]}}])")) ==
+  CHECK(error_of(minimal(R"([{"index": 0, "base_T_hand": )" + p +
+                         R"(, "camera_T_target": {"q": [1,0,0,0], "t": [0,0,"x"]}}])")) ==
         "frames[0].camera_T_target.t[2]: expected a number, got a string");
   CHECK(error_of(minimal(R"([{"index": 0, "base_T_hand": )" + p + R"(, "joints": [0, true]}])")) ==
         "frames[0].joints[1]: expected a number, got a boolean");
@@ -218,8 +222,10 @@ TEST_CASE("mutated and truncated sessions throw SessionError and nothing else") 
     } else {
       for (unsigned k = 0, n = 1 + next() % 3; k < n; ++k) {
         const std::size_t at = next() % text.size();
-        if (kind == 1) text[at] = alphabet[next() % alphabet.size()];
-        else text.erase(at, 1 + next() % 8);
+        if (kind == 1)
+          text[at] = alphabet[next() % alphabet.size()];
+        else
+          text.erase(at, 1 + next() % 8);
       }
     }
     try {

@@ -17,12 +17,12 @@ import hec.check;
 import hec.observation;
 import hec.simulate;
 
+using hec::deg;
 using hec::Pose;
 using hec::Setup;
 using hec::SimulatedSession;
 using hec::SimulationMode;
 using hec::SimulationOptions;
-using hec::deg;
 
 namespace {
 
@@ -285,8 +285,8 @@ TEST_CASE("spikes: exact magnitudes, robot poses only, where the motion directio
   const SimulatedSession without = simulate(noisy);
   REQUIRE(with.spike_frames.size() == 6);
   for (std::size_t i = 0; i < with.frames.size(); ++i) {
-    const bool spiked = std::find(with.spike_frames.begin(), with.spike_frames.end(), static_cast<int>(i)) !=
-                        with.spike_frames.end();
+    const bool spiked =
+        std::find(with.spike_frames.begin(), with.spike_frames.end(), static_cast<int>(i)) != with.spike_frames.end();
     CHECK(identical(camera_T_target(with, i), camera_T_target(without, i)));
     CHECK(identical(with.frames[i].base_T_hand, without.frames[i].base_T_hand) == !spiked);
   }

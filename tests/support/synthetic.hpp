@@ -33,8 +33,7 @@ struct Synthetic {
 /// Eye-in-hand frames: base_T_hand random, camera_T_target = (base_T_hand X)^-1 Y, plus noise.
 /// Eye-to-hand: X = base_T_camera, Y = hand_T_target, camera_T_target = X^-1 base_T_hand Y.
 inline Synthetic make_synthetic(int n, unsigned seed, Setup setup = Setup::eye_in_hand, double cam_rot = 0,
-                                double cam_t = 0, double rob_rot = 0, double rob_t = 0,
-                                double max_robot_angle = 2.5) {
+                                double cam_t = 0, double rob_rot = 0, double rob_t = 0, double max_robot_angle = 2.5) {
   std::mt19937 rng(seed);
   Synthetic s;
   s.X = random_pose(rng, 1.5, 0.2);

@@ -62,8 +62,8 @@ struct Run {
 Run run_hec(const std::string& args) {
   static int counter = 0;
   const std::string base = tmp("run" + std::to_string(counter++));
-  const std::string cmd = std::string("timeout 60 ") + HEC_BINARY_DIR "/bin/hec " + args + " >" + quoted(base + ".out") +
-                          " 2>" + quoted(base + ".err") + " </dev/null";
+  const std::string cmd = std::string("timeout 60 ") + HEC_BINARY_DIR "/bin/hec " + args + " >" +
+                          quoted(base + ".out") + " 2>" + quoted(base + ".err") + " </dev/null";
   const int rc = std::system(cmd.c_str());
   Run r;
   r.status = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
@@ -99,7 +99,8 @@ json calibrate_json(const std::string& session, const std::string& extra = "") {
   return json::parse(r.out);
 }
 
-std::string import(const std::string& format, const std::string& inputs, const std::string& name, const std::string& flags = "") {
+std::string import(const std::string& format, const std::string& inputs, const std::string& name,
+                   const std::string& flags = "") {
   const std::string out = tmp(name);
   const Run r = run_hec("import " + format + " " + inputs + " -o " + quoted(out) + " " + flags);
   REQUIRE_MESSAGE(r.status == 0, r.err);
@@ -148,11 +149,12 @@ TEST_CASE("unreadable files: exit 4 with the path") {
 TEST_CASE("bad session files: exit 2, one line naming the field and frame or the byte offset") {
   const std::string pose = R"({"q": [1, 0, 0, 0], "t": [0, 0, 0]})";
   const auto doc = [&](const std::string& unit, const std::string& frames) {
-    return R"({"format": "hec-session", "version": 1, "length_unit": ")" + unit + R"(", "setup": "eye-in-hand", "frames": )" +
-           frames + "}";
+    return R"({"format": "hec-session", "version": 1, "length_unit": ")" + unit +
+           R"(", "setup": "eye-in-hand", "frames": )" + frames + "}";
   };
   const auto frames_with = [&](const std::string& bad_pose) {
-    return doc("mm", R"([{"index": 0, "base_T_hand": )" + pose + R"(}, {"index": 1, "base_T_hand": )" + bad_pose + "}]");
+    return doc("mm",
+               R"([{"index": 0, "base_T_hand": )" + pose + R"(}, {"index": 1, "base_T_hand": )" + bad_pose + "}]");
   };
   const std::string good = doc("mm", R"([{"index": 0, "base_T_hand": )" + pose + "}]");
   const auto stream_doc = [&](const std::string& stream) {
@@ -167,35 +169,45 @@ TEST_CASE("bad session files: exit 2, one line naming the field and frame or the
       {"empty", "", "empty input"},
       {"truncated", good.substr(0, 60), "invalid JSON at byte 60"},
       {"not-json", "this is not json", "invalid JSON at byte 1"},
-      {"nan", doc("mm", R"([{"index": 0, "base_T_hand": {"q": [NaN, 0, 0, 0], "t": [0, 0, 0]}}])"), "invalid JSON at byte"},
+      {"nan", doc("mm", R"([{"index": 0, "base_T_hand": {"q": [NaN, 0, 0, 0], "t": [0, 0, 0]}}])"),
+       "invalid JSON at byte"},
       {"deep", std::string(5000, '[') + std::string(5000, ']'), "nesting deeper than 64 levels at byte 64"},
       {"format", R"({"format": "other", "version": 1})", "format: expected \"hec-session\""},
       {"version", R"({"format": "hec-session", "version": 7})", "version: unsupported version 7"},
       {"unit", doc("inch", "[]"), "length_unit: unknown length unit \"inch\""},
-      {"no-frames", R"({"format": "hec-session", "version": 1, "length_unit": "m", "setup": "eye-in-hand"})", "frames: missing"},
+      {"no-frames", R"({"format": "hec-session", "version": 1, "length_unit": "m", "setup": "eye-in-hand"})",
+       "frames: missing"},
       {"empty-frames", doc("mm", "[]"), "frames: empty"},
       {"setup", R"({"format": "hec-session", "version": 1, "length_unit": "m", "setup": "eye-on-hand", "frames": []})",
        "setup: unknown setup \"eye-on-hand\""},
-      {"non-finite", frames_with(R"({"q": [1, 0, 0, 0], "t": [0, -1e400, 0]})"), "frames[1].base_T_hand.t[1]: non-finite number -1e400"},
+      {"non-finite", frames_with(R"({"q": [1, 0, 0, 0], "t": [0, -1e400, 0]})"),
+       "frames[1].base_T_hand.t[1]: non-finite number -1e400"},
       {"string", frames_with(R"({"q": [1, 0, 0, 0], "t": [0, 0, "12.5"]})"),
        "frames[1].base_T_hand.t[2]: expected a number, got a string"},
-      {"length", frames_with(R"({"q": [1, 0, 0, 0], "t": [0, 0, 0, 0]})"), "frames[1].base_T_hand.t: expected 3 numbers, got 4"},
+      {"length", frames_with(R"({"q": [1, 0, 0, 0], "t": [0, 0, 0, 0]})"),
+       "frames[1].base_T_hand.t: expected 3 numbers, got 4"},
       {"zero-q", frames_with(R"({"q": [0, 0, 0, 0], "t": [0, 0, 0]})"),
        "frames[1].base_T_hand.q: quaternion norm 0 outside [0.9, 1.1]"},
       {"far-q", frames_with(R"({"q": [0.5, 0.5, 0, 0], "t": [0, 0, 0]})"),
        "frames[1].base_T_hand.q: quaternion norm 0.707 outside [0.9, 1.1]"},
-      {"duplicate", doc("mm", R"([{"index": 3, "base_T_hand": )" + pose + R"(}, {"index": 3, "base_T_hand": )" + pose + "}]"),
+      {"duplicate",
+       doc("mm", R"([{"index": 3, "base_T_hand": )" + pose + R"(}, {"index": 3, "base_T_hand": )" + pose + "}]"),
        "frames[1].index: duplicate frame index 3 (also in frames[0])"},
       {"missing-index", doc("mm", R"([{"base_T_hand": )" + pose + "}]"), "frames[0].index: missing"},
       // Robot streams.
-      {"stream-order", stream_doc(R"([{"time": 0, "base_T_hand": )" + pose + R"(}, {"time": 0.02, "base_T_hand": )" + pose +
-                                  R"(}, {"time": 0.01, "base_T_hand": )" + pose + "}]"),
+      {"stream-order",
+       stream_doc(R"([{"time": 0, "base_T_hand": )" + pose + R"(}, {"time": 0.02, "base_T_hand": )" + pose +
+                  R"(}, {"time": 0.01, "base_T_hand": )" + pose + "}]"),
        "robot_stream[2].time: not increasing (0.01 after 0.02)"},
-      {"stream-nan", stream_doc(R"([{"time": 0, "base_T_hand": )" + pose + R"(}, {"time": 0.01, "base_T_hand": {"q": [1, 0, 0, 0], "t": [0, 1e999, 0]}}])"),
+      {"stream-nan",
+       stream_doc(R"([{"time": 0, "base_T_hand": )" + pose +
+                  R"(}, {"time": 0.01, "base_T_hand": {"q": [1, 0, 0, 0], "t": [0, 1e999, 0]}}])"),
        "robot_stream[1].base_T_hand.t[1]: non-finite number 1e999"},
-      {"stream-short", stream_doc(R"([{"time": 0, "base_T_hand": )" + pose + "}]"), "robot_stream: holds 1 pose(s), at least 2"},
-      {"stream-no-time", doc("mm", R"([{"index": 0, "camera_T_target": )" + pose + R"(}], "robot_stream": [{"time": 0, "base_T_hand": )" +
-                                       pose + R"(}, {"time": 1, "base_T_hand": )" + pose + "}]"),
+      {"stream-short", stream_doc(R"([{"time": 0, "base_T_hand": )" + pose + "}]"),
+       "robot_stream: holds 1 pose(s), at least 2"},
+      {"stream-no-time",
+       doc("mm", R"([{"index": 0, "camera_T_target": )" + pose + R"(}], "robot_stream": [{"time": 0, "base_T_hand": )" +
+                     pose + R"(}, {"time": 1, "base_T_hand": )" + pose + "}]"),
        "frames[0].time: missing (frames of a session with a robot_stream need their time)"},
   };
   for (const Case& c : cases) {
@@ -235,7 +247,8 @@ TEST_CASE("visp importer on the ViSP tutorial poses: documented result, and Open
     R_g.push_back(r1);
     R_c.push_back(r2);
     t_g.push_back((cv::Mat_<double>(3, 1) << f.base_T_hand->t.x(), f.base_T_hand->t.y(), f.base_T_hand->t.z()));
-    t_c.push_back((cv::Mat_<double>(3, 1) << f.camera_T_target->t.x(), f.camera_T_target->t.y(), f.camera_T_target->t.z()));
+    t_c.push_back(
+        (cv::Mat_<double>(3, 1) << f.camera_T_target->t.x(), f.camera_T_target->t.y(), f.camera_T_target->t.z()));
   }
   cv::Mat R_x, t_x;
   cv::calibrateHandEye(R_g, t_g, R_c, t_c, R_x, t_x, cv::CALIB_HAND_EYE_TSAI);
@@ -250,7 +263,8 @@ TEST_CASE("visp importer on the ViSP tutorial poses: documented result, and Open
   const Eigen::Quaterniond q = quat(res["hand_T_camera"]["q"]);
   CHECK(res["length_unit"] == "m");
   CHECK(res["frames_used"] == 8);
-  INFO("hand_T_camera t = ", t.transpose(), ", rotation off by ", q.angularDistance(visp_q) * degrees_per_radian, " deg");
+  INFO("hand_T_camera t = ", t.transpose(), ", rotation off by ", q.angularDistance(visp_q) * degrees_per_radian,
+       " deg");
   CHECK((t - visp_t).norm() < 0.0015);
   CHECK(q.angularDistance(visp_q) * degrees_per_radian < 0.2);
   // ... and well within the uncertainty hec reports for its estimate on these 8 frames.
@@ -260,7 +274,8 @@ TEST_CASE("visp importer on the ViSP tutorial poses: documented result, and Open
 }
 
 TEST_CASE("moveit importer on MoveIt's samples: documented result within 1 % and 1 degree") {
-  const std::string session = import("moveit", quoted(data_dir + "/moveit-eye-to-hand/pose_samples.json"), "moveit.json");
+  const std::string session =
+      import("moveit", quoted(data_dir + "/moveit-eye-to-hand/pose_samples.json"), "moveit.json");
   const json res = calibrate_json(session);
   REQUIRE(res.contains("base_T_camera"));
   CHECK(res["frames_used"] == 50);
@@ -268,7 +283,8 @@ TEST_CASE("moveit importer on MoveIt's samples: documented result within 1 % and
   const Eigen::Vector3d t_doc(0.659, -0.249, 0.830);
   CHECK((t - t_doc).norm() < 0.01 * t_doc.norm());
   // Documented rotation as Eigen eulerAngles(0, 1, 2): R = Rx(a) Ry(b) Rz(c).
-  const Eigen::Quaterniond q_doc(Eigen::Matrix3d(rodrigues(0.230, 0, 0) * rodrigues(0, -2.540, 0) * rodrigues(0, 0, 1.950)));
+  const Eigen::Quaterniond q_doc(
+      Eigen::Matrix3d(rodrigues(0.230, 0, 0) * rodrigues(0, -2.540, 0) * rodrigues(0, 0, 1.950)));
   CHECK(quat(res["base_T_camera"]["q"]).angularDistance(q_doc) * degrees_per_radian < 1.0);
   for (const char* key : {"hand_T_target", "frames_rejected", "motions_selected", "motions_inlier", "condition_number",
                           "singular_values", "frame_errors", "options"})
@@ -277,7 +293,8 @@ TEST_CASE("moveit importer on MoveIt's samples: documented result within 1 % and
   // The readable report names every representation.
   const Run report = run_hec("calibrate " + quoted(session));
   CHECK(report.status == 0);
-  for (const char* part : {"quaternion (w x y z)", "axis-angle", "Euler rpy", "4x4 matrix", "Condition number", "Residuals"})
+  for (const char* part :
+       {"quaternion (w x y z)", "axis-angle", "Euler rpy", "4x4 matrix", "Condition number", "Residuals"})
     CHECK_MESSAGE(report.out.find(part) != std::string::npos, part);
 }
 
@@ -319,22 +336,23 @@ TEST_CASE("visp importer on the Franka folder: robot poses, intrinsics, target a
 }
 
 TEST_CASE("csv and tum importers: the ViSP poses written as ethz-asl CSV and TUM files read back the same") {
-  const hec::Session visp = hec::parse_session(slurp(import("visp", quoted(data_dir + "/visp-poses-eye-in-hand"), "visp-ref.json")));
-  std::string hand_csv = "t, x, y, z, q_x, q_y, q_z, q_w\n", cam_csv = hand_csv, hand_tum = "# timestamp tx ty tz qx qy qz qw\n",
-              cam_tum = hand_tum;
+  const hec::Session visp =
+      hec::parse_session(slurp(import("visp", quoted(data_dir + "/visp-poses-eye-in-hand"), "visp-ref.json")));
+  std::string hand_csv = "t, x, y, z, q_x, q_y, q_z, q_w\n", cam_csv = hand_csv,
+              hand_tum = "# timestamp tx ty tz qx qy qz qw\n", cam_tum = hand_tum;
   char buf[512];
   for (std::size_t i = 0; i < visp.frames.size(); ++i) {
     const double time = 100.0 + 0.5 * double(i);
     const hec::Pose& h = *visp.frames[i].base_T_hand;
     const hec::Pose c = visp.frames[i].camera_T_target->inverse();  // target_T_camera: camera pose in the target frame
-    std::snprintf(buf, sizeof buf, "%.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g\n", time, h.t.x(), h.t.y(), h.t.z(),
-                  h.q.x, h.q.y, h.q.z, h.q.w);
+    std::snprintf(buf, sizeof buf, "%.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g\n", time, h.t.x(), h.t.y(),
+                  h.t.z(), h.q.x, h.q.y, h.q.z, h.q.w);
     hand_csv += buf;
-    std::snprintf(buf, sizeof buf, "%.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", time, h.t.x() * 1000, h.t.y() * 1000,
-                  h.t.z() * 1000, h.q.x, h.q.y, h.q.z, h.q.w);
+    std::snprintf(buf, sizeof buf, "%.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", time, h.t.x() * 1000,
+                  h.t.y() * 1000, h.t.z() * 1000, h.q.x, h.q.y, h.q.z, h.q.w);
     hand_tum += buf;
-    std::snprintf(buf, sizeof buf, "%.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g\n", time + 0.003, c.t.x(), c.t.y(),
-                  c.t.z(), c.q.x, c.q.y, c.q.z, c.q.w);
+    std::snprintf(buf, sizeof buf, "%.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g, %.17g\n", time + 0.003, c.t.x(),
+                  c.t.y(), c.t.z(), c.q.x, c.q.y, c.q.z, c.q.w);
     cam_csv += buf;
     std::snprintf(buf, sizeof buf, "%.17g %.17g %.17g %.17g %.17g %.17g %.17g %.17g\n", time - 0.004, c.t.x() * 1000,
                   c.t.y() * 1000, c.t.z() * 1000, c.q.x, c.q.y, c.q.z, c.q.w);
@@ -348,8 +366,9 @@ TEST_CASE("csv and tum importers: the ViSP poses written as ethz-asl CSV and TUM
   write(tmp("camera.tum"), cam_tum);
   const hec::Session csv = hec::parse_session(
       slurp(import("csv", quoted(tmp("hand.csv")) + " " + quoted(tmp("camera.csv")), "csv.json", "--pairing nearest")));
-  const hec::Session tum = hec::parse_session(slurp(import("tum", quoted(tmp("hand.tum")) + " " + quoted(tmp("camera.tum")), "tum.json",
-                                                           "--pairing nearest --unit mm --session-unit m")));
+  const hec::Session tum =
+      hec::parse_session(slurp(import("tum", quoted(tmp("hand.tum")) + " " + quoted(tmp("camera.tum")), "tum.json",
+                                      "--pairing nearest --unit mm --session-unit m")));
   for (const hec::Session* s : {&csv, &tum}) {
     REQUIRE(s->frames.size() == visp.frames.size());
     CHECK(s->length_unit == "m");
@@ -372,7 +391,8 @@ TEST_CASE("csv and tum importers: the ViSP poses written as ethz-asl CSV and TUM
   // As streams (the default): the hand file is the robot stream, every camera row a frame. The
   // camera rows are stamped 3 ms late, so at the offset -3 ms the interpolated hand poses are
   // the ViSP ones and the result is ViSP's.
-  const std::string stream_path = import("csv", quoted(tmp("hand.csv")) + " " + quoted(tmp("camera.csv")), "csv-stream.json");
+  const std::string stream_path =
+      import("csv", quoted(tmp("hand.csv")) + " " + quoted(tmp("camera.csv")), "csv-stream.json");
   const hec::Session stream = hec::parse_session(slurp(stream_path));
   CHECK(stream.robot_stream.size() == visp.frames.size());
   CHECK(stream.frames.size() == visp.frames.size() + 1);  // with the unmatched row, outside the stream
@@ -423,19 +443,21 @@ TEST_CASE("streams: simulate --stream, calibrate finds the time offset; the ethz
     const char* camera;
   };
   const std::string d = data_dir + "/ethz-asl/";
-  for (const Set& set : {Set{"robot_arm_sim", "robot_arm_sim/robot_arm_sim_hand.csv", "robot_arm_sim/robot_arm_sim_camera.csv"},
-                         Set{"robot_arm_real", "robot_arm_real/robot_arm_complete_bag_color_and_ir_base_link_sr300_hinge.csv",
-                             "robot_arm_real/robot_arm_complete_bag_color_and_ir_target_ir.csv"},
-                         Set{"prime_sense_1", "prime_sense_1/2017-04-09-18-13-10_vicon_prime_sense.csv",
-                             "prime_sense_1/2017-04-09-18-13-10_W_camera_rgb_image_raw.csv"}}) {
+  for (const Set& set :
+       {Set{"robot_arm_sim", "robot_arm_sim/robot_arm_sim_hand.csv", "robot_arm_sim/robot_arm_sim_camera.csv"},
+        Set{"robot_arm_real", "robot_arm_real/robot_arm_complete_bag_color_and_ir_base_link_sr300_hinge.csv",
+            "robot_arm_real/robot_arm_complete_bag_color_and_ir_target_ir.csv"},
+        Set{"prime_sense_1", "prime_sense_1/2017-04-09-18-13-10_vicon_prime_sense.csv",
+            "prime_sense_1/2017-04-09-18-13-10_W_camera_rgb_image_raw.csv"}}) {
     const std::string name = set.name;
     CAPTURE(name);
-    const std::string path = import("csv", quoted(d + set.hand) + " " + quoted(d + set.camera), std::string(set.name) + ".json");
+    const std::string path =
+        import("csv", quoted(d + set.hand) + " " + quoted(d + set.camera), std::string(set.name) + ".json");
     const json e = calibrate_json(path);
     const double offset = e["time_offset"]["seconds"].get<double>();
     MESSAGE(name << ": time offset " << offset * 1e3 << " ms +- " << e["time_offset"]["uncertainty"].get<double>() * 1e3
-                     << " ms, " << e["frames_used"].get<int>() << " frames used, rotation RMS "
-                     << e["rotation_rms_deg"].get<double>() << " deg");
+                 << " ms, " << e["frames_used"].get<int>() << " frames used, rotation RMS "
+                 << e["rotation_rms_deg"].get<double>() << " deg");
     CHECK(std::abs(offset) < 0.1);
     CHECK(e["time_offset"]["uncertainty"].get<double>() < 2e-3);
     CHECK(e["frames_used"].get<int>() > 900);
@@ -444,20 +466,23 @@ TEST_CASE("streams: simulate --stream, calibrate finds the time offset; the ethz
 
 TEST_CASE("bad importer input: exit 2 naming the file and line or sample") {
   fs::create_directories(tmp_dir() / "visp-bad");
-  write(tmp("visp-bad/pose_fPe_1.yaml"), "rows: 6\ncols: 1\ndata:\n  - [0.1]\n  - [abc]\n  - [0.3]\n  - [0]\n  - [0]\n  - [0]\n");
+  write(tmp("visp-bad/pose_fPe_1.yaml"),
+        "rows: 6\ncols: 1\ndata:\n  - [0.1]\n  - [abc]\n  - [0.3]\n  - [0]\n  - [0]\n  - [0]\n");
   const Run v = run_hec("import visp " + quoted(tmp("visp-bad")) + " -o " + quoted(tmp("x.json")));
   CHECK(v.status == 2);
   CHECK(v.err.find("pose_fPe_1.yaml:5: not a number: \"abc\"") != std::string::npos);
   write(tmp("visp-bad/pose_fPe_1.yaml"), "rows: 6\ncols: 1\ndata:\n  - [0.1]\n  - [0.2]\n");
-  CHECK(run_hec("import visp " + quoted(tmp("visp-bad")) + " -o " + quoted(tmp("x.json"))).err.find("expected 6 numbers") !=
-        std::string::npos);
+  CHECK(run_hec("import visp " + quoted(tmp("visp-bad")) + " -o " + quoted(tmp("x.json")))
+            .err.find("expected 6 numbers") != std::string::npos);
 
   write(tmp("short.csv"), "1.0, 0, 0, 0, 0, 0, 0, 1\n2.0, 0, 0, 0, 0, 0\n");
-  const Run c = run_hec("import csv " + quoted(tmp("short.csv")) + " " + quoted(tmp("short.csv")) + " -o " + quoted(tmp("x.json")));
+  const Run c = run_hec("import csv " + quoted(tmp("short.csv")) + " " + quoted(tmp("short.csv")) + " -o " +
+                        quoted(tmp("x.json")));
   CHECK(c.status == 2);
   CHECK(c.err.find("short.csv:2: expected 8 comma-separated values") != std::string::npos);
   write(tmp("zero-q.tum"), "1.0 0 0 0 0 0 0 0\n");
-  const Run t = run_hec("import tum " + quoted(tmp("zero-q.tum")) + " " + quoted(tmp("zero-q.tum")) + " -o " + quoted(tmp("x.json")));
+  const Run t = run_hec("import tum " + quoted(tmp("zero-q.tum")) + " " + quoted(tmp("zero-q.tum")) + " -o " +
+                        quoted(tmp("x.json")));
   CHECK(t.status == 2);
   CHECK(t.err.find("zero-q.tum:1: quaternion norm 0 outside [0.9, 1.1]") != std::string::npos);
 
@@ -478,7 +503,8 @@ TEST_CASE("simulate, calibrate and evaluate: the robust method finds the truth d
   const std::string session = tmp("sim.json");
   const Run s = run_hec("simulate -o " + quoted(session) + " --frames 60 --spike-fraction 0.1 --seed 5");
   REQUIRE_MESSAGE(s.status == 0, s.err);
-  for (const auto& e : fs::directory_iterator(tmp_dir())) CHECK(e.path().filename().string().find(".tmp") == std::string::npos);
+  for (const auto& e : fs::directory_iterator(tmp_dir()))
+    CHECK(e.path().filename().string().find(".tmp") == std::string::npos);
   const json doc = json::parse(slurp(session));
   CHECK(doc["length_unit"] == "mm");
   REQUIRE(doc["ground_truth"].contains("hand_T_camera"));
@@ -497,7 +523,8 @@ TEST_CASE("simulate, calibrate and evaluate: the robust method finds the truth d
 
   const std::string result = tmp("sim-result.json");
   REQUIRE(run_hec("calibrate " + quoted(session) + " -o " + quoted(result)).status == 0);
-  const Run ev = run_hec("evaluate " + quoted(session) + " " + quoted(result) + " --csv " + quoted(tmp("sim-errors.csv")));
+  const Run ev =
+      run_hec("evaluate " + quoted(session) + " " + quoted(result) + " --csv " + quoted(tmp("sim-errors.csv")));
   REQUIRE_MESSAGE(ev.status == 0, ev.err);
   CHECK(ev.out.find("mean over 60 frames") != std::string::npos);
   const std::string csv = slurp(tmp("sim-errors.csv"));
@@ -529,7 +556,9 @@ TEST_CASE("simulate in cone mode: eye-to-hand is solved, parallel rotation axes 
   const json doc = json::parse(slurp(e2h));
   REQUIRE(doc["ground_truth"].contains("base_T_camera"));
   const json res = calibrate_json(e2h);
-  CHECK(quat(res["base_T_camera"]["q"]).angularDistance(quat(doc["ground_truth"]["base_T_camera"]["q"])) * degrees_per_radian < 0.1);
+  CHECK(quat(res["base_T_camera"]["q"]).angularDistance(quat(doc["ground_truth"]["base_T_camera"]["q"])) *
+            degrees_per_radian <
+        0.1);
   CHECK((vec3(res["base_T_camera"]["t"]) - vec3(doc["ground_truth"]["base_T_camera"]["t"])).norm() < 1.0);
 
   const std::string parallel = tmp("cone-parallel.json");
@@ -545,7 +574,8 @@ TEST_CASE("simulate in cone mode: eye-to-hand is solved, parallel rotation axes 
 TEST_CASE("experiment table1 prints both sequences and every method") {
   const Run r = run_hec("experiment table1 --seeds 1");
   REQUIRE_MESSAGE(r.status == 0, r.err);
-  for (const char* part : {"ALF1-like (55 frames", "ALF2-like (100 frames", "temporal order", "best pairs + RANSAC + refinement"})
+  for (const char* part :
+       {"ALF1-like (55 frames", "ALF2-like (100 frames", "temporal order", "best pairs + RANSAC + refinement"})
     CHECK_MESSAGE(r.out.find(part) != std::string::npos, part);
 }
 
@@ -572,7 +602,9 @@ TEST_CASE("verdict: calibrate reports quality against the tolerance, in text and
   CHECK(tight["quality"]["reasons"][0].get<std::string>().find("above the tolerance") != std::string::npos);
   // The same default tolerance, 1 mm, in a session in metres.
   const std::string moveit = tmp("verdict-moveit.json");
-  REQUIRE(run_hec("import moveit " + quoted(data_dir + "/moveit-eye-to-hand/pose_samples.json") + " -o " + quoted(moveit)).status == 0);
+  REQUIRE(
+      run_hec("import moveit " + quoted(data_dir + "/moveit-eye-to-hand/pose_samples.json") + " -o " + quoted(moveit))
+          .status == 0);
   CHECK(calibrate_json(moveit)["quality"]["tolerance"]["translation"].get<double>() == doctest::Approx(0.001));
   // Parallel axes: weak, and the reason says so.
   const std::string cone = tmp("verdict-cone.json");
@@ -580,7 +612,8 @@ TEST_CASE("verdict: calibrate reports quality against the tolerance, in text and
   const json weak = calibrate_json(cone);
   CHECK(weak["quality"]["verdict"] == "weak");
   bool named = false;
-  for (const auto& r : weak["quality"]["reasons"]) named |= r.get<std::string>().find("camera rotation axes span only") != std::string::npos;
+  for (const auto& r : weak["quality"]["reasons"])
+    named |= r.get<std::string>().find("camera rotation axes span only") != std::string::npos;
   CHECK(named);
   // Bad tolerances: exit 1, one line naming the option.
   for (const char* bad : {"0.1", "x,1", "0.1,-1", "0.1,1km", "0.1deg,1"}) {
@@ -602,8 +635,10 @@ TEST_CASE("next-pose: the suggestion as JSON and as text, generic with few frame
   CHECK(n["length_unit"] == "mm");
   REQUIRE(n["base_T_hand"]["q"].size() == 4);
   CHECK(vec3(n["camera_rotation_axis"]).norm() == doctest::Approx(1.0));
-  CHECK(n["predicted_uncertainty"]["rotation_deg"].get<double>() < n["current_uncertainty"]["rotation_deg"].get<double>());
-  CHECK(n["predicted_uncertainty"]["translation"].get<double>() < n["current_uncertainty"]["translation"].get<double>());
+  CHECK(n["predicted_uncertainty"]["rotation_deg"].get<double>() <
+        n["current_uncertainty"]["rotation_deg"].get<double>());
+  CHECK(n["predicted_uncertainty"]["translation"].get<double>() <
+        n["current_uncertainty"]["translation"].get<double>());
   CHECK(n["instruction"].get<std::string>().find("From the current pose (frame 19)") == 0);
   // The endoscope's trocar point is found in the session: the simulator's (600, 0, 300) mm.
   REQUIRE(n["fulcrum"].is_object());
