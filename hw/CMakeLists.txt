@@ -4,15 +4,18 @@
 #   out of the modules and out of the `hec` executable, see native/main.cpp).
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d videoio aruco)
 find_package(nlohmann_json 3 REQUIRED)
-set(hec_robot_folders serial protocol kinematics robot)
-set(hec_vision_folders camera capture vision)
-foreach(kind robot vision)
-  set(hec_${kind}_sources)
-  foreach(folder IN LISTS hec_${kind}_folders)
-    file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cpp)
-    list(APPEND hec_${kind}_sources ${sources})
-  endforeach()
-endforeach()
+set(hec_robot_sources
+    serial/serial_port.cpp
+    protocol/aesop_codec.cpp
+    kinematics/dh_model.cpp
+    robot/robot_link.cpp
+    robot/sim_robot.cpp
+    robot/sim_server.cpp)
+set(hec_vision_sources
+    camera/synthetic_camera.cpp
+    capture/frame_source.cpp
+    vision/apriltag.cpp
+    vision/chessboard.cpp)
 
 add_library(hec_robot STATIC ${hec_robot_sources})
 target_include_directories(hec_robot PUBLIC ${PROJECT_SOURCE_DIR})

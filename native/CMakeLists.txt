@@ -1,13 +1,19 @@
-# The `hec` command-line tool: main.cpp registers the commands; every native/commands/*.cpp is
-# one command. The pieces live in static libraries so that tests can link them:
+# The `hec` command-line tool: main.cpp registers the commands; each native/commands/*.cpp is
+# one command (listed below). The pieces live in static libraries so that tests can link them:
 # - hec_cli: every command but detect and record (no OpenCV), linked into `hec`;
 # - hec_cli_vision: detect and record (OpenCV), linked into `hec-vision`, which `hec detect`
 #   and `hec record` run in their place (see main.cpp).
 find_package(CLI11 REQUIRED)
-set(hec_vision_command_sources ${CMAKE_CURRENT_SOURCE_DIR}/commands/hw_detect.cpp
-                               ${CMAKE_CURRENT_SOURCE_DIR}/commands/hw_record.cpp)
-file(GLOB hec_cli_commands CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/commands/*.cpp)
-list(REMOVE_ITEM hec_cli_commands ${hec_vision_command_sources})
+set(hec_cli_commands
+    commands/algebra_demo.cpp
+    commands/calibrate.cpp
+    commands/evaluate.cpp
+    commands/experiment.cpp
+    commands/hw_sim_robot.cpp
+    commands/import.cpp
+    commands/next_pose.cpp
+    commands/simulate.cpp)
+set(hec_vision_command_sources commands/hw_detect.cpp commands/hw_record.cpp)
 
 add_library(hec_cli STATIC support.cpp importers.cpp ${hec_cli_commands})
 target_link_libraries(hec_cli PUBLIC hec_core hec_fmt CLI11::CLI11 hec_robot)

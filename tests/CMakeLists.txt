@@ -14,9 +14,7 @@ function(hec_add_test name)
   add_test(NAME ${name} COMMAND ${name})
 endfunction()
 
-file(GLOB hec_test_areas LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
-foreach(area IN LISTS hec_test_areas)
-  if(IS_DIRECTORY ${area} AND EXISTS ${area}/CMakeLists.txt)
-    add_subdirectory(${area})
-  endif()
+# One folder per area of the product.
+foreach(area algebra calib fuzz hw library opencv reliability session sim tool web)
+  add_subdirectory(${area})
 endforeach()
