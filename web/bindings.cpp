@@ -26,10 +26,12 @@ using nlohmann::json;
 /// Most relative motions sent to the axis-sphere view (all selected ones are always kept).
 constexpr std::size_t max_view_motions = 4000;
 
-/// {"error": message, "kind": session | calibration | input | internal}; the page shows session
-/// errors as "<file name>: <message>", like the CLI.
-json error_json(std::string_view what, std::string_view kind) {
-  return json{{"error", std::string(what)}, {"kind", std::string(kind)}};
+/// {"error": message, "kind": session | calibration | input | internal} as text; the page shows
+/// session errors as "<file name>: <message>", like the CLI. A message can quote the input, which
+/// may not be UTF-8 (a binary file): such bytes become U+FFFD instead of making dump() throw.
+std::string error_text(std::string_view what, std::string_view kind) {
+  return json{{"error", std::string(what)}, {"kind", std::string(kind)}}.dump(-1, ' ', false,
+                                                                              json::error_handler_t::replace);
 }
 
 json vec3(const hec::Vector3<double>& v) { return json::array({v.x(), v.y(), v.z()}); }
@@ -293,15 +295,15 @@ std::string guarded(F&& body) {
   try {
     return body();
   } catch (const hec::SessionError& e) {
-    return error_json(e.what(), "session").dump();
+    return error_text(e.what(), "session");
   } catch (const hec::CalibrationError& e) {
-    return error_json(std::string("cannot calibrate: ") + e.what(), "calibration").dump();
+    return error_text(std::string("cannot calibrate: ") + e.what(), "calibration");
   } catch (const std::invalid_argument& e) {
-    return error_json(e.what(), "input").dump();
+    return error_text(e.what(), "input");
   } catch (const std::exception& e) {
-    return error_json(std::string("internal error: ") + e.what(), "internal").dump();
+    return error_text(std::string("internal error: ") + e.what(), "internal");
   } catch (...) {
-    return error_json("internal error", "internal").dump();
+    return error_text("internal error", "internal");
   }
 }
 

@@ -36,6 +36,16 @@ after(async () => {
   await server?.close();
 });
 
+/** The session of the first test (simulated ALF2-like, 5 % spikes), made when a test runs alone. */
+function review_session() {
+  if (!session_file) {
+    session_file = path.join(dir, 'alf2-spikes.json');
+    const r = run_cli(['simulate', '--preset', 'alf2', '--seed', '2', '--spike-fraction', '0.05', '-o', session_file]);
+    assert.equal(r.status, 0, r.stderr);
+  }
+  return session_file;
+}
+
 /** True when a canvas holds more than one colour (something was drawn). */
 async function canvas_drawn(selector) {
   return page.$eval(selector, (c) => {
@@ -161,6 +171,103 @@ test('a bundled real example loads', async () => {
   const shown = JSON.parse(await page.textContent('#result-json'));
   assert.ok(shown.hand_T_camera);
   assert.equal(await page.isHidden('#error'), true);
+});
+
+test('files that are not sessions (PNG, binary, not UTF-8): a message naming the file, the old result gone, no page error', async () => {
+  await page.setInputFiles('#session-file', review_session());
+  await page.waitForFunction(() => document.getElementById('result-json').textContent.length > 0, null, { timeout: 60000 });
+  const png = Buffer.concat([Buffer.from([0x89, 0x50, 0x4e, 0x47, 0x0d, 0x0a, 0x1a, 0x0a]), Buffer.alloc(4000, 7)]);
+  const random = Buffer.from(Array.from({ length: 5000 }, (_, i) => (i * 2654435761) % 251));  // holds zero bytes
+  const latin1 = Buffer.from('{"format": "hec-session", "note": "caf\xe9"}', 'latin1');  // not UTF-8, no zero byte
+  for (const [name, bytes, what] of [['image.png', png, /: a PNG image, not a session file/],
+    ['data.bin', random, /: binary data \(a zero byte at offset \d+\)/], ['latin1.json', latin1, /: not UTF-8 text/]]) {
+    fs.writeFileSync(path.join(dir, name), bytes);
+    const t0 = Date.now();
+    await page.setInputFiles('#session-file', path.join(dir, name));
+    await page.waitForFunction((n) => document.getElementById('error').textContent.startsWith(`${n}:`), name, { timeout: 5000 });
+    assert.ok(Date.now() - t0 < 2000, `${name}: the message took ${Date.now() - t0} ms`);
+    assert.match(await page.textContent('#error'), what);
+    assert.equal(await page.textContent('#result-json'), '', `${name}: an earlier result is still shown`);
+    assert.equal(await page.textContent('#progress-text'), 'failed');
+  }
+  assert.deepEqual(page_errors, []);
+});
+
+test('an option out of range: the message names the field by its label, marks it, and keeps the result', async () => {
+  await page.setInputFiles('#session-file', review_session());
+  await page.waitForFunction(() => document.getElementById('result-json').textContent.length > 0, null, { timeout: 60000 });
+  const before = await page.textContent('#result-json');
+  await page.fill('#opt-min-angle', '200');
+  await page.dispatchEvent('#opt-min-angle', 'change');
+  await page.waitForSelector('#error:not([hidden])', { timeout: 5000 });
+  assert.equal(await page.textContent('#error'), 'Min. angle [deg]: must lie in 0..180 (got 200)');
+  assert.equal(await page.getAttribute('#opt-min-angle', 'aria-invalid'), 'true');
+  assert.equal(await page.textContent('#result-json'), before);
+  // (Each fill commits its field: the maximum first, so that no valid state comes in between.)
+  await page.fill('#opt-max-angle', '100');
+  await page.fill('#opt-min-angle', '120');
+  await page.dispatchEvent('#opt-min-angle', 'change');
+  await page.waitForFunction(() => document.getElementById('error').textContent.includes('must be below'), null, { timeout: 5000 });
+  assert.equal(await page.textContent('#error'), 'Min. angle [deg]: must be below Max. angle [deg] (120 >= 100)');
+  assert.equal(await page.textContent('#result-json'), before);
+  await page.fill('#opt-min-angle', '10');
+  await page.fill('#opt-max-angle', '170');
+  await page.dispatchEvent('#opt-max-angle', 'change');
+  await page.waitForFunction(() => {
+    const t = document.getElementById('result-json').textContent;
+    return document.getElementById('error').hidden && t && JSON.parse(t).options.max_angle_deg === 170;
+  }, null, { timeout: 60000 });
+  assert.equal(await page.getAttribute('#opt-min-angle', 'aria-invalid'), null);
+});
+
+test('numbers with significant digits: small values are never shown as 0', async () => {
+  const sig = (v, d) => page.evaluate(async ([x, n]) => (await import('./views.js')).sig(x, n), [v, d]);
+  assert.equal(await sig(1.23456e-4, 4), '0.0001235');
+  assert.equal(await sig(3.21e-7, 3), '3.21e-7');
+  assert.equal(await sig(0.0012, 3), '0.0012');
+  assert.equal(await sig(0, 3), '0');
+  assert.equal(await sig(123456.7, 4), '123500');
+  assert.equal(await sig(2.5e6, 3), '2.50e+6');
+  // A nearly noise-free session: its RMS and one-sigma rows show the small values themselves.
+  const file = path.join(dir, 'quiet.json');
+  assert.equal(run_cli(['simulate', '--frames', '20', '--seed', '5', '--camera-rotation-noise', '0.0001', '--camera-translation-noise', '0.0001',
+    '--robot-rotation-noise', '0.0001', '--robot-translation-noise', '0.0001', '-o', file]).status, 0);
+  await page.setInputFiles('#session-file', file);
+  await page.waitForFunction(() => document.getElementById('result-json').textContent.length > 0, null, { timeout: 60000 });
+  const shown = JSON.parse(await page.textContent('#result-json'));
+  assert.ok(shown.rotation_rms_deg > 0 && shown.rotation_rms_deg < 1e-3, String(shown.rotation_rms_deg));
+  const cells = await page.$$eval('#result-summary tr', (rows) => Object.fromEntries(rows.map((r) => [r.cells[0]?.textContent, r.cells[1]?.textContent])));
+  const rms = Number(cells['RMS rotation [deg]']);
+  assert.ok(Math.abs(rms - shown.rotation_rms_deg) <= 1e-3 * shown.rotation_rms_deg, `${cells['RMS rotation [deg]']} vs ${shown.rotation_rms_deg}`);
+  assert.ok(Number(cells['1 sigma rotation [deg]']) > 0, cells['1 sigma rotation [deg]']);
+});
+
+test('a phone (390x844) and a desktop (1440x900): one column below 900 px, nothing wider than the screen, the summary in view', async () => {
+  for (const [width, height, tag] of [[390, 844, 'phone'], [1440, 900, 'desktop']]) {
+    const p = await browser.newPage({ viewport: { width, height } });
+    const errors = [];
+    p.on('pageerror', (e) => errors.push(String(e)));
+    await p.goto(server.url);
+    await p.setInputFiles('#session-file', review_session());
+    await p.waitForFunction(() => document.querySelector('#verdict'), null, { timeout: 60000 });
+    await p.waitForTimeout(300);
+    const m = await p.evaluate(() => {
+      const box = (sel) => { const r = document.querySelector(sel).getBoundingClientRect(); return { left: r.left, right: r.right, width: r.width, top: r.top }; };
+      return { scroll: document.documentElement.scrollWidth, inner: window.innerWidth, side: box('#review .side'), content: box('#review .content'),
+        summary: box('#result-summary'), verdict: box('#verdict') };
+    });
+    assert.ok(m.scroll <= m.inner, `${tag}: the page is ${m.scroll} px wide in a ${m.inner} px window`);
+    assert.ok(m.summary.right <= width + 0.5, `${tag}: the summary ends at ${m.summary.right} px`);
+    if (width < 900) {
+      assert.ok(m.content.top >= m.side.top + 10 && Math.abs(m.content.left - m.side.left) < 1, `${tag}: not one column ${JSON.stringify(m)}`);
+      assert.ok(m.summary.width > 300, `${tag}: summary only ${m.summary.width} px wide`);
+    } else {
+      assert.ok(m.content.left > m.side.right && m.summary.width > 800, `${tag}: not side by side ${JSON.stringify(m)}`);
+    }
+    await p.screenshot({ path: path.join(artifacts, `web-review-${tag}.png`), fullPage: true });
+    assert.deepEqual(errors, [], tag);
+    await p.close();
+  }
 });
 
 test('teaching demo: sweep plots and the current axes are drawn', async () => {

@@ -79,6 +79,17 @@ test('malformed sessions give the CLI message, as {"error"}', () => {
   }
 });
 
+test('text that is not valid UTF-8 (lone surrogates) gives {"error"}, never a C++ exception', () => {
+  // The parser's message quotes the bytes it read; they must not make writing the error throw.
+  for (const text of ['\ud800\ud800{', '{"format": "\ud800', '\udfff', '{"a": "\ud800\ud800"}']) {
+    for (const call of [() => hec.analyse(text, '{}', undefined), () => hec.calibrate(text, '{}'), () => hec.next_pose(text, '{}', '{}')]) {
+      const out = JSON.parse(call());
+      assert.equal(out.kind, 'session', JSON.stringify(out));
+      assert.ok(out.error.length > 0);
+    }
+  }
+});
+
 test('degenerate data (parallel rotation axes) gives the CLI message', () => {
   const name = 'parallel.json';
   const text = hec.simulate(JSON.stringify({ mode: 'cone', frames: 20, cone_half_angle_deg: 0,

@@ -1,7 +1,7 @@
 // The hec viewer page: opens a session (file input, drag and drop, bundled examples), runs the
 // solver in a Web Worker (hec.wasm) and shows the result, its views and the teaching demo.
 import { View3D, trajectory_scene, axes_scene, frame_error_plots, singular_value_chart, line_plot,
-  quat_to_matrix, quat_to_axis_angle, matrix_to_rpy, colours } from './views.js';
+  quat_to_matrix, quat_to_axis_angle, matrix_to_rpy, colours, sig } from './views.js';
 
 const $ = (id) => document.getElementById(id);
 
@@ -57,21 +57,53 @@ function set_progress(stage, fraction) {
   $('progress-text').textContent = stage;
 }
 
+// The numeric options: input id, the option's name in the wasm API. Limits come from the inputs.
+const numeric_options = [
+  ['opt-min-angle', 'min_angle_deg'], ['opt-max-angle', 'max_angle_deg'], ['opt-pair-fraction', 'pair_fraction'],
+  ['opt-pair-count', 'pair_count'], ['opt-ransac-rot', 'ransac_rotation_threshold_deg'],
+  ['opt-ransac-trans', 'ransac_translation_threshold'],
+];
+/** The text of the label that holds an input ("Min. angle [deg]"). */
+const label_of = (id) => $(id).closest('label').firstChild.textContent.trim();
+
+/**
+ * The options as the wasm API takes them, or {error, field} naming the field by its label when
+ * a value is outside the input's range (the field is marked; nothing runs).
+ */
 function read_options() {
-  const num = (id) => { const v = $(id).value.trim(); return v === '' ? null : Number(v); };
-  return {
-    method: $('opt-method').value,
-    min_angle_deg: num('opt-min-angle'),
-    max_angle_deg: num('opt-max-angle'),
-    pair_fraction: num('opt-pair-fraction'),
-    pair_count: num('opt-pair-count'),
-    ransac_rotation_threshold_deg: num('opt-ransac-rot'),
-    ransac_translation_threshold: num('opt-ransac-trans'),
-    refine: $('opt-refine').checked,
+  for (const [id] of numeric_options) { $(id).classList.remove('invalid'); $(id).removeAttribute('aria-invalid'); }
+  const bad = (id, why) => {
+    $(id).classList.add('invalid');
+    $(id).setAttribute('aria-invalid', 'true');
+    return { error: `${label_of(id)}: ${why}`, field: id };
   };
+  const options = { method: $('opt-method').value, refine: $('opt-refine').checked };
+  for (const [id, key] of numeric_options) {
+    const el = $(id), text = el.value.trim();
+    if (text === '' && el.validity.badInput) return bad(id, 'not a number');
+    if (text === '') { options[key] = null; continue; }
+    const v = Number(text), lo = el.min === '' ? -Infinity : Number(el.min), hi = el.max === '' ? Infinity : Number(el.max);
+    if (!Number.isFinite(v)) return bad(id, `"${text}" is not a number`);
+    if (v < lo || v > hi) return bad(id, hi === Infinity ? `must be at least ${lo} (got ${text})` : `must lie in ${lo}..${hi} (got ${text})`);
+    if (el.step === '1' && !Number.isInteger(v)) return bad(id, `must be a whole number (got ${text})`);
+    options[key] = v;
+  }
+  if (options.min_angle_deg !== null && options.max_angle_deg !== null && !(options.min_angle_deg < options.max_angle_deg))
+    return bad('opt-min-angle', `must be below ${label_of('opt-max-angle')} (${options.min_angle_deg} >= ${options.max_angle_deg})`);
+  return options;
+}
+
+/** An error of the wasm API about an option, with the field's label instead of the key. */
+function option_error_text(message) {
+  let out = message;
+  for (const [id, key] of numeric_options) out = out.replaceAll(`options.${key}`, label_of(id));
+  return out;
 }
 
 const fmt = (v, d = 6) => (Number.isFinite(v) ? v.toFixed(d) : String(v));
+/** A list of frame indices, the first `shown` of them and how many there are in all. */
+const index_list = (a, shown = 12) => (a.length === 0 ? 'none'
+  : a.length <= shown ? a.join(', ') : `${a.slice(0, shown).join(', ')}, … (${a.length} in all)`);
 
 const esc = (t) => String(t).replace(/[&<>"]/g, (c) => ({ '&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;' })[c]);
 
@@ -102,14 +134,14 @@ function summary_html(r) {
     <div><h4>4x4 matrix</h4><table>${M.map((row) => `<tr>${cells(row, 6)}</tr>`).join('')}</table></div>
     <div><h4>Frames and motions</h4><table>
       <tr><th>frames used</th><td>${r.frames_used}</td></tr>
-      <tr><th>rejected (pose spikes)</th><td>${r.frames_rejected.length ? r.frames_rejected.join(', ') : 'none'}</td></tr>
-      <tr><th>skipped (no camera pose)</th><td>${r.frames_skipped.length ? r.frames_skipped.join(', ') : 'none'}</td></tr>
+      <tr><th>rejected (pose spikes)</th><td class="list">${index_list(r.frames_rejected)}</td></tr>
+      <tr><th>skipped (no camera pose)</th><td class="list">${index_list(r.frames_skipped)}</td></tr>
       <tr><th>motions total / in range</th><td>${r.motions_total} / ${r.motions_preselected}</td></tr>
       <tr><th>pairs / motions selected</th><td>${r.pairs_selected} / ${r.motions_selected}</td></tr>
       <tr><th>inlier motions</th><td>${r.motions_inlier}</td></tr>
       <tr><th>condition number</th><td>${r.condition_number.toPrecision(5)}</td></tr>
-      <tr><th>RMS rotation [deg]</th><td>${fmt(r.rotation_rms_deg, 5)}</td></tr>
-      <tr><th>RMS translation [${u}]</th><td>${fmt(r.translation_rms, 5)}</td></tr></table></div>
+      <tr><th>RMS rotation [deg]</th><td>${sig(r.rotation_rms_deg)}</td></tr>
+      <tr><th>RMS translation [${u}]</th><td>${sig(r.translation_rms)}</td></tr></table></div>
   </div>`;
 }
 
@@ -117,14 +149,14 @@ function summary_html(r) {
 function uncertainty_rows(unc, u) {
   if (!unc) return '';
   return `
-      <tr class="uncertainty"><th>1 sigma rotation [deg]</th><td>${fmt(unc.rotation_deg, 4)}</td></tr>
-      <tr class="uncertainty"><th>1 sigma translation [${u}]</th>${unc.translation_xyz.map((v) => `<td>${fmt(v, 4)}</td>`).join('')}<td>length ${fmt(unc.translation, 4)}</td></tr>`;
+      <tr class="uncertainty"><th>1 sigma rotation [deg]</th><td>${sig(unc.rotation_deg)}</td></tr>
+      <tr class="uncertainty"><th>1 sigma translation [${u}]</th>${unc.translation_xyz.map((v) => `<td>${sig(v)}</td>`).join('')}<td>length ${sig(unc.translation)}</td></tr>`;
 }
 
 // The next-pose suggestion as text, and as poses in the 3D view.
 function next_pose_html(n) {
   const u = n.length_unit;
-  const sigma = (s) => (s ? `${s.rotation_deg.toFixed(4)}° / ${s.translation.toFixed(4)} ${u}` : 'not known yet');
+  const sigma = (s) => (s ? `${sig(s.rotation_deg)}° / ${sig(s.translation)} ${u}` : 'not known yet');
   const generic = n.basis === 'generic' ? `<p class="hint">Generic first step: ${esc(n.generic_reason)}</p>` : '';
   const fulcrum = n.fulcrum ? `<tr><th>trocar point (${n.fulcrum.source === 'option' ? 'given' : 'found in the session'})</th>
       <td>${n.fulcrum.point.map((v) => v.toFixed(1)).join(', ')} ${u}</td></tr>` : '';
@@ -203,12 +235,19 @@ function clear_result() {
 
 async function run_review() {
   if (state.session_text === null) return;
+  const options = read_options();
+  if (options.error) {
+    // The previous result stays: it is still the result of the valid options.
+    show_error(options.error);
+    set_progress('options not valid', 0);
+    return;
+  }
   review_solver.cancel();
   show_error('');
   set_progress('starting', 0);
   const t0 = performance.now();
   const text = await review_solver.run(
-    { type: 'analyse', session: state.session_text, options: read_options() },
+    { type: 'analyse', session: state.session_text, options },
     (p) => set_progress(p.stage, p.fraction));
   if (text === null) return;  // cancelled by a newer run
   const out = JSON.parse(text);
@@ -217,10 +256,10 @@ async function run_review() {
     set_progress('failed', 0);
     $('result-summary').innerHTML = '<p class="hint">No result.</p>';
     // As the CLI prints it: session errors name the file.
-    show_error(out.kind === 'session' ? `${state.session_name}: ${out.error}` : out.error);
+    show_error(out.kind === 'session' ? `${state.session_name}: ${out.error}` : option_error_text(out.error));
     // Data that cannot be calibrated yet still gets advice on what to record.
     if (out.kind === 'calibration') {
-      const next = await review_solver.run({ type: 'next_pose', session: state.session_text, options: read_options() });
+      const next = await review_solver.run({ type: 'next_pose', session: state.session_text, options });
       if (next !== null && !JSON.parse(next).error) $('next-pose-body').innerHTML = next_pose_html(JSON.parse(next));
     }
     return;
@@ -228,7 +267,7 @@ async function run_review() {
   set_progress(`done in ${((performance.now() - t0) / 1000).toFixed(2)} s`, 1);
   show_result(out.result, out.views);
   $('next-pose-body').innerHTML = '<p class="hint">computing the next pose…</p>';
-  const next = await review_solver.run({ type: 'next_pose', session: state.session_text, options: read_options() });
+  const next = await review_solver.run({ type: 'next_pose', session: state.session_text, options });
   if (next === null) return;  // cancelled by a newer run
   show_next_pose(next);
 }
@@ -237,11 +276,27 @@ function open_session(text, name) {
   state.session_text = text;
   state.session_name = name;
   $('session-name').textContent = name;
+  // Nothing of the previous session stays on screen while this one is analysed.
+  clear_result();
+  $('result-summary').innerHTML = `<p class="hint">Analysing ${esc(name)}…</p>`;
   run_review();
+}
+
+/** A file that is not a session: the message, and no result of an earlier one. */
+function refuse_file(name, why) {
+  review_solver.cancel();
+  state.session_text = null;
+  state.session_name = name;
+  $('session-name').textContent = name;
+  clear_result();
+  $('result-summary').innerHTML = '<p class="hint">No result.</p>';
+  set_progress('failed', 0);
+  show_error(`${name}: ${why}`);
 }
 
 async function open_example(value) {
   if (!value) return;
+  $('session-file').value = '';  // the file input no longer names what is shown
   if (value.startsWith('sim:')) {
     const presets = {
       alf1: { preset: 'alf1', seed: 1 },
@@ -265,11 +320,40 @@ async function open_example(value) {
   }
 }
 
+// Larger files are refused before reading (a session of 100000 frames is about 40 MB).
+const max_session_bytes = 512 * 1024 * 1024;
+
+/** Why `bytes` cannot be a session file (JSON text), or '' when they can. */
+function not_session_text(bytes) {
+  const starts = (...sig_bytes) => sig_bytes.every((b, i) => bytes[i] === b);
+  if (starts(0x89, 0x50, 0x4e, 0x47)) return 'a PNG image, not a session file (JSON text)';
+  if (starts(0xff, 0xd8, 0xff)) return 'a JPEG image, not a session file (JSON text)';
+  if (starts(0x50, 0x4b, 0x03, 0x04)) return 'a ZIP archive, not a session file (JSON text)';
+  const nul = bytes.subarray(0, 1 << 20).indexOf(0);
+  if (nul >= 0) return `binary data (a zero byte at offset ${nul}), not a session file (JSON text)`;
+  try {
+    new TextDecoder('utf-8', { fatal: true }).decode(bytes);
+  } catch {
+    return 'not UTF-8 text, so not a session file (JSON text)';
+  }
+  return '';
+}
+
 function read_file(file) {
+  $('example').value = '';  // the example list no longer names what is shown
+  if (file.size > max_session_bytes) {
+    refuse_file(file.name, `${Math.round(file.size / 2 ** 20)} MB is more than the viewer reads (${max_session_bytes / 2 ** 20} MB); calibrate it with the hec tool`);
+    return;
+  }
   const reader = new FileReader();
-  reader.onload = () => open_session(String(reader.result), file.name);
-  reader.onerror = () => show_error(`${file.name}: cannot read the file`);
-  reader.readAsText(file);
+  reader.onload = () => {
+    const bytes = new Uint8Array(reader.result);
+    const why = not_session_text(bytes);
+    if (why) refuse_file(file.name, why);
+    else open_session(new TextDecoder('utf-8').decode(bytes), file.name);
+  };
+  reader.onerror = () => refuse_file(file.name, `cannot read the file (${reader.error?.message || 'unknown error'})`);
+  reader.readAsArrayBuffer(file);
 }
 
 $('session-file').addEventListener('change', (e) => { if (e.target.files[0]) read_file(e.target.files[0]); });

@@ -243,15 +243,39 @@ export function axes_scene(views, next) {
 // ---- plots -----------------------------------------------------------------------------------
 
 /** A uPlot in `el` (replacing what was there). series: [{label, stroke, points_only}] */
+/**
+ * v with `digits` significant digits: plain between 1e-4 and 1e6, else in exponent form, so a
+ * small non-zero value never shows as 0 and nearby ticks never repeat.
+ */
+export function sig(v, digits = 4) {
+  if (v === null || v === undefined) return '—';
+  if (!Number.isFinite(v)) return String(v);
+  if (v === 0) return '0';
+  const a = Math.abs(v);
+  if (a >= 1e-4 && a < 1e6) return String(Number(v.toPrecision(digits)));
+  return v.toExponential(digits - 1);
+}
+
+/**
+ * A uPlot line plot. opts: xlabel, ylabel (with units), log (a log y axis: values <= 0 have no
+ * place on it and are left out, and a plot with no positive value falls back to linear),
+ * marker_x (a dashed vertical line), height.
+ */
 export function line_plot(el, x, ys, series, opts = {}) {
   el.replaceChildren();
-  const width = Math.max(300, el.clientWidth || 400);
+  const width = Math.max(280, el.clientWidth || 400);
+  let log = !!opts.log;
+  if (log) {
+    ys = ys.map((y) => y.map((v) => (v !== null && v > 0 ? v : null)));
+    log = ys.some((y) => y.some((v) => v !== null));
+  }
+  const ticks = (u, vals) => vals.map((v) => sig(v, 3));
   const plot = new uPlot({
     width, height: opts.height || 220,
-    scales: { x: { time: false }, y: opts.log ? { distr: 3 } : {} },
-    axes: [{ label: opts.xlabel }, { label: opts.ylabel, size: 60 }],
-    series: [{ label: opts.xlabel || 'x' }, ...series.map((s) => ({
-      label: s.label, stroke: s.stroke, width: s.points_only ? 0 : 1.5,
+    scales: { x: { time: false }, y: log ? { distr: 3 } : {} },
+    axes: [{ label: opts.xlabel, values: ticks }, { label: opts.ylabel, size: 64, values: ticks }],
+    series: [{ label: opts.xlabel || 'x', value: (u, v) => sig(v, 4) }, ...series.map((s) => ({
+      label: s.label, stroke: s.stroke, width: s.points_only ? 0 : 1.5, value: (u, v) => sig(v, 4),
       points: s.points_only ? { show: true, size: 9, fill: s.stroke, stroke: s.stroke } : { show: !!s.show_points, size: 4 },
       spanGaps: !s.points_only,
     }))],

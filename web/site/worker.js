@@ -17,15 +17,7 @@ function throttled_progress(id) {
   };
 }
 
-self.onmessage = async (event) => {
-  const msg = event.data;
-  let hec;
-  try {
-    hec = await ready;
-  } catch (e) {
-    postMessage({ id: msg.id, type: 'done', data: JSON.stringify({ error: `could not load hec.wasm: ${e}` }) });
-    return;
-  }
+function answer(hec, msg) {
   if (msg.type === 'analyse') {
     const data = hec.analyse(msg.session, JSON.stringify(msg.options || {}), throttled_progress(msg.id));
     postMessage({ id: msg.id, type: 'done', data });
@@ -41,5 +33,23 @@ self.onmessage = async (event) => {
       postMessage({ id: msg.id, type: 'progress', stage: 'sweep', fraction: (k + 1) / msg.angles.length, point });
     }
     postMessage({ id: msg.id, type: 'done', data: '{}' });
+  }
+}
+
+self.onmessage = async (event) => {
+  const msg = event.data;
+  let hec;
+  try {
+    hec = await ready;
+  } catch (e) {
+    postMessage({ id: msg.id, type: 'done', data: JSON.stringify({ error: `could not load hec.wasm: ${e}` }) });
+    return;
+  }
+  try {
+    answer(hec, msg);
+  } catch (e) {
+    // The API turns every C++ exception into {"error"}; this is a safety net for the rest.
+    const what = typeof e === 'number' ? 'an uncaught C++ exception' : String(e);
+    postMessage({ id: msg.id, type: 'done', data: JSON.stringify({ error: `internal error in the solver: ${what}`, kind: 'internal' }) });
   }
 };
