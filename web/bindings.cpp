@@ -354,6 +354,12 @@ std::string demo_point(const std::string& simulation_text, const std::string& op
       out["rotation_error_deg"] = d.q.to_axis_angle().angle * 180.0 / 3.14159265358979323846;
       out["translation_error"] = (r.X.t - sim.truth_X().t).norm();
       out["frames_used"] = r.frames_used.size();
+      out["motions_selected"] = r.motions_selected;
+      out["motions_preselected"] = r.motions_preselected;
+      if (r.uncertainty) {
+        out["rotation_sigma_deg"] = r.uncertainty->rotation_deg;
+        out["translation_sigma"] = r.uncertainty->translation;
+      }
     } catch (const hec::CalibrationError& e) {
       out["failed"] = e.what();  // the degenerate end of the sweep: no answer at all
     }

@@ -233,7 +233,8 @@ test('numbers with significant digits: small values are never shown as 0', async
   assert.equal(run_cli(['simulate', '--frames', '20', '--seed', '5', '--camera-rotation-noise', '0.0001', '--camera-translation-noise', '0.0001',
     '--robot-rotation-noise', '0.0001', '--robot-translation-noise', '0.0001', '-o', file]).status, 0);
   await page.setInputFiles('#session-file', file);
-  await page.waitForFunction(() => document.getElementById('result-json').textContent.length > 0, null, { timeout: 60000 });
+  await page.waitForFunction(() => document.getElementById('session-name').textContent === 'quiet.json' &&
+    document.getElementById('result-json').textContent.length > 0, null, { timeout: 60000 });
   const shown = JSON.parse(await page.textContent('#result-json'));
   assert.ok(shown.rotation_rms_deg > 0 && shown.rotation_rms_deg < 1e-3, String(shown.rotation_rms_deg));
   const cells = await page.$$eval('#result-summary tr', (rows) => Object.fromEntries(rows.map((r) => [r.cells[0]?.textContent, r.cells[1]?.textContent])));
@@ -274,11 +275,37 @@ test('teaching demo: sweep plots and the current axes are drawn', async () => {
   await page.click('#tab-demo');
   await page.waitForFunction(() => document.getElementById('demo-status').textContent.startsWith('sweep done'), null, { timeout: 120000 });
   await page.waitForSelector('#demo-current table', { timeout: 30000 });
-  for (const sel of ['#demo-plot-condition canvas', '#demo-plot-error canvas', '#demo-axes canvas'])
+  for (const sel of ['#demo-plot-condition canvas', '#demo-plot-rotation canvas', '#demo-plot-translation canvas', '#demo-axes canvas'])
     assert.ok(await canvas_drawn(sel), `${sel} is empty`);
+  // Both methods on the same data, dense near 0 degrees: the lesson in numbers.
+  const sweep = await page.evaluate(() => window.hec_viewer.demo_sweep());
+  const at = (a) => sweep.find((p) => p.cone_half_angle_deg === a).methods;
+  assert.ok(at(0)['best-pairs'].failed && at(0).temporal.failed, 'parallel axes (0 deg) must not give a solution');
+  assert.ok(at(0.5)['best-pairs'].condition_number > 3 * at(30)['best-pairs'].condition_number,
+    `condition number at 0.5 deg ${at(0.5)['best-pairs'].condition_number} vs 30 deg ${at(30)['best-pairs'].condition_number}`);
+  assert.ok(at(5).temporal.condition_number > at(5)['best-pairs'].condition_number, 'temporal order is worse conditioned than best pairs');
+  assert.ok(at(30)['best-pairs'].rotation_sigma_deg > 0, 'the reported uncertainty is plotted');
+  assert.match(await page.textContent('#demo-status'), /best pairs: no solution at 0°/);
   await page.fill('#cone-angle', '5');
   await page.dispatchEvent('#cone-angle', 'input');
   await page.waitForFunction(() => document.getElementById('demo-current').textContent.includes('5°'), null, { timeout: 30000 });
   await page.screenshot({ path: path.join(artifacts, 'web-demo.png'), fullPage: true });
   assert.deepEqual(page_errors, []);
+});
+
+test('teaching demo without noise and at 0 degrees: no page error, the failure marked, the page responsive', async () => {
+  await page.fill('#noise', '0');
+  await page.dispatchEvent('#noise', 'change');
+  await page.waitForFunction(() => document.getElementById('demo-status').textContent.startsWith('sweep done'), null, { timeout: 120000 });
+  assert.match(await page.textContent('#demo-status'), /no solution at 0°/);
+  await page.fill('#cone-angle', '0');
+  await page.dispatchEvent('#cone-angle', 'input');
+  await page.waitForSelector('#demo-current .error', { timeout: 30000 });
+  // The main thread stays free while the worker computes: a click is handled at once.
+  const t0 = Date.now();
+  await page.evaluate(() => new Promise((resolve) => setTimeout(resolve, 0)));
+  assert.ok(Date.now() - t0 < 1000, `the page took ${Date.now() - t0} ms to respond`);
+  assert.deepEqual(page_errors, []);
+  await page.fill('#noise', '1');
+  await page.dispatchEvent('#noise', 'change');
 });

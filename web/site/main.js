@@ -386,15 +386,19 @@ for (const tab of document.querySelectorAll('.tab')) {
 }
 
 // ---- teaching demo: axis parallelism ------------------------------------------------------
-const sweep_angles = Array.from({ length: 19 }, (_, k) => k * 5);
+// Dense near 0 degrees, where the condition number rises steeply (it is finite down to a
+// fraction of a degree and infinite at 0).
+const sweep_angles = [0, 0.25, 0.5, 1, 1.5, 2, 3, 4, 5, 7.5, 10, 15, 20, 30, 45, 60, 90];
+const sweep_methods = [['best-pairs', 'best pairs', colours.camera], ['temporal', 'temporal order', colours.pre]];
 let demo_axes = null, sweep = [], demo_started = false, current_timer = null;
 
 function demo_settings() {
   const noise = Number($('noise').value);
   const method = document.querySelector('input[name=demo-method]:checked').value;
+  const frames = Math.min(200, Math.max(6, Math.round(Number($('demo-frames').value) || 30)));
   return {
     simulation: {
-      mode: 'cone', frames: Number($('demo-frames').value) || 30, seed: 7,
+      mode: 'cone', frames, seed: 7,
       camera_rotation_noise_deg: 0.03 * noise, camera_translation_noise: 0.1 * noise,
       robot_rotation_noise_deg: 0.02 * noise, robot_translation_noise: 0.1 * noise,
     },
@@ -402,34 +406,52 @@ function demo_settings() {
   };
 }
 
-function draw_sweep() {
-  const angle = Number($('cone-angle').value);
-  const pts = [...sweep].sort((a, b) => a.cone_half_angle_deg - b.cone_half_angle_deg);
+/**
+ * One quantity of the sweep against the cone angle, a series per method, failures as points on
+ * the plot's top edge (a log plot has no place for "no solution").
+ */
+function sweep_plot(el, pts, value, ylabel, extra = []) {
   const x = pts.map((p) => p.cone_half_angle_deg);
-  line_plot($('demo-plot-condition'), x, [pts.map((p) => p.condition_number ?? null)],
-    [{ label: 'condition number', stroke: colours.camera, show_points: true }],
-    { xlabel: 'cone half-angle [deg]', ylabel: 'sigma1/sigma6', log: true, marker_x: angle });
-  line_plot($('demo-plot-error'), x,
-    [pts.map((p) => p.rotation_error_deg ?? null), pts.map((p) => p.translation_error ?? null)],
-    [{ label: 'rotation error [deg]', stroke: colours.sel, show_points: true },
-     { label: 'translation error [mm]', stroke: colours.inl, show_points: true }],
-    { xlabel: 'cone half-angle [deg]', ylabel: 'error', log: true, marker_x: angle });
+  const ys = sweep_methods.map(([m]) => pts.map((p) => value(p.methods[m]) ?? null));
+  const finite = [...ys, ...extra.map((e) => pts.map(e.value))].flat().filter((v) => v !== null && v > 0);
+  const top = finite.length ? Math.max(...finite) * 3 : 1;
+  const series = sweep_methods.map(([, label, stroke]) => ({ label, stroke, show_points: true }));
+  for (const e of extra) { ys.push(pts.map(e.value)); series.push(e.series); }
+  for (const [m, label, stroke] of sweep_methods) {
+    ys.push(pts.map((p) => (p.methods[m].failed ? top : null)));
+    series.push({ label: `no solution (${label})`, stroke, points_only: true });
+  }
+  line_plot(el, x, ys, series, { xlabel: 'cone half-angle [deg]', ylabel, log: true, marker_x: Number($('cone-angle').value) });
+}
+
+function draw_sweep() {
+  const pts = [...sweep].sort((a, b) => a.cone_half_angle_deg - b.cone_half_angle_deg);
+  sweep_plot($('demo-plot-condition'), pts, (r) => r.condition_number, 'condition number σ1/σ6');
+  const sigma = (key) => ({ value: (p) => p.methods['best-pairs'][key] ?? null,
+    series: { label: 'reported 1σ (best pairs)', stroke: '#64748b', dash: [5, 4] } });
+  sweep_plot($('demo-plot-rotation'), pts, (r) => r.rotation_error_deg, 'rotation error [deg]', [sigma('rotation_sigma_deg')]);
+  sweep_plot($('demo-plot-translation'), pts, (r) => r.translation_error, 'translation error [mm]', [sigma('translation_sigma')]);
 }
 
 async function run_sweep() {
   demo_solver.cancel();
   sweep = [];
   const { simulation, options } = demo_settings();
+  $('demo-frame-count').textContent = simulation.frames;
+  $('demo-motion-count').textContent = simulation.frames * (simulation.frames - 1) / 2;
   $('demo-status').textContent = 'sweeping the cone angle…';
-  const done = await demo_solver.run({ type: 'demo', angles: sweep_angles, simulation, options }, (p) => {
-    sweep.push(JSON.parse(p.point));
-    $('demo-status').textContent = `sweep ${Math.round(p.fraction * 100)} %`;
-    draw_sweep();
-  });
+  const done = await demo_solver.run(
+    { type: 'demo', angles: sweep_angles, methods: sweep_methods.map(([m]) => m), simulation, options }, (p) => {
+      sweep.push(JSON.parse(p.point));
+      $('demo-status').textContent = `sweep ${Math.round(p.fraction * 100)} %`;
+      draw_sweep();
+    });
   if (done === null) return;
-  const failed = sweep.filter((p) => p.failed).map((p) => `${p.cone_half_angle_deg}°`);
   $('demo-status').textContent = 'sweep done';
-  if (failed.length) $('demo-status').textContent += `; no solution at ${failed.join(', ')} (axes parallel: cannot calibrate)`;
+  for (const [m, label] of sweep_methods) {
+    const failed = sweep.filter((p) => p.methods[m].failed).map((p) => `${p.cone_half_angle_deg}°`);
+    if (failed.length) $('demo-status').textContent += `; ${label}: no solution at ${failed.join(', ')} (axes parallel: cannot calibrate)`;
+  }
 }
 
 async function run_current() {
@@ -478,4 +500,4 @@ for (const el of [$('noise'), $('demo-frames'), ...document.querySelectorAll('in
 }
 
 // Test hook: the page state for automated checks.
-window.hec_viewer = { state, open_session };
+window.hec_viewer = { state, open_session, demo_sweep: () => sweep };

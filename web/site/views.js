@@ -258,7 +258,7 @@ export function sig(v, digits = 4) {
 
 /**
  * A uPlot line plot. opts: xlabel, ylabel (with units), log (a log y axis: values <= 0 have no
- * place on it and are left out, and a plot with no positive value falls back to linear),
+ * place on it and are left out; with no positive value, or one below 1e-10, the axis is linear),
  * marker_x (a dashed vertical line), height.
  */
 export function line_plot(el, x, ys, series, opts = {}) {
@@ -266,8 +266,11 @@ export function line_plot(el, x, ys, series, opts = {}) {
   const width = Math.max(280, el.clientWidth || 400);
   let log = !!opts.log;
   if (log) {
-    ys = ys.map((y) => y.map((v) => (v !== null && v > 0 ? v : null)));
-    log = ys.some((y) => y.some((v) => v !== null));
+    // uPlot's log axis breaks on values below about 1e-10 (rounding-level errors of noise-free
+    // data): such a plot is drawn linear instead.
+    const positive = ys.flat().filter((v) => v !== null && v > 0);
+    log = positive.length > 0 && positive.reduce((a, b) => Math.min(a, b)) >= 1e-10;
+    if (log) ys = ys.map((y) => y.map((v) => (v !== null && v > 0 ? v : null)));
   }
   const ticks = (u, vals) => vals.map((v) => sig(v, 3));
   const plot = new uPlot({
@@ -275,7 +278,7 @@ export function line_plot(el, x, ys, series, opts = {}) {
     scales: { x: { time: false }, y: log ? { distr: 3 } : {} },
     axes: [{ label: opts.xlabel, values: ticks }, { label: opts.ylabel, size: 64, values: ticks }],
     series: [{ label: opts.xlabel || 'x', value: (u, v) => sig(v, 4) }, ...series.map((s) => ({
-      label: s.label, stroke: s.stroke, width: s.points_only ? 0 : 1.5, value: (u, v) => sig(v, 4),
+      label: s.label, stroke: s.stroke, width: s.points_only ? 0 : 1.5, value: (u, v) => sig(v, 4), dash: s.dash,
       points: s.points_only ? { show: true, size: 9, fill: s.stroke, stroke: s.stroke } : { show: !!s.show_points, size: 4 },
       spanGaps: !s.points_only,
     }))],

@@ -27,9 +27,12 @@ function answer(hec, msg) {
     postMessage({ id: msg.id, type: 'done', data: hec.simulate(JSON.stringify(msg.simulation)) });
   } else if (msg.type === 'demo') {
     // One sweep over the cone angle: one point per message, so the plots grow live.
+    // Every method on the same simulated data (same seed) at each angle.
     for (const [k, angle] of msg.angles.entries()) {
-      const sim = { ...msg.simulation, cone_half_angle_deg: angle };
-      const point = hec.demo_point(JSON.stringify(sim), JSON.stringify(msg.options));
+      const sim = JSON.stringify({ ...msg.simulation, cone_half_angle_deg: angle });
+      const methods = {};
+      for (const method of msg.methods) methods[method] = JSON.parse(hec.demo_point(sim, JSON.stringify({ ...msg.options, method })));
+      const point = JSON.stringify({ cone_half_angle_deg: angle, methods });
       postMessage({ id: msg.id, type: 'progress', stage: 'sweep', fraction: (k + 1) / msg.angles.length, point });
     }
     postMessage({ id: msg.id, type: 'done', data: '{}' });
