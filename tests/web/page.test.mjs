@@ -271,6 +271,77 @@ test('a phone (390x844) and a desktop (1440x900): one column below 900 px, nothi
   }
 });
 
+test('the address holds the options and the example: a new page with it shows the same result', async () => {
+  await page.selectOption('#example', 'sim:alf1');
+  await page.selectOption('#opt-method', 'best-pairs');
+  await page.fill('#opt-min-angle', '15');
+  await page.dispatchEvent('#opt-min-angle', 'change');
+  const shown = (p) => p.waitForFunction(() => {
+    const t = document.getElementById('result-json').textContent;
+    return t && JSON.parse(t).options.min_angle_deg === 15 && JSON.parse(t).options.method === 'best-pairs';
+  }, null, { timeout: 60000 });
+  await shown(page);
+  const url = page.url();
+  assert.match(url, /#.*example=sim%3Aalf1/);
+  const first = await page.textContent('#result-json');
+  const other = await browser.newPage({ viewport: { width: 1200, height: 900 } });
+  await other.goto(url);
+  await shown(other);
+  assert.equal(await other.inputValue('#example'), 'sim:alf1');
+  assert.equal(await other.inputValue('#opt-min-angle'), '15');
+  assert.equal(await other.textContent('#result-json'), first);
+  await other.close();
+  // The tab and the demo's settings too; the tabs say which one is selected.
+  const third = await browser.newPage({ viewport: { width: 1200, height: 900 } });
+  await third.goto(`${server.url}#tab=demo&cone=12`);
+  await third.waitForFunction(() => document.getElementById('demo').classList.contains('active'), null, { timeout: 10000 });
+  assert.equal(await third.getAttribute('#tab-demo', 'aria-selected'), 'true');
+  assert.equal(await third.getAttribute('#tab-review', 'aria-selected'), 'false');
+  assert.equal(await third.inputValue('#cone-angle'), '12');
+  await third.close();
+  // Back to the defaults for the tests that follow.
+  await page.selectOption('#opt-method', 'robust');
+  await page.fill('#opt-min-angle', '10');
+  await page.dispatchEvent('#opt-min-angle', 'change');
+});
+
+test('a simulated session shows the error of X against its ground truth; plots export as PNG and SVG', async () => {
+  await page.selectOption('#opt-method', 'robust');
+  await page.fill('#opt-min-angle', '10');
+  await page.selectOption('#example', 'sim:alf2');
+  await page.waitForFunction(() => document.getElementById('session-name').textContent === 'simulated-alf2.json' &&
+    document.getElementById('truth-error'), null, { timeout: 60000 });
+  const r = JSON.parse(await page.textContent('#result-json'));
+  const truth = JSON.parse(await page.evaluate(() => window.hec_viewer.state.session_text)).ground_truth.hand_T_camera;
+  const n = Math.hypot(...truth.q), dot = Math.abs(r.hand_T_camera.q.reduce((a, v, i) => a + v * truth.q[i], 0)) / n;
+  const rot = 2 * Math.acos(Math.min(1, dot)) * 180 / Math.PI;
+  const cells = await page.$$eval('#truth-error td', (td) => td.map((c) => c.textContent));
+  assert.ok(Math.abs(parseFloat(cells[0]) - rot) <= 1e-3 * rot + 1e-9, `${cells[0]} vs ${rot}`);
+  assert.ok(rot <= 3 * r.uncertainty.rotation_deg, `X is ${rot} deg off the truth, 1 sigma ${r.uncertainty.rotation_deg}`);
+  for (const [plot, magic] of [['plot-rotation', '\x89PNG'], ['plot-singular', '<svg']]) {
+    const saved = page.waitForEvent('download');
+    await page.click(`button.export[data-plot="${plot}"]`);
+    const d = await saved;
+    const file = path.join(dir, d.suggestedFilename());
+    await d.saveAs(file);
+    assert.match(d.suggestedFilename(), new RegExp(`^simulated-alf2-${plot}\\.(png|svg)$`));
+    assert.equal(fs.readFileSync(file, 'latin1').slice(0, magic.length), magic, `${plot} export`);
+  }
+});
+
+test('a long run can be cancelled: no result, the page says so', async () => {
+  const file = path.join(dir, 'large.json');
+  assert.equal(run_cli(['simulate', '--frames', '10000', '--seed', '4', '-o', file]).status, 0);
+  await page.setInputFiles('#session-file', file);
+  await page.waitForFunction(() => !document.getElementById('cancel').disabled, null, { timeout: 30000 });
+  await page.click('#cancel');
+  assert.equal(await page.textContent('#progress-text'), 'cancelled');
+  assert.equal(await page.textContent('#result-json'), '');
+  assert.equal(await page.isDisabled('#cancel'), true);
+  await page.waitForTimeout(500);
+  assert.equal(await page.textContent('#result-json'), '', 'the cancelled run still delivered a result');
+});
+
 test('teaching demo: sweep plots and the current axes are drawn', async () => {
   await page.click('#tab-demo');
   await page.waitForFunction(() => document.getElementById('demo-status').textContent.startsWith('sweep done'), null, { timeout: 120000 });

@@ -52,9 +52,10 @@ function show_error(message) {
   el.hidden = !message;
 }
 
-function set_progress(stage, fraction) {
+function set_progress(stage, fraction, running = false) {
   $('progress').value = fraction;
   $('progress-text').textContent = stage;
+  $('cancel').disabled = !running;
 }
 
 // The numeric options: input id, the option's name in the wasm API. Limits come from the inputs.
@@ -117,6 +118,21 @@ function verdict_html(q, u) {
   return `<div id="verdict" class="verdict ${q.verdict}"><b>Verdict: ${q.verdict}</b> (${tol}${three})${reasons}${notes}</div>`;
 }
 
+/** The error of the result's X against the session's ground truth (simulated sessions), or ''. */
+function truth_html(r) {
+  let truth;
+  try { truth = JSON.parse(state.session_text).ground_truth; } catch { return ''; }
+  const xname = r.hand_T_camera ? 'hand_T_camera' : 'base_T_camera';
+  if (!truth || !truth[xname]) return '';
+  const a = r[xname], b = truth[xname];
+  const nb = Math.hypot(...b.q), dot = Math.abs(a.q.reduce((s, v, i) => s + v * b.q[i], 0)) / (Math.hypot(...a.q) * nb);
+  const rot = 2 * Math.acos(Math.min(1, dot)) * 180 / Math.PI, trans = Math.hypot(...a.t.map((v, i) => v - b.t[i]));
+  const u = r.length_unit, sigma = r.uncertainty;
+  const of_sigma = (e, s) => (s ? ` (${sig(e / s, 2)} σ)` : '');
+  return `<tr id="truth-error"><th>error against the ground truth</th><td>${sig(rot)}°${of_sigma(rot, sigma?.rotation_deg)}</td>
+      <td>${sig(trans)} ${u}${of_sigma(trans, sigma?.translation)}</td></tr>`;
+}
+
 function summary_html(r) {
   const xname = r.hand_T_camera ? 'hand_T_camera' : 'base_T_camera';
   const X = r[xname], u = r.length_unit;
@@ -130,7 +146,7 @@ function summary_html(r) {
       <tr><th>axis</th>${cells(aa.axis, 6)}<td></td></tr>
       <tr><th>angle [deg]</th><td>${fmt(aa.angle, 6)}</td></tr>
       <tr><th>roll pitch yaw [deg]</th>${cells(rpy, 4)}<td></td></tr>
-      <tr><th>translation [${u}]</th>${cells(X.t, 4)}<td></td></tr>${uncertainty_rows(r.uncertainty, u)}</table></div>
+      <tr><th>translation [${u}]</th>${cells(X.t, 4)}<td></td></tr>${uncertainty_rows(r.uncertainty, u)}${truth_html(r)}</table></div>
     <div><h4>4x4 matrix</h4><table>${M.map((row) => `<tr>${cells(row, 6)}</tr>`).join('')}</table></div>
     <div><h4>Frames and motions</h4><table>
       <tr><th>frames used</th><td>${r.frames_used}</td></tr>
@@ -244,11 +260,12 @@ async function run_review() {
   }
   review_solver.cancel();
   show_error('');
-  set_progress('starting', 0);
+  set_progress('starting', 0, true);
+  save_url_state();
   const t0 = performance.now();
   const text = await review_solver.run(
     { type: 'analyse', session: state.session_text, options },
-    (p) => set_progress(p.stage, p.fraction));
+    (p) => set_progress(p.stage, p.fraction, true));
   if (text === null) return;  // cancelled by a newer run
   const out = JSON.parse(text);
   if (out.error) {
@@ -365,7 +382,7 @@ drop.addEventListener('drop', (e) => {
   drop.classList.remove('over');
   if (e.dataTransfer.files[0]) read_file(e.dataTransfer.files[0]);
 });
-$('example').addEventListener('change', (e) => open_example(e.target.value));
+$('example').addEventListener('change', (e) => { open_example(e.target.value); save_url_state(); });
 for (const el of $('options').querySelectorAll('input, select')) el.addEventListener('change', run_review);
 $('download-json').addEventListener('click', () => {
   const blob = new Blob([state.result_text], { type: 'application/json' });
@@ -376,12 +393,80 @@ $('download-json').addEventListener('click', () => {
   setTimeout(() => URL.revokeObjectURL(a.href), 1000);
 });
 
+$('cancel').addEventListener('click', () => {
+  review_solver.cancel();
+  clear_result();
+  $('result-summary').innerHTML = '<p class="hint">Cancelled: no result.</p>';
+  set_progress('cancelled', 0);
+});
+
+// ---- plots as images ------------------------------------------------------------------------
+function download(href, name) {
+  const a = document.createElement('a');
+  a.href = href;
+  a.download = name;
+  a.click();
+}
+for (const button of document.querySelectorAll('button.export')) {
+  button.addEventListener('click', () => {
+    const el = $(button.dataset.plot), base = (state.session_name || 'hec').replace(/\.json$/i, '');
+    const svg = el.querySelector('svg'), canvas = el.querySelector('canvas');
+    if (svg) {
+      const text = new XMLSerializer().serializeToString(svg);
+      const url = URL.createObjectURL(new Blob([text], { type: 'image/svg+xml' }));
+      download(url, `${base}-${button.dataset.plot}.svg`);
+      setTimeout(() => URL.revokeObjectURL(url), 1000);
+    } else if (canvas) {
+      download(canvas.toDataURL('image/png'), `${base}-${button.dataset.plot}.png`);
+    }
+  });
+}
+
+// ---- the page's state in its address (#key=value&...): shared links reopen the same view ------
+const url_fields = { method: 'opt-method', min: 'opt-min-angle', max: 'opt-max-angle', pf: 'opt-pair-fraction',
+  pc: 'opt-pair-count', rr: 'opt-ransac-rot', rt: 'opt-ransac-trans', cone: 'cone-angle', noise: 'noise', frames: 'demo-frames' };
+
+function save_url_state() {
+  const q = new URLSearchParams();
+  const active = document.querySelector('.tab.active').dataset.tab;
+  if (active !== 'review') q.set('tab', active);
+  if ($('example').value) q.set('example', $('example').value);
+  for (const [key, id] of Object.entries(url_fields)) if ($(id).value !== $(id).defaultValue) q.set(key, $(id).value);
+  if (!$('opt-refine').checked) q.set('refine', '0');
+  const demo_method = document.querySelector('input[name=demo-method]:checked').value;
+  if (demo_method !== 'best-pairs') q.set('demo_method', demo_method);
+  history.replaceState(null, '', q.size ? `#${q}` : location.pathname + location.search);
+}
+
+function load_url_state() {
+  const q = new URLSearchParams(location.hash.slice(1));
+  for (const [key, id] of Object.entries(url_fields)) if (q.has(key)) $(id).value = q.get(key);
+  if (q.get('refine') === '0') $('opt-refine').checked = false;
+  const dm = document.querySelector(`input[name=demo-method][value="${q.get('demo_method')}"]`);
+  if (dm) dm.checked = true;
+  $('cone-angle-value').textContent = $('cone-angle').value;
+  $('noise-value').textContent = $('noise').value;
+  const example = q.get('example');
+  if (example && [...$('example').options].some((o) => o.value === example)) {
+    $('example').value = example;
+    open_example(example);
+  }
+  if (q.get('tab') === 'demo') $('tab-demo').click();
+}
+for (const id of ['cone-angle', 'noise', 'demo-frames']) $(id).addEventListener('change', save_url_state);
+for (const el of document.querySelectorAll('input[name=demo-method]')) el.addEventListener('change', save_url_state);
+
 // ---- tabs ---------------------------------------------------------------------------------
 for (const tab of document.querySelectorAll('.tab')) {
   tab.addEventListener('click', () => {
-    for (const t of document.querySelectorAll('.tab')) t.classList.toggle('active', t === tab);
+    for (const t of document.querySelectorAll('.tab')) {
+      t.classList.toggle('active', t === tab);
+      t.setAttribute('aria-selected', String(t === tab));
+      t.tabIndex = t === tab ? 0 : -1;
+    }
     for (const p of document.querySelectorAll('.panel')) p.classList.toggle('active', p.id === tab.dataset.tab);
     if (tab.dataset.tab === 'demo') start_demo();
+    save_url_state();
   });
 }
 
@@ -501,3 +586,4 @@ for (const el of [$('noise'), $('demo-frames'), ...document.querySelectorAll('in
 
 // Test hook: the page state for automated checks.
 window.hec_viewer = { state, open_session, demo_sweep: () => sweep };
+load_url_state();
