@@ -12,6 +12,7 @@
 #include <exception>
 #include <optional>
 #include <stdexcept>
+#include <numbers>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -318,16 +319,44 @@ std::string calibrate_text(const std::string& session_text, const std::string& o
 }
 
 /// analyse(sessionText, optionsText, progress) -> {"result": "<CLI JSON text>", "views": {...}}.
+/// For data that cannot be calibrated: the camera rotation axes of its relative motions (status
+/// 1 where the angle lies in the options' range), which show why (parallel axes, too few).
+json motion_axes_json(const hec::Session& session, const hec::CalibrationOptions& options) {
+  std::vector<hec::Observation> frames;
+  for (const auto& o : hec::observations(session))
+    if (o.camera_T_target) frames.push_back(o);
+  json motions = json::array();
+  const auto all = hec::build_motions(frames, session.setup, hec::MotionGraph::all_pairs, 0.0, std::numbers::pi,
+                                      options.max_motions);
+  const std::size_t stride = all.size() > max_view_motions ? (all.size() + max_view_motions - 1) / max_view_motions : 1;
+  for (std::size_t i = 0; i < all.size(); i += stride) {
+    const auto& m = all[i];
+    const double angle_deg = m.camera_angle * 180.0 / std::numbers::pi;
+    const bool in_range = angle_deg >= options.min_angle_deg && angle_deg <= options.max_angle_deg;
+    motions.push_back({frames[m.i].index, frames[m.k].index, vec3(m.camera_axis), angle_deg, in_range ? 1 : 0});
+  }
+  return json{{"setup", std::string(hec::to_string(session.setup))},
+              {"motions", std::move(motions)},
+              {"motions_total", all.size()}};
+}
+
 std::string analyse(const std::string& session_text, const std::string& options_text, const emscripten::val& progress) {
   return guarded([&] {
     const hec::Session session = hec::parse_session(session_text);
     const hec::CalibrationOptions options = parse_options(options_text, session.length_unit);
-    const auto r = hec::calibrate_session(session, options, parse_stream_options(options_text), js_progress(progress));
-    const auto obs = hec::observations(session, r);
-    json out;
-    out["result"] = hec::result_to_json(r, session.length_unit, options);
-    out["views"] = views_json(session, obs, r);
-    return out.dump();
+    try {
+      const auto r =
+          hec::calibrate_session(session, options, parse_stream_options(options_text), js_progress(progress));
+      const auto obs = hec::observations(session, r);
+      json out;
+      out["result"] = hec::result_to_json(r, session.length_unit, options);
+      out["views"] = views_json(session, obs, r);
+      return out.dump();
+    } catch (const hec::CalibrationError& e) {
+      json out = json::parse(error_text(std::string("cannot calibrate: ") + e.what(), "calibration"));
+      out["views"] = motion_axes_json(session, options);
+      return out.dump(-1, ' ', false, json::error_handler_t::replace);
+    }
   });
 }
 

@@ -163,6 +163,9 @@ test('data that cannot be calibrated: the CLI reason, and a first step to record
   const next = JSON.parse(run_cli(['next-pose', file, '--json']).stdout);
   assert.equal(next.basis, 'generic');
   assert.equal(await page.textContent('#next-pose-body .instruction'), next.instruction);
+  // The axis sphere keeps the motions' axes: all on one line, which is why.
+  await page.waitForTimeout(300);
+  assert.ok(await canvas_drawn('#view-axes canvas'), 'the axis sphere is empty after the failure');
 });
 
 test('a bundled real example loads', async () => {
@@ -273,6 +276,7 @@ test('a phone (390x844) and a desktop (1440x900): one column below 900 px, nothi
 
 test('the address holds the options and the example: a new page with it shows the same result', async () => {
   await page.selectOption('#example', 'sim:alf1');
+  await page.waitForFunction(() => document.getElementById('session-name').textContent === 'simulated-alf1.json', null, { timeout: 60000 });
   await page.selectOption('#opt-method', 'best-pairs');
   await page.fill('#opt-min-angle', '15');
   await page.dispatchEvent('#opt-min-angle', 'change');
@@ -281,6 +285,7 @@ test('the address holds the options and the example: a new page with it shows th
     return t && JSON.parse(t).options.min_angle_deg === 15 && JSON.parse(t).options.method === 'best-pairs';
   }, null, { timeout: 60000 });
   await shown(page);
+  assert.equal(await page.textContent('#session-name'), 'simulated-alf1.json');
   const url = page.url();
   assert.match(url, /#.*example=sim%3Aalf1/);
   const first = await page.textContent('#result-json');

@@ -100,6 +100,15 @@ test('degenerate data (parallel rotation axes) gives the CLI message', () => {
   const out = JSON.parse(hec.calibrate(text, '{}'));
   assert.equal(out.kind, 'calibration');
   assert.equal(`hec: ${out.error}\n`, native.stderr);
+  // analyse: the same message, and the motions' axes for the sphere: all parallel to one axis.
+  const a = JSON.parse(hec.analyse(text, '{}', undefined));
+  assert.equal(a.error, out.error);
+  assert.equal(a.views.motions.length, 20 * 19 / 2);
+  const first = a.views.motions[0][2];
+  for (const m of a.views.motions) {
+    const dot = Math.abs(m[2][0] * first[0] + m[2][1] * first[1] + m[2][2] * first[2]);
+    assert.ok(dot > 1 - 1e-9, `axis ${m[2]} is not parallel to ${first}`);
+  }
 });
 
 test('bad options are reported, not ignored', () => {

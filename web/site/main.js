@@ -226,7 +226,9 @@ function show_result(result_text, views) {
   $('result-summary').innerHTML = summary_html(r);
   views3d ??= new View3D($('view-3d'));
   views_axes ??= new View3D($('view-axes'));
-  views3d.set(trajectory_scene(views, null));
+  const scene = trajectory_scene(views, null);
+  views3d.set(scene);
+  $('view-3d-scale').textContent = `Grid squares: ${sig(scene.grid.step, 3)} ${r.length_unit}.`;
   views_axes.set(axes_scene(views, null));
   frame_error_plots(r, $('plot-rotation'), $('plot-translation'));
   singular_value_chart($('plot-singular'), r.singular_values, r.condition_number);
@@ -245,6 +247,7 @@ function clear_result() {
   const empty = { lines: [], points: [], triads: [] };
   views3d?.set(empty);
   views_axes?.set({ ...empty, unit_sphere: true });
+  $('view-3d-scale').textContent = '';
   for (const id of ['plot-rotation', 'plot-translation', 'plot-singular', 'plot-time-offset']) $(id).replaceChildren();
   $('time-offset').hidden = true;
 }
@@ -274,7 +277,12 @@ async function run_review() {
     $('result-summary').innerHTML = '<p class="hint">No result.</p>';
     // As the CLI prints it: session errors name the file.
     show_error(out.kind === 'session' ? `${state.session_name}: ${out.error}` : option_error_text(out.error));
-    // Data that cannot be calibrated yet still gets advice on what to record.
+    // Data that cannot be calibrated still shows its motions' axes (they show why) and gets
+    // advice on what to record.
+    if (out.kind === 'calibration' && out.views?.motions?.length) {
+      views_axes ??= new View3D($('view-axes'));
+      views_axes.set(axes_scene(out.views, null));
+    }
     if (out.kind === 'calibration') {
       const next = await review_solver.run({ type: 'next_pose', session: state.session_text, options });
       if (next !== null && !JSON.parse(next).error) $('next-pose-body').innerHTML = next_pose_html(JSON.parse(next));

@@ -4,7 +4,8 @@ import * as THREE from 'three';
 import { OrbitControls } from './vendor/OrbitControls.js';
 import uPlot from 'uplot';
 
-export const colours = { hand: '#6b7280', camera: '#2563eb', pre: '#f59e0b', sel: '#ef4444', inl: '#16a34a', out: '#cbd5e1', next: '#f97316' };
+// Markers on white: every colour at least 3:1 contrast (the grey of motions outside the angle range too).
+export const colours = { hand: '#6b7280', camera: '#2563eb', pre: '#d97706', sel: '#dc2626', inl: '#16a34a', out: '#64748b', next: '#f97316' };
 
 // ---- rotation display helpers (formatting of the solver's quaternion, no solving here) ----
 /** Rotation matrix of a unit quaternion [w, x, y, z] (Hamilton), row-major 3x3. */
@@ -136,8 +137,16 @@ export class View3D {
       const g = new THREE.BufferGeometry();
       g.setAttribute('position', new THREE.BufferAttribute(pos, 3));
       g.setAttribute('color', new THREE.BufferAttribute(col, 3));
-      const size = scene.unit_sphere ? 0.05 : this.bounds.radius * 0.02;
+      const size = scene.unit_sphere ? 0.08 : this.bounds.radius * 0.025;
       this.group.add(new THREE.Points(g, new THREE.PointsMaterial({ size, vertexColors: true })));
+    }
+    if (scene.grid) {
+      // A grid of scene.grid.step in the plane z = const below the scene, for scale.
+      const { step, centre, z } = scene.grid, n = 10;
+      const grid = new THREE.GridHelper(step * n, n, 0x94a3b8, 0xd5d9e2);
+      grid.rotation.x = Math.PI / 2;
+      grid.position.set(centre[0], centre[1], z);
+      this.group.add(grid);
     }
     if (scene.unit_sphere) {
       const s = new THREE.Mesh(new THREE.SphereGeometry(1, 24, 16),
@@ -214,7 +223,12 @@ export function trajectory_scene(views, next) {
     lines.push({ points: [other.t, other.t.map((v, i) => v + other.R[i][2] * size)], colour: colours.next, width: 3 });
     points.push({ p: h.t, colour: colours.next }, { p: other.t, colour: colours.next });
   }
-  return { lines, points, triads };
+  // Scale: a grid of a round step (1, 2 or 5 times a power of ten) about a fifth of the scene.
+  const b = scene_bounds({ lines: [{ points: hand }, { points: moving }], points: [], triads: [] });
+  const raw = b.radius / 2.5, p10 = 10 ** Math.floor(Math.log10(raw));
+  const grid_step = [1, 2, 5, 10].map((k) => k * p10).find((v) => v >= raw);
+  const z = [...hand, ...moving].reduce((m, p) => Math.min(m, p[2]), Infinity);
+  return { lines, points, triads, grid: { step: grid_step, centre: b.centre, z } };
 }
 
 /** Motion status bits (bindings.cpp): 1 pre-selected, 2 selected, 4 inlier. */
@@ -228,10 +242,14 @@ export function status_colour(bits) {
 /** Scene of the camera rotation axes of the relative motions on the unit sphere, with the axis
  * of the suggested next motion (orange, both signs) when `next` is given. */
 export function axes_scene(views, next) {
-  // Draw the unselected first so that the selected and inliers stay on top.
-  const ms = [...views.motions].sort((a, b) => a[4] - b[4]);
+  // Drawn in the order: outside the range, pre-selected, inliers, and on top the selected
+  // motions RANSAC rejected (few, and the ones to see).
+  const order = (bits) => (bits & 4 ? 2 : bits & 2 ? 3 : bits & 1 ? 1 : 0);
+  const ms = [...views.motions].sort((a, b) => order(a[4]) - order(b[4]));
   const points = ms.map((m) => ({ p: m[2], colour: status_colour(m[4]) }));
-  const lines = [];
+  // Reference axes of the camera frame: x, y, z.
+  const lines = [[1, 0, 0, '#b91c1c'], [0, 1, 0, '#15803d'], [0, 0, 1, '#1d4ed8']].map(([x, y, z, colour]) => (
+    { points: [[0, 0, 0], [1.3 * x, 1.3 * y, 1.3 * z]], colour, width: 2 }));
   const a = next?.camera_rotation_axis;
   if (a) {
     lines.push({ points: [a.map((v) => -v), a], colour: colours.next, width: 2 });
@@ -242,7 +260,6 @@ export function axes_scene(views, next) {
 
 // ---- plots -----------------------------------------------------------------------------------
 
-/** A uPlot in `el` (replacing what was there). series: [{label, stroke, points_only}] */
 /**
  * v with `digits` significant digits: plain between 1e-4 and 1e6, else in exponent form, so a
  * small non-zero value never shows as 0 and nearby ticks never repeat.
