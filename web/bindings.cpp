@@ -26,6 +26,10 @@ using nlohmann::json;
 
 /// Most relative motions sent to the axis-sphere view (all selected ones are always kept).
 constexpr std::size_t max_view_motions = 4000;
+/// Every how many of n motions one is sent, to stay within max_view_motions.
+std::size_t view_stride(std::size_t n) {
+  return n > max_view_motions ? (n + max_view_motions - 1) / max_view_motions : 1;
+}
 
 /// {"error": message, "kind": session | calibration | input | internal} as text; the page shows
 /// session errors as "<file name>: <message>", like the CLI. A message can quote the input, which
@@ -246,7 +250,7 @@ json views_json(const hec::Session& session, const std::vector<hec::Observation>
   if (session.ground_truth) v["truth_X"] = pose_json(session.ground_truth->X);
   // Motion axes: thin out evenly beyond max_view_motions, keeping every selected motion.
   const std::size_t n = r.motions.size();
-  const std::size_t stride = n > max_view_motions ? (n + max_view_motions - 1) / max_view_motions : 1;
+  const std::size_t stride = view_stride(n);
   json motions = json::array();
   for (std::size_t i = 0; i < n; ++i) {
     const auto& m = r.motions[i];
@@ -328,8 +332,7 @@ json motion_axes_json(const hec::Session& session, const hec::CalibrationOptions
   json motions = json::array();
   const auto all = hec::build_motions(frames, session.setup, hec::MotionGraph::all_pairs, 0.0, std::numbers::pi,
                                       options.max_motions);
-  const std::size_t stride = all.size() > max_view_motions ? (all.size() + max_view_motions - 1) / max_view_motions : 1;
-  for (std::size_t i = 0; i < all.size(); i += stride) {
+  for (std::size_t i = 0; i < all.size(); i += view_stride(all.size())) {
     const auto& m = all[i];
     const double angle_deg = m.camera_angle * 180.0 / std::numbers::pi;
     const bool in_range = angle_deg >= options.min_angle_deg && angle_deg <= options.max_angle_deg;

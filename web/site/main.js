@@ -118,13 +118,11 @@ function verdict_html(q, u) {
   return `<div id="verdict" class="verdict ${q.verdict}"><b>Verdict: ${q.verdict}</b> (${tol}${three})${reasons}${notes}</div>`;
 }
 
-/** The error of the result's X against the session's ground truth (simulated sessions), or ''. */
-function truth_html(r) {
-  let truth;
-  try { truth = JSON.parse(state.session_text).ground_truth; } catch { return ''; }
-  const xname = r.hand_T_camera ? 'hand_T_camera' : 'base_T_camera';
-  if (!truth || !truth[xname]) return '';
-  const a = r[xname], b = truth[xname];
+/** The error of the result's X against the session's ground truth (views.truth_X), or ''. */
+function truth_html(r, views) {
+  const b = views?.truth_X;
+  if (!b) return '';
+  const a = r[r.hand_T_camera ? 'hand_T_camera' : 'base_T_camera'];
   const nb = Math.hypot(...b.q), dot = Math.abs(a.q.reduce((s, v, i) => s + v * b.q[i], 0)) / (Math.hypot(...a.q) * nb);
   const rot = 2 * Math.acos(Math.min(1, dot)) * 180 / Math.PI, trans = Math.hypot(...a.t.map((v, i) => v - b.t[i]));
   const u = r.length_unit, sigma = r.uncertainty;
@@ -133,7 +131,7 @@ function truth_html(r) {
       <td>${sig(trans)} ${u}${of_sigma(trans, sigma?.translation)}</td></tr>`;
 }
 
-function summary_html(r) {
+function summary_html(r, views) {
   const xname = r.hand_T_camera ? 'hand_T_camera' : 'base_T_camera';
   const X = r[xname], u = r.length_unit;
   const q = X.q[0] < 0 ? X.q.map((c) => -c) : X.q;
@@ -146,7 +144,7 @@ function summary_html(r) {
       <tr><th>axis</th>${cells(aa.axis, 6)}<td></td></tr>
       <tr><th>angle [deg]</th><td>${fmt(aa.angle, 6)}</td></tr>
       <tr><th>roll pitch yaw [deg]</th>${cells(rpy, 4)}<td></td></tr>
-      <tr><th>translation [${u}]</th>${cells(X.t, 4)}<td></td></tr>${uncertainty_rows(r.uncertainty, u)}${truth_html(r)}</table></div>
+      <tr><th>translation [${u}]</th>${cells(X.t, 4)}<td></td></tr>${uncertainty_rows(r.uncertainty, u)}${truth_html(r, views)}</table></div>
     <div><h4>4x4 matrix</h4><table>${M.map((row) => `<tr>${cells(row, 6)}</tr>`).join('')}</table></div>
     <div><h4>Frames and motions</h4><table>
       <tr><th>frames used</th><td>${r.frames_used}</td></tr>
@@ -223,7 +221,7 @@ function show_result(result_text, views) {
   state.result_text = result_text;
   $('result-json').textContent = result_text;
   $('download-json').disabled = false;
-  $('result-summary').innerHTML = summary_html(r);
+  $('result-summary').innerHTML = summary_html(r, views);
   views3d ??= new View3D($('view-3d'));
   views_axes ??= new View3D($('view-axes'));
   const scene = trajectory_scene(views, null);
@@ -348,20 +346,19 @@ async function open_example(value) {
 // Larger files are refused before reading (a session of 100000 frames is about 40 MB).
 const max_session_bytes = 512 * 1024 * 1024;
 
-/** Why `bytes` cannot be a session file (JSON text), or '' when they can. */
-function not_session_text(bytes) {
+/** The text of `bytes`, or why they cannot be a session file (JSON text): {text} or {why}. */
+function session_text_of(bytes) {
   const starts = (...sig_bytes) => sig_bytes.every((b, i) => bytes[i] === b);
-  if (starts(0x89, 0x50, 0x4e, 0x47)) return 'a PNG image, not a session file (JSON text)';
-  if (starts(0xff, 0xd8, 0xff)) return 'a JPEG image, not a session file (JSON text)';
-  if (starts(0x50, 0x4b, 0x03, 0x04)) return 'a ZIP archive, not a session file (JSON text)';
+  if (starts(0x89, 0x50, 0x4e, 0x47)) return { why: 'a PNG image, not a session file (JSON text)' };
+  if (starts(0xff, 0xd8, 0xff)) return { why: 'a JPEG image, not a session file (JSON text)' };
+  if (starts(0x50, 0x4b, 0x03, 0x04)) return { why: 'a ZIP archive, not a session file (JSON text)' };
   const nul = bytes.subarray(0, 1 << 20).indexOf(0);
-  if (nul >= 0) return `binary data (a zero byte at offset ${nul}), not a session file (JSON text)`;
+  if (nul >= 0) return { why: `binary data (a zero byte at offset ${nul}), not a session file (JSON text)` };
   try {
-    new TextDecoder('utf-8', { fatal: true }).decode(bytes);
+    return { text: new TextDecoder('utf-8', { fatal: true }).decode(bytes) };
   } catch {
-    return 'not UTF-8 text, so not a session file (JSON text)';
+    return { why: 'not UTF-8 text, so not a session file (JSON text)' };
   }
-  return '';
 }
 
 function read_file(file) {
@@ -372,10 +369,9 @@ function read_file(file) {
   }
   const reader = new FileReader();
   reader.onload = () => {
-    const bytes = new Uint8Array(reader.result);
-    const why = not_session_text(bytes);
+    const { text, why } = session_text_of(new Uint8Array(reader.result));
     if (why) refuse_file(file.name, why);
-    else open_session(new TextDecoder('utf-8').decode(bytes), file.name);
+    else open_session(text, file.name);
   };
   reader.onerror = () => refuse_file(file.name, `cannot read the file (${reader.error?.message || 'unknown error'})`);
   reader.readAsArrayBuffer(file);
@@ -393,12 +389,8 @@ drop.addEventListener('drop', (e) => {
 $('example').addEventListener('change', (e) => { open_example(e.target.value); save_url_state(); });
 for (const el of $('options').querySelectorAll('input, select')) el.addEventListener('change', run_review);
 $('download-json').addEventListener('click', () => {
-  const blob = new Blob([state.result_text], { type: 'application/json' });
-  const a = document.createElement('a');
-  a.href = URL.createObjectURL(blob);
-  a.download = state.session_name.replace(/\.json$/i, '') + '.result.json';
-  a.click();
-  setTimeout(() => URL.revokeObjectURL(a.href), 1000);
+  download_blob(new Blob([state.result_text], { type: 'application/json' }),
+    state.session_name.replace(/\.json$/i, '') + '.result.json');
 });
 
 $('cancel').addEventListener('click', () => {
@@ -415,15 +407,18 @@ function download(href, name) {
   a.download = name;
   a.click();
 }
+function download_blob(blob, name) {
+  const url = URL.createObjectURL(blob);
+  download(url, name);
+  setTimeout(() => URL.revokeObjectURL(url), 1000);
+}
 for (const button of document.querySelectorAll('button.export')) {
   button.addEventListener('click', () => {
     const el = $(button.dataset.plot), base = (state.session_name || 'hec').replace(/\.json$/i, '');
     const svg = el.querySelector('svg'), canvas = el.querySelector('canvas');
     if (svg) {
       const text = new XMLSerializer().serializeToString(svg);
-      const url = URL.createObjectURL(new Blob([text], { type: 'image/svg+xml' }));
-      download(url, `${base}-${button.dataset.plot}.svg`);
-      setTimeout(() => URL.revokeObjectURL(url), 1000);
+      download_blob(new Blob([text], { type: 'image/svg+xml' }), `${base}-${button.dataset.plot}.svg`);
     } else if (canvas) {
       download(canvas.toDataURL('image/png'), `${base}-${button.dataset.plot}.png`);
     }

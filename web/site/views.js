@@ -203,7 +203,8 @@ function compose(a, b) {
 export function trajectory_scene(views, next) {
   const hand = views.base_T_hand.map((p) => p.t);
   const moving = (views.base_T_camera || views.base_T_target).map((p) => p.t);
-  const size = scene_bounds({ lines: [{ points: hand }, { points: moving }], points: [], triads: [] }).radius * 0.15;
+  const bounds = scene_bounds({ lines: [{ points: hand }, { points: moving }], points: [], triads: [] });
+  const size = bounds.radius * 0.15;
   // The robot base (may lie far from the path: not used for framing the view), the calibrated
   // camera frame along the path (eye-in-hand) or the fixed camera (eye-to-hand).
   const triads = [{ pose: { q: [1, 0, 0, 0], t: [0, 0, 0] }, size: size * 2, outside_bounds: true }];
@@ -224,11 +225,10 @@ export function trajectory_scene(views, next) {
     points.push({ p: h.t, colour: colours.next }, { p: other.t, colour: colours.next });
   }
   // Scale: a grid of a round step (1, 2 or 5 times a power of ten) about a fifth of the scene.
-  const b = scene_bounds({ lines: [{ points: hand }, { points: moving }], points: [], triads: [] });
-  const raw = b.radius / 2.5, p10 = 10 ** Math.floor(Math.log10(raw));
+  const raw = bounds.radius / 2.5, p10 = 10 ** Math.floor(Math.log10(raw));
   const grid_step = [1, 2, 5, 10].map((k) => k * p10).find((v) => v >= raw);
   const z = [...hand, ...moving].reduce((m, p) => Math.min(m, p[2]), Infinity);
-  return { lines, points, triads, grid: { step: grid_step, centre: b.centre, z } };
+  return { lines, points, triads, grid: { step: grid_step, centre: bounds.centre, z } };
 }
 
 /** Motion status bits (bindings.cpp): 1 pre-selected, 2 selected, 4 inlier. */
