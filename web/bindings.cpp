@@ -334,7 +334,7 @@ json motion_axes_json(const hec::Session& session, const hec::CalibrationOptions
                                       options.max_motions);
   for (std::size_t i = 0; i < all.size(); i += view_stride(all.size())) {
     const auto& m = all[i];
-    const double angle_deg = m.camera_angle * 180.0 / std::numbers::pi;
+    const double angle_deg = m.camera_angle / hec::deg;
     const bool in_range = angle_deg >= options.min_angle_deg && angle_deg <= options.max_angle_deg;
     motions.push_back({frames[m.i].index, frames[m.k].index, vec3(m.camera_axis), angle_deg, in_range ? 1 : 0});
   }
@@ -383,7 +383,7 @@ std::string demo_point(const std::string& simulation_text, const std::string& op
       const auto r = hec::calibrate(sim.frames, sim.setup, co);
       const hec::Pose d = sim.truth_X().inverse() * r.X;
       out["condition_number"] = r.condition_number;
-      out["rotation_error_deg"] = d.q.to_axis_angle().angle * 180.0 / 3.14159265358979323846;
+      out["rotation_error_deg"] = d.q.to_axis_angle().angle / hec::deg;
       out["translation_error"] = (r.X.t - sim.truth_X().t).norm();
       out["frames_used"] = r.frames_used.size();
       out["motions_selected"] = r.motions_selected;
