@@ -511,6 +511,7 @@ void report_result(CalibrationResult& res, const PreparedFrames& p, const Motion
   }
   qi.frames_rejected = res.frames_rejected;
   qi.frames_used = res.frames_used.size();
+  qi.condition_number = res.condition_number;
   qi.noise = noise_split(good, r.X, r.Y, setup, r.frame_rotation_scale, r.frame_translation_scale);
   res.quality = assess_quality(qi);
 }

@@ -91,6 +91,22 @@ std::vector<std::string> QualityReport::notes() const {
   return out;
 }
 
+AxesSpread spread_of_axes(std::span<const Vector3<double>> axes) {
+  AxesSpread out;
+  if (axes.empty()) return out;
+  Matrix3<double> scatter = Matrix3<double>::Zero();
+  for (const auto& a : axes) scatter += a * a.transpose();
+  const auto es = symmetric_eigen(scatter);
+  out.principal = es.vectors.col(2);
+  out.least = es.vectors.col(0);
+  std::vector<double> off;
+  off.reserve(axes.size());
+  for (const auto& a : axes) off.push_back(std::acos(std::clamp(std::abs(a.dot(out.principal)), 0.0, 1.0)) / deg);
+  std::sort(off.begin(), off.end());
+  out.spread_deg = off[std::min(off.size() - 1, static_cast<std::size_t>(0.95 * double(off.size())))];
+  return out;
+}
+
 QualityReport assess_quality(const QualityInputs& in) {
   QualityReport q;
   q.tolerance = in.tolerance;
@@ -105,17 +121,11 @@ QualityReport assess_quality(const QualityInputs& in) {
   };
 
   // Spread of the camera rotation axes (as lines) around their principal axis.
-  Matrix3<double> scatter = Matrix3<double>::Zero();
-  for (const auto& a : in.camera_axes) scatter += a * a.transpose();
   if (!in.camera_axes.empty()) {
-    const auto es = symmetric_eigen(scatter);
-    q.principal_camera_axis = es.vectors.col(2);
-    q.missing_rotation_axis = in.X_rotation.rotate(es.vectors.col(0)).normalized();
-    std::vector<double> off;
-    for (const auto& a : in.camera_axes)
-      off.push_back(std::acos(std::clamp(std::abs(a.dot(q.principal_camera_axis)), 0.0, 1.0)) / deg);
-    std::sort(off.begin(), off.end());
-    q.axis_spread_deg = off[std::min(off.size() - 1, static_cast<std::size_t>(0.95 * double(off.size())))];
+    const AxesSpread spread = spread_of_axes(in.camera_axes);
+    q.principal_camera_axis = spread.principal;
+    q.missing_rotation_axis = in.X_rotation.rotate(spread.least).normalized();
+    q.axis_spread_deg = spread.spread_deg;
     std::vector<double> angles(in.camera_angles);
     std::sort(angles.begin(), angles.end());
     if (!angles.empty()) q.median_rotation_deg = angles[angles.size() / 2] / deg;
@@ -147,6 +157,14 @@ QualityReport assess_quality(const QualityInputs& in) {
             "are poorly determined; record motions that rotate about a perpendicular axis, e.g. the " +
             frame + "'s " + describe_direction(q.missing_rotation_axis) + ", by 30 degrees or more",
         true);
+
+  if (in.condition_number > high_condition_number)
+    add("ill_conditioned",
+        "the linear solve is ill-conditioned: condition number " + fixed_number(in.condition_number, 0) + " (above " +
+            fixed_number(high_condition_number, 0) +
+            "; motions with well-spread rotation axes give 1 to 6), so its estimate is sensitive to noise "
+            "and the refined result's uncertainty is what counts; rotations about more directions lower it",
+        false);
 
   // More frames of the same kind help only when the motions are well spread and the gap is small.
   const bool parallel = std::any_of(q.findings.begin(), q.findings.end(),

@@ -32,7 +32,8 @@ constexpr std::string_view to_string(Verdict v) { return v == Verdict::good ? "g
 /// One observation about the result. Alarming findings make the verdict weak.
 struct QualityFinding {
   std::string code;  ///< stable name: parallel_axes, rotation_uncertain, translation_uncertain,
-                     ///< pose_spikes, too_few_frames, no_uncertainty, camera_noise, robot_noise
+                     ///< pose_spikes, too_few_frames, no_uncertainty, camera_noise, robot_noise,
+                     ///< ill_conditioned
   std::string text;  ///< plain words: the cause and the remedy
   bool alarming = false;
 };
@@ -73,6 +74,22 @@ struct QualityReport {
   std::vector<std::string> notes() const;    ///< texts of the others
 };
 
+/// How unit rotation axes, taken as lines, spread: the principal axis of their scatter, the
+/// direction they leave out (its least eigenvector), and the angle around the principal axis
+/// within which 95 % of them lie.
+struct AxesSpread {
+  Vector3<double> principal = Vector3<double>::UnitZ();
+  Vector3<double> least = Vector3<double>::UnitX();
+  double spread_deg = 0;
+};
+
+/// The spread of `axes` (unit vectors); the defaults when there are none.
+AxesSpread spread_of_axes(std::span<const Vector3<double>> axes);
+
+/// Condition numbers of the linear solve above this are reported (a note; the verdict rests on
+/// the uncertainty of the refined result). Motions with well-spread axes give 1 to 6.
+inline constexpr double high_condition_number = 20;
+
 /// What the assessment looks at (all lengths in the session's unit).
 struct QualityInputs {
   Setup setup = Setup::eye_in_hand;
@@ -85,6 +102,7 @@ struct QualityInputs {
   std::vector<double> camera_angles;         ///< their rotation angles, radians
   std::vector<int> frames_rejected;          ///< indices of the frames rejected as pose spikes
   std::size_t frames_used = 0;
+  double condition_number = 0;  ///< of the linear solve (Daniilidis' T, sigma1 / sigma6); 0 when unknown
   std::optional<NoiseSplit> noise;
 };
 

@@ -62,6 +62,56 @@ TEST_CASE("parallel camera axes: weak with a reason that names them; a well-spre
   CHECK(has(calibrate(s.frames, s.setup, mm_options()).quality, "parallel_axes", true));
 }
 
+TEST_CASE("spread_of_axes: the principal axis, the left-out direction and the cone angle of known axes") {
+  // Axes on the rim of a 10-degree cone around a known direction, half of them with the sign
+  // flipped (axes are lines): the principal axis is that direction, 95 % lie within 10 degrees.
+  const Vector3<double> centre = Vector3<double>(0.3, -0.5, 0.8).normalized();
+  const Vector3<double> u = centre.unitOrthogonal(), v = centre.cross(u);
+  std::vector<Vector3<double>> axes;
+  for (int k = 0; k < 40; ++k) {
+    const double phi = 2 * std::numbers::pi * k / 40, c = 10 * deg;
+    const Vector3<double> a = centre * std::cos(c) + (u * std::cos(phi) + v * std::sin(phi)) * std::sin(c);
+    axes.push_back(k % 2 ? Vector3<double>(-a) : a);
+  }
+  const AxesSpread s = spread_of_axes(axes);
+  CHECK(line_angle_deg(s.principal, centre) < 1e-6);
+  CHECK(s.spread_deg == doctest::Approx(10).epsilon(1e-9));
+  CHECK(std::abs(s.least.dot(centre)) < 1e-6);
+  // Squashed in the v direction: the left-out direction is v.
+  for (auto& a : axes) a = (a - v * (0.5 * a.dot(v))).normalized();
+  CHECK(line_angle_deg(spread_of_axes(axes).least, v) < 1e-6);
+  // No axes: the defaults.
+  CHECK(spread_of_axes({}).spread_deg == 0);
+}
+
+TEST_CASE("a high condition number is a note, not a reason; well-spread motions have none") {
+  int noted = 0;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    CAPTURE(seed);
+    SimulationOptions so;
+    so.mode = SimulationMode::cone;
+    so.cone_half_angle_deg = 0.5;
+    so.frames = 12;
+    so.seed = seed;
+    const auto narrow = simulate(so);
+    const auto r = calibrate(narrow.frames, narrow.setup, mm_options());
+    // Whatever the condition number, the finding follows it.
+    CHECK(has_code(r.quality, "ill_conditioned") == (r.condition_number > high_condition_number));
+    CHECK_FALSE(has(r.quality, "ill_conditioned", true));
+    noted += has_code(r.quality, "ill_conditioned");
+
+    SimulationOptions wide;
+    wide.frames = 60;
+    wide.seed = seed;
+    const auto s = simulate(wide);
+    const auto good = calibrate(s.frames, s.setup, mm_options());
+    CHECK(good.condition_number < high_condition_number);
+    CHECK_FALSE(has_code(good.quality, "ill_conditioned"));
+  }
+  // A 0.5-degree cone with 12 frames is ill-conditioned (condition numbers near 100).
+  CHECK(noted >= 8);
+}
+
 TEST_CASE("the least-determined directions are the cone axis, and their sigma matches the error along it") {
   // Free-robot start sessions swing the camera about axes near the base's x axis, pivoting about
   // the board: in the hand frame the motion axis is R_hand0^T x. About it the rotation of X is

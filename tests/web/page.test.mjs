@@ -46,6 +46,21 @@ function review_session() {
   return session_file;
 }
 
+/** True when a canvas has pixels near the colour `hex` ('#7c3aed'). */
+async function canvas_has_colour(selector, hex) {
+  const want = [1, 3, 5].map((k) => parseInt(hex.slice(k, k + 2), 16));
+  return page.$eval(selector, (c, want) => {
+    const probe = document.createElement('canvas');
+    probe.width = c.width; probe.height = c.height;
+    const ctx = probe.getContext('2d');
+    ctx.drawImage(c, 0, 0);
+    const d = ctx.getImageData(0, 0, c.width, c.height).data;
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4) if (want.every((v, k) => Math.abs(d[i + k] - v) < 30)) ++n;
+    return n >= 5;
+  }, want);
+}
+
 /** True when a canvas holds more than one colour (something was drawn). */
 async function canvas_drawn(selector) {
   return page.$eval(selector, (c) => {
@@ -163,9 +178,47 @@ test('data that cannot be calibrated: the CLI reason, and a first step to record
   const next = JSON.parse(run_cli(['next-pose', file, '--json']).stdout);
   assert.equal(next.basis, 'generic');
   assert.equal(await page.textContent('#next-pose-body .instruction'), next.instruction);
-  // The axis sphere keeps the motions' axes: all on one line, which is why.
+  // The axis sphere keeps the motions' axes: all on one line, which is why; it is marked in
+  // purple and said under the sphere.
   await page.waitForTimeout(300);
   assert.ok(await canvas_drawn('#view-axes canvas'), 'the axis sphere is empty after the failure');
+  const why = await page.textContent('#axes-why');
+  assert.match(why, /^Why it failed: the camera rotation axes lie within [0-9.]+° of one axis/);
+  assert.ok(Number(/within ([0-9.]+)°/.exec(why)[1]) < 0.5, why);
+  assert.ok(await canvas_has_colour('#view-axes canvas', '#7c3aed'), 'the shared axis is not marked');
+});
+
+test('near-parallel axes: the condition number gets a warning of its own, the reason is marked on the sphere', async () => {
+  const file = path.join(dir, 'narrow-cone.json');
+  assert.equal(run_cli(['simulate', '--mode', 'cone', '--cone-half-angle', '0.5', '--frames', '12', '--seed', '3', '-o', file]).status, 0);
+  const native = JSON.parse(cli_calibrate(file));
+  const finding = native.quality.findings.find((f) => f.code === 'ill_conditioned');
+  assert.ok(finding, `condition number ${native.condition_number} without the finding`);
+  assert.ok(native.quality.findings.some((f) => f.code === 'parallel_axes'));
+  await page.setInputFiles('#session-file', file);
+  await page.waitForFunction(() => document.getElementById('session-name').textContent === 'narrow-cone.json'
+    && document.querySelector('#condition-warning'), null, { timeout: 60000 });
+  const warning = await page.textContent('#condition-warning');
+  assert.ok(warning.includes(finding.text), warning);
+  assert.ok(warning.startsWith(`Condition number ${Number(native.condition_number.toPrecision(3))}`), warning);
+  // Not repeated among the verdict's notes.
+  assert.ok(!(await page.textContent('#verdict')).includes(finding.text));
+  // The sphere: the shared axis in purple, the spread said with the CLI's number.
+  await page.waitForFunction(() => document.getElementById('axes-why').textContent.length > 0, null, { timeout: 10000 });
+  const why = await page.textContent('#axes-why');
+  const said = Number(/within ([0-9.e+-]+)°/.exec(why)[1]);
+  assert.ok(why.startsWith('Why it is weak'), why);
+  assert.ok(Math.abs(said - native.quality.axis_spread_deg) <= 0.05 * native.quality.axis_spread_deg, `${said} against ${native.quality.axis_spread_deg}`);
+  await page.waitForTimeout(300);
+  assert.ok(await canvas_has_colour('#view-axes canvas', '#7c3aed'), 'the shared axis is not marked');
+  // A well-spread session has neither.
+  await page.setInputFiles('#session-file', review_session());
+  await page.waitForFunction(() => document.querySelector('#verdict') && !document.querySelector('#condition-warning')
+    && document.getElementById('session-name').textContent === 'alf2-spikes.json', null, { timeout: 60000 });
+  await page.waitForFunction(() => document.querySelector('#next-pose-body .instruction'), null, { timeout: 60000 });
+  await page.waitForTimeout(300);
+  assert.equal(await page.textContent('#axes-why'), '');
+  assert.ok(!(await canvas_has_colour('#view-axes canvas', '#7c3aed')), 'purple marks on a well-spread session');
 });
 
 test('a bundled real example loads', async () => {
@@ -261,6 +314,12 @@ test('a phone (390x844) and a desktop (1440x900): one column below 900 px, nothi
         summary: box('#result-summary'), verdict: box('#verdict') };
     });
     assert.ok(m.scroll <= m.inner, `${tag}: the page is ${m.scroll} px wide in a ${m.inner} px window`);
+    // The 3D views frame their scene in their own shape: all of it inside, filling a good part.
+    await p.waitForFunction(() => document.querySelector('#next-pose-body .instruction'), null, { timeout: 60000 });
+    for (const view of ['trajectory', 'axes']) {
+      const e = await p.evaluate((v) => window.hec_viewer.views()[v].extent(), view);
+      assert.ok(Math.max(e.x, e.y) <= 1 && Math.max(e.x, e.y) >= 0.5, `${tag} ${view}: extent ${JSON.stringify(e)}`);
+    }
     assert.ok(m.summary.right <= width + 0.5, `${tag}: the summary ends at ${m.summary.right} px`);
     if (width < 900) {
       assert.ok(m.content.top >= m.side.top + 10 && Math.abs(m.content.left - m.side.left) < 1, `${tag}: not one column ${JSON.stringify(m)}`);

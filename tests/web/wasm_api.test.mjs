@@ -109,6 +109,23 @@ test('degenerate data (parallel rotation axes) gives the CLI message', () => {
     const dot = Math.abs(m[2][0] * first[0] + m[2][1] * first[1] + m[2][2] * first[2]);
     assert.ok(dot > 1 - 1e-9, `axis ${m[2]} is not parallel to ${first}`);
   }
+  // Why, for the sphere: the kind of failure and the spread of the axes in the angle range.
+  assert.equal(a.failure, 'degenerate');
+  assert.deepEqual(a.views.angle_range_deg, [10, 170]);
+  const in_range = a.views.motions.filter((m) => m[3] >= 10 && m[3] <= 170);
+  assert.equal(a.views.motions_in_range, in_range.length);
+  assert.ok(in_range.length > 0);
+  const s = a.views.axes_spread;
+  assert.ok(s.spread_deg < 1e-4, `spread ${s.spread_deg}`);
+  const p = s.principal_camera_axis, l = s.least_camera_axis;
+  assert.ok(Math.abs(Math.abs(p[0] * first[0] + p[1] * first[1] + p[2] * first[2]) - 1) < 1e-9, `principal ${p} against ${first}`);
+  assert.ok(Math.abs(l[0] * first[0] + l[1] * first[1] + l[2] * first[2]) < 1e-9, `left-out ${l} not perpendicular`);
+  // Motions too small for the angle range: too few, counted.
+  const spread_out = hec.simulate(JSON.stringify({ preset: 'alf1' }));
+  const small = JSON.parse(hec.analyse(spread_out, JSON.stringify({ min_angle_deg: 178, max_angle_deg: 179 }), undefined));
+  assert.equal(small.failure, 'too_few_motions', small.error);
+  assert.equal(small.views.motions_in_range, small.views.motions.filter((m) => m[3] >= 178 && m[3] <= 179).length);
+  assert.deepEqual(small.views.angle_range_deg, [178, 179]);
 });
 
 test('bad options are reported, not ignored', () => {

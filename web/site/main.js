@@ -1,23 +1,36 @@
 // The hec viewer page: opens a session (file input, drag and drop, bundled examples), runs the
 // solver in a Web Worker (hec.wasm) and shows the result, its views and the teaching demo.
-import { View3D, trajectory_scene, axes_scene, frame_error_plots, singular_value_chart, line_plot,
-  quat_to_matrix, quat_to_axis_angle, matrix_to_rpy, colours, sig } from './views.js';
+import { View3D, trajectory_scene, next_pose_overlay, axes_scene, next_axis_overlay, axes_why_text, frame_error_plots,
+  singular_value_chart, line_plot, quat_to_matrix, quat_to_axis_angle, matrix_to_rpy, colours, sig } from './views.js';
 
 const $ = (id) => document.getElementById(id);
 
 // ---- a worker that can be restarted to cancel a long run ----------------------------------
+// A worker restarted while the one before it still loads hec.js can fail to load it (the browser
+// drops the shared request with the terminated worker): a worker that fails before it is ready
+// is started again, up to three times, with the requests it was given.
 class Solver {
-  constructor() { this.next_id = 1; this.start(); }
+  constructor() { this.next_id = 1; this.pending = new Map(); this.start(); }
   start() {
     this.worker = new Worker('worker.js');
-    this.pending = new Map();
+    this.ready = false;
+    this.attempts = (this.attempts || 0) + 1;
     this.worker.onmessage = (e) => {
+      if (e.data.type === 'ready') { this.ready = true; this.attempts = 0; return; }
       const p = this.pending.get(e.data.id);
       if (!p) return;
       if (e.data.type === 'progress') p.on_progress?.(e.data);
       else { this.pending.delete(e.data.id); p.resolve(e.data.data); }
     };
     this.worker.onerror = (e) => {
+      if (!this.ready && this.attempts < 3) {
+        this.worker.terminate();
+        setTimeout(() => {
+          this.start();
+          for (const [id, p] of this.pending) this.worker.postMessage({ ...p.message, id });
+        }, 50 * this.attempts);
+        return;
+      }
       for (const p of this.pending.values()) p.resolve(JSON.stringify({ error: `solver worker failed: ${e.message}`, kind: 'internal' }));
       this.pending.clear();
     };
@@ -27,12 +40,14 @@ class Solver {
     if (!this.pending.size) return;
     this.worker.terminate();
     for (const p of this.pending.values()) p.resolve(null);
+    this.pending.clear();
+    this.attempts = 0;
     this.start();
   }
   run(message, on_progress) {
     const id = this.next_id++;
     return new Promise((resolve) => {
-      this.pending.set(id, { resolve, on_progress });
+      this.pending.set(id, { resolve, on_progress, message });
       this.worker.postMessage({ ...message, id });
     });
   }
@@ -43,8 +58,14 @@ const demo_solver = new Solver();
 const current_solver = new Solver();
 
 // ---- review tab ---------------------------------------------------------------------------
-const state = { session_text: null, session_name: '', result_text: '', views: null, next_pose: null, next_pose_text: '' };
+const state = { session_text: null, session_name: '', result_text: '', views: null, next_pose: null, next_pose_text: '',
+  scene: null, shown: 0 };
 let views3d = null, views_axes = null;
+
+const large_text = 100 * 1024;
+
+/** A fresh macrotask: the page paints and answers input between the steps of drawing a result. */
+const next_task = () => new Promise((resolve) => setTimeout(resolve, 0));
 
 function show_error(message) {
   const el = $('error');
@@ -111,11 +132,27 @@ const esc = (t) => String(t).replace(/[&<>"]/g, (c) => ({ '&': '&amp;', '<': '&l
 // The verdict (hec.quality) with its reasons and notes, at the top of the result.
 function verdict_html(q, u) {
   if (!q) return '';
+  // The condition number has its own warning (condition_html); the banner has the rest.
+  const notes_shown = q.findings.filter((f) => !f.alarming && f.code !== 'ill_conditioned').map((f) => f.text);
   const tol = `tolerance ${q.tolerance.rotation_deg}°, ${q.tolerance.translation} ${u}`;
   const three = q.three_sigma ? `; 3σ ${q.three_sigma.rotation_deg.toPrecision(3)}°, ${q.three_sigma.translation.toPrecision(3)} ${u}` : '';
   const reasons = q.reasons.length ? `<ul class="reasons">${q.reasons.map((r) => `<li>${esc(r)}</li>`).join('')}</ul>` : '';
-  const notes = q.notes.length ? `<p class="notes">${q.notes.map(esc).join('<br>')}</p>` : '';
+  const notes = notes_shown.length ? `<p class="notes">${notes_shown.map(esc).join('<br>')}</p>` : '';
   return `<div id="verdict" class="verdict ${q.verdict}"><b>Verdict: ${q.verdict}</b> (${tol}${three})${reasons}${notes}</div>`;
+}
+
+/** A warning of its own when the linear solve is ill-conditioned (hec.quality's ill_conditioned). */
+function condition_html(r) {
+  const f = r.quality?.findings.find((x) => x.code === 'ill_conditioned');
+  if (!f) return '';
+  return `<div id="condition-warning" class="verdict weak" role="note"><b>Condition number ${sig(r.condition_number, 3)}</b>: ${esc(f.text)}</div>`;
+}
+
+/** The axes' spread when hec.quality finds them near-parallel (for marking it on the sphere), or null. */
+function parallel_spread(r) {
+  const q = r.quality;
+  if (!q?.findings.some((f) => f.code === 'parallel_axes')) return null;
+  return { principal_camera_axis: q.principal_camera_axis, spread_deg: q.axis_spread_deg };
 }
 
 /** The error of the result's X against the session's ground truth (views.truth_X), or ''. */
@@ -138,7 +175,7 @@ function summary_html(r, views) {
   const R = quat_to_matrix(q), aa = quat_to_axis_angle(q), rpy = matrix_to_rpy(R);
   const M = [...R.map((row, i) => [...row, X.t[i]]), [0, 0, 0, 1]];
   const cells = (vals, d) => vals.map((v) => `<td>${fmt(v, d)}</td>`).join('');
-  return `${verdict_html(r.quality, u)}<div class="summary">
+  return `${verdict_html(r.quality, u)}${condition_html(r)}<div class="summary">
     <div><h4>${xname} (${u})</h4><table>
       <tr><th>quaternion w x y z</th>${cells(q, 9)}</tr>
       <tr><th>axis</th>${cells(aa.axis, 6)}<td></td></tr>
@@ -191,9 +228,9 @@ function show_next_pose(text) {
     $('next-pose-body').innerHTML = next_pose_html(n);
     state.next_pose = n;
   }
-  if (state.views) {
-    views3d.set(trajectory_scene(state.views, state.next_pose));
-    views_axes.set(axes_scene(state.views, state.next_pose));
+  if (state.views && state.scene) {
+    views3d.set_overlay(next_pose_overlay(state.views, state.scene, state.next_pose));
+    views_axes.set_overlay(next_axis_overlay(state.next_pose));
   }
 }
 
@@ -215,39 +252,72 @@ function show_time_offset(views) {
   else $('plot-time-offset').replaceChildren();
 }
 
-function show_result(result_text, views) {
+/**
+ * Shows a result: the summary first, then each view in a task of its own, so that drawing a
+ * large session does not hold the page. Returns false when a newer result or a clear came first.
+ */
+async function show_result(result_text, views) {
+  const shown = ++state.shown;
+  const current = async () => { await next_task(); return shown === state.shown; };
   const r = JSON.parse(result_text);
   state.views = views;
   state.result_text = result_text;
+  // A large text is laid out only when the user opens it (2 MB of text in view holds the page for
+  // a quarter of a second).
   $('result-json').textContent = result_text;
+  $('result-json-box').open = result_text.length < large_text;
+  $('result-json-size').textContent = `(${sig(result_text.length / 1024, 3)} kB)`;
   $('download-json').disabled = false;
   $('result-summary').innerHTML = summary_html(r, views);
+  if (!await current()) return false;
   views3d ??= new View3D($('view-3d'));
-  views_axes ??= new View3D($('view-axes'));
-  const scene = trajectory_scene(views, null);
+  if (!await current()) return false;
+  const scene = trajectory_scene(views);
+  state.scene = scene;
   views3d.set(scene);
   $('view-3d-scale').textContent = `Grid squares: ${sig(scene.grid.step, 3)} ${r.length_unit}.`;
-  views_axes.set(axes_scene(views, null));
+  if (!await current()) return false;
+  views_axes ??= new View3D($('view-axes'));
+  if (!await current()) return false;
+  const spread = parallel_spread(r);
+  views_axes.set(axes_scene(views, spread));
+  $('axes-why').textContent = axes_why_text(spread, null, null);
+  if (!await current()) return false;
   frame_error_plots(r, $('plot-rotation'), $('plot-translation'));
   singular_value_chart($('plot-singular'), r.singular_values, r.condition_number);
   show_time_offset(views);
+  return true;
 }
 
 function clear_result() {
+  ++state.shown;  // a result still being drawn stops
   state.result_text = '';
   state.views = null;
+  state.scene = null;
   state.next_pose = null;
   state.next_pose_text = '';
   $('next-pose-body').innerHTML = '<p class="hint">No suggestion without a result.</p>';
   $('result-json').textContent = '';
+  $('result-json-size').textContent = '';
   $('download-json').disabled = true;
   // No stale views of an earlier session next to an error.
   const empty = { lines: [], points: [], triads: [] };
   views3d?.set(empty);
   views_axes?.set({ ...empty, unit_sphere: true });
   $('view-3d-scale').textContent = '';
+  $('axes-why').textContent = '';
   for (const id of ['plot-rotation', 'plot-translation', 'plot-singular', 'plot-time-offset']) $(id).replaceChildren();
   $('time-offset').hidden = true;
+}
+
+/** The spread of a failed session's axes when it explains the failure (near-parallel), or null. */
+function failure_spread(out) {
+  const s = out.views?.axes_spread;
+  return s && s.spread_deg < 15 && out.failure === 'degenerate' ? s : null;
+}
+function failure_counts(out) {
+  const [min_deg, max_deg] = out.views.angle_range_deg;
+  return { in_range: out.views.motions_in_range, total: out.views.motions_total, min_deg, max_deg };
 }
 
 async function run_review() {
@@ -279,7 +349,8 @@ async function run_review() {
     // advice on what to record.
     if (out.kind === 'calibration' && out.views?.motions?.length) {
       views_axes ??= new View3D($('view-axes'));
-      views_axes.set(axes_scene(out.views, null));
+      views_axes.set(axes_scene(out.views, failure_spread(out)));
+      $('axes-why').textContent = axes_why_text(failure_spread(out), out.failure, failure_counts(out));
     }
     if (out.kind === 'calibration') {
       const next = await review_solver.run({ type: 'next_pose', session: state.session_text, options });
@@ -288,7 +359,7 @@ async function run_review() {
     return;
   }
   set_progress(`done in ${((performance.now() - t0) / 1000).toFixed(2)} s`, 1);
-  show_result(out.result, out.views);
+  if (!await show_result(out.result, out.views)) return;  // a newer run took over
   $('next-pose-body').innerHTML = '<p class="hint">computing the next pose…</p>';
   const next = await review_solver.run({ type: 'next_pose', session: state.session_text, options });
   if (next === null) return;  // cancelled by a newer run
@@ -553,8 +624,10 @@ async function run_current() {
   const out = JSON.parse(analysed);
   demo_axes ??= new View3D($('demo-axes'));
   if (out.error) {
-    $('demo-current').innerHTML = `<p class="error">${out.error}</p>`;
-    demo_axes.set({ lines: [], points: [], triads: [], unit_sphere: true });
+    // The axes still show why: near-parallel, marked in purple.
+    const spread = failure_spread(out);
+    $('demo-current').innerHTML = `<p class="error">${esc(out.error)}</p><p class="hint">${esc(axes_why_text(spread, out.failure, null))}</p>`;
+    demo_axes.set(out.views?.motions ? axes_scene(out.views, spread) : { lines: [], points: [], triads: [], unit_sphere: true });
     return;
   }
   const r = JSON.parse(out.result), truth = JSON.parse(session).ground_truth.hand_T_camera;
@@ -587,6 +660,13 @@ for (const el of [$('noise'), $('demo-frames'), ...document.querySelectorAll('in
   el.addEventListener('change', () => { run_sweep(); run_current(); });
 }
 
+// The 3D views' WebGL set-up takes 0.1-0.2 s without a GPU: done while the page waits for a
+// file, one view per task, instead of while a result is drawn.
+setTimeout(() => {
+  views3d ??= new View3D($('view-3d'));
+  setTimeout(() => { views_axes ??= new View3D($('view-axes')); }, 0);
+}, 0);
+
 // Test hook: the page state for automated checks.
-window.hec_viewer = { state, open_session, demo_sweep: () => sweep };
+window.hec_viewer = { state, open_session, demo_sweep: () => sweep, views: () => ({ trajectory: views3d, axes: views_axes, demo: demo_axes }) };
 load_url_state();

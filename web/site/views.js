@@ -5,7 +5,8 @@ import { OrbitControls } from './vendor/OrbitControls.js';
 import uPlot from 'uplot';
 
 // Markers on white: every colour at least 3:1 contrast (the grey of motions outside the angle range too).
-export const colours = { hand: '#6b7280', camera: '#2563eb', pre: '#d97706', sel: '#dc2626', inl: '#16a34a', out: '#64748b', next: '#f97316' };
+export const colours = { hand: '#6b7280', camera: '#2563eb', pre: '#d97706', sel: '#dc2626', inl: '#16a34a', out: '#64748b', next: '#f97316',
+  why: '#7c3aed' };
 
 // ---- rotation display helpers (formatting of the solver's quaternion, no solving here) ----
 /** Rotation matrix of a unit quaternion [w, x, y, z] (Hamilton), row-major 3x3. */
@@ -42,11 +43,12 @@ function webgl_available() {
 const use_webgl = webgl_available();
 
 function scene_bounds(scene) {
+  // The unit sphere with its reference axes (1.3 long) is framed as a whole.
+  if (scene.unit_sphere) return { centre: [0, 0, 0], radius: 1.3, unit_sphere: true };
   const all = [];
   for (const l of scene.lines) all.push(...l.points);
   for (const p of scene.points) all.push(p.p);
   for (const t of scene.triads) if (!t.outside_bounds) all.push(t.pose.t);
-  if (scene.unit_sphere) all.push([1, 1, 1], [-1, -1, -1]);
   if (!all.length) return { centre: [0, 0, 0], radius: 1 };
   const lo = [0, 1, 2].map((k) => Math.min(...all.map((p) => p[k])));
   const hi = [0, 1, 2].map((k) => Math.max(...all.map((p) => p[k])));
@@ -63,12 +65,27 @@ function triad_lines(pose, size) {
   }));
 }
 
-/** A 3D view in `container`; call .set(scene) to show data. */
+/** Lines of a scene part with its triads drawn as lines. */
+function part_lines(part) {
+  const lines = [...(part.lines || [])];
+  for (const t of part.triads || []) lines.push(...triad_lines(t.pose, t.size));
+  return lines;
+}
+
+/**
+ * A 3D view in `container`; call .set(scene) to show data and .set_overlay(part) to lay lines
+ * and points over it (the next pose) without rebuilding the scene. The camera frames the scene's
+ * bounds in the view's shape, again on resize, until the user turns or zooms; a double click
+ * frames it again.
+ */
 export class View3D {
   constructor(container) {
     this.container = container;
     this.scene_data = null;
+    this.overlay_data = { lines: [], points: [], triads: [] };
+    this.user_moved = false;
     if (use_webgl) this.init_three(); else this.init_canvas();
+    container.addEventListener('dblclick', () => { this.user_moved = false; this.fit(); this.render(); });
     new ResizeObserver(() => this.resize()).observe(container);
   }
   init_three() {
@@ -80,8 +97,10 @@ export class View3D {
     this.camera = new THREE.PerspectiveCamera(45, 1, 0.001, 1e7);
     this.controls = new OrbitControls(this.camera, this.renderer.domElement);
     this.controls.addEventListener('change', () => this.render());
+    this.controls.addEventListener('start', () => { this.user_moved = true; });
     this.group = new THREE.Group();
-    this.scene.add(this.group);
+    this.overlay = new THREE.Group();
+    this.scene.add(this.group, this.overlay);
     this.resize();
   }
   init_canvas() {
@@ -89,7 +108,7 @@ export class View3D {
     this.container.appendChild(this.canvas);
     this.yaw = 0.6; this.pitch = 0.4;
     let drag = null;
-    this.canvas.addEventListener('pointerdown', (e) => { drag = [e.clientX, e.clientY]; });
+    this.canvas.addEventListener('pointerdown', (e) => { drag = [e.clientX, e.clientY]; this.user_moved = true; });
     window.addEventListener('pointerup', () => { drag = null; });
     this.canvas.addEventListener('pointermove', (e) => {
       if (!drag) return;
@@ -104,6 +123,7 @@ export class View3D {
     if (this.renderer) {
       this.renderer.setSize(w, h);
       this.camera.aspect = w / h;
+      if (!this.user_moved) this.fit();
       this.camera.updateProjectionMatrix();
     } else {
       this.canvas.width = w * devicePixelRatio; this.canvas.height = h * devicePixelRatio;
@@ -113,53 +133,71 @@ export class View3D {
   }
   set(scene) {
     this.scene_data = scene;
-    const all_lines = [...scene.lines];
-    for (const t of scene.triads) all_lines.push(...triad_lines(t.pose, t.size));
-    this.lines = all_lines;
+    this.lines = part_lines(scene);
     this.bounds = scene_bounds(scene);
-    if (this.renderer) this.build_three(scene);
+    this.user_moved = false;
+    if (this.renderer) {
+      build_group(this.group, scene, this.lines, this.bounds);
+      build_group(this.overlay, { points: [] }, [], this.bounds);
+      this.fit();
+    }
+    this.overlay_data = { lines: [], points: [], triads: [] };
+    this.overlay_lines = [];
     this.render();
   }
-  build_three(scene) {
-    for (const c of [...this.group.children]) {
-      this.group.remove(c);
-      c.geometry?.dispose();
-      c.material?.dispose();
-    }
-    for (const l of this.lines) {
-      const g = new THREE.BufferGeometry().setFromPoints(l.points.map((p) => new THREE.Vector3(...p)));
-      this.group.add(new THREE.Line(g, new THREE.LineBasicMaterial({ color: l.colour })));
-    }
-    if (scene.points.length) {
-      const pos = new Float32Array(scene.points.length * 3), col = new Float32Array(scene.points.length * 3);
-      const c = new THREE.Color();
-      scene.points.forEach((p, i) => { pos.set(p.p, 3 * i); c.set(p.colour); col.set([c.r, c.g, c.b], 3 * i); });
-      const g = new THREE.BufferGeometry();
-      g.setAttribute('position', new THREE.BufferAttribute(pos, 3));
-      g.setAttribute('color', new THREE.BufferAttribute(col, 3));
-      const size = scene.unit_sphere ? 0.08 : this.bounds.radius * 0.025;
-      this.group.add(new THREE.Points(g, new THREE.PointsMaterial({ size, vertexColors: true })));
-    }
-    if (scene.grid) {
-      // A grid of scene.grid.step in the plane z = const below the scene, for scale.
-      const { step, centre, z } = scene.grid, n = 10;
-      const grid = new THREE.GridHelper(step * n, n, 0x94a3b8, 0xd5d9e2);
-      grid.rotation.x = Math.PI / 2;
-      grid.position.set(centre[0], centre[1], z);
-      this.group.add(grid);
-    }
-    if (scene.unit_sphere) {
-      const s = new THREE.Mesh(new THREE.SphereGeometry(1, 24, 16),
-        new THREE.MeshBasicMaterial({ color: 0x94a3b8, wireframe: true, transparent: true, opacity: 0.25 }));
-      this.group.add(s);
-    }
+  /** Lines, points and triads over the scene, in its bounds (replacing the earlier overlay). */
+  set_overlay(part) {
+    this.overlay_data = { lines: [], points: [], triads: [], ...part };
+    this.overlay_lines = part_lines(this.overlay_data);
+    if (this.renderer && this.bounds) build_group(this.overlay, this.overlay_data, this.overlay_lines, this.bounds);
+    this.render();
+  }
+  /**
+   * The camera at a fixed viewing direction, far enough for the scene's bounding sphere to fit
+   * the narrower of the two fields of view (a phone's tall view is narrow across).
+   */
+  fit() {
+    if (!this.renderer || !this.bounds) return;
     const { centre, radius } = this.bounds;
+    const vfov = this.camera.fov * Math.PI / 180, hfov = 2 * Math.atan(Math.tan(vfov / 2) * this.camera.aspect);
+    const distance = 1.08 * radius / Math.sin(Math.min(vfov, hfov) / 2);
+    const d = [1.6, -1.9, 1.3], n = Math.hypot(...d);
     this.controls.target.set(...centre);
-    this.camera.position.set(centre[0] + radius * 1.6, centre[1] - radius * 1.9, centre[2] + radius * 1.3);
+    this.camera.position.set(...centre.map((c, k) => c + distance * d[k] / n));
     this.camera.up.set(0, 0, 1);
-    this.camera.near = radius / 100; this.camera.far = radius * 100;
+    this.camera.near = distance / 100; this.camera.far = distance * 100;
     this.camera.updateProjectionMatrix();
     this.controls.update();
+  }
+  /**
+   * The largest |x| and |y| of the scene's points and lines in normalised view coordinates
+   * (-1..1 is inside the view): how well the scene is framed.
+   */
+  extent() {
+    const framed = { ...this.scene_data, triads: this.scene_data.triads.filter((t) => !t.outside_bounds) };
+    const pts = [...part_lines(framed), ...this.overlay_lines].flatMap((l) => l.points)
+      .concat([...framed.points, ...this.overlay_data.points].map((p) => p.p));
+    let x = 0, y = 0;
+    for (const p of pts) {
+      let u, v;
+      if (this.renderer) {
+        const q = new THREE.Vector3(...p).project(this.camera);
+        [u, v] = [q.x, q.y];
+      } else {
+        const [a, b] = this.project_canvas(p);
+        [u, v] = [2 * a / this.canvas.width - 1, 1 - 2 * b / this.canvas.height];
+      }
+      x = Math.max(x, Math.abs(u)); y = Math.max(y, Math.abs(v));
+    }
+    return { x, y };
+  }
+  project_canvas(p) {
+    const W = this.canvas.width, H = this.canvas.height, { centre, radius } = this.bounds;
+    const cy = Math.cos(this.yaw), sy = Math.sin(this.yaw), cp = Math.cos(this.pitch), sp = Math.sin(this.pitch);
+    const k = Math.min(W, H) / (2.4 * radius);
+    const x = p[0] - centre[0], y = p[1] - centre[1], z = p[2] - centre[2];
+    const u = cy * x - sy * y, v = sy * x + cy * y;
+    return [W / 2 + k * u, H / 2 - k * (cp * z - sp * v)];
   }
   render() {
     if (this.renderer) { this.renderer.render(this.scene, this.camera); return; }
@@ -167,26 +205,55 @@ export class View3D {
     const W = this.canvas.width, H = this.canvas.height;
     ctx.fillStyle = '#fff'; ctx.fillRect(0, 0, W, H);
     if (!this.scene_data) return;
-    const { centre, radius } = this.bounds;
-    const cy = Math.cos(this.yaw), sy = Math.sin(this.yaw), cp = Math.cos(this.pitch), sp = Math.sin(this.pitch);
-    const k = Math.min(W, H) / (2.4 * radius);
-    const project = (p) => {
-      const x = p[0] - centre[0], y = p[1] - centre[1], z = p[2] - centre[2];
-      const u = cy * x - sy * y, v = sy * x + cy * y;
-      return [W / 2 + k * u, H / 2 - k * (cp * z - sp * v)];
-    };
+    const k = Math.min(W, H) / (2.4 * this.bounds.radius);
     if (this.scene_data.unit_sphere) {
       ctx.strokeStyle = '#cbd5e1'; ctx.beginPath(); ctx.arc(W / 2, H / 2, k, 0, 2 * Math.PI); ctx.stroke();
     }
-    for (const l of this.lines) {
+    for (const l of [...this.lines, ...this.overlay_lines]) {
       ctx.strokeStyle = l.colour; ctx.lineWidth = (l.width || 1) * devicePixelRatio; ctx.beginPath();
-      l.points.forEach((p, i) => { const [a, b] = project(p); if (i) ctx.lineTo(a, b); else ctx.moveTo(a, b); });
+      l.points.forEach((p, i) => { const [a, b] = this.project_canvas(p); if (i) ctx.lineTo(a, b); else ctx.moveTo(a, b); });
       ctx.stroke();
     }
-    for (const p of this.scene_data.points) {
-      const [a, b] = project(p.p);
+    for (const p of [...this.scene_data.points, ...this.overlay_data.points]) {
+      const [a, b] = this.project_canvas(p.p);
       ctx.fillStyle = p.colour; ctx.fillRect(a - 2, b - 2, 4, 4);
     }
+  }
+}
+
+/** Fills a three.js group with a scene part: its lines, its points, a grid and the unit sphere. */
+function build_group(group, part, lines, bounds) {
+  for (const c of [...group.children]) {
+    group.remove(c);
+    c.geometry?.dispose();
+    c.material?.dispose();
+  }
+  for (const l of lines) {
+    const g = new THREE.BufferGeometry().setFromPoints(l.points.map((p) => new THREE.Vector3(...p)));
+    group.add(new THREE.Line(g, new THREE.LineBasicMaterial({ color: l.colour })));
+  }
+  const points = part.points || [];
+  if (points.length) {
+    const pos = new Float32Array(points.length * 3), col = new Float32Array(points.length * 3);
+    const c = new THREE.Color();
+    points.forEach((p, i) => { pos.set(p.p, 3 * i); c.set(p.colour); col.set([c.r, c.g, c.b], 3 * i); });
+    const g = new THREE.BufferGeometry();
+    g.setAttribute('position', new THREE.BufferAttribute(pos, 3));
+    g.setAttribute('color', new THREE.BufferAttribute(col, 3));
+    const size = bounds.unit_sphere ? 0.08 : bounds.radius * 0.025;
+    group.add(new THREE.Points(g, new THREE.PointsMaterial({ size, vertexColors: true })));
+  }
+  if (part.grid) {
+    // A grid of part.grid.step in the plane z = const below the scene, for scale.
+    const { step, centre, z } = part.grid, n = 10;
+    const grid = new THREE.GridHelper(step * n, n, 0x94a3b8, 0xd5d9e2);
+    grid.rotation.x = Math.PI / 2;
+    grid.position.set(centre[0], centre[1], z);
+    group.add(grid);
+  }
+  if (part.unit_sphere) {
+    group.add(new THREE.Mesh(new THREE.SphereGeometry(1, 24, 16),
+      new THREE.MeshBasicMaterial({ color: 0x94a3b8, wireframe: true, transparent: true, opacity: 0.25 })));
   }
 }
 
@@ -197,10 +264,8 @@ function compose(a, b) {
   return { R, t };
 }
 
-/** Scene of the hand and camera (or target) trajectories with the calibrated frame, and the
- * next pose to record (`next`, hec next-pose's JSON) in orange: the hand there, the camera (or
- * target) there, and the way from the current hand pose. */
-export function trajectory_scene(views, next) {
+/** Scene of the hand and camera (or target) trajectories with the calibrated frame and a grid. */
+export function trajectory_scene(views) {
   const hand = views.base_T_hand.map((p) => p.t);
   const moving = (views.base_T_camera || views.base_T_target).map((p) => p.t);
   const bounds = scene_bounds({ lines: [{ points: hand }, { points: moving }], points: [], triads: [] });
@@ -214,21 +279,30 @@ export function trajectory_scene(views, next) {
   if (views.setup === 'eye-to-hand') triads.push({ pose: views.X, size: size * 2 });
   const lines = [{ points: hand, colour: colours.hand }, { points: moving, colour: colours.camera }];
   const points = [...hand.map((p) => ({ p, colour: colours.hand })), ...moving.map((p) => ({ p, colour: colours.camera }))];
-  if (next && next.base_T_hand) {
-    const h = next.base_T_hand;
-    const other = compose(h, views.setup === 'eye-in-hand' ? views.X : views.Y);
-    triads.push({ pose: h, size: size * 1.5, next: true });
-    lines.push({ points: [hand[hand.length - 1], h.t], colour: colours.next, width: 2 });
-    lines.push({ points: [h.t, other.t], colour: colours.next, width: 2 });
-    // The camera's (or target's) z axis at the next pose.
-    lines.push({ points: [other.t, other.t.map((v, i) => v + other.R[i][2] * size)], colour: colours.next, width: 3 });
-    points.push({ p: h.t, colour: colours.next }, { p: other.t, colour: colours.next });
-  }
   // Scale: a grid of a round step (1, 2 or 5 times a power of ten) about a fifth of the scene.
   const raw = bounds.radius / 2.5, p10 = 10 ** Math.floor(Math.log10(raw));
   const grid_step = [1, 2, 5, 10].map((k) => k * p10).find((v) => v >= raw);
   const z = [...hand, ...moving].reduce((m, p) => Math.min(m, p[2]), Infinity);
-  return { lines, points, triads, grid: { step: grid_step, centre: bounds.centre, z } };
+  return { lines, points, triads, grid: { step: grid_step, centre: bounds.centre, z }, size };
+}
+
+/** The next pose to record (`next`, hec next-pose's JSON) over a trajectory scene, in orange:
+ * the hand there, the camera (or target) there, and the way from the current hand pose. */
+export function next_pose_overlay(views, scene, next) {
+  if (!next?.base_T_hand) return { lines: [], points: [], triads: [] };
+  const hand = views.base_T_hand.map((p) => p.t), size = scene.size;
+  const h = next.base_T_hand;
+  const other = compose(h, views.setup === 'eye-in-hand' ? views.X : views.Y);
+  return {
+    triads: [{ pose: h, size: size * 1.5 }],
+    lines: [
+      { points: [hand[hand.length - 1], h.t], colour: colours.next, width: 2 },
+      { points: [h.t, other.t], colour: colours.next, width: 2 },
+      // The camera's (or target's) z axis at the next pose.
+      { points: [other.t, other.t.map((v, i) => v + other.R[i][2] * size)], colour: colours.next, width: 3 },
+    ],
+    points: [{ p: h.t, colour: colours.next }, { p: other.t, colour: colours.next }],
+  };
 }
 
 /** Motion status bits (bindings.cpp): 1 pre-selected, 2 selected, 4 inlier. */
@@ -239,9 +313,26 @@ export function status_colour(bits) {
   return colours.out;
 }
 
-/** Scene of the camera rotation axes of the relative motions on the unit sphere, with the axis
- * of the suggested next motion (orange, both signs) when `next` is given. */
-export function axes_scene(views, next) {
+/** Points of a circle on the unit sphere at `angle_deg` around the unit vector `c`. */
+function sphere_circle(c, angle_deg, n = 72) {
+  const a = angle_deg * Math.PI / 180;
+  // Two unit vectors perpendicular to c.
+  const helper = Math.abs(c[0]) < 0.9 ? [1, 0, 0] : [0, 1, 0];
+  const cross = (p, q) => [p[1] * q[2] - p[2] * q[1], p[2] * q[0] - p[0] * q[2], p[0] * q[1] - p[1] * q[0]];
+  const norm = (p) => { const l = Math.hypot(...p); return p.map((v) => v / l); };
+  const u = norm(cross(c, helper)), v = cross(c, u);
+  return Array.from({ length: n + 1 }, (_, k) => {
+    const phi = 2 * Math.PI * k / n;
+    return [0, 1, 2].map((i) => c[i] * Math.cos(a) + (u[i] * Math.cos(phi) + v[i] * Math.sin(phi)) * Math.sin(a));
+  });
+}
+
+/**
+ * Scene of the camera rotation axes of the relative motions on the unit sphere. With `spread`
+ * ({principal_camera_axis, spread_deg}: the axes are near-parallel), the reason is marked in
+ * purple: the axis they share and the circles within which they lie (around both its signs).
+ */
+export function axes_scene(views, spread) {
   // Drawn in the order: outside the range, pre-selected, inliers, and on top the selected
   // motions RANSAC rejected (few, and the ones to see).
   const order = (bits) => (bits & 4 ? 2 : bits & 2 ? 3 : bits & 1 ? 1 : 0);
@@ -250,12 +341,41 @@ export function axes_scene(views, next) {
   // Reference axes of the camera frame: x, y, z.
   const lines = [[1, 0, 0, '#b91c1c'], [0, 1, 0, '#15803d'], [0, 0, 1, '#1d4ed8']].map(([x, y, z, colour]) => (
     { points: [[0, 0, 0], [1.3 * x, 1.3 * y, 1.3 * z]], colour, width: 2 }));
-  const a = next?.camera_rotation_axis;
-  if (a) {
-    lines.push({ points: [a.map((v) => -v), a], colour: colours.next, width: 2 });
-    points.push({ p: a, colour: colours.next }, { p: a.map((v) => -v), colour: colours.next });
+  if (spread) {
+    const p = spread.principal_camera_axis, minus = p.map((v) => -v);
+    lines.push({ points: [minus.map((v) => 1.25 * v), p.map((v) => 1.25 * v)], colour: colours.why, width: 3, why: true });
+    // At least 3 degrees wide, so that exactly parallel axes still show a ring.
+    const ring = Math.max(3, spread.spread_deg);
+    lines.push({ points: sphere_circle(p, ring), colour: colours.why, width: 2, why: true });
+    lines.push({ points: sphere_circle(minus, ring), colour: colours.why, width: 2, why: true });
   }
   return { lines, points, triads: [], unit_sphere: true };
+}
+
+/** The suggested next motion's camera rotation axis (orange, both signs) over an axes scene. */
+export function next_axis_overlay(next) {
+  const a = next?.camera_rotation_axis;
+  if (!a) return { lines: [], points: [], triads: [] };
+  const minus = a.map((v) => -v);
+  return { lines: [{ points: [minus, a], colour: colours.next, width: 2 }], triads: [],
+    points: [{ p: a, colour: colours.next }, { p: minus, colour: colours.next }] };
+}
+
+/**
+ * Why the axes cannot (or can barely) determine X, in words for the sphere's caption, or '':
+ * `spread` as for axes_scene, `failure` the kind of a calibration failure (or null), `counts`
+ * {in_range, total, min_deg, max_deg} of the relative motions.
+ */
+export function axes_why_text(spread, failure, counts) {
+  if ((failure === 'too_few_motions' || failure === 'too_few_frames') && counts)
+    return `Only ${counts.in_range} of ${counts.total} relative motions rotate the camera by ${counts.min_deg}..${counts.max_deg}° `
+      + '(the angle range): too few to calibrate. Record frames further apart, or widen the range.';
+  if (!spread) return '';
+  const p = spread.principal_camera_axis.map((v) => v.toFixed(2)).join(', ');
+  const l = spread.least_camera_axis ? ` Rotate about a perpendicular axis, e.g. the camera's (${spread.least_camera_axis.map((v) => v.toFixed(2)).join(', ')}).` : '';
+  return `Why${failure ? ' it failed' : ' it is weak'}: the camera rotation axes lie within ${sig(spread.spread_deg, 2)}° of one axis `
+    + `(purple), (${p}) in the camera frame. Rotations about one axis leave the rotation about it and the translation `
+    + `along it undetermined (Schmidt et al. 2003, section 4).${l}`;
 }
 
 // ---- plots -----------------------------------------------------------------------------------

@@ -5,6 +5,8 @@
 importScripts('hec.js');
 
 const ready = create_hec();
+// The page restarts a worker that fails before this.
+ready.then(() => postMessage({ type: 'ready' }), () => {});
 
 // Progress callbacks come from inside the solver; forward at most every 40 ms.
 function throttled_progress(id) {
