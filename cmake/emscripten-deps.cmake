@@ -1,21 +1,22 @@
-# Header-only dependencies of the browser build: Eigen 3.4 and nlohmann-json from the host's
+# Header-only dependencies of the browser build: Eigen 3.4, nlohmann-json and fast_float from the host's
 # /usr/include, exposed through a folder in the build tree that holds only symlinks to them (the
 # host's /usr/include itself must never be on an Emscripten include path: its libc and libstdc++
 # headers are for x86_64). Provides find_package(Eigen3) and find_package(nlohmann_json).
 # Included by cmake/emscripten.cmake; with emsdk's toolchain file pass
 #   -DCMAKE_PROJECT_TOP_LEVEL_INCLUDES=<source>/cmake/emscripten-deps.cmake
-# Override the header locations with HEC_EIGEN_INCLUDE / HEC_NLOHMANN_INCLUDE.
+# Override the header locations with HEC_EIGEN_INCLUDE / HEC_NLOHMANN_INCLUDE / HEC_FAST_FLOAT_INCLUDE.
 set(HEC_EIGEN_INCLUDE "/usr/include/eigen3" CACHE PATH "folder holding Eigen/ (Eigen 3.4)")
 set(HEC_NLOHMANN_INCLUDE "/usr/include" CACHE PATH "folder holding nlohmann/json.hpp")
+set(HEC_FAST_FLOAT_INCLUDE "/usr/include" CACHE PATH "folder holding fast_float/fast_float.h")
 set(hec_deps "${CMAKE_BINARY_DIR}/wasm-deps")
 file(MAKE_DIRECTORY "${hec_deps}/include" "${hec_deps}/Eigen3" "${hec_deps}/nlohmann_json")
 foreach(link IN ITEMS "Eigen|${HEC_EIGEN_INCLUDE}/Eigen" "unsupported|${HEC_EIGEN_INCLUDE}/unsupported"
-                      "nlohmann|${HEC_NLOHMANN_INCLUDE}/nlohmann")
+                      "nlohmann|${HEC_NLOHMANN_INCLUDE}/nlohmann" "fast_float|${HEC_FAST_FLOAT_INCLUDE}/fast_float")
   string(REPLACE "|" ";" link "${link}")
   list(GET link 0 name)
   list(GET link 1 target)
   if(NOT EXISTS "${target}")
-    message(FATAL_ERROR "emscripten-deps: ${target} not found (install libeigen3-dev nlohmann-json3-dev)")
+    message(FATAL_ERROR "emscripten-deps: ${target} not found (install libeigen3-dev nlohmann-json3-dev libfast-float-dev)")
   endif()
   file(CREATE_LINK "${target}" "${hec_deps}/include/${name}" SYMBOLIC)
 endforeach()

@@ -15,7 +15,7 @@ native_pkgs=(clang-19 lld-19 clang-tools-19 llvm-19 libclang-rt-19-dev
              python3-dev pybind11-dev python3-numpy python3-pytest python3-opencv  # the Python module
              python3-venv python3-pip python3-setuptools   # pip install . (tested in a venv)
              clang-format-19)  # make format-check (CI)
-web_pkgs=(emscripten binaryen chromium)
+web_pkgs=(emscripten binaryen chromium libfast-float-dev)  # fast_float: the wasm build's strtod
 
 want=("${native_pkgs[@]}")
 [[ "${1:-}" == "--web" ]] && want+=("${web_pkgs[@]}")

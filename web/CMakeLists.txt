@@ -10,11 +10,12 @@ target_compile_options(hec_core PUBLIC -fexceptions)
 # the axis ratings of pair selection above all, vectorise here too.
 target_compile_options(hec_core PUBLIC -msimd128)
 
-add_executable(hec_wasm bindings.cpp)
+add_executable(hec_wasm bindings.cpp fast_strtod.cpp)
 target_link_libraries(hec_wasm PRIVATE hec_core)
 hec_warnings(hec_wasm)
 target_link_options(hec_wasm PRIVATE -fexceptions -lembind -sMODULARIZE=1 -sEXPORT_NAME=create_hec
-                    -sENVIRONMENT=web,worker,node -sALLOW_MEMORY_GROWTH=1 -sINITIAL_MEMORY=33554432)
+                    -sENVIRONMENT=web,worker,node -sALLOW_MEMORY_GROWTH=1 -sINITIAL_MEMORY=33554432
+                    -Wl,--wrap=strtod)  # fast_strtod.cpp
 set_target_properties(hec_wasm PROPERTIES OUTPUT_NAME hec RUNTIME_OUTPUT_DIRECTORY ${HEC_SITE_DIR})
 
 # Front-end libraries from npm (pinned by package-lock.json), copied into the site: no CDN.

@@ -309,14 +309,19 @@ std::vector<MotionPair> select_pairs_scalable(std::span<const Vector3<double>> a
           skip_above = lim.cos * Q.radius.cos + lim.sin * Q.radius.sin;  // cos(lim - r_q)
       }
       // Fast ratings of a member against the other leaf, the exact one where it can count.
+      // The limit with the margin is read again only after an offer (offers alone lower it).
       double rating[detail::AxisTree::leaf_size];
+      double fast_limit = limit() + detail::fast_rating_margin;
       for (auto a = P.begin; a < P.end; ++a) {
         const Vector3<double>& va = ax[a];
         if (std::abs(va.dot(Q.centre)) > skip_above) continue;
         const std::uint32_t from = same ? a + 1 : Q.begin;
         tree.arrays.rate(va, from, Q.end, rating);
         for (auto b = from; b < Q.end; ++b)
-          if (rating[b - from] <= limit() + detail::fast_rating_margin) offer(a, b);
+          if (rating[b - from] <= fast_limit) {
+            offer(a, b);
+            fast_limit = limit() + detail::fast_rating_margin;
+          }
       }
     };
     auto walk = [&](auto& self, std::int32_t p, std::int32_t q, double b) -> void {

@@ -196,3 +196,30 @@ test('a robot-stream session: the same time offset and result as hec calibrate, 
   assert.equal(given.time_offset.estimated, false);
   assert.match(JSON.parse(hec.calibrate(fs.readFileSync(file, 'utf8'), JSON.stringify({ time_offset: 'soon' }))).error, /time_offset/);
 });
+
+test('numbers are read correctly rounded (the wasm strtod is fast_float): every double as JavaScript reads it', () => {
+  // Hard cases for decimal-to-binary conversion, then random doubles over the whole exponent
+  // range written with 17 digits and with the shortest round-trip text. They go into the ground
+  // truth's translation, which the views echo back (views.truth_X): each must come back as the
+  // same double JavaScript's own (correctly rounded) parser makes of the text.
+  const hard = ['0.1', '-0.0', '0.0', '1e23', '8.589973e9', '2.675', '1.0000000000000002', '0.30000000000000004',
+    '0.1000000000000000055511151231257827021181583404541015625', '2.2250738585072011e-308', '2.2250738585072014e-308',
+    '4.9406564584124654e-324', '5e-324', '2.4703282292062328e-324', '1.7976931348623157e308', '9007199254740993',
+    '123456789012345678901234567890', '7.2057594037927933e16', '1E-5', '-1.5e+300', '3.14159265358979323846264338327950288'];
+  let seed = 12345;
+  const random = () => { seed = (seed * 1103515245 + 12345) % 2147483648; return seed / 2147483648; };
+  const texts = [...hard];
+  for (let k = 0; k < 120; ++k) {
+    const v = (random() < 0.5 ? -1 : 1) * (1 + random()) * 10 ** Math.floor(600 * random() - 300);
+    texts.push(k % 2 ? v.toPrecision(17) : String(v));
+  }
+  const session = JSON.parse(hec.simulate(JSON.stringify({ preset: 'alf1' })));
+  for (let k = 0; k < texts.length; k += 3) {
+    const t = [texts[k], texts[k + 1] ?? '1', texts[k + 2] ?? '2'];
+    session.ground_truth.hand_T_camera.t = ['@0', '@1', '@2'];
+    const text = JSON.stringify(session).replace(/"@(\d)"/g, (_, i) => t[Number(i)]);
+    const out = JSON.parse(hec.analyse(text, '{}', undefined));
+    assert.equal(out.error, undefined, `${t}: ${out.error}`);
+    out.views.truth_X.t.forEach((v, i) => assert.ok(Object.is(v, Number(t[i])), `${t[i]} read as ${v}, not ${Number(t[i])}`));
+  }
+});
