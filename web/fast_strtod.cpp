@@ -16,9 +16,33 @@ namespace {
 /// Characters that can belong to a decimal number, inf, infinity or nan.
 bool number_char(char c) {
   switch (c) {
-    case '0': case '1': case '2': case '3': case '4': case '5': case '6': case '7': case '8': case '9':
-    case '+': case '-': case '.': case 'e': case 'E': case 'i': case 'I': case 'n': case 'N': case 'f':
-    case 'F': case 'a': case 'A': case 't': case 'T': case 'y': case 'Y':
+    case '0':
+    case '1':
+    case '2':
+    case '3':
+    case '4':
+    case '5':
+    case '6':
+    case '7':
+    case '8':
+    case '9':
+    case '+':
+    case '-':
+    case '.':
+    case 'e':
+    case 'E':
+    case 'i':
+    case 'I':
+    case 'n':
+    case 'N':
+    case 'f':
+    case 'F':
+    case 'a':
+    case 'A':
+    case 't':
+    case 'T':
+    case 'y':
+    case 'Y':
       return true;
     default:
       return false;

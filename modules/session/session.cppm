@@ -42,7 +42,10 @@ struct SessionFrame {
   std::optional<Pose> camera_T_target;        ///< empty (null in the file): pattern not found
   std::optional<std::vector<double>> joints;  ///< robot joint values
   std::optional<std::string> image;           ///< path relative to the session file
-  std::string extra;                          ///< unknown fields as a JSON object text ("" if none)
+  /// Detected image points [u, v] in pixels, in the target's point order (target_point_count,
+  /// docs/session-format.md); empty when the file holds none.
+  std::vector<std::array<double, 2>> corners;
+  std::string extra;  ///< unknown fields as a JSON object text ("" if none)
 };
 
 /// Known truth of a simulated session.
@@ -66,6 +69,10 @@ struct Session {
   std::optional<GroundTruth> ground_truth;
   std::string extra;  ///< unknown top-level fields as a JSON object text
 };
+
+/// How many points a target of this description has (chessboard: cols x rows inner corners,
+/// apriltag: 4 tag corners); 0 when the type is not one of those.
+std::size_t target_point_count(const TargetInfo& target);
 
 /// Parses and validates a session document. Throws SessionError.
 Session parse_session(std::string_view json_text);

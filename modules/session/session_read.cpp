@@ -33,8 +33,32 @@ SessionFrame parse_frame(const json& j, const std::string& path, bool has_stream
     f.camera_T_target = get_pose(*c, join(path, "camera_T_target"));
   if (const json* q = optional_member(j, "joints")) f.joints = get_numbers(*q, join(path, "joints"));
   if (const json* im = optional_member(j, "image")) f.image = get_string(*im, join(path, "image"));
-  f.extra = extras_of(j, {"index", "time", "base_T_hand", "camera_T_target", "joints", "image"});
+  if (const json* c = optional_member(j, "corners")) {
+    const std::string cp = join(path, "corners");
+    if (!c->is_array()) fail(cp, "expected an array of [u, v] image points, got " + describe(*c));
+    f.corners.reserve(c->size());
+    for (std::size_t k = 0; k < c->size(); ++k) f.corners.push_back(get_fixed<2>((*c)[k], at_index(cp, k)));
+  }
+  f.extra = extras_of(j, {"index", "time", "base_T_hand", "camera_T_target", "joints", "image", "corners"});
   return f;
+}
+
+std::size_t target_point_count(const TargetInfo& target) {
+  if (target.type == "chessboard") return std::size_t(target.cols) * std::size_t(target.rows);
+  if (target.type == "apriltag") return 4;
+  return 0;
+}
+
+/// A frame's corners must be the target's points, one each.
+void check_corners(const SessionFrame& f, const std::optional<TargetInfo>& target, const std::string& path) {
+  if (f.corners.empty()) return;
+  const std::string cp = join(path, "corners");
+  if (!target) fail(cp, "image points without a target (the session needs \"target\" to say which points they are)");
+  const std::size_t n = target_point_count(*target);
+  if (n == 0) fail(cp, "image points of a target of type \"" + target->type + "\", whose points hec does not know");
+  if (f.corners.size() != n)
+    fail(cp,
+         "holds " + std::to_string(f.corners.size()) + " points, the " + target->type + " has " + std::to_string(n));
 }
 
 std::vector<StreamSample> parse_stream(const json& j) {
@@ -143,6 +167,7 @@ Session parse_session_checked(std::string_view json_text) {
   for (std::size_t i = 0; i < frames.size(); ++i) {
     const std::string path = at_index("frames", i);
     SessionFrame f = parse_frame(frames[i], path, !s.robot_stream.empty());
+    check_corners(f, s.target, path);
     const auto [it, inserted] = seen.emplace(f.index, i);
     if (!inserted)
       fail(join(path, "index"), "duplicate frame index " + std::to_string(f.index) + " (also in frames[" +

@@ -51,6 +51,7 @@ std::string to_json(const Session& s) {
     j["camera_T_target"] = f.camera_T_target ? pose_json(*f.camera_T_target) : json(nullptr);
     if (f.joints) j["joints"] = *f.joints;
     if (f.image) j["image"] = *f.image;
+    if (!f.corners.empty()) j["corners"] = f.corners;
     append_extras(j, f.extra);
     frames.push_back(std::move(j));
   }

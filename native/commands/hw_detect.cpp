@@ -69,6 +69,13 @@ CameraInfo camera_info_of(const hw::Intrinsics& in) {
 }
 
 Pose pose_of(const Eigen::Matrix4d& m) { return Pose::from_matrix(m); }
+
+std::vector<std::array<double, 2>> corners_of(const std::vector<cv::Point2f>& points) {
+  std::vector<std::array<double, 2>> out;
+  out.reserve(points.size());
+  for (const auto& p : points) out.push_back({double(p.x), double(p.y)});
+  return out;
+}
 Eigen::Matrix4d matrix_of(const Pose& p) { return p.to_matrix(); }
 
 void set_detection_extra(SessionFrame& f, const FrameDetectionInfo& info) {
@@ -162,6 +169,9 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
   }
   for (std::size_t i = 0; i < n; ++i) {
     s.frames[i].camera_T_target = cams[i] ? std::optional<Pose>(pose_of(*cams[i])) : std::nullopt;
+    // The image points in the order of the target frame the pose refers to (flipped with it).
+    s.frames[i].corners =
+        corners_of(info[i].flipped_by_motion ? hw::flipped_corners(corners[i].corners) : corners[i].corners);
     set_detection_extra(s.frames[i], info[i]);
   }
   if (!quiet) progress("corners", 1.0);

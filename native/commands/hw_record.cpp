@@ -117,8 +117,10 @@ auto on_link(const Session& s, const fs::path& session_path, F&& step) {
 FrameDetectionInfo detect_into(SessionFrame& f, const cv::Mat& img, const Session& s, const hw::ChessboardSpec& spec,
                                const std::string& without_intrinsics) {
   FrameDetectionInfo info;
+  f.corners.clear();
   if (s.camera) {
     const auto corners = hw::detect_chessboard(img, spec);
+    f.corners = corners_of(corners.corners);
     if (corners.found()) {
       const auto p = hw::solve_target_pose(corners.corners, spec, intrinsics_of(*s.camera));
       if (p.camera_T_target) {
@@ -149,6 +151,8 @@ void orient_frames(Session& s, const hw::ChessboardSpec& spec) {
   }
   for (std::size_t i : hw::orient_by_motion(cams, hands, s.setup == Setup::eye_in_hand, spec)) {
     s.frames[i].camera_T_target = pose_of(*cams[i]);
+    // The image points follow the target frame (hw::flipped_corners reverses their order).
+    std::reverse(s.frames[i].corners.begin(), s.frames[i].corners.end());
     fmt::print(stderr, "hec record: frame {}: corner order turned by 180 degrees to match the robot motion\n",
                s.frames[i].index);
   }

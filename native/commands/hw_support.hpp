@@ -1,6 +1,7 @@
 // Shared pieces of the hardware commands (detect, record, sim-robot): pattern detection over a
 // whole session. Include LAST (imports hec modules through support.hpp).
 #pragma once
+#include <array>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -39,5 +40,8 @@ void set_detection_extra(SessionFrame& f, const FrameDetectionInfo& info);
 /// Pose from a 4x4 matrix / matrix from a pose.
 Pose pose_of(const Eigen::Matrix4d& m);
 Eigen::Matrix4d matrix_of(const Pose& p);
+
+/// Detected image points as the session stores them (SessionFrame::corners).
+std::vector<std::array<double, 2>> corners_of(const std::vector<cv::Point2f>& points);
 
 }  // namespace hec::cli

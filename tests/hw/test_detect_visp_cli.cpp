@@ -15,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "corners.hpp"
 #include "process.hpp"
 #include "support/files.hpp"
 
@@ -94,6 +95,30 @@ TEST_CASE(
   MESSAGE("Park on the detected poses: " << rot_deg << " deg, " << trans_mm << " mm from the documented result");
   CHECK(rot_deg < 0.05);
   CHECK(trans_mm < 0.3);
+}
+
+TEST_CASE("hec detect stores every frame's image points in the target's order: the stored pose reprojects them") {
+  // Chessboard (eye-in-hand; frames whose board was turned by 180 degrees included) and AprilTag
+  // (eye-to-hand): every frame with a pose has its corners, and they lie where the pose and the
+  // intrinsics put the target's points, as close as the detection's own reprojection RMS.
+  for (const auto& [name, setup] :
+       {std::pair{"visp-franka-eye-in-hand", "eye-in-hand"}, std::pair{"visp-franka-eye-to-hand", "eye-to-hand"}}) {
+    CAPTURE(name);
+    const nlohmann::json s = read_json(detected_session(name, setup));
+    int checked = 0;
+    for (const auto& f : s["frames"]) {
+      if (f["camera_T_target"].is_null()) continue;
+      REQUIRE(f.contains("corners"));
+      CHECK(f["corners"].size() == hec::testing::target_points(s["target"]).size());
+      const auto rms = hec::testing::corner_reprojection_rms(s, f);
+      REQUIRE(rms);
+      CAPTURE(f["index"]);
+      CHECK(*rms < 1.0);
+      CHECK(*rms == doctest::Approx(f["detection"]["reprojection_rms_px"].get<double>()).epsilon(0.01));
+      ++checked;
+    }
+    CHECK(checked >= 6);
+  }
 }
 
 namespace {

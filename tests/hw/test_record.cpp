@@ -15,6 +15,7 @@
 #include <thread>
 #include <vector>
 
+#include "corners.hpp"
 #include "process.hpp"
 #include "support/files.hpp"
 
@@ -135,6 +136,23 @@ TEST_CASE("recorder killed mid-session keeps every finished frame and resumes") 
   }
 }
 
+/// Every frame with a pose keeps its image points, in the order of the target frame its pose
+/// refers to (also after the corner order was turned to match the robot motion): the pose
+/// reprojects them as closely as the detection reported.
+void check_stored_corners(const nlohmann::json& session) {
+  int with_corners = 0;
+  for (const auto& f : session["frames"]) {
+    if (f["camera_T_target"].is_null()) continue;
+    CAPTURE(f["index"]);
+    const auto rms = hec::testing::corner_reprojection_rms(session, f);
+    REQUIRE(rms);
+    CHECK(*rms < 1.0);
+    CHECK(*rms == doctest::Approx(f["detection"]["reprojection_rms_px"].get<double>()).epsilon(0.01));
+    ++with_corners;
+  }
+  CHECK(with_corners >= 6);
+}
+
 TEST_CASE("sim-robot -> record -> calibrate lands within 0.2 degrees and 1 mm of the truth") {
   const fs::path dir = fresh_dir("e2e");
   const fs::path link = dir / "robot";
@@ -151,6 +169,7 @@ TEST_CASE("sim-robot -> record -> calibrate lands within 0.2 degrees and 1 mm of
   MESSAGE("hand_T_camera error: " << c.rotation_error_deg << " deg, " << c.translation_error << " mm");
   CHECK(c.rotation_error_deg < 0.2);
   CHECK(c.translation_error < 1.0);
+  check_stored_corners(c.session);
 }
 
 TEST_CASE("the synthetic camera renders the simulator's world, whatever the recorder's seed") {
@@ -205,6 +224,7 @@ TEST_CASE("guided simulated recording: advice after every frame, --until reached
   CHECK(st <= 0.2);
   CHECK(c.rotation_error_deg <= 3 * sr);
   CHECK(c.translation_error <= 3 * st);
+  check_stored_corners(c.session);
 }
 
 TEST_CASE("stream recording: robot stream and timed images; calibrate finds the simulated camera latency; resumable") {

@@ -2,8 +2,10 @@
 
 #include <doctest/doctest.h>
 
+#include <array>
 #include <cmath>
 #include <string>
+#include <vector>
 
 import hec.session;
 
@@ -240,4 +242,40 @@ TEST_CASE("mutated and truncated sessions throw SessionError and nothing else") 
     }
   }
   CHECK(rejected > 2000);
+}
+
+TEST_CASE("detected image points (corners): kept through a round trip, checked against the target") {
+  // A 3 x 2 chessboard has 6 points; an AprilTag 4.
+  auto with_target = [](const std::string& target, const std::string& corners) {
+    return R"({"format": "hec-session", "version": 1, "length_unit": "mm", "setup": "eye-in-hand", "target": )" +
+           target + R"(, "frames": [{"index": 7, "base_T_hand": {"q": [1, 0, 0, 0], "t": [0, 0, 0]}, "corners": )" +
+           corners + "}]}";
+  };
+  const std::string board = R"({"type": "chessboard", "cols": 3, "rows": 2, "square": 10})";
+  const std::string six = "[[1.5, 2], [3, 4.25], [5, 6], [7, 8], [9, 10], [11, 12.125]]";
+  const Session s = parse_session(with_target(board, six));
+  REQUIRE(s.frames[0].corners.size() == 6);
+  CHECK(s.frames[0].corners[1][1] == 4.25);
+  CHECK(s.frames[0].corners[5][1] == 12.125);
+  CHECK(s.frames[0].extra.empty());  // a known field, not an extra
+  const Session again = parse_session(to_json(s));
+  CHECK((again.frames[0].corners == s.frames[0].corners));
+  CHECK(target_point_count(*s.target) == 6);
+  CHECK(parse_session(with_target(R"({"type": "apriltag", "square": 50})", "[[0, 0], [1, 0], [1, 1], [0, 1]]"))
+            .frames[0]
+            .corners.size() == 4);
+  // Frames without corners stay as they were.
+  CHECK(parse_session(minimal()).frames[0].corners.empty());
+
+  CHECK(error_of(with_target(board, "[[1, 2], [3, 4]]")) == "frames[0].corners: holds 2 points, the chessboard has 6");
+  CHECK(error_of(with_target(board, "[[1, 2], [3, 4], [5], [7, 8], [9, 10], [11, 12]]")) ==
+        "frames[0].corners[2]: expected 2 numbers, got 1");
+  CHECK(error_of(with_target(board, "[[1, 2], [3, 4], [5, 1e999], [7, 8], [9, 10], [11, 12]]")) ==
+        "frames[0].corners[2][1]: non-finite number 1e999");
+  CHECK(error_of(with_target(board, R"("none")")) ==
+        "frames[0].corners: expected an array of [u, v] image points, got a string");
+  CHECK(error_of(with_target(R"({"type": "circles", "cols": 3, "rows": 2, "square": 10})", six)) ==
+        "frames[0].corners: image points of a target of type \"circles\", whose points hec does not know");
+  CHECK(error_of(minimal(R"([{"index": 0, "base_T_hand": {"q": [1,0,0,0], "t": [0,0,0]}, "corners": [[1, 2]]}])")) ==
+        "frames[0].corners: image points without a target (the session needs \"target\" to say which points they are)");
 }
