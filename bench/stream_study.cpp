@@ -1,6 +1,7 @@
 // Stream study (see stream_study.hpp).
 #include "stream_study.hpp"
 #include "stats.hpp"
+#include "support/ethz_asl.hpp"
 
 #include <fmt/core.h>
 
@@ -175,18 +176,8 @@ StreamStudyResult run_stream_study(const StreamStudyOptions& o) {
   md +=
       "| set | frames | offset found [ms] | held-out error, estimated offset | zero offset | nearest-time pairs "
       "|\n|---|---|---|---|---|---|\n";
-  struct Set {
-    const char* name;
-    const char* hand;
-    const char* camera;
-  };
   int better = 0, sets = 0;
-  for (const Set& set :
-       {Set{"robot_arm_sim", "robot_arm_sim/robot_arm_sim_hand.csv", "robot_arm_sim/robot_arm_sim_camera.csv"},
-        Set{"robot_arm_real", "robot_arm_real/robot_arm_complete_bag_color_and_ir_base_link_sr300_hinge.csv",
-            "robot_arm_real/robot_arm_complete_bag_color_and_ir_target_ir.csv"},
-        Set{"prime_sense_1", "prime_sense_1/2017-04-09-18-13-10_vicon_prime_sense.csv",
-            "prime_sense_1/2017-04-09-18-13-10_W_camera_rgb_image_raw.csv"}}) {
+  for (const auto& set : hec::testing::ethz_asl_sets) {
     const std::string d = o.datasets + "/ethz-asl/";
     const std::string path = o.work + "/ethz-" + set.name + ".json";
     const std::string cmd = fmt::format("'{}' import csv '{}' '{}' -o '{}' --session-unit mm 2>/dev/null", o.cli,

@@ -10,6 +10,8 @@
 #include <numbers>
 #include <sstream>
 
+import hec.quat; // hec::deg
+
 #ifndef HEC_HW_DEFAULT_DH
 #define HEC_HW_DEFAULT_DH "hw/config/aesop3000_dh.json"
 #endif
@@ -17,8 +19,6 @@
 namespace hec::hw {
 
 namespace {
-
-constexpr double deg = std::numbers::pi / 180.0;
 
 Eigen::Matrix4d rot_z(double t) {
   Eigen::Matrix4d m = Eigen::Matrix4d::Identity();

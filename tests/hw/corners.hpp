@@ -19,7 +19,8 @@ namespace hec::testing {
 inline std::vector<cv::Point3d> target_points(const nlohmann::json& target) {
   std::vector<cv::Point3d> out;
   const double s = target["square"].get<double>();
-  if (target["type"] == "apriltag") return {{-s / 2, s / 2, 0}, {s / 2, s / 2, 0}, {s / 2, -s / 2, 0}, {-s / 2, -s / 2, 0}};
+  if (target["type"] == "apriltag")
+    return {{-s / 2, s / 2, 0}, {s / 2, s / 2, 0}, {s / 2, -s / 2, 0}, {-s / 2, -s / 2, 0}};
   const int cols = target["cols"].get<int>(), rows = target["rows"].get<int>();
   for (int k = 0; k < cols * rows; ++k) out.push_back({(k % cols) * s, (k / cols) * s, 0});
   return out;

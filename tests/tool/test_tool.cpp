@@ -19,6 +19,7 @@
 #include <sstream>
 #include <string>
 #include <vector>
+#include "support/ethz_asl.hpp"
 #include "support/files.hpp"
 
 import hec.session;
@@ -437,18 +438,8 @@ TEST_CASE("streams: simulate --stream, calibrate finds the time offset; the ethz
   CHECK(lines(st.err) == 1);
 
   // The ethz-asl example sets (tests/data/ethz-asl, BSD 3-Clause): streams on their own clocks.
-  struct Set {
-    const char* name;
-    const char* hand;
-    const char* camera;
-  };
   const std::string d = data_dir + "/ethz-asl/";
-  for (const Set& set :
-       {Set{"robot_arm_sim", "robot_arm_sim/robot_arm_sim_hand.csv", "robot_arm_sim/robot_arm_sim_camera.csv"},
-        Set{"robot_arm_real", "robot_arm_real/robot_arm_complete_bag_color_and_ir_base_link_sr300_hinge.csv",
-            "robot_arm_real/robot_arm_complete_bag_color_and_ir_target_ir.csv"},
-        Set{"prime_sense_1", "prime_sense_1/2017-04-09-18-13-10_vicon_prime_sense.csv",
-            "prime_sense_1/2017-04-09-18-13-10_W_camera_rgb_image_raw.csv"}}) {
+  for (const auto& set : hec::testing::ethz_asl_sets) {
     const std::string name = set.name;
     CAPTURE(name);
     const std::string path =
