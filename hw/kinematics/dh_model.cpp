@@ -7,7 +7,6 @@
 #include <fmt/core.h>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <numbers>
 #include <sstream>
 
 import hec.quat; // hec::deg
