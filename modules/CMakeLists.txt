@@ -20,6 +20,7 @@ target_sources(hec_core
     calib/model.cppm
     calib/metrics.cppm
     calib/refine.cppm
+    calib/image.cppm
     calib/quality.cppm
     calib/calibrate.cppm
     calib/stream.cppm

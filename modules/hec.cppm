@@ -12,6 +12,7 @@ export import hec.select;
 export import hec.daniilidis;
 export import hec.ransac;
 export import hec.refine;
+export import hec.image;
 export import hec.metrics;
 export import hec.quality;
 export import hec.calibrate;

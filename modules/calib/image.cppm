@@ -1,0 +1,331 @@
+// hec.image: calibration from the image itself. The pose criterion (hec.refine) compares each
+// frame's PnP pose with the predicted one; a PnP pose is far less certain along the viewing
+// direction than across it, and that criterion cannot know it. Here X and the by-product Y are
+// refined on the reprojection error of every detected corner (Koide & Menegatti 2019; Tabb &
+// Ahmad Yousef 2017), with a Huber loss whose scale comes from the data, by Levenberg-Marquardt
+// with analytic Jacobians: OpenCV's pinhole model with distortion k1 k2 p1 p2 k3, and the pose
+// chain camera_T_target = X^-1 G Y (G = base_T_hand^-1 eye-in-hand, base_T_hand eye-to-hand).
+// With noise on the robot's poses every frame's hand pose gets a correction tied to zero by the
+// robot's accuracy as a prior; taken as exact, noisy hand poses make X worse than the pose
+// criterion's. On simulated endoscope corners (tests/hw/test_image_criterion.cpp, 20 seeds) X's
+// error is 0.24x / 0.17x (rotation / translation) the pose criterion's without robot noise and
+// 0.75x / 0.59x with it, corrections on.
+module;
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/LU>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <optional>
+#include <span>
+#include <utility>
+#include <vector>
+export module hec.image;
+
+export import hec.observation;
+import hec.linalg;
+import hec.model;
+
+export namespace hec {
+
+/// Pinhole intrinsics with OpenCV's distortion (k1, k2, p1, p2, k3), pixels.
+struct CameraModel {
+  double fx = 1, fy = 1, cx = 0, cy = 0;
+  std::array<double, 5> distortion{};  ///< k1 k2 p1 p2 k3 (missing ones 0)
+
+  /// The pixel of a point in the camera frame (z > 0).
+  Eigen::Vector2d project(const Eigen::Vector3d& p) const { return project_with_jacobian(p).first; }
+
+  /// The pixel and its derivative by the point, d(u, v) / d(x, y, z).
+  std::pair<Eigen::Vector2d, Eigen::Matrix<double, 2, 3>> project_with_jacobian(const Eigen::Vector3d& p) const {
+    const auto [k1, k2, p1, p2, k3] = distortion;
+    const double iz = 1 / p.z(), x = p.x() * iz, y = p.y() * iz;
+    const double r2 = x * x + y * y;
+    const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
+    const double dradial = k1 + r2 * (2 * k2 + 3 * k3 * r2);  // d radial / d r2
+    const double xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x);
+    const double yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y;
+    Eigen::Matrix2d Jd;  // d(xd, yd) / d(x, y)
+    Jd << radial + 2 * x * x * dradial + 2 * p1 * y + 6 * p2 * x, 2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y,
+        2 * x * y * dradial + 2 * p1 * x + 2 * p2 * y, radial + 2 * y * y * dradial + 6 * p1 * y + 2 * p2 * x;
+    Eigen::Matrix<double, 2, 3> Jn;  // d(x, y) / d(point)
+    Jn << iz, 0, -x * iz, 0, iz, -y * iz;
+    Eigen::Matrix<double, 2, 3> J = Jd * Jn;
+    J.row(0) *= fx;
+    J.row(1) *= fy;
+    return {Eigen::Vector2d(fx * xd + cx, fy * yd + cy), J};
+  }
+};
+
+/// One frame as the image criterion sees it: the robot's pose and the detected image points,
+/// point k of `target_points` at corners[k].
+struct ImageObservation {
+  int index = 0;
+  Pose base_T_hand;
+  std::vector<Eigen::Vector2d> corners;
+};
+
+struct ImageRefinementResult {
+  Pose X, Y;
+  /// Covariance of X as hec.refine gives it (rotation vector in radians in X's parent frame,
+  /// then translation, perturbations on the left), from the Huber-weighted Gauss-Newton
+  /// information scaled by the weighted residual variance; empty when not determined.
+  std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;
+  double rms_px = 0;           ///< RMS reprojection error over all corners at the result
+  double robust_scale_px = 0;  ///< the Huber loss's scale (1.4826 MAD of the corner errors)
+  std::vector<double> frame_rms_px;  ///< per frame, in the order given
+  std::size_t corners = 0;
+  int iterations = 0;
+  /// With hand corrections: each frame's (rotation vector, translation) in the base frame,
+  /// applied on the left of its base_T_hand.
+  std::vector<Eigen::Matrix<double, 6, 1>> hand_corrections;
+};
+
+/// The residuals (predicted minus measured pixel) of one frame's corners and, when `J` is
+/// given, their derivatives by the perturbations of X and Y (12 columns: rotation and
+/// translation of X, then of Y; applied on the left like hec.refine's); `J_hand` (with J) by
+/// a perturbation of base_T_hand on the left (rotation vector and translation in the base frame).
+void image_residuals(const Pose& X, const Pose& Y, const ImageObservation& f,
+                     std::span<const Eigen::Vector3d> target_points, const CameraModel& cam, Setup setup,
+                     std::vector<Eigen::Vector2d>& r, std::vector<Eigen::Matrix<double, 2, 12>>* J,
+                     std::vector<Eigen::Matrix<double, 2, 6>>* J_hand = nullptr) {
+  const Pose G = setup == Setup::eye_in_hand ? f.base_T_hand.inverse() : f.base_T_hand;
+  const Pose C = X.inverse() * G * Y;  // camera_T_target
+  const Eigen::Matrix3d RxT = X.rotation_matrix().transpose(), RyP = Y.rotation_matrix();
+  const Eigen::Matrix3d M = RxT * G.rotation_matrix();  // d p_camera / d (point in X's parent... via Y)
+  r.resize(f.corners.size());
+  if (J) J->resize(f.corners.size());
+  if (J && J_hand) J_hand->resize(f.corners.size());
+  const Eigen::Matrix3d Rh = f.base_T_hand.rotation_matrix();
+  for (std::size_t k = 0; k < f.corners.size(); ++k) {
+    const Eigen::Vector3d& P = target_points[k];
+    const Eigen::Vector3d pc = C.q.rotate(P) + C.t;
+    if (!J) {
+      r[k] = cam.project(pc) - f.corners[k];
+      continue;
+    }
+    const auto [uv, Jp] = cam.project_with_jacobian(pc);
+    r[k] = uv - f.corners[k];
+    // X <- (Exp(w) Rx, tx + d): p_camera = Rx^T (a - w x a - d), a = G Y P - tx.
+    const Eigen::Vector3d a = G.q.rotate(Y.q.rotate(P) + Y.t) + G.t - X.t;
+    // Y <- (Exp(w) Ry, ty + d): Y P moves by w x (Ry P) + d, p_camera by M times that.
+    Eigen::Matrix<double, 3, 12> dp;
+    dp.block<3, 3>(0, 0) = RxT * cross_matrix(a);
+    dp.block<3, 3>(0, 3) = -RxT;
+    dp.block<3, 3>(0, 6) = -M * cross_matrix(RyP * P);
+    dp.block<3, 3>(0, 9) = M;
+    (*J)[k] = Jp * dp;
+    if (J_hand) {
+      // base_T_hand <- (Exp(w) Rh, th + d). Eye-in-hand p_camera = Rx^T (Rh^T (b - w x b - d) - tx),
+      // b = Y P - th; eye-to-hand p_camera = Rx^T (Rh Q + th + w x (Rh Q) + d - tx), Q = Y P.
+      Eigen::Matrix<double, 3, 6> dh;
+      if (setup == Setup::eye_in_hand) {
+        const Eigen::Vector3d b = Y.q.rotate(P) + Y.t - f.base_T_hand.t;
+        dh.leftCols<3>() = RxT * Rh.transpose() * cross_matrix(b);
+        dh.rightCols<3>() = -RxT * Rh.transpose();
+      } else {
+        dh.leftCols<3>() = -RxT * cross_matrix(Rh * (Y.q.rotate(P) + Y.t));
+        dh.rightCols<3>() = RxT;
+      }
+      (*J_hand)[k] = Jp * dh;
+    }
+  }
+}
+
+/// How the image criterion treats the robot's poses.
+struct ImageRefinementOptions {
+  /// One-sigma accuracy of the robot's poses (radians, session length unit). With both positive
+  /// every frame's hand pose gets a correction of its own (a rotation vector and a translation
+  /// in the base frame), tied to zero by a Gaussian prior of this size; otherwise the hand
+  /// poses are taken as exact.
+  double robot_rotation_sigma = 0, robot_translation_sigma = 0;
+  int max_iterations = 50;
+};
+
+/// Refines X and Y on the reprojection error of all corners: iteratively reweighted
+/// Levenberg-Marquardt with a Huber loss (threshold 1.345 times the robust scale, the scale
+/// re-estimated from the errors every outer round). With hand corrections the normal equations
+/// have a block for X, Y and one per frame; the frames' blocks are eliminated (Schur
+/// complement), so a step costs O(frames). Frames need as many corners as target points.
+ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<const ImageObservation> frames,
+                                   std::span<const Eigen::Vector3d> target_points, const CameraModel& cam,
+                                   Setup setup, const ImageRefinementOptions& opt = {}) {
+  using Vec6 = Eigen::Matrix<double, 6, 1>;
+  using Vec12 = Eigen::Matrix<double, 12, 1>;
+  using Mat6 = Eigen::Matrix<double, 6, 6>;
+  using Mat12 = Eigen::Matrix<double, 12, 12>;
+  const bool correct = opt.robot_rotation_sigma > 0 && opt.robot_translation_sigma > 0;
+  ImageRefinementResult res{X0, Y0, std::nullopt, 0, 0, {}, 0, 0, {}};
+  std::vector<Vec6> d(frames.size(), Vec6::Zero());  // hand corrections
+  std::vector<Eigen::Vector2d> r;
+  std::vector<Eigen::Matrix<double, 2, 12>> J;
+  std::vector<Eigen::Matrix<double, 2, 6>> Jh;
+  auto perturb = [](const Pose& P, const Vec6& v) {
+    return Pose{(Quat::from_rotation_vector(v.head<3>()) * P.q).normalized(), P.t + v.tail<3>()};
+  };
+  auto corrected = [&](std::size_t i, const std::vector<Vec6>& di) {
+    ImageObservation f{frames[i].index, perturb(frames[i].base_T_hand, di[i]), {}};
+    return f;
+  };
+  // The frame with its corrected hand pose (the corners are read from `frames`).
+  ImageObservation view;
+  auto frame_at = [&](std::size_t i, const std::vector<Vec6>& di) -> const ImageObservation& {
+    if (!correct) return frames[i];
+    view.index = frames[i].index;
+    view.base_T_hand = corrected(i, di).base_T_hand;
+    view.corners = frames[i].corners;
+    return view;
+  };
+  double huber = 0;  // threshold of the current round
+  Vec6 prior = Vec6::Zero();  // prior weights (in squared pixels per squared unit), per component
+  auto rho = [&](double e) { return e <= huber ? e * e : 2 * huber * e - huber * huber; };
+  auto errors = [&](const Pose& X, const Pose& Y, const std::vector<Vec6>& di) {
+    std::vector<double> e;
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      image_residuals(X, Y, frame_at(i, di), target_points, cam, setup, r, nullptr);
+      for (const auto& v : r) e.push_back(v.norm());
+    }
+    return e;
+  };
+  auto cost = [&](const Pose& X, const Pose& Y, const std::vector<Vec6>& di) {
+    double c = 0;
+    for (double e : errors(X, Y, di)) c += rho(e);
+    if (correct)
+      for (const auto& v : di) c += v.dot(prior.cwiseProduct(v));
+    return c;
+  };
+  // Gauss-Newton blocks at the current estimate: A, g for X and Y; per frame B (X, Y by the
+  // hand), D (hand by hand, with the prior) and its gradient.
+  Mat12 A;
+  Vec12 gA;
+  std::vector<Eigen::Matrix<double, 12, 6>> B(frames.size());
+  std::vector<Mat6> D(frames.size());
+  std::vector<Vec6> gD(frames.size());
+  double weighted_sq = 0;
+  auto linearise = [&]() {
+    A.setZero();
+    gA.setZero();
+    weighted_sq = 0;
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      image_residuals(res.X, res.Y, frame_at(i, d), target_points, cam, setup, r, &J, correct ? &Jh : nullptr);
+      if (correct) {
+        B[i].setZero();
+        D[i] = prior.asDiagonal();
+        gD[i] = prior.cwiseProduct(d[i]);
+      }
+      for (std::size_t k = 0; k < r.size(); ++k) {
+        const double e = r[k].norm(), w = e <= huber ? 1.0 : huber / e;  // IRLS weight of rho
+        A.noalias() += w * J[k].transpose() * J[k];
+        gA.noalias() += w * J[k].transpose() * r[k];
+        weighted_sq += w * e * e;
+        if (correct) {
+          B[i].noalias() += w * J[k].transpose() * Jh[k];
+          D[i].noalias() += w * Jh[k].transpose() * Jh[k];
+          gD[i].noalias() += w * Jh[k].transpose() * r[k];
+        }
+      }
+    }
+  };
+  // The reduced system for X and Y with damping lambda (the frames eliminated): S, gS.
+  auto reduced = [&](double lambda, Mat12& S, Vec12& gS, std::vector<Mat6>* D_inverse) {
+    S = A;
+    S.diagonal() *= 1 + lambda;
+    gS = gA;
+    if (!correct) return;
+    if (D_inverse) D_inverse->resize(frames.size());
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      Mat6 Dd = D[i];
+      Dd.diagonal() *= 1 + lambda;
+      const Mat6 Di = Dd.ldlt().solve(Mat6::Identity());
+      S.noalias() -= B[i] * Di * B[i].transpose();
+      gS.noalias() -= B[i] * (Di * gD[i]);
+      if (D_inverse) (*D_inverse)[i] = Di;
+    }
+  };
+  for (int round = 0; round < 5; ++round) {
+    std::vector<double> e = errors(res.X, res.Y, d);
+    if (e.empty()) return res;
+    std::nth_element(e.begin(), e.begin() + std::ptrdiff_t(e.size() / 2), e.end());
+    const double scale = std::max(1e-12, 1.4826 * e[e.size() / 2]);
+    huber = 1.345 * scale;
+    res.robust_scale_px = scale;
+    if (correct) {
+      const double pr = scale * scale / (opt.robot_rotation_sigma * opt.robot_rotation_sigma),
+                   pt = scale * scale / (opt.robot_translation_sigma * opt.robot_translation_sigma);
+      prior << pr, pr, pr, pt, pt, pt;
+    }
+    double current = cost(res.X, res.Y, d), lambda = 1e-3;
+    bool moved = false;
+    for (int it = 0; it < opt.max_iterations; ++it) {
+      linearise();
+      bool improved = false;
+      for (int tries = 0; tries < 10 && !improved; ++tries) {
+        Mat12 S;
+        Vec12 gS;
+        std::vector<Mat6> Di;
+        reduced(lambda, S, gS, &Di);
+        const Vec12 step = -S.ldlt().solve(gS);
+        std::vector<Vec6> dc = d;
+        double local = 0;
+        if (correct)
+          for (std::size_t i = 0; i < frames.size(); ++i) {
+            const Vec6 di = -Di[i] * (gD[i] + B[i].transpose() * step);
+            dc[i] += di;
+            local += di.squaredNorm();
+          }
+        const Pose Xc = perturb(res.X, step.head<6>()), Yc = perturb(res.Y, step.tail<6>());
+        const double c = cost(Xc, Yc, dc);
+        if (c < current) {
+          const double gain = current - c;
+          res.X = Xc;
+          res.Y = Yc;
+          d = std::move(dc);
+          current = c;
+          lambda = std::max(1e-9, lambda / 10);
+          improved = moved = true;
+          ++res.iterations;
+          if (gain < 1e-14 * (1 + c) || step.squaredNorm() + local < 1e-26) it = opt.max_iterations;  // converged
+        } else {
+          lambda *= 10;
+        }
+      }
+      if (!improved) break;
+    }
+    if (!moved) break;  // the scale of the next round would be the same
+  }
+  // Covariance: the weighted information of X and Y with the frames' corrections eliminated,
+  // inverted, times the weighted residual variance per degree of freedom (2 per corner, 12
+  // parameters).
+  linearise();
+  Mat12 S;
+  Vec12 gS;
+  reduced(0, S, gS, nullptr);
+  std::size_t n = 0;
+  double total = 0;
+  res.frame_rms_px.clear();
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    image_residuals(res.X, res.Y, frame_at(i, d), target_points, cam, setup, r, nullptr);
+    double sq = 0;
+    for (const auto& v : r) sq += v.squaredNorm();
+    res.frame_rms_px.push_back(r.empty() ? 0.0 : std::sqrt(sq / double(r.size())));
+    total += sq;
+    n += r.size();
+  }
+  res.corners = n;
+  res.rms_px = n ? std::sqrt(total / double(n)) : 0.0;
+  if (correct) res.hand_corrections = d;
+  const std::ptrdiff_t dof = 2 * std::ptrdiff_t(n) - 12;
+  if (dof > 0) {
+    const Eigen::FullPivLU<Mat12> lu(S);
+    if (lu.isInvertible()) {
+      const Mat12 C = lu.inverse() * (weighted_sq / double(dof));
+      if (C.allFinite()) res.X_covariance = C.topLeftCorner<6, 6>();
+    }
+  }
+  res.X.q = res.X.q.canonical();
+  res.Y.q = res.Y.q.canonical();
+  return res;
+}
+
+}  // namespace hec

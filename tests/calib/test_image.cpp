@@ -1,0 +1,129 @@
+// The image criterion (hec.image): analytic Jacobians against finite differences, and the
+// refinement on simulated corners against the truth, with its uncertainty.
+#include <doctest/doctest.h>
+
+#include <Eigen/Core>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "support/image_scene.hpp"
+#include "support/synthetic.hpp"
+
+using namespace hec;
+using hec::testing::ImageScene;
+using hec::testing::endoscope_camera;
+using hec::testing::make_scene;
+using hec::testing::rotation_error_deg;
+using hec::testing::translation_error;
+
+namespace {
+
+Pose perturb_left(const Pose& P, const Eigen::Matrix<double, 6, 1>& d) {
+  return {(Quat::from_rotation_vector(d.head<3>()) * P.q).normalized(), P.t + d.tail<3>()};
+}
+
+}  // namespace
+
+TEST_CASE("the projection's Jacobian matches central differences, distortion included") {
+  const CameraModel c = endoscope_camera();
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int k = 0; k < 200; ++k) {
+    const Eigen::Vector3d p(40 * u(rng), 30 * u(rng), 100 + 30 * u(rng));
+    const auto [uv, J] = c.project_with_jacobian(p);
+    CHECK((uv - c.project(p)).norm() == 0);
+    for (int j = 0; j < 3; ++j) {
+      const double h = 1e-4;
+      Eigen::Vector3d a = p, b = p;
+      a[j] += h;
+      b[j] -= h;
+      const Eigen::Vector2d numeric = (c.project(a) - c.project(b)) / (2 * h);
+      CHECK((J.col(j) - numeric).norm() < 1e-6 * (1 + numeric.norm()));
+    }
+  }
+}
+
+TEST_CASE("the residuals' Jacobians by X, Y and the hand pose match central differences, both setups") {
+  for (const Setup setup : {Setup::eye_in_hand, Setup::eye_to_hand}) {
+    const ImageScene s = make_scene(4, 11, setup, 0.3);
+    for (const auto& f : s.frames) {
+      std::vector<Eigen::Vector2d> r, ra, rb;
+      std::vector<Eigen::Matrix<double, 2, 12>> J;
+      std::vector<Eigen::Matrix<double, 2, 6>> Jh;
+      image_residuals(s.X, s.Y, f, s.points, s.camera, setup, r, &J, &Jh);
+      // By the hand pose, perturbed on the left in the base frame.
+      for (int j = 0; j < 6; ++j) {
+        const double h = j < 3 ? 1e-7 : 1e-5;
+        Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+        d[j] = h;
+        ImageObservation fa = f, fb = f;
+        fa.base_T_hand = perturb_left(f.base_T_hand, d);
+        fb.base_T_hand = perturb_left(f.base_T_hand, -d);
+        image_residuals(s.X, s.Y, fa, s.points, s.camera, setup, ra, nullptr);
+        image_residuals(s.X, s.Y, fb, s.points, s.camera, setup, rb, nullptr);
+        for (std::size_t k = 0; k < r.size(); ++k) {
+          const Eigen::Vector2d numeric = (ra[k] - rb[k]) / (2 * h);
+          CAPTURE(j);
+          CHECK((Jh[k].col(j) - numeric).norm() < 1e-4 * (1 + numeric.norm()));
+        }
+      }
+      for (int j = 0; j < 12; ++j) {
+        const double h = j % 6 < 3 ? 1e-7 : 1e-5;  // radians, millimetres
+        Eigen::Matrix<double, 12, 1> d = Eigen::Matrix<double, 12, 1>::Zero();
+        d[j] = h;
+        image_residuals(perturb_left(s.X, d.head<6>()), perturb_left(s.Y, d.tail<6>()), f, s.points, s.camera, setup,
+                        ra, nullptr);
+        d[j] = -h;
+        image_residuals(perturb_left(s.X, d.head<6>()), perturb_left(s.Y, d.tail<6>()), f, s.points, s.camera, setup,
+                        rb, nullptr);
+        for (std::size_t k = 0; k < r.size(); ++k) {
+          const Eigen::Vector2d numeric = (ra[k] - rb[k]) / (2 * h);
+          CAPTURE(j);
+          CHECK((J[k].col(j) - numeric).norm() < 1e-4 * (1 + numeric.norm()));
+        }
+      }
+    }
+  }
+}
+
+TEST_CASE("refinement on simulated corners: near the truth, its sigma matching the error over seeds") {
+  for (const Setup setup : {Setup::eye_in_hand, Setup::eye_to_hand}) {
+    double sum_sq = 0;
+    int n = 0;
+    for (unsigned seed = 1; seed <= 20; ++seed) {
+      const ImageScene s = make_scene(15, seed, setup, 0.3);
+      // Start 1 degree and 5 mm off.
+      Eigen::Matrix<double, 6, 1> dx, dy;
+      dx << 0.012, -0.01, 0.008, 3, -4, 2;
+      dy << -0.01, 0.012, 0.005, -5, 3, 4;
+      const auto r = refine_image(perturb_left(s.X, dx), perturb_left(s.Y, dy), s.frames, s.points, s.camera, setup);
+      CAPTURE(seed);
+      CHECK(rotation_error_deg(r.X, s.X) < 0.2);
+      CHECK(translation_error(r.X, s.X) < 1.0);
+      CHECK(r.rms_px == doctest::Approx(0.3 * std::sqrt(2.0)).epsilon(0.15));  // 2D error of 0.3 px per axis
+      CHECK(r.corners == 15 * 54);
+      REQUIRE(r.X_covariance);
+      // Error of X's translation in units of its reported sigma, per axis.
+      const Eigen::Vector3d e = r.X.t - s.X.t;
+      const Eigen::Matrix3d C = r.X_covariance->bottomRightCorner<3, 3>();
+      sum_sq += e.dot(C.inverse() * e) / 3;
+      ++n;
+    }
+    const double rms = std::sqrt(sum_sq / n);
+    MESSAGE(to_string(setup) << ": RMS of the translation error over its reported sigma, 20 seeds: " << rms);
+    CHECK(rms > 0.6);
+    CHECK(rms < 1.5);
+  }
+}
+
+TEST_CASE("outlying corners are down-weighted by the Huber loss") {
+  ImageScene s = make_scene(15, 3, Setup::eye_in_hand, 0.3);
+  const auto clean = refine_image(s.X, s.Y, s.frames, s.points, s.camera, s.setup);
+  // Five corners of one frame 40 pixels off (a misdetection).
+  for (int k = 0; k < 5; ++k) s.frames[2].corners[std::size_t(k)] += Eigen::Vector2d(40, -25);
+  const auto spoiled = refine_image(s.X, s.Y, s.frames, s.points, s.camera, s.setup);
+  CHECK(rotation_error_deg(spoiled.X, clean.X) < 0.05);
+  CHECK(translation_error(spoiled.X, clean.X) < 0.3);
+  CHECK(spoiled.frame_rms_px[2] > 5 * spoiled.frame_rms_px[1]);
+}

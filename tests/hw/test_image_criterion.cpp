@@ -1,0 +1,97 @@
+// The image criterion (hec.image) against the pose criterion (hec.calibrate's joint refinement
+// on PnP poses) on the same simulated corners: PnP by OpenCV as `hec detect` does it, an
+// endoscope camera with strong distortion, with and without noise on the robot's poses; the
+// error of X against the truth, RMS over 20 seeds.
+#include <doctest/doctest.h>
+
+#include <Eigen/Core>
+#include <cmath>
+#include <opencv2/calib3d.hpp>
+#include <vector>
+
+#include "hw/vision/chessboard.hpp"
+#include "support/image_scene.hpp"
+#include "support/synthetic.hpp"
+
+using namespace hec;
+using hec::testing::make_scene;
+using hec::testing::rotation_error_deg;
+using hec::testing::translation_error;
+
+namespace {
+
+hw::Intrinsics intrinsics_of(const CameraModel& c) {
+  hw::Intrinsics in;
+  in.width = 640;
+  in.height = 480;
+  in.K = cv::Matx33d(c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1);
+  in.distortion.assign(c.distortion.begin(), c.distortion.end());
+  return in;
+}
+
+struct Errors {
+  double pose_rot = 0, pose_trans = 0, image_rot = 0, image_trans = 0;
+  double image_sigma_ratio_sq = 0;  ///< translation error of X over its reported covariance, squared, per axis
+};
+
+Errors compare(unsigned seed, double robot_rotation_rad, double robot_translation, bool hand_corrections) {
+  const auto s = make_scene(20, seed, Setup::eye_in_hand, 0.3, robot_rotation_rad, robot_translation);
+  std::vector<cv::Point3f> object;
+  for (const auto& p : s.points) object.emplace_back(float(p.x()), float(p.y()), float(p.z()));
+  const hw::Intrinsics in = intrinsics_of(s.camera);
+  std::vector<Observation> frames;
+  for (const auto& f : s.frames) {
+    std::vector<cv::Point2f> corners;
+    for (const auto& c : f.corners) corners.emplace_back(float(c.x()), float(c.y()));
+    const hw::TargetPose p = hw::solve_planar_pose(object, corners, in, cv::SOLVEPNP_ITERATIVE);
+    REQUIRE(p.camera_T_target);
+    frames.push_back({f.index, f.base_T_hand, Pose::from_matrix(*p.camera_T_target)});
+  }
+  const CalibrationResult pose = calibrate(frames, s.setup, hec::testing::mm_options());
+  ImageRefinementOptions o;
+  if (hand_corrections) {
+    o.robot_rotation_sigma = robot_rotation_rad;
+    o.robot_translation_sigma = robot_translation;
+  }
+  const ImageRefinementResult image = refine_image(pose.X, pose.Y, s.frames, s.points, s.camera, s.setup, o);
+  REQUIRE(image.X_covariance);
+  const Eigen::Vector3d e = image.X.t - s.X.t;
+  const Eigen::Matrix3d C = image.X_covariance->bottomRightCorner<3, 3>();
+  return {rotation_error_deg(pose.X, s.X), translation_error(pose.X, s.X), rotation_error_deg(image.X, s.X),
+          translation_error(image.X, s.X), e.dot(C.inverse() * e) / 3};
+}
+
+}  // namespace
+
+TEST_CASE("the image criterion's error of X is at most 0.8x the pose criterion's (RMS over 20 seeds)") {
+  // Without noise on the robot's poses; and with it (0.02 deg, 0.1 mm per frame) when every
+  // frame's hand pose gets a correction with the robot's accuracy as its prior. Taking noisy
+  // hand poses as exact is worse than the pose criterion: printed, not required.
+  struct Case {
+    double rot, trans;
+    bool corrections, required;
+  };
+  for (const Case& c : {Case{0, 0, false, true}, Case{0.02 * deg, 0.1, true, true}, Case{0.02 * deg, 0.1, false, false}}) {
+    double pr = 0, pt = 0, ir = 0, it = 0, z = 0;
+    for (unsigned seed = 1; seed <= 20; ++seed) {
+      const Errors e = compare(seed, c.rot, c.trans, c.corrections);
+      z += e.image_sigma_ratio_sq;
+      pr += e.pose_rot * e.pose_rot;
+      pt += e.pose_trans * e.pose_trans;
+      ir += e.image_rot * e.image_rot;
+      it += e.image_trans * e.image_trans;
+    }
+    pr = std::sqrt(pr / 20), pt = std::sqrt(pt / 20), ir = std::sqrt(ir / 20), it = std::sqrt(it / 20);
+    MESSAGE("robot noise " << c.rot / deg << " deg / " << c.trans << " mm, hand corrections " << c.corrections
+                           << ": pose criterion " << pr << " deg / " << pt << " mm, image criterion " << ir << " deg / "
+                           << it << " mm (ratios " << ir / pr << ", " << it / pt
+                           << "); RMS of the translation error over its sigma " << std::sqrt(z / 20));
+    if (c.required) {
+      CHECK(ir <= 0.8 * pr);
+      CHECK(it <= 0.8 * pt);
+      // The reported uncertainty means what it says (as the pose criterion's accuracy test asks).
+      CHECK(std::sqrt(z / 20) > 0.5);
+      CHECK(std::sqrt(z / 20) < 2.0);
+    }
+  }
+}
