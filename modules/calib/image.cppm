@@ -72,8 +72,8 @@ struct ImageRefinementResult {
   /// then translation, perturbations on the left), from the Huber-weighted Gauss-Newton
   /// information scaled by the weighted residual variance; empty when not determined.
   std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;
-  double rms_px = 0;           ///< RMS reprojection error over all corners at the result
-  double robust_scale_px = 0;  ///< the Huber loss's scale (1.4826 MAD of the corner errors)
+  double rms_px = 0;                 ///< RMS reprojection error over all corners at the result
+  double robust_scale_px = 0;        ///< the Huber loss's scale (1.4826 MAD of the corner errors)
   std::vector<double> frame_rms_px;  ///< per frame, in the order given
   std::size_t corners = 0;
   int iterations = 0;
@@ -92,8 +92,8 @@ void image_residuals(const Pose& X, const Pose& Y, const ImageObservation& f,
                      std::vector<Eigen::Matrix<double, 2, 6>>* J_hand = nullptr) {
   const Pose G = setup == Setup::eye_in_hand ? f.base_T_hand.inverse() : f.base_T_hand;
   const Pose C = X.inverse() * G * Y;  // camera_T_target
-  const Eigen::Matrix3d RxT = X.rotation_matrix().transpose(), RyP = Y.rotation_matrix();
-  const Eigen::Matrix3d M = RxT * G.rotation_matrix();  // d p_camera / d (point in X's parent... via Y)
+  const Eigen::Matrix3d RxT = X.rotation_matrix().transpose(), Ry = Y.rotation_matrix();
+  const Eigen::Matrix3d M = RxT * G.rotation_matrix();  // d p_camera / d (Y P)
   r.resize(f.corners.size());
   if (J) J->resize(f.corners.size());
   if (J && J_hand) J_hand->resize(f.corners.size());
@@ -113,7 +113,7 @@ void image_residuals(const Pose& X, const Pose& Y, const ImageObservation& f,
     Eigen::Matrix<double, 3, 12> dp;
     dp.block<3, 3>(0, 0) = RxT * cross_matrix(a);
     dp.block<3, 3>(0, 3) = -RxT;
-    dp.block<3, 3>(0, 6) = -M * cross_matrix(RyP * P);
+    dp.block<3, 3>(0, 6) = -M * cross_matrix(Ry * P);
     dp.block<3, 3>(0, 9) = M;
     (*J)[k] = Jp * dp;
     if (J_hand) {
@@ -149,8 +149,8 @@ struct ImageRefinementOptions {
 /// have a block for X, Y and one per frame; the frames' blocks are eliminated (Schur
 /// complement), so a step costs O(frames). Frames need as many corners as target points.
 ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<const ImageObservation> frames,
-                                   std::span<const Eigen::Vector3d> target_points, const CameraModel& cam,
-                                   Setup setup, const ImageRefinementOptions& opt = {}) {
+                                   std::span<const Eigen::Vector3d> target_points, const CameraModel& cam, Setup setup,
+                                   const ImageRefinementOptions& opt = {}) {
   using Vec6 = Eigen::Matrix<double, 6, 1>;
   using Vec12 = Eigen::Matrix<double, 12, 1>;
   using Mat6 = Eigen::Matrix<double, 6, 6>;
@@ -177,7 +177,7 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
     view.corners = frames[i].corners;
     return view;
   };
-  double huber = 0;  // threshold of the current round
+  double huber = 0;           // threshold of the current round
   Vec6 prior = Vec6::Zero();  // prior weights (in squared pixels per squared unit), per component
   auto rho = [&](double e) { return e <= huber ? e * e : 2 * huber * e - huber * huber; };
   auto errors = [&](const Pose& X, const Pose& Y, const std::vector<Vec6>& di) {

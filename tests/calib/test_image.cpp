@@ -11,8 +11,8 @@
 #include "support/synthetic.hpp"
 
 using namespace hec;
-using hec::testing::ImageScene;
 using hec::testing::endoscope_camera;
+using hec::testing::ImageScene;
 using hec::testing::make_scene;
 using hec::testing::rotation_error_deg;
 using hec::testing::translation_error;

@@ -71,7 +71,8 @@ TEST_CASE("the image criterion's error of X is at most 0.8x the pose criterion's
     double rot, trans;
     bool corrections, required;
   };
-  for (const Case& c : {Case{0, 0, false, true}, Case{0.02 * deg, 0.1, true, true}, Case{0.02 * deg, 0.1, false, false}}) {
+  for (const Case& c :
+       {Case{0, 0, false, true}, Case{0.02 * deg, 0.1, true, true}, Case{0.02 * deg, 0.1, false, false}}) {
     double pr = 0, pt = 0, ir = 0, it = 0, z = 0;
     for (unsigned seed = 1; seed <= 20; ++seed) {
       const Errors e = compare(seed, c.rot, c.trans, c.corrections);
