@@ -26,6 +26,7 @@ export module hec.image;
 export import hec.observation;
 import hec.linalg;
 import hec.model;
+import hec.refine; // perturb_left
 
 export namespace hec {
 
@@ -86,34 +87,35 @@ struct ImageRefinementResult {
 /// given, their derivatives by the perturbations of X and Y (12 columns: rotation and
 /// translation of X, then of Y; applied on the left like hec.refine's); `J_hand` (with J) by
 /// a perturbation of base_T_hand on the left (rotation vector and translation in the base frame).
-void image_residuals(const Pose& X, const Pose& Y, const ImageObservation& f,
+void image_residuals(const Pose& X, const Pose& Y, const Pose& base_T_hand, std::span<const Eigen::Vector2d> corners,
                      std::span<const Eigen::Vector3d> target_points, const CameraModel& cam, Setup setup,
                      std::vector<Eigen::Vector2d>& r, std::vector<Eigen::Matrix<double, 2, 12>>* J,
                      std::vector<Eigen::Matrix<double, 2, 6>>* J_hand = nullptr) {
-  const Pose G = setup == Setup::eye_in_hand ? f.base_T_hand.inverse() : f.base_T_hand;
+  const Pose G = setup == Setup::eye_in_hand ? base_T_hand.inverse() : base_T_hand;
   const Pose C = X.inverse() * G * Y;  // camera_T_target
   const Eigen::Matrix3d RxT = X.rotation_matrix().transpose(), Ry = Y.rotation_matrix();
   const Eigen::Matrix3d M = RxT * G.rotation_matrix();  // d p_camera / d (Y P)
-  r.resize(f.corners.size());
-  if (J) J->resize(f.corners.size());
-  if (J && J_hand) J_hand->resize(f.corners.size());
-  const Eigen::Matrix3d Rh = f.base_T_hand.rotation_matrix();
-  for (std::size_t k = 0; k < f.corners.size(); ++k) {
+  r.resize(corners.size());
+  if (J) J->resize(corners.size());
+  if (J && J_hand) J_hand->resize(corners.size());
+  const Eigen::Matrix3d Rh = base_T_hand.rotation_matrix();
+  for (std::size_t k = 0; k < corners.size(); ++k) {
     const Eigen::Vector3d& P = target_points[k];
     const Eigen::Vector3d pc = C.q.rotate(P) + C.t;
     if (!J) {
-      r[k] = cam.project(pc) - f.corners[k];
+      r[k] = cam.project(pc) - corners[k];
       continue;
     }
     const auto [uv, Jp] = cam.project_with_jacobian(pc);
-    r[k] = uv - f.corners[k];
+    r[k] = uv - corners[k];
+    const Eigen::Vector3d RyP = Ry * P, YP = RyP + Y.t;
     // X <- (Exp(w) Rx, tx + d): p_camera = Rx^T (a - w x a - d), a = G Y P - tx.
-    const Eigen::Vector3d a = G.q.rotate(Y.q.rotate(P) + Y.t) + G.t - X.t;
+    const Eigen::Vector3d a = G.q.rotate(YP) + G.t - X.t;
     // Y <- (Exp(w) Ry, ty + d): Y P moves by w x (Ry P) + d, p_camera by M times that.
     Eigen::Matrix<double, 3, 12> dp;
     dp.block<3, 3>(0, 0) = RxT * cross_matrix(a);
     dp.block<3, 3>(0, 3) = -RxT;
-    dp.block<3, 3>(0, 6) = -M * cross_matrix(Ry * P);
+    dp.block<3, 3>(0, 6) = -M * cross_matrix(RyP);
     dp.block<3, 3>(0, 9) = M;
     (*J)[k] = Jp * dp;
     if (J_hand) {
@@ -121,16 +123,24 @@ void image_residuals(const Pose& X, const Pose& Y, const ImageObservation& f,
       // b = Y P - th; eye-to-hand p_camera = Rx^T (Rh Q + th + w x (Rh Q) + d - tx), Q = Y P.
       Eigen::Matrix<double, 3, 6> dh;
       if (setup == Setup::eye_in_hand) {
-        const Eigen::Vector3d b = Y.q.rotate(P) + Y.t - f.base_T_hand.t;
+        const Eigen::Vector3d b = YP - base_T_hand.t;
         dh.leftCols<3>() = RxT * Rh.transpose() * cross_matrix(b);
         dh.rightCols<3>() = -RxT * Rh.transpose();
       } else {
-        dh.leftCols<3>() = -RxT * cross_matrix(Rh * (Y.q.rotate(P) + Y.t));
+        dh.leftCols<3>() = -RxT * cross_matrix(Rh * YP);
         dh.rightCols<3>() = RxT;
       }
       (*J_hand)[k] = Jp * dh;
     }
   }
+}
+
+/// The same for a frame as recorded.
+void image_residuals(const Pose& X, const Pose& Y, const ImageObservation& f,
+                     std::span<const Eigen::Vector3d> target_points, const CameraModel& cam, Setup setup,
+                     std::vector<Eigen::Vector2d>& r, std::vector<Eigen::Matrix<double, 2, 12>>* J,
+                     std::vector<Eigen::Matrix<double, 2, 6>>* J_hand = nullptr) {
+  image_residuals(X, Y, f.base_T_hand, f.corners, target_points, cam, setup, r, J, J_hand);
 }
 
 /// How the image criterion treats the robot's poses.
@@ -161,21 +171,9 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
   std::vector<Eigen::Vector2d> r;
   std::vector<Eigen::Matrix<double, 2, 12>> J;
   std::vector<Eigen::Matrix<double, 2, 6>> Jh;
-  auto perturb = [](const Pose& P, const Vec6& v) {
-    return Pose{(Quat::from_rotation_vector(v.head<3>()) * P.q).normalized(), P.t + v.tail<3>()};
-  };
-  auto corrected = [&](std::size_t i, const std::vector<Vec6>& di) {
-    ImageObservation f{frames[i].index, perturb(frames[i].base_T_hand, di[i]), {}};
-    return f;
-  };
-  // The frame with its corrected hand pose (the corners are read from `frames`).
-  ImageObservation view;
-  auto frame_at = [&](std::size_t i, const std::vector<Vec6>& di) -> const ImageObservation& {
-    if (!correct) return frames[i];
-    view.index = frames[i].index;
-    view.base_T_hand = corrected(i, di).base_T_hand;
-    view.corners = frames[i].corners;
-    return view;
+  // Frame i's hand pose with its correction.
+  auto hand = [&](std::size_t i, const std::vector<Vec6>& di) {
+    return correct ? perturb_left(frames[i].base_T_hand, di[i]) : frames[i].base_T_hand;
   };
   double huber = 0;           // threshold of the current round
   Vec6 prior = Vec6::Zero();  // prior weights (in squared pixels per squared unit), per component
@@ -183,7 +181,7 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
   auto errors = [&](const Pose& X, const Pose& Y, const std::vector<Vec6>& di) {
     std::vector<double> e;
     for (std::size_t i = 0; i < frames.size(); ++i) {
-      image_residuals(X, Y, frame_at(i, di), target_points, cam, setup, r, nullptr);
+      image_residuals(X, Y, hand(i, di), frames[i].corners, target_points, cam, setup, r, nullptr);
       for (const auto& v : r) e.push_back(v.norm());
     }
     return e;
@@ -208,7 +206,8 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
     gA.setZero();
     weighted_sq = 0;
     for (std::size_t i = 0; i < frames.size(); ++i) {
-      image_residuals(res.X, res.Y, frame_at(i, d), target_points, cam, setup, r, &J, correct ? &Jh : nullptr);
+      image_residuals(res.X, res.Y, hand(i, d), frames[i].corners, target_points, cam, setup, r, &J,
+                      correct ? &Jh : nullptr);
       if (correct) {
         B[i].setZero();
         D[i] = prior.asDiagonal();
@@ -274,7 +273,7 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
             dc[i] += di;
             local += di.squaredNorm();
           }
-        const Pose Xc = perturb(res.X, step.head<6>()), Yc = perturb(res.Y, step.tail<6>());
+        const auto [Xc, Yc] = perturb_joint(res.X, res.Y, step);
         const double c = cost(Xc, Yc, dc);
         if (c < current) {
           const double gain = current - c;
@@ -305,7 +304,7 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
   double total = 0;
   res.frame_rms_px.clear();
   for (std::size_t i = 0; i < frames.size(); ++i) {
-    image_residuals(res.X, res.Y, frame_at(i, d), target_points, cam, setup, r, nullptr);
+    image_residuals(res.X, res.Y, hand(i, d), frames[i].corners, target_points, cam, setup, r, nullptr);
     double sq = 0;
     for (const auto& v : r) sq += v.squaredNorm();
     res.frame_rms_px.push_back(r.empty() ? 0.0 : std::sqrt(sq / double(r.size())));

@@ -18,22 +18,20 @@ export import hec.observation;
 import hec.linalg;
 import hec.model;
 
-// Not exported: the implementation's own pieces.
-namespace hec::detail {
-/// A pose perturbed by delta = (rotation vector, translation), applied on the left.
-Pose perturb(const Pose& X, const Eigen::Matrix<double, 6, 1>& delta) {
+export namespace hec {
+
+/// A pose perturbed by delta = (rotation vector, translation), applied on the left: the
+/// coordinates of the refinements' steps and covariances (hec.refine, hec.image).
+Pose perturb_left(const Pose& X, const Eigen::Matrix<double, 6, 1>& delta) {
   return {(Quat::from_rotation_vector(delta.head<3>()) * X.q).normalized(), X.t + delta.tail<3>()};
 }
-}  // namespace hec::detail
-
-export namespace hec {
 
 /// Result of the joint refinement of X and Y.
 struct JointRefinementResult {
   Pose X, Y;
   int iterations = 0;
   double initial_cost = 0, final_cost = 0;
-  /// Covariance of X at the optimum, in the coordinates of detail::perturb (rotation vector in
+  /// Covariance of X at the optimum, in the coordinates of perturb_left (rotation vector in
   /// radians, then translation): (J^T J)^-1 times the variance factor final_cost / (6n - 12),
   /// so the residual weights need only be right in their ratio. Empty when n < 3 or J^T J is
   /// singular.
@@ -56,9 +54,9 @@ Eigen::Matrix<double, 6, 1> joint_residual(const Pose& X, const Pose& Y, const O
   return r;
 }
 
-/// X and Y both perturbed by a 12-vector (X's 6 first), each as in detail::perturb.
+/// X and Y both perturbed by a 12-vector (X's 6 first), each as in perturb_left.
 std::pair<Pose, Pose> perturb_joint(const Pose& X, const Pose& Y, const Eigen::Matrix<double, 12, 1>& d) {
-  return {detail::perturb(X, d.head<6>()), detail::perturb(Y, d.tail<6>())};
+  return {perturb_left(X, d.head<6>()), perturb_left(Y, d.tail<6>())};
 }
 
 }  // namespace hec

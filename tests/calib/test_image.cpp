@@ -17,14 +17,6 @@ using hec::testing::make_scene;
 using hec::testing::rotation_error_deg;
 using hec::testing::translation_error;
 
-namespace {
-
-Pose perturb_left(const Pose& P, const Eigen::Matrix<double, 6, 1>& d) {
-  return {(Quat::from_rotation_vector(d.head<3>()) * P.q).normalized(), P.t + d.tail<3>()};
-}
-
-}  // namespace
-
 TEST_CASE("the projection's Jacobian matches central differences, distortion included") {
   const CameraModel c = endoscope_camera();
   std::mt19937 rng(4);
