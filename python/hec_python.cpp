@@ -54,11 +54,8 @@ void require_length_unit(const std::string& length_unit) {
 [[noreturn]] void raise(const hec::CalibrationError& e) {
   using Kind = hec::CalibrationError::Kind;
   if (e.kind() == Kind::invalid_input) throw py::value_error(e.what());
-  const char* kind = e.kind() == Kind::too_few_frames    ? "too_few_frames"
-                     : e.kind() == Kind::too_few_motions ? "too_few_motions"
-                                                         : "degenerate";
   const py::object cls = py::module_::import("hec").attr("CalibrationError");
-  PyErr_SetObject(cls.ptr(), cls(e.what(), kind).ptr());
+  PyErr_SetObject(cls.ptr(), cls(e.what(), std::string(hec::to_string(e.kind()))).ptr());
   throw py::error_already_set();
 }
 

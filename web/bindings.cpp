@@ -294,21 +294,6 @@ hec::Progress js_progress(const emscripten::val& fn) {
   return [fn](std::string_view stage, double fraction) { fn(std::string(stage), fraction); };
 }
 
-/// The kind of a calibration failure as the viewer names it.
-std::string failure_name(hec::CalibrationError::Kind kind) {
-  switch (kind) {
-    case hec::CalibrationError::Kind::too_few_frames:
-      return "too_few_frames";
-    case hec::CalibrationError::Kind::too_few_motions:
-      return "too_few_motions";
-    case hec::CalibrationError::Kind::degenerate:
-      return "degenerate";
-    case hec::CalibrationError::Kind::invalid_input:
-      return "invalid_input";
-  }
-  return "unknown";
-}
-
 /// Runs `body`, turning every exception into {"error": ...}.
 template <class F>
 std::string guarded(F&& body) {
@@ -348,25 +333,28 @@ json motion_axes_json(const hec::Session& session, const hec::CalibrationOptions
   const auto all = hec::build_motions(frames, session.setup, hec::MotionGraph::all_pairs, 0.0, std::numbers::pi,
                                       options.max_motions);
   std::vector<hec::Vector3<double>> in_range_axes;
+  const std::size_t stride = view_stride(all.size());
   for (std::size_t i = 0; i < all.size(); ++i) {
     const auto& m = all[i];
     const double angle_deg = m.camera_angle / hec::deg;
     const bool in_range = angle_deg >= options.min_angle_deg && angle_deg <= options.max_angle_deg;
     if (in_range) in_range_axes.push_back(m.camera_axis);
-    if (i % view_stride(all.size()) == 0)
+    if (i % stride == 0)
       motions.push_back({frames[m.i].index, frames[m.k].index, vec3(m.camera_axis), angle_deg, in_range ? 1 : 0});
   }
   // Why it failed, for the axis sphere: how the axes in the angle range spread (hec.quality).
   const auto spread = hec::spread_of_axes(in_range_axes);
-  return json{{"setup", std::string(hec::to_string(session.setup))},
-              {"motions", std::move(motions)},
-              {"motions_total", all.size()},
-              {"motions_in_range", in_range_axes.size()},
-              {"angle_range_deg", {options.min_angle_deg, options.max_angle_deg}},
-              {"axes_spread", in_range_axes.empty() ? json(nullptr)
-                                                    : json{{"principal_camera_axis", vec3(spread.principal)},
-                                                           {"least_camera_axis", vec3(spread.least)},
-                                                           {"spread_deg", spread.spread_deg}}}};
+  return json{
+      {"setup", std::string(hec::to_string(session.setup))},
+      {"motions", std::move(motions)},
+      {"motions_total", all.size()},
+      {"motions_in_range", in_range_axes.size()},
+      {"angle_range_deg", {options.min_angle_deg, options.max_angle_deg}},
+      {"axes_spread", in_range_axes.empty() ? json(nullptr)
+                                            : json{{"principal_camera_axis", vec3(spread.principal)},
+                                                   {"least_camera_axis", vec3(spread.least)},
+                                                   {"spread_deg", spread.spread_deg},
+                                                   {"near_parallel", spread.spread_deg < hec::min_axis_spread_deg}}}};
 }
 
 std::string analyse(const std::string& session_text, const std::string& options_text, const emscripten::val& progress) {
@@ -384,7 +372,7 @@ std::string analyse(const std::string& session_text, const std::string& options_
     } catch (const hec::CalibrationError& e) {
       json out = json::parse(error_text(std::string("cannot calibrate: ") + e.what(), "calibration"));
       out["views"] = motion_axes_json(session, options);
-      out["failure"] = failure_name(e.kind());
+      out["failure"] = std::string(hec::to_string(e.kind()));
       return out.dump(-1, ' ', false, json::error_handler_t::replace);
     }
   });

@@ -123,6 +123,21 @@ class CalibrationError : public std::runtime_error {
   Kind kind_;
 };
 
+/// The kind's name, as the Python module and the browser viewer report it ("too_few_frames", ...).
+constexpr std::string_view to_string(CalibrationError::Kind kind) {
+  switch (kind) {
+    case CalibrationError::Kind::too_few_frames:
+      return "too_few_frames";
+    case CalibrationError::Kind::too_few_motions:
+      return "too_few_motions";
+    case CalibrationError::Kind::degenerate:
+      return "degenerate";
+    case CalibrationError::Kind::invalid_input:
+      return "invalid_input";
+  }
+  return "unknown";
+}
+
 /// Progress: a stage name and a fraction in [0, 1].
 using Progress = std::function<void(std::string_view stage, double fraction)>;
 

@@ -21,11 +21,6 @@ import hec.check;
 namespace hec {
 namespace {
 
-/// Axes of the motions used within this angle of one direction (95th percentile) are too
-/// close to parallel: the rotation about that direction and the translation along it rest on
-/// the few motions that leave it, and any systematic error is amplified (Schmidt et al. 2003,
-/// section 4; Tsai & Lenz 1989 recommend axes far apart).
-constexpr double min_axis_spread_deg = 15;
 /// Fewer frames than this leave the uncertainty itself poorly known (6n - 12 residual degrees
 /// of freedom).
 constexpr std::size_t min_frames = 6;

@@ -86,6 +86,12 @@ struct AxesSpread {
 /// The spread of `axes` (unit vectors); the defaults when there are none.
 AxesSpread spread_of_axes(std::span<const Vector3<double>> axes);
 
+/// Axes of the motions used within this angle of one direction (95th percentile, AxesSpread)
+/// are too close to parallel: the rotation about that direction and the translation along it
+/// rest on the few motions that leave it, and any systematic error is amplified (Schmidt et al.
+/// 2003, section 4; Tsai & Lenz 1989 recommend axes far apart).
+inline constexpr double min_axis_spread_deg = 15;
+
 /// Condition numbers of the linear solve above this are reported (a note; the verdict rests on
 /// the uncertainty of the refined result). Motions with well-spread axes give 1 to 6.
 inline constexpr double high_condition_number = 20;

@@ -70,13 +70,14 @@ CameraInfo camera_info_of(const hw::Intrinsics& in) {
 
 Pose pose_of(const Eigen::Matrix4d& m) { return Pose::from_matrix(m); }
 
+Eigen::Matrix4d matrix_of(const Pose& p) { return p.to_matrix(); }
+
 std::vector<std::array<double, 2>> corners_of(const std::vector<cv::Point2f>& points) {
   std::vector<std::array<double, 2>> out;
   out.reserve(points.size());
   for (const auto& p : points) out.push_back({double(p.x), double(p.y)});
   return out;
 }
-Eigen::Matrix4d matrix_of(const Pose& p) { return p.to_matrix(); }
 
 void set_detection_extra(SessionFrame& f, const FrameDetectionInfo& info) {
   nlohmann::ordered_json d = {{"found", info.found}};

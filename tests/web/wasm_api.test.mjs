@@ -117,6 +117,7 @@ test('degenerate data (parallel rotation axes) gives the CLI message', () => {
   assert.ok(in_range.length > 0);
   const s = a.views.axes_spread;
   assert.ok(s.spread_deg < 1e-4, `spread ${s.spread_deg}`);
+  assert.equal(s.near_parallel, true);
   const p = s.principal_camera_axis, l = s.least_camera_axis;
   assert.ok(Math.abs(Math.abs(p[0] * first[0] + p[1] * first[1] + p[2] * first[2]) - 1) < 1e-9, `principal ${p} against ${first}`);
   assert.ok(Math.abs(l[0] * first[0] + l[1] * first[1] + l[2] * first[2]) < 1e-9, `left-out ${l} not perpendicular`);

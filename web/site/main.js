@@ -313,7 +313,7 @@ function clear_result() {
 /** The spread of a failed session's axes when it explains the failure (near-parallel), or null. */
 function failure_spread(out) {
   const s = out.views?.axes_spread;
-  return s && s.spread_deg < 15 && out.failure === 'degenerate' ? s : null;
+  return s?.near_parallel && out.failure === 'degenerate' ? s : null;
 }
 function failure_counts(out) {
   const [min_deg, max_deg] = out.views.angle_range_deg;
@@ -349,8 +349,9 @@ async function run_review() {
     // advice on what to record.
     if (out.kind === 'calibration' && out.views?.motions?.length) {
       views_axes ??= new View3D($('view-axes'));
-      views_axes.set(axes_scene(out.views, failure_spread(out)));
-      $('axes-why').textContent = axes_why_text(failure_spread(out), out.failure, failure_counts(out));
+      const spread = failure_spread(out);
+      views_axes.set(axes_scene(out.views, spread));
+      $('axes-why').textContent = axes_why_text(spread, out.failure, failure_counts(out));
     }
     if (out.kind === 'calibration') {
       const next = await review_solver.run({ type: 'next_pose', session: state.session_text, options });

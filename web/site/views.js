@@ -83,6 +83,7 @@ export class View3D {
     this.container = container;
     this.scene_data = null;
     this.overlay_data = { lines: [], points: [], triads: [] };
+    this.overlay_lines = [];
     this.user_moved = false;
     if (use_webgl) this.init_three(); else this.init_canvas();
     container.addEventListener('dblclick', () => { this.user_moved = false; this.fit(); this.render(); });
@@ -138,12 +139,9 @@ export class View3D {
     this.user_moved = false;
     if (this.renderer) {
       build_group(this.group, scene, this.lines, this.bounds);
-      build_group(this.overlay, { points: [] }, [], this.bounds);
       this.fit();
     }
-    this.overlay_data = { lines: [], points: [], triads: [] };
-    this.overlay_lines = [];
-    this.render();
+    this.set_overlay({});  // an overlay belongs to the scene it was laid on
   }
   /** Lines, points and triads over the scene, in its bounds (replacing the earlier overlay). */
   set_overlay(part) {
@@ -343,11 +341,11 @@ export function axes_scene(views, spread) {
     { points: [[0, 0, 0], [1.3 * x, 1.3 * y, 1.3 * z]], colour, width: 2 }));
   if (spread) {
     const p = spread.principal_camera_axis, minus = p.map((v) => -v);
-    lines.push({ points: [minus.map((v) => 1.25 * v), p.map((v) => 1.25 * v)], colour: colours.why, width: 3, why: true });
+    lines.push({ points: [minus.map((v) => 1.25 * v), p.map((v) => 1.25 * v)], colour: colours.why, width: 3 });
     // At least 3 degrees wide, so that exactly parallel axes still show a ring.
     const ring = Math.max(3, spread.spread_deg);
-    lines.push({ points: sphere_circle(p, ring), colour: colours.why, width: 2, why: true });
-    lines.push({ points: sphere_circle(minus, ring), colour: colours.why, width: 2, why: true });
+    lines.push({ points: sphere_circle(p, ring), colour: colours.why, width: 2 });
+    lines.push({ points: sphere_circle(minus, ring), colour: colours.why, width: 2 });
   }
   return { lines, points, triads: [], unit_sphere: true };
 }
