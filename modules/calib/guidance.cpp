@@ -446,28 +446,46 @@ NextPose generic(std::span<const Observation> frames, Setup setup, const Guidanc
       const auto aa = A.canonical().to_axis_angle();
       if (aa.angle > 2 * deg) S += aa.axis * aa.axis.transpose() * aa.angle;
     }
-  Vector3<double> axis = Vector3<double>::UnitX();
-  if (S.trace() > 0) axis = symmetric_eigen(S).vectors.col(0);
-  const double angle = std::min(30.0, o.max_step ? o.max_step->rotation_deg : 30.0) * deg;
-  Pose next;
-  std::string trocar_note;
-  if (fl) {
-    // Through the trocar: tilt about an axis through it, perpendicular to the shaft. Not capped
-    // by how well the point is known (as suggest_next_pose's steps are): a first step is for the
-    // operator, who pivots about the real trocar; the note says how far off the pose may be.
-    const Vector3<double> shaft = now.base_T_hand.q.rotate(fl->line_direction);
-    Vector3<double> a = setup == Setup::eye_in_hand ? now.base_T_hand.q.rotate(axis) : axis;
-    a -= shaft * shaft.dot(a);
-    if (a.norm() < 1e-6) a = orthogonal(shaft);
-    next = rotate_about(now.base_T_hand, fl->point, Quat::from_axis_angle(a.normalized(), angle));
-    if (3 * fl->point_sigma > o.trocar_tolerance)
-      trocar_note = "; the trocar point is known to " + fixed_number(3 * fl->point_sigma, 1) +
-                    (unit.empty() ? "" : " " + unit) + " (3 sigma) only: pivot about the real one";
-  } else if (setup == Setup::eye_in_hand) {
-    next = now.base_T_hand * Pose{Quat::from_axis_angle(axis, angle), Vector3<double>::Zero()};
-  } else {
-    next = rotate_about(now.base_T_hand, now.base_T_hand.t, Quat::from_axis_angle(axis, angle));
+  // The axis the recorded motions lack most first; when the robot cannot reach that step
+  // (GuidanceOptions::reachable), the opposite turn, the other axes, then half the angle.
+  Matrix3<double> axes = Matrix3<double>::Identity();
+  if (S.trace() > 0) axes = symmetric_eigen(S).vectors;
+  const double full_angle = std::min(30.0, o.max_step ? o.max_step->rotation_deg : 30.0) * deg;
+  const auto step = [&](const Vector3<double>& axis, double angle) {
+    if (fl) {
+      // Through the trocar: tilt about an axis through it, perpendicular to the shaft. Not capped
+      // by how well the point is known (as suggest_next_pose's steps are): a first step is for
+      // the operator, who pivots about the real trocar; the note says how far off it may be.
+      const Vector3<double> shaft = now.base_T_hand.q.rotate(fl->line_direction);
+      Vector3<double> a = setup == Setup::eye_in_hand ? now.base_T_hand.q.rotate(axis) : axis;
+      a -= shaft * shaft.dot(a);
+      if (a.norm() < 1e-6) a = orthogonal(shaft);
+      return rotate_about(now.base_T_hand, fl->point, Quat::from_axis_angle(a.normalized(), angle));
+    }
+    if (setup == Setup::eye_in_hand)
+      return now.base_T_hand * Pose{Quat::from_axis_angle(axis, angle), Vector3<double>::Zero()};
+    return rotate_about(now.base_T_hand, now.base_T_hand.t, Quat::from_axis_angle(axis, angle));
+  };
+  double angle = full_angle;
+  Pose next = step(Vector3<double>(axes.col(0)), angle);
+  if (o.reachable && !o.reachable(next)) {
+    [&] {
+      for (const double scale : {1.0, 0.5})
+        for (int k = 0; k < 3; ++k)
+          for (const double sign : {1.0, -1.0})
+            if (const Pose candidate =
+                    step(Vector3<double>(sign * axes(0, k), sign * axes(1, k), sign * axes(2, k)), scale * full_angle);
+                o.reachable(candidate)) {
+              next = candidate;
+              angle = scale * full_angle;
+              return;
+            }
+    }();
   }
+  std::string trocar_note;
+  if (fl && 3 * fl->point_sigma > o.trocar_tolerance)
+    trocar_note = "; the trocar point is known to " + fixed_number(3 * fl->point_sigma, 1) +
+                  (unit.empty() ? "" : " " + unit) + " (3 sigma) only: pivot about the real one";
   PoseSuggestion sug;
   sug.base_T_hand = next;
   sug.from_frame = now.index;

@@ -488,7 +488,10 @@ void run(const RecordArgs& a) {
   std::optional<hw::JointValues> target;  // where --guided sends the robot before the next frame
   std::optional<PoseSuggestion> target_suggestion;
   bool reached = false, driving = false;
-  std::optional<Fulcrum> trocar;  // the last trocar point found in the frames
+  std::optional<Fulcrum> trocar;          // the last trocar point found in the frames
+  StepLimit last_step;                    // of the suggestion the robot was last sent to
+  std::optional<StepLimit> retreat_step;  // after a frame without the target: smaller steps
+  int retreats = 0;                       // in a row
   for (int k = 0; k < todo; ++k) {
     if (target) {
       on_link(s, session_path, [&] {
@@ -550,6 +553,7 @@ void run(const RecordArgs& a) {
     if (have_intrinsics && !a.no_advice) {
       const hw::JointValues now = q;
       GuidanceOptions g = guidance;
+      if (retreat_step) g.max_step = retreat_step;
       if (a.guided) {
         g.reachable = [&model, now](const Pose& H) {
           const hw::IkResult ik = model.inverse(matrix_of(H), now, 300);
@@ -573,6 +577,29 @@ void run(const RecordArgs& a) {
         reached = true;
         break;
       }
+      // Guided to a pose where the target is not found (the estimate that sent the robot there
+      // was off): back to the last pose where it was seen, and half the step from there.
+      if (a.guided && driving && !f.camera_T_target) {
+        const auto seen = std::find_if(s.frames.rbegin(), s.frames.rend(), [](const SessionFrame& x) {
+          return x.camera_T_target && x.joints && x.joints->size() == 7;
+        });
+        if (seen == s.frames.rend() || ++retreats > 4)
+          throw Failure(exit_cannot_calibrate,
+                        fmt::format("guidance cannot go on (the target was out of view after {} smaller steps); {} "
+                                    "frames are saved in {}",
+                                    retreats - 1, s.frames.size(), session_path.string()));
+        hw::JointValues back{};
+        std::copy(seen->joints->begin(), seen->joints->end(), back.begin());
+        target = back;
+        retreat_step = StepLimit{std::max(0.5 * last_step.rotation_deg, 1.0), 0.5 * last_step.translation};
+        last_step = *retreat_step;
+        fmt::print(
+            stderr,
+            "hec record:   the target is out of view: back to frame {}'s pose, then steps of at most {:.1f} deg\n",
+            seen->index, retreat_step->rotation_deg);
+        continue;
+      }
+      if (f.camera_T_target) retreats = 0;
       // Guided: go to the best reachable suggestion once there is an estimate of X and, unless
       // told there is none, the trocar point is known; until then the robot's operator (or the
       // simulator's path) moves it, following the generic first steps printed above.
@@ -585,14 +612,17 @@ void run(const RecordArgs& a) {
                    "(give --fulcrum x,y,z, or --fulcrum none for a robot without one)\n");
       // Once it has been driven, the robot stays where it is sent: it must be sent on.
       if (a.guided && (informed || driving) && trocar_known && advice.next && !advice.next->suggestions.empty()) {
-        const PoseSuggestion& best = advice.next->suggestions.front();
-        const hw::IkResult ik = model.inverse(matrix_of(best.base_T_hand), now, 300);
-        if (ik.position_error < 0.2 && ik.rotation_error < 0.02 * deg && model.check_limits(ik.q).empty()) {
-          target = ik.q;
-          target_suggestion = best;
-        } else {
-          fmt::print(stderr, "hec record:   the suggested pose is out of the robot's reach\n");
+        for (const PoseSuggestion& sug : advice.next->suggestions) {  // best first
+          const hw::IkResult ik = model.inverse(matrix_of(sug.base_T_hand), now, 300);
+          if (ik.position_error < 0.2 && ik.rotation_error < 0.02 * deg && model.check_limits(ik.q).empty()) {
+            target = ik.q;
+            target_suggestion = sug;
+            last_step = StepLimit{sug.step_rotation_deg, sug.step_translation};
+            break;
+          }
         }
+        if (!target) fmt::print(stderr, "hec record:   the suggested pose is out of the robot's reach\n");
+        retreat_step.reset();
       }
       if (a.guided && driving && !target)
         throw Failure(exit_cannot_calibrate,

@@ -227,6 +227,34 @@ TEST_CASE("too little data: a generic suggestion about a new axis; no usable fra
   }
 }
 
+TEST_CASE("a generic step the robot cannot reach: another axis or a smaller turn that it can") {
+  const auto g = guidance_scenario(GuidanceScenarioKind::free_robot, 2);
+  auto frames = start_frames(g);
+  frames.resize(2);
+  GuidanceOptions o = options_for(g);
+  const NextPose free = suggest_next_pose(frames, g.setup, mm_options(), o);
+  REQUIRE(free.basis == "generic");
+  const Pose first = free.suggestions.front().base_T_hand;
+  // A robot that cannot reach the first choice, nor anything turned 20 degrees or more from now.
+  const Pose now = frames.back().base_T_hand;
+  int asked = 0;
+  o.reachable = [&](const Pose& H) {
+    ++asked;
+    return angle_between(H.q, first.q) > 1 * deg && angle_between(H.q, now.q) < 20 * deg;
+  };
+  const NextPose limited = suggest_next_pose(frames, g.setup, mm_options(), o);
+  REQUIRE(limited.suggestions.size() == 1);
+  const PoseSuggestion& s = limited.suggestions.front();
+  CHECK(asked > 1);
+  CHECK(o.reachable(s.base_T_hand));
+  CHECK(s.step_rotation_deg == doctest::Approx(15));
+  CHECK(angle_between(s.base_T_hand.q, now.q) / deg == doctest::Approx(15).epsilon(1e-6));
+  // Nothing reachable: the first choice stays, for the caller to report.
+  o.reachable = [](const Pose&) { return false; };
+  const NextPose none = suggest_next_pose(frames, g.setup, mm_options(), o);
+  CHECK(angle_between(none.suggestions.front().base_T_hand.q, first.q) < 1e-9);
+}
+
 TEST_CASE(
     "generic first steps at a trocar: a real motion through the trocar, and a note when the point is poorly known") {
   // Six poses through the trocar in a narrow cone, two of them with the target seen: too little
