@@ -9,7 +9,8 @@
 // robot's accuracy as a prior; taken as exact, noisy hand poses make X worse than the pose
 // criterion's. On simulated endoscope corners (tests/hw/test_image_criterion.cpp, 20 seeds) X's
 // error is 0.24x / 0.17x (rotation / translation) the pose criterion's without robot noise and
-// 0.75x / 0.59x with it, corrections on.
+// 0.75x / 0.59x with it, corrections on. Optionally the nine intrinsics are refined with them
+// (tests/calib/test_image.cpp: from 3 % / 8 px / 20 % off, errors within their reported sigma).
 module;
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
@@ -17,6 +18,7 @@ module;
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <span>
 #include <utility>
@@ -57,6 +59,30 @@ struct CameraModel {
     J.row(1) *= fy;
     return {Eigen::Vector2d(fx * xd + cx, fy * yd + cy), J};
   }
+
+  /// The nine intrinsics as one vector: fx fy cx cy k1 k2 p1 p2 k3.
+  Eigen::Matrix<double, 9, 1> parameters() const {
+    Eigen::Matrix<double, 9, 1> v;
+    v << fx, fy, cx, cy, distortion[0], distortion[1], distortion[2], distortion[3], distortion[4];
+    return v;
+  }
+  static CameraModel from_parameters(const Eigen::Matrix<double, 9, 1>& v) {
+    return CameraModel{v[0], v[1], v[2], v[3], {v[4], v[5], v[6], v[7], v[8]}};
+  }
+
+  /// The pixel's derivative by the intrinsics (parameters() order) at a camera-frame point.
+  Eigen::Matrix<double, 2, 9> intrinsics_jacobian(const Eigen::Vector3d& p) const {
+    const auto [k1, k2, p1, p2, k3] = distortion;
+    const double iz = 1 / p.z(), x = p.x() * iz, y = p.y() * iz;
+    const double r2 = x * x + y * y, r4 = r2 * r2, r6 = r4 * r2;
+    const double radial = 1 + k1 * r2 + k2 * r4 + k3 * r6;
+    const double xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x);
+    const double yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y;
+    Eigen::Matrix<double, 2, 9> J;
+    J << xd, 0, 1, 0, fx * x * r2, fx * x * r4, fx * 2 * x * y, fx * (r2 + 2 * x * x), fx * x * r6,  //
+        0, yd, 0, 1, fy * y * r2, fy * y * r4, fy * (r2 + 2 * y * y), fy * 2 * x * y, fy * y * r6;
+    return J;
+  }
 };
 
 /// One frame as the image criterion sees it: the robot's pose and the detected image points,
@@ -81,6 +107,10 @@ struct ImageRefinementResult {
   /// With hand corrections: each frame's (rotation vector, translation) in the base frame,
   /// applied on the left of its base_T_hand.
   std::vector<Eigen::Matrix<double, 6, 1>> hand_corrections;
+  /// The intrinsics: refined with ImageRefinementOptions::refine_intrinsics, else as given; and
+  /// their covariance (CameraModel::parameters() order) when refined and determined.
+  CameraModel camera;
+  std::optional<Eigen::Matrix<double, 9, 9>> camera_covariance;
 };
 
 /// The residuals (predicted minus measured pixel) of one frame's corners and, when `J` is
@@ -90,7 +120,8 @@ struct ImageRefinementResult {
 void image_residuals(const Pose& X, const Pose& Y, const Pose& base_T_hand, std::span<const Eigen::Vector2d> corners,
                      std::span<const Eigen::Vector3d> target_points, const CameraModel& cam, Setup setup,
                      std::vector<Eigen::Vector2d>& r, std::vector<Eigen::Matrix<double, 2, 12>>* J,
-                     std::vector<Eigen::Matrix<double, 2, 6>>* J_hand = nullptr) {
+                     std::vector<Eigen::Matrix<double, 2, 6>>* J_hand = nullptr,
+                     std::vector<Eigen::Matrix<double, 2, 9>>* J_camera = nullptr) {
   const Pose G = setup == Setup::eye_in_hand ? base_T_hand.inverse() : base_T_hand;
   const Pose C = X.inverse() * G * Y;  // camera_T_target
   const Eigen::Matrix3d RxT = X.rotation_matrix().transpose(), Ry = Y.rotation_matrix();
@@ -98,6 +129,7 @@ void image_residuals(const Pose& X, const Pose& Y, const Pose& base_T_hand, std:
   r.resize(corners.size());
   if (J) J->resize(corners.size());
   if (J && J_hand) J_hand->resize(corners.size());
+  if (J && J_camera) J_camera->resize(corners.size());
   const Eigen::Matrix3d Rh = base_T_hand.rotation_matrix();
   for (std::size_t k = 0; k < corners.size(); ++k) {
     const Eigen::Vector3d& P = target_points[k];
@@ -118,6 +150,7 @@ void image_residuals(const Pose& X, const Pose& Y, const Pose& base_T_hand, std:
     dp.block<3, 3>(0, 6) = -M * cross_matrix(RyP);
     dp.block<3, 3>(0, 9) = M;
     (*J)[k] = Jp * dp;
+    if (J_camera) (*J_camera)[k] = cam.intrinsics_jacobian(pc);
     if (J_hand) {
       // base_T_hand <- (Exp(w) Rh, th + d). Eye-in-hand p_camera = Rx^T (Rh^T (b - w x b - d) - tx),
       // b = Y P - th; eye-to-hand p_camera = Rx^T (Rh Q + th + w x (Rh Q) + d - tx), Q = Y P.
@@ -139,8 +172,9 @@ void image_residuals(const Pose& X, const Pose& Y, const Pose& base_T_hand, std:
 void image_residuals(const Pose& X, const Pose& Y, const ImageObservation& f,
                      std::span<const Eigen::Vector3d> target_points, const CameraModel& cam, Setup setup,
                      std::vector<Eigen::Vector2d>& r, std::vector<Eigen::Matrix<double, 2, 12>>* J,
-                     std::vector<Eigen::Matrix<double, 2, 6>>* J_hand = nullptr) {
-  image_residuals(X, Y, f.base_T_hand, f.corners, target_points, cam, setup, r, J, J_hand);
+                     std::vector<Eigen::Matrix<double, 2, 6>>* J_hand = nullptr,
+                     std::vector<Eigen::Matrix<double, 2, 9>>* J_camera = nullptr) {
+  image_residuals(X, Y, f.base_T_hand, f.corners, target_points, cam, setup, r, J, J_hand, J_camera);
 }
 
 /// How the image criterion treats the robot's poses.
@@ -151,26 +185,33 @@ struct ImageRefinementOptions {
   /// poses are taken as exact.
   double robot_rotation_sigma = 0, robot_translation_sigma = 0;
   int max_iterations = 50;
+  /// Also refine the nine intrinsics (focal lengths, principal point, distortion) of the
+  /// camera model given, which is then the starting point.
+  bool refine_intrinsics = false;
 };
 
-/// Refines X and Y on the reprojection error of all corners: iteratively reweighted
-/// Levenberg-Marquardt with a Huber loss (threshold 1.345 times the robust scale, the scale
-/// re-estimated from the errors every outer round). With hand corrections the normal equations
-/// have a block for X, Y and one per frame; the frames' blocks are eliminated (Schur
-/// complement), so a step costs O(frames). Frames need as many corners as target points.
+/// Refines X and Y (and optionally the intrinsics) on the reprojection error of all corners:
+/// iteratively reweighted Levenberg-Marquardt with a Huber loss (threshold 1.345 times the
+/// robust scale, the scale re-estimated from the errors every outer round). With hand
+/// corrections the normal equations have a block for X, Y (and the intrinsics) and one per
+/// frame; the frames' blocks are eliminated (Schur complement), so a step costs O(frames).
+/// Frames need as many corners as target points.
 ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<const ImageObservation> frames,
-                                   std::span<const Eigen::Vector3d> target_points, const CameraModel& cam, Setup setup,
+                                   std::span<const Eigen::Vector3d> target_points, const CameraModel& cam0, Setup setup,
                                    const ImageRefinementOptions& opt = {}) {
   using Vec6 = Eigen::Matrix<double, 6, 1>;
-  using Vec12 = Eigen::Matrix<double, 12, 1>;
   using Mat6 = Eigen::Matrix<double, 6, 6>;
-  using Mat12 = Eigen::Matrix<double, 12, 12>;
+  using Vec9 = Eigen::Matrix<double, 9, 1>;
+  using Vec = Eigen::VectorXd;
+  using Mat = Eigen::MatrixXd;
   const bool correct = opt.robot_rotation_sigma > 0 && opt.robot_translation_sigma > 0;
-  ImageRefinementResult res{X0, Y0, std::nullopt, 0, 0, {}, 0, 0, {}};
+  const Eigen::Index P = opt.refine_intrinsics ? 21 : 12;  // X, Y [, intrinsics]
+  ImageRefinementResult res{X0, Y0, std::nullopt, 0, 0, {}, 0, 0, {}, cam0, std::nullopt};
   std::vector<Vec6> d(frames.size(), Vec6::Zero());  // hand corrections
   std::vector<Eigen::Vector2d> r;
   std::vector<Eigen::Matrix<double, 2, 12>> J;
   std::vector<Eigen::Matrix<double, 2, 6>> Jh;
+  std::vector<Eigen::Matrix<double, 2, 9>> Jc;
   // Frame i's hand pose with its correction.
   auto hand = [&](std::size_t i, const std::vector<Vec6>& di) {
     return correct ? perturb_left(frames[i].base_T_hand, di[i]) : frames[i].base_T_hand;
@@ -178,7 +219,7 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
   double huber = 0;           // threshold of the current round
   Vec6 prior = Vec6::Zero();  // prior weights (in squared pixels per squared unit), per component
   auto rho = [&](double e) { return e <= huber ? e * e : 2 * huber * e - huber * huber; };
-  auto errors = [&](const Pose& X, const Pose& Y, const std::vector<Vec6>& di) {
+  auto errors = [&](const Pose& X, const Pose& Y, const CameraModel& cam, const std::vector<Vec6>& di) {
     std::vector<double> e;
     for (std::size_t i = 0; i < frames.size(); ++i) {
       image_residuals(X, Y, hand(i, di), frames[i].corners, target_points, cam, setup, r, nullptr);
@@ -186,48 +227,55 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
     }
     return e;
   };
-  auto cost = [&](const Pose& X, const Pose& Y, const std::vector<Vec6>& di) {
+  auto cost = [&](const Pose& X, const Pose& Y, const CameraModel& cam, const std::vector<Vec6>& di) {
     double c = 0;
-    for (double e : errors(X, Y, di)) c += rho(e);
+    for (double e : errors(X, Y, cam, di)) {
+      if (!std::isfinite(e)) return std::numeric_limits<double>::infinity();
+      c += rho(e);
+    }
     if (correct)
       for (const auto& v : di) c += v.dot(prior.cwiseProduct(v));
     return c;
   };
-  // Gauss-Newton blocks at the current estimate: A, g for X and Y; per frame B (X, Y by the
-  // hand), D (hand by hand, with the prior) and its gradient.
-  Mat12 A;
-  Vec12 gA;
-  std::vector<Eigen::Matrix<double, 12, 6>> B(frames.size());
+  // Gauss-Newton blocks at the current estimate: A, g for X, Y (and the intrinsics); per frame
+  // B (those by the hand), D (hand by hand, with the prior) and its gradient.
+  Mat A(P, P);
+  Vec gA(P);
+  std::vector<Mat> B(frames.size());
   std::vector<Mat6> D(frames.size());
   std::vector<Vec6> gD(frames.size());
   double weighted_sq = 0;
+  Eigen::Matrix<double, 2, Eigen::Dynamic> Jk(2, P);
   auto linearise = [&]() {
     A.setZero();
     gA.setZero();
     weighted_sq = 0;
     for (std::size_t i = 0; i < frames.size(); ++i) {
-      image_residuals(res.X, res.Y, hand(i, d), frames[i].corners, target_points, cam, setup, r, &J,
-                      correct ? &Jh : nullptr);
+      image_residuals(res.X, res.Y, hand(i, d), frames[i].corners, target_points, res.camera, setup, r, &J,
+                      correct ? &Jh : nullptr, opt.refine_intrinsics ? &Jc : nullptr);
       if (correct) {
-        B[i].setZero();
+        B[i].setZero(P, 6);
         D[i] = prior.asDiagonal();
         gD[i] = prior.cwiseProduct(d[i]);
       }
       for (std::size_t k = 0; k < r.size(); ++k) {
         const double e = r[k].norm(), w = e <= huber ? 1.0 : huber / e;  // IRLS weight of rho
-        A.noalias() += w * J[k].transpose() * J[k];
-        gA.noalias() += w * J[k].transpose() * r[k];
+        Jk.leftCols<12>() = J[k];
+        if (opt.refine_intrinsics) Jk.rightCols<9>() = Jc[k];
+        A.noalias() += w * Jk.transpose() * Jk;
+        gA.noalias() += w * Jk.transpose() * r[k];
         weighted_sq += w * e * e;
         if (correct) {
-          B[i].noalias() += w * J[k].transpose() * Jh[k];
+          B[i].noalias() += w * Jk.transpose() * Jh[k];
           D[i].noalias() += w * Jh[k].transpose() * Jh[k];
           gD[i].noalias() += w * Jh[k].transpose() * r[k];
         }
       }
     }
   };
-  // The reduced system for X and Y with damping lambda (the frames eliminated): S, gS.
-  auto reduced = [&](double lambda, Mat12& S, Vec12& gS, std::vector<Mat6>* D_inverse) {
+  // The reduced system for X, Y (and the intrinsics) with damping lambda, the frames
+  // eliminated: S, gS.
+  auto reduced = [&](double lambda, Mat& S, Vec& gS, std::vector<Mat6>* D_inverse) {
     S = A;
     S.diagonal() *= 1 + lambda;
     gS = gA;
@@ -243,7 +291,7 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
     }
   };
   for (int round = 0; round < 5; ++round) {
-    std::vector<double> e = errors(res.X, res.Y, d);
+    std::vector<double> e = errors(res.X, res.Y, res.camera, d);
     if (e.empty()) return res;
     std::nth_element(e.begin(), e.begin() + std::ptrdiff_t(e.size() / 2), e.end());
     const double scale = std::max(1e-12, 1.4826 * e[e.size() / 2]);
@@ -254,17 +302,17 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
                    pt = scale * scale / (opt.robot_translation_sigma * opt.robot_translation_sigma);
       prior << pr, pr, pr, pt, pt, pt;
     }
-    double current = cost(res.X, res.Y, d), lambda = 1e-3;
+    double current = cost(res.X, res.Y, res.camera, d), lambda = 1e-3;
     bool moved = false;
     for (int it = 0; it < opt.max_iterations; ++it) {
       linearise();
       bool improved = false;
       for (int tries = 0; tries < 10 && !improved; ++tries) {
-        Mat12 S;
-        Vec12 gS;
+        Mat S;
+        Vec gS;
         std::vector<Mat6> Di;
         reduced(lambda, S, gS, &Di);
-        const Vec12 step = -S.ldlt().solve(gS);
+        const Vec step = -S.ldlt().solve(gS);
         std::vector<Vec6> dc = d;
         double local = 0;
         if (correct)
@@ -273,12 +321,16 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
             dc[i] += di;
             local += di.squaredNorm();
           }
-        const auto [Xc, Yc] = perturb_joint(res.X, res.Y, step);
-        const double c = cost(Xc, Yc, dc);
+        const auto [Xc, Yc] = perturb_joint(res.X, res.Y, Eigen::Matrix<double, 12, 1>(step.head<12>()));
+        const CameraModel camc = opt.refine_intrinsics
+                                     ? CameraModel::from_parameters(res.camera.parameters() + Vec9(step.tail<9>()))
+                                     : res.camera;
+        const double c = cost(Xc, Yc, camc, dc);
         if (c < current) {
           const double gain = current - c;
           res.X = Xc;
           res.Y = Yc;
+          res.camera = camc;
           d = std::move(dc);
           current = c;
           lambda = std::max(1e-9, lambda / 10);
@@ -293,18 +345,18 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
     }
     if (!moved) break;  // the scale of the next round would be the same
   }
-  // Covariance: the weighted information of X and Y with the frames' corrections eliminated,
-  // inverted, times the weighted residual variance per degree of freedom (2 per corner, 12
-  // parameters).
+  // Covariance: the weighted information of the parameters with the frames' corrections
+  // eliminated, inverted, times the weighted residual variance per degree of freedom (2 per
+  // corner, P parameters).
   linearise();
-  Mat12 S;
-  Vec12 gS;
+  Mat S;
+  Vec gS;
   reduced(0, S, gS, nullptr);
   std::size_t n = 0;
   double total = 0;
   res.frame_rms_px.clear();
   for (std::size_t i = 0; i < frames.size(); ++i) {
-    image_residuals(res.X, res.Y, hand(i, d), frames[i].corners, target_points, cam, setup, r, nullptr);
+    image_residuals(res.X, res.Y, hand(i, d), frames[i].corners, target_points, res.camera, setup, r, nullptr);
     double sq = 0;
     for (const auto& v : r) sq += v.squaredNorm();
     res.frame_rms_px.push_back(r.empty() ? 0.0 : std::sqrt(sq / double(r.size())));
@@ -314,12 +366,15 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
   res.corners = n;
   res.rms_px = n ? std::sqrt(total / double(n)) : 0.0;
   if (correct) res.hand_corrections = d;
-  const std::ptrdiff_t dof = 2 * std::ptrdiff_t(n) - 12;
+  const std::ptrdiff_t dof = 2 * std::ptrdiff_t(n) - P;
   if (dof > 0) {
-    const Eigen::FullPivLU<Mat12> lu(S);
+    const Eigen::FullPivLU<Mat> lu(S);
     if (lu.isInvertible()) {
-      const Mat12 C = lu.inverse() * (weighted_sq / double(dof));
-      if (C.allFinite()) res.X_covariance = C.topLeftCorner<6, 6>();
+      const Mat C = lu.inverse() * (weighted_sq / double(dof));
+      if (C.allFinite()) {
+        res.X_covariance = C.topLeftCorner<6, 6>();
+        if (opt.refine_intrinsics) res.camera_covariance = C.bottomRightCorner<9, 9>();
+      }
     }
   }
   res.X.q = res.X.q.canonical();

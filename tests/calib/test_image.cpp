@@ -36,6 +36,27 @@ TEST_CASE("the projection's Jacobian matches central differences, distortion inc
   }
 }
 
+TEST_CASE("the projection's Jacobian by the nine intrinsics matches central differences") {
+  const CameraModel c = endoscope_camera();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int k = 0; k < 200; ++k) {
+    const Eigen::Vector3d p(40 * u(rng), 30 * u(rng), 100 + 30 * u(rng));
+    const Eigen::Matrix<double, 2, 9> J = c.intrinsics_jacobian(p);
+    for (int j = 0; j < 9; ++j) {
+      const double h = j < 4 ? 1e-3 : 1e-6;  // pixels; distortion coefficients
+      Eigen::Matrix<double, 9, 1> a = c.parameters(), b = a;
+      a[j] += h;
+      b[j] -= h;
+      const Eigen::Vector2d numeric =
+          (CameraModel::from_parameters(a).project(p) - CameraModel::from_parameters(b).project(p)) / (2 * h);
+      CAPTURE(j);
+      CHECK((J.col(j) - numeric).norm() < 1e-5 * (1 + numeric.norm()));
+    }
+  }
+  CHECK(CameraModel::from_parameters(c.parameters()).parameters() == c.parameters());
+}
+
 TEST_CASE("the residuals' Jacobians by X, Y and the hand pose match central differences, both setups") {
   for (const Setup setup : {Setup::eye_in_hand, Setup::eye_to_hand}) {
     const ImageScene s = make_scene(4, 11, setup, 0.3);
@@ -118,4 +139,47 @@ TEST_CASE("outlying corners are down-weighted by the Huber loss") {
   CHECK(rotation_error_deg(spoiled.X, clean.X) < 0.05);
   CHECK(translation_error(spoiled.X, clean.X) < 0.3);
   CHECK(spoiled.frame_rms_px[2] > 5 * spoiled.frame_rms_px[1]);
+}
+
+TEST_CASE("refine_intrinsics recovers perturbed intrinsics, within their reported sigma, both setups") {
+  for (const Setup setup : {Setup::eye_in_hand, Setup::eye_to_hand}) {
+    double camera_sq = 0, x_sq = 0, worst_focal = 0;
+    int n = 0;
+    for (unsigned seed = 1; seed <= 10; ++seed) {
+      const ImageScene s = make_scene(20, seed, setup, 0.3);
+      // Start 3 % off in the focal lengths, 8 px in the principal point, the distortion 20 % off.
+      CameraModel start = s.camera;
+      start.fx *= 1.03;
+      start.fy *= 0.97;
+      start.cx += 8;
+      start.cy -= 6;
+      for (double& k : start.distortion) k *= 0.8;
+      ImageRefinementOptions o;
+      o.refine_intrinsics = true;
+      const auto fixed = refine_image(s.X, s.Y, s.frames, s.points, start, setup);
+      const auto r = refine_image(s.X, s.Y, s.frames, s.points, start, setup, o);
+      CAPTURE(seed);
+      CHECK(r.rms_px == doctest::Approx(0.3 * std::sqrt(2.0)).epsilon(0.15));
+      CHECK(fixed.rms_px > 3 * r.rms_px);  // the wrong intrinsics held fixed do not fit
+      REQUIRE(r.camera_covariance);
+      REQUIRE(r.X_covariance);
+      // The intrinsics and X, each in units of its reported covariance (chi-square per component).
+      const Eigen::Matrix<double, 9, 1> e = r.camera.parameters() - s.camera.parameters();
+      camera_sq += e.dot(r.camera_covariance->inverse() * e) / 9;
+      Eigen::Matrix<double, 6, 1> ex;  // r.X = perturb_left(s.X, ex)
+      ex << (r.X.q * s.X.q.conjugate()).canonical().to_rotation_vector(), r.X.t - s.X.t;
+      x_sq += ex.dot(r.X_covariance->inverse() * ex) / 6;
+      worst_focal = std::max({worst_focal, std::abs(e[0]), std::abs(e[1])});
+      ++n;
+    }
+    const double camera_rms = std::sqrt(camera_sq / n), x_rms = std::sqrt(x_sq / n);
+    MESSAGE(to_string(setup) << ": intrinsics started 3 % / 8 px / 20 % off, 10 seeds: RMS error over sigma "
+                             << camera_rms << " (intrinsics), " << x_rms << " (X); focal lengths within " << worst_focal
+                             << " px (started 12 px off)");
+    CHECK(camera_rms > 0.5);
+    CHECK(camera_rms < 1.6);
+    CHECK(x_rms > 0.5);
+    CHECK(x_rms < 1.6);
+    CHECK(worst_focal < 3.0);
+  }
 }
