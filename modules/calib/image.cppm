@@ -177,6 +177,104 @@ void image_residuals(const Pose& X, const Pose& Y, const ImageObservation& f,
   image_residuals(X, Y, f.base_T_hand, f.corners, target_points, cam, setup, r, J, J_hand, J_camera);
 }
 
+/// The accuracy of the robot's poses as the corners show it, for the hand corrections' prior.
+struct RobotAccuracy {
+  double rotation_sigma = 0;     ///< radians, per axis
+  double translation_sigma = 0;  ///< session unit, per axis
+  double pixel_sigma = 0;        ///< the corners' noise, per coordinate
+  std::size_t frames = 0;        ///< frames it is estimated from
+};
+
+/// Estimates the robot's accuracy by variance components. Each frame's corners alone determine a
+/// hand pose given X and Y (one Gauss-Newton step from the robot's: the correction d_i, with
+/// covariance C_i from the corners' information and the pixel noise). The corrections are the
+/// robot's error plus what the corners leave uncertain: d_i ~ N(0, C_i + R), R the robot's
+/// covariance, taken as sr^2 per rotation axis and st^2 per translation axis, estimated by its
+/// likelihood over a grid. The pixel noise comes from the residuals after each frame's own step.
+RobotAccuracy estimate_robot_accuracy(const Pose& X, const Pose& Y, std::span<const ImageObservation> frames,
+                                      std::span<const Eigen::Vector3d> target_points, const CameraModel& cam,
+                                      Setup setup) {
+  using Vec6 = Eigen::Matrix<double, 6, 1>;
+  using Mat6 = Eigen::Matrix<double, 6, 6>;
+  std::vector<Eigen::Vector2d> r;
+  std::vector<Eigen::Matrix<double, 2, 12>> J;
+  std::vector<Eigen::Matrix<double, 2, 6>> Jh;
+  std::vector<Vec6> steps;
+  std::vector<Mat6> info;
+  double pixel_sq = 0;
+  std::ptrdiff_t pixel_dof = 0;
+  for (const auto& f : frames) {
+    image_residuals(X, Y, f.base_T_hand, f.corners, target_points, cam, setup, r, &J, &Jh);
+    if (r.size() < 4) continue;
+    Mat6 H = Mat6::Zero();
+    Vec6 g = Vec6::Zero();
+    for (std::size_t k = 0; k < r.size(); ++k) {
+      H.noalias() += Jh[k].transpose() * Jh[k];
+      g.noalias() += Jh[k].transpose() * r[k];
+    }
+    const Eigen::LDLT<Mat6> ldlt(H);
+    if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0)) continue;
+    const Vec6 d = -ldlt.solve(g);
+    for (std::size_t k = 0; k < r.size(); ++k) pixel_sq += (r[k] + Jh[k] * d).squaredNorm();
+    pixel_dof += 2 * std::ptrdiff_t(r.size()) - 6;
+    steps.push_back(d);
+    info.push_back(H);
+  }
+  RobotAccuracy a;
+  a.frames = steps.size();
+  if (steps.empty() || pixel_dof <= 0) return a;
+  const double s2 = pixel_sq / double(pixel_dof);
+  a.pixel_sigma = std::sqrt(s2);
+  std::vector<Mat6> C(steps.size());
+  double dr = 0, dt = 0;
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    C[i] = info[i].ldlt().solve(Mat6::Identity()) * s2;
+    dr += steps[i].head<3>().squaredNorm();
+    dt += steps[i].tail<3>().squaredNorm();
+  }
+  // The likelihood of d_i ~ N(0, C_i + diag(sr^2 I, st^2 I)) over a grid of (sr, st), 1e-3 to
+  // 3 times the corrections' own RMS per axis in steps of about 20 %; the estimate is the mean
+  // under it (a log-uniform prior): a likelihood that is flat towards zero, as it is when the
+  // corners hide the robot's error in one block, gives a small value rather than none.
+  const double n = double(steps.size());
+  const auto grid = [](double rms) {
+    std::vector<double> g;
+    for (int k = 0; k < 45 && rms > 0; ++k) g.push_back(rms * 1e-3 * std::pow(3e3, k / 44.0));
+    return g;
+  };
+  const std::vector<double> gr = grid(std::sqrt(dr / n / 3)), gt = grid(std::sqrt(dt / n / 3));
+  std::vector<double> ll(gr.size() * gt.size(), -std::numeric_limits<double>::infinity());
+  for (std::size_t u = 0; u < gr.size(); ++u)
+    for (std::size_t v = 0; v < gt.size(); ++v) {
+      double sum = 0;
+      for (std::size_t i = 0; i < steps.size(); ++i) {
+        Mat6 V = C[i];
+        V.diagonal().head<3>().array() += gr[u] * gr[u];
+        V.diagonal().tail<3>().array() += gt[v] * gt[v];
+        const Eigen::LDLT<Mat6> l(V);
+        if (l.info() != Eigen::Success || !(l.vectorD().minCoeff() > 0)) {
+          sum = -std::numeric_limits<double>::infinity();
+          break;
+        }
+        sum -= 0.5 * (steps[i].dot(l.solve(steps[i])) + l.vectorD().array().log().sum());
+      }
+      ll[u * gt.size() + v] = sum;
+    }
+  const double top = ll.empty() ? 0.0 : *std::max_element(ll.begin(), ll.end());
+  if (!std::isfinite(top)) return a;
+  double mass = 0, mr = 0, mt = 0;
+  for (std::size_t u = 0; u < gr.size(); ++u)
+    for (std::size_t v = 0; v < gt.size(); ++v) {
+      const double w = std::exp(ll[u * gt.size() + v] - top);
+      mass += w;
+      mr += w * gr[u];
+      mt += w * gt[v];
+    }
+  a.rotation_sigma = mr / mass;
+  a.translation_sigma = mt / mass;
+  return a;
+}
+
 /// How the image criterion treats the robot's poses.
 struct ImageRefinementOptions {
   /// One-sigma accuracy of the robot's poses (radians, session length unit). With both positive

@@ -5,8 +5,10 @@
 #include <doctest/doctest.h>
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
+#include <string>
 #include <vector>
 
 #include "hw/vision/chessboard.hpp"
@@ -32,9 +34,14 @@ hw::Intrinsics intrinsics_of(const CameraModel& c) {
 struct Errors {
   double pose_rot = 0, pose_trans = 0, image_rot = 0, image_trans = 0;
   double image_sigma_ratio_sq = 0;  ///< translation error of X over its reported covariance, squared, per axis
+  RobotAccuracy estimated;          ///< the robot's accuracy as estimate_robot_accuracy finds it
 };
 
-Errors compare(unsigned seed, double robot_rotation_rad, double robot_translation, bool hand_corrections) {
+/// How the hand poses are treated: as exact, with the robot's true accuracy as the corrections'
+/// prior, or with the accuracy estimated from the corners.
+enum class Corrections { none, known, estimated };
+
+Errors compare(unsigned seed, double robot_rotation_rad, double robot_translation, Corrections corrections) {
   const auto s = make_scene(20, seed, Setup::eye_in_hand, 0.3, robot_rotation_rad, robot_translation);
   std::vector<cv::Point3f> object;
   for (const auto& p : s.points) object.emplace_back(float(p.x()), float(p.y()), float(p.z()));
@@ -48,17 +55,21 @@ Errors compare(unsigned seed, double robot_rotation_rad, double robot_translatio
     frames.push_back({f.index, f.base_T_hand, Pose::from_matrix(*p.camera_T_target)});
   }
   const CalibrationResult pose = calibrate(frames, s.setup, hec::testing::mm_options());
+  const RobotAccuracy estimated = estimate_robot_accuracy(pose.X, pose.Y, s.frames, s.points, s.camera, s.setup);
   ImageRefinementOptions o;
-  if (hand_corrections) {
+  if (corrections == Corrections::known) {
     o.robot_rotation_sigma = robot_rotation_rad;
     o.robot_translation_sigma = robot_translation;
+  } else if (corrections == Corrections::estimated) {
+    o.robot_rotation_sigma = estimated.rotation_sigma;
+    o.robot_translation_sigma = estimated.translation_sigma;
   }
   const ImageRefinementResult image = refine_image(pose.X, pose.Y, s.frames, s.points, s.camera, s.setup, o);
   REQUIRE(image.X_covariance);
   const Eigen::Vector3d e = image.X.t - s.X.t;
   const Eigen::Matrix3d C = image.X_covariance->bottomRightCorner<3, 3>();
   return {rotation_error_deg(pose.X, s.X), translation_error(pose.X, s.X), rotation_error_deg(image.X, s.X),
-          translation_error(image.X, s.X), e.dot(C.inverse() * e) / 3};
+          translation_error(image.X, s.X), e.dot(C.inverse() * e) / 3,     estimated};
 }
 
 }  // namespace
@@ -69,21 +80,31 @@ TEST_CASE("the image criterion's error of X is at most 0.8x the pose criterion's
   // hand poses as exact is worse than the pose criterion: printed, not required.
   struct Case {
     double rot, trans;
-    bool corrections, required;
+    Corrections corrections;
+    bool required;
   };
+  const std::string names[] = {"none", "known accuracy", "estimated accuracy"};
   for (const Case& c :
-       {Case{0, 0, false, true}, Case{0.02 * deg, 0.1, true, true}, Case{0.02 * deg, 0.1, false, false}}) {
+       {Case{0, 0, Corrections::none, true}, Case{0, 0, Corrections::estimated, true},
+        Case{0.02 * deg, 0.1, Corrections::known, true}, Case{0.02 * deg, 0.1, Corrections::estimated, true},
+        Case{0.02 * deg, 0.1, Corrections::none, false}}) {
     double pr = 0, pt = 0, ir = 0, it = 0, z = 0;
+    std::vector<double> est_r, est_t;
     for (unsigned seed = 1; seed <= 20; ++seed) {
       const Errors e = compare(seed, c.rot, c.trans, c.corrections);
       z += e.image_sigma_ratio_sq;
+      est_r.push_back(e.estimated.rotation_sigma / deg);
+      est_t.push_back(e.estimated.translation_sigma);
       pr += e.pose_rot * e.pose_rot;
       pt += e.pose_trans * e.pose_trans;
       ir += e.image_rot * e.image_rot;
       it += e.image_trans * e.image_trans;
     }
     pr = std::sqrt(pr / 20), pt = std::sqrt(pt / 20), ir = std::sqrt(ir / 20), it = std::sqrt(it / 20);
-    MESSAGE("robot noise " << c.rot / deg << " deg / " << c.trans << " mm, hand corrections " << c.corrections
+    std::sort(est_r.begin(), est_r.end());
+    std::sort(est_t.begin(), est_t.end());
+    MESSAGE("robot noise " << c.rot / deg << " deg / " << c.trans << " mm (estimated: median " << est_r[10] << " deg / "
+                           << est_t[10] << " mm), hand corrections: " << names[int(c.corrections)]
                            << ": pose criterion " << pr << " deg / " << pt << " mm, image criterion " << ir << " deg / "
                            << it << " mm (ratios " << ir / pr << ", " << it / pt
                            << "); RMS of the translation error over its sigma " << std::sqrt(z / 20));
@@ -93,6 +114,18 @@ TEST_CASE("the image criterion's error of X is at most 0.8x the pose criterion's
       // The reported uncertainty means what it says (as the pose criterion's accuracy test asks).
       CHECK(std::sqrt(z / 20) > 0.5);
       CHECK(std::sqrt(z / 20) < 2.0);
+    }
+    // The estimated accuracy: near the truth with robot noise, near zero without. (A 0.02-degree
+    // rotation of the hand moves the camera far less than the corners can show: its estimate
+    // leans low, 0.009 deg, and still gives the required accuracy above.)
+    if (c.rot > 0) {
+      CHECK(est_r[10] > 0.2 * c.rot / deg);
+      CHECK(est_r[10] < 2.0 * c.rot / deg);
+      CHECK(est_t[10] > 0.5 * c.trans);
+      CHECK(est_t[10] < 2.0 * c.trans);
+    } else {
+      CHECK(est_r[10] < 0.005);
+      CHECK(est_t[10] < 0.03);
     }
   }
 }
