@@ -42,14 +42,21 @@
 
 #include "guidance_study.hpp"
 #include "stats.hpp"
+#include "image_study.hpp"
 #include "stream_study.hpp"
 
 import hec;
 import hec.session;
 import hec.stats;
 
+#include "opencv_peers.hpp"  // (after the imports: it uses hec's types)
+
 namespace fs = std::filesystem;
 using namespace hec;
+using hec::bench::cv_input;
+using hec::bench::cv_methods;
+using hec::bench::cv_solve;
+using hec::bench::CvInput;
 
 namespace {
 
@@ -89,60 +96,6 @@ double measure(const std::function<void()>& f, const Budget& b) {
 
 // ---------------------------------------------------------------------------------------------
 // Peers: OpenCV's calibrateHandEye.
-
-struct CvMethod {
-  const char* name;
-  cv::HandEyeCalibrationMethod id;
-};
-const std::vector<CvMethod> cv_methods = {{"Tsai", cv::CALIB_HAND_EYE_TSAI},
-                                          {"Park", cv::CALIB_HAND_EYE_PARK},
-                                          {"Horaud", cv::CALIB_HAND_EYE_HORAUD},
-                                          {"Andreff", cv::CALIB_HAND_EYE_ANDREFF},
-                                          {"Daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
-
-/// OpenCV's inputs for one session, translations in metres (the unit of OpenCV's own tests).
-/// eye-to-hand passes hand_T_base as "gripper2base" and gets base_T_camera back (OpenCV docs).
-struct CvInput {
-  std::vector<cv::Mat> R_g2b, t_g2b, R_t2c, t_t2c;
-  double to_metres = 1;
-};
-
-CvInput cv_input(const std::vector<Observation>& frames, Setup setup, double metres_per_unit) {
-  CvInput in;
-  in.to_metres = metres_per_unit;
-  for (const auto& f : frames) {
-    if (!f.camera_T_target) continue;
-    const Pose H = setup == Setup::eye_in_hand ? f.base_T_hand : f.base_T_hand.inverse();
-    // cv::Mat shares its buffer: a fresh Mat for every matrix handed over.
-    cv::Mat Rh, th, Rc, tc;
-    cv::eigen2cv(Eigen::Matrix3d(H.rotation_matrix()), Rh);
-    cv::eigen2cv(Eigen::Vector3d(H.t * metres_per_unit), th);
-    cv::eigen2cv(Eigen::Matrix3d(f.camera_T_target->rotation_matrix()), Rc);
-    cv::eigen2cv(Eigen::Vector3d(f.camera_T_target->t * metres_per_unit), tc);
-    in.R_g2b.push_back(Rh);
-    in.t_g2b.push_back(th);
-    in.R_t2c.push_back(Rc);
-    in.t_t2c.push_back(tc);
-  }
-  return in;
-}
-
-/// X in the session's unit; NaN pose when OpenCV fails or returns non-finite numbers.
-Pose cv_solve(const CvInput& in, cv::HandEyeCalibrationMethod method) {
-  const Pose bad{Quat{nan_v, nan_v, nan_v, nan_v}, Eigen::Vector3d::Constant(nan_v)};
-  try {
-    cv::Mat R, t;
-    cv::calibrateHandEye(in.R_g2b, in.t_g2b, in.R_t2c, in.t_t2c, R, t, method);
-    Eigen::Matrix3d Re;
-    Eigen::Vector3d te;
-    cv::cv2eigen(R, Re);
-    cv::cv2eigen(t, te);
-    if (!Re.allFinite() || !te.allFinite()) return bad;
-    return {Quat::from_matrix(Re).normalized(), Eigen::Vector3d(te / in.to_metres)};
-  } catch (const cv::Exception&) {
-    return bad;
-  }
-}
 
 // ---------------------------------------------------------------------------------------------
 // Child processes: fork/exec with stdout captured, peak memory from wait4.
@@ -639,6 +592,21 @@ int write_study(const Options& opt, const std::string& title, const std::vector<
   return 0;
 }
 
+bench::ImageStudyOptions image_options(const Options& opt) {
+  bench::ImageStudyOptions s;
+  s.seeds = opt.quick ? 2 : 20;
+  s.cli = opt.cli;
+  s.datasets = opt.datasets;
+  s.work = (fs::path(opt.data_dir) / "work" / "image").string();
+  return s;
+}
+
+int run_image_only(const Options& opt) {
+  const double t0 = now_s();
+  const auto r = bench::run_image_study(image_options(opt));
+  return write_study(opt, "Image criterion study (hec_bench --study image)", r.targets, r.markdown, t0);
+}
+
 int run_stream_only(const Options& opt) {
   const double t0 = now_s();
   const auto r = bench::run_stream_study(stream_options(opt));
@@ -909,7 +877,8 @@ bool write_plots(const Options& opt, const AccuracyStudy& acc, const SpeedStudy&
 /// The targets of every study, each with what was measured in this run.
 std::vector<bench::StudyTarget> all_targets(const AccuracyStudy& acc, const SpeedStudy& sp,
                                             const SelectionStudy& selection, const bench::GuidanceStudyResult& guidance,
-                                            const bench::StreamStudyResult& streams) {
+                                            const bench::StreamStudyResult& streams,
+                                            const bench::ImageStudyResult& images) {
   const auto& results = acc.results;
   const auto& speed = sp.rows;
   const auto& sel_m = selection.by_motions;
@@ -939,6 +908,7 @@ std::vector<bench::StudyTarget> all_targets(const AccuracyStudy& acc, const Spee
   std::vector<bench::StudyTarget> targets;
   for (const auto& t : guidance.targets) targets.push_back({t.what, t.measured, t.met});
   for (const auto& t : streams.targets) targets.push_back({t.what, t.measured, t.met});
+  for (const auto& t : images.targets) targets.push_back({t.what, t.measured, t.met});
   {
     const Err r = summary(3, "hec robust"), o = summary(3, "oracle");
     const auto [cvr, cvrn] = best_cv(3, true);
@@ -1055,7 +1025,7 @@ std::vector<bench::StudyTarget> all_targets(const AccuracyStudy& acc, const Spee
 std::string benchmarks_markdown(const Options& opt, double wall_s, const std::vector<bench::StudyTarget>& targets,
                                 const AccuracyStudy& acc, const SpeedStudy& sp, const SelectionStudy& sel,
                                 const bench::GuidanceStudyResult& guidance, const bench::StreamStudyResult& streams,
-                                bool plotted) {
+                                const bench::ImageStudyResult& images, bool plotted) {
   const auto& rows = acc.rows;
   const auto& results = acc.results;
   const auto& reals = acc.reals;
@@ -1213,6 +1183,7 @@ std::string benchmarks_markdown(const Options& opt, double wall_s, const std::ve
   w("\n![pair selection time](plots/selection.svg)\n\n");
   w(guidance.markdown);
   w(streams.markdown);
+  w(images.markdown);
   if (!plotted) w("\n(gnuplot was not available in this run: the plots are from an earlier run.)\n");
   return md;
 }
@@ -1238,9 +1209,12 @@ int run_all(const Options& opt) {
   fmt::print("stream study\n");
   std::fflush(stdout);
   const bench::StreamStudyResult streams = bench::run_stream_study(stream_options(opt));
-  const auto targets = all_targets(acc, sp, sel, guidance, streams);
+  fmt::print("image criterion study\n");
+  std::fflush(stdout);
+  const bench::ImageStudyResult images = bench::run_image_study(image_options(opt));
+  const auto targets = all_targets(acc, sp, sel, guidance, streams, images);
   std::ofstream(opt.out_md) << benchmarks_markdown(opt, now_s() - t_start, targets, acc, sp, sel, guidance, streams,
-                                                   plotted);
+                                                   images, plotted);
   fmt::print("wrote {} and plots in {} ({:.0f} s)\n", opt.out_md, opt.plots_dir, now_s() - t_start);
   return 0;
 }
@@ -1270,8 +1244,8 @@ int main(int argc, char** argv) {
   app.add_option("--datasets", opt.datasets, "Folder of the real data sets")->capture_default_str();
   app.add_option("--seeds", opt.seeds, "Seeds per accuracy cell")->check(CLI::Range(1, 100));
   app.add_option("--sizes", opt.sizes, "Frame counts of the speed study")->check(CLI::Range(10, 10000));
-  app.add_option("--study", opt.study, "all | guidance | stream (only that study)")
-      ->check(CLI::IsMember({"all", "guidance", "stream"}))
+  app.add_option("--study", opt.study, "all | guidance | stream | image (only that study)")
+      ->check(CLI::IsMember({"all", "guidance", "stream", "image"}))
       ->capture_default_str();
   app.add_option("--probe", probe, "Internal: one measurement in this child process")->expected(1, 4);
   try {
@@ -1307,6 +1281,7 @@ int main(int argc, char** argv) {
   try {
     return opt.study == "guidance" ? run_guidance_only(opt)
            : opt.study == "stream" ? run_stream_only(opt)
+           : opt.study == "image"  ? run_image_only(opt)
                                    : run_all(opt);
   } catch (const std::exception& e) {
     fmt::print(stderr, "hec_bench: {}\n", e.what());

@@ -312,12 +312,57 @@ std::string guarded(F&& body) {
   }
 }
 
+/// The criterion of the options JSON (as `hec calibrate --criterion`, --robot-accuracy,
+/// --refine-intrinsics): "pose" (default) | "image" | "auto"; robot_accuracy "auto" | "exact" |
+/// {rotation_deg, translation}; refine_intrinsics true | false. Sets options.image from the
+/// session, and `note` when an image criterion asked for cannot be had.
+void apply_criterion(const std::string& text, const hec::Session& session, hec::CalibrationOptions& o,
+                     std::string& note) {
+  if (text.empty()) return;
+  const json j = json::parse(text, nullptr, false);
+  std::string criterion = "pose";
+  if (const auto it = j.find("criterion"); it != j.end() && !it->is_null()) {
+    if (!it->is_string() || (*it != "pose" && *it != "image" && *it != "auto"))
+      throw std::invalid_argument("options.criterion: expected pose, image or auto");
+    criterion = it->get<std::string>();
+  }
+  bool intrinsics = false;
+  if (const auto it = j.find("refine_intrinsics"); it != j.end() && !it->is_null()) {
+    if (!it->is_boolean()) throw std::invalid_argument("options.refine_intrinsics: expected true or false");
+    intrinsics = it->get<bool>();
+  }
+  if (criterion == "pose") return;
+  std::string why;
+  o.image = hec::image_criterion(session, why);
+  if (!o.image) {
+    if (criterion == "image") note = "the image criterion was asked for, but " + why + ": the pose criterion is used";
+    return;
+  }
+  o.image->refine_intrinsics = intrinsics;
+  if (const auto it = j.find("robot_accuracy"); it != j.end() && !it->is_null() && *it != "auto") {
+    if (*it == "exact") {
+      o.image->robot_accuracy = hec::PoseAccuracy{0, 0};
+    } else if (it->is_object()) {
+      const auto r = number_field(*it, "rotation_deg"), t = number_field(*it, "translation");
+      if (!r || !t || *r < 0 || *t < 0)
+        throw std::invalid_argument("options.robot_accuracy: expected rotation_deg and translation, not negative");
+      o.image->robot_accuracy = hec::PoseAccuracy{*r, *t};
+    } else {
+      throw std::invalid_argument(
+          "options.robot_accuracy: expected \"auto\", \"exact\" or {rotation_deg, translation}");
+    }
+  }
+}
+
 /// calibrate(sessionText, optionsText) -> the text `hec calibrate --json` prints, or {"error"}.
 std::string calibrate_text(const std::string& session_text, const std::string& options_text) {
   return guarded([&] {
     const hec::Session session = hec::parse_session(session_text);
-    const hec::CalibrationOptions options = parse_options(options_text, session.length_unit);
-    const auto r = hec::calibrate_session(session, options, parse_stream_options(options_text));
+    hec::CalibrationOptions options = parse_options(options_text, session.length_unit);
+    std::string criterion_note;
+    apply_criterion(options_text, session, options, criterion_note);
+    auto r = hec::calibrate_session(session, options, parse_stream_options(options_text));
+    if (!criterion_note.empty()) r.image_fallback = criterion_note;
     return hec::result_to_json(r, session.length_unit, options);
   });
 }
@@ -360,10 +405,12 @@ json motion_axes_json(const hec::Session& session, const hec::CalibrationOptions
 std::string analyse(const std::string& session_text, const std::string& options_text, const emscripten::val& progress) {
   return guarded([&] {
     const hec::Session session = hec::parse_session(session_text);
-    const hec::CalibrationOptions options = parse_options(options_text, session.length_unit);
+    hec::CalibrationOptions options = parse_options(options_text, session.length_unit);
+    std::string criterion_note;
+    apply_criterion(options_text, session, options, criterion_note);
     try {
-      const auto r =
-          hec::calibrate_session(session, options, parse_stream_options(options_text), js_progress(progress));
+      auto r = hec::calibrate_session(session, options, parse_stream_options(options_text), js_progress(progress));
+      if (!criterion_note.empty()) r.image_fallback = criterion_note;
       const auto obs = hec::observations(session, r);
       json out;
       out["result"] = hec::result_to_json(r, session.length_unit, options);

@@ -12,6 +12,7 @@ module;
 #include <string>
 #include <string_view>
 #include <memory>
+#include <unordered_map>
 #include <vector>
 module hec.calibrate;
 
@@ -20,6 +21,7 @@ import hec.select;
 import hec.daniilidis;
 import hec.ransac;
 import hec.refine;
+import hec.image;
 import hec.check;
 import hec.stats;
 
@@ -438,6 +440,114 @@ Refined refine_with_uncertainty(const Pose& X_linear, const std::vector<Observat
   return r;
 }
 
+/// Stage 4b (CalibrationOptions::image): X and Y refined on the reprojection error of the kept
+/// frames' corners from the pose criterion's estimate, with per-frame hand corrections whose
+/// prior is the robot's accuracy (given or estimated), and the uncertainty from that model. In
+/// units of L like the rest: the pixels do not change with the unit of the target points.
+/// With fewer than 3 kept frames with corners, the pose criterion's result stands and
+/// `fallback` says why.
+Refined refine_on_image(const Refined& pose, const std::vector<Observation>& good,
+                        std::span<const Observation> frames_in, const ImageCriterion& ic, Setup setup,
+                        const CalibrationOptions& opt, double L, std::optional<CalibrationResult::ImageFit>& fit,
+                        std::string& fallback) {
+  if (ic.corners.size() != frames_in.size())
+    fail(CalibrationError::Kind::invalid_input, "image criterion: corners for " + std::to_string(ic.corners.size()) +
+                                                    " frames, but " + std::to_string(frames_in.size()) +
+                                                    " frames given");
+  if (ic.target_points.empty())
+    fail(CalibrationError::Kind::invalid_input, "image criterion: the target has no points");
+  for (const auto& P : ic.target_points)
+    if (!P.allFinite()) fail(CalibrationError::Kind::invalid_input, "image criterion: a target point is not finite");
+  const bool intrinsics_ok =
+      ic.fx > 0 && ic.fy > 0 && std::isfinite(ic.fx) && std::isfinite(ic.fy) && std::isfinite(ic.cx) &&
+      std::isfinite(ic.cy) &&
+      std::all_of(ic.distortion.begin(), ic.distortion.end(), [](double k) { return std::isfinite(k); });
+  if (!intrinsics_ok)
+    fail(CalibrationError::Kind::invalid_input,
+         "image criterion: focal lengths must be positive, all intrinsics finite");
+  if (ic.robot_accuracy &&
+      !(ic.robot_accuracy->rotation_deg >= 0 && ic.robot_accuracy->translation >= 0 &&
+        std::isfinite(ic.robot_accuracy->rotation_deg) && std::isfinite(ic.robot_accuracy->translation)))
+    fail(CalibrationError::Kind::invalid_input, "image criterion: the robot accuracy must be finite and not negative");
+  std::unordered_map<int, std::size_t> position;  // frame index -> its place in frames_in
+  for (std::size_t i = 0; i < frames_in.size(); ++i) {
+    position.emplace(frames_in[i].index, i);
+    const auto& c = ic.corners[i];
+    if (c.empty()) continue;
+    if (c.size() != ic.target_points.size())
+      fail(CalibrationError::Kind::invalid_input, "frame " + std::to_string(frames_in[i].index) + ": " +
+                                                      std::to_string(c.size()) + " corners for " +
+                                                      std::to_string(ic.target_points.size()) + " target points");
+    for (const auto& uv : c)
+      if (!std::isfinite(uv[0]) || !std::isfinite(uv[1]))
+        fail(CalibrationError::Kind::invalid_input,
+             "frame " + std::to_string(frames_in[i].index) + ": a corner is not finite");
+  }
+  std::vector<ImageObservation> obs;
+  std::vector<int> without;
+  for (const auto& f : good) {
+    const auto& c = ic.corners[position.at(f.index)];
+    if (c.empty()) {
+      without.push_back(f.index);
+      continue;
+    }
+    ImageObservation o{f.index, f.base_T_hand, {}};
+    o.corners.reserve(c.size());
+    for (const auto& uv : c) o.corners.emplace_back(uv[0], uv[1]);
+    obs.push_back(std::move(o));
+  }
+  if (obs.size() < 3) {
+    fallback = "only " + std::to_string(obs.size()) + " of the " + std::to_string(good.size()) +
+               " frames kept have corners, at least 3 are needed: the pose criterion is used";
+    return pose;
+  }
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(ic.target_points.size());
+  for (const auto& P : ic.target_points) points.push_back(P / L);
+  const CameraModel cam{ic.fx, ic.fy, ic.cx, ic.cy, ic.distortion};
+  CalibrationResult::ImageFit out;
+  out.frames_without_corners = without;
+  ImageRefinementOptions o;
+  o.refine_intrinsics = ic.refine_intrinsics;
+  if (ic.robot_accuracy) {
+    o.robot_rotation_sigma = ic.robot_accuracy->rotation_deg * deg;
+    o.robot_translation_sigma = ic.robot_accuracy->translation / L;
+  } else {
+    const RobotAccuracy a = estimate_robot_accuracy(pose.X, pose.Y, obs, points, cam, setup);
+    o.robot_rotation_sigma = a.rotation_sigma;
+    o.robot_translation_sigma = a.translation_sigma;
+    out.robot_accuracy_estimated = true;
+    out.pixel_sigma = a.pixel_sigma;
+  }
+  out.robot_accuracy = {o.robot_rotation_sigma / deg, o.robot_translation_sigma * L};
+  const ImageRefinementResult ir = refine_image(pose.X, pose.Y, obs, points, cam, setup, o);
+  Refined r = pose;
+  r.X = ir.X;
+  r.Y = ir.Y;
+  r.iterations += ir.iterations;
+  r.uncertainty.reset();
+  r.X_covariance.reset();
+  if (ir.X_covariance) set_uncertainty(r, *ir.X_covariance, *ir.X_covariance, L, opt);
+  out.rms_px = ir.rms_px;
+  out.robust_scale_px = ir.robust_scale_px;
+  out.corners = ir.corners;
+  out.iterations = ir.iterations;
+  for (std::size_t i = 0; i < obs.size(); ++i)
+    out.frames.push_back({obs[i].index, ir.frame_rms_px[i], ir.frame_rms_px[i] > 3 * ir.robust_scale_px});
+  if (ic.refine_intrinsics) {
+    const Eigen::Matrix<double, 9, 1> v = ir.camera.parameters();
+    out.intrinsics.emplace();
+    for (int k = 0; k < 9; ++k) (*out.intrinsics)[std::size_t(k)] = v[k];
+    if (ir.camera_covariance) {
+      out.intrinsics_sigma.emplace();
+      for (int k = 0; k < 9; ++k)
+        (*out.intrinsics_sigma)[std::size_t(k)] = std::sqrt(std::max(0.0, (*ir.camera_covariance)(k, k)));
+    }
+  }
+  fit = std::move(out);
+  return r;
+}
+
 /// Stage 5: the figures of the result in the session's unit: the final system and its
 /// residuals, per-frame errors (Table 1, Fig. 2), the motion views and the verdict.
 void report_result(CalibrationResult& res, const PreparedFrames& p, const MotionSet& ms, const Inliers& in,
@@ -534,9 +644,14 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
   for (std::size_t j = 0; j < p.frames.size(); ++j)
     if (!in.rejected[j]) good.push_back(p.frames[j]);
   if (opt.refine) report("refinement", 0.8);
-  const Refined r = refine_with_uncertainty(in.linear.X, good, setup, opt, p.L);
-
+  Refined r = refine_with_uncertainty(in.linear.X, good, setup, opt, p.L);
   CalibrationResult res;
+  if (opt.image && opt.refine) {
+    report("image refinement", 0.9);
+    r = refine_on_image(r, good, frames_in, *opt.image, setup, opt, p.L, res.image, res.image_fallback);
+  } else if (opt.image) {
+    res.image_fallback = "refinement is off: the linear estimate is reported";
+  }
   res.setup = setup;
   res.frames_skipped = p.skipped;
   res.motions_total = p.frames.size() * (p.frames.size() - 1) / 2;

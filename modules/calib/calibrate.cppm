@@ -1,5 +1,6 @@
 // hec.calibrate: the whole robust pipeline of Schmidt, Vogt & Niemann 2003, as one call.
 module;
+#include <array>
 #include <cstddef>
 #include <Eigen/Core>
 #include <functional>
@@ -27,6 +28,29 @@ enum class Method {
 std::string_view to_string(Method m);
 std::optional<Method> method_from_string(std::string_view s);
 
+/// A pose's one-sigma accuracy per axis: rotation in degrees, translation in the session's unit.
+struct PoseAccuracy {
+  double rotation_deg = 0;
+  double translation = 0;
+};
+
+/// The image criterion (hec.image): after the robust pose-level estimate, X and Y are refined on
+/// the reprojection error of every detected corner of the frames kept, instead of on their PnP
+/// poses.
+struct ImageCriterion {
+  std::vector<Vector3<double>> target_points;  ///< the target's points in its frame, session unit
+  /// Per frame given to calibrate (same order): the detected image points, point k of
+  /// target_points at [k]; empty for a frame without them (it is left out of the image fit).
+  std::vector<std::vector<std::array<double, 2>>> corners;
+  double fx = 0, fy = 0, cx = 0, cy = 0;  ///< pixels
+  std::array<double, 5> distortion{};     ///< OpenCV's k1 k2 p1 p2 k3
+  /// The robot's accuracy, the prior of a per-frame correction of the hand pose; {0, 0}: the
+  /// hand poses are exact; empty: estimated from the corners (hec.image's
+  /// estimate_robot_accuracy).
+  std::optional<PoseAccuracy> robot_accuracy;
+  bool refine_intrinsics = false;  ///< also refine fx fy cx cy and the distortion
+};
+
 struct CalibrationOptions {
   Method method = Method::robust;
   double min_angle_deg = 10;  ///< pre-selection: camera rotation angle range (section 4.1)
@@ -49,6 +73,8 @@ struct CalibrationOptions {
   /// the session's unit, as CalibrationResult::X_covariance), added to the refinement's before
   /// the uncertainty and the verdict: e.g. what an estimated time offset adds (hec.stream).
   std::optional<Eigen::Matrix<double, 6, 6>> added_X_covariance;
+  /// Refine on the image (needs options.refine); empty: on the frames' poses.
+  std::optional<ImageCriterion> image;
 };
 
 struct CalibrationResult {
@@ -110,6 +136,29 @@ struct CalibrationResult {
     std::vector<double> curve_offsets, curve_correlation;  ///< the correlation curve, for views
   };
   std::optional<TimeOffset> time_offset;
+  /// The image criterion's fit, when it was used (CalibrationOptions::image).
+  struct ImageFit {
+    double rms_px = 0;           ///< RMS reprojection error over all corners
+    double robust_scale_px = 0;  ///< the Huber loss's scale (1.4826 MAD of the corner errors)
+    std::size_t corners = 0;
+    int iterations = 0;
+    struct Frame {
+      int index = 0;
+      double rms_px = 0;
+      bool inconsistent = false;  ///< its RMS is above 3 robust scales: corners or pose off
+    };
+    std::vector<Frame> frames;                ///< the frames fitted, in session order
+    std::vector<int> frames_without_corners;  ///< kept frames left out of the image fit
+    PoseAccuracy robot_accuracy;              ///< the hand corrections' prior ({0, 0}: none)
+    bool robot_accuracy_estimated = false;
+    double pixel_sigma = 0;  ///< the corners' noise per coordinate, as the estimate found it (0: not estimated)
+    /// With refine_intrinsics: fx fy cx cy k1 k2 p1 p2 k3, and their one-sigma uncertainty.
+    std::optional<std::array<double, 9>> intrinsics, intrinsics_sigma;
+  };
+  std::optional<ImageFit> image;
+  /// Why the image criterion that was asked for was not used (the pose criterion's result
+  /// stands): e.g. too few kept frames with corners.
+  std::string image_fallback;
 };
 
 /// Why the data cannot determine the answer.

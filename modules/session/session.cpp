@@ -1,5 +1,6 @@
 // hec.session: units, defaults, and sessions turned into observations.
 module;
+#include <algorithm>
 #include <nlohmann/json.hpp>
 #include <array>
 #include <cmath>
@@ -74,7 +75,44 @@ std::vector<Observation> observations(const Session& s, double time_offset) {
 CalibrationResult calibrate_session(const Session& s, const CalibrationOptions& options, const StreamOptions& stream,
                                     const Progress& progress) {
   if (s.robot_stream.empty()) return calibrate(observations(s), s.setup, options, progress);
-  return calibrate_stream(s.robot_stream, timed_frames(s), s.setup, options, stream, progress);
+  if (!options.image) return calibrate_stream(s.robot_stream, timed_frames(s), s.setup, options, stream, progress);
+  CalibrationOptions on_poses = options;
+  on_poses.image.reset();
+  CalibrationResult r = calibrate_stream(s.robot_stream, timed_frames(s), s.setup, on_poses, stream, progress);
+  r.image_fallback = "with a robot stream the frames are calibrated on their poses: the pose criterion is used";
+  return r;
+}
+
+std::optional<ImageCriterion> image_criterion(const Session& s, std::string& why_not) {
+  const bool any =
+      std::any_of(s.frames.begin(), s.frames.end(), [](const SessionFrame& f) { return !f.corners.empty(); });
+  if (!any) {
+    why_not = "no frame has corners";
+  } else if (!s.camera) {
+    why_not = "the session has no camera intrinsics";
+  } else if (!s.target || target_points(*s.target).empty()) {
+    why_not = "the session has no chessboard or AprilTag target";
+  } else if (!s.robot_stream.empty()) {
+    why_not = "with a robot stream the frames are calibrated on their poses";
+  } else if (std::any_of(
+                 s.camera->distortion.begin() + std::ptrdiff_t(std::min<std::size_t>(5, s.camera->distortion.size())),
+                 s.camera->distortion.end(), [](double k) { return k != 0; })) {
+    why_not = "the camera has distortion terms beyond k1 k2 p1 p2 k3";
+  } else {
+    ImageCriterion ic;
+    ic.target_points = target_points(*s.target);
+    const auto& K = s.camera->K;
+    ic.fx = K[0];
+    ic.fy = K[4];
+    ic.cx = K[2];
+    ic.cy = K[5];
+    for (std::size_t k = 0; k < 5 && k < s.camera->distortion.size(); ++k) ic.distortion[k] = s.camera->distortion[k];
+    ic.corners.reserve(s.frames.size());
+    for (const SessionFrame& f : s.frames) ic.corners.push_back(f.corners);
+    why_not.clear();
+    return ic;
+  }
+  return std::nullopt;
 }
 
 std::vector<Observation> observations(const Session& s, const CalibrationResult& r) {

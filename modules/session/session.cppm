@@ -74,6 +74,16 @@ struct Session {
 /// apriltag: 4 tag corners); 0 when the type is not one of those.
 std::size_t target_point_count(const TargetInfo& target);
 
+/// The target's points in its frame (session unit), in the order of a frame's `corners`
+/// (docs/session-format.md); empty when the type is not one target_point_count knows.
+std::vector<Vector3<double>> target_points(const TargetInfo& target);
+
+/// The image criterion's inputs from a session: every frame's corners, the target's points and
+/// the camera's intrinsics (the robot accuracy left to be estimated). Empty, with `why_not`
+/// saying what is missing, when the session has no frame with corners, no target or no
+/// intrinsics, or has a robot stream (whose frames are calibrated on their poses).
+std::optional<ImageCriterion> image_criterion(const Session& session, std::string& why_not);
+
 /// Parses and validates a session document. Throws SessionError.
 Session parse_session(std::string_view json_text);
 

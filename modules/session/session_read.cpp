@@ -49,6 +49,19 @@ std::size_t target_point_count(const TargetInfo& target) {
   return 0;
 }
 
+std::vector<Vector3<double>> target_points(const TargetInfo& target) {
+  std::vector<Vector3<double>> p;
+  const double s = target.square;
+  if (target.type == "chessboard") {
+    for (int k = 0; k < target.cols * target.rows; ++k)
+      p.emplace_back((k % target.cols) * s, (k / target.cols) * s, 0.0);
+  } else if (target.type == "apriltag") {
+    p = {Vector3<double>(-s / 2, s / 2, 0), Vector3<double>(s / 2, s / 2, 0), Vector3<double>(s / 2, -s / 2, 0),
+         Vector3<double>(-s / 2, -s / 2, 0)};
+  }
+  return p;
+}
+
 /// A frame's corners must be the target's points, one each.
 void check_corners(const SessionFrame& f, const std::optional<TargetInfo>& target, const std::string& path) {
   if (f.corners.empty()) return;

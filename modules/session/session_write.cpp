@@ -223,6 +223,40 @@ json result_object(const CalibrationResult& r, std::string_view length_unit) {
     errors.push_back(std::move(j));
   }
   doc["frame_errors"] = std::move(errors);
+  doc["criterion"] = r.image ? "image" : "pose";
+  if (!r.image_fallback.empty()) doc["criterion_note"] = r.image_fallback;
+  if (r.image) {
+    const auto& f = *r.image;
+    json im = json::object();
+    im["rms_px"] = f.rms_px;
+    im["robust_scale_px"] = f.robust_scale_px;
+    im["corners"] = f.corners;
+    im["iterations"] = f.iterations;
+    im["robot_accuracy"] = {{"rotation_deg", f.robot_accuracy.rotation_deg},
+                            {"translation", f.robot_accuracy.translation},
+                            {"estimated", f.robot_accuracy_estimated}};
+    if (f.robot_accuracy_estimated) im["pixel_sigma"] = f.pixel_sigma;
+    json frames = json::array();
+    for (const auto& e : f.frames)
+      frames.push_back({{"index", e.index}, {"rms_px", e.rms_px}, {"inconsistent", e.inconsistent}});
+    im["frames"] = std::move(frames);
+    im["frames_without_corners"] = f.frames_without_corners;
+    if (f.intrinsics) {
+      const auto& v = *f.intrinsics;
+      json in = {{"K", json::array({v[0], 0.0, v[2], 0.0, v[1], v[3], 0.0, 0.0, 1.0})},
+                 {"distortion", json::array({v[4], v[5], v[6], v[7], v[8]})}};
+      if (f.intrinsics_sigma) {
+        const auto& e = *f.intrinsics_sigma;
+        in["sigma"] = {{"fx", e[0]},
+                       {"fy", e[1]},
+                       {"cx", e[2]},
+                       {"cy", e[3]},
+                       {"distortion", json::array({e[4], e[5], e[6], e[7], e[8]})}};
+      }
+      im["intrinsics"] = std::move(in);
+    }
+    doc["image"] = std::move(im);
+  }
   return doc;
 }
 }  // namespace
@@ -247,6 +281,13 @@ std::string result_to_json(const CalibrationResult& r, std::string_view length_u
   opt["seed"] = o.seed;
   opt["refine"] = o.refine;
   opt["tolerance"] = {{"rotation_deg", o.tolerance.rotation_deg}, {"translation", o.tolerance.translation}};
+  opt["criterion"] = o.image ? "image" : "pose";
+  if (o.image) {
+    opt["robot_accuracy"] = o.image->robot_accuracy ? json{{"rotation_deg", o.image->robot_accuracy->rotation_deg},
+                                                           {"translation", o.image->robot_accuracy->translation}}
+                                                    : json("auto");
+    opt["refine_intrinsics"] = o.image->refine_intrinsics;
+  }
   doc["options"] = std::move(opt);
   return doc.dump(2) + "\n";
 }

@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <numbers>
 #include <string>
+#include <vector>
 
 #include "commands.hpp"
 #include "../support.hpp"
@@ -25,7 +26,38 @@ struct CalibrateArgs {
   std::string tolerance;
   std::string time_offset = "auto";
   double max_offset = 1.0, max_gap = 0;
+  std::string criterion = "pose", robot_accuracy = "auto";
+  bool refine_intrinsics = false;
 };
+
+/// --criterion: the image criterion's inputs from the session, or none (pose criterion). Sets
+/// `note` when the image criterion was asked for but the session cannot give it.
+std::optional<ImageCriterion> choose_criterion(const CalibrateArgs& a, const Session& s, std::string& note) {
+  if (a.criterion != "auto" && a.criterion != "pose" && a.criterion != "image")
+    throw Failure(exit_usage, "--criterion: expected auto, pose or image, got \"" + a.criterion + "\"");
+  if (a.criterion == "pose") {
+    if (a.refine_intrinsics)
+      throw Failure(exit_usage, "--refine-intrinsics needs the image criterion, not --criterion pose");
+    return std::nullopt;
+  }
+  std::string why;
+  std::optional<ImageCriterion> ic = image_criterion(s, why);
+  if (!ic) {
+    if (a.criterion == "image" || a.refine_intrinsics)
+      note =
+          fmt::format("{} asks for the image criterion, but {}: the pose criterion is used",
+                      a.refine_intrinsics && a.criterion != "image" ? "--refine-intrinsics" : "--criterion image", why);
+    return std::nullopt;
+  }
+  if (a.robot_accuracy == "exact") {
+    ic->robot_accuracy = PoseAccuracy{0, 0};
+  } else if (a.robot_accuracy != "auto") {
+    const RotationLength r = parse_rotation_length(a.robot_accuracy, "--robot-accuracy", s.length_unit);
+    ic->robot_accuracy = PoseAccuracy{r.rotation_deg, r.length};
+  }
+  ic->refine_intrinsics = a.refine_intrinsics;
+  return ic;
+}
 
 /// "auto" or seconds.
 std::optional<double> parse_time_offset(const std::string& text) {
@@ -91,15 +123,44 @@ void print_report(const Session& s, const std::string& path, const CalibrationRe
              r.rotation_rms_deg, r.translation_rms, u);
   if (r.uncertainty)
     fmt::print(
-        "Uncertainty of {} (1 sigma, from the frame residuals): rotation {:.4f} deg, translation {:.4f} {} "
+        "Uncertainty of {} (1 sigma, from the {} residuals): rotation {:.4f} deg, translation {:.4f} {} "
         "(x {:.4f}, y {:.4f}, z {:.4f})\n",
-        x_name(r.setup), r.uncertainty->rotation_deg, r.uncertainty->translation, u, r.uncertainty->translation_xyz.x(),
-        r.uncertainty->translation_xyz.y(), r.uncertainty->translation_xyz.z());
+        x_name(r.setup), r.image ? "corner" : "frame", r.uncertainty->rotation_deg, r.uncertainty->translation, u,
+        r.uncertainty->translation_xyz.x(), r.uncertainty->translation_xyz.y(), r.uncertainty->translation_xyz.z());
   if (s.ground_truth) {
     const Pose& truth = s.ground_truth->X;
     fmt::print("Against the session's ground truth: rotation {:.4f} deg, translation {:.4f} {}, |dq| {:.6f}\n",
                angle_between(r.X.q, truth.q) * 180.0 / std::numbers::pi, (r.X.t - truth.t).norm(), u,
                difference_norm(r.X.q, truth.q));
+  }
+  if (r.image) {
+    const auto& f = *r.image;
+    std::vector<int> off;
+    for (const auto& e : f.frames)
+      if (e.inconsistent) off.push_back(e.index);
+    fmt::print(
+        "Criterion: image (reprojection of {} corners in {} frames): RMS {:.3f} px, robust scale {:.3f} px; hand "
+        "corrections with the robot's accuracy {} {:.4f} deg, {:.4f} {}\n",
+        f.corners, f.frames.size(), f.rms_px, f.robust_scale_px,
+        f.robot_accuracy_estimated ? "estimated from the corners at" : "given as", f.robot_accuracy.rotation_deg,
+        f.robot_accuracy.translation, u);
+    if (!off.empty())
+      fmt::print("          frames whose corners do not fit (RMS above 3 robust scales): {}\n", index_list(off));
+    if (!f.frames_without_corners.empty())
+      fmt::print("          frames kept without corners (not in the image fit): {}\n",
+                 index_list(f.frames_without_corners));
+    if (f.intrinsics) {
+      const auto& v = *f.intrinsics;
+      fmt::print("Intrinsics refined: fx {:.3f}, fy {:.3f}, cx {:.3f}, cy {:.3f}; distortion {:.6g}", v[0], v[1], v[2],
+                 v[3], fmt::join(std::vector<double>(v.begin() + 4, v.end()), " "));
+      if (f.intrinsics_sigma)
+        fmt::print(" (1 sigma: fx {:.3f}, fy {:.3f}, cx {:.3f}, cy {:.3f})", (*f.intrinsics_sigma)[0],
+                   (*f.intrinsics_sigma)[1], (*f.intrinsics_sigma)[2], (*f.intrinsics_sigma)[3]);
+      fmt::print("\n");
+    }
+  } else {
+    fmt::print("Criterion: pose (the frames' camera poses){}\n",
+               r.image_fallback.empty() ? "" : fmt::format("; {}", r.image_fallback));
   }
   fmt::print("\n{}", describe_quality(r.quality, r.setup, u));
   if (frames_table && !r.frame_errors.empty()) {
@@ -140,7 +201,10 @@ void run(const CalibrateArgs& a_in) {
   so.time_offset = offset;
   so.max_offset = a.max_offset;
   if (a.max_gap > 0) so.max_gap = a.max_gap;
-  const CalibrationResult r = calibrate_session(s, a.options, so, progress.callback());
+  std::string criterion_note;
+  a.options.image = choose_criterion(a, s, criterion_note);
+  CalibrationResult r = calibrate_session(s, a.options, so, progress.callback());
+  if (!criterion_note.empty()) r.image_fallback = criterion_note;
   const std::string json = result_to_json(r, s.length_unit, a.options);
   if (!a.output.empty()) write_file_atomic(a.output, json);
   if (a.json)
@@ -190,6 +254,17 @@ void add_calibrate_command(CLI::App& app) {
   c->add_option("--max-gap", args->max_gap,
                 "Robot stream: largest gap to interpolate across [s] (default 5 stream periods)")
       ->check(CLI::PositiveNumber);
+  c->add_option("--criterion", args->criterion,
+                "What the refinement fits: pose (the frames' camera poses), image (the reprojection of every "
+                "corner, from the pose result; needs corners, target and intrinsics), or auto (image when the "
+                "session has them)")
+      ->capture_default_str();
+  c->add_option("--robot-accuracy", args->robot_accuracy,
+                "Image criterion: the robot's pose accuracy ROT_DEG,LENGTH (1 sigma per axis), exact, or auto "
+                "(estimated from the corners)")
+      ->capture_default_str();
+  c->add_flag("--refine-intrinsics", args->refine_intrinsics,
+              "Image criterion: also refine focal lengths, principal point and distortion");
   c->add_flag("--no-refine", args->no_refine, "Skip the non-linear refinement");
   c->add_flag("--json", args->json, "Print the result as JSON (docs/session-format.md) instead of the report");
   c->add_flag("--frames", args->frames_table, "Add the per-frame error table to the report");

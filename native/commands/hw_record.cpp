@@ -691,6 +691,13 @@ void add_record_command(CLI::App& app) {
   c->add_option("--spike-fraction", args->sim.spike_fraction, "Simulator spike fraction (--simulate)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
+  c->add_option("--joint-noise-deg", args->sim.joint_noise_deg,
+                "Simulator std dev of joints 2-7 readings [deg] (--simulate)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  c->add_option("--joint-noise-mm", args->sim.joint_noise_mm, "Simulator std dev of joint 1 readings [mm] (--simulate)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   c->add_option("--joint-speed", args->sim.joint_speed_deg,
                 "Simulator joint speed of commanded motions [deg/s] (--simulate)")
       ->check(CLI::PositiveNumber)

@@ -12,3 +12,5 @@ add_dependencies(test_record hec)
 # Alone: its recordings run in real time, and time stamps suffer when other tests take the cores.
 set_tests_properties(test_record PROPERTIES TIMEOUT 1800 RUN_SERIAL TRUE)
 hec_add_test(test_image_criterion test_image_criterion.cpp LIBS hec_hw)
+hec_add_test(test_image_cli test_image_cli.cpp LIBS hec_hw)
+add_dependencies(test_image_cli hec)

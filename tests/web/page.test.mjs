@@ -154,6 +154,44 @@ test('changing an option re-runs the solver with it, same numbers as the CLI wit
   await option_shown('refine', true);
 });
 
+test('the image criterion on real images: the same result as the CLI, the reprojection error per frame drawn', async () => {
+  const imported = path.join(dir, 'visp.json'), detected = path.join(dir, 'visp-detected.json');
+  let r = run_cli(['import', 'visp', path.join(root, 'tests/data/visp-franka-eye-in-hand'), '-o', imported]);
+  assert.equal(r.status, 0, r.stderr);
+  r = run_cli(['detect', imported, '-o', detected]);
+  assert.equal(r.status, 0, r.stderr);
+  await page.selectOption('#opt-criterion', 'image');
+  await page.setInputFiles('#session-file', detected);
+  await page.waitForFunction(() => {
+    const t = document.getElementById('result-json').textContent;
+    return t && JSON.parse(t).criterion === 'image';
+  }, null, { timeout: 60000 });
+  const shown = JSON.parse(await page.textContent('#result-json'));
+  const native = JSON.parse(cli_calibrate(detected, ['--criterion', 'image']));
+  const { rel, floor } = tolerance.refined;
+  // (The iteration count may differ by one or two: the last steps gain less than rounding.)
+  delete shown.image.iterations;
+  delete native.image.iterations;
+  assert.deepEqual(json_differences(shown, native, rel, floor), []);
+  await page.waitForSelector('#plot-reprojection canvas', { state: 'visible', timeout: 30000 });  // (drawn in steps)
+  assert.equal(await canvas_drawn('#plot-reprojection canvas'), true);
+  assert.match(await page.textContent('#reprojection-text'), new RegExp(`RMS over all corners ${native.image.rms_px.toPrecision(3)} px`));
+  assert.match(await page.textContent('#criterion-line'), /Criterion: image, 432 corners in 8 frames/);
+  // Back to the pose criterion: the plot goes.
+  await page.selectOption('#opt-criterion', 'pose');
+  await page.waitForFunction(() => JSON.parse(document.getElementById('result-json').textContent || '{}').criterion === 'pose',
+    null, { timeout: 60000 });
+  await page.waitForSelector('#reprojection', { state: 'hidden', timeout: 30000 });
+  // A session without corners, the image criterion asked for: the pose criterion, and why.
+  await page.selectOption('#opt-criterion', 'image');
+  await page.setInputFiles('#session-file', review_session());
+  await page.waitForFunction(() => /no frame has corners/.test(document.getElementById('result-summary').textContent),
+    null, { timeout: 60000 });
+  assert.equal(await page.isVisible('#reprojection'), false);
+  await page.selectOption('#opt-criterion', 'pose');
+  await page.waitForFunction(() => !document.getElementById('criterion-line'), null, { timeout: 60000 });
+});
+
 test('a malformed file shows the CLI message in the page', async () => {
   const name = 'broken.json';
   fs.writeFileSync(path.join(dir, name), '{"format": "hec-session", "version": 1, ');
@@ -223,7 +261,9 @@ test('near-parallel axes: the condition number gets a warning of its own, the re
 
 test('a bundled real example loads', async () => {
   await page.selectOption('#example', 'examples/visp-poses-eye-in-hand.json');
-  await page.waitForFunction(() => document.getElementById('result-json').textContent.length > 0, null, { timeout: 30000 });
+  // (The result of the test before stays until the example's replaces it: wait for the example's.)
+  await page.waitForFunction(() => document.getElementById('session-name').textContent.includes('visp-poses-eye-in-hand')
+    && document.getElementById('result-json').textContent.length > 0, null, { timeout: 30000 });
   const shown = JSON.parse(await page.textContent('#result-json'));
   assert.ok(shown.hand_T_camera);
   assert.equal(await page.isHidden('#error'), true);

@@ -47,6 +47,8 @@ export function cli_flags(options) {
   if (options.ransac_rotation_threshold_deg != null) f.push('--ransac-rotation', String(options.ransac_rotation_threshold_deg));
   if (options.ransac_translation_threshold != null) f.push('--ransac-translation', String(options.ransac_translation_threshold));
   if (options.refine === false) f.push('--no-refine');
+  if (options.criterion) f.push('--criterion', options.criterion);
+  if (options.refine_intrinsics) f.push('--refine-intrinsics');
   return f;
 }
 

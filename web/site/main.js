@@ -1,7 +1,7 @@
 // The hec viewer page: opens a session (file input, drag and drop, bundled examples), runs the
 // solver in a Web Worker (hec.wasm) and shows the result, its views and the teaching demo.
 import { View3D, trajectory_scene, next_pose_overlay, axes_scene, next_axis_overlay, axes_why_text, frame_error_plots,
-  singular_value_chart, line_plot, quat_to_matrix, quat_to_axis_angle, matrix_to_rpy, colours, sig } from './views.js';
+  reprojection_plot, singular_value_chart, line_plot, quat_to_matrix, quat_to_axis_angle, matrix_to_rpy, colours, sig } from './views.js';
 
 const $ = (id) => document.getElementById(id);
 
@@ -99,7 +99,8 @@ function read_options() {
     $(id).setAttribute('aria-invalid', 'true');
     return { error: `${label_of(id)}: ${why}`, field: id };
   };
-  const options = { method: $('opt-method').value, refine: $('opt-refine').checked };
+  const options = { method: $('opt-method').value, refine: $('opt-refine').checked, criterion: $('opt-criterion').value,
+    refine_intrinsics: $('opt-refine-intrinsics').checked };
   for (const [id, key] of numeric_options) {
     const el = $(id), text = el.value.trim();
     if (text === '' && el.validity.badInput) return bad(id, 'not a number');
@@ -142,6 +143,16 @@ function verdict_html(q, u) {
 }
 
 /** A warning of its own when the linear solve is ill-conditioned (hec.quality's ill_conditioned). */
+// Which criterion the result was refined on: the image fit's RMS, or why an image criterion
+// asked for was not used.
+function criterion_html(r) {
+  if (r.image)
+    return `<p id="criterion-line" class="hint">Criterion: image, ${r.image.corners} corners in ${r.image.frames.length} frames,
+      RMS ${sig(r.image.rms_px, 3)} px (robust scale ${sig(r.image.robust_scale_px, 3)} px).</p>`;
+  if (r.criterion_note) return `<p id="criterion-line" class="hint">Criterion: pose; ${esc(r.criterion_note)}.</p>`;
+  return '';
+}
+
 function condition_html(r) {
   const f = r.quality?.findings.find((x) => x.code === 'ill_conditioned');
   if (!f) return '';
@@ -175,7 +186,7 @@ function summary_html(r, views) {
   const R = quat_to_matrix(q), aa = quat_to_axis_angle(q), rpy = matrix_to_rpy(R);
   const M = [...R.map((row, i) => [...row, X.t[i]]), [0, 0, 0, 1]];
   const cells = (vals, d) => vals.map((v) => `<td>${fmt(v, d)}</td>`).join('');
-  return `${verdict_html(r.quality, u)}${condition_html(r)}<div class="summary">
+  return `${verdict_html(r.quality, u)}${condition_html(r)}${criterion_html(r)}<div class="summary">
     <div><h4>${xname} (${u})</h4><table>
       <tr><th>quaternion w x y z</th>${cells(q, 9)}</tr>
       <tr><th>axis</th>${cells(aa.axis, 6)}<td></td></tr>
@@ -284,6 +295,13 @@ async function show_result(result_text, views) {
   $('axes-why').textContent = axes_why_text(spread, null, null);
   if (!await current()) return false;
   frame_error_plots(r, $('plot-rotation'), $('plot-translation'));
+  $('reprojection').hidden = !r.image;
+  if (r.image) {
+    reprojection_plot(r, $('plot-reprojection'));
+    const off = r.image.frames.filter((f) => f.inconsistent).map((f) => f.index);
+    $('reprojection-text').textContent = `RMS over all corners ${sig(r.image.rms_px, 3)} px; ` +
+      (off.length ? `frames whose corners do not fit: ${off.join(', ')}.` : 'every frame fits within 3 robust scales.');
+  }
   singular_value_chart($('plot-singular'), r.singular_values, r.condition_number);
   show_time_offset(views);
   return true;
@@ -306,7 +324,9 @@ function clear_result() {
   views_axes?.set({ ...empty, unit_sphere: true });
   $('view-3d-scale').textContent = '';
   $('axes-why').textContent = '';
-  for (const id of ['plot-rotation', 'plot-translation', 'plot-singular', 'plot-time-offset']) $(id).replaceChildren();
+  for (const id of ['plot-rotation', 'plot-translation', 'plot-singular', 'plot-time-offset', 'plot-reprojection'])
+    $(id).replaceChildren();
+  $('reprojection').hidden = true;
   $('time-offset').hidden = true;
 }
 
@@ -498,7 +518,7 @@ for (const button of document.querySelectorAll('button.export')) {
 }
 
 // ---- the page's state in its address (#key=value&...): shared links reopen the same view ------
-const url_fields = { method: 'opt-method', min: 'opt-min-angle', max: 'opt-max-angle', pf: 'opt-pair-fraction',
+const url_fields = { method: 'opt-method', crit: 'opt-criterion', min: 'opt-min-angle', max: 'opt-max-angle', pf: 'opt-pair-fraction',
   pc: 'opt-pair-count', rr: 'opt-ransac-rot', rt: 'opt-ransac-trans', cone: 'cone-angle', noise: 'noise', frames: 'demo-frames' };
 
 function save_url_state() {
@@ -508,6 +528,7 @@ function save_url_state() {
   if ($('example').value) q.set('example', $('example').value);
   for (const [key, id] of Object.entries(url_fields)) if ($(id).value !== $(id).defaultValue) q.set(key, $(id).value);
   if (!$('opt-refine').checked) q.set('refine', '0');
+  if ($('opt-refine-intrinsics').checked) q.set('intrinsics', '1');
   const demo_method = document.querySelector('input[name=demo-method]:checked').value;
   if (demo_method !== 'best-pairs') q.set('demo_method', demo_method);
   history.replaceState(null, '', q.size ? `#${q}` : location.pathname + location.search);
@@ -517,6 +538,7 @@ function load_url_state() {
   const q = new URLSearchParams(location.hash.slice(1));
   for (const [key, id] of Object.entries(url_fields)) if (q.has(key)) $(id).value = q.get(key);
   if (q.get('refine') === '0') $('opt-refine').checked = false;
+  if (q.get('intrinsics') === '1') $('opt-refine-intrinsics').checked = true;
   const dm = document.querySelector(`input[name=demo-method][value="${q.get('demo_method')}"]`);
   if (dm) dm.checked = true;
   $('cone-angle-value').textContent = $('cone-angle').value;

@@ -441,6 +441,22 @@ export function frame_error_plots(result, rot_el, trans_el) {
     { xlabel: 'frame', ylabel: `error [${unit}]` });
 }
 
+/**
+ * The image criterion's fit: each frame's RMS reprojection error (pixels), frames whose corners
+ * do not fit (above 3 robust scales) marked, the robust scale as a line.
+ */
+export function reprojection_plot(result, el) {
+  const frames = result.image?.frames || [];
+  const x = frames.map((f) => f.index);
+  const fits = frames.map((f) => (f.inconsistent ? null : f.rms_px));
+  const off = frames.map((f) => (f.inconsistent ? f.rms_px : null));
+  const scale = frames.map(() => 3 * result.image.robust_scale_px);
+  line_plot(el, x, [fits, off, scale],
+    [{ label: 'RMS [px]', stroke: colours.camera, show_points: true }, { label: 'does not fit', stroke: colours.sel, points_only: true },
+      { label: '3 robust scales', stroke: '#94a3b8' }],
+    { xlabel: 'frame', ylabel: 'reprojection error [px]' });
+}
+
 /** Bar chart (SVG, log scale) of the singular values with the condition number. */
 export function singular_value_chart(el, sv, condition) {
   const W = 420, H = 220, left = 50, bottom = 30, top = 24;

@@ -1,0 +1,282 @@
+// The image-criterion study of hec_bench (image_study.hpp).
+#include "image_study.hpp"
+#include "stats.hpp"
+
+#include <fmt/core.h>
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+import hec;
+
+#include "opencv_peers.hpp"  // (after the import: it uses hec's types)
+
+namespace hec::bench {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr double nan_v = std::numeric_limits<double>::quiet_NaN();
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string fixed(double v, int digits) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, digits) : "—"; }
+
+double rotation_deg(const Pose& a, const Pose& b) { return angle_between(a.q, b.q) * 180 / 3.14159265358979323846; }
+
+// ---- simulated recordings -------------------------------------------------------------------
+
+struct SimOutcome {
+  bool ok = false;
+  double rot[2] = {nan_v, nan_v}, trans[2] = {nan_v, nan_v};      ///< pose, image criterion: error of X
+  double z_rot[2] = {nan_v, nan_v}, z_trans[2] = {nan_v, nan_v};  ///< the errors over their one sigma
+};
+
+/// Both criteria on one recording, against the simulator's truth.
+SimOutcome criteria_on(const std::string& session_path) {
+  SimOutcome out;
+  Session s;
+  try {
+    s = parse_session(slurp(session_path));
+  } catch (const SessionError&) {
+    return out;
+  }
+  if (!s.ground_truth) return out;
+  std::string why;
+  const auto ic = image_criterion(s, why);
+  if (!ic) return out;
+  for (int c = 0; c < 2; ++c) {
+    CalibrationOptions o;
+    if (c == 1) o.image = ic;
+    try {
+      const CalibrationResult r = calibrate_session(s, o);
+      if (c == 1 && !r.image) return out;
+      out.rot[c] = rotation_deg(r.X, s.ground_truth->X);
+      out.trans[c] = (r.X.t - s.ground_truth->X.t).norm();
+      if (r.uncertainty) {
+        out.z_rot[c] = out.rot[c] / r.uncertainty->rotation_deg;
+        out.z_trans[c] = out.trans[c] / r.uncertainty->translation;
+      }
+    } catch (const CalibrationError&) {
+      return out;
+    }
+  }
+  out.ok = true;
+  return out;
+}
+
+// ---- real images, leave one frame out --------------------------------------------------------
+
+/// Y from X, averaged over the frames (quaternions sign-aligned to the first).
+Pose mean_target(const std::vector<Observation>& frames, Setup setup, const Pose& X) {
+  Quat sum = Quat::zero();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  std::optional<Quat> first;
+  int n = 0;
+  for (const auto& f : frames) {
+    if (!f.camera_T_target) continue;
+    const Pose Yi = setup == Setup::eye_in_hand ? f.base_T_hand * X * *f.camera_T_target
+                                                : f.base_T_hand.inverse() * X * *f.camera_T_target;
+    if (!first) first = Yi.q;
+    sum = sum + (first->dot(Yi.q) < 0 ? -Yi.q : Yi.q);
+    t += Yi.t;
+    ++n;
+  }
+  return Pose{sum.normalized(), t / std::max(n, 1)};
+}
+
+struct HeldOut {
+  std::vector<double> px, rot, trans;  ///< per held-out frame: corners RMS [px], pose [deg, mm]
+  int failed = 0;
+};
+
+/// Leave-one-frame-out on a session with corners: each frame predicted from X and Y of the
+/// others, by each method. Rows: "hec image", "hec pose", "OpenCV <method>".
+std::map<std::string, HeldOut> leave_one_out(const Session& s) {
+  std::map<std::string, HeldOut> rows;
+  std::string why;
+  const auto ic_all = image_criterion(s, why);
+  if (!ic_all) return rows;
+  const CameraModel cam{ic_all->fx, ic_all->fy, ic_all->cx, ic_all->cy, ic_all->distortion};
+  const double to_mm = metres_per_unit(s.length_unit) * 1000;
+  for (std::size_t k = 0; k < s.frames.size(); ++k) {
+    const SessionFrame& held = s.frames[k];
+    if (!held.camera_T_target || held.corners.empty() || !held.base_T_hand) continue;
+    Session train = s;
+    train.frames.erase(train.frames.begin() + std::ptrdiff_t(k));
+    auto score = [&](const std::string& row, const std::optional<std::pair<Pose, Pose>>& XY) {
+      HeldOut& h = rows[row];
+      if (!XY) {
+        ++h.failed;
+        return;
+      }
+      const auto& [X, Y] = *XY;
+      const Pose G = s.setup == Setup::eye_in_hand ? held.base_T_hand->inverse() : *held.base_T_hand;
+      const Pose C = X.inverse() * G * Y;  // predicted camera_T_target
+      double sq = 0;
+      for (std::size_t j = 0; j < held.corners.size(); ++j) {
+        const Eigen::Vector3d pc = C.q.rotate(ic_all->target_points[j]) + C.t;
+        sq += (cam.project(pc) - Eigen::Vector2d(held.corners[j][0], held.corners[j][1])).squaredNorm();
+      }
+      h.px.push_back(std::sqrt(sq / double(held.corners.size())));
+      h.rot.push_back(rotation_deg(C, *held.camera_T_target));
+      h.trans.push_back((C.t - held.camera_T_target->t).norm() * to_mm);
+    };
+    for (const bool image : {true, false}) {
+      CalibrationOptions o;
+      if (image) o.image = image_criterion(train, why);
+      try {
+        const CalibrationResult r = calibrate_session(train, o);
+        score(image ? "hec image" : "hec pose", std::pair{r.X, r.Y});
+      } catch (const CalibrationError&) {
+        score(image ? "hec image" : "hec pose", std::nullopt);
+      }
+    }
+    const std::vector<Observation> obs = observations(train);
+    const CvInput in = cv_input(obs, s.setup, metres_per_unit(s.length_unit));
+    for (const auto& m : cv_methods) {
+      const Pose X = cv_solve(in, m.id);
+      if (!X.t.allFinite() || !std::isfinite(X.q.w)) {
+        score(std::string("OpenCV ") + m.name, std::nullopt);
+        continue;
+      }
+      score(std::string("OpenCV ") + m.name, std::pair{X, mean_target(obs, s.setup, X)});
+    }
+  }
+  return rows;
+}
+
+}  // namespace
+
+ImageStudyResult run_image_study(const ImageStudyOptions& o) {
+  ImageStudyResult out;
+  std::string& md = out.markdown;
+  fs::create_directories(o.work);
+
+  // ---- simulated recordings ----
+  md += fmt::format(
+      "## Image criterion: simulated recordings\n\n"
+      "`hec record --simulate --frames {} --interval 0.1 --period 0.05 --spike-fraction 0`: the simulated AESOP "
+      "on its own path, the synthetic camera (640 x 480, f = 260 px, distortion k1 = -0.12) rendering a 9 x 6 "
+      "chessboard, corners detected and the pose solved by OpenCV as `hec detect` does. With robot noise: the "
+      "simulator's default joint reading noise (0.005 deg on joints 2-7, 0.02 mm on joint 1); without: both 0. "
+      "Each recording is calibrated with `--criterion pose` and `--criterion image` (the robot's accuracy "
+      "estimated from the corners). Error of X against the simulator's truth, RMS over {} seeds; z: RMS of the "
+      "error over the reported one sigma.\n\n"
+      "| robot noise | recordings | pose criterion (deg / mm) | image criterion (deg / mm) | ratio (rotation, "
+      "translation) | z pose (rot, trans) | z image (rot, trans) |\n|---|---|---|---|---|---|---|\n",
+      o.frames, o.seeds);
+  for (const bool noisy : {true, false}) {
+    std::vector<double> r[2], t[2], zr[2], zt[2];
+    int made = 0;
+    for (int seed = 1; seed <= o.seeds; seed += 2) {
+      // Two recordings at a time (one per core): each runs in real time.
+      std::string cmd;
+      std::vector<std::string> paths;
+      for (int k = seed; k < seed + 2 && k <= o.seeds; ++k) {
+        const std::string dir = fmt::format("{}/rec-{}-{}", o.work, noisy ? "noisy" : "exact", k);
+        fs::remove_all(dir);
+        cmd += fmt::format(
+            "'{}' record --simulate --frames {} --interval 0.1 --period 0.05 --spike-fraction 0 --seed {} {} -o '{}' "
+            "> '{}.log' 2>&1 & ",
+            o.cli, o.frames, k, noisy ? "" : "--joint-noise-deg 0 --joint-noise-mm 0", dir, dir);
+        paths.push_back(dir + "/session.json");
+      }
+      cmd += "wait";
+      if (std::system(cmd.c_str()) != 0) continue;
+      for (const auto& p : paths) {
+        const SimOutcome so = criteria_on(p);
+        if (!so.ok) continue;
+        ++made;
+        for (int c = 0; c < 2; ++c) {
+          r[c].push_back(so.rot[c]);
+          t[c].push_back(so.trans[c]);
+          zr[c].push_back(so.z_rot[c]);
+          zt[c].push_back(so.z_trans[c]);
+        }
+      }
+    }
+    const double ratio_r = rms(r[1]) / rms(r[0]), ratio_t = rms(t[1]) / rms(t[0]);
+    md += fmt::format("| {} | {} | {} / {} | {} / {} | {}, {} | {}, {} | {}, {} |\n",
+                      noisy ? "0.005 deg / 0.02 mm per joint" : "none", made, fixed(rms(r[0]), 4), fixed(rms(t[0]), 3),
+                      fixed(rms(r[1]), 4), fixed(rms(t[1]), 3), fixed(ratio_r, 2), fixed(ratio_t, 2),
+                      fixed(rms(zr[0]), 2), fixed(rms(zt[0]), 2), fixed(rms(zr[1]), 2), fixed(rms(zt[1]), 2));
+    const std::string which = noisy ? "with robot noise" : "without robot noise";
+    out.targets.push_back({"image criterion: simulated recordings " + which +
+                               ", X's error at most 0.8x the pose "
+                               "criterion's (RMS over seeds; rotation, translation)",
+                           fmt::format("{}x, {}x ({} recordings)", fixed(ratio_r, 2), fixed(ratio_t, 2), made),
+                           made >= o.seeds / 2 && ratio_r <= 0.8 && ratio_t <= 0.8});
+    const double z1 = rms(zr[1]), z2 = rms(zt[1]);
+    out.targets.push_back({"image criterion: simulated recordings " + which +
+                               ", its one sigma honest (RMS of error / sigma in 0.5..2; rotation, translation)",
+                           fmt::format("{}, {}", fixed(z1, 2), fixed(z2, 2)),
+                           z1 > 0.5 && z1 < 2 && z2 > 0.5 && z2 < 2});
+  }
+
+  // ---- real images ----
+  md +=
+      "\n## Image criterion: real images, leave one frame out\n\n"
+      "The ViSP Franka sets in tests/data (8 images each; `hec import visp` + `hec detect`): the chessboard "
+      "eye-in-hand and the AprilTag eye-to-hand set. Each frame in turn is held out; X and Y come from the other 7 "
+      "(for OpenCV's methods, which give X only, Y is the mean over those frames) and predict the held-out frame's "
+      "camera pose. Errors of the prediction, RMS over the 8 held-out frames: the reprojection of its detected "
+      "corners (px, the session's intrinsics) and the difference to its PnP pose.\n\n";
+  struct RealImages {
+    const char* name;
+    const char* folder;
+    const char* setup;
+  };
+  const RealImages sets[] = {{"ViSP Franka chessboard, eye-in-hand", "visp-franka-eye-in-hand", "eye-in-hand"},
+                             {"ViSP Franka AprilTag, eye-to-hand", "visp-franka-eye-to-hand", "eye-to-hand"}};
+  for (const auto& set : sets) {
+    const std::string imported = o.work + "/" + set.folder + ".json",
+                      detected = o.work + "/" + set.folder + "-det.json";
+    const std::string cmd = fmt::format(
+        "'{}' import visp '{}/{}' --setup {} -o '{}' > /dev/null 2>&1 && '{}' detect '{}' -o '{}' > /dev/null "
+        "2>&1",
+        o.cli, o.datasets, set.folder, set.setup, imported, o.cli, imported, detected);
+    md += fmt::format("### {}\n\n", set.name);
+    if (std::system(cmd.c_str()) != 0) {
+      md += "import or detection failed\n\n";
+      out.targets.push_back(
+          {fmt::format("image criterion: {}, held-out corner error lowest", set.name), "not run", false});
+      continue;
+    }
+    const auto rows = leave_one_out(parse_session(slurp(detected)));
+    md += "| method | corners [px] | rotation [deg] | translation [mm] | failed |\n|---|---|---|---|---|\n";
+    std::string best_other;
+    double best_other_px = std::numeric_limits<double>::infinity();
+    for (const auto& [name, h] : rows) {
+      md += fmt::format("| {} | {} | {} | {} | {} |\n", name, fixed(rms(h.px), 2), fixed(rms(h.rot), 3),
+                        fixed(rms(h.trans), 2), h.failed);
+      if (name != "hec image" && h.failed == 0 && rms(h.px) < best_other_px) {
+        best_other_px = rms(h.px);
+        best_other = name;
+      }
+    }
+    md += "\n";
+    const auto it = rows.find("hec image");
+    const double mine = it == rows.end() ? nan_v : rms(it->second.px);
+    out.targets.push_back({fmt::format("image criterion: {}, held-out corner error lowest of all methods", set.name),
+                           fmt::format("{} px; next {} {} px", fixed(mine, 2), best_other, fixed(best_other_px, 2)),
+                           std::isfinite(mine) && mine <= best_other_px});
+  }
+  return out;
+}
+
+}  // namespace hec::bench

@@ -1,0 +1,156 @@
+// `hec calibrate --criterion image` on a simulated recording (`hec record --simulate`: rendered
+// chessboard images, detected corners, the simulator's truth): both criteria against the truth
+// with their uncertainty, --refine-intrinsics from perturbed intrinsics back to the simulator's
+// camera, the fallback on a session without corners, and bad options.
+#include <doctest/doctest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fmt/core.h>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "support/files.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string hec_bin = std::string(HEC_BINARY_DIR) + "/bin/hec";
+const fs::path work = fs::path(HEC_BINARY_DIR) / "test-image-cli";
+
+int run(const std::string& cmd) { return std::system(cmd.c_str()) == 0 ? 0 : 1; }
+
+nlohmann::json read_json(const fs::path& p) {
+  std::ifstream in(p);
+  return nlohmann::json::parse(in);
+}
+
+void write_json(const fs::path& p, const nlohmann::json& j) { std::ofstream(p) << j.dump(2); }
+
+/// One recording for all cases (made on first use).
+const fs::path& recording() {
+  static const fs::path session = [] {
+    fs::remove_all(work);
+    fs::create_directories(work);
+    const int rc =
+        run(fmt::format("'{}' record --simulate --frames 24 --interval 0.1 --period 0.05 --seed 6 -o '{}' > '{}' 2>&1",
+                        hec_bin, (work / "rec").string(), (work / "record.log").string()));
+    REQUIRE_MESSAGE(rc == 0, hec::testing::slurp(work / "record.log"));
+    return work / "rec" / "session.json";
+  }();
+  return session;
+}
+
+struct Outcome {
+  nlohmann::json result;
+  double rotation_error_deg = 0, translation_error = 0;
+};
+
+/// `hec calibrate SESSION ARGS --json`, and the error of X against the session's truth.
+Outcome calibrate(const fs::path& session, const std::string& args) {
+  const fs::path out = work / "result.json", log = work / "calibrate.log";
+  const int rc = run(fmt::format("'{}' calibrate '{}' {} --json > '{}' 2> '{}'", hec_bin, session.string(), args,
+                                 out.string(), log.string()));
+  REQUIRE_MESSAGE(rc == 0, hec::testing::slurp(log));
+  Outcome o;
+  o.result = read_json(out);
+  const auto truth = read_json(session)["ground_truth"]["hand_T_camera"];
+  const auto q = [](const nlohmann::json& v) {
+    return Eigen::Quaterniond(v[0].get<double>(), v[1].get<double>(), v[2].get<double>(), v[3].get<double>());
+  };
+  const auto t = [](const nlohmann::json& v) {
+    return Eigen::Vector3d(v[0].get<double>(), v[1].get<double>(), v[2].get<double>());
+  };
+  const auto& X = o.result["hand_T_camera"];
+  o.rotation_error_deg = q(truth["q"]).angularDistance(q(X["q"])) * 180 / 3.14159265358979323846;
+  o.translation_error = (t(truth["t"]) - t(X["t"])).norm();
+  return o;
+}
+
+}  // namespace
+
+TEST_CASE("both criteria land within 3 sigma of the truth; the image criterion reports its fit") {
+  const Outcome pose = calibrate(recording(), "--criterion pose");
+  const Outcome image = calibrate(recording(), "--criterion image");
+  CHECK(pose.result["criterion"] == "pose");
+  CHECK(image.result["criterion"] == "image");
+  CHECK_FALSE(pose.result.contains("image"));
+  const auto& fit = image.result["image"];
+  CHECK(fit["corners"].get<int>() == 54 * int(fit["frames"].size()));
+  CHECK(fit["frames"].size() == image.result["frames_used"].get<std::size_t>());
+  CHECK(fit["rms_px"].get<double>() < 0.2);  // the synthetic camera's detection noise
+  CHECK(fit["robot_accuracy"]["estimated"] == true);
+  for (const Outcome* o : {&pose, &image}) {
+    const double sr = o->result["uncertainty"]["rotation_deg"].get<double>(),
+                 st = o->result["uncertainty"]["translation"].get<double>();
+    MESSAGE(o->result["criterion"].get<std::string>()
+            << ": error " << o->rotation_error_deg << " deg / " << o->translation_error << " mm, one sigma " << sr
+            << " deg / " << st << " mm");
+    CHECK(o->rotation_error_deg <= 3 * sr);
+    CHECK(o->translation_error <= 3 * st);
+  }
+}
+
+TEST_CASE("--refine-intrinsics recovers the simulator's camera from perturbed intrinsics") {
+  nlohmann::json s = read_json(recording());
+  const nlohmann::json truth_K = s["camera"]["K"], truth_d = s["camera"]["distortion"];
+  s["camera"]["K"][0] = truth_K[0].get<double>() * 1.03;  // fx
+  s["camera"]["K"][4] = truth_K[4].get<double>() * 0.98;  // fy
+  s["camera"]["K"][2] = truth_K[2].get<double>() + 6;     // cx
+  s["camera"]["K"][5] = truth_K[5].get<double>() - 4;     // cy
+  s["camera"]["distortion"][0] = truth_d[0].get<double>() * 0.7;
+  const fs::path perturbed = work / "rec" / "perturbed.json";  // next to frames/, like the original
+  write_json(perturbed, s);
+  const Outcome fixed = calibrate(perturbed, "--criterion image");
+  const Outcome refined = calibrate(perturbed, "--criterion image --refine-intrinsics");
+  const auto& in = refined.result["image"]["intrinsics"];
+  REQUIRE(in.contains("K"));
+  const double rms_fixed = fixed.result["image"]["rms_px"].get<double>(),
+               rms_refined = refined.result["image"]["rms_px"].get<double>();
+  MESSAGE("RMS reprojection: " << rms_fixed << " px with the perturbed intrinsics, " << rms_refined
+                               << " px refined; fx " << in["K"][0] << " (truth " << truth_K[0] << "), cx " << in["K"][2]
+                               << " (truth " << truth_K[2] << ")");
+  CHECK(rms_fixed > 3 * rms_refined);
+  CHECK(rms_refined < 0.2);
+  for (const int k : {0, 2, 4, 5}) {
+    CAPTURE(k);
+    CHECK(std::abs(in["K"][k].get<double>() - truth_K[k].get<double>()) < 1.5);
+  }
+  CHECK(std::abs(in["sigma"]["fx"].get<double>()) < 1.5);
+  CHECK(refined.rotation_error_deg <= 3 * refined.result["uncertainty"]["rotation_deg"].get<double>());
+  CHECK(refined.translation_error <= 3 * refined.result["uncertainty"]["translation"].get<double>());
+}
+
+TEST_CASE("a session without corners falls back to the pose criterion with a note; bad options are named") {
+  nlohmann::json s = read_json(recording());
+  for (auto& f : s["frames"]) f.erase("corners");
+  const fs::path bare = work / "rec" / "no-corners.json";
+  write_json(bare, s);
+  const Outcome o = calibrate(bare, "--criterion image");
+  CHECK(o.result["criterion"] == "pose");
+  CHECK(o.result["criterion_note"].get<std::string>().find("no frame has corners") != std::string::npos);
+  // auto takes the pose criterion silently there, and the image one when corners exist; the
+  // default is the pose criterion.
+  const Outcome quiet = calibrate(bare, "--criterion auto");
+  CHECK(quiet.result["criterion"] == "pose");
+  CHECK_FALSE(quiet.result.contains("criterion_note"));
+  CHECK(calibrate(recording(), "--criterion auto").result["criterion"] == "image");
+  CHECK(calibrate(recording(), "").result["criterion"] == "pose");
+
+  const fs::path log = work / "bad.log";
+  const auto fails_with = [&](const std::string& args, const std::string& text) {
+    const int rc = std::system(
+        fmt::format("'{}' calibrate '{}' {} > /dev/null 2> '{}'", hec_bin, recording().string(), args, log.string())
+            .c_str());
+    CHECK(WEXITSTATUS(rc) == 1);
+    const std::string err = hec::testing::slurp(log);
+    CHECK_MESSAGE(err.find(text) != std::string::npos, err);
+  };
+  fails_with("--criterion images", "--criterion: expected auto, pose or image, got \"images\"");
+  fails_with("--criterion pose --refine-intrinsics", "--refine-intrinsics needs the image criterion");
+  fails_with("--criterion image --robot-accuracy 0.01", "--robot-accuracy 0.01: no comma");
+}
