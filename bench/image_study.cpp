@@ -170,7 +170,7 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
   // ---- simulated recordings ----
   md += fmt::format(
       "## Image criterion: simulated recordings\n\n"
-      "`hec record --simulate --frames {} --interval 0.1 --period 0.05 --spike-fraction 0`: the simulated AESOP "
+      "`hec record --simulate --frames {} --interval {:g} --period {:g} --spike-fraction 0`: the simulated AESOP "
       "on its own path, the synthetic camera (640 x 480, f = 260 px, distortion k1 = -0.12) rendering a 9 x 6 "
       "chessboard, corners detected and the pose solved by OpenCV as `hec detect` does. With robot noise: the "
       "simulator's default joint reading noise (0.005 deg on joints 2-7, 0.02 mm on joint 1); without: both 0. "
@@ -179,7 +179,7 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
       "error over the reported one sigma.\n\n"
       "| robot noise | recordings | pose criterion (deg / mm) | image criterion (deg / mm) | ratio (rotation, "
       "translation) | z pose (rot, trans) | z image (rot, trans) |\n|---|---|---|---|---|---|---|\n",
-      o.frames, o.seeds);
+      o.frames, o.interval, o.period, o.seeds);
   for (const bool noisy : {true, false}) {
     std::vector<double> r[2], t[2], zr[2], zt[2];
     int made = 0;
@@ -191,9 +191,9 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
         const std::string dir = fmt::format("{}/rec-{}-{}", o.work, noisy ? "noisy" : "exact", k);
         fs::remove_all(dir);
         cmd += fmt::format(
-            "'{}' record --simulate --frames {} --interval 0.1 --period 0.05 --spike-fraction 0 --seed {} {} -o '{}' "
+            "'{}' record --simulate --frames {} --interval {:g} --period {:g} --spike-fraction 0 --seed {} {} -o '{}' "
             "> '{}.log' 2>&1 & ",
-            o.cli, o.frames, k, noisy ? "" : "--joint-noise-deg 0 --joint-noise-mm 0", dir, dir);
+            o.cli, o.frames, o.interval, o.period, k, noisy ? "" : "--joint-noise-deg 0 --joint-noise-mm 0", dir, dir);
         paths.push_back(dir + "/session.json");
       }
       cmd += "wait";

@@ -13,10 +13,12 @@ namespace hec::bench {
 
 struct ImageStudyOptions {
   int seeds = 20;
-  int frames = 24;       ///< per simulated recording
-  std::string cli;       ///< the hec tool (records, imports, detects)
-  std::string datasets;  ///< tests/data
-  std::string work;      ///< folder for recordings and imported sessions
+  int frames = 24;        ///< per simulated recording
+  double interval = 0.2;  ///< seconds between frames
+  double period = 0.2;    ///< the simulator's seconds per path pose
+  std::string cli;        ///< the hec tool (records, imports, detects)
+  std::string datasets;   ///< tests/data
+  std::string work;       ///< folder for recordings and imported sessions
 };
 
 struct ImageStudyResult {

@@ -527,7 +527,9 @@ Refined refine_on_image(const Refined& pose, const std::vector<Observation>& goo
   r.iterations += ir.iterations;
   r.uncertainty.reset();
   r.X_covariance.reset();
-  if (ir.X_covariance) set_uncertainty(r, *ir.X_covariance, *ir.X_covariance, L, opt);
+  // Each block the larger of the model's and the sandwich estimate, as the pose criterion's.
+  if (ir.X_covariance)
+    set_uncertainty(r, *ir.X_covariance, ir.X_covariance_sandwich.value_or(*ir.X_covariance), L, opt);
   out.rms_px = ir.rms_px;
   out.robust_scale_px = ir.robust_scale_px;
   out.corners = ir.corners;

@@ -99,6 +99,9 @@ struct ImageRefinementResult {
   /// then translation, perturbations on the left), from the Huber-weighted Gauss-Newton
   /// information scaled by the weighted residual variance; empty when not determined.
   std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;
+  /// The same as a sandwich estimate over the frames (each frame's reduced gradient as one
+  /// independent cluster): honest when the model's weights are not (e.g. a robot accuracy off).
+  std::optional<Eigen::Matrix<double, 6, 6>> X_covariance_sandwich;
   double rms_px = 0;                 ///< RMS reprojection error over all corners at the result
   double robust_scale_px = 0;        ///< the Huber loss's scale (1.4826 MAD of the corner errors)
   std::vector<double> frame_rms_px;  ///< per frame, in the order given
@@ -304,7 +307,7 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
   using Mat = Eigen::MatrixXd;
   const bool correct = opt.robot_rotation_sigma > 0 && opt.robot_translation_sigma > 0;
   const Eigen::Index P = opt.refine_intrinsics ? 21 : 12;  // X, Y [, intrinsics]
-  ImageRefinementResult res{X0, Y0, std::nullopt, 0, 0, {}, 0, 0, {}, cam0, std::nullopt};
+  ImageRefinementResult res{X0, Y0, std::nullopt, std::nullopt, 0, 0, {}, 0, 0, {}, cam0, std::nullopt};
   std::vector<Vec6> d(frames.size(), Vec6::Zero());  // hand corrections
   std::vector<Eigen::Vector2d> r;
   std::vector<Eigen::Matrix<double, 2, 12>> J;
@@ -464,15 +467,43 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
   res.corners = n;
   res.rms_px = n ? std::sqrt(total / double(n)) : 0.0;
   if (correct) res.hand_corrections = d;
+  // The sandwich's meat: each frame's reduced gradient (its corners' share of g, with its own
+  // correction eliminated) as one cluster.
+  Mat meat = Mat::Zero(P, P);
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    image_residuals(res.X, res.Y, hand(i, d), frames[i].corners, target_points, res.camera, setup, r, &J,
+                    correct ? &Jh : nullptr, opt.refine_intrinsics ? &Jc : nullptr);
+    Vec gi = Vec::Zero(P);
+    Mat Bi = Mat::Zero(P, 6);
+    Mat6 Di = prior.asDiagonal();
+    Vec6 gDi = prior.cwiseProduct(d[i]);
+    for (std::size_t k = 0; k < r.size(); ++k) {
+      const double e = r[k].norm(), w = e <= huber ? 1.0 : huber / e;
+      Jk.leftCols<12>() = J[k];
+      if (opt.refine_intrinsics) Jk.rightCols<9>() = Jc[k];
+      gi.noalias() += w * Jk.transpose() * r[k];
+      if (correct) {
+        Bi.noalias() += w * Jk.transpose() * Jh[k];
+        Di.noalias() += w * Jh[k].transpose() * Jh[k];
+        gDi.noalias() += w * Jh[k].transpose() * r[k];
+      }
+    }
+    if (correct) gi.noalias() -= Bi * Di.ldlt().solve(gDi);
+    const Mat G = gi;  // (a P x 1 matrix: Eigen's general product, not its outer-product path)
+    meat.noalias() += G * G.transpose();
+  }
   const std::ptrdiff_t dof = 2 * std::ptrdiff_t(n) - P;
   if (dof > 0) {
     const Eigen::FullPivLU<Mat> lu(S);
     if (lu.isInvertible()) {
-      const Mat C = lu.inverse() * (weighted_sq / double(dof));
+      const Mat Si = lu.inverse();
+      const Mat C = Si * (weighted_sq / double(dof));
+      const Mat Cs = Si * meat * Si * (2 * double(n) / double(dof));
       if (C.allFinite()) {
         res.X_covariance = C.topLeftCorner<6, 6>();
         if (opt.refine_intrinsics) res.camera_covariance = C.bottomRightCorner<9, 9>();
       }
+      if (Cs.allFinite()) res.X_covariance_sandwich = Cs.topLeftCorner<6, 6>();
     }
   }
   res.X.q = res.X.q.canonical();
