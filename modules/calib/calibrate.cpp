@@ -478,10 +478,13 @@ Refined refine_on_image(const Refined& pose, const std::vector<Observation>& goo
       fail(CalibrationError::Kind::invalid_input, "frame " + std::to_string(frames_in[i].index) + ": " +
                                                       std::to_string(c.size()) + " corners for " +
                                                       std::to_string(ic.target_points.size()) + " target points");
+    // (A million pixels off the principal point is no image's pixel: such numbers only
+    // overflow the solve.)
     for (const auto& uv : c)
-      if (!std::isfinite(uv[0]) || !std::isfinite(uv[1]))
-        fail(CalibrationError::Kind::invalid_input,
-             "frame " + std::to_string(frames_in[i].index) + ": a corner is not finite");
+      if (!(std::abs(uv[0] - ic.cx) < 1e6 && std::abs(uv[1] - ic.cy) < 1e6))
+        fail(CalibrationError::Kind::invalid_input, "frame " + std::to_string(frames_in[i].index) + ": corner (" +
+                                                        short_number(uv[0]) + ", " + short_number(uv[1]) +
+                                                        ") is not a pixel of the image");
   }
   std::vector<ImageObservation> obs;
   std::vector<int> without;
@@ -521,6 +524,15 @@ Refined refine_on_image(const Refined& pose, const std::vector<Observation>& goo
   }
   out.robot_accuracy = {o.robot_rotation_sigma / deg, o.robot_translation_sigma * L};
   const ImageRefinementResult ir = refine_image(pose.X, pose.Y, obs, points, cam, setup, o);
+  // Corners that the target's geometry and the intrinsics cannot explain (a wrong square size,
+  // wrong intrinsics): no image-level answer to give.
+  constexpr double max_robust_scale_px = 20;
+  if (!(ir.robust_scale_px <= max_robust_scale_px) || !ir.X.t.allFinite() || !ir.Y.t.allFinite()) {
+    fallback = "the corners do not fit the target's points and the camera's intrinsics (robust scale " +
+               short_number(ir.robust_scale_px) + " px): the pose criterion is used; check target.square and " +
+               "camera";
+    return pose;
+  }
   Refined r = pose;
   r.X = ir.X;
   r.Y = ir.Y;

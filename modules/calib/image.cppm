@@ -273,8 +273,10 @@ RobotAccuracy estimate_robot_accuracy(const Pose& X, const Pose& Y, std::span<co
       mr += w * gr[u];
       mt += w * gt[v];
     }
-  a.rotation_sigma = mr / mass;
-  a.translation_sigma = mt / mass;
+  if (std::isfinite(mr / mass) && std::isfinite(mt / mass)) {
+    a.rotation_sigma = mr / mass;
+    a.translation_sigma = mt / mass;
+  }
   return a;
 }
 
@@ -414,6 +416,10 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
         std::vector<Mat6> Di;
         reduced(lambda, S, gS, &Di);
         const Vec step = -S.ldlt().solve(gS);
+        if (!step.allFinite()) {
+          lambda *= 10;
+          continue;
+        }
         std::vector<Vec6> dc = d;
         double local = 0;
         if (correct)

@@ -72,6 +72,10 @@ void check_corners(const SessionFrame& f, const std::optional<TargetInfo>& targe
   if (f.corners.size() != n)
     fail(cp,
          "holds " + std::to_string(f.corners.size()) + " points, the " + target->type + " has " + std::to_string(n));
+  // Pixels of an image: a million pixels or more is no camera's.
+  for (std::size_t k = 0; k < f.corners.size(); ++k)
+    for (const double v : f.corners[k])
+      if (!(std::abs(v) < 1e6)) fail(at_index(cp, k), "is not a pixel of an image (beyond 1e6)");
 }
 
 std::vector<StreamSample> parse_stream(const json& j) {

@@ -141,6 +141,16 @@ TEST_CASE("a session without corners falls back to the pose criterion with a not
   CHECK(calibrate(recording(), "--criterion auto").result["criterion"] == "image");
   CHECK(calibrate(recording(), "").result["criterion"] == "pose");
 
+  // A target that the corners do not fit (its square 100 times too large): the pose criterion,
+  // and what to check.
+  nlohmann::json wrong = read_json(recording());
+  wrong["target"]["square"] = wrong["target"]["square"].get<double>() * 100;
+  const fs::path wrong_path = work / "rec" / "wrong-square.json";
+  write_json(wrong_path, wrong);
+  const Outcome w = calibrate(wrong_path, "--criterion image");
+  CHECK(w.result["criterion"] == "pose");
+  CHECK(w.result["criterion_note"].get<std::string>().find("check target.square and camera") != std::string::npos);
+
   const fs::path log = work / "bad.log";
   const auto fails_with = [&](const std::string& args, const std::string& text) {
     const int rc = std::system(
@@ -153,4 +163,13 @@ TEST_CASE("a session without corners falls back to the pose criterion with a not
   fails_with("--criterion images", "--criterion: expected auto, pose or image, got \"images\"");
   fails_with("--criterion pose --refine-intrinsics", "--refine-intrinsics needs the image criterion");
   fails_with("--criterion image --robot-accuracy 0.01", "--robot-accuracy 0.01: no comma");
+  // A corner that is no pixel: the session is refused, naming it.
+  nlohmann::json huge = read_json(recording());
+  huge["frames"][2]["corners"][5] = {1e200, 3.0};
+  const fs::path huge_path = work / "rec" / "huge-corner.json";
+  write_json(huge_path, huge);
+  const int rc = std::system(
+      fmt::format("'{}' calibrate '{}' > /dev/null 2> '{}'", hec_bin, huge_path.string(), log.string()).c_str());
+  CHECK(WEXITSTATUS(rc) == 2);
+  CHECK(hec::testing::slurp(log).find("frames[2].corners[5]: is not a pixel of an image") != std::string::npos);
 }
