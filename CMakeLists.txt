@@ -14,6 +14,7 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(HEC_SANITIZE "Build with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(HEC_WERROR "Treat warnings in project code as errors" ON)
+option(HEC_FUZZ "With HEC_SANITIZE: coverage instrumentation and the libFuzzer targets (tests/fuzz)" OFF)
 option(HEC_NATIVE "Build the native tool, hardware layer and tests (off for the browser build)" ON)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
@@ -24,6 +25,9 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 if(HEC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
+  if(HEC_FUZZ)  # (sanitizer_common supplies the coverage hooks to programs without libFuzzer)
+    add_compile_options(-fsanitize=fuzzer-no-link)
+  endif()
 endif()
 
 add_subdirectory(modules)

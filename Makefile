@@ -44,9 +44,11 @@ demo: build
 	$(BUILD)/bin/hec experiment table1 --seeds 1
 
 # The whole suite under AddressSanitizer + UndefinedBehaviorSanitizer; -O1 keeps Eigen and the
-# image rendering fast enough, assertions stay on (no NDEBUG).
+# image rendering fast enough, assertions stay on (no NDEBUG). The same build, with coverage
+# instrumentation, holds the libFuzzer targets (make fuzz).
+ASAN_CONFIGURE = $(call CONFIGURE,build-asan,-DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g" -DHEC_SANITIZE=ON -DHEC_FUZZ=ON)
 test-asan: setup
-	@[ -f build-asan/build.ninja ] || $(call CONFIGURE,build-asan,-DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -g" -DHEC_SANITIZE=ON)
+	@[ -f build-asan/build.ninja ] || $(ASAN_CONFIGURE)
 	cmake --build build-asan -j $(JOBS)
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 ctest --test-dir build-asan --output-on-failure -j $(JOBS)
 
@@ -76,31 +78,20 @@ bench-ci: build
 	@mkdir -p $(BUILD)/bench-ci/plots
 	$(BUILD)/bin/hec_bench --quick --data $(BUILD)/bench-ci/data --out $(BUILD)/bench-ci/benchmarks.md --plots $(BUILD)/bench-ci/plots
 
-# libFuzzer targets (tests/fuzz, docs/reliability.md) built with ASan + UBSan in build-fuzz/. Each
-# runs FUZZ_SECONDS (default 85: about 10 minutes for the 7 targets) on one core, starting from
-# its committed seeds; the corpus it grows stays in build-fuzz/corpus/, crash inputs in
-# build-fuzz/crashes/ (add them to tests/fuzz/corpus/<target>/ with a regression test).
+# libFuzzer targets (tests/fuzz, docs/reliability.md) built with ASan + UBSan in build-asan/. Each
+# runs FUZZ_SECONDS (default 85), JOBS targets at a time on one core each, starting from its
+# committed seeds; the corpus it grows stays in build-asan/fuzz/corpus/, crash inputs in
+# build-asan/fuzz/crashes/ (add them to tests/fuzz/corpus/<target>/ with a regression test).
 # fuzz-ci: 30 s per target from a fixed libFuzzer seed (FUZZ_SEED=0 means a random one).
 FUZZ_TARGETS := session visp moveit csv tum aesop calibrate
 FUZZ_SECONDS ?= 85
 FUZZ_SEED ?= 0
-FUZZ_FLAGS := -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 fuzz-build: setup
-	@[ -f build-fuzz/build.ninja ] || cmake -S . -B build-fuzz -G Ninja -DCMAKE_CXX_COMPILER=clang++-19 \
-	  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DHEC_FUZZ=ON "-DCMAKE_CXX_FLAGS=$(FUZZ_FLAGS)" \
-	  "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=address,undefined"
-	cmake --build build-fuzz -j $(JOBS) --target $(addprefix fuzz_,$(FUZZ_TARGETS))
+	@[ -f build-asan/build.ninja ] || $(ASAN_CONFIGURE)
+	cmake --build build-asan -j $(JOBS) --target $(addprefix fuzz_,$(FUZZ_TARGETS))
 
 fuzz: fuzz-build
-	@for t in $(FUZZ_TARGETS); do \
-	  mkdir -p build-fuzz/corpus/$$t build-fuzz/crashes/$$t; \
-	  echo "== fuzz_$$t for $(FUZZ_SECONDS) s"; \
-	  UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 ASAN_OPTIONS=detect_leaks=1 \
-	  build-fuzz/bin/fuzz_$$t -max_total_time=$(FUZZ_SECONDS) -seed=$(FUZZ_SEED) -timeout=10 -rss_limit_mb=2048 -max_len=8192 \
-	    -print_final_stats=1 -artifact_prefix=build-fuzz/crashes/$$t/ \
-	    build-fuzz/corpus/$$t tests/fuzz/corpus/$$t 2>&1 | tee build-fuzz/fuzz_$$t.log | grep -E "^(==|stat::number_of_executed_units|SUMMARY|Done)" ; \
-	  [ $${PIPESTATUS[0]} -eq 0 ] || { echo "fuzz_$$t failed: see build-fuzz/fuzz_$$t.log"; exit 1; }; \
-	done
+	@printf '%s\n' $(FUZZ_TARGETS) | xargs -P $(JOBS) -I{} bash cmake/fuzz-one.sh {} $(FUZZ_SECONDS) $(FUZZ_SEED)
 
 fuzz-ci:
 	$(MAKE) --no-print-directory fuzz FUZZ_SECONDS=30 FUZZ_SEED=1
@@ -116,4 +107,4 @@ format-check: setup
 	  sed 's/^/format-check: not formatted (make format): /' | { ! grep . ; } && echo "format-check: $(words $(FORMAT_FILES)) files formatted"
 
 clean:
-	rm -rf build build-asan build-web build-fuzz
+	rm -rf build build-asan build-web

@@ -81,22 +81,12 @@ SimOutcome criteria_on(const std::string& session_path) {
 
 // ---- real images, leave one frame out --------------------------------------------------------
 
-/// Y from X, averaged over the frames (quaternions sign-aligned to the first).
+/// Y from X: the mean of each frame's target pose (hec.model).
 Pose mean_target(const std::vector<Observation>& frames, Setup setup, const Pose& X) {
-  Quat sum = Quat::zero();
-  Eigen::Vector3d t = Eigen::Vector3d::Zero();
-  std::optional<Quat> first;
-  int n = 0;
-  for (const auto& f : frames) {
-    if (!f.camera_T_target) continue;
-    const Pose Yi = setup == Setup::eye_in_hand ? f.base_T_hand * X * *f.camera_T_target
-                                                : f.base_T_hand.inverse() * X * *f.camera_T_target;
-    if (!first) first = Yi.q;
-    sum = sum + (first->dot(Yi.q) < 0 ? -Yi.q : Yi.q);
-    t += Yi.t;
-    ++n;
-  }
-  return Pose{sum.normalized(), t / std::max(n, 1)};
+  std::vector<Pose> targets;
+  for (const auto& f : frames)
+    if (f.camera_T_target) targets.push_back(target_from_frame(f, X, setup));
+  return mean_pose(targets);
 }
 
 struct HeldOut {
@@ -125,8 +115,7 @@ std::map<std::string, HeldOut> leave_one_out(const Session& s) {
         return;
       }
       const auto& [X, Y] = *XY;
-      const Pose G = s.setup == Setup::eye_in_hand ? held.base_T_hand->inverse() : *held.base_T_hand;
-      const Pose C = X.inverse() * G * Y;  // predicted camera_T_target
+      const Pose C = predicted_camera_T_target(*held.base_T_hand, X, Y, s.setup);
       double sq = 0;
       for (std::size_t j = 0; j < held.corners.size(); ++j) {
         const Eigen::Vector3d pc = C.q.rotate(ic_all->target_points[j]) + C.t;

@@ -165,11 +165,17 @@ TEST_CASE("a session without corners falls back to the pose criterion with a not
   fails_with("--criterion image --robot-accuracy 0.01", "--robot-accuracy 0.01: no comma");
   // A corner that is no pixel: the session is refused, naming it.
   nlohmann::json huge = read_json(recording());
-  huge["frames"][2]["corners"][5] = {1e200, 3.0};
+  std::size_t with = 0;  // the first frame with corners
+  while (with < huge["frames"].size() && !huge["frames"][with].contains("corners")) ++with;
+  REQUIRE(with < huge["frames"].size());
+  huge["frames"][with]["corners"][5] = {1e200, 3.0};
   const fs::path huge_path = work / "rec" / "huge-corner.json";
   write_json(huge_path, huge);
   const int rc = std::system(
       fmt::format("'{}' calibrate '{}' > /dev/null 2> '{}'", hec_bin, huge_path.string(), log.string()).c_str());
   CHECK(WEXITSTATUS(rc) == 2);
-  CHECK(hec::testing::slurp(log).find("frames[2].corners[5]: is not a pixel of an image") != std::string::npos);
+  const std::string refused = hec::testing::slurp(log);
+  CHECK_MESSAGE(
+      refused.find(fmt::format("frames[{}].corners[5]: is not a pixel of an image", with)) != std::string::npos,
+      refused);
 }
