@@ -40,6 +40,10 @@ demo: build
 	@echo && echo "== A continuous recording: robot poses at 100 Hz, images at 25 Hz stamped 35 ms late; calibrate finds the offset =="
 	$(BUILD)/bin/hec simulate --stream --time-offset -0.035 --seed 2 -o $(BUILD)/demo/stream.json
 	$(BUILD)/bin/hec calibrate $(BUILD)/demo/stream.json | grep -E '^(Time offset|Against)'
+	@echo && echo "== Real images (ViSP Franka, 8 chessboard views): corners detected, X refined on every corner (--criterion image) =="
+	$(BUILD)/bin/hec import visp tests/data/visp-franka-eye-in-hand -o $(BUILD)/demo/visp.json
+	$(BUILD)/bin/hec detect $(BUILD)/demo/visp.json -o $(BUILD)/demo/visp-detected.json
+	$(BUILD)/bin/hec calibrate $(BUILD)/demo/visp-detected.json --criterion image | grep -E '^(Criterion|Uncertainty)'
 	@echo && echo "== The same kind of data, method by method (the paper's Table 1) =="
 	$(BUILD)/bin/hec experiment table1 --seeds 1
 
