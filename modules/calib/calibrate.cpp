@@ -524,8 +524,8 @@ Refined refine_on_image(const Refined& pose, const std::vector<Observation>& goo
   }
   out.robot_accuracy = {o.robot_rotation_sigma / deg, o.robot_translation_sigma * L};
   const ImageRefinementResult ir = refine_image(pose.X, pose.Y, obs, points, cam, setup, o);
-  // Corners that the target's geometry and the intrinsics cannot explain (a wrong square size,
-  // wrong intrinsics): no image-level answer to give.
+  // Corners that the target's geometry and the intrinsics cannot explain (corners out of order,
+  // far wrong intrinsics): no image-level answer to give.
   constexpr double max_robust_scale_px = 20;
   if (!(ir.robust_scale_px <= max_robust_scale_px) || !ir.X.t.allFinite() || !ir.Y.t.allFinite()) {
     fallback = "the corners do not fit the target's points and the camera's intrinsics (robust scale " +

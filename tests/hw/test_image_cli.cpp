@@ -141,11 +141,16 @@ TEST_CASE("a session without corners falls back to the pose criterion with a not
   CHECK(calibrate(recording(), "--criterion auto").result["criterion"] == "image");
   CHECK(calibrate(recording(), "").result["criterion"] == "pose");
 
-  // A target that the corners do not fit (its square 100 times too large): the pose criterion,
-  // and what to check.
+  // Corners that the target cannot explain (each frame's in a scrambled order; a wrong square
+  // size is no test of this: a board k times larger k times farther looks the same): the pose
+  // criterion, and what to check.
   nlohmann::json wrong = read_json(recording());
-  wrong["target"]["square"] = wrong["target"]["square"].get<double>() * 100;
-  const fs::path wrong_path = work / "rec" / "wrong-square.json";
+  for (auto& f : wrong["frames"]) {
+    if (!f.contains("corners")) continue;
+    const nlohmann::json c = f["corners"];
+    for (std::size_t k = 0; k < c.size(); ++k) f["corners"][k] = c[(k * 7) % c.size()];  // 7 is prime to 54
+  }
+  const fs::path wrong_path = work / "rec" / "scrambled.json";
   write_json(wrong_path, wrong);
   const Outcome w = calibrate(wrong_path, "--criterion image");
   CHECK(w.result["criterion"] == "pose");
