@@ -316,42 +316,45 @@ std::string guarded(F&& body) {
 /// --refine-intrinsics): "pose" (default) | "image" | "auto"; robot_accuracy "auto" | "exact" |
 /// {rotation_deg, translation}; refine_intrinsics true | false. Sets options.image from the
 /// session, and `note` when an image criterion asked for cannot be had.
-void apply_criterion(const std::string& text, const hec::Session& session, hec::CalibrationOptions& o,
-                     std::string& note) {
-  if (text.empty()) return;
-  const json j = json::parse(text, nullptr, false);
-  std::string criterion = "pose";
+/// The options' criterion, robot_accuracy and refine_intrinsics as a request.
+hec::CriterionRequest criterion_request(const json& j) {
+  using Kind = hec::CriterionRequest::Kind;
+  hec::CriterionRequest r;
   if (const auto it = j.find("criterion"); it != j.end() && !it->is_null()) {
-    if (!it->is_string() || (*it != "pose" && *it != "image" && *it != "auto"))
+    if (*it == "image")
+      r.kind = Kind::image;
+    else if (*it == "auto")
+      r.kind = Kind::automatic;
+    else if (*it != "pose")
       throw std::invalid_argument("options.criterion: expected pose, image or auto");
-    criterion = it->get<std::string>();
   }
-  bool intrinsics = false;
   if (const auto it = j.find("refine_intrinsics"); it != j.end() && !it->is_null()) {
     if (!it->is_boolean()) throw std::invalid_argument("options.refine_intrinsics: expected true or false");
-    intrinsics = it->get<bool>();
+    r.refine_intrinsics = it->get<bool>();
   }
-  if (criterion == "pose") return;
-  std::string why;
-  o.image = hec::image_criterion(session, why);
-  if (!o.image) {
-    if (criterion == "image") note = "the image criterion was asked for, but " + why + ": the pose criterion is used";
-    return;
-  }
-  o.image->refine_intrinsics = intrinsics;
   if (const auto it = j.find("robot_accuracy"); it != j.end() && !it->is_null() && *it != "auto") {
     if (*it == "exact") {
-      o.image->robot_accuracy = hec::PoseAccuracy{0, 0};
+      r.robot_accuracy = hec::PoseAccuracy{0, 0};
     } else if (it->is_object()) {
-      const auto r = number_field(*it, "rotation_deg"), t = number_field(*it, "translation");
-      if (!r || !t || *r < 0 || *t < 0)
+      const auto rot = number_field(*it, "rotation_deg"), t = number_field(*it, "translation");
+      if (!rot || !t || *rot < 0 || *t < 0)
         throw std::invalid_argument("options.robot_accuracy: expected rotation_deg and translation, not negative");
-      o.image->robot_accuracy = hec::PoseAccuracy{*r, *t};
+      r.robot_accuracy = hec::PoseAccuracy{*rot, *t};
     } else {
       throw std::invalid_argument(
           "options.robot_accuracy: expected \"auto\", \"exact\" or {rotation_deg, translation}");
     }
   }
+  return r;
+}
+
+/// Sets options.image from the options text (its criterion fields); `note` says why the image
+/// criterion that was asked for is not used.
+void apply_criterion(const std::string& text, const hec::Session& session, hec::CalibrationOptions& o,
+                     std::string& note) {
+  if (text.empty()) return;
+  o.image = hec::choose_criterion(session, criterion_request(json::parse(text, nullptr, false)), note,
+                                  "the page's criterion option");
 }
 
 /// calibrate(sessionText, optionsText) -> the text `hec calibrate --json` prints, or {"error"}.

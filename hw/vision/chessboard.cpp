@@ -7,16 +7,14 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+import hec.session; // hec::target_points: the one definition of the point order
+
 namespace hec::hw {
 
 std::vector<cv::Point3f> chessboard_points(const ChessboardSpec& spec) {
   std::vector<cv::Point3f> pts;
-  pts.reserve(static_cast<std::size_t>(spec.cols * spec.rows));
-  for (int r = 0; r < spec.rows; ++r) {
-    for (int c = 0; c < spec.cols; ++c) {
-      pts.emplace_back(static_cast<float>(c * spec.square), static_cast<float>(r * spec.square), 0.0f);
-    }
-  }
+  for (const auto& p : target_points(TargetInfo{"chessboard", spec.cols, spec.rows, spec.square}))
+    pts.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
   return pts;
 }
 

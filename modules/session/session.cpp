@@ -115,6 +115,23 @@ std::optional<ImageCriterion> image_criterion(const Session& s, std::string& why
   return std::nullopt;
 }
 
+std::optional<ImageCriterion> choose_criterion(const Session& s, const CriterionRequest& request, std::string& note,
+                                               std::string_view asked_by) {
+  using Kind = CriterionRequest::Kind;
+  note.clear();
+  if (request.kind == Kind::pose) return std::nullopt;
+  std::string why;
+  std::optional<ImageCriterion> ic = image_criterion(s, why);
+  if (!ic) {
+    if (request.kind == Kind::image || request.refine_intrinsics)
+      note = std::string(asked_by) + " asks for the image criterion, but " + why + ": the pose criterion is used";
+    return std::nullopt;
+  }
+  ic->robot_accuracy = request.robot_accuracy;
+  ic->refine_intrinsics = request.refine_intrinsics;
+  return ic;
+}
+
 std::vector<Observation> observations(const Session& s, const CalibrationResult& r) {
   return observations(s, r.time_offset ? r.time_offset->seconds : 0.0);
 }

@@ -84,6 +84,20 @@ std::vector<Vector3<double>> target_points(const TargetInfo& target);
 /// intrinsics, or has a robot stream (whose frames are calibrated on their poses).
 std::optional<ImageCriterion> image_criterion(const Session& session, std::string& why_not);
 
+/// What the refinement is asked to fit (`hec calibrate --criterion`, the page's options).
+struct CriterionRequest {
+  enum class Kind { pose, image, automatic } kind = Kind::pose;
+  std::optional<PoseAccuracy> robot_accuracy;  ///< the hand corrections' prior; empty: estimate it
+  bool refine_intrinsics = false;
+};
+
+/// The criterion a request gets on this session: the image criterion when it is asked for
+/// (image or automatic) and the session has its inputs, otherwise none (the pose criterion;
+/// with kind pose, refine_intrinsics is ignored). `note` says why when the image criterion was asked for explicitly
+/// (kind image, or refine_intrinsics) and cannot be used; `asked_by` names who asked in it.
+std::optional<ImageCriterion> choose_criterion(const Session& session, const CriterionRequest& request,
+                                               std::string& note, std::string_view asked_by);
+
 /// Parses and validates a session document. Throws SessionError.
 Session parse_session(std::string_view json_text);
 

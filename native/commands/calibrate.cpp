@@ -30,33 +30,28 @@ struct CalibrateArgs {
   bool refine_intrinsics = false;
 };
 
-/// --criterion: the image criterion's inputs from the session, or none (pose criterion). Sets
-/// `note` when the image criterion was asked for but the session cannot give it.
-std::optional<ImageCriterion> choose_criterion(const CalibrateArgs& a, const Session& s, std::string& note) {
-  if (a.criterion != "auto" && a.criterion != "pose" && a.criterion != "image")
+/// --criterion, --robot-accuracy and --refine-intrinsics as a request (choose_criterion in
+/// hec.session decides what the session gives).
+CriterionRequest criterion_request(const CalibrateArgs& a, const Session& s) {
+  CriterionRequest r;
+  if (a.criterion == "pose")
+    r.kind = CriterionRequest::Kind::pose;
+  else if (a.criterion == "image")
+    r.kind = CriterionRequest::Kind::image;
+  else if (a.criterion == "auto")
+    r.kind = CriterionRequest::Kind::automatic;
+  else
     throw Failure(exit_usage, "--criterion: expected auto, pose or image, got \"" + a.criterion + "\"");
-  if (a.criterion == "pose") {
-    if (a.refine_intrinsics)
-      throw Failure(exit_usage, "--refine-intrinsics needs the image criterion, not --criterion pose");
-    return std::nullopt;
-  }
-  std::string why;
-  std::optional<ImageCriterion> ic = image_criterion(s, why);
-  if (!ic) {
-    if (a.criterion == "image" || a.refine_intrinsics)
-      note =
-          fmt::format("{} asks for the image criterion, but {}: the pose criterion is used",
-                      a.refine_intrinsics && a.criterion != "image" ? "--refine-intrinsics" : "--criterion image", why);
-    return std::nullopt;
-  }
+  if (r.kind == CriterionRequest::Kind::pose && a.refine_intrinsics)
+    throw Failure(exit_usage, "--refine-intrinsics needs the image criterion, not --criterion pose");
   if (a.robot_accuracy == "exact") {
-    ic->robot_accuracy = PoseAccuracy{0, 0};
+    r.robot_accuracy = PoseAccuracy{0, 0};
   } else if (a.robot_accuracy != "auto") {
-    const RotationLength r = parse_rotation_length(a.robot_accuracy, "--robot-accuracy", s.length_unit);
-    ic->robot_accuracy = PoseAccuracy{r.rotation_deg, r.length};
+    const RotationLength v = parse_rotation_length(a.robot_accuracy, "--robot-accuracy", s.length_unit);
+    r.robot_accuracy = PoseAccuracy{v.rotation_deg, v.length};
   }
-  ic->refine_intrinsics = a.refine_intrinsics;
-  return ic;
+  r.refine_intrinsics = a.refine_intrinsics;
+  return r;
 }
 
 /// "auto" or seconds.
@@ -202,7 +197,10 @@ void run(const CalibrateArgs& a_in) {
   so.max_offset = a.max_offset;
   if (a.max_gap > 0) so.max_gap = a.max_gap;
   std::string criterion_note;
-  a.options.image = choose_criterion(a, s, criterion_note);
+  const CriterionRequest request = criterion_request(a, s);
+  a.options.image =
+      choose_criterion(s, request, criterion_note,
+                       a.refine_intrinsics && a.criterion != "image" ? "--refine-intrinsics" : "--criterion image");
   CalibrationResult r = calibrate_session(s, a.options, so, progress.callback());
   if (!criterion_note.empty()) r.image_fallback = criterion_note;
   const std::string json = result_to_json(r, s.length_unit, a.options);

@@ -92,6 +92,14 @@ void save_png_atomic(const fs::path& path, const cv::Mat& img) {
     throw Failure(exit_io, fmt::format("{}: cannot rename the image into place: {}", path.string(), ec.message()));
 }
 
+/// The joints that put the hand at `base_T_hand` (solved from `start`), when the robot reaches
+/// it: within 0.2 mm and 0.02 deg, and inside the joint limits.
+std::optional<hw::JointValues> reach(const hw::DhModel& model, const Pose& base_T_hand, const hw::JointValues& start) {
+  const hw::IkResult ik = model.inverse(matrix_of(base_T_hand), start, 300);
+  if (ik.position_error < 0.2 && ik.rotation_error < 0.02 * deg && model.check_limits(ik.q).empty()) return ik.q;
+  return std::nullopt;
+}
+
 hw::JointValues average(const hw::JointValues& a, const hw::JointValues& b) {
   hw::JointValues q{};
   for (std::size_t i = 0; i < 7; ++i) q[i] = 0.5 * (a[i] + b[i]);
@@ -555,10 +563,7 @@ void run(const RecordArgs& a) {
       GuidanceOptions g = guidance;
       if (retreat_step) g.max_step = retreat_step;
       if (a.guided) {
-        g.reachable = [&model, now](const Pose& H) {
-          const hw::IkResult ik = model.inverse(matrix_of(H), now, 300);
-          return ik.position_error < 0.2 && ik.rotation_error < 0.02 * deg && model.check_limits(ik.q).empty();
-        };
+        g.reachable = [&model, now](const Pose& H) { return reach(model, H, now).has_value(); };
       }
       Advice advice = advise(s, cal, g);
       if (advice.next && advice.next->fulcrum) {
@@ -613,9 +618,8 @@ void run(const RecordArgs& a) {
       // Once it has been driven, the robot stays where it is sent: it must be sent on.
       if (a.guided && (informed || driving) && trocar_known && advice.next && !advice.next->suggestions.empty()) {
         for (const PoseSuggestion& sug : advice.next->suggestions) {  // best first
-          const hw::IkResult ik = model.inverse(matrix_of(sug.base_T_hand), now, 300);
-          if (ik.position_error < 0.2 && ik.rotation_error < 0.02 * deg && model.check_limits(ik.q).empty()) {
-            target = ik.q;
+          if (const auto q_sug = reach(model, sug.base_T_hand, now)) {
+            target = *q_sug;
             target_suggestion = sug;
             last_step = StepLimit{sug.step_rotation_deg, sug.step_translation};
             break;

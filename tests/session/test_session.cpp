@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cmath>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -278,4 +279,50 @@ TEST_CASE("detected image points (corners): kept through a round trip, checked a
         "frames[0].corners: image points of a target of type \"circles\", whose points hec does not know");
   CHECK(error_of(minimal(R"([{"index": 0, "base_T_hand": {"q": [1,0,0,0], "t": [0,0,0]}, "corners": [[1, 2]]}])")) ==
         "frames[0].corners: image points without a target (the session needs \"target\" to say which points they are)");
+}
+
+TEST_CASE("the criterion a request gets: the image criterion when the session has its inputs, else a note") {
+  using Kind = CriterionRequest::Kind;
+  Session s = parse_session(
+      R"({"format": "hec-session", "version": 1, "length_unit": "mm", "setup": "eye-in-hand",
+          "camera": {"width": 640, "height": 480, "K": [500, 0, 320, 0, 510, 240, 0, 0, 1], "distortion": [0.1, -0.2, 0, 0, 0.05]},
+          "target": {"type": "chessboard", "cols": 3, "rows": 2, "square": 10},
+          "frames": [{"index": 0, "base_T_hand": {"q": [1, 0, 0, 0], "t": [0, 0, 0]},
+                      "corners": [[1, 2], [3, 4], [5, 6], [7, 8], [9, 10], [11, 12]]},
+                     {"index": 1, "base_T_hand": {"q": [1, 0, 0, 0], "t": [0, 0, 1]}}]})");
+  std::string note = "stale";
+  CHECK_FALSE(choose_criterion(s, {Kind::pose, std::nullopt, true}, note, "x"));
+  CHECK(note.empty());
+
+  const auto ic = choose_criterion(s, {Kind::automatic, PoseAccuracy{0.05, 0.2}, true}, note, "x");
+  REQUIRE(ic);
+  CHECK(note.empty());
+  CHECK(ic->fx == 500);
+  CHECK(ic->fy == 510);
+  CHECK(ic->cy == 240);
+  CHECK(ic->distortion[4] == 0.05);
+  REQUIRE(ic->corners.size() == 2);  // one entry per frame, empty without corners
+  CHECK(ic->corners[0].size() == 6);
+  CHECK(ic->corners[1].empty());
+  REQUIRE(ic->robot_accuracy);
+  CHECK(ic->robot_accuracy->translation == 0.2);
+  CHECK(ic->refine_intrinsics);
+  // The target's points in the corners' order: row by row, x along a row.
+  REQUIRE(ic->target_points.size() == 6);
+  CHECK(ic->target_points[2].x() == 20);
+  CHECK(ic->target_points[3].x() == 0);
+  CHECK(ic->target_points[3].y() == 10);
+
+  s.camera.reset();
+  CHECK_FALSE(choose_criterion(s, {Kind::automatic, std::nullopt, false}, note, "x"));
+  CHECK(note.empty());  // auto falls back silently
+  CHECK_FALSE(choose_criterion(s, {Kind::image, std::nullopt, false}, note, "--criterion image"));
+  CHECK(note ==
+        "--criterion image asks for the image criterion, but the session has no camera intrinsics: the pose "
+        "criterion is used");
+  CHECK_FALSE(choose_criterion(s, {Kind::automatic, std::nullopt, true}, note, "--refine-intrinsics"));
+  CHECK(note.rfind("--refine-intrinsics asks for the image criterion", 0) == 0);
+  for (auto& f : s.frames) f.corners.clear();
+  CHECK_FALSE(choose_criterion(s, {Kind::image, std::nullopt, false}, note, "y"));
+  CHECK(note.find("no frame has corners") != std::string::npos);
 }
