@@ -73,9 +73,10 @@ test-web: build web
 	ctest --test-dir build-web/web --output-on-failure
 
 # Accuracy and speed next to OpenCV's calibrateHandEye: writes docs/benchmarks.md and docs/plots/
-# (bench/hec_bench.cpp, bench/plots.gp). About 10 minutes; bench-ci is a bounded quick run that
+# (bench/hec_bench.cpp, bench/plots.gp), the browser build against native too (so it builds the web
+# site first). About 12 minutes; bench-ci is a bounded quick run that
 # writes into $(BUILD)/bench-ci/ instead of docs/.
-bench: build
+bench: build web
 	$(BUILD)/bin/hec_bench --data $(BUILD)/bench-data
 
 bench-ci: build

@@ -32,6 +32,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
 #include <optional>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -680,10 +681,53 @@ AccuracyStudy run_accuracy(const Options& opt, const fs::path& work) {
 }
 
 /// Results of the speed study: a row per session size, and the tool's start-up.
+/// The browser build against the native library, both in-process (tests/web/bench.mjs), one
+/// size: each repetition times both, one right after the other.
+struct WasmRow {
+  int n = 0;
+  std::vector<double> native_ms, wasm_ms, ratio;
+};
+
 struct SpeedStudy {
   std::vector<SpeedRow> rows;
   double idle_mb = nan_v, spawn_floor_mb = nan_v, startup_s = nan_v;
+  std::vector<WasmRow> wasm;
+  std::string wasm_note;  ///< why the browser build was not measured
 };
+
+/// tests/web/bench.mjs at 100 and 1000 frames, repeated; needs node and the browser build
+/// (build-web/site, `make web`).
+void run_wasm(const Options& opt, SpeedStudy& sp) {
+  const std::string script = std::string(HEC_SOURCE_DIR) + "/tests/web/bench.mjs",
+                    site = std::string(HEC_SOURCE_DIR) + "/build-web/site";
+  if (!fs::exists(site + "/hec.wasm") || !fs::exists("/usr/bin/node")) {
+    sp.wasm_note = "not measured: no browser build in build-web/site (make web) or no node";
+    return;
+  }
+  for (const int n : {100, 1000}) {
+    fmt::print("wasm: n = {}\n", n);
+    std::fflush(stdout);
+    WasmRow row;
+    row.n = n;
+    for (int rep = 0; rep < (opt.quick ? 2 : 6); ++rep) {
+      const ChildRun c = run_child({"/usr/bin/env", "HEC_CLI=" + opt.cli, "HEC_SITE=" + site, "/usr/bin/node", script,
+                                    "--frames", std::to_string(n), "--runs", opt.quick ? "10" : "40"},
+                                   true);
+      std::smatch native, wasm;
+      static const std::regex native_re(R"(native in-process:\s+([0-9.]+) ms)"),
+          wasm_re(R"(wasm calibrate\(\):\s+([0-9.]+) ms)");
+      if (c.exit_code != 0 || !std::regex_search(c.out, native, native_re) ||
+          !std::regex_search(c.out, wasm, wasm_re)) {
+        sp.wasm_note = fmt::format("tests/web/bench.mjs failed at {} frames (exit {})", n, c.exit_code);
+        return;
+      }
+      row.native_ms.push_back(std::stod(native[1]));
+      row.wasm_ms.push_back(std::stod(wasm[1]));
+      row.ratio.push_back(row.wasm_ms.back() / row.native_ms.back());
+    }
+    sp.wasm.push_back(row);
+  }
+}
 
 /// Each size in its own child process: the core stages, the whole `hec calibrate` process, and
 /// OpenCV's methods (skipped once their quadratic growth predicts too much time or memory).
@@ -972,6 +1016,17 @@ std::vector<bench::StudyTarget> all_targets(const AccuracyStudy& acc, const Spee
     targets.push_back({"calibrate() in-process: at most OpenCV Park's time at every size (10 frames up)",
                        "calibrate() / Park: " + cells, all && compared > 0});
   }
+  {
+    std::string cells = sp.wasm_note;
+    bool met = !sp.wasm.empty();
+    for (const auto& r : sp.wasm) {
+      const double ratio = median(r.ratio);
+      cells += fmt::format("{}{} frames: {}x", cells.empty() ? "" : ", ", r.n, num(ratio));
+      met = met && ratio <= 1.5;
+    }
+    targets.push_back({"browser build (wasm) within 1.5x of native, both in-process, at 100 and 1000 frames",
+                       cells + " (median over repetitions)", met});
+  }
   if (const SpeedRow* r = speed_at(100)) {
     targets.push_back(
         {"`hec calibrate` process, 100 frames: under 150 ms", fmt::format("{} ms", ms(r->cli_s)), r->cli_s < 0.15});
@@ -1171,6 +1226,19 @@ std::string benchmarks_markdown(const Options& opt, double wall_s, const std::ve
     for (double v : r.cv_rss) w(" " + (std::isfinite(v) ? num(v) : std::string("—")) + " |");
     w("\n");
   }
+  w("\n### Browser build against native\n\n`tests/web/bench.mjs`: the page's `calibrate(text)` (parse, "
+    "calibrate with the defaults, result JSON) in node against the same three steps in-process natively "
+    "(`hec_bench --probe session`), on one simulated session with 5 % spikes, each repetition timing both one "
+    "right after the other. Medians in ms; the ratio is the median of the repetitions' ratios.\n\n");
+  if (!sp.wasm_note.empty()) w(sp.wasm_note + "\n");
+  if (!sp.wasm.empty()) {
+    w("| frames | repetitions | native | wasm | wasm / native (range) |\n|---|---|---|---|---|\n");
+    for (const auto& r : sp.wasm) {
+      const auto [lo, hi] = std::minmax_element(r.ratio.begin(), r.ratio.end());
+      w(fmt::format("| {} | {} | {} | {} | {} ({}-{}) |\n", r.n, r.ratio.size(), num(median(r.native_ms)),
+                    num(median(r.wasm_ms)), num(median(r.ratio)), num(*lo), num(*hi)));
+    }
+  }
   w("\n![time per stage and whole process against n](plots/scaling.svg)\n\n"
     "![memory peak against n](plots/memory.svg)\n\n");
 
@@ -1200,7 +1268,8 @@ int run_all(const Options& opt) {
     return 2;
   }
   const AccuracyStudy acc = run_accuracy(opt, work);
-  const SpeedStudy sp = run_speed(opt, self, work);
+  SpeedStudy sp = run_speed(opt, self, work);
+  run_wasm(opt, sp);
   fmt::print("pair selection scaling\n");
   const SelectionStudy sel = run_selection(opt);
   const bool plotted = write_plots(opt, acc, sp, sel);

@@ -4,8 +4,11 @@
 set(HEC_SITE_DIR ${CMAKE_BINARY_DIR}/site)
 
 # C++ exceptions carry the one-line error messages of bad sessions back to the page; Emscripten
-# disables catching by default, so enable it for the library and the bindings alike.
-target_compile_options(hec_core PUBLIC -fexceptions)
+# disables catching by default, so enable it for the library and the bindings alike. WebAssembly's
+# own exception handling (Chrome 95, Firefox 100, Safari 15.2 and node 17 on): a call that may
+# throw costs nothing until it throws, where -fexceptions routes each one through a JavaScript
+# invoke_* trampoline (wasm / native 1.57 -> 1.32 at 100 frames, tests/web/bench.mjs).
+target_compile_options(hec_core PUBLIC -fwasm-exceptions)
 # 128-bit SIMD (every current browser and node runs it): the vectorised loops of the native build,
 # the axis ratings of pair selection above all, vectorise here too.
 target_compile_options(hec_core PUBLIC -msimd128)
@@ -13,7 +16,7 @@ target_compile_options(hec_core PUBLIC -msimd128)
 add_executable(hec_wasm bindings.cpp fast_strtod.cpp)
 target_link_libraries(hec_wasm PRIVATE hec_core)
 hec_warnings(hec_wasm)
-target_link_options(hec_wasm PRIVATE -fexceptions -lembind -sMODULARIZE=1 -sEXPORT_NAME=create_hec
+target_link_options(hec_wasm PRIVATE -fwasm-exceptions -lembind -sMODULARIZE=1 -sEXPORT_NAME=create_hec
                     -sENVIRONMENT=web,worker,node -sALLOW_MEMORY_GROWTH=1 -sINITIAL_MEMORY=33554432
                     -Wl,--wrap=strtod)  # fast_strtod.cpp
 set_target_properties(hec_wasm PROPERTIES OUTPUT_NAME hec RUNTIME_OUTPUT_DIRECTORY ${HEC_SITE_DIR})

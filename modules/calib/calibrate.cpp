@@ -191,8 +191,9 @@ std::vector<std::uint32_t> consistent(const Pose& X, const std::vector<RelativeM
                                       std::span<const std::uint32_t> use, double thr_r, double thr_t) {
   const double sq_r = MotionResidualSquares::half_sin2_of(thr_r), sq_t = thr_t * thr_t;
   std::vector<std::uint32_t> in;
+  const MotionResidualSquaresOf residual_of(X);
   for (auto j : use) {
-    const auto e = motion_residual_squares(X, motions[j]);
+    const auto e = residual_of(motions[j]);
     if (e.rotation_half_sin2 <= sq_r && e.translation2 <= sq_t) in.push_back(j);
   }
   return in;
@@ -315,8 +316,9 @@ std::vector<bool> spike_frames(const Pose& X, const std::vector<RelativeMotion>&
   std::vector<std::uint32_t> total(frame_count, 0), bad(frame_count, 0);
   const double sq_r = MotionResidualSquares::half_sin2_of(frame_outlier_margin * thr_r),
                sq_t = frame_outlier_margin * thr_t * frame_outlier_margin * thr_t;
+  const MotionResidualSquaresOf residual_of(X);
   for (const auto& m : motions) {
-    const auto e = motion_residual_squares(X, m);
+    const auto e = residual_of(m);
     const bool ok = e.rotation_half_sin2 <= sq_r && e.translation2 <= sq_t;
     ++total[m.i];
     ++total[m.k];

@@ -156,11 +156,29 @@ struct MotionResidualSquares {
   static double angle_of(double half_sin2) { return 2 * std::asin(std::sqrt(std::clamp(half_sin2, 0.0, 1.0))); }
 };
 
-MotionResidualSquares motion_residual_squares(const Pose& X, const RelativeMotion& m) {
-  const Quat d = (m.A.q * X.q).conjugate() * (X.q * m.B.q);
-  const double v2 = d.vec().squaredNorm(), w2 = d.w * d.w;
-  return {v2 + w2 > 0 ? v2 / (v2 + w2) : 0.0, detail::translation_residual(X, m).squaredNorm()};
-}
+/// MotionResidualSquares of many motions against one X (unit X.q), X's rotation matrix taken
+/// once. The rotation residual is that of d = conj(A X) (X B) = X* e X with e = conj(A) (X B X*):
+/// conjugating by X keeps d's scalar part and vector length, and X B X* = (b_w, R_X b_v), so
+///   e_w = a_w b_w + a_v . R_X b_v,   e_v = a_w R_X b_v - b_w a_v - a_v x R_X b_v,
+/// a third of the products of d itself, and e_v is accurate at small angles as d_v is.
+class MotionResidualSquaresOf {
+ public:
+  explicit MotionResidualSquaresOf(const Pose& X) : X_(X), R_X_(X.q.to_matrix()) {}
+
+  MotionResidualSquares operator()(const RelativeMotion& m) const {
+    const Quat& a = m.A.q;
+    const Vector3<double> av = a.vec(), rb = R_X_ * m.B.q.vec();
+    const double w = a.w * m.B.q.w + av.dot(rb);
+    const Vector3<double> v = rb * a.w - av * m.B.q.w - av.cross(rb);
+    const double v2 = v.squaredNorm(), w2 = w * w;
+    const Vector3<double> dt = a.rotate(X_.t) + m.A.t - R_X_ * m.B.t - X_.t;  // t(A X) - t(X B)
+    return {v2 + w2 > 0 ? v2 / (v2 + w2) : 0.0, dt.squaredNorm()};
+  }
+
+ private:
+  Pose X_;
+  Matrix3<double> R_X_;
+};
 
 /// How far the camera rotation axes (of the motions listed in `use`; all when empty) are from
 /// all being parallel: sqrt(lambda_2 / trace) of the axis scatter matrix sum(a a^T) (sign-free,

@@ -59,15 +59,16 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
                              std::span<const std::uint32_t> candidates, const RansacOptions& opt) {
   std::mt19937_64 rng(opt.seed);
   RansacResult best;
-  // Residuals as monotone stand-ins (motion_residual_squares): consensus compares them with the
+  // Residuals as monotone stand-ins (MotionResidualSquares): consensus compares them with the
   // thresholds mapped the same way, and quantiles of them map back to the residuals' quantiles.
   using Sq = MotionResidualSquares;
   auto residuals = [&](const Pose& X, std::span<const std::uint32_t> idx, std::vector<double>& r,
                        std::vector<double>& t) {
     r.resize(idx.size());
     t.resize(idx.size());
+    const MotionResidualSquaresOf residual_of(X);
     for (std::size_t j = 0; j < idx.size(); ++j) {
-      const auto e = motion_residual_squares(X, motions[idx[j]]);
+      const auto e = residual_of(motions[idx[j]]);
       r[j] = e.rotation_half_sin2;
       t[j] = e.translation2;
     }

@@ -79,33 +79,35 @@ class BestPairs {
 /// Axes as coordinate arrays, for ratings of one axis against a range of others in a
 /// vectorisable loop.
 struct AxisArrays {
-  std::vector<double> x, y, z;
+  std::vector<float> x, y, z;
   template <typename Range>
   explicit AxisArrays(const Range& axes) {
     x.reserve(axes.size());
     y.reserve(axes.size());
     z.reserve(axes.size());
     for (const auto& a : axes) {
-      x.push_back(a.x());
-      y.push_back(a.y());
-      z.push_back(a.z());
+      x.push_back(static_cast<float>(a.x()));
+      y.push_back(static_cast<float>(a.y()));
+      z.push_back(static_cast<float>(a.z()));
     }
   }
-  /// out[b - begin] = |a . axis_b| for b in [begin, end), possibly rounded differently from
-  /// pair_rating (fused multiply-adds).
+  /// out[b - begin] = |a . axis_b| for b in [begin, end) in single precision (twice the lanes
+  /// of double: 8 with AVX2, 4 in wasm SIMD), within fast_rating_margin of pair_rating.
 #if defined(__x86_64__) && !defined(__EMSCRIPTEN__)
   __attribute__((target_clones("avx2", "default")))
 #endif
   void
-  rate(const Vector3<double>& a, std::uint32_t begin, std::uint32_t end, double* out) const {
-    const double ax = a.x(), ay = a.y(), az = a.z();
-    const double *px = x.data(), *py = y.data(), *pz = z.data();
+  rate(const Vector3<double>& a, std::uint32_t begin, std::uint32_t end, float* out) const {
+    const float ax = static_cast<float>(a.x()), ay = static_cast<float>(a.y()), az = static_cast<float>(a.z());
+    const float *px = x.data(), *py = y.data(), *pz = z.data();
     for (std::uint32_t b = begin; b < end; ++b) out[b - begin] = std::abs(ax * px[b] + ay * py[b] + az * pz[b]);
   }
 };
-/// A fast rating above the worst kept one by more than this cannot belong to the set, however
-/// the fast pass rounded.
-constexpr double fast_rating_margin = 1e-14;
+/// A fast rating above the worst kept one by more than this cannot belong to the set. For unit
+/// axes the single-precision rating is off by at most about 3.5e-7: 2^-24 relative rounding of
+/// each coordinate (|a.b| changes by at most 2 * 2^-24 |a||b|), three more roundings in the
+/// products and sums, and the limit's own rounding to float.
+constexpr double fast_rating_margin = 2e-6;
 }  // namespace hec::detail
 
 export namespace hec {
@@ -119,7 +121,7 @@ std::vector<MotionPair> select_pairs_brute_force(std::span<const Vector3<double>
   const auto m = static_cast<std::uint32_t>(axes.size());
   if (m < 2 || count == 0) return {};
   const detail::AxisArrays arrays(axes);
-  std::vector<double> rating(m);
+  std::vector<float> rating(m);
   // Candidates gathered in a buffer; whenever it holds twice `count`, it is cut to the `count`
   // best (nth_element), whose worst then bounds what can still enter: linear in the number of
   // pairs, also when `count` is a large share of them (a heap would pay log(count) per pair).
@@ -310,7 +312,7 @@ std::vector<MotionPair> select_pairs_scalable(std::span<const Vector3<double>> a
       }
       // Fast ratings of a member against the other leaf, the exact one where it can count.
       // The limit with the margin is read again only after an offer (offers alone lower it).
-      double rating[detail::AxisTree::leaf_size];
+      float rating[detail::AxisTree::leaf_size];
       double fast_limit = limit() + detail::fast_rating_margin;
       for (auto a = P.begin; a < P.end; ++a) {
         const Vector3<double>& va = ax[a];

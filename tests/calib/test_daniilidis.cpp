@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <vector>
 
 #include "support/synthetic.hpp"
@@ -31,6 +32,32 @@ TEST_CASE("relative motions satisfy A X = X B on exact data (both setups)") {
     }
     const auto consecutive = build_motions(s.frames, setup, MotionGraph::consecutive, 0, 3.2);
     CHECK(consecutive.size() == 11);
+  }
+}
+
+TEST_CASE("the residual stand-ins map back to the motion residuals, at tiny and large errors") {
+  // MotionResidualSquaresOf against motion_residual (angle of conj(A X) (X B), translation
+  // length): an X off the truth by 1e-10 to 1 rad and 1e-9 to 100 length units, both setups.
+  // Exact data, so that the smallest offsets give residuals of that size: both computations
+  // then agree to rounding of the unit-sized products, about 1e-15 absolute.
+  for (Setup setup : {Setup::eye_in_hand, Setup::eye_to_hand}) {
+    const auto s = make_synthetic(10, 3, setup);
+    const auto motions = build_motions(s.frames, setup, MotionGraph::all_pairs, 0, 3.2);
+    std::mt19937 rng(7);
+    std::size_t compared = 0;
+    for (const double off : {1e-10, 1e-6, 1e-3, 0.3, 1.0}) {
+      const Pose X = s.X * hec::testing::random_pose(rng, off, off * 100);
+      const MotionResidualSquaresOf residual_of(X);
+      for (const auto& m : motions) {
+        const auto e = residual_of(m);
+        const auto r = motion_residual(X, m);
+        CHECK(std::abs(MotionResidualSquares::angle_of(e.rotation_half_sin2) - r.rotation) <=
+              1e-9 * r.rotation + 1e-14);
+        CHECK(std::abs(std::sqrt(e.translation2) - r.translation) <= 1e-9 * r.translation + 1e-13);
+        compared += r.rotation > 0.1 * off;  // the offset shows in the residual
+      }
+    }
+    CHECK(compared > 100);
   }
 }
 

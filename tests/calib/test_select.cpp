@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <cmath>
 #include <random>
 #include <vector>
 
@@ -38,6 +39,36 @@ TEST_CASE("brute force returns the smallest ratings in order") {
     CHECK(sel[j].rating == all[j]);
     CHECK(sel[j].first < sel[j].second);
     CHECK(sel[j].rating == std::abs(axes[sel[j].first].dot(axes[sel[j].second])));
+  }
+}
+
+TEST_CASE("the single-precision fast pass drops no pair: ratings far below float resolution") {
+  // Pairs of axes in general position, perpendicular but for a tilt of 1e-12 to 1e-5: their
+  // ratings are sums of unit-sized terms that cancel, which single precision gets wrong by up
+  // to 1e-7. Both selections must still return the exhaustive order.
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n(0, 1);
+  std::uniform_real_distribution<double> u(0, 1);
+  std::vector<Eigen::Vector3d> axes;
+  for (int j = 0; j < 80; ++j) {
+    const Eigen::Vector3d a = Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();
+    Eigen::Vector3d b = Eigen::Vector3d(n(rng), n(rng), n(rng));
+    b = (b - a * a.dot(b)).normalized();
+    const double tilt = std::pow(10.0, -12 + 7 * u(rng));
+    axes.push_back(a);
+    axes.push_back((b + a * tilt).normalized());
+  }
+  std::vector<double> all;
+  for (std::size_t i = 0; i < axes.size(); ++i)
+    for (std::size_t k = i + 1; k < axes.size(); ++k) all.push_back(std::abs(axes[i].dot(axes[k])));
+  std::sort(all.begin(), all.end());
+  for (const std::size_t count : {std::size_t(1), std::size_t(10), std::size_t(40), std::size_t(70)}) {
+    CAPTURE(count);
+    const auto a = hec::select_pairs_brute_force(axes, count);
+    REQUIRE(a.size() == count);
+    for (std::size_t j = 0; j < count; ++j) CHECK(a[j].rating == all[j]);
+    CHECK(all[count - 1] < 2e-5);  // the kept set lies where single precision cannot rank it
+    CHECK(a == hec::select_pairs_scalable(axes, count));
   }
 }
 
