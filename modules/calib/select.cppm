@@ -189,7 +189,10 @@ struct AxisTree {
   std::vector<Node> nodes;
   std::vector<std::uint32_t> order;
   std::vector<Vector3<double>> ordered;  ///< the axes (sign-flipped into one hemisphere) in `order`, contiguous
-  static constexpr std::uint32_t leaf_size = 32;
+  /// Members per leaf: 64 leaves more of the work to the vectorised single-precision ratings and
+  /// less to the walk (scalable_s of `hec_bench --probe core`: 100 frames 4.4 against 5.5 ms at
+  /// 32, 1000 frames 33 against 41 ms; 128 is slower again).
+  static constexpr std::uint32_t leaf_size = 64;
 
   AxisTree(std::span<const Vector3<double>> axes) : order(axes.size()) {
     for (std::uint32_t i = 0; i < axes.size(); ++i) order[i] = i;
