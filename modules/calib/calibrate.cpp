@@ -97,9 +97,11 @@ std::vector<MotionPair> best_pairs(const std::vector<RelativeMotion>& motions, s
   std::vector<Vector3<double>> axes;
   axes.reserve(motions.size());
   for (const auto& m : motions) axes.push_back(m.camera_axis);
-  // Both give the same set; the vectorised enumeration is quicker while m^2 / 2 is small.
+  // Both give the same set; the vectorised enumeration is quicker while m^2 / 2 is small (they
+  // break even near 5e5 pairs, about 1000 motions: `hec_bench --probe core N full`, brute_s
+  // against scalable_s).
   const double all = 0.5 * double(motions.size()) * double(motions.size() - 1);
-  return all <= 4e6 ? select_pairs_brute_force(axes, count) : select_pairs_scalable(axes, count);
+  return all <= 5e5 ? select_pairs_brute_force(axes, count) : select_pairs_scalable(axes, count);
 }
 
 /// Spare pairs ranked beyond |M| by the robust method, as a multiple of |M|: enough to take the

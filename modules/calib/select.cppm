@@ -93,14 +93,26 @@ struct AxisArrays {
   }
   /// out[b - begin] = |a . axis_b| for b in [begin, end) in single precision (twice the lanes
   /// of double: 8 with AVX2, 4 in wasm SIMD), within fast_rating_margin of pair_rating.
+  /// Returns whether any of them is at most `limit`, so that a caller skips the scan of a range
+  /// in which no rating can count. (A flag rather than the smallest rating: a floating-point
+  /// minimum is not vectorised without fast-math, a comparison mask is.)
 #if defined(__x86_64__) && !defined(__EMSCRIPTEN__)
   __attribute__((target_clones("avx2", "default")))
 #endif
-  void
-  rate(const Vector3<double>& a, std::uint32_t begin, std::uint32_t end, float* out) const {
+  bool
+  rate(const Vector3<double>& a, std::uint32_t begin, std::uint32_t end, double limit, float* out) const {
     const float ax = static_cast<float>(a.x()), ay = static_cast<float>(a.y()), az = static_cast<float>(a.z());
+    // The limit rounded up to float: every rating at most `limit` is at most this one.
+    float lim = static_cast<float>(limit);
+    if (double(lim) < limit) lim = std::nextafter(lim, std::numeric_limits<float>::infinity());
     const float *px = x.data(), *py = y.data(), *pz = z.data();
-    for (std::uint32_t b = begin; b < end; ++b) out[b - begin] = std::abs(ax * px[b] + ay * py[b] + az * pz[b]);
+    int any = 0;
+    for (std::uint32_t b = begin; b < end; ++b) {
+      const float r = std::abs(ax * px[b] + ay * py[b] + az * pz[b]);
+      out[b - begin] = r;
+      any |= r <= lim;
+    }
+    return any != 0;
   }
 };
 /// A fast rating above the worst kept one by more than this cannot belong to the set. For unit
@@ -134,7 +146,7 @@ std::vector<MotionPair> select_pairs_brute_force(std::span<const Vector3<double>
     limit = std::max_element(kept.begin(), kept.end(), pair_less)->rating + detail::fast_rating_margin;
   };
   for (std::uint32_t a = 0; a + 1 < m; ++a) {
-    arrays.rate(axes[a], a + 1, m, rating.data());
+    if (!arrays.rate(axes[a], a + 1, m, limit, rating.data())) continue;
     for (std::uint32_t b = a + 1; b < m; ++b) {
       if (rating[b - a - 1] > limit) continue;
       kept.push_back({a, b, pair_rating(axes[a], axes[b])});
@@ -321,7 +333,7 @@ std::vector<MotionPair> select_pairs_scalable(std::span<const Vector3<double>> a
         const Vector3<double>& va = ax[a];
         if (std::abs(va.dot(Q.centre)) > skip_above) continue;
         const std::uint32_t from = same ? a + 1 : Q.begin;
-        tree.arrays.rate(va, from, Q.end, rating);
+        if (!tree.arrays.rate(va, from, Q.end, fast_limit, rating)) continue;
         for (auto b = from; b < Q.end; ++b)
           if (rating[b - from] <= fast_limit) {
             offer(a, b);
