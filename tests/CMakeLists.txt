@@ -11,7 +11,14 @@ function(hec_add_test name)
   target_compile_definitions(${name} PRIVATE HEC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                              HEC_BINARY_DIR="${PROJECT_BINARY_DIR}")
   hec_warnings(${name})
-  add_test(NAME ${name} COMMAND ${name})
+  # Under the sanitizers the many-seed studies (test cases in the doctest suite "study", the
+  # accuracy claims) are left out: they repeat paths that the other cases run once, at 60-90x
+  # the native time. The native suite runs them all.
+  if(HEC_SANITIZE)
+    add_test(NAME ${name} COMMAND ${name} --test-suite-exclude=study)
+  else()
+    add_test(NAME ${name} COMMAND ${name})
+  endif()
 endfunction()
 
 # One folder per area of the product.

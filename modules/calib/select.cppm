@@ -201,10 +201,11 @@ struct AxisTree {
   std::vector<Node> nodes;
   std::vector<std::uint32_t> order;
   std::vector<Vector3<double>> ordered;  ///< the axes (sign-flipped into one hemisphere) in `order`, contiguous
-  /// Members per leaf: 64 leaves more of the work to the vectorised single-precision ratings and
-  /// less to the walk (scalable_s of `hec_bench --probe core`: 100 frames 4.4 against 5.5 ms at
-  /// 32, 1000 frames 33 against 41 ms; 128 is slower again).
-  static constexpr std::uint32_t leaf_size = 64;
+  /// Members per leaf: 128 leaves most of the work to the vectorised single-precision ratings
+  /// (which also tell when a member's range needs no scan) and little to the walk. scalable_s of
+  /// `hec_bench --probe core`, medians of 3: 1000 frames 15 ms against 22 at 64, 42 at 32 and
+  /// 23 at 256; at 100 frames all of 64-256 within the noise (2.4-3.6 ms).
+  static constexpr std::uint32_t leaf_size = 128;
 
   AxisTree(std::span<const Vector3<double>> axes) : order(axes.size()) {
     for (std::uint32_t i = 0; i < axes.size(); ++i) order[i] = i;

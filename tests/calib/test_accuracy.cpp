@@ -158,7 +158,7 @@ TEST_CASE("eye-to-hand simulated session") {
 // it were optimistic). Checked for small (8 frames, as in the ViSP sets) and larger sessions,
 // in both setups, with the noise on the camera poses (as the refinement's weights assume) and
 // on the robot poses (where they are wrong).
-TEST_CASE("reported uncertainty matches the spread of the estimate") {
+TEST_CASE("reported uncertainty matches the spread of the estimate" * doctest::test_suite("study")) {
   for (bool robot_noise : {false, true}) {
     for (Setup setup : {Setup::eye_in_hand, Setup::eye_to_hand}) {
       for (int n : {8, 30}) {

@@ -138,7 +138,7 @@ TEST_CASE("next-pose keeps the target in view, the step limit and the trocar (ch
   }
 }
 
-TEST_CASE("the predicted uncertainty is what recording the pose gives") {
+TEST_CASE("the predicted uncertainty is what recording the pose gives" * doctest::test_suite("study")) {
   std::vector<double> ratio_r, ratio_t;
   for (const auto kind : {GuidanceScenarioKind::free_robot, GuidanceScenarioKind::trocar}) {
     for (std::uint64_t seed = 1; seed <= 10; ++seed) {
@@ -166,7 +166,7 @@ TEST_CASE("the predicted uncertainty is what recording the pose gives") {
   CHECK(median(ratio_t) < 1.4);
 }
 
-TEST_CASE("guided poses shrink the error of X faster than random poses under the same constraints") {
+TEST_CASE("guided poses shrink the error of X faster than random poses under the same constraints" * doctest::test_suite("study")) {
   for (const auto kind : {GuidanceScenarioKind::free_robot, GuidanceScenarioKind::trocar}) {
     std::vector<double> err[2], sigma[2];
     for (std::uint64_t seed = 1; seed <= 10; ++seed) {

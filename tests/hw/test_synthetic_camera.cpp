@@ -54,7 +54,7 @@ TEST_CASE("rendered board: detection + PnP recover the rendered pose") {
   CHECK(found == 6);
 }
 
-TEST_CASE("calibrateCamera on rendered boards recovers intrinsics and distortion") {
+TEST_CASE("calibrateCamera on rendered boards recovers intrinsics and distortion" * doctest::test_suite("study")) {
   const ChessboardSpec spec{9, 6, 10.0};
   const Intrinsics truth = default_sim_intrinsics();
   SyntheticCamera cam(truth, spec, RenderOptions{}, 5);
