@@ -166,7 +166,8 @@ TEST_CASE("the predicted uncertainty is what recording the pose gives" * doctest
   CHECK(median(ratio_t) < 1.4);
 }
 
-TEST_CASE("guided poses shrink the error of X faster than random poses under the same constraints" * doctest::test_suite("study")) {
+TEST_CASE("guided poses shrink the error of X faster than random poses under the same constraints" *
+          doctest::test_suite("study")) {
   for (const auto kind : {GuidanceScenarioKind::free_robot, GuidanceScenarioKind::trocar}) {
     std::vector<double> err[2], sigma[2];
     for (std::uint64_t seed = 1; seed <= 10; ++seed) {

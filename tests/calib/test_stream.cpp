@@ -58,7 +58,8 @@ TEST_CASE("ScLERP between stream samples is exact on a screw motion; gaps and th
   CHECK(default_max_gap(stream) == doctest::Approx(0.05));
 }
 
-TEST_CASE("offsets from -200 to +200 ms are found within 1 ms, and X as well as with the true offset" * doctest::test_suite("study")) {
+TEST_CASE("offsets from -200 to +200 ms are found within 1 ms, and X as well as with the true offset" *
+          doctest::test_suite("study")) {
   std::vector<double> ratio, z;
   for (double offset : {-0.2, -0.0437, 0.0, 0.0915, 0.2}) {
     for (std::uint64_t seed = 1; seed <= 4; ++seed) {

@@ -73,7 +73,8 @@ Outcome calibrate(const fs::path& session, const std::string& args) {
 
 }  // namespace
 
-TEST_CASE("both criteria land within 3 sigma of the truth; the image criterion reports its fit" * doctest::test_suite("study")) {
+TEST_CASE("both criteria land within 3 sigma of the truth; the image criterion reports its fit" *
+          doctest::test_suite("study")) {
   const Outcome pose = calibrate(recording(), "--criterion pose");
   const Outcome image = calibrate(recording(), "--criterion image");
   CHECK(pose.result["criterion"] == "pose");

@@ -74,7 +74,8 @@ Errors compare(unsigned seed, double robot_rotation_rad, double robot_translatio
 
 }  // namespace
 
-TEST_CASE("the image criterion's error of X is at most 0.8x the pose criterion's (RMS over 20 seeds)" * doctest::test_suite("study")) {
+TEST_CASE("the image criterion's error of X is at most 0.8x the pose criterion's (RMS over 20 seeds)" *
+          doctest::test_suite("study")) {
   // Without noise on the robot's poses; and with it (0.02 deg, 0.1 mm per frame) when every
   // frame's hand pose gets a correction with the robot's accuracy as its prior. Taking noisy
   // hand poses as exact is worse than the pose criterion: printed, not required.
