@@ -49,8 +49,8 @@ demo: build
 
 # The whole suite under AddressSanitizer + UndefinedBehaviorSanitizer but the many-seed studies
 # (doctest suite "study", docs/reliability.md); -O1 keeps Eigen and the image rendering fast
-# enough, assertions stay on (no NDEBUG), line tables only for a quicker build. The same build, with coverage
-# instrumentation, holds the libFuzzer targets (make fuzz).
+# enough, assertions stay on (no NDEBUG), line tables only for a quicker build. The same build,
+# with coverage instrumentation, holds the libFuzzer targets (make fuzz).
 ASAN_CONFIGURE = $(call CONFIGURE,build-asan,-DCMAKE_BUILD_TYPE=Debug "-DCMAKE_CXX_FLAGS_DEBUG=-O1 -gline-tables-only" -DHEC_SANITIZE=ON -DHEC_FUZZ=ON)
 test-asan: setup
 	@[ -f build-asan/build.ninja ] || $(ASAN_CONFIGURE)

@@ -14,11 +14,11 @@ function(hec_add_test name)
   # Under the sanitizers the many-seed studies (test cases in the doctest suite "study", the
   # accuracy claims) are left out: they repeat paths that the other cases run once, at 60-90x
   # the native time. The native suite runs them all.
+  set(filter "")
   if(HEC_SANITIZE)
-    add_test(NAME ${name} COMMAND ${name} --test-suite-exclude=study)
-  else()
-    add_test(NAME ${name} COMMAND ${name})
+    set(filter --test-suite-exclude=study)
   endif()
+  add_test(NAME ${name} COMMAND ${name} ${filter})
 endfunction()
 
 # One folder per area of the product.
