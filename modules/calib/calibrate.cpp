@@ -386,9 +386,10 @@ struct Refined {
   std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;    ///< in the session's unit
 };
 
-/// The covariance of X reported: each block the larger of the model-based (C) and the sandwich
-/// estimate (S), so that it stays honest when the frame noise comes from the robot rather than
-/// the camera; back in the session's unit, plus a covariance the caller adds.
+/// The covariance of X reported: each block the larger of the model-based (C) and the
+/// frames' jackknife estimate (S), so that it stays honest when the frame noise comes from the
+/// robot rather than the camera, and on few frames; back in the session's unit, plus a
+/// covariance the caller adds.
 void set_uncertainty(Refined& r, const Eigen::Matrix<double, 6, 6>& C, const Eigen::Matrix<double, 6, 6>& S, double L,
                      const CalibrationOptions& opt) {
   const CalibrationResult::Uncertainty u{
@@ -439,8 +440,7 @@ Refined refine_with_uncertainty(const Pose& X_linear, const std::vector<Observat
   r.X = rf.X;
   r.Y = rf.Y;
   r.iterations = rf.iterations;
-  if (rf.X_covariance && rf.X_covariance_sandwich)
-    set_uncertainty(r, *rf.X_covariance, *rf.X_covariance_sandwich, L, opt);
+  if (rf.X_covariance) set_uncertainty(r, *rf.X_covariance, rf.X_covariance_jackknife.value_or(*rf.X_covariance), L, opt);
   return r;
 }
 
@@ -543,9 +543,9 @@ Refined refine_on_image(const Refined& pose, const std::vector<Observation>& goo
   r.iterations += ir.iterations;
   r.uncertainty.reset();
   r.X_covariance.reset();
-  // Each block the larger of the model's and the sandwich estimate, as the pose criterion's.
+  // Each block the larger of the model's and the jackknife estimate, as the pose criterion's.
   if (ir.X_covariance)
-    set_uncertainty(r, *ir.X_covariance, ir.X_covariance_sandwich.value_or(*ir.X_covariance), L, opt);
+    set_uncertainty(r, *ir.X_covariance, ir.X_covariance_jackknife.value_or(*ir.X_covariance), L, opt);
   out.rms_px = ir.rms_px;
   out.robust_scale_px = ir.robust_scale_px;
   out.corners = ir.corners;

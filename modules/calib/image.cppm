@@ -99,9 +99,10 @@ struct ImageRefinementResult {
   /// then translation, perturbations on the left), from the Huber-weighted Gauss-Newton
   /// information scaled by the weighted residual variance; empty when not determined.
   std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;
-  /// The same as a sandwich estimate over the frames (each frame's reduced gradient as one
-  /// independent cluster): honest when the model's weights are not (e.g. a robot accuracy off).
-  std::optional<Eigen::Matrix<double, 6, 6>> X_covariance_sandwich;
+  /// The same from the frames' jackknife (leave_one_frame_out_covariance, each frame's share of
+  /// the information and gradient with its hand correction eliminated): honest when the
+  /// model's weights are not (e.g. a robot accuracy off), and on few frames.
+  std::optional<Eigen::Matrix<double, 6, 6>> X_covariance_jackknife;
   double rms_px = 0;                 ///< RMS reprojection error over all corners at the result
   double robust_scale_px = 0;        ///< the Huber loss's scale (1.4826 MAD of the corner errors)
   std::vector<double> frame_rms_px;  ///< per frame, in the order given
@@ -473,13 +474,15 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
   res.corners = n;
   res.rms_px = n ? std::sqrt(total / double(n)) : 0.0;
   if (correct) res.hand_corrections = d;
-  // The sandwich's meat: each frame's reduced gradient (its corners' share of g, with its own
-  // correction eliminated) as one cluster.
-  Mat meat = Mat::Zero(P, P);
+  // Each frame's share of the reduced information and gradient (its corners' share, with its
+  // own correction eliminated), for the jackknife.
+  std::vector<Mat> frame_S(frames.size());
+  std::vector<Vec> frame_g(frames.size());
   for (std::size_t i = 0; i < frames.size(); ++i) {
     image_residuals(res.X, res.Y, hand(i, d), frames[i].corners, target_points, res.camera, setup, r, &J,
                     correct ? &Jh : nullptr, opt.refine_intrinsics ? &Jc : nullptr);
     Vec gi = Vec::Zero(P);
+    Mat Ai = Mat::Zero(P, P);
     Mat Bi = Mat::Zero(P, 6);
     Mat6 Di = prior.asDiagonal();
     Vec6 gDi = prior.cwiseProduct(d[i]);
@@ -488,15 +491,20 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
       Jk.leftCols<12>() = J[k];
       if (opt.refine_intrinsics) Jk.rightCols<9>() = Jc[k];
       gi.noalias() += w * Jk.transpose() * r[k];
+      Ai.noalias() += w * Jk.transpose() * Jk;
       if (correct) {
         Bi.noalias() += w * Jk.transpose() * Jh[k];
         Di.noalias() += w * Jh[k].transpose() * Jh[k];
         gDi.noalias() += w * Jh[k].transpose() * r[k];
       }
     }
-    if (correct) gi.noalias() -= Bi * Di.ldlt().solve(gDi);
-    const Mat G = gi;  // (a P x 1 matrix: Eigen's general product, not its outer-product path)
-    meat.noalias() += G * G.transpose();
+    if (correct) {
+      const Eigen::LDLT<Mat6> ldi(Di);
+      gi.noalias() -= Bi * ldi.solve(gDi);
+      Ai.noalias() -= Bi * ldi.solve(Mat(Bi.transpose()));
+    }
+    frame_S[i] = Ai;
+    frame_g[i] = gi;
   }
   const std::ptrdiff_t dof = 2 * std::ptrdiff_t(n) - P;
   if (dof > 0) {
@@ -504,12 +512,12 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
     if (lu.isInvertible()) {
       const Mat Si = lu.inverse();
       const Mat C = Si * (weighted_sq / double(dof));
-      const Mat Cs = Si * meat * Si * (2 * double(n) / double(dof));
       if (C.allFinite()) {
         res.X_covariance = C.topLeftCorner<6, 6>();
         if (opt.refine_intrinsics) res.camera_covariance = C.bottomRightCorner<9, 9>();
       }
-      if (Cs.allFinite()) res.X_covariance_sandwich = Cs.topLeftCorner<6, 6>();
+      if (const auto Cj = leave_one_frame_out_covariance(S, frame_S, frame_g))
+        res.X_covariance_jackknife = Cj->topLeftCorner<6, 6>();
     }
   }
   res.X.q = res.X.q.canonical();

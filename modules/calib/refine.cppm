@@ -26,6 +26,36 @@ Pose perturb_left(const Pose& X, const Eigen::Matrix<double, 6, 1>& delta) {
   return {(Quat::from_rotation_vector(delta.head<3>()) * X.q).normalized(), X.t + delta.tail<3>()};
 }
 
+/// Leave-one-frame-out (jackknife) covariance of the parameters at an optimum of a sum of
+/// per-frame costs: leaving frame i out moves the estimate by one Gauss-Newton step,
+/// m_i = (H - H_i)^-1 g_i, with H the information of all frames and H_i, g_i frame i's share of
+/// it and of the gradient; the covariance is (n - 1) / n times the sum of (m_i - mean)(m_i -
+/// mean)^T. Unlike the sandwich H^-1 (sum g_i g_i^T) H^-1 it counts each frame's leverage, so it
+/// does not shrink on few frames, and like it, it needs no residual weights to be right. Empty
+/// when a frame cannot be left out (H - H_i singular: that frame alone determines a direction).
+std::optional<Eigen::MatrixXd> leave_one_frame_out_covariance(const Eigen::MatrixXd& H,
+                                                               std::span<const Eigen::MatrixXd> frame_H,
+                                                               std::span<const Eigen::VectorXd> frame_g) {
+  const std::size_t n = frame_H.size();
+  if (n < 2 || frame_g.size() != n) return std::nullopt;
+  std::vector<Eigen::VectorXd> moves;
+  Eigen::VectorXd mean = Eigen::VectorXd::Zero(H.rows());
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::FullPivLU<Eigen::MatrixXd> lu(H - frame_H[i]);
+    if (!lu.isInvertible()) return std::nullopt;
+    moves.push_back(lu.solve(frame_g[i]));
+    mean += moves.back() * (1.0 / double(n));
+  }
+  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(H.rows(), H.cols());
+  for (const auto& m : moves) {
+    const Eigen::MatrixXd v = m - mean;  // (a column matrix: Eigen's general product, not its outer-product path)
+    C.noalias() += v * v.transpose();
+  }
+  C *= double(n - 1) / double(n);
+  if (!C.allFinite()) return std::nullopt;
+  return C;
+}
+
 /// Result of the joint refinement of X and Y.
 struct JointRefinementResult {
   Pose X, Y;
@@ -36,10 +66,11 @@ struct JointRefinementResult {
   /// so the residual weights need only be right in their ratio. Empty when n < 3 or J^T J is
   /// singular.
   std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;
-  /// The same from the spread of each frame's own gradient, H^-1 (sum_f g_f g_f^T) H^-1 times
-  /// 6n / (6n - 12) (the sandwich estimate): right also when the residual weights are wrong in
-  /// their ratio or frame (noise from the robot rather than the camera), noisier on few frames.
-  std::optional<Eigen::Matrix<double, 6, 6>> X_covariance_sandwich;
+  /// The same from how far leaving each frame out moves the estimate (the jackknife,
+  /// leave_one_frame_out_covariance): right also when the residual weights are wrong in their
+  /// ratio or frame (noise from the robot rather than the camera), noisier on few frames. Empty
+  /// when a frame cannot be left out.
+  std::optional<Eigen::Matrix<double, 6, 6>> X_covariance_jackknife;
 };
 
 /// Weighted per-frame residual of the joint refinement: the error between the measured and the
@@ -157,17 +188,13 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
   JointRefinementResult res{X0, Y0, 0, cost(X0, Y0), 0, std::nullopt, std::nullopt};
   double current = res.initial_cost, lambda = 1e-3;
   // Gauss-Newton normal equations H = J^T J, g = J^T r at the current estimate.
-  auto normal_equations = [&](Eigen::Matrix<double, 12, 12>& H, Vec12& g,
-                              Eigen::Matrix<double, 12, 12>* meat = nullptr) {
+  auto normal_equations = [&](Eigen::Matrix<double, 12, 12>& H, Vec12& g) {
     H.setZero();
     g.setZero();
-    if (meat) meat->setZero();
     for (const auto& f : frames) {
       const auto [r, J] = joint_residual_with_jacobian(res.X, res.Y, f, setup, rotation_scale, translation_scale);
-      const Vec12 gf = J.transpose() * r;  // this frame's share of the gradient
       H.noalias() += J.transpose() * J;
-      g += gf;
-      if (meat) meat->noalias() += gf * gf.transpose();
+      g.noalias() += J.transpose() * r;
     }
   };
   Eigen::Matrix<double, 12, 12> H;
@@ -211,19 +238,24 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
   }
   current = cost(res.X, res.Y);
   // First-order covariance of the estimate: H^-1 scaled by the residual variance per degree of
-  // freedom (6 residuals per frame, 12 parameters), and the sandwich estimate.
+  // freedom (6 residuals per frame, 12 parameters), and the jackknife over the frames.
   const std::ptrdiff_t dof = 6 * std::ptrdiff_t(frames.size()) - 12;
   if (dof > 0) {
-    Eigen::Matrix<double, 12, 12> M;
-    normal_equations(H, g, &M);
+    std::vector<Eigen::MatrixXd> frame_H;
+    std::vector<Eigen::VectorXd> frame_g;
+    for (const auto& f : frames) {
+      const auto [r, J] = joint_residual_with_jacobian(res.X, res.Y, f, setup, rotation_scale, translation_scale);
+      frame_H.emplace_back(J.transpose() * J);
+      frame_g.emplace_back(J.transpose() * r);
+    }
+    normal_equations(H, g);
     const Eigen::FullPivLU<Eigen::Matrix<double, 12, 12>> lu(H);
     if (lu.isInvertible()) {
-      const Eigen::Matrix<double, 12, 12> Hi = lu.inverse();
-      const Eigen::Matrix<double, 12, 12> C = Hi * (current / double(dof));
-      const Eigen::Matrix<double, 12, 12> S = Hi * M * Hi * (6 * double(frames.size()) / double(dof));
-      if (C.allFinite() && S.allFinite()) {
+      const Eigen::Matrix<double, 12, 12> C = lu.inverse() * (current / double(dof));
+      const auto Cj = leave_one_frame_out_covariance(H, frame_H, frame_g);
+      if (C.allFinite()) {
         res.X_covariance = C.topLeftCorner<6, 6>();
-        res.X_covariance_sandwich = S.topLeftCorner<6, 6>();
+        if (Cj) res.X_covariance_jackknife = Cj->topLeftCorner<6, 6>();
       }
     }
   }

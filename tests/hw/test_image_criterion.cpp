@@ -33,8 +33,10 @@ hw::Intrinsics intrinsics_of(const CameraModel& c) {
 
 struct Errors {
   double pose_rot = 0, pose_trans = 0, image_rot = 0, image_trans = 0;
-  double image_sigma_ratio_sq = 0;  ///< translation error of X over its reported covariance, squared, per axis
-  RobotAccuracy estimated;          ///< the robot's accuracy as estimate_robot_accuracy finds it
+  /// The image criterion's error of X over the covariance it reports, squared, per axis (the
+  /// Mahalanobis length over 3): rotation and translation.
+  double image_rot_ratio_sq = 0, image_trans_ratio_sq = 0;
+  RobotAccuracy estimated;  ///< the robot's accuracy as estimate_robot_accuracy finds it
 };
 
 /// How the hand poses are treated: as exact, with the robot's true accuracy as the corrections'
@@ -47,29 +49,40 @@ Errors compare(unsigned seed, double robot_rotation_rad, double robot_translatio
   for (const auto& p : s.points) object.emplace_back(float(p.x()), float(p.y()), float(p.z()));
   const hw::Intrinsics in = intrinsics_of(s.camera);
   std::vector<Observation> frames;
+  ImageCriterion ic;
+  ic.target_points.assign(s.points.begin(), s.points.end());
+  ic.fx = s.camera.fx, ic.fy = s.camera.fy, ic.cx = s.camera.cx, ic.cy = s.camera.cy;
+  ic.distortion = s.camera.distortion;
   for (const auto& f : s.frames) {
     std::vector<cv::Point2f> corners;
-    for (const auto& c : f.corners) corners.emplace_back(float(c.x()), float(c.y()));
+    auto& image_points = ic.corners.emplace_back();
+    for (const auto& c : f.corners) {
+      corners.emplace_back(float(c.x()), float(c.y()));
+      image_points.push_back({c.x(), c.y()});
+    }
     const hw::TargetPose p = hw::solve_planar_pose(object, corners, in, cv::SOLVEPNP_ITERATIVE);
     REQUIRE(p.camera_T_target);
     frames.push_back({f.index, f.base_T_hand, Pose::from_matrix(*p.camera_T_target)});
   }
   const CalibrationResult pose = calibrate(frames, s.setup, hec::testing::mm_options());
   const RobotAccuracy estimated = estimate_robot_accuracy(pose.X, pose.Y, s.frames, s.points, s.camera, s.setup);
-  ImageRefinementOptions o;
-  if (corrections == Corrections::known) {
-    o.robot_rotation_sigma = robot_rotation_rad;
-    o.robot_translation_sigma = robot_translation;
-  } else if (corrections == Corrections::estimated) {
-    o.robot_rotation_sigma = estimated.rotation_sigma;
-    o.robot_translation_sigma = estimated.translation_sigma;
-  }
-  const ImageRefinementResult image = refine_image(pose.X, pose.Y, s.frames, s.points, s.camera, s.setup, o);
+  if (corrections == Corrections::known) ic.robot_accuracy = PoseAccuracy{robot_rotation_rad / deg, robot_translation};
+  if (corrections == Corrections::none) ic.robot_accuracy = PoseAccuracy{0, 0};
+  CalibrationOptions o = hec::testing::mm_options();
+  o.image = ic;
+  const CalibrationResult image = calibrate(frames, s.setup, o);
+  REQUIRE_MESSAGE(image.image, image.image_fallback);
   REQUIRE(image.X_covariance);
-  const Eigen::Vector3d e = image.X.t - s.X.t;
-  const Eigen::Matrix3d C = image.X_covariance->bottomRightCorner<3, 3>();
-  return {rotation_error_deg(pose.X, s.X), translation_error(pose.X, s.X), rotation_error_deg(image.X, s.X),
-          translation_error(image.X, s.X), e.dot(C.inverse() * e) / 3,     estimated};
+  // X = exp(e) X_true: e = (log of the rotation error, translation error), X's parent frame.
+  const Eigen::Vector3d er = (image.X.q * s.X.q.conjugate()).to_rotation_vector(), et = image.X.t - s.X.t;
+  const Eigen::Matrix<double, 6, 6>& C = *image.X_covariance;
+  return {rotation_error_deg(pose.X, s.X),
+          translation_error(pose.X, s.X),
+          rotation_error_deg(image.X, s.X),
+          translation_error(image.X, s.X),
+          er.dot(C.topLeftCorner<3, 3>().inverse() * er) / 3,
+          et.dot(C.bottomRightCorner<3, 3>().inverse() * et) / 3,
+          estimated};
 }
 
 }  // namespace
@@ -89,11 +102,12 @@ TEST_CASE("the image criterion's error of X is at most 0.8x the pose criterion's
        {Case{0, 0, Corrections::none, true}, Case{0, 0, Corrections::estimated, true},
         Case{0.02 * deg, 0.1, Corrections::known, true}, Case{0.02 * deg, 0.1, Corrections::estimated, true},
         Case{0.02 * deg, 0.1, Corrections::none, false}}) {
-    double pr = 0, pt = 0, ir = 0, it = 0, z = 0;
+    double pr = 0, pt = 0, ir = 0, it = 0, zr = 0, zt = 0;
     std::vector<double> est_r, est_t;
     for (unsigned seed = 1; seed <= 20; ++seed) {
       const Errors e = compare(seed, c.rot, c.trans, c.corrections);
-      z += e.image_sigma_ratio_sq;
+      zr += e.image_rot_ratio_sq;
+      zt += e.image_trans_ratio_sq;
       est_r.push_back(e.estimated.rotation_sigma / deg);
       est_t.push_back(e.estimated.translation_sigma);
       pr += e.pose_rot * e.pose_rot;
@@ -108,13 +122,16 @@ TEST_CASE("the image criterion's error of X is at most 0.8x the pose criterion's
                            << est_t[10] << " mm), hand corrections: " << names[int(c.corrections)]
                            << ": pose criterion " << pr << " deg / " << pt << " mm, image criterion " << ir << " deg / "
                            << it << " mm (ratios " << ir / pr << ", " << it / pt
-                           << "); RMS of the translation error over its sigma " << std::sqrt(z / 20));
+                           << "); RMS of the error over its reported sigma: rotation " << std::sqrt(zr / 20)
+                           << ", translation " << std::sqrt(zt / 20));
     if (c.required) {
       CHECK(ir <= 0.8 * pr);
       CHECK(it <= 0.8 * pt);
       // The reported uncertainty means what it says (as the pose criterion's accuracy test asks).
-      CHECK(std::sqrt(z / 20) > 0.5);
-      CHECK(std::sqrt(z / 20) < 2.0);
+      for (const double z : {zr, zt}) {
+        CHECK(std::sqrt(z / 20) > 0.5);
+        CHECK(std::sqrt(z / 20) < 1.5);
+      }
     }
     // The estimated accuracy: near the truth with robot noise, near zero without. (A 0.02-degree
     // rotation of the hand moves the camera far less than the corners can show: its estimate
