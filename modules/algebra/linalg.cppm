@@ -32,6 +32,10 @@ SymmetricEigen<8> symmetric_eigen(const Eigen::Matrix<double, 8, 8>& m) {
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 8, 8>> es(m);
   return {es.eigenvalues(), es.eigenvectors(), es.info() == Eigen::Success};
 }
+SymmetricEigen<Eigen::Dynamic> symmetric_eigen(const Eigen::MatrixXd& m) {
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(m);
+  return {es.eigenvalues(), es.eigenvectors(), es.info() == Eigen::Success};
+}
 
 /// Eigenvectors of the two smallest eigenvalues of a positive semi-definite 8 x 8 matrix (`smallest`
 /// first), by inverse subspace iteration on a Cholesky factor: about 2.5 times quicker than the full

@@ -387,9 +387,9 @@ struct Refined {
 };
 
 /// The covariance of X reported: each block the larger of the model-based (C) and the
-/// frames' jackknife estimate (S), so that it stays honest when the frame noise comes from the
-/// robot rather than the camera, and on few frames; back in the session's unit, plus a
-/// covariance the caller adds.
+/// frame-robust estimate (S, hec.refine's frame_robust_covariance), so that it stays honest when
+/// the frame noise comes from the robot rather than the camera, and on few frames; back in the
+/// session's unit, plus a covariance the caller adds.
 void set_uncertainty(Refined& r, const Eigen::Matrix<double, 6, 6>& C, const Eigen::Matrix<double, 6, 6>& S, double L,
                      const CalibrationOptions& opt) {
   const CalibrationResult::Uncertainty u{
@@ -440,7 +440,7 @@ Refined refine_with_uncertainty(const Pose& X_linear, const std::vector<Observat
   r.X = rf.X;
   r.Y = rf.Y;
   r.iterations = rf.iterations;
-  if (rf.X_covariance) set_uncertainty(r, *rf.X_covariance, rf.X_covariance_jackknife.value_or(*rf.X_covariance), L, opt);
+  if (rf.X_covariance) set_uncertainty(r, *rf.X_covariance, rf.X_covariance_frames.value_or(*rf.X_covariance), L, opt);
   return r;
 }
 
@@ -543,9 +543,8 @@ Refined refine_on_image(const Refined& pose, const std::vector<Observation>& goo
   r.iterations += ir.iterations;
   r.uncertainty.reset();
   r.X_covariance.reset();
-  // Each block the larger of the model's and the jackknife estimate, as the pose criterion's.
-  if (ir.X_covariance)
-    set_uncertainty(r, *ir.X_covariance, ir.X_covariance_jackknife.value_or(*ir.X_covariance), L, opt);
+  // Each block the larger of the model's and the frame-robust estimate, as the pose criterion's.
+  if (ir.X_covariance) set_uncertainty(r, *ir.X_covariance, ir.X_covariance_frames.value_or(*ir.X_covariance), L, opt);
   out.rms_px = ir.rms_px;
   out.robust_scale_px = ir.robust_scale_px;
   out.corners = ir.corners;

@@ -108,7 +108,7 @@ struct CalibrationResult {
   std::optional<Uncertainty> uncertainty;
   /// The covariance behind `uncertainty` (rotation vector in radians in X's parent frame, then
   /// translation in the session's unit, for X perturbed as exp(delta) X): for each of the two
-  /// blocks the larger of the model-based and the frames' jackknife estimate; off-diagonal blocks from
+  /// blocks the larger of the model-based and the frame-robust estimate; off-diagonal blocks from
   /// the same estimate, zero when the two blocks come from different ones.
   std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;
   /// Robust scales (median) of the per-frame residuals at the linear estimate: rotation in

@@ -99,10 +99,10 @@ struct ImageRefinementResult {
   /// then translation, perturbations on the left), from the Huber-weighted Gauss-Newton
   /// information scaled by the weighted residual variance; empty when not determined.
   std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;
-  /// The same from the frames' jackknife (leave_one_frame_out_covariance, each frame's share of
-  /// the information and gradient with its hand correction eliminated): honest when the
-  /// model's weights are not (e.g. a robot accuracy off), and on few frames.
-  std::optional<Eigen::Matrix<double, 6, 6>> X_covariance_jackknife;
+  /// The same frame by frame (frame_robust_covariance, from each frame's share of the
+  /// information and gradient with its hand correction eliminated): honest when the model's
+  /// weights are not (e.g. a robot accuracy off), and on few frames.
+  std::optional<Eigen::Matrix<double, 6, 6>> X_covariance_frames;
   double rms_px = 0;                 ///< RMS reprojection error over all corners at the result
   double robust_scale_px = 0;        ///< the Huber loss's scale (1.4826 MAD of the corner errors)
   std::vector<double> frame_rms_px;  ///< per frame, in the order given
@@ -475,7 +475,7 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
   res.rms_px = n ? std::sqrt(total / double(n)) : 0.0;
   if (correct) res.hand_corrections = d;
   // Each frame's share of the reduced information and gradient (its corners' share, with its
-  // own correction eliminated), for the jackknife.
+  // own correction eliminated), for the frame-robust estimate.
   std::vector<Mat> frame_S(frames.size());
   std::vector<Vec> frame_g(frames.size());
   for (std::size_t i = 0; i < frames.size(); ++i) {
@@ -516,8 +516,8 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
         res.X_covariance = C.topLeftCorner<6, 6>();
         if (opt.refine_intrinsics) res.camera_covariance = C.bottomRightCorner<9, 9>();
       }
-      if (const auto Cj = leave_one_frame_out_covariance(S, frame_S, frame_g))
-        res.X_covariance_jackknife = Cj->topLeftCorner<6, 6>();
+      if (const auto Cj = frame_robust_covariance(S, frame_S, frame_g))
+        res.X_covariance_frames = Cj->topLeftCorner<6, 6>();
     }
   }
   res.X.q = res.X.q.canonical();

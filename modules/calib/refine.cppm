@@ -26,32 +26,36 @@ Pose perturb_left(const Pose& X, const Eigen::Matrix<double, 6, 1>& delta) {
   return {(Quat::from_rotation_vector(delta.head<3>()) * X.q).normalized(), X.t + delta.tail<3>()};
 }
 
-/// Leave-one-frame-out (jackknife) covariance of the parameters at an optimum of a sum of
-/// per-frame costs: leaving frame i out moves the estimate by one Gauss-Newton step,
-/// m_i = (H - H_i)^-1 g_i, with H the information of all frames and H_i, g_i frame i's share of
-/// it and of the gradient; the covariance is (n - 1) / n times the sum of (m_i - mean)(m_i -
-/// mean)^T. Unlike the sandwich H^-1 (sum g_i g_i^T) H^-1 it counts each frame's leverage, so it
-/// does not shrink on few frames, and like it, it needs no residual weights to be right. Empty
-/// when a frame cannot be left out (H - H_i singular: that frame alone determines a direction).
-std::optional<Eigen::MatrixXd> leave_one_frame_out_covariance(const Eigen::MatrixXd& H,
-                                                               std::span<const Eigen::MatrixXd> frame_H,
-                                                               std::span<const Eigen::VectorXd> frame_g) {
+/// Frame-robust covariance of the parameters at an optimum of a sum of per-frame costs: the
+/// sandwich H^-1 (sum_i u_i u_i^T) H^-1 over the frames as independent clusters, each frame's
+/// gradient g_i first scaled by its leverage, u_i = (I - H_i H^-1)^-1/2 g_i (H the information
+/// of all frames, H_i frame i's share of it; Bell & McCaffrey's CR2). Computed in the symmetric
+/// form H^-1 u_i = H^-1/2 (I - A_i)^-1/2 H^-1/2 g_i with A_i = H^-1/2 H_i H^-1/2. Like the plain
+/// sandwich it needs no residual weights to be right (noise from the robot rather than the
+/// camera); unlike it, it does not shrink on few frames, where the plain sandwich falls short by
+/// about the leverage and the jackknife (the power -1) overshoots. Empty when H is not positive
+/// definite or a frame alone determines a direction (I - A_i singular).
+std::optional<Eigen::MatrixXd> frame_robust_covariance(const Eigen::MatrixXd& H,
+                                                       std::span<const Eigen::MatrixXd> frame_H,
+                                                       std::span<const Eigen::VectorXd> frame_g) {
   const std::size_t n = frame_H.size();
   if (n < 2 || frame_g.size() != n) return std::nullopt;
-  std::vector<Eigen::VectorXd> moves;
-  Eigen::VectorXd mean = Eigen::VectorXd::Zero(H.rows());
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::FullPivLU<Eigen::MatrixXd> lu(H - frame_H[i]);
-    if (!lu.isInvertible()) return std::nullopt;
-    moves.push_back(lu.solve(frame_g[i]));
-    mean += moves.back() * (1.0 / double(n));
-  }
+  const auto inverse_sqrt = [](const SymmetricEigen<Eigen::Dynamic>& e) -> Eigen::MatrixXd {
+    return e.vectors * e.values.cwiseSqrt().cwiseInverse().asDiagonal() * e.vectors.transpose();
+  };
+  const auto eh = symmetric_eigen(H);
+  if (!eh.ok || !(eh.values.minCoeff() > 0)) return std::nullopt;
+  const Eigen::MatrixXd H_inv_sqrt = inverse_sqrt(eh);
   Eigen::MatrixXd C = Eigen::MatrixXd::Zero(H.rows(), H.cols());
-  for (const auto& m : moves) {
-    const Eigen::MatrixXd v = m - mean;  // (a column matrix: Eigen's general product, not its outer-product path)
-    C.noalias() += v * v.transpose();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::MatrixXd I_minus_A =
+        Eigen::MatrixXd::Identity(H.rows(), H.cols()) - H_inv_sqrt * frame_H[i] * H_inv_sqrt;
+    const auto ea = symmetric_eigen(I_minus_A);
+    if (!ea.ok || !(ea.values.minCoeff() > 1e-12)) return std::nullopt;
+    // H^-1 u_i, as a column matrix (Eigen's general product below, not its outer-product path)
+    const Eigen::MatrixXd step = H_inv_sqrt * (inverse_sqrt(ea) * (H_inv_sqrt * frame_g[i]));
+    C.noalias() += step * step.transpose();
   }
-  C *= double(n - 1) / double(n);
   if (!C.allFinite()) return std::nullopt;
   return C;
 }
@@ -66,11 +70,11 @@ struct JointRefinementResult {
   /// so the residual weights need only be right in their ratio. Empty when n < 3 or J^T J is
   /// singular.
   std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;
-  /// The same from how far leaving each frame out moves the estimate (the jackknife,
-  /// leave_one_frame_out_covariance): right also when the residual weights are wrong in their
-  /// ratio or frame (noise from the robot rather than the camera), noisier on few frames. Empty
-  /// when a frame cannot be left out.
-  std::optional<Eigen::Matrix<double, 6, 6>> X_covariance_jackknife;
+  /// The same from the spread of the frames' own gradients (frame_robust_covariance): right
+  /// also when the residual weights are wrong in their ratio or frame (noise from the robot
+  /// rather than the camera), noisier on few frames. Empty when a frame alone determines a
+  /// direction.
+  std::optional<Eigen::Matrix<double, 6, 6>> X_covariance_frames;
 };
 
 /// Weighted per-frame residual of the joint refinement: the error between the measured and the
@@ -238,7 +242,7 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
   }
   current = cost(res.X, res.Y);
   // First-order covariance of the estimate: H^-1 scaled by the residual variance per degree of
-  // freedom (6 residuals per frame, 12 parameters), and the jackknife over the frames.
+  // freedom (6 residuals per frame, 12 parameters), and the frame-robust estimate.
   const std::ptrdiff_t dof = 6 * std::ptrdiff_t(frames.size()) - 12;
   if (dof > 0) {
     std::vector<Eigen::MatrixXd> frame_H;
@@ -252,10 +256,10 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
     const Eigen::FullPivLU<Eigen::Matrix<double, 12, 12>> lu(H);
     if (lu.isInvertible()) {
       const Eigen::Matrix<double, 12, 12> C = lu.inverse() * (current / double(dof));
-      const auto Cj = leave_one_frame_out_covariance(H, frame_H, frame_g);
+      const auto Cj = frame_robust_covariance(H, frame_H, frame_g);
       if (C.allFinite()) {
         res.X_covariance = C.topLeftCorner<6, 6>();
-        if (Cj) res.X_covariance_jackknife = Cj->topLeftCorner<6, 6>();
+        if (Cj) res.X_covariance_frames = Cj->topLeftCorner<6, 6>();
       }
     }
   }

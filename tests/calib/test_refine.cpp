@@ -1,5 +1,6 @@
 // The joint refinement's analytic Jacobian against central differences of its residual, in both
-// setups, at estimates near and far from the truth and for residual rotations up to near pi.
+// setups, at estimates near and far from the truth and for residual rotations up to near pi; the
+// frame-robust covariance against a linear model whose covariance is known.
 #include <doctest/doctest.h>
 
 #include <Eigen/Core>
@@ -58,4 +59,53 @@ TEST_CASE("analytic Jacobian of the joint residual equals central differences") 
     }
   }
   CHECK(checked > 150);
+}
+
+// frame_robust_covariance on a linear model with clustered observations, where the truth is
+// known: y = A b + e with e ~ N(0, s^2), 6 clusters of 3 rows, 4 parameters. Least squares
+// gives b's covariance s^2 (A^T A)^-1; the leverage-adjusted (CR2) estimate is unbiased for it
+// here, the plain sandwich is not (it falls short by about the leverage, a third here).
+TEST_CASE("frame-robust covariance: unbiased on a linear model with few clusters, the plain sandwich is not") {
+  constexpr int clusters = 6, rows = 3, params = 4;
+  constexpr double s = 0.5;
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n01(0, 1);
+  Eigen::MatrixXd A(clusters * rows, params);
+  for (int r = 0; r < A.rows(); ++r)
+    for (int c = 0; c < params; ++c) A(r, c) = n01(rng);
+  const Eigen::MatrixXd H = A.transpose() * A;
+  const Eigen::MatrixXd truth = H.inverse() * (s * s);
+  std::vector<Eigen::MatrixXd> frame_H;
+  for (int k = 0; k < clusters; ++k) {
+    const Eigen::MatrixXd Ak = A.middleRows(k * rows, rows);
+    frame_H.push_back(Ak.transpose() * Ak);
+  }
+  Eigen::MatrixXd robust = Eigen::MatrixXd::Zero(params, params), plain = robust;
+  constexpr int trials = 4000;
+  for (int t = 0; t < trials; ++t) {
+    Eigen::VectorXd e(A.rows());
+    for (int r = 0; r < e.size(); ++r) e[r] = s * n01(rng);
+    const Eigen::VectorXd residual = e - A * H.ldlt().solve(A.transpose() * e);  // at the least-squares optimum
+    std::vector<Eigen::VectorXd> frame_g;
+    for (int k = 0; k < clusters; ++k)
+      frame_g.push_back(A.middleRows(k * rows, rows).transpose() * residual.segment(k * rows, rows));
+    const auto C = frame_robust_covariance(H, frame_H, frame_g);
+    REQUIRE(C);
+    robust += *C / trials;
+    for (const auto& g : frame_g) {
+      const Eigen::MatrixXd step = H.ldlt().solve(g);
+      plain += step * step.transpose() / trials;
+    }
+  }
+  for (int d = 0; d < params; ++d) {
+    MESSAGE("parameter " << d << ": estimate / truth " << robust(d, d) / truth(d, d) << ", plain sandwich "
+                         << plain(d, d) / truth(d, d));
+    CHECK(robust(d, d) / truth(d, d) == doctest::Approx(1).epsilon(0.06));
+    CHECK(plain(d, d) / truth(d, d) < 0.85);
+  }
+  // A frame that alone determines a direction cannot be weighed by its leverage: no estimate.
+  std::vector<Eigen::MatrixXd> lone = frame_H;
+  lone[0] = H;  // frame 0 carries all the information
+  for (std::size_t k = 1; k < lone.size(); ++k) lone[k].setZero();
+  CHECK_FALSE(frame_robust_covariance(H, lone, std::vector<Eigen::VectorXd>(clusters, Eigen::VectorXd::Zero(params))));
 }
