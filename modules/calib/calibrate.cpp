@@ -387,7 +387,7 @@ struct Refined {
 };
 
 /// The covariance of X reported: each block the larger of the model-based (C) and the
-/// frame-robust estimate (S, hec.refine's frame_robust_covariance), so that it stays honest when
+/// frame-robust estimate (S, hec.refine's FrameRobustCovariance), so that it stays honest when
 /// the frame noise comes from the robot rather than the camera, and on few frames; back in the
 /// session's unit, plus a covariance the caller adds.
 void set_uncertainty(Refined& r, const Eigen::Matrix<double, 6, 6>& C, const Eigen::Matrix<double, 6, 6>& S, double L,

@@ -99,7 +99,7 @@ struct ImageRefinementResult {
   /// then translation, perturbations on the left), from the Huber-weighted Gauss-Newton
   /// information scaled by the weighted residual variance; empty when not determined.
   std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;
-  /// The same frame by frame (frame_robust_covariance, from each frame's share of the
+  /// The same frame by frame (FrameRobustCovariance, from each frame's share of the
   /// information and gradient with its hand correction eliminated): honest when the model's
   /// weights are not (e.g. a robot accuracy off), and on few frames.
   std::optional<Eigen::Matrix<double, 6, 6>> X_covariance_frames;
@@ -476,8 +476,7 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
   if (correct) res.hand_corrections = d;
   // Each frame's share of the reduced information and gradient (its corners' share, with its
   // own correction eliminated), for the frame-robust estimate.
-  std::vector<Mat> frame_S(frames.size());
-  std::vector<Vec> frame_g(frames.size());
+  FrameRobustCovariance robust{S};
   for (std::size_t i = 0; i < frames.size(); ++i) {
     image_residuals(res.X, res.Y, hand(i, d), frames[i].corners, target_points, res.camera, setup, r, &J,
                     correct ? &Jh : nullptr, opt.refine_intrinsics ? &Jc : nullptr);
@@ -503,8 +502,7 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
       gi.noalias() -= Bi * ldi.solve(gDi);
       Ai.noalias() -= Bi * ldi.solve(Mat(Bi.transpose()));
     }
-    frame_S[i] = Ai;
-    frame_g[i] = gi;
+    robust.add(Ai, gi);
   }
   const std::ptrdiff_t dof = 2 * std::ptrdiff_t(n) - P;
   if (dof > 0) {
@@ -516,8 +514,7 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
         res.X_covariance = C.topLeftCorner<6, 6>();
         if (opt.refine_intrinsics) res.camera_covariance = C.bottomRightCorner<9, 9>();
       }
-      if (const auto Cj = frame_robust_covariance(S, frame_S, frame_g))
-        res.X_covariance_frames = Cj->topLeftCorner<6, 6>();
+      if (const auto Cj = robust.covariance()) res.X_covariance_frames = Cj->topLeftCorner<6, 6>();
     }
   }
   res.X.q = res.X.q.canonical();

@@ -29,36 +29,61 @@ Pose perturb_left(const Pose& X, const Eigen::Matrix<double, 6, 1>& delta) {
 /// Frame-robust covariance of the parameters at an optimum of a sum of per-frame costs: the
 /// sandwich H^-1 (sum_i u_i u_i^T) H^-1 over the frames as independent clusters, each frame's
 /// gradient g_i first scaled by its leverage, u_i = (I - H_i H^-1)^-1/2 g_i (H the information
-/// of all frames, H_i frame i's share of it; Bell & McCaffrey's CR2). Computed in the symmetric
-/// form H^-1 u_i = H^-1/2 (I - A_i)^-1/2 H^-1/2 g_i with A_i = H^-1/2 H_i H^-1/2. Like the plain
-/// sandwich it needs no residual weights to be right (noise from the robot rather than the
-/// camera); unlike it, it does not shrink on few frames, where the plain sandwich falls short by
-/// about the leverage and the jackknife (the power -1) overshoots. Empty when H is not positive
-/// definite or a frame alone determines a direction (I - A_i singular).
-std::optional<Eigen::MatrixXd> frame_robust_covariance(const Eigen::MatrixXd& H,
-                                                       std::span<const Eigen::MatrixXd> frame_H,
-                                                       std::span<const Eigen::VectorXd> frame_g) {
-  const std::size_t n = frame_H.size();
-  if (n < 2 || frame_g.size() != n) return std::nullopt;
-  const auto inverse_sqrt = [](const SymmetricEigen<Eigen::Dynamic>& e) -> Eigen::MatrixXd {
-    return e.vectors * e.values.cwiseSqrt().cwiseInverse().asDiagonal() * e.vectors.transpose();
-  };
-  const auto eh = symmetric_eigen(H);
-  if (!eh.ok || !(eh.values.minCoeff() > 0)) return std::nullopt;
-  const Eigen::MatrixXd H_inv_sqrt = inverse_sqrt(eh);
-  Eigen::MatrixXd C = Eigen::MatrixXd::Zero(H.rows(), H.cols());
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::MatrixXd I_minus_A =
-        Eigen::MatrixXd::Identity(H.rows(), H.cols()) - H_inv_sqrt * frame_H[i] * H_inv_sqrt;
-    const auto ea = symmetric_eigen(I_minus_A);
-    if (!ea.ok || !(ea.values.minCoeff() > 1e-12)) return std::nullopt;
-    // H^-1 u_i, as a column matrix (Eigen's general product below, not its outer-product path)
-    const Eigen::MatrixXd step = H_inv_sqrt * (inverse_sqrt(ea) * (H_inv_sqrt * frame_g[i]));
-    C.noalias() += step * step.transpose();
+/// of all frames, H_i frame i's share of it; Bell & McCaffrey's CR2). Like the plain sandwich it
+/// needs no residual weights to be right (noise from the robot rather than the camera); unlike
+/// it, it does not shrink on few frames, where the plain sandwich falls short by about the
+/// leverage and the jackknife (the power -1) overshoots. Frames are added one at a time, so
+/// nothing per frame is kept.
+class FrameRobustCovariance {
+ public:
+  /// H: the information of all frames; not positive definite leaves the estimate empty.
+  explicit FrameRobustCovariance(const Eigen::MatrixXd& H) : C_(Eigen::MatrixXd::Zero(H.rows(), H.cols())) {
+    const auto e = symmetric_eigen(H);
+    ok_ = e.ok && e.values.minCoeff() > 0;
+    if (!ok_) return;
+    H_inv_ = e.vectors * e.values.cwiseInverse().asDiagonal() * e.vectors.transpose();
+    H_inv_sqrt_ = e.vectors * e.values.cwiseSqrt().cwiseInverse().asDiagonal() * e.vectors.transpose();
   }
-  if (!C.allFinite()) return std::nullopt;
-  return C;
-}
+
+  /// Frame i's share of the information and of the gradient at the optimum.
+  void add(const Eigen::MatrixXd& H_i, const Eigen::VectorXd& g_i) {
+    if (!ok_) return;
+    ++frames_;
+    // H^-1 u_i, as a column matrix (Eigen's general product below, not its outer-product path).
+    Eigen::MatrixXd step = H_inv_ * g_i;
+    const double leverage = (H_inv_ * H_i).trace();  // tr A_i, A_i = H^-1/2 H_i H^-1/2 (its eigenvalues in [0, 1])
+    if (leverage < 1e-2) {
+      // (I - A)^-1/2 = I + A / 2 + O(A^2): relative error below 4e-5, and no decomposition per
+      // frame (thousands of frames).
+      step += H_inv_ * (H_i * step) * 0.5;
+    } else {
+      // In the symmetric form H^-1 u_i = H^-1/2 (I - A_i)^-1/2 H^-1/2 g_i.
+      const Eigen::MatrixXd I_minus_A =
+          Eigen::MatrixXd::Identity(H_i.rows(), H_i.cols()) - H_inv_sqrt_ * H_i * H_inv_sqrt_;
+      const auto e = symmetric_eigen(I_minus_A);
+      if (!e.ok || !(e.values.minCoeff() > 1e-12)) {  // this frame alone determines a direction
+        ok_ = false;
+        return;
+      }
+      const Eigen::MatrixXd adjust =
+          e.vectors * e.values.cwiseSqrt().cwiseInverse().asDiagonal() * e.vectors.transpose();
+      step = H_inv_sqrt_ * (adjust * (H_inv_sqrt_ * g_i));
+    }
+    C_.noalias() += step * step.transpose();
+  }
+
+  /// Empty when H was not positive definite, a frame alone determined a direction, or fewer
+  /// than two frames were added.
+  std::optional<Eigen::MatrixXd> covariance() const {
+    if (!ok_ || frames_ < 2 || !C_.allFinite()) return std::nullopt;
+    return C_;
+  }
+
+ private:
+  Eigen::MatrixXd C_, H_inv_, H_inv_sqrt_;
+  bool ok_ = false;
+  std::size_t frames_ = 0;
+};
 
 /// Result of the joint refinement of X and Y.
 struct JointRefinementResult {
@@ -70,7 +95,7 @@ struct JointRefinementResult {
   /// so the residual weights need only be right in their ratio. Empty when n < 3 or J^T J is
   /// singular.
   std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;
-  /// The same from the spread of the frames' own gradients (frame_robust_covariance): right
+  /// The same from the spread of the frames' own gradients (FrameRobustCovariance): right
   /// also when the residual weights are wrong in their ratio or frame (noise from the robot
   /// rather than the camera), noisier on few frames. Empty when a frame alone determines a
   /// direction.
@@ -245,18 +270,16 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
   // freedom (6 residuals per frame, 12 parameters), and the frame-robust estimate.
   const std::ptrdiff_t dof = 6 * std::ptrdiff_t(frames.size()) - 12;
   if (dof > 0) {
-    std::vector<Eigen::MatrixXd> frame_H;
-    std::vector<Eigen::VectorXd> frame_g;
-    for (const auto& f : frames) {
-      const auto [r, J] = joint_residual_with_jacobian(res.X, res.Y, f, setup, rotation_scale, translation_scale);
-      frame_H.emplace_back(J.transpose() * J);
-      frame_g.emplace_back(J.transpose() * r);
-    }
     normal_equations(H, g);
     const Eigen::FullPivLU<Eigen::Matrix<double, 12, 12>> lu(H);
     if (lu.isInvertible()) {
       const Eigen::Matrix<double, 12, 12> C = lu.inverse() * (current / double(dof));
-      const auto Cj = frame_robust_covariance(H, frame_H, frame_g);
+      FrameRobustCovariance robust{Eigen::MatrixXd(H)};
+      for (const auto& f : frames) {
+        const auto [r, J] = joint_residual_with_jacobian(res.X, res.Y, f, setup, rotation_scale, translation_scale);
+        robust.add(J.transpose() * J, J.transpose() * r);
+      }
+      const auto Cj = robust.covariance();
       if (C.allFinite()) {
         res.X_covariance = C.topLeftCorner<6, 6>();
         if (Cj) res.X_covariance_frames = Cj->topLeftCorner<6, 6>();

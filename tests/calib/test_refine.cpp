@@ -4,6 +4,7 @@
 #include <doctest/doctest.h>
 
 #include <Eigen/Core>
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -61,7 +62,7 @@ TEST_CASE("analytic Jacobian of the joint residual equals central differences") 
   CHECK(checked > 150);
 }
 
-// frame_robust_covariance on a linear model with clustered observations, where the truth is
+// FrameRobustCovariance on a linear model with clustered observations, where the truth is
 // known: y = A b + e with e ~ N(0, s^2), 6 clusters of 3 rows, 4 parameters. Least squares
 // gives b's covariance s^2 (A^T A)^-1; the leverage-adjusted (CR2) estimate is unbiased for it
 // here, the plain sandwich is not (it falls short by about the leverage, a third here).
@@ -89,7 +90,9 @@ TEST_CASE("frame-robust covariance: unbiased on a linear model with few clusters
     std::vector<Eigen::VectorXd> frame_g;
     for (int k = 0; k < clusters; ++k)
       frame_g.push_back(A.middleRows(k * rows, rows).transpose() * residual.segment(k * rows, rows));
-    const auto C = frame_robust_covariance(H, frame_H, frame_g);
+    FrameRobustCovariance estimate{H};
+    for (int k = 0; k < clusters; ++k) estimate.add(frame_H[std::size_t(k)], frame_g[std::size_t(k)]);
+    const auto C = estimate.covariance();
     REQUIRE(C);
     robust += *C / trials;
     for (const auto& g : frame_g) {
@@ -104,8 +107,43 @@ TEST_CASE("frame-robust covariance: unbiased on a linear model with few clusters
     CHECK(plain(d, d) / truth(d, d) < 0.85);
   }
   // A frame that alone determines a direction cannot be weighed by its leverage: no estimate.
-  std::vector<Eigen::MatrixXd> lone = frame_H;
-  lone[0] = H;  // frame 0 carries all the information
-  for (std::size_t k = 1; k < lone.size(); ++k) lone[k].setZero();
-  CHECK_FALSE(frame_robust_covariance(H, lone, std::vector<Eigen::VectorXd>(clusters, Eigen::VectorXd::Zero(params))));
+  FrameRobustCovariance lone{H};
+  lone.add(H, Eigen::VectorXd::Zero(params));  // frame 0 carries all the information
+  for (int k = 1; k < clusters; ++k) lone.add(Eigen::MatrixXd::Zero(params, params), Eigen::VectorXd::Zero(params));
+  CHECK_FALSE(lone.covariance());
+}
+
+// With many frames each frame's leverage is small and FrameRobustCovariance takes the series
+// (I - A)^-1/2 = I + A / 2 instead of a decomposition per frame: the same as the exact formula.
+TEST_CASE("frame-robust covariance with many frames equals the exact leverage adjustment") {
+  constexpr int clusters = 500, rows = 3, params = 4;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n01(0, 1);
+  Eigen::MatrixXd A(clusters * rows, params);
+  for (int r = 0; r < A.rows(); ++r)
+    for (int c = 0; c < params; ++c) A(r, c) = n01(rng) * (1 + c);
+  Eigen::VectorXd e(A.rows());
+  for (int r = 0; r < e.size(); ++r) e[r] = n01(rng) * (r % 7 == 0 ? 3 : 1);  // not homoscedastic
+  const Eigen::MatrixXd H = A.transpose() * A;
+  const Eigen::VectorXd residual = e - A * H.ldlt().solve(A.transpose() * e);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eh(H);
+  const Eigen::MatrixXd H_inv_sqrt =
+      eh.eigenvectors() * eh.eigenvalues().cwiseSqrt().cwiseInverse().asDiagonal() * eh.eigenvectors().transpose();
+  FrameRobustCovariance estimate{H};
+  Eigen::MatrixXd exact = Eigen::MatrixXd::Zero(params, params);
+  for (int k = 0; k < clusters; ++k) {
+    const Eigen::MatrixXd Ak = A.middleRows(k * rows, rows);
+    const Eigen::MatrixXd Hk = Ak.transpose() * Ak;
+    const Eigen::VectorXd gk = Ak.transpose() * residual.segment(k * rows, rows);
+    estimate.add(Hk, gk);
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> ea(Eigen::MatrixXd::Identity(params, params) -
+                                                            H_inv_sqrt * Hk * H_inv_sqrt);
+    const Eigen::MatrixXd adjust =
+        ea.eigenvectors() * ea.eigenvalues().cwiseSqrt().cwiseInverse().asDiagonal() * ea.eigenvectors().transpose();
+    const Eigen::MatrixXd step = H_inv_sqrt * (adjust * (H_inv_sqrt * gk));  // (a column: the general product)
+    exact += step * step.transpose();
+  }
+  const auto C = estimate.covariance();
+  REQUIRE(C);
+  CHECK((*C - exact).norm() < 1e-4 * exact.norm());
 }
