@@ -514,7 +514,7 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
         res.X_covariance = C.topLeftCorner<6, 6>();
         if (opt.refine_intrinsics) res.camera_covariance = C.bottomRightCorner<9, 9>();
       }
-      if (const auto Cj = robust.covariance()) res.X_covariance_frames = Cj->topLeftCorner<6, 6>();
+      if (const auto C_frames = robust.covariance()) res.X_covariance_frames = C_frames->topLeftCorner<6, 6>();
     }
   }
   res.X.q = res.X.q.canonical();

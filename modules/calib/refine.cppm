@@ -279,10 +279,10 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
         const auto [r, J] = joint_residual_with_jacobian(res.X, res.Y, f, setup, rotation_scale, translation_scale);
         robust.add(J.transpose() * J, J.transpose() * r);
       }
-      const auto Cj = robust.covariance();
+      const auto C_frames = robust.covariance();
       if (C.allFinite()) {
         res.X_covariance = C.topLeftCorner<6, 6>();
-        if (Cj) res.X_covariance_frames = Cj->topLeftCorner<6, 6>();
+        if (C_frames) res.X_covariance_frames = C_frames->topLeftCorner<6, 6>();
       }
     }
   }

@@ -73,7 +73,12 @@ Outcome calibrate(const fs::path& session, const std::string& args) {
 
 }  // namespace
 
-TEST_CASE("both criteria land within 3 sigma of the truth; the image criterion reports its fit" *
+// Whether the reported sigma is honest is a claim about many sessions: the 20-seed studies test
+// it (tests/hw/test_image_criterion.cpp, tests/calib/test_accuracy.cpp). One real-time recording
+// is a single draw whose usable frames vary from 9 to 24 with the machine's load (the simulated
+// robot moves while the recorder reads it and renders the image), so here the bound is the
+// recorder tests' fixed one (tests/hw/test_record.cpp), and the sigma must be reported.
+TEST_CASE("both criteria land within 0.2 degrees and 1 mm of the truth; the image criterion reports its fit" *
           doctest::test_suite("study")) {
   const Outcome pose = calibrate(recording(), "--criterion pose");
   const Outcome image = calibrate(recording(), "--criterion image");
@@ -91,8 +96,10 @@ TEST_CASE("both criteria land within 3 sigma of the truth; the image criterion r
     MESSAGE(o->result["criterion"].get<std::string>()
             << ": error " << o->rotation_error_deg << " deg / " << o->translation_error << " mm, one sigma " << sr
             << " deg / " << st << " mm");
-    CHECK(o->rotation_error_deg <= 3 * sr);
-    CHECK(o->translation_error <= 3 * st);
+    CHECK(sr > 0);
+    CHECK(st > 0);
+    CHECK(o->rotation_error_deg < 0.2);
+    CHECK(o->translation_error < 1.0);
   }
 }
 
