@@ -1,10 +1,12 @@
 # Unit and end-to-end tests, run by ctest. Each subfolder with a CMakeLists.txt is one area.
-# hec_add_test(name sources... [LIBS libs...]) adds a doctest executable and registers it.
+# hec_add_test(name sources... [LIBS libs...] [SHARDS n]) adds a doctest executable and registers
+# it; with SHARDS, as n ctest entries name/1 .. name/n that ctest can run side by side: entry k
+# runs the k-th test case (in the file's order), the last one every case from the n-th on.
 add_library(hec_test_main OBJECT test_main.cpp)
 target_link_libraries(hec_test_main PUBLIC doctest::doctest)
 
 function(hec_add_test name)
-  cmake_parse_arguments(arg "" "" "LIBS" ${ARGN})
+  cmake_parse_arguments(arg "" "SHARDS" "LIBS" ${ARGN})
   add_executable(${name} ${arg_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE hec_test_main hec_core ${arg_LIBS})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_FUNCTION_LIST_DIR})
@@ -18,7 +20,17 @@ function(hec_add_test name)
   if(HEC_SANITIZE)
     set(filter --test-suite-exclude=study)
   endif()
-  add_test(NAME ${name} COMMAND ${name} ${filter})
+  if(NOT arg_SHARDS)
+    add_test(NAME ${name} COMMAND ${name} ${filter})
+    return()
+  endif()
+  foreach(k RANGE 1 ${arg_SHARDS})
+    set(range --first=${k})
+    if(k LESS arg_SHARDS)
+      list(APPEND range --last=${k})
+    endif()
+    add_test(NAME ${name}/${k} COMMAND ${name} ${filter} ${range})
+  endforeach()
 endfunction()
 
 # One folder per area of the product.

@@ -29,6 +29,7 @@ class VideoSource final : public FrameSource {
     if (!cap_.retrieve(img) || img.empty()) throw CaptureError(fmt::format("{}: cannot decode the frame", name_));
     return img;
   }
+  bool live() const override { return live_; }
 
  private:
   cv::VideoCapture cap_;
@@ -75,6 +76,7 @@ class SimSource final : public FrameSource {
   }
   cv::Mat retrieve() override { return camera_.render(exposed_); }
   std::optional<Intrinsics> intrinsics() const override { return camera_.intrinsics(); }
+  bool live() const override { return true; }
 
  private:
   SyntheticCamera camera_;

@@ -36,6 +36,9 @@ class FrameSource {
   }
   /// Known intrinsics of the source (the synthetic camera), if any.
   virtual std::optional<Intrinsics> intrinsics() const { return std::nullopt; }
+  /// A camera that shows the present (a device, the synthetic camera): triggered again, it
+  /// exposes the same scene anew. A file or folder would move on to its next image.
+  virtual bool live() const { return false; }
 };
 
 /// Opens "N" (camera index), "/dev/videoN", a video file or a folder of images (sorted by name).

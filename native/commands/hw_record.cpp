@@ -1,5 +1,6 @@
 // `hec record`: records a calibration session from the robot and a camera (or the simulator):
-// joints read before and after each image and averaged, base_T_hand by the DH model, image
+// joints read before and after each image and averaged (the image taken again when that bracket
+// was held up), base_T_hand by the DH model, image
 // saved as PNG, pattern detected, session rewritten atomically after every frame (resumable).
 // After every frame it calibrates what it has and prints the verdict, the one-sigma uncertainty
 // and the next pose to record (hec.guidance); --guided drives a robot that takes motion
@@ -59,13 +60,18 @@ struct RecordArgs {
 /// stamp too uncertain for a continuous recording.
 class RoundTripJudge {
  public:
-  /// True when `seconds` is at most `slack` above the median of the last requests.
+  /// `relative_slack`: a fraction of the median also allowed (for steps whose duration varies
+  /// with what they wait for, such as a camera's next frame).
+  explicit RoundTripJudge(double relative_slack = 0) : relative_slack_(relative_slack) {}
+  /// True when `seconds` is at most 1 ms (and `relative_slack` of the median) above the median
+  /// of the last requests.
   bool usual(double seconds) {
     bool ok = true;
     if (recent_.size() >= 5) {
       std::vector<double> sorted(recent_.begin(), recent_.end());
       std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-      ok = seconds <= sorted[sorted.size() / 2] + slack;
+      const double median = sorted[sorted.size() / 2];
+      ok = seconds <= median * (1 + relative_slack_) + slack;
     }
     recent_.push_back(seconds);  // also the slow ones: a link that becomes slower is followed
     if (recent_.size() > 64) recent_.pop_front();
@@ -74,6 +80,7 @@ class RoundTripJudge {
 
  private:
   static constexpr double slack = 1e-3;
+  double relative_slack_;
   std::deque<double> recent_;
 };
 
@@ -104,6 +111,34 @@ hw::JointValues average(const hw::JointValues& a, const hw::JointValues& b) {
   hw::JointValues q{};
   for (std::size_t i = 0; i < 7; ++i) q[i] = 0.5 * (a[i] + b[i]);
   return q;
+}
+
+/// One exposure bracketed by joint readings: their average is the pose at the exposure while
+/// the robot moves, as long as the exposure lies in the middle of the bracket.
+struct Exposure {
+  hw::JointValues before{}, after{};
+  bool exposed = false;
+  double seconds = 0;  ///< from the first reading's request to the second one's reply
+};
+
+/// Reads the joints, triggers the camera, reads the joints. A bracket clearly longer than the
+/// recent ones (the process or the link was held up somewhere in it) leaves the exposure
+/// anywhere in it, so the averaged pose can be off by up to half the motion across it: a live
+/// camera exposes again, up to 4 times, and the last exposure is kept (it is the one retrieve()
+/// gives). `retakes` counts the exposures taken again.
+Exposure expose_bracketed(hw::RobotLink& link, hw::FrameSource& source, RoundTripJudge& judge, int& retakes) {
+  auto once = [&] {
+    Exposure e;
+    const auto t0 = std::chrono::steady_clock::now();
+    e.before = link.read_joints();
+    e.exposed = source.trigger();
+    e.after = link.read_joints();
+    e.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return e;
+  };
+  Exposure e = once();
+  for (int n = 1; e.exposed && source.live() && !judge.usual(e.seconds) && n < 5; ++n, ++retakes) e = once();
+  return e;
 }
 
 /// Runs a robot-link step; link failures become exit 4 naming how many frames are safe.
@@ -500,6 +535,8 @@ void run(const RecordArgs& a) {
   StepLimit last_step;                    // of the suggestion the robot was last sent to
   std::optional<StepLimit> retreat_step;  // after a frame without the target: smaller steps
   int retreats = 0;                       // in a row
+  RoundTripJudge bracket_judge(0.25);     // a camera's next frame takes varying time
+  int retakes = 0;
   for (int k = 0; k < todo; ++k) {
     if (target) {
       on_link(s, session_path, [&] {
@@ -509,14 +546,12 @@ void run(const RecordArgs& a) {
       std::this_thread::sleep_for(std::chrono::duration<double>(a.settle));
     }
     const auto frame_start = std::chrono::steady_clock::now();
-    hw::JointValues before{}, after{};
+    Exposure exposure;
     std::optional<cv::Mat> img;
     try {
       on_link(s, session_path, [&] {
-        before = link.read_joints();
-        const bool exposed = source->trigger();
-        after = link.read_joints();
-        if (exposed) img = source->retrieve();
+        exposure = expose_bracketed(link, *source, bracket_judge, retakes);
+        if (exposure.exposed) img = source->retrieve();
       });
     } catch (const hw::CaptureError& e) {
       throw Failure(exit_io, fmt::format("camera: {} ({} frames are saved)", e.what(), s.frames.size()));
@@ -525,7 +560,7 @@ void run(const RecordArgs& a) {
       fmt::print(stderr, "hec record: the camera source ended after {} frames\n", s.frames.size());
       break;
     }
-    const hw::JointValues q = average(before, after);
+    const hw::JointValues q = average(exposure.before, exposure.after);
     SessionFrame f;
     f.index = next_index++;
     f.time = time_offset + std::chrono::duration<double>(frame_start - start).count();
@@ -649,8 +684,10 @@ void run(const RecordArgs& a) {
     for (const auto& f : s.frames) found += f.camera_T_target ? 1 : 0;
   }
   write_file_atomic(session_path.string(), to_json(s));
-  fmt::print(stderr, "hec record: wrote {} ({} frames, pattern in {}; link retries {}, rejected frames {}){}\n",
-             session_path.string(), s.frames.size(), found, link.retries(), link.rejected_frames(),
+  fmt::print(stderr,
+             "hec record: wrote {} ({} frames, pattern in {}; link retries {}, rejected frames {}, exposures taken "
+             "again for a slow bracket of joint readings {}){}\n",
+             session_path.string(), s.frames.size(), found, link.retries(), link.rejected_frames(), retakes,
              until && !reached ? "; --until was not reached" : "");
 }
 

@@ -7,10 +7,12 @@ hec_add_test(test_detect_visp_cli test_detect_visp_cli.cpp LIBS hec_hw)
 add_dependencies(test_detect_visp_cli hec)
 hec_add_test(test_synthetic_camera test_synthetic_camera.cpp LIBS hec_hw)
 hec_add_test(test_sim_robot test_sim_robot.cpp LIBS hec_hw)
-hec_add_test(test_record test_record.cpp LIBS hec_hw)
+# One entry per recording (5 test cases), run beside the other tests: the recorder takes an
+# image again when its bracket of joint readings was held up, and the stream recording leaves
+# out readings with a slow round trip, so a loaded machine costs time, not accuracy.
+hec_add_test(test_record test_record.cpp LIBS hec_hw SHARDS 5)
 add_dependencies(test_record hec)
-# Alone: its recordings run in real time, and time stamps suffer when other tests take the cores.
-set_tests_properties(test_record PROPERTIES TIMEOUT 1800 RUN_SERIAL TRUE)
+set_tests_properties(test_record/1 test_record/2 test_record/3 test_record/4 test_record/5 PROPERTIES TIMEOUT 1800)
 hec_add_test(test_image_criterion test_image_criterion.cpp LIBS hec_hw)
 hec_add_test(test_image_cli test_image_cli.cpp LIBS hec_hw)
 add_dependencies(test_image_cli hec)
