@@ -14,6 +14,7 @@ set(hec_robot_sources
 set(hec_vision_sources
     camera/synthetic_camera.cpp
     capture/frame_source.cpp
+    capture/exposure.cpp
     vision/apriltag.cpp
     vision/chessboard.cpp)
 

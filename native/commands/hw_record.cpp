@@ -12,7 +12,6 @@
 #include <atomic>
 #include <algorithm>
 #include <chrono>
-#include <deque>
 #include <fcntl.h>
 #include <filesystem>
 #include <fmt/core.h>
@@ -26,6 +25,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "hw/capture/exposure.hpp"
 #include "hw/capture/frame_source.hpp"
 #include "hw/robot/robot_link.hpp"
 #include "hw/robot/sim_server.hpp"
@@ -52,36 +52,6 @@ struct RecordArgs {
   // Continuous recording.
   bool stream = false;
   double camera_latency_ms = 0, robot_period = 0.005;
-};
-
-/// Judges the round trip of each timed link request against the recent ones. A reading is
-/// stamped with the middle of its request, so its stamp is uncertain by half the round trip; a
-/// request that took clearly longer than usual (the process or the link was held up) gives a
-/// stamp too uncertain for a continuous recording.
-class RoundTripJudge {
- public:
-  /// `relative_slack`: a fraction of the median also allowed (for steps whose duration varies
-  /// with what they wait for, such as a camera's next frame).
-  explicit RoundTripJudge(double relative_slack = 0) : relative_slack_(relative_slack) {}
-  /// True when `seconds` is at most 1 ms (and `relative_slack` of the median) above the median
-  /// of the last requests.
-  bool usual(double seconds) {
-    bool ok = true;
-    if (recent_.size() >= 5) {
-      std::vector<double> sorted(recent_.begin(), recent_.end());
-      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-      const double median = sorted[sorted.size() / 2];
-      ok = seconds <= median * (1 + relative_slack_) + slack;
-    }
-    recent_.push_back(seconds);  // also the slow ones: a link that becomes slower is followed
-    if (recent_.size() > 64) recent_.pop_front();
-    return ok;
-  }
-
- private:
-  static constexpr double slack = 1e-3;
-  double relative_slack_;
-  std::deque<double> recent_;
 };
 
 /// Writes the PNG to a temporary name, fsyncs it and renames it into place.
@@ -111,34 +81,6 @@ hw::JointValues average(const hw::JointValues& a, const hw::JointValues& b) {
   hw::JointValues q{};
   for (std::size_t i = 0; i < 7; ++i) q[i] = 0.5 * (a[i] + b[i]);
   return q;
-}
-
-/// One exposure bracketed by joint readings: their average is the pose at the exposure while
-/// the robot moves, as long as the exposure lies in the middle of the bracket.
-struct Exposure {
-  hw::JointValues before{}, after{};
-  bool exposed = false;
-  double seconds = 0;  ///< from the first reading's request to the second one's reply
-};
-
-/// Reads the joints, triggers the camera, reads the joints. A bracket clearly longer than the
-/// recent ones (the process or the link was held up somewhere in it) leaves the exposure
-/// anywhere in it, so the averaged pose can be off by up to half the motion across it: a live
-/// camera exposes again, up to 4 times, and the last exposure is kept (it is the one retrieve()
-/// gives). `retakes` counts the exposures taken again.
-Exposure expose_bracketed(hw::RobotLink& link, hw::FrameSource& source, RoundTripJudge& judge, int& retakes) {
-  auto once = [&] {
-    Exposure e;
-    const auto t0 = std::chrono::steady_clock::now();
-    e.before = link.read_joints();
-    e.exposed = source.trigger();
-    e.after = link.read_joints();
-    e.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    return e;
-  };
-  Exposure e = once();
-  for (int n = 1; e.exposed && source.live() && !judge.usual(e.seconds) && n < 5; ++n, ++retakes) e = once();
-  return e;
 }
 
 /// Runs a robot-link step; link failures become exit 4 naming how many frames are safe.
@@ -287,7 +229,7 @@ void record_stream(const RecordArgs& a, Session& s, const fs::path& session_path
   std::string link_error;
   std::atomic<std::size_t> slow_readings{0};
   std::thread robot([&] {
-    RoundTripJudge judge;
+    hw::RoundTripJudge judge;
     try {
       while (!stop) {
         const auto t0 = std::chrono::steady_clock::now();
@@ -492,7 +434,7 @@ void run(const RecordArgs& a) {
     }
     hw::SyntheticCamera cam(hw::default_sim_intrinsics(), spec, hw::RenderOptions{},
                             a.sim.seed + 1000u * s.frames.size());
-    auto judge = std::make_shared<RoundTripJudge>();
+    auto judge = std::make_shared<hw::RoundTripJudge>();
     source = hw::make_sim_source(std::move(cam), [&link, &link_mutex, &sim_exposure, &model, world, judge] {
       const hw::JointValues q = [&] {
         std::lock_guard lock(link_mutex);
@@ -531,11 +473,11 @@ void run(const RecordArgs& a) {
   std::optional<hw::JointValues> target;  // where --guided sends the robot before the next frame
   std::optional<PoseSuggestion> target_suggestion;
   bool reached = false, driving = false;
-  std::optional<Fulcrum> trocar;          // the last trocar point found in the frames
-  StepLimit last_step;                    // of the suggestion the robot was last sent to
-  std::optional<StepLimit> retreat_step;  // after a frame without the target: smaller steps
-  int retreats = 0;                       // in a row
-  RoundTripJudge bracket_judge(0.25);     // a camera's next frame takes varying time
+  std::optional<Fulcrum> trocar;           // the last trocar point found in the frames
+  StepLimit last_step;                     // of the suggestion the robot was last sent to
+  std::optional<StepLimit> retreat_step;   // after a frame without the target: smaller steps
+  int retreats = 0;                        // in a row
+  hw::RoundTripJudge bracket_judge(0.25);  // a camera's next frame takes varying time
   int retakes = 0;
   for (int k = 0; k < todo; ++k) {
     if (target) {
@@ -546,11 +488,11 @@ void run(const RecordArgs& a) {
       std::this_thread::sleep_for(std::chrono::duration<double>(a.settle));
     }
     const auto frame_start = std::chrono::steady_clock::now();
-    Exposure exposure;
+    hw::Exposure exposure;
     std::optional<cv::Mat> img;
     try {
       on_link(s, session_path, [&] {
-        exposure = expose_bracketed(link, *source, bracket_judge, retakes);
+        exposure = hw::expose_bracketed(link, *source, bracket_judge, retakes);
         if (exposure.exposed) img = source->retrieve();
       });
     } catch (const hw::CaptureError& e) {

@@ -7,6 +7,7 @@ hec_add_test(test_detect_visp_cli test_detect_visp_cli.cpp LIBS hec_hw)
 add_dependencies(test_detect_visp_cli hec)
 hec_add_test(test_synthetic_camera test_synthetic_camera.cpp LIBS hec_hw)
 hec_add_test(test_sim_robot test_sim_robot.cpp LIBS hec_hw)
+hec_add_test(test_exposure test_exposure.cpp LIBS hec_hw)
 # One entry per recording (5 test cases), run beside the other tests: the recorder takes an
 # image again when its bracket of joint readings was held up, and the stream recording leaves
 # out readings with a slow round trip, so a loaded machine costs time, not accuracy.
