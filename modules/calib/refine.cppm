@@ -49,13 +49,23 @@ class FrameRobustCovariance {
   void add(const Eigen::MatrixXd& H_i, const Eigen::VectorXd& g_i) {
     if (!ok_) return;
     ++frames_;
-    // H^-1 u_i, as a column matrix (Eigen's general product below, not its outer-product path).
-    Eigen::MatrixXd step = H_inv_ * g_i;
-    const double leverage = (H_inv_ * H_i).trace();  // tr A_i, A_i = H^-1/2 H_i H^-1/2 (its eigenvalues in [0, 1])
-    if (leverage < 1e-2) {
-      // (I - A)^-1/2 = I + A / 2 + O(A^2): relative error below 4e-5, and no decomposition per
-      // frame (thousands of frames).
-      step += H_inv_ * (H_i * step) * 0.5;
+    // tr A_i, A_i = H^-1/2 H_i H^-1/2 (both symmetric): A_i's eigenvalues lie in [0, 1], and
+    // below the trace.
+    const double leverage = H_inv_.cwiseProduct(H_i).sum();
+    Eigen::MatrixXd step;  // H^-1 u_i, as a column matrix (Eigen's general product, not its outer-product path)
+    if (leverage <= series_leverage) {
+      // H^-1/2 (I - A_i)^-1/2 H^-1/2 g_i = sum_k c_k (H^-1 H_i)^k H^-1 g_i, c_k = binom(2k, k) / 4^k:
+      // a few products with a vector instead of a decomposition per frame. The terms stop once
+      // what the rest can add, at most c_k tr^k / (1 - tr) of the first term, is below 1e-10.
+      Eigen::MatrixXd term = H_inv_ * g_i;
+      step = term;
+      double c = 1, power = 1;
+      for (int k = 1; c * power / (1 - leverage) > 1e-10; ++k) {
+        term = H_inv_ * (H_i * term);
+        c *= (2.0 * k - 1) / (2.0 * k);
+        power *= leverage;
+        step += term * c;
+      }
     } else {
       // In the symmetric form H^-1 u_i = H^-1/2 (I - A_i)^-1/2 H^-1/2 g_i.
       const Eigen::MatrixXd I_minus_A =
@@ -80,6 +90,8 @@ class FrameRobustCovariance {
   }
 
  private:
+  /// Up to this leverage the series (at most about 40 terms), above it a decomposition.
+  static constexpr double series_leverage = 0.5;
   Eigen::MatrixXd C_, H_inv_, H_inv_sqrt_;
   bool ok_ = false;
   std::size_t frames_ = 0;

@@ -113,37 +113,41 @@ TEST_CASE("frame-robust covariance: unbiased on a linear model with few clusters
   CHECK_FALSE(lone.covariance());
 }
 
-// With many frames each frame's leverage is small and FrameRobustCovariance takes the series
-// (I - A)^-1/2 = I + A / 2 instead of a decomposition per frame: the same as the exact formula.
-TEST_CASE("frame-robust covariance with many frames equals the exact leverage adjustment") {
-  constexpr int clusters = 500, rows = 3, params = 4;
-  std::mt19937 rng(5);
-  std::normal_distribution<double> n01(0, 1);
-  Eigen::MatrixXd A(clusters * rows, params);
-  for (int r = 0; r < A.rows(); ++r)
-    for (int c = 0; c < params; ++c) A(r, c) = n01(rng) * (1 + c);
-  Eigen::VectorXd e(A.rows());
-  for (int r = 0; r < e.size(); ++r) e[r] = n01(rng) * (r % 7 == 0 ? 3 : 1);  // not homoscedastic
-  const Eigen::MatrixXd H = A.transpose() * A;
-  const Eigen::VectorXd residual = e - A * H.ldlt().solve(A.transpose() * e);
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eh(H);
-  const Eigen::MatrixXd H_inv_sqrt =
-      eh.eigenvectors() * eh.eigenvalues().cwiseSqrt().cwiseInverse().asDiagonal() * eh.eigenvectors().transpose();
-  FrameRobustCovariance estimate{H};
-  Eigen::MatrixXd exact = Eigen::MatrixXd::Zero(params, params);
-  for (int k = 0; k < clusters; ++k) {
-    const Eigen::MatrixXd Ak = A.middleRows(k * rows, rows);
-    const Eigen::MatrixXd Hk = Ak.transpose() * Ak;
-    const Eigen::VectorXd gk = Ak.transpose() * residual.segment(k * rows, rows);
-    estimate.add(Hk, gk);
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> ea(Eigen::MatrixXd::Identity(params, params) -
-                                                            H_inv_sqrt * Hk * H_inv_sqrt);
-    const Eigen::MatrixXd adjust =
-        ea.eigenvectors() * ea.eigenvalues().cwiseSqrt().cwiseInverse().asDiagonal() * ea.eigenvectors().transpose();
-    const Eigen::MatrixXd step = H_inv_sqrt * (adjust * (H_inv_sqrt * gk));  // (a column: the general product)
-    exact += step * step.transpose();
+// Up to a leverage of 0.5 FrameRobustCovariance sums the series of (I - A)^-1/2 instead of a
+// decomposition per frame: the same as the exact formula, with many frames (leverages near
+// 0.01) and with 12 (near 0.3; a frame above 0.5 is decomposed).
+TEST_CASE("frame-robust covariance equals the exact leverage adjustment, by the series and by decomposition") {
+  constexpr int rows = 3, params = 4;
+  for (const int clusters : {500, 12}) {
+    CAPTURE(clusters);
+    std::mt19937 rng(5);
+    std::normal_distribution<double> n01(0, 1);
+    Eigen::MatrixXd A(clusters * rows, params);
+    for (int r = 0; r < A.rows(); ++r)
+      for (int c = 0; c < params; ++c) A(r, c) = n01(rng) * (1 + c);
+    Eigen::VectorXd e(A.rows());
+    for (int r = 0; r < e.size(); ++r) e[r] = n01(rng) * (r % 7 == 0 ? 3 : 1);  // not homoscedastic
+    const Eigen::MatrixXd H = A.transpose() * A;
+    const Eigen::VectorXd residual = e - A * H.ldlt().solve(A.transpose() * e);
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eh(H);
+    const Eigen::MatrixXd H_inv_sqrt =
+        eh.eigenvectors() * eh.eigenvalues().cwiseSqrt().cwiseInverse().asDiagonal() * eh.eigenvectors().transpose();
+    FrameRobustCovariance estimate{H};
+    Eigen::MatrixXd exact = Eigen::MatrixXd::Zero(params, params);
+    for (int k = 0; k < clusters; ++k) {
+      const Eigen::MatrixXd Ak = A.middleRows(k * rows, rows);
+      const Eigen::MatrixXd Hk = Ak.transpose() * Ak;
+      const Eigen::VectorXd gk = Ak.transpose() * residual.segment(k * rows, rows);
+      estimate.add(Hk, gk);
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> ea(Eigen::MatrixXd::Identity(params, params) -
+                                                              H_inv_sqrt * Hk * H_inv_sqrt);
+      const Eigen::MatrixXd adjust =
+          ea.eigenvectors() * ea.eigenvalues().cwiseSqrt().cwiseInverse().asDiagonal() * ea.eigenvectors().transpose();
+      const Eigen::MatrixXd step = H_inv_sqrt * (adjust * (H_inv_sqrt * gk));  // (a column: the general product)
+      exact += step * step.transpose();
+    }
+    const auto C = estimate.covariance();
+    REQUIRE(C);
+    CHECK((*C - exact).norm() < 1e-8 * exact.norm());
   }
-  const auto C = estimate.covariance();
-  REQUIRE(C);
-  CHECK((*C - exact).norm() < 1e-4 * exact.norm());
 }
