@@ -36,9 +36,9 @@ const fs::path& recording() {
   static const fs::path session = [] {
     fs::remove_all(work);
     fs::create_directories(work);
-    const int rc =
-        run(fmt::format("'{}' record --simulate --frames 24 --interval 0.1 --period 0.05 --seed 6 -o '{}' > '{}' 2>&1",
-                        hec_bin, (work / "rec").string(), (work / "record.log").string()));
+    const int rc = run(fmt::format(
+        "'{}' record --simulate --frames 24 --interval 0.1 --period 0.05 --seed 6 --no-advice -o '{}' > '{}' 2>&1",
+        hec_bin, (work / "rec").string(), (work / "record.log").string()));
     REQUIRE_MESSAGE(rc == 0, hec::testing::slurp(work / "record.log"));
     return work / "rec" / "session.json";
   }();

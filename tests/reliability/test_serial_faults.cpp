@@ -171,7 +171,9 @@ struct Recording {
   std::string log;
 };
 
-/// Runs `hec record` against `robot` until the session holds `frames` frames (or it fails).
+/// Runs `hec record` against `robot` until the session holds `frames` frames (or it fails);
+/// without the advice after every frame, which these faults do not touch (the guided case below
+/// keeps it).
 Recording record(const FakeRobot& robot, const fs::path& dir, int frames, const std::string& log_name) {
   const std::vector<std::string> cmd = {hec_bin,        "record",
                                         "--robot",      robot.path(),
@@ -181,7 +183,8 @@ Recording record(const FakeRobot& robot, const fs::path& dir, int frames, const 
                                         "--timeout-ms", std::to_string(timeout_ms),
                                         "--attempts",   std::to_string(attempts),
                                         "--seed",       std::to_string(seed),
-                                        "-o",           dir.string()};
+                                        "--no-advice",  "-o",
+                                        dir.string()};
   const fs::path log = dir / log_name;
   Recording r;
   r.status = hec::testing::wait_for(hec::testing::spawn(cmd, log.string()), std::chrono::seconds(600));
