@@ -7,6 +7,7 @@ if(NOT HEC_SANITIZE)
            COMMAND ${CMAKE_COMMAND} -DHEC_BUILD=${PROJECT_BINARY_DIR} -DHEC_SOURCE=${PROJECT_SOURCE_DIR}
                    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consume -DCXX=${CMAKE_CXX_COMPILER}
                    -DMAKE_PROGRAM=${CMAKE_MAKE_PROGRAM} -P ${CMAKE_CURRENT_SOURCE_DIR}/consume.cmake)
-  # Alone: its compiles would take the cores from the real-time recording tests (tests/hw).
-  set_tests_properties(library_install_and_consume PROPERTIES TIMEOUT 900 RUN_SERIAL TRUE)
+  # Beside the other tests, the recorder's too: a loaded machine costs them time, not accuracy
+  # (docs/reliability.md). COST orders the longest tests first (tests/hw/CMakeLists.txt says why).
+  set_tests_properties(library_install_and_consume PROPERTIES TIMEOUT 900 COST 90)
 endif()
