@@ -37,4 +37,3 @@ endfunction()
 foreach(area algebra calib fuzz hw library opencv reliability session sim tool web)
   add_subdirectory(${area})
 endforeach()
-

@@ -7,5 +7,3 @@ hec_add_test(test_guidance test_guidance.cpp)
 hec_add_test(test_stream test_stream.cpp)
 hec_add_test(test_refine test_refine.cpp)
 hec_add_test(test_image test_image.cpp)
-# COST orders the longest tests first (tests/hw/CMakeLists.txt says why).
-set_tests_properties(test_image PROPERTIES COST 42)

@@ -14,12 +14,6 @@ hec_add_test(test_exposure test_exposure.cpp LIBS hec_hw)
 hec_add_test(test_record test_record.cpp LIBS hec_hw SHARDS 5)
 add_dependencies(test_record hec)
 set_tests_properties(test_record/1 test_record/2 test_record/3 test_record/4 test_record/5 PROPERTIES TIMEOUT 1800)
-# COST: ctest starts the longest tests first (a fresh build has no timings of earlier runs to
-# order by, and a long test started last runs alone at the end); seconds under the sanitizers.
-set_tests_properties(test_record/5 PROPERTIES COST 200)
-set_tests_properties(test_record/2 test_record/3 PROPERTIES COST 107)
-set_tests_properties(test_record/1 test_record/4 PROPERTIES COST 60)
 hec_add_test(test_image_criterion test_image_criterion.cpp LIBS hec_hw)
 hec_add_test(test_image_cli test_image_cli.cpp LIBS hec_hw)
 add_dependencies(test_image_cli hec)
-set_tests_properties(test_image_cli PROPERTIES COST 125)  # (COST: see test_record)

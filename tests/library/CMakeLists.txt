@@ -8,6 +8,6 @@ if(NOT HEC_SANITIZE)
                    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consume -DCXX=${CMAKE_CXX_COMPILER}
                    -DMAKE_PROGRAM=${CMAKE_MAKE_PROGRAM} -P ${CMAKE_CURRENT_SOURCE_DIR}/consume.cmake)
   # Beside the other tests, the recorder's too: a loaded machine costs them time, not accuracy
-  # (docs/reliability.md). COST orders the longest tests first (tests/hw/CMakeLists.txt says why).
-  set_tests_properties(library_install_and_consume PROPERTIES TIMEOUT 900 COST 90)
+  # (docs/reliability.md).
+  set_tests_properties(library_install_and_consume PROPERTIES TIMEOUT 900)
 endif()

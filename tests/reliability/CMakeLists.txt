@@ -3,7 +3,5 @@
 hec_add_test(test_bad_input test_bad_input.cpp LIBS hec_fmt)
 add_dependencies(test_bad_input hec)
 hec_add_test(test_serial_faults test_serial_faults.cpp LIBS hec_hw)
-# COST orders the longest tests first (tests/hw/CMakeLists.txt says why).
-set_tests_properties(test_serial_faults PROPERTIES COST 200)
 add_dependencies(test_serial_faults hec)
 set_tests_properties(test_serial_faults PROPERTIES TIMEOUT 1800)

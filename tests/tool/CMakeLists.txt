@@ -14,5 +14,3 @@ add_test(NAME test_tool_importers COMMAND test_tool "--test-case=visp*,moveit*,u
 add_test(NAME test_tool_workflow COMMAND test_tool "--test-case=bad importer*,simulate*,experiment*")
 add_test(NAME test_tool_guidance COMMAND test_tool "--test-case=verdict*,next-pose*")
 add_test(NAME test_tool_streams COMMAND test_tool "--test-case=streams*")
-# COST orders the longest tests first (tests/hw/CMakeLists.txt says why).
-set_tests_properties(test_tool_streams PROPERTIES COST 60)
