@@ -45,58 +45,56 @@ class CountingSource final : public FrameSource {
   bool live_;
 };
 
-/// Five quick brackets: the judge's first median.
-void warm_up(CountingLink& link, FrameSource& source, RoundTripJudge& judge, int& retakes) {
-  for (int k = 0; k < 5; ++k) expose_bracketed(link, source, judge, retakes);
-}
+/// A recorder's exposure set-up after five quick brackets (the judge's first median), with the
+/// retakes and triggers counted from there.
+struct WarmedUp {
+  CountingLink link;
+  CountingSource source;
+  RoundTripJudge judge{0.25};
+  int retakes = 0;
+  explicit WarmedUp(bool live) : source(live) {
+    for (int k = 0; k < 5; ++k) expose_bracketed(link, source, judge, retakes);
+    retakes = 0;
+    source.triggers = 0;
+  }
+  /// Holds up the readings from the next one on, for `count` readings.
+  void hold(int ms, int count = 1 << 20) {
+    link.hold_from = link.readings;
+    link.hold_until = link.readings + count;
+    link.hold_ms = ms;
+  }
+  Exposure expose() { return expose_bracketed(link, source, judge, retakes); }
+};
 
 }  // namespace
 
 TEST_CASE("a held-up bracket is exposed again from a live camera, and the last exposure is kept") {
-  CountingLink link;
-  CountingSource source(true);
-  RoundTripJudge judge(0.25);
-  int retakes = 0;
-  warm_up(link, source, judge, retakes);
-  const int retakes_before = retakes, triggers_before = source.triggers;
-  link.hold_from = link.readings;  // the next bracket's first reading is held up 100 ms
-  link.hold_until = link.readings + 1;
-  link.hold_ms = 100;
-  const Exposure e = expose_bracketed(link, source, judge, retakes);
-  CHECK(retakes - retakes_before >= 1);
-  CHECK(source.triggers - triggers_before == 1 + (retakes - retakes_before));
+  WarmedUp r(true);
+  r.hold(100, 1);  // the next bracket's first reading
+  const Exposure e = r.expose();
+  CHECK(r.retakes >= 1);
+  CHECK(r.source.triggers == 1 + r.retakes);
   CHECK(e.seconds < 0.1);  // not the held-up bracket
   // The kept readings are the last two: the readings of the last trigger's bracket.
-  CHECK(e.after[0] == link.readings - 1);
-  CHECK(e.before[0] == link.readings - 2);
+  CHECK(e.after[0] == r.link.readings - 1);
+  CHECK(e.before[0] == r.link.readings - 2);
 }
 
 TEST_CASE("a held-up bracket of a file or folder source is kept: exposing again would skip an image") {
-  CountingLink link;
-  CountingSource source(false);
-  RoundTripJudge judge(0.25);
-  int retakes = 0;
-  warm_up(link, source, judge, retakes);
-  link.hold_from = link.readings;
-  link.hold_ms = 100;
-  const Exposure e = expose_bracketed(link, source, judge, retakes);
-  CHECK(retakes == 0);
-  CHECK(source.triggers == 6);
+  WarmedUp r(false);
+  r.hold(100);
+  const Exposure e = r.expose();
+  CHECK(r.retakes == 0);
+  CHECK(r.source.triggers == 1);
   CHECK(e.seconds >= 0.1);
 }
 
 TEST_CASE("a link that stays slow costs at most 4 exposures again per frame") {
-  CountingLink link;
-  CountingSource source(true);
-  RoundTripJudge judge(0.25);
-  int retakes = 0;
-  warm_up(link, source, judge, retakes);
-  const int retakes_before = retakes, triggers_before = source.triggers;
-  link.hold_from = link.readings;  // every reading from here on
-  link.hold_ms = 30;
-  expose_bracketed(link, source, judge, retakes);
-  CHECK(retakes - retakes_before == 4);
-  CHECK(source.triggers - triggers_before == 5);
+  WarmedUp r(true);
+  r.hold(30);  // every reading from here on
+  r.expose();
+  CHECK(r.retakes == 4);
+  CHECK(r.source.triggers == 5);
 }
 
 TEST_CASE("the judge: the first 5 steps set the median; 1 ms and the relative slack above it are usual") {
