@@ -1,7 +1,7 @@
 // `hec record`: records a calibration session from the robot and a camera (or the simulator):
 // joints read before and after each image and averaged (the image taken again when that bracket
-// was held up), base_T_hand by the DH model, image
-// saved as PNG, pattern detected, session rewritten atomically after every frame (resumable).
+// was held up), base_T_hand by the DH model, image saved as PNG, pattern detected, session
+// rewritten atomically after every frame (resumable).
 // After every frame it calibrates what it has and prints the verdict, the one-sigma uncertainty
 // and the next pose to record (hec.guidance); --guided drives a robot that takes motion
 // commands to that pose, --until stops once the uncertainty is small enough. --stream records
