@@ -11,9 +11,8 @@ hec_add_test(test_exposure test_exposure.cpp LIBS hec_hw)
 # One entry per recording (5 test cases), run beside the other tests: the recorder takes an
 # image again when its bracket of joint readings was held up, and the stream recording leaves
 # out readings with a slow round trip, so a loaded machine costs time, not accuracy.
-hec_add_test(test_record test_record.cpp LIBS hec_hw SHARDS 5)
+hec_add_test(test_record test_record.cpp LIBS hec_hw SHARDS 5 TIMEOUT 1800)
 add_dependencies(test_record hec)
-set_tests_properties(test_record/1 test_record/2 test_record/3 test_record/4 test_record/5 PROPERTIES TIMEOUT 1800)
 hec_add_test(test_image_criterion test_image_criterion.cpp LIBS hec_hw)
 hec_add_test(test_image_cli test_image_cli.cpp LIBS hec_hw)
 add_dependencies(test_image_cli hec)
