@@ -39,9 +39,17 @@ cv::Mat SyntheticCamera::render(const Eigen::Matrix4d& camera_T_target) {
   const int s = std::max(1, options_.supersampling);
   const Eigen::Matrix3d R = camera_T_target.topLeftCorner<3, 3>();
   const Eigen::Vector3d t = camera_T_target.topRightCorner<3, 1>();
+  // The ray d = (dx, dy, 1) meets the board plane n . p = n . t at depth nt / nd; its hit point in
+  // the target frame is R^T (d nt / nd - t). Written out in scalars: this loop runs for every
+  // sub-pixel, and under the sanitizers Eigen's small-matrix expressions are not inlined.
   const Eigen::Vector3d n = R.col(2);  // board normal in the camera frame
   const double nt = n.dot(t);
-  const double sq = spec_.square;
+  const double inv_sq = 1.0 / spec_.square;
+  const Eigen::Vector3d r0 = R.col(0) * inv_sq, r1 = R.col(1) * inv_sq;  // target x and y, in squares
+  const double r0t = r0.dot(t), r1t = r1.dot(t);
+  const double nx = n.x(), ny = n.y(), nz = n.z();
+  const double r0x = r0.x(), r0y = r0.y(), r0z = r0.z(), r1x = r1.x(), r1y = r1.y(), r1z = r1.z();
+  const double cols = spec_.cols, rows = spec_.rows;
   cv::Mat acc(intrinsics_.height, intrinsics_.width, CV_32F, cv::Scalar(0));
   std::size_t k = 0;
   for (int v = 0; v < intrinsics_.height; ++v) {
@@ -49,16 +57,17 @@ cv::Mat SyntheticCamera::render(const Eigen::Matrix4d& camera_T_target) {
     for (int u = 0; u < intrinsics_.width; ++u) {
       float sum = 0;
       for (int j = 0; j < s * s; ++j, ++k) {
-        const Eigen::Vector3d d(rays_[k].x, rays_[k].y, 1.0);
-        const double nd = n.dot(d);
+        const double dx = rays_[k].x, dy = rays_[k].y;
+        const double nd = nx * dx + ny * dy + nz;
         double grey = options_.background;
         if (std::abs(nd) > 1e-12 && nt / nd > 0) {
-          const Eigen::Vector3d p = R.transpose() * (d * (nt / nd) - t);  // the hit point in the target frame
-          const double x = p.x() / sq, y = p.y() / sq;
+          const double depth = nt / nd;
+          const double x = depth * (r0x * dx + r0y * dy + r0z) - r0t;
+          const double y = depth * (r1x * dx + r1y * dy + r1z) - r1t;
           // Squares of the board span [-1, cols] x [-1, rows] in square units; white margin of one more square.
-          if (x >= -2 && x < spec_.cols + 1 && y >= -2 && y < spec_.rows + 1) {
+          if (x >= -2 && x < cols + 1 && y >= -2 && y < rows + 1) {
             grey = options_.white;
-            if (x >= -1 && x < spec_.cols && y >= -1 && y < spec_.rows) {
+            if (x >= -1 && x < cols && y >= -1 && y < rows) {
               const auto ix = static_cast<long>(std::floor(x)), iy = static_cast<long>(std::floor(y));
               grey = ((ix + iy) % 2 == 0) ? options_.black : options_.white;
             }
