@@ -261,6 +261,21 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
     md += "\n";
     const auto it = rows.find("hec image");
     const double mine = it == rows.end() ? nan_v : rms(it->second.px);
+    if (it != rows.end() && !best_other.empty() && it->second.failed == 0 &&
+        it->second.px.size() == rows.at(best_other).px.size()) {
+      // Frame by frame against the best other method: is the difference more than the frames' scatter?
+      const std::vector<double>&a = it->second.px, &b = rows.at(best_other).px;
+      std::vector<double> d(a.size());
+      int lower = 0;
+      for (std::size_t k = 0; k < a.size(); ++k) {
+        d[k] = a[k] - b[k];
+        lower += d[k] < 0;
+      }
+      md += fmt::format(
+          "Frame by frame, hec image against {}: lower on {} of {} held-out frames, mean difference {} px; "
+          "exact sign-flip test of a zero mean difference, p = {}.\n\n",
+          best_other, lower, d.size(), fixed(mean(d), 2), fixed(sign_flip_p(d), 3));
+    }
     out.targets.push_back({fmt::format("image criterion: {}, held-out corner error lowest of all methods", set.name),
                            fmt::format("{} px; next {} {} px", fixed(mine, 2), best_other, fixed(best_other_px, 2)),
                            std::isfinite(mine) && mine <= best_other_px});

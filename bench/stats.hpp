@@ -4,6 +4,7 @@
 #pragma once
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <vector>
 
@@ -30,6 +31,25 @@ inline double rms(const std::vector<double>& v) {
   double s = 0;
   for (double x : v) s += x * x;
   return v.empty() ? std::numeric_limits<double>::quiet_NaN() : std::sqrt(s / double(v.size()));
+}
+
+/// Two-sided exact sign-flip (paired permutation) test of "the paired differences d have mean 0":
+/// the share of the 2^n sign assignments whose |sum| is at least |sum d|. For n up to 20; NaN
+/// for none or more. With n = 8 the smallest possible value is 2/256 = 0.008.
+inline double sign_flip_p(const std::vector<double>& d) {
+  const std::size_t n = d.size();
+  if (n == 0 || n > 20) return std::numeric_limits<double>::quiet_NaN();
+  double observed = 0;
+  for (double x : d) observed += x;
+  observed = std::abs(observed) * (1 - 1e-12);  // (rounding: the observed assignment itself counts)
+  std::uint64_t at_least = 0;
+  const std::uint64_t all = std::uint64_t(1) << n;
+  for (std::uint64_t signs = 0; signs < all; ++signs) {
+    double sum = 0;
+    for (std::size_t k = 0; k < n; ++k) sum += (signs >> k & 1) ? -d[k] : d[k];
+    at_least += std::abs(sum) >= observed;
+  }
+  return double(at_least) / double(all);
 }
 
 }  // namespace hec::bench
