@@ -54,7 +54,10 @@ enum class Fault {
 
 class FakeRobot {
  public:
-  FakeRobot(Fault fault, int from) : fault_(fault), from_(from), pty_(hw::open_pty()), robot_(options()) {
+  /// `clock_start`: the robot's time at start, seconds along its path (a robot that takes over a
+  /// recording carries on from elsewhere on the path instead of repeating the first poses).
+  FakeRobot(Fault fault, int from, double clock_start = 0)
+      : fault_(fault), from_(from), clock_start_(clock_start), pty_(hw::open_pty()), robot_(options()) {
     thread_ = std::thread([this] { serve(); });
   }
   ~FakeRobot() {
@@ -70,6 +73,9 @@ class FakeRobot {
     hw::SimRobotOptions o;
     o.seed = seed;
     o.period = 0.04;  // fast enough that a few frames recorded back to back span real rotations
+    // No pose spikes: the link's faults are the subject here, and with spikes whether a session
+    // of a few frames calibrates would hinge on which frames they hit.
+    o.spike_fraction = 0;
     return o;
   }
 
@@ -78,7 +84,9 @@ class FakeRobot {
     hw::AesopCodec codec;
     std::mt19937 rng(7);
     const auto start = std::chrono::steady_clock::now();
-    const auto now = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+    const auto now = [&] {
+      return clock_start_ + std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    };
     while (!stop_) {
       std::array<std::uint8_t, 256> buf{};
       std::size_t n = 0;
@@ -150,6 +158,7 @@ class FakeRobot {
 
   Fault fault_;
   int from_;
+  double clock_start_;
   hw::PtyPair pty_;
   hw::SimRobot robot_;
   std::atomic<bool> stop_{false};
@@ -238,7 +247,7 @@ void check_persistent_fault(Fault fault, const std::string& name, const std::str
   // Resume on a healthy robot: the first frames are untouched, the session completes, calibrates.
   Recording again;
   {
-    FakeRobot healthy(Fault::none, 0);
+    FakeRobot healthy(Fault::none, 0, 0.5);  // (0.5 s on: new poses, the board still in view)
     again = record(healthy, dir, total, "second.log");
   }
   INFO(again.log);
