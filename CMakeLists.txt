@@ -38,9 +38,15 @@ if(HEC_NATIVE)
   # fmt as a static library of our own (cmake/fmt_library.cpp): Debian has no static libfmt, and
   # the `hec` tool is linked statically (its start-up then needs no dynamic loading; see
   # native/CMakeLists.txt). Header-only fmt would compile its formatting core into every file.
-  add_library(hec_fmt STATIC cmake/fmt_library.cpp)
-  target_include_directories(hec_fmt SYSTEM PUBLIC $<TARGET_PROPERTY:fmt::fmt-header-only,INTERFACE_INCLUDE_DIRECTORIES>)
-  target_compile_features(hec_fmt PUBLIC cxx_std_20)
+  # Its explicit instantiations are fmt 9's (Debian 12); with another fmt, header-only.
+  if(fmt_VERSION VERSION_GREATER_EQUAL 9 AND fmt_VERSION VERSION_LESS 10)
+    add_library(hec_fmt STATIC cmake/fmt_library.cpp)
+    target_include_directories(hec_fmt SYSTEM PUBLIC $<TARGET_PROPERTY:fmt::fmt-header-only,INTERFACE_INCLUDE_DIRECTORIES>)
+    target_compile_features(hec_fmt PUBLIC cxx_std_20)
+  else()
+    add_library(hec_fmt INTERFACE)
+    target_link_libraries(hec_fmt INTERFACE fmt::fmt-header-only)
+  endif()
   find_package(doctest REQUIRED)
   add_subdirectory(hw)
   add_subdirectory(native)

@@ -1,7 +1,7 @@
 // fmt's compiled part, built once into the static hec_fmt library instead of into every file that
 // formats (what FMT_HEADER_ONLY does). Debian packages libfmt only as a shared library, and the
 // `hec` tool is linked statically. The explicit instantiations are the ones fmt's own
-// src/format.cc makes for `char` (fmt 9 and 10, MIT licence); the non-template functions come
+// src/format.cc makes for `char` (fmt 9.1, MIT licence); the non-template functions come
 // from format-inl.h itself.
 #include <fmt/format-inl.h>
 
