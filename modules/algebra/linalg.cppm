@@ -28,8 +28,16 @@ SymmetricEigen<4> symmetric_eigen(const Eigen::Matrix<double, 4, 4>& m) {
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 4, 4>> es(m);
   return {es.eigenvalues(), es.eigenvectors(), es.info() == Eigen::Success};
 }
+SymmetricEigen<6> symmetric_eigen(const Eigen::Matrix<double, 6, 6>& m) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(m);
+  return {es.eigenvalues(), es.eigenvectors(), es.info() == Eigen::Success};
+}
 SymmetricEigen<8> symmetric_eigen(const Eigen::Matrix<double, 8, 8>& m) {
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 8, 8>> es(m);
+  return {es.eigenvalues(), es.eigenvectors(), es.info() == Eigen::Success};
+}
+SymmetricEigen<12> symmetric_eigen(const Eigen::Matrix<double, 12, 12>& m) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 12, 12>> es(m);
   return {es.eigenvalues(), es.eigenvectors(), es.info() == Eigen::Success};
 }
 SymmetricEigen<Eigen::Dynamic> symmetric_eigen(const Eigen::MatrixXd& m) {
@@ -38,16 +46,17 @@ SymmetricEigen<Eigen::Dynamic> symmetric_eigen(const Eigen::MatrixXd& m) {
 }
 
 /// Eigenvectors of the two smallest eigenvalues of a positive semi-definite 8 x 8 matrix (`smallest`
-/// first), by inverse subspace iteration on a Cholesky factor: about 2.5 times quicker than the full
-/// decomposition when those two lie far below the rest, as for the normal matrix of a hand-eye
-/// sample. Where the iteration does not settle (eigenvalues close together), or the matrix is not
-/// semi-definite, the full decomposition answers.
+/// first), by inverse subspace iteration (the inverse from a Cholesky factor): several times quicker
+/// than the full decomposition when those two lie far below the rest, as for the normal matrix of a
+/// hand-eye sample, where it settles in about three steps. Where the iteration does not settle (eigenvalues close
+/// together), or the matrix is not semi-definite, the full decomposition answers.
 struct SmallestPair8 {
   Eigen::Matrix<double, 8, 1> smallest, next;
   bool ok = true;
 };
 
 SmallestPair8 two_smallest_eigenvectors(const Eigen::Matrix<double, 8, 8>& m) {
+  using Matrix8 = Eigen::Matrix<double, 8, 8>;
   using Basis = Eigen::Matrix<double, 8, 2>;
   auto full = [&] {
     const auto e = symmetric_eigen(m);
@@ -55,8 +64,37 @@ SmallestPair8 two_smallest_eigenvectors(const Eigen::Matrix<double, 8, 8>& m) {
   };
   // A shift far below any eigenvalue that matters keeps an exactly singular matrix factorable.
   const double shift = 1e-13 * m.trace() + 1e-300;
-  const Eigen::LLT<Eigen::Matrix<double, 8, 8>> llt(m + shift * Eigen::Matrix<double, 8, 8>::Identity());
-  if (llt.info() != Eigen::Success || !std::isfinite(m.trace())) return full();
+  if (!std::isfinite(m.trace())) return full();
+  // The inverse of m + shift I once, from its Cholesky factor L (inverse = L^-T L^-1), so that
+  // each step is one small product. Written out: at 8 x 8, Eigen's solvers go through blocked
+  // kernels that cost several times the arithmetic.
+  double L[8][8] = {}, L_inv[8][8] = {};
+  for (int j = 0; j < 8; ++j) {
+    double d = m(j, j) + shift;
+    for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
+    if (!(d > 0)) return full();  // not positive definite
+    L[j][j] = std::sqrt(d);
+    for (int i = j + 1; i < 8; ++i) {
+      double x = m(i, j);
+      for (int k = 0; k < j; ++k) x -= L[i][k] * L[j][k];
+      L[i][j] = x / L[j][j];
+    }
+  }
+  for (int j = 0; j < 8; ++j) {
+    L_inv[j][j] = 1 / L[j][j];
+    for (int i = j + 1; i < 8; ++i) {
+      double x = 0;
+      for (int k = j; k < i; ++k) x -= L[i][k] * L_inv[k][j];
+      L_inv[i][j] = x / L[i][i];
+    }
+  }
+  Matrix8 inverse;
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j <= i; ++j) {
+      double x = 0;
+      for (int k = i; k < 8; ++k) x += L_inv[k][i] * L_inv[k][j];
+      inverse(i, j) = inverse(j, i) = x;
+    }
   auto orthonormalise = [](Basis& b) {
     b.col(0).normalize();
     b.col(1) -= b.col(0).dot(b.col(1)) * b.col(0);
@@ -70,19 +108,21 @@ SmallestPair8 two_smallest_eigenvectors(const Eigen::Matrix<double, 8, 8>& m) {
   orthonormalise(X);
   bool settled = false;
   for (int it = 0; it < 60 && !settled; ++it) {
-    Basis Y = llt.solve(X);
+    Basis Y = inverse.lazyProduct(X);
     orthonormalise(Y);
     // The subspaces agree when X^T Y is a rotation: |det| = 1.
-    settled = std::abs(1 - std::abs((X.transpose() * Y).determinant())) < 1e-15;
+    const Eigen::Matrix2d overlap = X.transpose().lazyProduct(Y);
+    settled = std::abs(1 - std::abs(overlap.determinant())) < 1e-15;
     X = Y;
   }
   if (!settled || !X.allFinite()) return full();
   // Rayleigh-Ritz in the subspace found. (A start without a share of it would still get one
   // from rounding, which each step then magnifies.)
-  const Eigen::Matrix2d small = X.transpose() * m * X;
+  const Basis mX = m.lazyProduct(X);
+  const Eigen::Matrix2d small = X.transpose().lazyProduct(mX);
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es;
   es.computeDirect(small);
-  return {X * es.eigenvectors().col(0), X * es.eigenvectors().col(1), true};
+  return {X.lazyProduct(es.eigenvectors().col(0)), X.lazyProduct(es.eigenvectors().col(1)), true};
 }
 
 /// [v]x, the matrix of the cross product: [v]x w = v x w.

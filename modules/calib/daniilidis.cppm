@@ -35,22 +35,30 @@ constexpr double degenerate_condition_number = 1e12;
 
 // Not exported: the implementation's own pieces.
 namespace hec::detail {
-/// The 6 x 8 block of one motion (Daniilidis 1999, eq. 31; Schmidt et al. 2003, eq. 9):
-///   [ a - b     [a + b]x     0       0      ]  (q, q') = 0
-///   [ a' - b'   [a' + b']x   a - b  [a + b]x ]
-/// with a, a' (b, b') the vector parts of the dual quaternions of A (B).
-Eigen::Matrix<double, 6, 8> motion_block(const RelativeMotion& m) {
+/// The two 3 x 4 parts of one motion's equations (Daniilidis 1999, eq. 31; Schmidt et al. 2003,
+/// eq. 9), C = [a - b, [a + b]x] and D = [a' - b', [a' + b']x], with a, a' (b, b') the vector
+/// parts of the dual quaternions of A (B).
+struct MotionParts {
+  Eigen::Matrix<double, 3, 4> C, D;
+};
+MotionParts motion_parts(const RelativeMotion& m) {
   const DualQuat da = DualQuat::from_transform(m.A);
   const DualQuat db = DualQuat::from_transform(m.B);
   const Vector3<double> a = da.real.vec(), ad = da.dual.vec();
   const Vector3<double> b = db.real.vec(), bd = db.dual.vec();
-  Eigen::Matrix<double, 6, 8> T = Eigen::Matrix<double, 6, 8>::Zero();
-  T.block<3, 1>(0, 0) = a - b;
-  T.block<3, 3>(0, 1) = cross_matrix(a + b);
-  T.block<3, 1>(3, 0) = ad - bd;
-  T.block<3, 3>(3, 1) = cross_matrix(ad + bd);
-  T.block<3, 1>(3, 4) = a - b;
-  T.block<3, 3>(3, 5) = cross_matrix(a + b);
+  MotionParts p;
+  p.C << a - b, cross_matrix(a + b);
+  p.D << ad - bd, cross_matrix(ad + bd);
+  return p;
+}
+
+/// The 6 x 8 block of one motion:
+///   [ C  0 ]  (q, q') = 0
+///   [ D  C ]
+Eigen::Matrix<double, 6, 8> motion_block(const RelativeMotion& m) {
+  const MotionParts p = motion_parts(m);
+  Eigen::Matrix<double, 6, 8> T;
+  T << p.C, Eigen::Matrix<double, 3, 4>::Zero(), p.D, p.C;
   return T;
 }
 
@@ -133,13 +141,20 @@ std::optional<DaniilidisSolution> solve_daniilidis(std::span<const RelativeMotio
 }
 
 /// The same solve for one movement pair (a RANSAC sample, 12 x 8), from the two smallest
-/// eigenvectors of the normal matrix T^T T: about seven times quicker than the SVD. Squaring the condition number
+/// eigenvectors of the normal matrix T^T T: several times quicker than the SVD. Squaring the condition number
 /// moves the solution by about eps kappa^2 (1e-8 at kappa = 1e4), nothing next to the noise a
 /// hypothesis carries; the degeneracy figures, where it would matter, come from solve_daniilidis
 /// on the consensus set. Nothing when the constraints have no real solution.
 std::optional<Pose> solve_daniilidis_pair(const RelativeMotion& first, const RelativeMotion& second) {
-  const Eigen::Matrix<double, 6, 8> T1 = detail::motion_block(first), T2 = detail::motion_block(second);
-  const Eigen::Matrix<double, 8, 8> N = T1.transpose() * T1 + T2.transpose() * T2;
+  // T^T T of T = [C 0; D C] (both motions' parts stacked) is [C^T C + D^T D, D^T C; C^T D, C^T C].
+  // (lazyProduct: Eigen would send these small products through its blocked kernels.)
+  const detail::MotionParts p1 = detail::motion_parts(first), p2 = detail::motion_parts(second);
+  Eigen::Matrix<double, 6, 4> C, D;
+  C << p1.C, p2.C;
+  D << p1.D, p2.D;
+  const Eigen::Matrix4d CC = C.transpose().lazyProduct(C), DC = D.transpose().lazyProduct(C);
+  Eigen::Matrix<double, 8, 8> N;
+  N << CC + D.transpose().lazyProduct(D), DC, DC.transpose(), CC;
   const auto null = two_smallest_eigenvectors(N);
   if (!null.ok) return std::nullopt;
   return detail::constrained_solution(null.next, null.smallest);

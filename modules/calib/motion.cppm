@@ -180,6 +180,72 @@ class MotionResidualSquaresOf {
   Matrix3<double> R_X_;
 };
 
+/// MotionResidualSquaresOf for one fixed list of motions against many X (RANSAC scores each
+/// hypothesis on the same motions): the motions' quaternions and translations laid out as one
+/// array per coordinate, so that a hypothesis's residuals over all of them are one loop the
+/// compiler vectorises. The arithmetic is MotionResidualSquaresOf's, term for term.
+class MotionResidualTable {
+ public:
+  /// The motions listed in `use` (indices into `motions`), in that order.
+  MotionResidualTable(std::span<const RelativeMotion> motions, std::span<const std::uint32_t> use)
+      : n_(use.size()), data_(n_ * columns) {
+    for (std::size_t j = 0; j < n_; ++j) {
+      const RelativeMotion& m = motions[use[j]];
+      const double values[columns] = {m.A.q.w, m.A.q.x,   m.A.q.y,   m.A.q.z,   m.B.q.w,   m.B.q.x,   m.B.q.y,
+                                      m.B.q.z, m.A.t.x(), m.A.t.y(), m.A.t.z(), m.B.t.x(), m.B.t.y(), m.B.t.z()};
+      for (std::size_t c = 0; c < columns; ++c) data_[c * n_ + j] = values[c];
+    }
+  }
+
+  std::size_t size() const { return n_; }
+
+  /// The residual squares of X (unit X.q) on every motion, in the order of `use`.
+  void evaluate(const Pose& X, std::vector<double>& rotation_half_sin2, std::vector<double>& translation2) const {
+    rotation_half_sin2.resize(n_);
+    translation2.resize(n_);
+    const Matrix3<double> R = X.q.to_matrix();
+    const double r00 = R(0, 0), r01 = R(0, 1), r02 = R(0, 2), r10 = R(1, 0), r11 = R(1, 1), r12 = R(1, 2),
+                 r20 = R(2, 0), r21 = R(2, 1), r22 = R(2, 2);
+    const double tx = X.t.x(), ty = X.t.y(), tz = X.t.z();
+    const double* aw = column(0);
+    const double *ax = column(1), *ay = column(2), *az = column(3);
+    const double* bw = column(4);
+    const double *bx = column(5), *by = column(6), *bz = column(7);
+    const double *atx = column(8), *aty = column(9), *atz = column(10);
+    const double *btx = column(11), *bty = column(12), *btz = column(13);
+    double* out_r = rotation_half_sin2.data();
+    double* out_t = translation2.data();
+    for (std::size_t j = 0; j < n_; ++j) {
+      // rb = R_X b_v; e = conj(A) (X B X*) as in MotionResidualSquaresOf.
+      const double rbx = r00 * bx[j] + r01 * by[j] + r02 * bz[j];
+      const double rby = r10 * bx[j] + r11 * by[j] + r12 * bz[j];
+      const double rbz = r20 * bx[j] + r21 * by[j] + r22 * bz[j];
+      const double w = aw[j] * bw[j] + (ax[j] * rbx + ay[j] * rby + az[j] * rbz);
+      const double vx = rbx * aw[j] - ax[j] * bw[j] - (ay[j] * rbz - az[j] * rby);
+      const double vy = rby * aw[j] - ay[j] * bw[j] - (az[j] * rbx - ax[j] * rbz);
+      const double vz = rbz * aw[j] - az[j] * bw[j] - (ax[j] * rby - ay[j] * rbx);
+      const double v2 = vx * vx + vy * vy + vz * vz, w2 = w * w;
+      // t(A X) - t(X B) = A.q.rotate(t_X) + t_A - R_X t_B - t_X, the rotation as in Quat::rotate.
+      const double cx = 2 * (ay[j] * tz - az[j] * ty), cy = 2 * (az[j] * tx - ax[j] * tz),
+                   cz = 2 * (ax[j] * ty - ay[j] * tx);
+      const double px = tx + cx * aw[j] + (ay[j] * cz - az[j] * cy);
+      const double py = ty + cy * aw[j] + (az[j] * cx - ax[j] * cz);
+      const double pz = tz + cz * aw[j] + (ax[j] * cy - ay[j] * cx);
+      const double dx = px + atx[j] - (r00 * btx[j] + r01 * bty[j] + r02 * btz[j]) - tx;
+      const double dy = py + aty[j] - (r10 * btx[j] + r11 * bty[j] + r12 * btz[j]) - ty;
+      const double dz = pz + atz[j] - (r20 * btx[j] + r21 * bty[j] + r22 * btz[j]) - tz;
+      out_r[j] = v2 + w2 > 0 ? v2 / (v2 + w2) : 0.0;
+      out_t[j] = dx * dx + dy * dy + dz * dz;
+    }
+  }
+
+ private:
+  static constexpr std::size_t columns = 14;
+  const double* column(std::size_t c) const { return data_.data() + c * n_; }
+  std::size_t n_;
+  std::vector<double> data_;
+};
+
 /// How far the camera rotation axes (of the motions listed in `use`; all when empty) are from
 /// all being parallel: sqrt(lambda_2 / trace) of the axis scatter matrix sum(a a^T) (sign-free,
 /// so a and -a count alike). 0 means all parallel; for axes spread by a small angle delta around

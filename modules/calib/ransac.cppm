@@ -89,6 +89,7 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
     std::vector<std::uint32_t> scoring;
     const std::size_t n_scoring = std::min(candidates.size(), detail::scoring_motions);
     for (std::size_t j = 0; j < n_scoring; ++j) scoring.push_back(candidates[j * candidates.size() / n_scoring]);
+    const MotionResidualTable scoring_table(motions, scoring);
     struct Scored {
       Pose X;
       double qr, qt;
@@ -111,7 +112,7 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
       const auto sol = sample_model(pairs[p]);
       if (!scored_at.empty()) scored_at[p] = sol ? static_cast<std::int32_t>(scored.size()) : unsolvable;
       if (!sol) continue;
-      residuals(*sol, scoring, r, t);
+      scoring_table.evaluate(*sol, r, t);
       scored.push_back({*sol, rotation_quantile(r, 0.25), translation_quantile(t, 0.25)});
     }
     best.samples += n_samples;
@@ -134,8 +135,9 @@ RansacResult ransac_hand_eye(std::span<const RelativeMotion> motions, std::span<
     best.X = it->X;
   }
 
+  const MotionResidualTable candidate_table(motions, candidates);
   auto consensus = [&](const Pose& X) {
-    residuals(X, candidates, r, t);
+    candidate_table.evaluate(X, r, t);
     const double sq_r = Sq::half_sin2_of(thr_r), sq_t = thr_t * thr_t;
     std::vector<std::uint32_t> in;
     for (std::size_t j = 0; j < candidates.size(); ++j)

@@ -8,8 +8,10 @@ module;
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <cmath>
+#include <algorithm>
 #include <optional>
 #include <span>
+#include <type_traits>
 #include <utility>
 #include <vector>
 export module hec.refine;
@@ -33,69 +35,118 @@ Pose perturb_left(const Pose& X, const Eigen::Matrix<double, 6, 1>& delta) {
 /// needs no residual weights to be right (noise from the robot rather than the camera); unlike
 /// it, it does not shrink on few frames, where the plain sandwich falls short by about the
 /// leverage and the jackknife (the power -1) overshoots. Frames are added one at a time, so
-/// nothing per frame is kept.
+/// nothing per frame is kept. P: the parameter count when fixed (the joint refinement's 12),
+/// Eigen::Dynamic otherwise.
+template <int P = Eigen::Dynamic>
 class FrameRobustCovariance {
  public:
+  using Matrix = Eigen::Matrix<double, P, P>;
+  using Vector = Eigen::Matrix<double, P, 1>;
+
   /// H: the information of all frames; not positive definite leaves the estimate empty.
-  explicit FrameRobustCovariance(const Eigen::MatrixXd& H) : C_(Eigen::MatrixXd::Zero(H.rows(), H.cols())) {
+  explicit FrameRobustCovariance(const Matrix& H) : C_(Matrix::Zero(H.rows(), H.cols())) {
     const auto e = symmetric_eigen(H);
     ok_ = e.ok && e.values.minCoeff() > 0;
     if (!ok_) return;
-    H_inv_ = e.vectors * e.values.cwiseInverse().asDiagonal() * e.vectors.transpose();
-    H_inv_sqrt_ = e.vectors * e.values.cwiseSqrt().cwiseInverse().asDiagonal() * e.vectors.transpose();
+    H_inv_ = times(e.vectors * e.values.cwiseInverse().asDiagonal(), e.vectors.transpose());
+    H_inv_sqrt_ = times(e.vectors * e.values.cwiseSqrt().cwiseInverse().asDiagonal(), e.vectors.transpose());
   }
 
   /// Frame i's share of the information and of the gradient at the optimum.
-  void add(const Eigen::MatrixXd& H_i, const Eigen::VectorXd& g_i) {
+  void add(const Matrix& H_i, const Vector& g_i) {
     if (!ok_) return;
     ++frames_;
     // tr A_i, A_i = H^-1/2 H_i H^-1/2 (both symmetric): A_i's eigenvalues lie in [0, 1], and
     // below the trace.
     const double leverage = H_inv_.cwiseProduct(H_i).sum();
-    Eigen::MatrixXd step;  // H^-1 u_i, as a column matrix (Eigen's general product, not its outer-product path)
+    Column step;  // H^-1 u_i
     if (leverage <= series_leverage) {
       // H^-1/2 (I - A_i)^-1/2 H^-1/2 g_i = sum_k c_k (H^-1 H_i)^k H^-1 g_i, c_k = binom(2k, k) / 4^k:
       // a few products with a vector instead of a decomposition per frame. The terms stop once
       // what the rest can add, at most c_k tr^k / (1 - tr) of the first term, is below 1e-10.
-      Eigen::MatrixXd term = H_inv_ * g_i;
+      Column term = times(H_inv_, Column(g_i));
       step = term;
       double c = 1, power = 1;
       for (int k = 1; c * power / (1 - leverage) > 1e-10; ++k) {
-        term = H_inv_ * (H_i * term);
+        term = times(H_inv_, times(H_i, term));
         c *= (2.0 * k - 1) / (2.0 * k);
         power *= leverage;
         step += term * c;
       }
     } else {
       // In the symmetric form H^-1 u_i = H^-1/2 (I - A_i)^-1/2 H^-1/2 g_i.
-      const Eigen::MatrixXd I_minus_A =
-          Eigen::MatrixXd::Identity(H_i.rows(), H_i.cols()) - H_inv_sqrt_ * H_i * H_inv_sqrt_;
+      const Matrix I_minus_A = Matrix::Identity(H_i.rows(), H_i.cols()) - times(times(H_inv_sqrt_, H_i), H_inv_sqrt_);
       const auto e = symmetric_eigen(I_minus_A);
       if (!e.ok || !(e.values.minCoeff() > 1e-12)) {  // this frame alone determines a direction
         ok_ = false;
         return;
       }
-      const Eigen::MatrixXd adjust =
-          e.vectors * e.values.cwiseSqrt().cwiseInverse().asDiagonal() * e.vectors.transpose();
-      step = H_inv_sqrt_ * (adjust * (H_inv_sqrt_ * g_i));
+      const Matrix adjust = times(e.vectors * e.values.cwiseSqrt().cwiseInverse().asDiagonal(), e.vectors.transpose());
+      step = times(H_inv_sqrt_, times(adjust, times(H_inv_sqrt_, Column(g_i))));
     }
-    C_.noalias() += step * step.transpose();
+    C_ += times(step, step.transpose());
+  }
+
+  /// The same from frame i's Jacobian J_i (M residuals) and residuals r_i, H_i = J_i^T J_i and
+  /// g_i = J_i^T r_i, when M < P: A_i = B^T B with B = J_i H^-1/2, so (I - A_i)^-1/2 =
+  /// I + B^T f(K) B with K = B B^T = J_i H^-1 J_i^T and f(k) = ((1 - k)^-1/2 - 1) / k
+  /// = 1 / (s (1 + s)), s = sqrt(1 - k) (no cancellation at small k), which gives
+  ///   H^-1 u_i = z + H^-1 J_i^T f(K) J_i z,  z = H^-1 g_i:
+  /// one M x M decomposition per frame instead of a P x P one.
+  template <int M>
+  void add(const Eigen::Matrix<double, M, P>& J_i, const Eigen::Matrix<double, M, 1>& r_i)
+    requires(P != Eigen::Dynamic && M < P)
+  {
+    if (!ok_) return;
+    ++frames_;
+    using MatrixM = Eigen::Matrix<double, M, M>;
+    const Eigen::Matrix<double, M, P> JH = times(J_i, H_inv_);
+    const MatrixM K = times(JH, J_i.transpose());
+    const auto e = symmetric_eigen(K);
+    // K's eigenvalues are A_i's non-zero ones, in [0, 1]; one at 1: this frame alone determines
+    // a direction.
+    if (!e.ok || !(e.values.maxCoeff() < 1 - 1e-12)) {
+      ok_ = false;
+      return;
+    }
+    Eigen::Matrix<double, M, 1> f;
+    for (int k = 0; k < M; ++k) {
+      const double s = std::sqrt(1 - std::max(0.0, e.values[k]));
+      f[k] = 1 / (s * (1 + s));
+    }
+    const MatrixM fK = times(e.vectors * f.asDiagonal(), e.vectors.transpose());
+    const Vector z = times(JH.transpose(), r_i);  // H^-1 J_i^T r_i (H^-1 is symmetric)
+    const Vector step = z + times(JH.transpose(), times(fK, times(J_i, z)));
+    C_ += times(step, step.transpose());
   }
 
   /// Empty when H was not positive definite, a frame alone determined a direction, or fewer
   /// than two frames were added.
-  std::optional<Eigen::MatrixXd> covariance() const {
+  std::optional<Matrix> covariance() const {
     if (!ok_ || frames_ < 2 || !C_.allFinite()) return std::nullopt;
     return C_;
   }
 
  private:
+  /// A vector as a one-column matrix: with dynamic sizes Eigen's general product, not its
+  /// outer-product path, and the transposed one-row matrix alike.
+  using Column = std::conditional_t<P == Eigen::Dynamic, Eigen::MatrixXd, Vector>;
+  /// Products evaluated coefficient by coefficient when the sizes are fixed (Eigen's blocked
+  /// kernels cost more than the arithmetic at 12 x 12), by the general kernels otherwise.
+  template <class A, class B>
+  static auto times(const A& a, const B& b) {
+    if constexpr (P == Eigen::Dynamic)
+      return Eigen::MatrixXd(a * b);
+    else
+      return typename Eigen::internal::plain_matrix_type<decltype(a.lazyProduct(b))>::type(a.lazyProduct(b));
+  }
   /// Up to this leverage the series (at most about 40 terms), above it a decomposition.
   static constexpr double series_leverage = 0.5;
-  Eigen::MatrixXd C_, H_inv_, H_inv_sqrt_;
+  Matrix C_, H_inv_, H_inv_sqrt_;
   bool ok_ = false;
   std::size_t frames_ = 0;
 };
+FrameRobustCovariance(const Eigen::MatrixXd&) -> FrameRobustCovariance<Eigen::Dynamic>;
 
 /// Result of the joint refinement of X and Y.
 struct JointRefinementResult {
@@ -203,7 +254,7 @@ Eigen::Matrix<double, 12, 12> joint_information(const Pose& X, const Pose& Y, st
   Eigen::Matrix<double, 12, 12> H = Eigen::Matrix<double, 12, 12>::Zero();
   for (const auto& f : frames) {
     const Eigen::Matrix<double, 6, 12> J = joint_residual_jacobian(X, Y, f, setup, rotation_scale, translation_scale);
-    H.noalias() += J.transpose() * J;
+    H += J.transpose().lazyProduct(J);
   }
   return H;
 }
@@ -234,8 +285,9 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
     g.setZero();
     for (const auto& f : frames) {
       const auto [r, J] = joint_residual_with_jacobian(res.X, res.Y, f, setup, rotation_scale, translation_scale);
-      H.noalias() += J.transpose() * J;
-      g.noalias() += J.transpose() * r;
+      // (lazyProduct: at 12 x 6 Eigen's blocked kernels cost more than the arithmetic.)
+      H += J.transpose().lazyProduct(J);
+      g += J.transpose().lazyProduct(r);
     }
   };
   Eigen::Matrix<double, 12, 12> H;
@@ -286,10 +338,10 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
     const Eigen::FullPivLU<Eigen::Matrix<double, 12, 12>> lu(H);
     if (lu.isInvertible()) {
       const Eigen::Matrix<double, 12, 12> C = lu.inverse() * (current / double(dof));
-      FrameRobustCovariance robust{Eigen::MatrixXd(H)};
+      FrameRobustCovariance<12> robust{H};
       for (const auto& f : frames) {
         const auto [r, J] = joint_residual_with_jacobian(res.X, res.Y, f, setup, rotation_scale, translation_scale);
-        robust.add(J.transpose() * J, J.transpose() * r);
+        robust.add(J, r);
       }
       const auto C_frames = robust.covariance();
       if (C.allFinite()) {

@@ -58,7 +58,7 @@ TEST_CASE("the two smallest eigenvectors match the full decomposition") {
   CHECK(cases == 140);
 }
 
-TEST_CASE("a clustered spectrum and a non-finite matrix still get an answer or a refusal") {
+TEST_CASE("a clustered spectrum, an indefinite and a non-finite matrix still get an answer or a refusal") {
   std::mt19937 rng(3);
   // Eigenvalues 1.0, 1.01, 1.02 ...: the iteration settles slowly; the answer must still be the
   // two smallest.
@@ -69,6 +69,14 @@ TEST_CASE("a clustered spectrum and a non-finite matrix still get an answer or a
   const auto full = hec::symmetric_eigen(N);
   REQUIRE(quick.ok);
   CHECK(std::abs(quick.smallest.dot(full.vectors.col(0))) == doctest::Approx(1).epsilon(1e-6));
+  // Not semi-definite (rounding can make a normal matrix so): the full decomposition answers.
+  values << -1e-3, 1e-4, 1, 1.5, 2, 3, 5, 8;
+  const M8 indefinite = with_spectrum(values, rng);
+  const auto quick_indefinite = hec::two_smallest_eigenvectors(indefinite);
+  const auto full_indefinite = hec::symmetric_eigen(indefinite);
+  REQUIRE(quick_indefinite.ok);
+  CHECK(std::abs(quick_indefinite.smallest.dot(full_indefinite.vectors.col(0))) == doctest::Approx(1).epsilon(1e-9));
+  CHECK(std::abs(quick_indefinite.next.dot(full_indefinite.vectors.col(1))) == doctest::Approx(1).epsilon(1e-9));
   M8 bad = N;
   bad(2, 3) = bad(3, 2) = std::numeric_limits<double>::quiet_NaN();
   CHECK_FALSE(hec::two_smallest_eigenvectors(bad).ok);

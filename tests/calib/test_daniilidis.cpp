@@ -61,6 +61,39 @@ TEST_CASE("the residual stand-ins map back to the motion residuals, at tiny and 
   }
 }
 
+TEST_CASE("the residual table gives the residual stand-ins of each listed motion") {
+  // MotionResidualTable (RANSAC's scoring over a fixed motion list) against
+  // MotionResidualSquaresOf motion by motion, for a scrambled subset with a repeat, both setups.
+  for (Setup setup : {Setup::eye_in_hand, Setup::eye_to_hand}) {
+    const auto s = make_synthetic(10, 4, setup, 1e-3, 1e-3);
+    const auto motions = build_motions(s.frames, setup, MotionGraph::all_pairs, 0, 3.2);
+    std::vector<std::uint32_t> use;
+    for (std::uint32_t j = 0; j < motions.size(); j += 3) use.push_back(std::uint32_t(motions.size()) - 1 - j);
+    use.push_back(use.front());
+    const MotionResidualTable table(motions, use);
+    CHECK(table.size() == use.size());
+    std::mt19937 rng(3);
+    std::vector<double> r, t;
+    for (const double off : {0.0, 1e-6, 0.3, 2.0}) {
+      const Pose X = s.X * hec::testing::random_pose(rng, off, off * 100);
+      table.evaluate(X, r, t);
+      REQUIRE(r.size() == use.size());
+      REQUIRE(t.size() == use.size());
+      const MotionResidualSquaresOf residual_of(X);
+      for (std::size_t j = 0; j < use.size(); ++j) {
+        const auto e = residual_of(motions[use[j]]);
+        CHECK(r[j] == doctest::Approx(e.rotation_half_sin2).epsilon(1e-12).scale(1e-15));
+        CHECK(t[j] == doctest::Approx(e.translation2).epsilon(1e-12).scale(1e-15));
+      }
+    }
+  }
+  const MotionResidualTable empty({}, {});
+  std::vector<double> r{1.0}, t{1.0};
+  empty.evaluate(Pose{}, r, t);
+  CHECK(r.empty());
+  CHECK(t.empty());
+}
+
 TEST_CASE("pre-selection keeps the camera rotation angle range") {
   const auto s = make_synthetic(20, 9);
   const double lo = 30 * 3.141592653589793 / 180, hi = 120 * 3.141592653589793 / 180;

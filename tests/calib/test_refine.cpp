@@ -111,6 +111,14 @@ TEST_CASE("frame-robust covariance: unbiased on a linear model with few clusters
   lone.add(H, Eigen::VectorXd::Zero(params));  // frame 0 carries all the information
   for (int k = 1; k < clusters; ++k) lone.add(Eigen::MatrixXd::Zero(params, params), Eigen::VectorXd::Zero(params));
   CHECK_FALSE(lone.covariance());
+  // The same from Jacobians: parameter 3 is seen by frame 0 only.
+  Eigen::MatrixXd A_lone = A;
+  A_lone.col(3).segment(rows, A.rows() - rows).setZero();
+  using M4 = Eigen::Matrix<double, 4, 4>;
+  FrameRobustCovariance<4> lone_rows{M4(A_lone.transpose() * A_lone)};
+  for (int k = 0; k < clusters; ++k)
+    lone_rows.add(Eigen::Matrix<double, 3, 4>(A_lone.middleRows(k * rows, rows)), Eigen::Vector3d::Zero().eval());
+  CHECK_FALSE(lone_rows.covariance());
 }
 
 // Up to a leverage of 0.5 FrameRobustCovariance sums the series of (I - A)^-1/2 instead of a
@@ -149,5 +157,17 @@ TEST_CASE("frame-robust covariance equals the exact leverage adjustment, by the 
     const auto C = estimate.covariance();
     REQUIRE(C);
     CHECK((*C - exact).norm() < 1e-8 * exact.norm());
+    // The fixed-size form from each frame's Jacobian and residuals (one 3 x 3 decomposition per
+    // frame instead of a 4 x 4 one): the same.
+    using M4 = Eigen::Matrix<double, 4, 4>;
+    FrameRobustCovariance<4> from_rows{M4(H)};
+    for (int k = 0; k < clusters; ++k) {
+      const Eigen::Matrix<double, 3, 4> Jk = A.middleRows(k * rows, rows);
+      const Eigen::Vector3d rk = residual.segment(k * rows, rows);
+      from_rows.add(Jk, rk);
+    }
+    const auto C_rows = from_rows.covariance();
+    REQUIRE(C_rows);
+    CHECK((Eigen::MatrixXd(*C_rows) - exact).norm() < 1e-8 * exact.norm());
   }
 }
