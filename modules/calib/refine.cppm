@@ -7,8 +7,8 @@ module;
 #include <Eigen/Core>
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <optional>
 #include <span>
 #include <type_traits>
