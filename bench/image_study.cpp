@@ -94,6 +94,47 @@ struct HeldOut {
   int failed = 0;
 };
 
+/// The held-out corner error that no calibration removes: with X and Y exact, a frame's predicted
+/// corners are still off by its hand pose's error and its corners' noise. Both as the image
+/// criterion estimates them on all frames (the robot's accuracy from the corners, per axis);
+/// per frame E|r_k|^2 = trace(J_hand Sigma J_hand^T) / N + 2 sigma_px^2 over its N corners, then
+/// RMS over the frames. NaN when the fit or the estimate is missing.
+double held_out_floor_px(const Session& s) {
+  std::string why;
+  const auto ic = image_criterion(s, why);
+  if (!ic) return nan_v;
+  CalibrationResult r;
+  try {
+    CalibrationOptions o;
+    o.image = ic;
+    r = calibrate_session(s, o);
+  } catch (const CalibrationError&) {
+    return nan_v;
+  }
+  if (!r.image || !r.image->robot_accuracy_estimated) return nan_v;
+  const double sr = r.image->robot_accuracy.rotation_deg * 3.14159265358979323846 / 180,
+               st = r.image->robot_accuracy.translation, spx = r.image->pixel_sigma;
+  Eigen::Matrix<double, 6, 1> variance;
+  variance << sr * sr, sr * sr, sr * sr, st * st, st * st, st * st;
+  const CameraModel cam{ic->fx, ic->fy, ic->cx, ic->cy, ic->distortion};
+  const std::vector<Eigen::Vector3d> points(ic->target_points.begin(), ic->target_points.end());
+  std::vector<double> per_frame;
+  for (const SessionFrame& f : s.frames) {
+    if (f.corners.empty() || !f.base_T_hand) continue;
+    std::vector<Eigen::Vector2d> corners;
+    for (const auto& c : f.corners) corners.emplace_back(c[0], c[1]);
+    std::vector<Eigen::Vector2d> res;
+    std::vector<Eigen::Matrix<double, 2, 12>> J;
+    std::vector<Eigen::Matrix<double, 2, 6>> J_hand;
+    image_residuals(r.X, r.Y, *f.base_T_hand, corners, points, cam, s.setup, res, &J, &J_hand);
+    double sum = 0;
+    for (const auto& Jk : J_hand)
+      for (int row = 0; row < 2; ++row) sum += (Jk.row(row).transpose().array().square() * variance.array()).sum();
+    per_frame.push_back(std::sqrt(sum / double(corners.size()) + 2 * spx * spx));
+  }
+  return rms(per_frame);
+}
+
 /// Leave-one-frame-out on a session with corners: each frame predicted from X and Y of the
 /// others, by each method. Rows: "hec image", "hec pose", "OpenCV <method>".
 std::map<std::string, HeldOut> leave_one_out(const Session& s) {
@@ -125,14 +166,17 @@ std::map<std::string, HeldOut> leave_one_out(const Session& s) {
       h.rot.push_back(rotation_deg(C, *held.camera_T_target));
       h.trans.push_back((C.t - held.camera_T_target->t).norm() * to_mm);
     };
-    for (const bool image : {true, false}) {
+    // hec image, hec pose, and the image criterion with the hand poses taken as exact
+    // (`--robot-accuracy exact`): the fit that trusts the robot fully.
+    for (const char* row : {"hec image", "hec pose", "hec image, hand poses exact"}) {
       CalibrationOptions o;
-      if (image) o.image = image_criterion(train, why);
+      if (row != std::string("hec pose")) o.image = image_criterion(train, why);
+      if (row == std::string("hec image, hand poses exact")) o.image->robot_accuracy = PoseAccuracy{0, 0};
       try {
         const CalibrationResult r = calibrate_session(train, o);
-        score(image ? "hec image" : "hec pose", std::pair{r.X, r.Y});
+        score(row, std::pair{r.X, r.Y});
       } catch (const CalibrationError&) {
-        score(image ? "hec image" : "hec pose", std::nullopt);
+        score(row, std::nullopt);
       }
     }
     const std::vector<Observation> obs = observations(train);
@@ -165,9 +209,11 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
       "simulator's default joint reading noise (0.005 deg on joints 2-7, 0.02 mm on joint 1); without: both 0. "
       "Each recording is calibrated with `--criterion pose` and `--criterion image` (the robot's accuracy "
       "estimated from the corners). Error of X against the simulator's truth, RMS over {} seeds; z: RMS of the "
-      "error over the reported one sigma.\n\n"
+      "error over the reported one sigma. The recordings run in real time, so which poses a seed captures "
+      "varies from run to run; the 95 % interval of each ratio is a bootstrap over the recordings.\n\n"
       "| robot noise | recordings | pose criterion (deg / mm) | image criterion (deg / mm) | ratio (rotation, "
-      "translation) | z pose (rot, trans) | z image (rot, trans) |\n|---|---|---|---|---|---|---|\n",
+      "translation) | 95 % interval (rotation; translation) | z pose (rot, trans) | z image (rot, trans) |\n"
+      "|---|---|---|---|---|---|---|---|\n",
       o.frames, o.interval, o.period, o.seeds);
   for (const bool noisy : {true, false}) {
     std::vector<double> r[2], t[2], zr[2], zt[2];
@@ -200,16 +246,21 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
       }
     }
     const double ratio_r = rms(r[1]) / rms(r[0]), ratio_t = rms(t[1]) / rms(t[0]);
-    md += fmt::format("| {} | {} | {} / {} | {} / {} | {}, {} | {}, {} | {}, {} |\n",
+    const auto [lo_r, hi_r] = rms_ratio_interval(r[0], r[1]);
+    const auto [lo_t, hi_t] = rms_ratio_interval(t[0], t[1]);
+    md += fmt::format("| {} | {} | {} / {} | {} / {} | {}, {} | {}-{}; {}-{} | {}, {} | {}, {} |\n",
                       noisy ? "0.005 deg / 0.02 mm per joint" : "none", made, fixed(rms(r[0]), 4), fixed(rms(t[0]), 3),
-                      fixed(rms(r[1]), 4), fixed(rms(t[1]), 3), fixed(ratio_r, 2), fixed(ratio_t, 2),
-                      fixed(rms(zr[0]), 2), fixed(rms(zt[0]), 2), fixed(rms(zr[1]), 2), fixed(rms(zt[1]), 2));
+                      fixed(rms(r[1]), 4), fixed(rms(t[1]), 3), fixed(ratio_r, 2), fixed(ratio_t, 2), fixed(lo_r, 2),
+                      fixed(hi_r, 2), fixed(lo_t, 2), fixed(hi_t, 2), fixed(rms(zr[0]), 2), fixed(rms(zt[0]), 2),
+                      fixed(rms(zr[1]), 2), fixed(rms(zt[1]), 2));
     const std::string which = noisy ? "with robot noise" : "without robot noise";
-    out.targets.push_back({"image criterion: simulated recordings " + which +
-                               ", X's error at most 0.8x the pose "
-                               "criterion's (RMS over seeds; rotation, translation)",
-                           fmt::format("{}x, {}x ({} recordings)", fixed(ratio_r, 2), fixed(ratio_t, 2), made),
-                           made >= o.seeds / 2 && ratio_r <= 0.8 && ratio_t <= 0.8});
+    out.targets.push_back(
+        {"image criterion: simulated recordings " + which +
+             ", X's error at most 0.8x the pose "
+             "criterion's (RMS over seeds; rotation, translation)",
+         fmt::format("{}x, {}x ({} recordings; 95 % interval {}-{}, {}-{})", fixed(ratio_r, 2), fixed(ratio_t, 2), made,
+                     fixed(lo_r, 2), fixed(hi_r, 2), fixed(lo_t, 2), fixed(hi_t, 2)),
+         made >= o.seeds / 2 && ratio_r <= 0.8 && ratio_t <= 0.8});
     const double z1 = rms(zr[1]), z2 = rms(zt[1]);
     out.targets.push_back({"image criterion: simulated recordings " + which +
                                ", its one sigma honest (RMS of error / sigma in 0.5..2; rotation, translation)",
@@ -246,19 +297,27 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
           {fmt::format("image criterion: {}, held-out corner error lowest", set.name), "not run", false});
       continue;
     }
-    const auto rows = leave_one_out(parse_session(slurp(detected)));
+    const Session session = parse_session(slurp(detected));
+    const auto rows = leave_one_out(session);
+    const double floor_px = held_out_floor_px(session);
     md += "| method | corners [px] | rotation [deg] | translation [mm] | failed |\n|---|---|---|---|---|\n";
     std::string best_other;
     double best_other_px = std::numeric_limits<double>::infinity();
     for (const auto& [name, h] : rows) {
       md += fmt::format("| {} | {} | {} | {} | {} |\n", name, fixed(rms(h.px), 2), fixed(rms(h.rot), 3),
                         fixed(rms(h.trans), 2), h.failed);
-      if (name != "hec image" && h.failed == 0 && rms(h.px) < best_other_px) {
+      if (name.starts_with("hec image")) continue;  // (its variant is not another method)
+      if (h.failed == 0 && rms(h.px) < best_other_px) {
         best_other_px = rms(h.px);
         best_other = name;
       }
     }
     md += "\n";
+    if (std::isfinite(floor_px))
+      md += fmt::format(
+          "With X and Y exact, the held-out corners would still be off by about {} px (RMS): the robot's pose "
+          "error and the corners' noise alone, as the image criterion estimates them from all 8 frames.\n\n",
+          fixed(floor_px, 2));
     const auto it = rows.find("hec image");
     const double mine = it == rows.end() ? nan_v : rms(it->second.px);
     if (it != rows.end() && !best_other.empty() && it->second.failed == 0 &&
@@ -271,10 +330,17 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
         d[k] = a[k] - b[k];
         lower += d[k] < 0;
       }
+      double var = 0;
+      for (double x : d) var += (x - mean(d)) * (x - mean(d));
+      const double sd = d.size() > 1 ? std::sqrt(var / double(d.size() - 1)) : nan_v;
+      // Frames a paired test would need to tell a mean difference of this size at p < 0.05 with
+      // 80 % power: ((1.96 + 0.84) sd / mean)^2.
+      const double needed = std::ceil(std::pow((1.959964 + 0.841621) * sd / std::abs(mean(d)), 2));
       md += fmt::format(
-          "Frame by frame, hec image against {}: lower on {} of {} held-out frames, mean difference {} px; "
-          "exact sign-flip test of a zero mean difference, p = {}.\n\n",
-          best_other, lower, d.size(), fixed(mean(d), 2), fixed(sign_flip_p(d), 3));
+          "Frame by frame, hec image against {}: lower on {} of {} held-out frames, mean difference {} px "
+          "(standard deviation {} px); exact sign-flip test of a zero mean difference, p = {}. A difference of "
+          "this size would take about {} held-out frames to detect (p < 0.05, 80 % power).\n\n",
+          best_other, lower, d.size(), fixed(mean(d), 2), fixed(sd, 2), fixed(sign_flip_p(d), 3), fixed(needed, 0));
     }
     out.targets.push_back({fmt::format("image criterion: {}, held-out corner error lowest of all methods", set.name),
                            fmt::format("{} px; next {} {} px", fixed(mine, 2), best_other, fixed(best_other_px, 2)),

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <random>
+#include <utility>
 #include <vector>
 
 namespace hec::bench {
@@ -50,6 +52,30 @@ inline double sign_flip_p(const std::vector<double>& d) {
     at_least += std::abs(sum) >= observed;
   }
   return double(at_least) / double(all);
+}
+
+/// 95 % bootstrap interval of rms(b) / rms(a) over paired samples (the same indices drawn for
+/// both; 2000 resamples, a fixed seed). NaNs for fewer than 2 pairs.
+inline std::pair<double, double> rms_ratio_interval(const std::vector<double>& a, const std::vector<double>& b) {
+  const std::size_t n = std::min(a.size(), b.size());
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  if (n < 2) return {nan, nan};
+  std::mt19937 rng(12345);
+  std::uniform_int_distribution<std::size_t> pick(0, n - 1);
+  std::vector<double> ratios;
+  for (int k = 0; k < 2000; ++k) {
+    double sa = 0, sb = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t j = pick(rng);
+      sa += a[j] * a[j];
+      sb += b[j] * b[j];
+    }
+    if (sa > 0) ratios.push_back(std::sqrt(sb / sa));
+  }
+  if (ratios.empty()) return {nan, nan};
+  std::sort(ratios.begin(), ratios.end());
+  const auto at = [&](double q) { return ratios[std::size_t(q * double(ratios.size() - 1) + 0.5)]; };
+  return {at(0.025), at(0.975)};
 }
 
 }  // namespace hec::bench
