@@ -546,7 +546,8 @@ struct Options {
   std::string study = "all";  ///< all | guidance | stream
   std::string out_md, plots_dir, data_dir, cli = HEC_CLI_PATH, datasets;
   int seeds = 5;
-  int image_seeds = 0;  ///< simulated recordings per case of the image study (0: 40, --quick 2)
+  int image_seeds = 0;     ///< simulated recordings per case of the image study (0: 40, --quick 2)
+  int image_replicas = 0;  ///< simulated copies of each real image set (0: 200, --quick 3)
   std::vector<int> sizes = {10, 25, 50, 100, 200, 500, 1000, 2000, 10000};
 };
 
@@ -597,6 +598,7 @@ int write_study(const Options& opt, const std::string& title, const std::vector<
 bench::ImageStudyOptions image_options(const Options& opt) {
   bench::ImageStudyOptions s;
   s.seeds = opt.image_seeds > 0 ? opt.image_seeds : opt.quick ? 2 : 40;
+  s.replicas = opt.image_replicas > 0 ? opt.image_replicas : opt.quick ? 3 : 200;
   s.cli = opt.cli;
   s.datasets = opt.datasets;
   s.work = (fs::path(opt.data_dir) / "work" / "image").string();
@@ -1313,6 +1315,9 @@ int main(int argc, char** argv) {
   app.add_option("--cli", opt.cli, "The hec tool")->capture_default_str();
   app.add_option("--datasets", opt.datasets, "Folder of the real data sets")->capture_default_str();
   app.add_option("--seeds", opt.seeds, "Seeds per accuracy cell")->check(CLI::Range(1, 100));
+  app.add_option("--image-replicas", opt.image_replicas,
+                 "Simulated copies of each real image set in the image study (default 200)")
+      ->check(CLI::Range(1, 10000));
   app.add_option("--image-seeds", opt.image_seeds, "Simulated recordings per case of the image study (default 40)")
       ->check(CLI::Range(1, 100));
   app.add_option("--sizes", opt.sizes, "Frame counts of the speed study")->check(CLI::Range(10, 10000));

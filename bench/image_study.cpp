@@ -13,8 +13,10 @@
 #include <functional>
 #include <map>
 #include <optional>
+#include <random>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 import hec;
@@ -38,12 +40,27 @@ std::string fixed(double v, int digits) { return std::isfinite(v) ? fmt::format(
 
 double rotation_deg(const Pose& a, const Pose& b) { return angle_between(a.q, b.q) * 180 / 3.14159265358979323846; }
 
+/// The rows of hec in the tables, and the options each calibrates with.
+constexpr const char* hec_rows[] = {"hec image", "hec pose", "hec image, hand poses exact"};
+CalibrationOptions options_for(const std::string& row, const Session& s) {
+  CalibrationOptions o;
+  std::string why;
+  if (row != "hec pose") o.image = image_criterion(s, why);
+  if (o.image && row == "hec image, hand poses exact") o.image->robot_accuracy = PoseAccuracy{0, 0};  // exact
+  return o;
+}
+
+/// cv_solve's answer when the method failed.
+bool failed(const Pose& X) { return !X.t.allFinite() || !std::isfinite(X.q.w); }
+
 // ---- simulated recordings -------------------------------------------------------------------
 
 struct SimOutcome {
   bool ok = false;
   double rot[2] = {nan_v, nan_v}, trans[2] = {nan_v, nan_v};      ///< pose, image criterion: error of X
   double z_rot[2] = {nan_v, nan_v}, z_trans[2] = {nan_v, nan_v};  ///< the errors over their one sigma
+  /// OpenCV's methods (cv_methods order) on the same frames: error of X (NaN: it failed).
+  std::vector<double> cv_rot, cv_trans;
 };
 
 /// Both criteria on one recording, against the simulator's truth.
@@ -75,8 +92,22 @@ SimOutcome criteria_on(const std::string& session_path) {
       return out;
     }
   }
+  const CvInput in = cv_input(observations(s), s.setup, metres_per_unit(s.length_unit));
+  for (const auto& m : cv_methods) {
+    const Pose X = cv_solve(in, m.id);
+    out.cv_rot.push_back(failed(X) ? nan_v : rotation_deg(X, s.ground_truth->X));
+    out.cv_trans.push_back(failed(X) ? nan_v : (X.t - s.ground_truth->X.t).norm());
+  }
   out.ok = true;
   return out;
+}
+
+/// RMS over the finite values, and how many were not.
+std::pair<double, int> rms_of_finite(const std::vector<double>& v) {
+  std::vector<double> finite;
+  for (double x : v)
+    if (std::isfinite(x)) finite.push_back(x);
+  return {rms(finite), int(v.size() - finite.size())};
 }
 
 // ---- real images, leave one frame out --------------------------------------------------------
@@ -168,12 +199,9 @@ std::map<std::string, HeldOut> leave_one_out(const Session& s) {
     };
     // hec image, hec pose, and the image criterion with the hand poses taken as exact
     // (`--robot-accuracy exact`): the fit that trusts the robot fully.
-    for (const char* row : {"hec image", "hec pose", "hec image, hand poses exact"}) {
-      CalibrationOptions o;
-      if (row != std::string("hec pose")) o.image = image_criterion(train, why);
-      if (row == std::string("hec image, hand poses exact")) o.image->robot_accuracy = PoseAccuracy{0, 0};
+    for (const char* row : hec_rows) {
       try {
-        const CalibrationResult r = calibrate_session(train, o);
+        const CalibrationResult r = calibrate_session(train, options_for(row, train));
         score(row, std::pair{r.X, r.Y});
       } catch (const CalibrationError&) {
         score(row, std::nullopt);
@@ -183,7 +211,7 @@ std::map<std::string, HeldOut> leave_one_out(const Session& s) {
     const CvInput in = cv_input(obs, s.setup, metres_per_unit(s.length_unit));
     for (const auto& m : cv_methods) {
       const Pose X = cv_solve(in, m.id);
-      if (!X.t.allFinite() || !std::isfinite(X.q.w)) {
+      if (failed(X)) {
         score(std::string("OpenCV ") + m.name, std::nullopt);
         continue;
       }
@@ -191,6 +219,105 @@ std::map<std::string, HeldOut> leave_one_out(const Session& s) {
     }
   }
   return rows;
+}
+
+// ---- replicas of the real sets -------------------------------------------------------------
+
+/// What a replica of a real set is drawn from: X and Y, and the noise of the robot (per axis, on
+/// the left in the base frame: the image criterion's model) and of the corners, all as the image
+/// criterion estimates them on the real frames.
+struct ReplicaModel {
+  Pose X, Y;
+  double rotation_sigma = 0, translation_sigma = 0, pixel_sigma = 0;  ///< radians, session unit, px
+};
+
+std::optional<ReplicaModel> replica_model(const Session& s) {
+  std::string why;
+  const auto ic = image_criterion(s, why);
+  if (!ic) return std::nullopt;
+  try {
+    CalibrationOptions o;
+    o.image = ic;
+    const CalibrationResult r = calibrate_session(s, o);
+    if (!r.image || !r.image->robot_accuracy_estimated) return std::nullopt;
+    return ReplicaModel{r.X, r.Y, r.image->robot_accuracy.rotation_deg * 3.14159265358979323846 / 180,
+                        r.image->robot_accuracy.translation, r.image->pixel_sigma};
+  } catch (const CalibrationError&) {
+    return std::nullopt;
+  }
+}
+
+/// A simulated copy of a real session: its hand poses, target points and intrinsics, X and Y of
+/// the model as the truth. Each frame's corners are the truth's projections plus pixel noise,
+/// its camera_T_target their PnP pose (IPPE, refined by Levenberg-Marquardt), its hand pose the
+/// true one with the robot's error.
+Session replica(const Session& real, const ReplicaModel& m, std::mt19937& rng) {
+  std::string why;
+  const auto ic = image_criterion(real, why);
+  const CameraModel cam{ic->fx, ic->fy, ic->cx, ic->cy, ic->distortion};
+  std::normal_distribution<double> unit(0, 1);
+  const auto noise3 = [&](double sigma) -> Eigen::Vector3d {
+    return Eigen::Vector3d(unit(rng), unit(rng), unit(rng)) * sigma;
+  };
+  const cv::Matx33d K(ic->fx, 0, ic->cx, 0, ic->fy, ic->cy, 0, 0, 1);
+  const std::vector<double> dist(ic->distortion.begin(), ic->distortion.end());
+  std::vector<cv::Point3d> object;
+  for (const auto& P : ic->target_points) object.emplace_back(P.x(), P.y(), P.z());
+  Session out = real;
+  out.ground_truth = GroundTruth{m.X, m.Y, std::nullopt};
+  for (SessionFrame& f : out.frames) {
+    if (f.corners.empty() || !f.base_T_hand) continue;
+    const Pose truth = *f.base_T_hand;
+    const Pose C = predicted_camera_T_target(truth, m.X, m.Y, real.setup);
+    std::vector<cv::Point2d> image;
+    for (std::size_t k = 0; k < f.corners.size(); ++k) {
+      const Eigen::Vector2d uv =
+          cam.project(C.q.rotate(ic->target_points[k]) + C.t) + Eigen::Vector2d(unit(rng), unit(rng)) * m.pixel_sigma;
+      f.corners[k] = {uv.x(), uv.y()};
+      image.emplace_back(uv.x(), uv.y());
+    }
+    cv::Mat rvec, tvec;
+    f.camera_T_target.reset();
+    if (cv::solvePnP(object, image, K, dist, rvec, tvec, false, cv::SOLVEPNP_IPPE)) {
+      cv::solvePnPRefineLM(object, image, K, dist, rvec, tvec);
+      cv::Mat R;
+      cv::Rodrigues(rvec, R);
+      Eigen::Matrix3d Re;
+      Eigen::Vector3d te;
+      cv::cv2eigen(R, Re);
+      cv::cv2eigen(tvec, te);
+      f.camera_T_target = Pose{Quat::from_matrix(Re).normalized(), te};
+    }
+    f.base_T_hand = Pose{(Quat::from_rotation_vector(noise3(m.rotation_sigma)) * truth.q).normalized(),
+                         truth.t + noise3(m.translation_sigma)};
+  }
+  return out;
+}
+
+/// X from all frames of a session by every method of the tables: its error against the truth.
+std::map<std::string, std::pair<double, double>> errors_of_X(const Session& s) {
+  std::map<std::string, std::pair<double, double>> out;
+  const Pose& truth = s.ground_truth->X;
+  const auto error = [&](const Pose& X) { return std::pair{rotation_deg(X, truth), (X.t - truth.t).norm()}; };
+  for (const char* row : hec_rows) {
+    try {
+      out[row] = error(calibrate_session(s, options_for(row, s)).X);
+    } catch (const CalibrationError&) {
+      out[row] = {nan_v, nan_v};
+    }
+  }
+  const CvInput in = cv_input(observations(s), s.setup, metres_per_unit(s.length_unit));
+  for (const auto& m : cv_methods) {
+    const Pose X = cv_solve(in, m.id);
+    out[std::string("OpenCV ") + m.name] = failed(X) ? std::pair{nan_v, nan_v} : error(X);
+  }
+  return out;
+}
+
+/// Mean and half-width of its 95 % interval (normal approximation); NaNs for fewer than 2.
+std::pair<double, double> mean_interval(const std::vector<double>& v) {
+  if (v.size() < 2) return {nan_v, nan_v};
+  return {mean(v), 1.959964 * sample_sd(v) / std::sqrt(double(v.size()))};
 }
 
 }  // namespace
@@ -215,8 +342,10 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
       "translation) | 95 % interval (rotation; translation) | z pose (rot, trans) | z image (rot, trans) |\n"
       "|---|---|---|---|---|---|---|---|\n",
       o.frames, o.interval, o.period, o.seeds);
+  std::string opencv_rows;  // the same recordings by OpenCV's methods
   for (const bool noisy : {true, false}) {
     std::vector<double> r[2], t[2], zr[2], zt[2];
+    std::vector<std::vector<double>> cr(cv_methods.size()), ct(cv_methods.size());
     int made = 0;
     for (int seed = 1; seed <= o.seeds; seed += 2) {
       // Two recordings at a time (one per core): each runs in real time.
@@ -243,6 +372,10 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
           zr[c].push_back(so.z_rot[c]);
           zt[c].push_back(so.z_trans[c]);
         }
+        for (std::size_t m = 0; m < cv_methods.size(); ++m) {
+          cr[m].push_back(so.cv_rot[m]);
+          ct[m].push_back(so.cv_trans[m]);
+        }
       }
     }
     const double ratio_r = rms(r[1]) / rms(r[0]), ratio_t = rms(t[1]) / rms(t[0]);
@@ -253,6 +386,14 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
                       fixed(rms(r[1]), 4), fixed(rms(t[1]), 3), fixed(ratio_r, 2), fixed(ratio_t, 2), fixed(lo_r, 2),
                       fixed(hi_r, 2), fixed(lo_t, 2), fixed(hi_t, 2), fixed(rms(zr[0]), 2), fixed(rms(zt[0]), 2),
                       fixed(rms(zr[1]), 2), fixed(rms(zt[1]), 2));
+    opencv_rows += fmt::format("| {} | {} / {} | {} / {} |", noisy ? "0.005 deg / 0.02 mm per joint" : "none",
+                               fixed(rms(r[1]), 4), fixed(rms(t[1]), 3), fixed(rms(r[0]), 4), fixed(rms(t[0]), 3));
+    for (std::size_t m = 0; m < cv_methods.size(); ++m) {
+      const auto [rr, failed] = rms_of_finite(cr[m]);
+      opencv_rows += fmt::format(" {} / {}{} |", fixed(rr, 4), fixed(rms_of_finite(ct[m]).first, 3),
+                                 failed ? fmt::format(" ({} failed)", failed) : "");
+    }
+    opencv_rows += "\n";
     const std::string which = noisy ? "with robot noise" : "without robot noise";
     out.targets.push_back(
         {"image criterion: simulated recordings " + which +
@@ -267,6 +408,16 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
                            fmt::format("{}, {}", fixed(z1, 2), fixed(z2, 2)),
                            z1 > 0.5 && z1 < 2 && z2 > 0.5 && z2 < 2});
   }
+
+  md +=
+      "\nThe same recordings by OpenCV's methods (`cv::calibrateHandEye` on the frames' PnP poses): error of X, "
+      "RMS over the recordings (deg / mm).\n\n| robot noise | hec image | hec pose |";
+  std::string separator = "|---|---|---|";
+  for (const auto& m : cv_methods) {
+    md += fmt::format(" OpenCV {} |", m.name);
+    separator += "---|";
+  }
+  md += "\n" + separator + "\n" + opencv_rows;
 
   // ---- real images ----
   md +=
@@ -283,6 +434,7 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
   };
   const RealImages sets[] = {{"ViSP Franka chessboard, eye-in-hand", "visp-franka-eye-in-hand", "eye-in-hand"},
                              {"ViSP Franka AprilTag, eye-to-hand", "visp-franka-eye-to-hand", "eye-to-hand"}};
+  std::vector<std::pair<std::string, Session>> real_sessions;  // (for the replicas)
   for (const auto& set : sets) {
     const std::string imported = o.work + "/" + set.folder + ".json",
                       detected = o.work + "/" + set.folder + "-det.json";
@@ -298,6 +450,7 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
       continue;
     }
     const Session session = parse_session(slurp(detected));
+    real_sessions.emplace_back(set.name, session);
     const auto rows = leave_one_out(session);
     const double floor_px = held_out_floor_px(session);
     md += "| method | corners [px] | rotation [deg] | translation [mm] | failed |\n|---|---|---|---|---|\n";
@@ -330,9 +483,7 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
         d[k] = a[k] - b[k];
         lower += d[k] < 0;
       }
-      double var = 0;
-      for (double x : d) var += (x - mean(d)) * (x - mean(d));
-      const double sd = d.size() > 1 ? std::sqrt(var / double(d.size() - 1)) : nan_v;
+      const double sd = sample_sd(d);
       // Frames a paired test would need to tell a mean difference of this size at p < 0.05 with
       // 80 % power: ((1.96 + 0.84) sd / mean)^2.
       const double needed = std::ceil(std::pow((1.959964 + 0.841621) * sd / std::abs(mean(d)), 2));
@@ -345,6 +496,92 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
     out.targets.push_back({fmt::format("image criterion: {}, held-out corner error lowest of all methods", set.name),
                            fmt::format("{} px; next {} {} px", fixed(mine, 2), best_other, fixed(best_other_px, 2)),
                            std::isfinite(mine) && mine <= best_other_px});
+  }
+
+  // ---- replicas of the real sets ----
+  md += fmt::format(
+      "## Image criterion: replicas of the real sets\n\n"
+      "Eight held-out frames cannot rank the methods (above). Each real set is therefore copied {} times: the "
+      "same hand poses, target points, intrinsics and frames, with X, Y, the robot's accuracy and the corners' "
+      "noise as the image criterion estimates them on the real frames. A copy's corners are the truth's "
+      "projections plus that pixel noise, its camera_T_target their PnP pose (IPPE refined by "
+      "Levenberg-Marquardt), its hand poses the true ones with the robot's error drawn per axis on the left in "
+      "the base frame. That is the image criterion's own noise model: where a real robot's error has another "
+      "form, the copies favour it. Each copy is evaluated like the real set (leave one frame out, the held-out "
+      "corners), and X from all its frames is compared with its truth.\n\n",
+      o.replicas);
+  for (std::size_t set_index = 0; set_index < real_sessions.size(); ++set_index) {
+    const auto& [name, session] = real_sessions[set_index];
+    md += fmt::format("### {}\n\n", name);
+    const std::string target_name = fmt::format(
+        "image criterion: {} copies of {}, held-out corner error lowest of all methods, its difference "
+        "to the next one's 95 % interval below 0",
+        o.replicas, name);
+    const auto model = replica_model(session);
+    if (!model) {
+      md += "no image-criterion fit of the real set: not run\n\n";
+      out.targets.push_back({target_name, "not run", false});
+      continue;
+    }
+    const double to_mm = metres_per_unit(session.length_unit) * 1000;
+    md += fmt::format("Drawn with the robot's accuracy {} deg and {} mm per axis, corner noise {} px.\n\n",
+                      fixed(model->rotation_sigma * 180 / 3.14159265358979323846, 3),
+                      fixed(model->translation_sigma * to_mm, 2), fixed(model->pixel_sigma, 3));
+    std::mt19937 rng(unsigned(1000 + set_index));
+    std::map<std::string, std::vector<double>> px, xr, xt;  // per copy
+    for (int copy = 0; copy < o.replicas; ++copy) {
+      const Session c = replica(session, *model, rng);
+      for (const auto& [row, h] : leave_one_out(c)) px[row].push_back(h.failed ? nan_v : rms(h.px));
+      for (const auto& [row, e] : errors_of_X(c)) {
+        xr[row].push_back(e.first);
+        xt[row].push_back(e.second * to_mm);
+      }
+    }
+    const auto finite_mean = [](const std::vector<double>& v) {
+      std::vector<double> f;
+      for (double x : v)
+        if (std::isfinite(x)) f.push_back(x);
+      return std::pair{mean(f), int(v.size() - f.size())};
+    };
+    const std::vector<double>& mine = px["hec image"];
+    std::string best_other;
+    double best_other_px = std::numeric_limits<double>::infinity();
+    md +=
+        "| method | held-out corners [px], mean over copies | hec image lower in | error of X from all frames, "
+        "RMS over copies (deg / mm) | failed |\n|---|---|---|---|---|\n";
+    for (const auto& [row, v] : px) {
+      const auto [m, failed] = finite_mean(v);
+      int lower = 0, both = 0;
+      for (std::size_t k = 0; k < v.size() && k < mine.size(); ++k)
+        if (std::isfinite(v[k]) && std::isfinite(mine[k])) {
+          ++both;
+          lower += mine[k] < v[k];
+        }
+      md += fmt::format("| {} | {} | {} | {} / {} | {} |\n", row, fixed(m, 2),
+                        row == "hec image" ? "—" : fmt::format("{} of {}", lower, both),
+                        fixed(rms_of_finite(xr[row]).first, 3), fixed(rms_of_finite(xt[row]).first, 2), failed);
+      if (!row.starts_with("hec image") && failed == 0 && m < best_other_px) {
+        best_other_px = m;
+        best_other = row;
+      }
+    }
+    const double mine_px = finite_mean(mine).first;
+    double dm = nan_v, half = nan_v;
+    if (!best_other.empty()) {
+      std::vector<double> d;
+      const std::vector<double>& other = px[best_other];
+      for (std::size_t k = 0; k < mine.size() && k < other.size(); ++k)
+        if (std::isfinite(mine[k]) && std::isfinite(other[k])) d.push_back(mine[k] - other[k]);
+      std::tie(dm, half) = mean_interval(d);
+      md += fmt::format("\nCopy by copy, hec image against {}: mean difference {} px, 95 % interval {} to {} px.\n\n",
+                        best_other, fixed(dm, 3), fixed(dm - half, 3), fixed(dm + half, 3));
+    }
+    // Lowest, and by more than the copies' scatter: the paired difference's interval below zero.
+    out.targets.push_back(
+        {target_name,
+         fmt::format("{} px; next {} {} px; difference {} px (95 % interval {} to {})", fixed(mine_px, 2), best_other,
+                     fixed(best_other_px, 2), fixed(dm, 3), fixed(dm - half, 3), fixed(dm + half, 3)),
+         std::isfinite(dm) && dm + half < 0});
   }
   return out;
 }

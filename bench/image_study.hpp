@@ -1,8 +1,10 @@
 // The image-criterion study of hec_bench: on simulated recordings (`hec record --simulate`:
 // rendered chessboard images through a distorting lens, detected corners, the simulator's
-// truth) the error of X for the pose and the image criterion, with and without robot noise;
-// on the real ViSP image sets the leave-one-frame-out prediction of the held-out frame's
-// corners and pose by both criteria and OpenCV's five methods.
+// truth) the error of X for the pose and the image criterion and OpenCV's five methods, with
+// and without robot noise; on the real ViSP image sets the leave-one-frame-out prediction of
+// the held-out frame's corners and pose by all of them, with the error no calibration removes;
+// and the same on simulated copies of those sets (their poses, targets and intrinsics, the
+// noise the image criterion estimates on them), where the truth is known.
 #pragma once
 #include <string>
 #include <vector>
@@ -13,6 +15,7 @@ namespace hec::bench {
 
 struct ImageStudyOptions {
   int seeds = 20;
+  int replicas = 200;     ///< simulated copies of each real set
   int frames = 24;        ///< per simulated recording
   double interval = 0.2;  ///< seconds between frames
   double period = 0.2;    ///< the simulator's seconds per path pose

@@ -60,7 +60,9 @@ inline Pose cv_solve(const CvInput& in, cv::HandEyeCalibrationMethod method) {
     cv::cv2eigen(R, Re);
     cv::cv2eigen(t, te);
     if (!Re.allFinite() || !te.allFinite()) return bad;
-    return {Quat::from_matrix(Re).normalized(), Eigen::Vector3d(te / in.to_metres)};
+    const Quat q = Quat::from_matrix(Re);
+    if (!(q.norm() > 0.5)) return bad;  // not a rotation (e.g. all zeros when a method gives up)
+    return {q.normalized(), Eigen::Vector3d(te / in.to_metres)};
   } catch (const cv::Exception&) {
     return bad;
   }

@@ -28,6 +28,15 @@ inline double mean(const std::vector<double>& v) {
   return s / double(v.size());
 }
 
+/// Sample standard deviation (n - 1); NaN for fewer than 2.
+inline double sample_sd(const std::vector<double>& v) {
+  if (v.size() < 2) return std::numeric_limits<double>::quiet_NaN();
+  const double m = mean(v);
+  double s = 0;
+  for (double x : v) s += (x - m) * (x - m);
+  return std::sqrt(s / double(v.size() - 1));
+}
+
 /// Root mean square; NaN for none.
 inline double rms(const std::vector<double>& v) {
   double s = 0;
