@@ -514,8 +514,8 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
     const auto& [name, session] = real_sessions[set_index];
     md += fmt::format("### {}\n\n", name);
     const std::string target_name = fmt::format(
-        "image criterion: {} copies of {}, held-out corner error lowest of all methods, its difference "
-        "to the next one's 95 % interval below 0",
+        "image criterion: {} copies of {}, held-out corner error lowest of all methods, by more than the "
+        "95 % interval of the difference",
         o.replicas, name);
     const auto model = replica_model(session);
     if (!model) {
