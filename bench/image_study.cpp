@@ -12,6 +12,7 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <numbers>
 #include <optional>
 #include <random>
 #include <sstream>
@@ -38,7 +39,9 @@ std::string slurp(const std::string& path) {
 
 std::string fixed(double v, int digits) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, digits) : "—"; }
 
-double rotation_deg(const Pose& a, const Pose& b) { return angle_between(a.q, b.q) * 180 / 3.14159265358979323846; }
+constexpr double deg = std::numbers::pi / 180;  ///< radians per degree
+
+double rotation_deg(const Pose& a, const Pose& b) { return angle_between(a.q, b.q) / deg; }
 
 /// The rows of hec in the tables, and the options each calibrates with.
 constexpr const char* hec_rows[] = {"hec image", "hec pose", "hec image, hand poses exact"};
@@ -102,12 +105,12 @@ SimOutcome criteria_on(const std::string& session_path) {
   return out;
 }
 
-/// RMS over the finite values, and how many were not.
-std::pair<double, int> rms_of_finite(const std::vector<double>& v) {
+/// The finite values of v (NaN marks a method that failed).
+std::vector<double> finite_values(const std::vector<double>& v) {
   std::vector<double> finite;
   for (double x : v)
     if (std::isfinite(x)) finite.push_back(x);
-  return {rms(finite), int(v.size() - finite.size())};
+  return finite;
 }
 
 // ---- real images, leave one frame out --------------------------------------------------------
@@ -125,30 +128,46 @@ struct HeldOut {
   int failed = 0;
 };
 
-/// The held-out corner error that no calibration removes: with X and Y exact, a frame's predicted
-/// corners are still off by its hand pose's error and its corners' noise. Both as the image
-/// criterion estimates them on all frames (the robot's accuracy from the corners, per axis);
-/// per frame E|r_k|^2 = trace(J_hand Sigma J_hand^T) / N + 2 sigma_px^2 over its N corners, then
-/// RMS over the frames. NaN when the fit or the estimate is missing.
-double held_out_floor_px(const Session& s) {
+/// What the image criterion makes of a real set with corners: its fit's X and Y and the noise it
+/// estimates, the robot's accuracy per axis (on the left in the base frame: its model) and the
+/// corners' pixel noise.
+struct NoiseModel {
+  ImageCriterion criterion;  ///< the set's target points, corners and intrinsics
+  Pose X, Y;
+  double rotation_sigma = 0, translation_sigma = 0, pixel_sigma = 0;  ///< radians, session unit, px
+};
+
+std::optional<NoiseModel> noise_model(const Session& s) {
   std::string why;
   const auto ic = image_criterion(s, why);
-  if (!ic) return nan_v;
-  CalibrationResult r;
+  if (!ic) return std::nullopt;
   try {
     CalibrationOptions o;
     o.image = ic;
-    r = calibrate_session(s, o);
+    const CalibrationResult r = calibrate_session(s, o);
+    if (!r.image || !r.image->robot_accuracy_estimated) return std::nullopt;
+    return NoiseModel{*ic,
+                      r.X,
+                      r.Y,
+                      r.image->robot_accuracy.rotation_deg * deg,
+                      r.image->robot_accuracy.translation,
+                      r.image->pixel_sigma};
   } catch (const CalibrationError&) {
-    return nan_v;
+    return std::nullopt;
   }
-  if (!r.image || !r.image->robot_accuracy_estimated) return nan_v;
-  const double sr = r.image->robot_accuracy.rotation_deg * 3.14159265358979323846 / 180,
-               st = r.image->robot_accuracy.translation, spx = r.image->pixel_sigma;
+}
+
+/// The held-out corner error that no calibration removes: with X and Y exact, a frame's predicted
+/// corners are still off by its hand pose's error and its corners' noise, both as the model has
+/// them. Per frame E|r_k|^2 = trace(J_hand Sigma J_hand^T) / N + 2 sigma_px^2 over its N corners,
+/// then RMS over the frames.
+double held_out_floor_px(const Session& s, const NoiseModel& m) {
+  const double sr = m.rotation_sigma, st = m.translation_sigma, spx = m.pixel_sigma;
   Eigen::Matrix<double, 6, 1> variance;
   variance << sr * sr, sr * sr, sr * sr, st * st, st * st, st * st;
-  const CameraModel cam{ic->fx, ic->fy, ic->cx, ic->cy, ic->distortion};
-  const std::vector<Eigen::Vector3d> points(ic->target_points.begin(), ic->target_points.end());
+  const ImageCriterion& ic = m.criterion;
+  const CameraModel cam{ic.fx, ic.fy, ic.cx, ic.cy, ic.distortion};
+  const std::vector<Eigen::Vector3d> points(ic.target_points.begin(), ic.target_points.end());
   std::vector<double> per_frame;
   for (const SessionFrame& f : s.frames) {
     if (f.corners.empty() || !f.base_T_hand) continue;
@@ -157,7 +176,7 @@ double held_out_floor_px(const Session& s) {
     std::vector<Eigen::Vector2d> res;
     std::vector<Eigen::Matrix<double, 2, 12>> J;
     std::vector<Eigen::Matrix<double, 2, 6>> J_hand;
-    image_residuals(r.X, r.Y, *f.base_T_hand, corners, points, cam, s.setup, res, &J, &J_hand);
+    image_residuals(m.X, m.Y, *f.base_T_hand, corners, points, cam, s.setup, res, &J, &J_hand);
     double sum = 0;
     for (const auto& Jk : J_hand)
       for (int row = 0; row < 2; ++row) sum += (Jk.row(row).transpose().array().square() * variance.array()).sum();
@@ -223,46 +242,21 @@ std::map<std::string, HeldOut> leave_one_out(const Session& s) {
 
 // ---- replicas of the real sets -------------------------------------------------------------
 
-/// What a replica of a real set is drawn from: X and Y, and the noise of the robot (per axis, on
-/// the left in the base frame: the image criterion's model) and of the corners, all as the image
-/// criterion estimates them on the real frames.
-struct ReplicaModel {
-  Pose X, Y;
-  double rotation_sigma = 0, translation_sigma = 0, pixel_sigma = 0;  ///< radians, session unit, px
-};
-
-std::optional<ReplicaModel> replica_model(const Session& s) {
-  std::string why;
-  const auto ic = image_criterion(s, why);
-  if (!ic) return std::nullopt;
-  try {
-    CalibrationOptions o;
-    o.image = ic;
-    const CalibrationResult r = calibrate_session(s, o);
-    if (!r.image || !r.image->robot_accuracy_estimated) return std::nullopt;
-    return ReplicaModel{r.X, r.Y, r.image->robot_accuracy.rotation_deg * 3.14159265358979323846 / 180,
-                        r.image->robot_accuracy.translation, r.image->pixel_sigma};
-  } catch (const CalibrationError&) {
-    return std::nullopt;
-  }
-}
-
 /// A simulated copy of a real session: its hand poses, target points and intrinsics, X and Y of
-/// the model as the truth. Each frame's corners are the truth's projections plus pixel noise,
+/// its noise model as the truth. Each frame's corners are the truth's projections plus pixel noise,
 /// its camera_T_target their PnP pose (IPPE, refined by Levenberg-Marquardt), its hand pose the
 /// true one with the robot's error.
-Session replica(const Session& real, const ReplicaModel& m, std::mt19937& rng) {
-  std::string why;
-  const auto ic = image_criterion(real, why);
-  const CameraModel cam{ic->fx, ic->fy, ic->cx, ic->cy, ic->distortion};
+Session replica(const Session& real, const NoiseModel& m, std::mt19937& rng) {
+  const ImageCriterion& ic = m.criterion;
+  const CameraModel cam{ic.fx, ic.fy, ic.cx, ic.cy, ic.distortion};
   std::normal_distribution<double> unit(0, 1);
   const auto noise3 = [&](double sigma) -> Eigen::Vector3d {
     return Eigen::Vector3d(unit(rng), unit(rng), unit(rng)) * sigma;
   };
-  const cv::Matx33d K(ic->fx, 0, ic->cx, 0, ic->fy, ic->cy, 0, 0, 1);
-  const std::vector<double> dist(ic->distortion.begin(), ic->distortion.end());
+  const cv::Matx33d K(ic.fx, 0, ic.cx, 0, ic.fy, ic.cy, 0, 0, 1);
+  const std::vector<double> dist(ic.distortion.begin(), ic.distortion.end());
   std::vector<cv::Point3d> object;
-  for (const auto& P : ic->target_points) object.emplace_back(P.x(), P.y(), P.z());
+  for (const auto& P : ic.target_points) object.emplace_back(P.x(), P.y(), P.z());
   Session out = real;
   out.ground_truth = GroundTruth{m.X, m.Y, std::nullopt};
   for (SessionFrame& f : out.frames) {
@@ -272,7 +266,7 @@ Session replica(const Session& real, const ReplicaModel& m, std::mt19937& rng) {
     std::vector<cv::Point2d> image;
     for (std::size_t k = 0; k < f.corners.size(); ++k) {
       const Eigen::Vector2d uv =
-          cam.project(C.q.rotate(ic->target_points[k]) + C.t) + Eigen::Vector2d(unit(rng), unit(rng)) * m.pixel_sigma;
+          cam.project(C.q.rotate(ic.target_points[k]) + C.t) + Eigen::Vector2d(unit(rng), unit(rng)) * m.pixel_sigma;
       f.corners[k] = {uv.x(), uv.y()};
       image.emplace_back(uv.x(), uv.y());
     }
@@ -389,8 +383,9 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
     opencv_rows += fmt::format("| {} | {} / {} | {} / {} |", noisy ? "0.005 deg / 0.02 mm per joint" : "none",
                                fixed(rms(r[1]), 4), fixed(rms(t[1]), 3), fixed(rms(r[0]), 4), fixed(rms(t[0]), 3));
     for (std::size_t m = 0; m < cv_methods.size(); ++m) {
-      const auto [rr, failed] = rms_of_finite(cr[m]);
-      opencv_rows += fmt::format(" {} / {}{} |", fixed(rr, 4), fixed(rms_of_finite(ct[m]).first, 3),
+      const std::vector<double> solved = finite_values(cr[m]);
+      const std::size_t failed = cr[m].size() - solved.size();
+      opencv_rows += fmt::format(" {} / {}{} |", fixed(rms(solved), 4), fixed(rms(finite_values(ct[m])), 3),
                                  failed ? fmt::format(" ({} failed)", failed) : "");
     }
     opencv_rows += "\n";
@@ -434,7 +429,12 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
   };
   const RealImages sets[] = {{"ViSP Franka chessboard, eye-in-hand", "visp-franka-eye-in-hand", "eye-in-hand"},
                              {"ViSP Franka AprilTag, eye-to-hand", "visp-franka-eye-to-hand", "eye-to-hand"}};
-  std::vector<std::pair<std::string, Session>> real_sessions;  // (for the replicas)
+  struct RealSet {
+    std::string name;
+    Session session;
+    std::optional<NoiseModel> model;
+  };
+  std::vector<RealSet> real_sets;  // (for the copies)
   for (const auto& set : sets) {
     const std::string imported = o.work + "/" + set.folder + ".json",
                       detected = o.work + "/" + set.folder + "-det.json";
@@ -450,9 +450,10 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
       continue;
     }
     const Session session = parse_session(slurp(detected));
-    real_sessions.emplace_back(set.name, session);
+    const auto model = noise_model(session);
+    real_sets.push_back({set.name, session, model});
     const auto rows = leave_one_out(session);
-    const double floor_px = held_out_floor_px(session);
+    const double floor_px = model ? held_out_floor_px(session, *model) : nan_v;
     md += "| method | corners [px] | rotation [deg] | translation [mm] | failed |\n|---|---|---|---|---|\n";
     std::string best_other;
     double best_other_px = std::numeric_limits<double>::infinity();
@@ -510,14 +511,13 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
       "form, the copies favour it. Each copy is evaluated like the real set (leave one frame out, the held-out "
       "corners), and X from all its frames is compared with its truth.\n\n",
       o.replicas);
-  for (std::size_t set_index = 0; set_index < real_sessions.size(); ++set_index) {
-    const auto& [name, session] = real_sessions[set_index];
+  for (std::size_t set_index = 0; set_index < real_sets.size(); ++set_index) {
+    const auto& [name, session, model] = real_sets[set_index];
     md += fmt::format("### {}\n\n", name);
     const std::string target_name = fmt::format(
         "image criterion: {} copies of {}, held-out corner error lowest of all methods, by more than the "
         "95 % interval of the difference",
         o.replicas, name);
-    const auto model = replica_model(session);
     if (!model) {
       md += "no image-criterion fit of the real set: not run\n\n";
       out.targets.push_back({target_name, "not run", false});
@@ -525,8 +525,8 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
     }
     const double to_mm = metres_per_unit(session.length_unit) * 1000;
     md += fmt::format("Drawn with the robot's accuracy {} deg and {} mm per axis, corner noise {} px.\n\n",
-                      fixed(model->rotation_sigma * 180 / 3.14159265358979323846, 3),
-                      fixed(model->translation_sigma * to_mm, 2), fixed(model->pixel_sigma, 3));
+                      fixed(model->rotation_sigma / deg, 3), fixed(model->translation_sigma * to_mm, 2),
+                      fixed(model->pixel_sigma, 3));
     std::mt19937 rng(unsigned(1000 + set_index));
     std::map<std::string, std::vector<double>> px, xr, xt;  // per copy
     for (int copy = 0; copy < o.replicas; ++copy) {
@@ -537,12 +537,6 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
         xt[row].push_back(e.second * to_mm);
       }
     }
-    const auto finite_mean = [](const std::vector<double>& v) {
-      std::vector<double> f;
-      for (double x : v)
-        if (std::isfinite(x)) f.push_back(x);
-      return std::pair{mean(f), int(v.size() - f.size())};
-    };
     const std::vector<double>& mine = px["hec image"];
     std::string best_other;
     double best_other_px = std::numeric_limits<double>::infinity();
@@ -550,7 +544,9 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
         "| method | held-out corners [px], mean over copies | hec image lower in | error of X from all frames, "
         "RMS over copies (deg / mm) | failed |\n|---|---|---|---|---|\n";
     for (const auto& [row, v] : px) {
-      const auto [m, failed] = finite_mean(v);
+      const std::vector<double> scored = finite_values(v);
+      const double m = mean(scored);
+      const std::size_t failed = v.size() - scored.size();
       int lower = 0, both = 0;
       for (std::size_t k = 0; k < v.size() && k < mine.size(); ++k)
         if (std::isfinite(v[k]) && std::isfinite(mine[k])) {
@@ -559,13 +555,13 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
         }
       md += fmt::format("| {} | {} | {} | {} / {} | {} |\n", row, fixed(m, 2),
                         row == "hec image" ? "—" : fmt::format("{} of {}", lower, both),
-                        fixed(rms_of_finite(xr[row]).first, 3), fixed(rms_of_finite(xt[row]).first, 2), failed);
+                        fixed(rms(finite_values(xr[row])), 3), fixed(rms(finite_values(xt[row])), 2), failed);
       if (!row.starts_with("hec image") && failed == 0 && m < best_other_px) {
         best_other_px = m;
         best_other = row;
       }
     }
-    const double mine_px = finite_mean(mine).first;
+    const double mine_px = mean(finite_values(mine));
     double dm = nan_v, half = nan_v;
     if (!best_other.empty()) {
       std::vector<double> d;
