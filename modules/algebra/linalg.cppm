@@ -20,29 +20,26 @@ struct SymmetricEigen {
   bool ok = true;
 };
 
-SymmetricEigen<3> symmetric_eigen(const Eigen::Matrix<double, 3, 3>& m) {
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 3, 3>> es(m);
+}  // namespace hec
+
+namespace hec::detail {
+template <int N>
+SymmetricEigen<N> symmetric_eigen_of(const Eigen::Matrix<double, N, N>& m) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, N, N>> es(m);
   return {es.eigenvalues(), es.eigenvectors(), es.info() == Eigen::Success};
 }
-SymmetricEigen<4> symmetric_eigen(const Eigen::Matrix<double, 4, 4>& m) {
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 4, 4>> es(m);
-  return {es.eigenvalues(), es.eigenvectors(), es.info() == Eigen::Success};
-}
-SymmetricEigen<6> symmetric_eigen(const Eigen::Matrix<double, 6, 6>& m) {
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(m);
-  return {es.eigenvalues(), es.eigenvectors(), es.info() == Eigen::Success};
-}
-SymmetricEigen<8> symmetric_eigen(const Eigen::Matrix<double, 8, 8>& m) {
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 8, 8>> es(m);
-  return {es.eigenvalues(), es.eigenvectors(), es.info() == Eigen::Success};
-}
-SymmetricEigen<12> symmetric_eigen(const Eigen::Matrix<double, 12, 12>& m) {
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 12, 12>> es(m);
-  return {es.eigenvalues(), es.eigenvectors(), es.info() == Eigen::Success};
-}
+}  // namespace hec::detail
+
+export namespace hec {
+
+// One overload per size the library decomposes (the solver is instantiated here only).
+SymmetricEigen<3> symmetric_eigen(const Eigen::Matrix<double, 3, 3>& m) { return detail::symmetric_eigen_of<3>(m); }
+SymmetricEigen<4> symmetric_eigen(const Eigen::Matrix<double, 4, 4>& m) { return detail::symmetric_eigen_of<4>(m); }
+SymmetricEigen<6> symmetric_eigen(const Eigen::Matrix<double, 6, 6>& m) { return detail::symmetric_eigen_of<6>(m); }
+SymmetricEigen<8> symmetric_eigen(const Eigen::Matrix<double, 8, 8>& m) { return detail::symmetric_eigen_of<8>(m); }
+SymmetricEigen<12> symmetric_eigen(const Eigen::Matrix<double, 12, 12>& m) { return detail::symmetric_eigen_of<12>(m); }
 SymmetricEigen<Eigen::Dynamic> symmetric_eigen(const Eigen::MatrixXd& m) {
-  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(m);
-  return {es.eigenvalues(), es.eigenvectors(), es.info() == Eigen::Success};
+  return detail::symmetric_eigen_of<Eigen::Dynamic>(m);
 }
 
 /// Eigenvectors of the two smallest eigenvalues of a positive semi-definite 8 x 8 matrix (`smallest`
