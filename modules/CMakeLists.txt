@@ -12,7 +12,9 @@ target_sources(hec_core
     algebra/dualquat.cppm
     algebra/linalg.cppm
     algebra/stats.cppm
+    algebra/convention.cppm
     calib/observation.cppm
+    calib/diagnose.cppm
     calib/motion.cppm
     calib/select.cppm
     calib/daniilidis.cppm
@@ -32,13 +34,15 @@ target_sources(hec_core
     session/json_fields.cppm
   PRIVATE
     calib/calibrate.cpp
+    calib/diagnose.cpp
     calib/quality.cpp
     calib/stream.cpp
     calib/guidance.cpp
     sim/simulate.cpp
     session/session.cpp
     session/session_read.cpp
-    session/session_write.cpp)
+    session/session_write.cpp
+    session/session_fix.cpp)
 # nlohmann-json is used inside hec.session's implementation only (its internal partition
 # json_fields, not installed, and the units that import it): not part of the interface.
 find_package(nlohmann_json 3 REQUIRED)

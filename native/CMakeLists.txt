@@ -9,6 +9,7 @@ set(hec_cli_commands
     commands/calibrate.cpp
     commands/evaluate.cpp
     commands/experiment.cpp
+    commands/fix.cpp
     commands/hw_sim_robot.cpp
     commands/import.cpp
     commands/next_pose.cpp

@@ -59,13 +59,10 @@ int main(int argc, char** argv) {
     void (*add)(CLI::App&);
   };
   constexpr Command commands[] = {
-      {"calibrate", add_calibrate_command},
-      {"next-pose", add_next_pose_command},
-      {"import", add_import_command},
-      {"simulate", add_simulate_command},
-      {"evaluate", add_evaluate_command},
-      {"experiment", add_experiment_command},
-      {"algebra-demo", add_algebra_demo_command},
+      {"calibrate", add_calibrate_command},   {"next-pose", add_next_pose_command},
+      {"import", add_import_command},         {"fix", add_fix_command},
+      {"simulate", add_simulate_command},     {"evaluate", add_evaluate_command},
+      {"experiment", add_experiment_command}, {"algebra-demo", add_algebra_demo_command},
       {"sim-robot", add_sim_robot_command},
   };
   // Only the command asked for is set up (its options, checks and defaults), unless the whole

@@ -179,14 +179,41 @@ void set_frame_extra(SessionFrame& f, std::string_view key, std::string_view val
   f.extra = extra.dump();
 }
 
-std::string describe_quality(const QualityReport& q, Setup setup, std::string_view unit) {
+std::string describe_findings(const QualityReport& q, std::string_view session_path) {
+  std::string out;
+  const auto fixes = [&](const QualityFinding& f) {
+    if (f.fix) out += fmt::format("    fix: {}\n", fix_command(*f.fix, session_path));
+    for (const auto& o : f.other_fixes) out += fmt::format("    or:  {}\n", fix_command(o, session_path));
+  };
+  for (const auto& f : q.findings)
+    if (f.alarming) {
+      out += fmt::format("  - {}\n", f.text);
+      fixes(f);
+    }
+  for (const auto& f : q.findings)
+    if (!f.alarming) {
+      out += fmt::format("  note: {}\n", f.text);
+      fixes(f);
+    }
+  return out;
+}
+
+Failure cannot_calibrate(const CalibrationError& e, std::string_view session_path, bool json) {
+  if (json) fmt::print("{}", calibration_error_to_json(e, session_path));
+  return Failure(exit_cannot_calibrate, "cannot calibrate: " + describe_calibration_error(e, session_path));
+}
+
+std::string describe_quality(const QualityReport& q, Setup setup, std::string_view unit,
+                             std::string_view session_path) {
   std::string out = fmt::format("Verdict: {} (tolerance {:g} deg, {:g} {}", to_string(q.verdict),
                                 q.tolerance.rotation_deg, q.tolerance.translation, unit);
   if (q.rotation_3sigma_deg && q.translation_3sigma)
     out += fmt::format("; 3 sigma {:.3g} deg, {:.3g} {}", *q.rotation_3sigma_deg, *q.translation_3sigma, unit);
   out += ")\n";
-  for (const auto& r : q.reasons()) out += fmt::format("  - {}\n", r);
-  for (const auto& n : q.notes()) out += fmt::format("  note: {}\n", n);
+  out += describe_findings(q, session_path);
+  // A misread session's figures describe the misreading, not the robot's motions.
+  if (std::any_of(q.findings.begin(), q.findings.end(), [](const QualityFinding& f) { return f.alarming && f.fix; }))
+    return out;
   if (q.least_determined) {
     const auto& l = *q.least_determined;
     const char* frame = setup == Setup::eye_in_hand ? "hand" : "base";

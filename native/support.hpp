@@ -78,8 +78,18 @@ GuidanceOptions guidance_options_for(const Session& s, const std::string& fulcru
 /// Sets one field of a frame's extra fields (`value` is JSON text), keeping the others.
 void set_frame_extra(SessionFrame& f, std::string_view key, std::string_view value);
 
-/// The verdict with its reasons and notes, several lines (each ends in a newline).
-std::string describe_quality(const QualityReport& quality, Setup setup, std::string_view length_unit);
+/// The verdict with its reasons and notes, several lines (each ends in a newline); the input
+/// doctor's findings with their `hec fix` command lines on `session_path`.
+std::string describe_quality(const QualityReport& quality, Setup setup, std::string_view length_unit,
+                             std::string_view session_path = "SESSION.json");
+
+/// The findings: alarming ones as "  - text", the others as "  note: text", each with its fixes.
+std::string describe_findings(const QualityReport& quality, std::string_view session_path);
+
+/// A Failure (exit 3) for data that cannot be calibrated: the reason and, when the input doctor
+/// found one, the likely cause and its fix, on one line. With `json`, the error object
+/// (calibration_error_to_json) goes to stdout first.
+Failure cannot_calibrate(const CalibrationError& error, std::string_view session_path, bool json);
 
 /// Multi-line readable description of a pose (quaternion, axis-angle, Euler, 4x4 matrix).
 std::string describe_pose(const Pose& pose, std::string_view length_unit, std::string_view indent);

@@ -185,4 +185,10 @@ SingularValues8 singular_values(const Eigen::Matrix<double, 8, 8>& m) {
   return {svd.singularValues(), svd.matrixV(), svd.info() == Eigen::Success && svd.singularValues().allFinite()};
 }
 
+/// The orthogonal matrix nearest to m (Frobenius norm): U V^T of m = U S V^T, the polar factor.
+Eigen::Matrix<double, 3, 3> orthogonal_polar_factor(const Eigen::Matrix<double, 3, 3>& m) {
+  const Eigen::JacobiSVD<Eigen::Matrix<double, 3, 3>> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  return svd.matrixU() * svd.matrixV().transpose();
+}
+
 }  // namespace hec

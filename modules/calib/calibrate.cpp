@@ -568,7 +568,8 @@ Refined refine_on_image(const Refined& pose, const std::vector<Observation>& goo
 /// Stage 5: the figures of the result in the session's unit: the final system and its
 /// residuals, per-frame errors (Table 1, Fig. 2), the motion views and the verdict.
 void report_result(CalibrationResult& res, const PreparedFrames& p, const MotionSet& ms, const Inliers& in,
-                   const Refined& r, const std::vector<Observation>& good, Setup setup, const CalibrationOptions& opt) {
+                   const Refined& r, const std::vector<Observation>& good, Setup setup, const CalibrationOptions& opt,
+                   const InputDiagnosis& diagnosis) {
   const double L = p.L;
   const auto& frames = p.frames;
   const auto& motions = ms.motions;
@@ -640,18 +641,17 @@ void report_result(CalibrationResult& res, const PreparedFrames& p, const Motion
   qi.frames_used = res.frames_used.size();
   qi.condition_number = res.condition_number;
   qi.noise = noise_split(good, r.X, r.Y, setup, r.frame_rotation_scale, r.frame_translation_scale);
+  qi.input_findings = diagnosis.findings;
   res.quality = assess_quality(qi);
 }
 
 }  // namespace
 
-CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup, const CalibrationOptions& opt,
-                            const Progress& progress) {
-  const Progress report = [&](std::string_view stage, double f) {
-    if (progress) progress(stage, f);
-  };
-  check_options(opt);
-  const PreparedFrames p = prepare_frames(frames_in);
+namespace {
+
+/// Stages 2 to 5 on the prepared frames.
+CalibrationResult solve(const PreparedFrames& p, std::span<const Observation> frames_in, Setup setup,
+                        const CalibrationOptions& opt, const Progress& report, const InputDiagnosis& diagnosis) {
   report("relative motions", 0);
   MotionSet ms = build_and_select(p.frames, setup, opt);
   report("pair selection", 0.2);
@@ -672,9 +672,31 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
   res.setup = setup;
   res.frames_skipped = p.skipped;
   res.motions_total = p.frames.size() * (p.frames.size() - 1) / 2;
-  report_result(res, p, ms, in, r, good, setup, opt);
-  report("done", 1);
+  report_result(res, p, ms, in, r, good, setup, opt, diagnosis);
   return res;
+}
+
+}  // namespace
+
+CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup, const CalibrationOptions& opt,
+                            const Progress& progress) {
+  const Progress report = [&](std::string_view stage, double f) {
+    if (progress) progress(stage, f);
+  };
+  check_options(opt);
+  const PreparedFrames p = prepare_frames(frames_in);
+  // The input doctor before the solve: when the data as given cannot be solved, its findings name
+  // the likely cause.
+  InputDiagnosis diagnosis = diagnose_input(frames_in, setup, opt.diagnosis);
+  try {
+    CalibrationResult res = solve(p, frames_in, setup, opt, report, diagnosis);
+    res.input = std::move(diagnosis);
+    report("done", 1);
+    return res;
+  } catch (const CalibrationError& e) {
+    if (diagnosis.findings.empty()) throw;
+    throw CalibrationError(e.kind(), e.what(), diagnosis.findings);
+  }
 }
 
 CalibrationResult calibrate(std::span<const Eigen::Matrix4d> base_T_hand,

@@ -9,6 +9,7 @@ module;
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 export module hec.calibrate;
 
@@ -75,6 +76,8 @@ struct CalibrationOptions {
   std::optional<Eigen::Matrix<double, 6, 6>> added_X_covariance;
   /// Refine on the image (needs options.refine); empty: on the frames' poses.
   std::optional<ImageCriterion> image;
+  /// The input doctor (hec.diagnose), run before the solve.
+  DiagnosisOptions diagnosis;
 };
 
 struct CalibrationResult {
@@ -159,17 +162,29 @@ struct CalibrationResult {
   /// Why the image criterion that was asked for was not used (the pose criterion's result
   /// stands): e.g. too few kept frames with corners.
   std::string image_fallback;
+  /// What the input doctor found before the solve (its findings also lead quality.findings).
+  InputDiagnosis input;
 };
 
 /// Why the data cannot determine the answer.
 class CalibrationError : public std::runtime_error {
  public:
   enum class Kind { too_few_frames, too_few_motions, degenerate, invalid_input };
-  CalibrationError(Kind kind, const std::string& what) : std::runtime_error(what), kind_(kind) {}
+  CalibrationError(Kind kind, const std::string& what, std::vector<InputFinding> findings = {})
+      : std::runtime_error(what), kind_(kind), findings_(std::move(findings)) {}
   Kind kind() const { return kind_; }
+  /// What the input doctor found before the solve failed (alarming ones first): the likely cause.
+  const std::vector<InputFinding>& findings() const { return findings_; }
+  /// The first alarming finding, if any.
+  const InputFinding* most_likely_cause() const {
+    for (const auto& f : findings_)
+      if (f.alarming) return &f;
+    return nullptr;
+  }
 
  private:
   Kind kind_;
+  std::vector<InputFinding> findings_;
 };
 
 /// The kind's name, as the Python module and the browser viewer report it ("too_few_frames", ...).

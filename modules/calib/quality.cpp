@@ -102,6 +102,12 @@ AxesSpread spread_of_axes(std::span<const Vector3<double>> axes) {
   return out;
 }
 
+QualityFinding quality_finding(const InputFinding& f) {
+  QualityFinding q{f.code, f.text, f.alarming, std::nullopt, f.other_fixes, f.factor, f.shift, f.summary};
+  if (!f.fix.empty()) q.fix = f.fix;
+  return q;
+}
+
 QualityReport assess_quality(const QualityInputs& in) {
   QualityReport q;
   q.tolerance = in.tolerance;
@@ -112,7 +118,11 @@ QualityReport assess_quality(const QualityInputs& in) {
   const std::string unit = in.tolerance.length_unit.empty() ? "" : " " + in.tolerance.length_unit;
   const std::string X = x_label(in.setup);
   auto add = [&](std::string code, std::string text, bool alarming) {
-    q.findings.push_back({std::move(code), std::move(text), alarming});
+    QualityFinding f;
+    f.code = std::move(code);
+    f.text = std::move(text);
+    f.alarming = alarming;
+    q.findings.push_back(std::move(f));
   };
 
   // Spread of the camera rotation axes (as lines) around their principal axis.
@@ -235,6 +245,21 @@ QualityReport assess_quality(const QualityInputs& in) {
           fails);
   }
 
+  // The input doctor first. A misread session's motions are not what the robot did: advice on
+  // them (axes, uncertainty, spikes, noise) would send the user back to the robot for nothing.
+  std::vector<QualityFinding> input;
+  for (const auto& f : in.input_findings) input.push_back(quality_finding(f));
+  const bool misread = std::any_of(input.begin(), input.end(), [](const auto& f) { return f.alarming; });
+  if (misread) {
+    q.findings = std::move(input);
+    add("motions_not_judged",
+        "the motions, the uncertainty and the spikes are not judged until the input is fixed: they describe the "
+        "session as misread",
+        false);
+  } else {
+    input.insert(input.end(), q.findings.begin(), q.findings.end());
+    q.findings = std::move(input);
+  }
   const bool alarming = std::any_of(q.findings.begin(), q.findings.end(), [](const auto& f) { return f.alarming; });
   q.verdict = alarming ? Verdict::weak : Verdict::good;
   return q;

@@ -15,6 +15,7 @@ module;
 export module hec.quality;
 
 export import hec.observation;
+export import hec.diagnose;
 
 export namespace hec {
 
@@ -33,10 +34,20 @@ constexpr std::string_view to_string(Verdict v) { return v == Verdict::good ? "g
 struct QualityFinding {
   std::string code;  ///< stable name: parallel_axes, rotation_uncertain, translation_uncertain,
                      ///< pose_spikes, too_few_frames, no_uncertainty, camera_noise, robot_noise,
-                     ///< ill_conditioned
+                     ///< ill_conditioned, motions_not_judged, and the input doctor's (hec.diagnose)
   std::string text;  ///< plain words: the cause and the remedy
   bool alarming = false;
+  /// The input doctor's findings: the correction the data support (`hec fix`), the ones the data
+  /// cannot tell from it, the length factor or the pairing shift, and a one-clause summary.
+  std::optional<InputCorrection> fix;
+  std::vector<InputCorrection> other_fixes;
+  std::optional<double> factor;
+  std::optional<int> shift;
+  std::string summary;
 };
+
+/// An input doctor's finding as a quality finding.
+QualityFinding quality_finding(const InputFinding& f);
 
 /// The directions in which X is determined worst, in X's parent frame (hand frame for
 /// eye-in-hand, base frame for eye-to-hand), with the one-sigma values along them.
@@ -110,6 +121,9 @@ struct QualityInputs {
   std::size_t frames_used = 0;
   double condition_number = 0;  ///< of the linear solve (Daniilidis' T, sigma1 / sigma6); 0 when unknown
   std::optional<NoiseSplit> noise;
+  /// What the input doctor found (hec.diagnose). Its findings come first; when one is alarming,
+  /// the motions are not judged (their figures describe a misread session).
+  std::vector<InputFinding> input_findings;
 };
 
 /// The verdict and its findings.

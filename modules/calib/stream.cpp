@@ -252,7 +252,10 @@ CalibrationResult calibrate_stream(std::span<const StreamSample> stream_in, std:
   auto with_offset = [&](double offset, const CalibrationOptions& o) {
     std::vector<int> uncovered;
     const std::vector<Observation> obs = stream_observations(stream, frames, offset, max_gap, &uncovered);
-    CalibrationResult r = calibrate(obs, setup, o, progress);
+    // (The time offset stands in for the input doctor's pairing shift.)
+    CalibrationOptions with_stream = o;
+    with_stream.diagnosis.test_pairing_shift = false;
+    CalibrationResult r = calibrate(obs, setup, with_stream, progress);
     r.frames_uncovered = std::move(uncovered);
     return r;
   };

@@ -72,8 +72,14 @@ std::vector<Observation> observations(const Session& s, double time_offset) {
   return out;
 }
 
-CalibrationResult calibrate_session(const Session& s, const CalibrationOptions& options, const StreamOptions& stream,
+CalibrationResult calibrate_session(const Session& s, const CalibrationOptions& options_in, const StreamOptions& stream,
                                     const Progress& progress) {
+  // The input doctor reads the session as its import recorded it (unless it is off).
+  CalibrationOptions options = options_in;
+  if (options.diagnosis.enabled) {
+    options.diagnosis = diagnosis_options(s);
+    options.diagnosis.max_shift = options_in.diagnosis.max_shift;
+  }
   if (s.robot_stream.empty()) return calibrate(observations(s), s.setup, options, progress);
   if (!options.image) return calibrate_stream(s.robot_stream, timed_frames(s), s.setup, options, stream, progress);
   CalibrationOptions on_poses = options;

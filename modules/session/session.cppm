@@ -55,6 +55,25 @@ struct GroundTruth {
   std::optional<double> time_offset;  ///< seconds, of a simulated robot stream
 };
 
+/// What an import assumed about the files it read (`hec import` records it under "import"), so
+/// that the input doctor tests the conventions next to these.
+struct ImportRecord {
+  std::string format;  ///< visp, moveit, csv, tum
+  struct Side {
+    std::string file;             ///< as given on the command line
+    RotationConvention rotation;  ///< how the file writes its rotations
+    std::string unit;             ///< the file's length unit ("m", "mm"; "" when it has none)
+    std::string poses;            ///< the transform the file holds: base_T_hand, target_T_camera, ...
+  };
+  Side robot, camera;
+};
+
+/// One correction that `hec fix` made to a session (kept in the session, in order).
+struct SessionCorrection {
+  std::vector<std::string> options;  ///< the options of hec fix, e.g. {"--invert-robot"}
+  std::string description;           ///< what changed, in words
+};
+
 /// A whole session file in memory.
 struct Session {
   std::string length_unit = "mm";  ///< "m" or "mm"
@@ -67,7 +86,9 @@ struct Session {
   /// every frame holds its own hand pose.
   std::vector<StreamSample> robot_stream;
   std::optional<GroundTruth> ground_truth;
-  std::string extra;  ///< unknown top-level fields as a JSON object text
+  std::optional<ImportRecord> import;          ///< "import": what the import assumed
+  std::vector<SessionCorrection> corrections;  ///< "corrections": what hec fix changed
+  std::string extra;                           ///< unknown top-level fields as a JSON object text
 };
 
 /// How many points a target of this description has (chessboard: cols x rows inner corners,
@@ -97,6 +118,32 @@ struct CriterionRequest {
 /// (kind image, or refine_intrinsics) and cannot be used; `asked_by` names who asked in it.
 std::optional<ImageCriterion> choose_criterion(const Session& session, const CriterionRequest& request,
                                                std::string& note, std::string_view asked_by);
+
+/// How the session's rotations were read: its import's record, or hec's own quaternions.
+ReadConventions read_conventions(const Session& session);
+
+/// The input doctor's options for a session: its read conventions and unit; no pairing shift for
+/// a robot stream (the time offset stands in for it).
+DiagnosisOptions diagnosis_options(const Session& session);
+
+/// The session with a correction applied (hec.diagnose's order: rotations re-read, poses
+/// inverted, translations scaled, camera side shifted, setup changed), to every pose of the
+/// frames and the robot stream. A camera shift moves each frame's camera pose with its image,
+/// corners and detection; a camera length scale also scales target.square (the camera poses'
+/// lengths come from it). The import record follows the rotations and poses it now holds, and
+/// the correction is appended to `corrections`. Throws SessionError when it is empty or
+/// invalid (a scale not positive and finite, a shift beyond the frames).
+Session apply_correction(const Session& session, const InputCorrection& correction);
+
+/// The options of `hec fix` that make a correction: "--invert-robot", "--robot-rotation", "xyzw", ...
+std::vector<std::string> fix_options(const InputCorrection& correction);
+
+/// Where `hec fix` writes the corrected session: "dir/name.json" -> "dir/name-fixed.json".
+std::string fixed_session_path(std::string_view session_path);
+
+/// The whole command line that writes the corrected session next to the input:
+/// "hec fix 'in.json' -o 'in-fixed.json' --invert-robot" (paths quoted for a POSIX shell when needed).
+std::string fix_command(const InputCorrection& correction, std::string_view session_path);
 
 /// Parses and validates a session document. Throws SessionError.
 Session parse_session(std::string_view json_text);
@@ -152,9 +199,18 @@ std::optional<Setup> setup_from_string(std::string_view s);
 /// The object printed by `hec calibrate --json` (docs/session-format.md plus by-product, residuals,
 /// per-frame errors). Numbers round-trip exactly (shortest representation, up to 17 digits).
 std::string result_to_json(const CalibrationResult& result, std::string_view length_unit);
-/// The same, with the options that produced it under "options".
+/// The same, with the options that produced it under "options", and the input doctor's fixes as
+/// `hec fix` command lines on `session_path`.
 std::string result_to_json(const CalibrationResult& result, std::string_view length_unit,
-                           const CalibrationOptions& options);
+                           const CalibrationOptions& options, std::string_view session_path = "SESSION.json");
+
+/// The object `hec calibrate --json` prints when the data cannot be calibrated:
+/// {"error": {"kind", "message"}, "findings": [...]} (the input doctor's, with their fixes).
+std::string calibration_error_to_json(const CalibrationError& error, std::string_view session_path = "SESSION.json");
+
+/// One line for people: the error's message and, when the input doctor found one, the likely
+/// cause with its fix ("...; the likely cause: the robot poses look inverted ...: hec fix ...").
+std::string describe_calibration_error(const CalibrationError& error, std::string_view session_path);
 
 /// The object printed by `hec next-pose --json`: the best suggestion at the top level
 /// (base_T_hand, predicted_uncertainty, current_uncertainty, camera_rotation_axis, instruction,

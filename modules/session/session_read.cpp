@@ -143,6 +143,50 @@ GroundTruth parse_truth(const json& j, Setup setup) {
   return g;
 }
 
+ImportRecord parse_import(const json& j) {
+  const std::string path = "import";
+  require_object(j, path);
+  ImportRecord r;
+  r.format = get_string(require(j, "format", path), "import.format");
+  const auto side = [&](const char* name, ImportRecord::Side& d) {
+    const std::string p = join(path, name);
+    const json* o = optional_member(j, name);
+    if (!o) return;
+    require_object(*o, p);
+    if (const json* f = optional_member(*o, "file")) d.file = get_string(*f, join(p, "file"));
+    if (const json* rot = optional_member(*o, "rotation")) {
+      const std::string name_ = get_string(*rot, join(p, "rotation"));
+      const auto c = rotation_convention_from_string(name_);
+      if (!c) fail(join(p, "rotation"), "unknown rotation convention \"" + name_ + "\"");
+      d.rotation = *c;
+    }
+    if (const json* u = optional_member(*o, "unit")) d.unit = get_string(*u, join(p, "unit"));
+    if (const json* q = optional_member(*o, "poses")) d.poses = get_string(*q, join(p, "poses"));
+  };
+  side("robot", r.robot);
+  side("camera", r.camera);
+  return r;
+}
+
+std::vector<SessionCorrection> parse_corrections(const json& j) {
+  const std::string path = "corrections";
+  if (!j.is_array()) fail(path, "expected an array, got " + describe(j));
+  std::vector<SessionCorrection> out;
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    const std::string p = at_index(path, i);
+    require_object(j[i], p);
+    SessionCorrection c;
+    if (const json* o = optional_member(j[i], "options")) {
+      if (!o->is_array()) fail(join(p, "options"), "expected an array of strings, got " + describe(*o));
+      for (std::size_t k = 0; k < o->size(); ++k)
+        c.options.push_back(get_string((*o)[k], at_index(join(p, "options"), k)));
+    }
+    if (const json* d = optional_member(j[i], "description")) c.description = get_string(*d, join(p, "description"));
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
 Session parse_session_checked(std::string_view json_text);
 
 Session parse_session(std::string_view json_text) {
@@ -192,8 +236,10 @@ Session parse_session_checked(std::string_view json_text) {
     s.frames.push_back(std::move(f));
   }
   if (const json* g = optional_member(doc, "ground_truth")) s.ground_truth = parse_truth(*g, s.setup);
+  if (const json* i = optional_member(doc, "import")) s.import = parse_import(*i);
+  if (const json* c = optional_member(doc, "corrections")) s.corrections = parse_corrections(*c);
   s.extra = extras_of(doc, {"format", "version", "length_unit", "setup", "robot", "camera", "target", "frames",
-                            "robot_stream", "ground_truth"});
+                            "robot_stream", "ground_truth", "import", "corrections"});
   return s;
 }
 

@@ -74,20 +74,65 @@ std::string to_json(const Session& s) {
     if (s.ground_truth->time_offset) g["time_offset"] = *s.ground_truth->time_offset;
     doc["ground_truth"] = g;
   }
+  if (s.import) {
+    const auto side = [](const ImportRecord::Side& d) {
+      json j = json::object();
+      j["file"] = d.file;
+      j["rotation"] = to_string(d.rotation);
+      if (!d.unit.empty()) j["unit"] = d.unit;
+      if (!d.poses.empty()) j["poses"] = d.poses;
+      return j;
+    };
+    doc["import"] = {
+        {"format", s.import->format}, {"robot", side(s.import->robot)}, {"camera", side(s.import->camera)}};
+  }
+  if (!s.corrections.empty()) {
+    json list = json::array();
+    for (const auto& c : s.corrections)
+      list.push_back({{"by", "hec fix"}, {"options", c.options}, {"description", c.description}});
+    doc["corrections"] = std::move(list);
+  }
   append_extras(doc, s.extra);
   return doc.dump(2) + "\n";
 }
 
 std::string pose_to_json(const Pose& pose) { return pose_json(pose).dump(); }
 
-json quality_json(const QualityReport& q) {
+namespace {
+
+/// A finding as the result JSON holds it: code, alarming, text, and for the input doctor's the
+/// summary, the fix as a `hec fix` command line on `session_path`, the other fixes, factor, shift.
+json finding_json(const QualityFinding& f, std::string_view session_path) {
+  json j = {{"code", f.code}, {"alarming", f.alarming}, {"text", f.text}};
+  if (!f.summary.empty()) j["summary"] = f.summary;
+  if (f.fix) {
+    j["fix"] = fix_command(*f.fix, session_path);
+    j["fix_options"] = fix_options(*f.fix);
+  }
+  if (f.fix || !f.other_fixes.empty()) {
+    json others = json::array();
+    for (const auto& c : f.other_fixes) others.push_back(fix_command(c, session_path));
+    j["other_fixes"] = std::move(others);
+  }
+  if (f.factor) j["factor"] = *f.factor;
+  if (f.shift) j["shift"] = *f.shift;
+  return j;
+}
+
+json findings_json(const std::vector<QualityFinding>& findings, std::string_view session_path) {
+  json out = json::array();
+  for (const auto& f : findings) out.push_back(finding_json(f, session_path));
+  return out;
+}
+
+}  // namespace
+
+json quality_json(const QualityReport& q, std::string_view session_path = "SESSION.json") {
   json j = json::object();
   j["verdict"] = std::string(to_string(q.verdict));
   j["reasons"] = q.reasons();
   j["notes"] = q.notes();
-  json findings = json::array();
-  for (const auto& f : q.findings) findings.push_back({{"code", f.code}, {"alarming", f.alarming}, {"text", f.text}});
-  j["findings"] = std::move(findings);
+  j["findings"] = findings_json(q.findings, session_path);
   j["tolerance"] = {{"rotation_deg", q.tolerance.rotation_deg}, {"translation", q.tolerance.translation}};
   j["three_sigma"] = q.rotation_3sigma_deg && q.translation_3sigma
                          ? json{{"rotation_deg", *q.rotation_3sigma_deg}, {"translation", *q.translation_3sigma}}
@@ -169,7 +214,7 @@ std::string next_pose_to_json(const NextPose& n, Setup setup, std::string_view l
 }
 
 namespace {
-json result_object(const CalibrationResult& r, std::string_view length_unit) {
+json result_object(const CalibrationResult& r, std::string_view length_unit, std::string_view session_path) {
   json doc = json::object();
   doc[std::string(x_name(r.setup))] = pose_json(r.X);
   doc[std::string(y_name(r.setup))] = pose_json(r.Y);
@@ -195,7 +240,23 @@ json result_object(const CalibrationResult& r, std::string_view length_unit) {
         {"translation", u.translation},
         {"translation_xyz", json::array({u.translation_xyz.x(), u.translation_xyz.y(), u.translation_xyz.z()})}};
   }
-  doc["quality"] = quality_json(r.quality);
+  doc["quality"] = quality_json(r.quality, session_path);
+  if (r.input.checked || !r.input.readings.empty()) {
+    // The input doctor's readings: the session as given first, then the best alternatives.
+    json readings = json::array();
+    for (const auto& f : r.input.readings)
+      readings.push_back({{"reading", f.description},
+                          {"fix_options", fix_options(f.correction)},
+                          {"motions", f.motions},
+                          {"angle_residual_deg", f.angle_residual_deg},
+                          {"rotation_residual_deg", f.rotation_residual_deg},
+                          {"translation_residual", f.translation_residual},
+                          {"length_factor", f.length_factor},
+                          {"length_factor_sigma", f.length_factor_sigma},
+                          {"target_in_front", f.target_in_front}});
+    doc["input_check"] = {
+        {"checked", r.input.checked}, {"fits_as_given", r.input.fits_as_given}, {"readings", std::move(readings)}};
+  }
   if (r.time_offset) {
     const auto& t = *r.time_offset;
     json o = json::object();
@@ -262,11 +323,28 @@ json result_object(const CalibrationResult& r, std::string_view length_unit) {
 }  // namespace
 
 std::string result_to_json(const CalibrationResult& r, std::string_view length_unit) {
-  return result_object(r, length_unit).dump(2) + "\n";
+  return result_object(r, length_unit, "SESSION.json").dump(2) + "\n";
 }
 
-std::string result_to_json(const CalibrationResult& r, std::string_view length_unit, const CalibrationOptions& o) {
-  json doc = result_object(r, length_unit);
+std::string calibration_error_to_json(const CalibrationError& e, std::string_view session_path) {
+  json doc = json::object();
+  doc["error"] = {{"kind", std::string(to_string(e.kind()))}, {"message", e.what()}};
+  std::vector<QualityFinding> findings;
+  for (const auto& f : e.findings()) findings.push_back(quality_finding(f));
+  doc["findings"] = findings_json(findings, session_path);
+  return doc.dump(2, ' ', false, json::error_handler_t::replace) + "\n";
+}
+
+std::string describe_calibration_error(const CalibrationError& e, std::string_view session_path) {
+  std::string line = e.what();
+  if (const InputFinding* f = e.most_likely_cause())
+    line += "; the likely cause: " + f->summary + " (fix: " + fix_command(f->fix, session_path) + ")";
+  return line;
+}
+
+std::string result_to_json(const CalibrationResult& r, std::string_view length_unit, const CalibrationOptions& o,
+                           std::string_view session_path) {
+  json doc = result_object(r, length_unit, session_path);
   json opt = json::object();
   opt["method"] = std::string(to_string(o.method));
   opt["min_angle_deg"] = o.min_angle_deg;

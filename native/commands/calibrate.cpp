@@ -28,6 +28,7 @@ struct CalibrateArgs {
   double max_offset = 1.0, max_gap = 0;
   std::string criterion = "pose", robot_accuracy = "auto";
   bool refine_intrinsics = false;
+  bool no_input_check = false;
 };
 
 /// --criterion, --robot-accuracy and --refine-intrinsics as a request (choose_criterion in
@@ -157,7 +158,7 @@ void print_report(const Session& s, const std::string& path, const CalibrationRe
     fmt::print("Criterion: pose (the frames' camera poses){}\n",
                r.image_fallback.empty() ? "" : fmt::format("; {}", r.image_fallback));
   }
-  fmt::print("\n{}", describe_quality(r.quality, r.setup, u));
+  fmt::print("\n{}", describe_quality(r.quality, r.setup, u, path));
   if (frames_table && !r.frame_errors.empty()) {
     fmt::print("\n{:>6} {:>9} {:>10} {:>9} {:>10}\n", "frame", "status", "|dq|", "rot deg", fmt::format("trans {}", u));
     for (const FrameError& e : r.frame_errors)
@@ -180,6 +181,7 @@ void run(const CalibrateArgs& a_in) {
   if (a.ransac_rotation > 0) a.options.ransac_rotation_threshold_deg = a.ransac_rotation;
   if (a.ransac_translation > 0) a.options.ransac_translation_threshold = a.ransac_translation;
   a.options.refine = !a.no_refine;
+  a.options.diagnosis.enabled = !a.no_input_check;
 
   const Session s = load_session(a.session_path);
   a.options.tolerance = default_tolerance(s.length_unit);
@@ -201,9 +203,14 @@ void run(const CalibrateArgs& a_in) {
   a.options.image =
       choose_criterion(s, request, criterion_note,
                        a.refine_intrinsics && a.criterion != "image" ? "--refine-intrinsics" : "--criterion image");
-  CalibrationResult r = calibrate_session(s, a.options, so, progress.callback());
+  CalibrationResult r;
+  try {
+    r = calibrate_session(s, a.options, so, progress.callback());
+  } catch (const CalibrationError& e) {
+    throw cannot_calibrate(e, a.session_path, a.json);
+  }
   if (!criterion_note.empty()) r.image_fallback = criterion_note;
-  const std::string json = result_to_json(r, s.length_unit, a.options);
+  const std::string json = result_to_json(r, s.length_unit, a.options, a.session_path);
   if (!a.output.empty()) write_file_atomic(a.output, json);
   if (a.json)
     fmt::print("{}", json);
@@ -264,6 +271,8 @@ void add_calibrate_command(CLI::App& app) {
   c->add_flag("--refine-intrinsics", args->refine_intrinsics,
               "Image criterion: also refine focal lengths, principal point and distortion");
   c->add_flag("--no-refine", args->no_refine, "Skip the non-linear refinement");
+  c->add_flag("--no-input-check", args->no_input_check,
+              "Skip the input doctor (the check of the session's conventions, units and pairing before the solve)");
   c->add_flag("--json", args->json, "Print the result as JSON (docs/session-format.md) instead of the report");
   c->add_flag("--frames", args->frames_table, "Add the per-frame error table to the report");
   c->add_option("-o,--output", args->output, "Also write the result JSON to this file");

@@ -48,6 +48,22 @@ void run(const NextPoseArgs& a) {
   g.seed = a.seed;
   g.alternatives = a.alternatives;
 
+  // A misread session's motions are not the robot's: no pose advice until the input is fixed.
+  const InputDiagnosis doctor = diagnose_input(observations(s), s.setup, diagnosis_options(s));
+  if (doctor.alarming()) {
+    const CalibrationError e(CalibrationError::Kind::invalid_input, "the session looks misread", doctor.findings);
+    if (a.json) {
+      fmt::print("{}", calibration_error_to_json(e, a.session_path));
+    } else {
+      fmt::print("Session {}: {} frames, {}, lengths in {}\n", a.session_path, s.frames.size(), to_string(s.setup),
+                 unit);
+      QualityReport q;
+      for (const auto& f : doctor.findings) q.findings.push_back(quality_finding(f));
+      fmt::print("{}", describe_findings(q, a.session_path));
+    }
+    throw Failure(exit_cannot_calibrate, "no next pose: " + describe_calibration_error(e, a.session_path));
+  }
+  cal.diagnosis.enabled = false;  // (checked above)
   const NextPose n = suggest_next_pose(observations_at_estimated_offset(s, cal), s.setup, cal, g);
   if (a.json) {
     fmt::print("{}", next_pose_to_json(n, s.setup, unit));
