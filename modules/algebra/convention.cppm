@@ -103,8 +103,8 @@ Quat about_axis(int axis, double angle) {
 }
 
 bool is_permutation(const std::array<int, 3>& a) {
-  return a[0] != a[1] && a[1] != a[2] && a[0] != a[2] && a[0] >= 0 && a[1] >= 0 && a[2] >= 0 && a[0] < 3 &&
-         a[1] < 3 && a[2] < 3;
+  return a[0] != a[1] && a[1] != a[2] && a[0] != a[2] && a[0] >= 0 && a[1] >= 0 && a[2] >= 0 && a[0] < 3 && a[1] < 3 &&
+         a[2] < 3;
 }
 
 /// Intrinsic Tait-Bryan angles (a, b, c) with R = R_i(a) R_j(b) R_k(c), b in [-pi/2, pi/2]
@@ -186,8 +186,7 @@ std::optional<RotationConvention> rotation_convention_from_string(std::string_vi
 
 std::vector<RotationConvention> euler_conventions(bool degrees) {
   std::vector<RotationConvention> out;
-  const std::array<std::array<int, 3>, 6> orders{
-      {{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}}};
+  const std::array<std::array<int, 3>, 6> orders{{{0, 1, 2}, {0, 2, 1}, {1, 0, 2}, {1, 2, 0}, {2, 0, 1}, {2, 1, 0}}};
   for (bool intrinsic : {true, false})
     for (const auto& o : orders) out.push_back({RotationConvention::Kind::euler, o, intrinsic, degrees});
   return out;

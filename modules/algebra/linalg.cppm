@@ -33,6 +33,7 @@ SymmetricEigen<N> symmetric_eigen_of(const Eigen::Matrix<double, N, N>& m) {
 export namespace hec {
 
 // One overload per size the library decomposes (the solver is instantiated here only).
+SymmetricEigen<2> symmetric_eigen(const Eigen::Matrix<double, 2, 2>& m) { return detail::symmetric_eigen_of<2>(m); }
 SymmetricEigen<3> symmetric_eigen(const Eigen::Matrix<double, 3, 3>& m) { return detail::symmetric_eigen_of<3>(m); }
 SymmetricEigen<4> symmetric_eigen(const Eigen::Matrix<double, 4, 4>& m) { return detail::symmetric_eigen_of<4>(m); }
 SymmetricEigen<6> symmetric_eigen(const Eigen::Matrix<double, 6, 6>& m) { return detail::symmetric_eigen_of<6>(m); }

@@ -89,7 +89,7 @@ constexpr std::size_t finalists = 6;
 /// The session as given "fits" when its residuals are within what real robots and cameras give
 /// (rotation residuals of 0.05-0.5 deg, translation residuals of 0.2-2 % of the motions' size on
 /// the shipped real sets); a mistaken convention gives tens of degrees and tens of per cent.
-constexpr double fit_rotation_deg = 1.5, fit_translation = 0.04;
+constexpr double fit_rotation_deg = 2.5, fit_translation = 0.08;
 /// A reading must fit this many times better than the session as given to be a finding, and
 /// another one within this factor of it is a reading the data cannot tell from it.
 constexpr double finding_ratio = 4, ambiguity_ratio = 1.6;
@@ -99,6 +99,8 @@ constexpr double rotation_floor_deg = 0.05, translation_floor = 0.004;
 constexpr double alarming_scale = 0.05, noted_scale = 0.01, scale_significance = 4;
 /// A factor within 2 % of a unit ratio is that ratio.
 constexpr double unit_snap = 0.02;
+/// A length factor needs this many frames (its jackknife sigma is meaningless over fewer).
+constexpr std::size_t min_scale_frames = 8;
 /// Fewer motions than this (or frames) leave too little to tell readings apart.
 constexpr std::size_t min_checked_motions = 6, min_checked_frames = 4;
 
@@ -126,7 +128,7 @@ struct Evaluated {
   /// camera poses as this reading has them and inverted (degrees): a camera keeps its target
   /// near the image centre, while the target is seen from many directions.
   double off_axis_deg = 0, off_axis_inverted_deg = 0;
-  bool valid = false;                ///< enough motions to say anything
+  bool valid = false;  ///< enough motions to say anything
 };
 
 /// Median of per-frame medians: robust to pose spikes (a spike frame spoils all its motions, but
@@ -166,19 +168,67 @@ void inlier_weights(const std::vector<double>& r, std::vector<double>& w) {
   for (std::size_t j = 0; j < r.size(); ++j) w[j] = r[j] <= cut || cut == 0 ? 1.0 : 0.0;
 }
 
-/// The rows of the translation equation (R_A - I) t_X - f R_X t_B = -t_A of one motion.
+/// One motion's part of the translation equation alpha a + J w = beta b, with a = t_A, J = R_A - I,
+/// b = R_X t_B (scaled by `balance`).
 struct TranslationRows {
-  Eigen::Matrix<double, 3, 4> J;
-  Eigen::Vector3d r;
+  Matrix3<double> J;
+  Vector3<double> a, b;
 };
 
-TranslationRows translation_rows(const MotionData& m, const Matrix3<double>& RX) {
-  TranslationRows out;
-  out.J.leftCols<3>() = m.Ra - Matrix3<double>::Identity();
-  out.J.col(3) = -(RX * m.tb);
-  out.r = -m.ta;
-  return out;
+TranslationRows translation_rows(const MotionData& m, const Matrix3<double>& RX, double balance) {
+  return {m.Ra - Matrix3<double>::Identity(), m.ta, RX * m.tb * balance};
 }
+
+/// The solution of the translation equation: alpha^2 + beta^2 = 1, alpha >= 0.
+struct TranslationFit {
+  double alpha = 1, beta = 1;
+  Vector3<double> w = Vector3<double>::Zero();
+  bool ok = false;
+  double residual(const TranslationRows& r) const { return (r.a * alpha + r.J * w - r.b * beta).norm(); }
+};
+
+/// The sums behind a symmetric (total) least-squares fit of alpha a + J w = beta b over motions:
+/// for a given (alpha, beta) the best w is -N^-1 (alpha p_a - beta p_b), and the cost left is
+/// v^T S v in v = (alpha, beta), whose smallest eigenvector is the fit (the two sides' lengths
+/// carry noise alike, so neither is regressed on the other, which would shrink the factor).
+struct TranslationSums {
+  Matrix3<double> N = Matrix3<double>::Zero();
+  Vector3<double> pa = Vector3<double>::Zero(), pb = Vector3<double>::Zero();
+  double saa = 0, sab = 0, sbb = 0;
+
+  void add(const TranslationRows& r) {
+    N += r.J.transpose() * r.J;
+    pa += r.J.transpose() * r.a;
+    pb += r.J.transpose() * r.b;
+    saa += r.a.squaredNorm();
+    sab += r.a.dot(r.b);
+    sbb += r.b.squaredNorm();
+  }
+  bool empty() const { return saa == 0 && sbb == 0; }
+  TranslationSums operator-(const TranslationSums& o) const {
+    return {N - o.N, pa - o.pa, pb - o.pb, saa - o.saa, sab - o.sab, sbb - o.sbb};
+  }
+  TranslationFit solve() const {
+    TranslationFit f;
+    // (A small ridge: with all rotation axes parallel, t_X along them is not determined.)
+    const Matrix3<double> Nr = N + Matrix3<double>::Identity() * (1e-12 * N.trace() + 1e-300);
+    const Eigen::LDLT<Matrix3<double>> ldlt(Nr);
+    const Vector3<double> na = ldlt.solve(pa), nb = ldlt.solve(pb);
+    Eigen::Matrix2d S;
+    S(0, 0) = saa - pa.dot(na);
+    S(1, 1) = sbb - pb.dot(nb);
+    S(0, 1) = S(1, 0) = -(sab - pa.dot(nb));
+    if (!S.allFinite()) return f;
+    const auto es = symmetric_eigen(Eigen::Matrix<double, 2, 2>(S));
+    Eigen::Vector2d v = es.vectors.col(0);
+    if (v[0] < 0) v = -v;
+    f.alpha = v[0];
+    f.beta = v[1];
+    f.w = -(na * f.alpha - nb * f.beta);
+    f.ok = es.ok && f.w.allFinite() && f.alpha > 0 && f.beta > 0;
+    return f;
+  }
+};
 
 /// Evaluates one reading: the frames with the correction applied, fitted in `setup`.
 Evaluated evaluate(std::span<const Observation> frames, std::span<const std::size_t> positions,
@@ -252,58 +302,52 @@ Evaluated evaluate(std::span<const Observation> frames, std::span<const std::siz
   e.fit.rotation_residual_deg = frame_median(ms, eps, m, scratch) / deg;
   const Matrix3<double> RX = qx.to_matrix();
 
-  // Translations: (R_A - I) t_X + t_A = f R_X t_B, least squares in (t_X, f), reweighted twice.
-  using Mat4 = Eigen::Matrix4d;
-  using Vec4 = Eigen::Vector4d;
+  // Translations: alpha t_A + (R_A - I) w = beta R_X t_B (t_X = w / alpha, the camera's lengths
+  // alpha / beta times the robot's), fitted symmetrically in the two sides (TranslationSums), the
+  // camera side first brought to the robot side's size so that the fit does not depend on units.
+  std::vector<double> a_size(ms.size()), b_size(ms.size());
+  for (std::size_t j = 0; j < ms.size(); ++j) {
+    a_size[j] = ms[j].ta.norm();
+    b_size[j] = ms[j].tb.norm();
+  }
+  const double balance = median(a_size) > 0 && median(b_size) > 0 ? median(a_size) / median(b_size) : 1.0;
   std::vector<double> tau(ms.size()), wt(ms.size(), 1.0);
-  Vec4 u = Vec4::Zero();
-  u[3] = 1;
-  std::vector<Mat4> frame_N;
-  std::vector<Vec4> frame_g;
-  Mat4 N = Mat4::Zero();
-  Vec4 g = Vec4::Zero();
+  TranslationFit tf;
+  TranslationSums total;
+  std::vector<TranslationSums> per_frame;
   for (int pass = 0; pass < 3; ++pass) {
-    N.setZero();
-    g.setZero();
     const bool last = pass == 2;
-    if (last) {
-      frame_N.assign(m, Mat4::Zero());
-      frame_g.assign(m, Vec4::Zero());
-    }
+    total = {};
+    if (last) per_frame.assign(m, {});
     for (std::size_t j = 0; j < ms.size(); ++j) {
       if (wt[j] == 0) continue;
-      const TranslationRows rows = translation_rows(ms[j], RX);
-      const Mat4 Nj = rows.J.transpose() * rows.J;
-      const Vec4 gj = rows.J.transpose() * rows.r;
-      N += Nj;
-      g += gj;
+      const TranslationRows rows = translation_rows(ms[j], RX, balance);
+      total.add(rows);
       if (last) {
-        frame_N[ms[j].a] += Nj;
-        frame_g[ms[j].a] += gj;
-        frame_N[ms[j].b] += Nj;
-        frame_g[ms[j].b] += gj;
+        per_frame[ms[j].a].add(rows);
+        per_frame[ms[j].b].add(rows);
       }
     }
-    const Vec4 sol = N.ldlt().solve(g);
-    if (sol.allFinite()) u = sol;
-    for (std::size_t j = 0; j < ms.size(); ++j) {
-      const TranslationRows rows = translation_rows(ms[j], RX);
-      tau[j] = (rows.J * u - rows.r).norm();
-    }
+    tf = total.solve();
+    for (std::size_t j = 0; j < ms.size(); ++j) tau[j] = tf.residual(translation_rows(ms[j], RX, balance));
     if (!last) inlier_weights(tau, wt);
   }
   std::vector<double> size(ms.size());
-  for (std::size_t j = 0; j < ms.size(); ++j) size[j] = std::max(ms[j].ta.norm(), (ms[j].tb * u[3]).norm());
+  for (std::size_t j = 0; j < ms.size(); ++j) {
+    const TranslationRows rows = translation_rows(ms[j], RX, balance);
+    size[j] = 0.5 * ((rows.a * tf.alpha).norm() + (rows.b * tf.beta).norm());
+  }
   const double typical = std::max(median(size), 1e-300);
-  e.fit.translation_residual = frame_median(ms, tau, m, scratch) / typical;
-  // f scales the camera's translations to the robot's: the camera's are 1 / f times the robot's.
-  e.fit.length_factor = 1 / u[3];
-  // Jackknife over frames: each frame's motions taken out of the normal equations in turn.
+  e.fit.translation_residual = tf.ok ? frame_median(ms, tau, m, scratch) / typical : HUGE_VAL;
+  // Camera lengths over robot lengths; negative when the two sides disagree in sign (no reading of
+  // a real session does).
+  e.fit.length_factor = tf.ok ? tf.alpha / (tf.beta * balance) : 0;
+  // Jackknife over frames: each frame's motions taken out of the sums in turn.
   std::vector<double> leave_out;
-  for (std::size_t s = 0; s < m; ++s) {
-    if (frame_N[s].isZero()) continue;
-    const Vec4 v = (N - frame_N[s]).ldlt().solve(g - frame_g[s]);
-    if (v.allFinite()) leave_out.push_back(1 / v[3]);
+  for (std::size_t k = 0; k < m && tf.ok; ++k) {
+    if (per_frame[k].empty()) continue;
+    const TranslationFit v = (total - per_frame[k]).solve();
+    if (v.ok && v.beta != 0) leave_out.push_back(v.alpha / (v.beta * balance));
   }
   if (leave_out.size() >= 3) {
     double mean = 0;
@@ -316,9 +360,11 @@ Evaluated evaluate(std::span<const Observation> frames, std::span<const std::siz
   } else {
     e.fit.length_factor_sigma = std::abs(e.fit.length_factor);
   }
-  // X and Y of this reading, in the robot's unit (the camera's translations divided by f).
-  e.fit.X = {qx, u.head<3>()};
-  const double f = std::abs(u[3]) > 1e-300 ? u[3] : 1.0;
+  const Vector3<double> tX = tf.ok && tf.alpha != 0 ? Vector3<double>(tf.w / tf.alpha) : Vector3<double>::Zero();
+  const double u3 = tf.ok && tf.alpha != 0 ? tf.beta * balance / tf.alpha : 1.0;  // camera lengths to robot lengths
+  // X and Y of this reading, in the robot's unit (the camera's translations scaled to it).
+  e.fit.X = {qx, tX};
+  const double f = std::abs(u3) > 1e-300 ? u3 : 1.0;
   std::vector<double> yx, yy, yz;
   Quat qy = Quat::identity();
   for (std::size_t s = 0; s < m; ++s) {
@@ -465,7 +511,8 @@ std::string reading_text(const InputCorrection& c, const ReadConventions& read) 
   if (c.invert_camera) parts.push_back("the camera poses inverted");
   if (c.camera_shift)
     parts.push_back("each robot pose paired with the camera pose " + std::to_string(std::abs(c.camera_shift)) +
-                    (std::abs(c.camera_shift) == 1 ? " frame " : " frames ") + (c.camera_shift > 0 ? "later" : "earlier"));
+                    (std::abs(c.camera_shift) == 1 ? " frame " : " frames ") +
+                    (c.camera_shift > 0 ? "later" : "earlier"));
   if (c.setup) parts.push_back("the session taken as " + setup_name(*c.setup));
   if (parts.empty()) return "as given";
   std::string s = "with " + parts[0];
@@ -605,15 +652,22 @@ bool plausible_metres(double d) { return d >= 0.02 && d <= 5; }
 
 /// The length finding on a reading that fits, if its factor is significantly off 1.
 std::optional<InputFinding> length_finding(const ReadingFit& f, const InputCorrection& base,
-                                           std::span<const Observation> frames, const DiagnosisOptions& o) {
+                                           std::span<const Observation> frames, std::size_t frame_count,
+                                           const DiagnosisOptions& o) {
   const double k = f.length_factor, sigma = f.length_factor_sigma;
-  if (!(k > 0) || !std::isfinite(k)) return std::nullopt;
-  const double off = std::abs(std::log(k));
-  if (off < std::log1p(noted_scale) || std::abs(k - 1) < scale_significance * sigma) return std::nullopt;
+  if (!(k > 0) || !std::isfinite(k) || !(sigma > 0) || !std::isfinite(sigma) || frame_count < min_scale_frames)
+    return std::nullopt;
+  const double off = std::abs(std::log(k)), z = std::abs(k - 1) / sigma;
+  // The jackknife's sigma is itself uncertain over few frames: the bar for an alarm is raised for
+  // them; below it, a factor significant at the usual bar is a note.
+  const bool strong = z >= scale_significance + 12.0 / double(frame_count);
+  const bool weak = z >= scale_significance;
+  const bool large = off >= std::log1p(alarming_scale);
+  if (!((large && weak) || (off >= std::log1p(noted_scale) && strong))) return std::nullopt;
   InputFinding out;
   out.code = "length_scale_mismatch";
   out.factor = k;
-  out.alarming = off >= std::log1p(alarming_scale);
+  out.alarming = large && strong;
   const UnitRatio* unit = out.alarming ? unit_ratio_near(k, sigma) : nullptr;
   const double applied = unit ? unit->factor : k;
   out.fix = base;
@@ -635,13 +689,14 @@ std::optional<InputFinding> length_finding(const ReadingFit& f, const InputCorre
   }
   const std::string factor = short_number(k) + " +- " + short_number(sigma);
   if (!out.alarming) {
-    out.summary = "the camera's lengths are " + percent_text(std::abs(k - 1)) + (k > 1 ? " larger" : " smaller") +
+    out.summary = "the camera's lengths look " + percent_text(std::abs(k - 1)) + (k > 1 ? " larger" : " smaller") +
                   " than the robot's";
     out.text = "the camera's translations are " + fixed_number(k, 4) + " times the robot's (" + factor +
-               ", 1 sigma, from " + std::to_string(f.motions) +
-               " motions): a small scale, as a target's square size printed or measured " + percent_text(std::abs(k - 1)) +
-               " off gives; check target.square";
-    out.fix = {};
+               ", 1 sigma, from " + std::to_string(frame_count) + " frames)" +
+               (large ? ", which " + std::to_string(frame_count) + " frames cannot establish"
+                      : ": a small scale, as a target's square size printed or measured that much off gives") +
+               "; check target.square (the fix scales the camera's translations and target.square by " +
+               short_number(1 / k) + ")";
     return out;
   }
   out.other_fixes.push_back(other);
@@ -658,7 +713,7 @@ std::optional<InputFinding> length_finding(const ReadingFit& f, const InputCorre
     out.text = "the camera's translations are " + short_number(k) + " times the robot's (" + factor + ", from " +
                std::to_string(f.motions) + " motions), no unit ratio: a wrong target size (target.square " +
                (k > 1 ? "too large" : "too small") + " by that factor) or the camera poses of another tool's scale; " +
-               "the fix scales the camera's translations by " + short_number(1 / k);
+               "the fix scales the camera's translations and target.square by " + short_number(1 / k);
   }
   return out;
 }
@@ -686,16 +741,17 @@ std::string code_of(const InputCorrection& c) {
 }
 
 std::string summary_of(const InputFinding& f, Setup given, const ReadConventions& read) {
-  if (f.code == "robot_poses_inverted")
-    return "the robot poses look inverted (hand_T_base given as base_T_hand)";
+  if (f.code == "robot_poses_inverted") return "the robot poses look inverted (hand_T_base given as base_T_hand)";
   if (f.code == "camera_poses_inverted")
     return f.fix.invert_robot ? "both the robot and the camera poses look inverted"
                               : "the camera poses look inverted (target_T_camera given as camera_T_target)";
-  if (f.code == "setup_mismatch") return "the session looks " + setup_name(other_setup(given)) + ", not " + setup_name(given);
+  if (f.code == "setup_mismatch")
+    return "the session looks " + setup_name(other_setup(given)) + ", not " + setup_name(given);
   if (f.code == "pairing_shift")
     return "the camera poses look paired with the robot poses " + std::to_string(std::abs(*f.shift)) +
            (std::abs(*f.shift) == 1 ? " frame" : " frames") + " off";
-  if (f.code == "robot_rotation_convention") return "the robot's rotations look misread: " + rotation_misread(*f.fix.robot_rotation, read.robot);
+  if (f.code == "robot_rotation_convention")
+    return "the robot's rotations look misread: " + rotation_misread(*f.fix.robot_rotation, read.robot);
   if (f.code == "camera_rotation_convention")
     return "the camera's rotations look misread: " + rotation_misread(*f.fix.camera_rotation, read.camera);
   return f.code;
@@ -800,8 +856,7 @@ std::vector<Observation> normalised(std::span<const Observation> frames) {
   std::vector<Observation> out(frames.begin(), frames.end());
   for (auto& f : out) {
     if (f.base_T_hand.q.norm() > 0) f.base_T_hand.q = f.base_T_hand.q.normalized();
-    if (f.camera_T_target && f.camera_T_target->q.norm() > 0)
-      f.camera_T_target->q = f.camera_T_target->q.normalized();
+    if (f.camera_T_target && f.camera_T_target->q.norm() > 0) f.camera_T_target->q = f.camera_T_target->q.normalized();
   }
   return out;
 }
@@ -816,22 +871,22 @@ InputDiagnosis diagnose_input(std::span<const Observation> frames_in, Setup setu
   const std::vector<PairIndex> pairs = sample_pairs(positions.size());
   Evaluated given = evaluate(frames, positions, pairs, setup, {}, o.read);
   out.checked = given.valid && given.fit.motions >= min_checked_motions && positions.size() >= min_checked_frames;
-  const bool fits =
-      given.valid && given.fit.rotation_residual_deg <= fit_rotation_deg && given.fit.translation_residual <= fit_translation;
+  const bool fits = given.valid && given.fit.rotation_residual_deg <= fit_rotation_deg &&
+                    given.fit.translation_residual <= fit_translation;
   out.fits_as_given = fits;
   std::vector<Evaluated> readings{given};
   if (out.checked && !fits) {
     // Screen every reading on a share of the motions, then compare the best few on all of them.
     const std::vector<PairIndex> few = thinned(pairs, screening_motions);
     std::vector<Evaluated> screened;
-    for (const auto& [c, s] : alternatives(setup, o)) screened.push_back(evaluate(frames, positions, few, s, c, o.read));
+    for (const auto& [c, s] : alternatives(setup, o))
+      screened.push_back(evaluate(frames, positions, few, s, c, o.read));
     score(screened);
     std::sort(screened.begin(), screened.end(),
               [](const Evaluated& a, const Evaluated& b) { return a.fit.score < b.fit.score; });
     for (std::size_t k = 0; k < screened.size() && k < finalists; ++k)
       if (screened[k].valid)
-        readings.push_back(
-            evaluate(frames, positions, pairs, screened[k].setup, screened[k].fit.correction, o.read));
+        readings.push_back(evaluate(frames, positions, pairs, screened[k].setup, screened[k].fit.correction, o.read));
   }
   score(readings);
   std::sort(readings.begin() + 1, readings.end(),
@@ -845,7 +900,8 @@ InputDiagnosis diagnose_input(std::span<const Observation> frames_in, Setup setu
   // A finding needs a reading that fits as a correct session does, and far better than as given.
   const bool best_fits = best && best->valid && best->fit.rotation_residual_deg <= fit_rotation_deg &&
                          best->fit.translation_residual <= fit_translation;
-  const bool clearly_better = best_fits && readings[0].valid && readings[0].fit.score >= finding_ratio * best->fit.score;
+  const bool clearly_better =
+      best_fits && readings[0].valid && readings[0].fit.score >= finding_ratio * best->fit.score;
   const bool clearly_wrong = !given.valid || given.fit.rotation_residual_deg > fit_rotation_deg ||
                              given.fit.translation_residual > fit_translation;
   const Evaluated* fitting = &given;
@@ -861,7 +917,7 @@ InputDiagnosis diagnose_input(std::span<const Observation> frames_in, Setup setu
   // The length factor of the reading that fits (the fix of a finding above includes it).
   if (fitting->valid && (fitting != &given || fits)) {
     const InputCorrection base = out.findings.empty() ? InputCorrection{} : out.findings.front().fix;
-    if (auto lf = length_finding(fitting->fit, base, frames, o)) {
+    if (auto lf = length_finding(fitting->fit, base, frames, positions.size(), o)) {
       if (lf->alarming)
         for (auto& f : out.findings) {
           f.fix.robot_length_scale = lf->fix.robot_length_scale;

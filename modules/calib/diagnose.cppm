@@ -37,8 +37,8 @@ struct RotationFix {
 /// poses inverted, translations scaled, camera poses shifted, the setup changed.
 struct InputCorrection {
   std::optional<RotationFix> robot_rotation, camera_rotation;
-  bool invert_robot = false;   ///< the robot poses given are hand_T_base
-  bool invert_camera = false;  ///< the camera poses given are target_T_camera
+  bool invert_robot = false;                               ///< the robot poses given are hand_T_base
+  bool invert_camera = false;                              ///< the camera poses given are target_T_camera
   double robot_length_scale = 1, camera_length_scale = 1;  ///< translations multiplied by these
   /// Frame i (in file order) takes the camera pose of frame i + camera_shift; frames left without
   /// one have none.
@@ -74,17 +74,17 @@ struct InputFinding {
   std::string summary;  ///< one clause: "the robot poses look inverted (hand_T_base given as base_T_hand)"
   std::string text;     ///< what was seen, in numbers, and what the fix does
   bool alarming = true;
-  InputCorrection fix;                        ///< the whole correction the data support (empty for notes)
-  std::vector<InputCorrection> other_fixes;   ///< corrections the data cannot tell from `fix`
-  std::optional<double> factor;               ///< length: camera translations over the robot's
-  std::optional<int> shift;                   ///< pairing: the camera shift that fits
+  InputCorrection fix;                       ///< the whole correction the data support (empty for notes)
+  std::vector<InputCorrection> other_fixes;  ///< corrections the data cannot tell from `fix`
+  std::optional<double> factor;              ///< length: camera translations over the robot's
+  std::optional<int> shift;                  ///< pairing: the camera shift that fits
 };
 
 /// One reading of the data and how well it fits the invariants of A X = X B.
 struct ReadingFit {
-  InputCorrection correction;  ///< the reading: the session with this correction applied
-  std::string description;     ///< "as given", "robot poses inverted or the other setup", ...
-  std::size_t motions = 0;     ///< relative motions compared
+  InputCorrection correction;        ///< the reading: the session with this correction applied
+  std::string description;           ///< "as given", "robot poses inverted or the other setup", ...
+  std::size_t motions = 0;           ///< relative motions compared
   double angle_residual_deg = 0;     ///< median |angle(A) - angle(B)| (needs no X)
   double rotation_residual_deg = 0;  ///< median rotation residual of the best R_X (per frame, then over frames)
   double translation_residual = 0;   ///< median translation residual over the motions' translation size

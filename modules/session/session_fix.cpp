@@ -51,8 +51,9 @@ std::string rotation_option(const RotationFix& f) {
 
 /// A word for a POSIX shell: quoted unless it is plain.
 std::string shell_word(std::string_view w) {
-  const bool plain = !w.empty() && w.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789"
-                                                        "_-./+=:,@%") == std::string_view::npos;
+  const bool plain = !w.empty() && w.find_first_not_of(
+                                       "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789"
+                                       "_-./+=:,@%") == std::string_view::npos;
   if (plain) return std::string(w);
   std::string out = "'";
   for (char c : w) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
@@ -115,7 +116,8 @@ std::string fixed_session_path(std::string_view path) {
   std::string p(path);
   const auto slash = p.find_last_of('/');
   const auto dot = p.find_last_of('.');
-  if (dot != std::string::npos && (slash == std::string::npos || dot > slash) && dot > (slash == std::string::npos ? 0 : slash + 1))
+  if (dot != std::string::npos && (slash == std::string::npos || dot > slash) &&
+      dot > (slash == std::string::npos ? 0 : slash + 1))
     return p.substr(0, dot) + "-fixed" + p.substr(dot);
   return p + "-fixed.json";
 }
@@ -152,8 +154,9 @@ Session apply_correction(const Session& s, const InputCorrection& c) {
       continue;
     }
     const SessionFrame& from = s.frames[std::size_t(j)];
-    f.camera_T_target = from.camera_T_target ? std::optional<Pose>(corrected_camera_pose(*from.camera_T_target, c, read))
-                                             : std::nullopt;
+    f.camera_T_target = from.camera_T_target
+                            ? std::optional<Pose>(corrected_camera_pose(*from.camera_T_target, c, read))
+                            : std::nullopt;
     if (c.camera_shift) {
       f.image = from.image;
       f.corners = from.corners;

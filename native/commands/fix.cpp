@@ -53,11 +53,12 @@ void run(const FixArgs& a) {
   if (c.setup && *c.setup == s.setup)
     throw Failure(exit_usage, "--setup: " + a.session_path + " is " + std::string(to_string(s.setup)) + " already");
   const ReadConventions read = read_conventions(s);
-  const auto same_size = [](const std::optional<RotationFix>& f, const RotationConvention& as_read, const char* option) {
+  const auto same_size = [](const std::optional<RotationFix>& f, const RotationConvention& as_read,
+                            const char* option) {
     if (f && f->kind == RotationFix::Kind::reread && f->as.size() != as_read.size())
-      throw Failure(exit_usage, fmt::format("{}: {} takes {} numbers, but the poses were read as {} ({} numbers)",
-                                            option, to_string(f->as), f->as.size(), to_string(as_read),
-                                            as_read.size()));
+      throw Failure(exit_usage,
+                    fmt::format("{}: {} takes {} numbers, but the poses were read as {} ({} numbers)", option,
+                                to_string(f->as), f->as.size(), to_string(as_read), as_read.size()));
   };
   same_size(c.robot_rotation, read.robot, "--robot-rotation");
   same_size(c.camera_rotation, read.camera, "--camera-rotation");
