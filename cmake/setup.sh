@@ -11,6 +11,7 @@ here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 native_pkgs=(clang-19 lld-19 clang-tools-19 llvm-19 libclang-rt-19-dev
              libeigen3-dev libfmt-dev doctest-dev libopencv-dev libopencv-contrib-dev
              nlohmann-json3-dev libcli11-dev libbenchmark-dev gnuplot-nox
+             libyaml-cpp-dev libpugixml-dev   # hec import --camera-info (ROS camera_info, OpenCV FileStorage)
              libc6-dev   # libc.a: the hec tool is linked statically
              python3-dev pybind11-dev python3-numpy python3-pytest python3-opencv  # the Python module
              python3-venv python3-pip python3-setuptools   # pip install . (tested in a venv)

@@ -4,6 +4,10 @@
 # - hec_cli_vision: detect and record (OpenCV), linked into `hec-vision`, which `hec detect`
 #   and `hec record` run in their place (see main.cpp).
 find_package(CLI11 REQUIRED)
+# camera_info.cpp reads ROS camera_info and OpenCV FileStorage files with yaml-cpp and pugixml, linked
+# from their static archives (Debian's are position-independent) so that `hec` stays a static PIE.
+find_library(HEC_YAML_CPP_ARCHIVE NAMES libyaml-cpp.a REQUIRED)
+find_library(HEC_PUGIXML_ARCHIVE NAMES libpugixml.a REQUIRED)
 set(hec_cli_commands
     commands/algebra_demo.cpp
     commands/calibrate.cpp
@@ -16,8 +20,8 @@ set(hec_cli_commands
     commands/simulate.cpp)
 set(hec_vision_command_sources commands/hw_detect.cpp commands/hw_record.cpp)
 
-add_library(hec_cli STATIC support.cpp importers.cpp ${hec_cli_commands})
-target_link_libraries(hec_cli PUBLIC hec_core hec_fmt CLI11::CLI11 hec_robot)
+add_library(hec_cli STATIC support.cpp importers.cpp camera_info.cpp ${hec_cli_commands})
+target_link_libraries(hec_cli PUBLIC hec_core hec_fmt CLI11::CLI11 hec_robot PRIVATE ${HEC_YAML_CPP_ARCHIVE} ${HEC_PUGIXML_ARCHIVE})
 target_include_directories(hec_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 hec_warnings(hec_cli)
 

@@ -42,23 +42,14 @@ double parse_number(const std::string& token, const std::string& where) {
   return v;
 }
 
-Quat checked_quat(double w, double x, double y, double z, const std::string& where) {
-  const Quat q{w, x, y, z};
-  const double n = q.norm();
-  if (!(std::abs(n - 1) <= quaternion_norm_tolerance))
-    bad(where, fmt::format("quaternion norm {:.3g} outside [0.9, 1.1]", n));
-  return q * (1.0 / n);
-}
-
 Pose checked_matrix_pose(const Eigen::Matrix4d& m, const std::string& where) {
-  const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
-  const double orth = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  if (orth > 1e-3 || R.determinant() < 0)
-    bad(where,
-        fmt::format("rotation block is not a rotation (|R^T R - I| = {:.3g}, det {:.3g})", orth, R.determinant()));
+  const NearestRotation n = nearest_rotation(m.topLeftCorner<3, 3>());
+  if (!is_near_rotation(n))
+    bad(where, fmt::format("rotation block is not a rotation (|R^T R - I| = {:.3g}, det {:.3g})", n.orthogonality_error,
+                           n.determinant));
   if (std::abs(m(3, 0)) + std::abs(m(3, 1)) + std::abs(m(3, 2)) > 1e-9 || std::abs(m(3, 3) - 1) > 1e-9)
     bad(where, "last row is not [0 0 0 1]");
-  return Pose::from_matrix(m);
+  return {Quat::from_matrix(n.R), m.topRightCorner<3, 1>()};
 }
 
 std::string display(const fs::path& p) { return p.string(); }
@@ -171,37 +162,101 @@ std::string relative_to_output(const fs::path& file, const std::string& output_p
 
 Session finish(Session s, const ImportOptions& o) {
   if (o.session_unit) s = with_length_unit(s, *o.session_unit);
+  if (!o.camera_info_path.empty()) s.camera = read_camera_info(o.camera_info_path);
   return s;
 }
 
+/// One row of a pose file: its time (when the file has times) and the pose.
 struct Stamped {
-  double time;
+  std::optional<double> time;
   Pose pose;
 };
 
-/// Reads `t x y z qx qy qz qw` rows, comma- (csv) or whitespace-separated (tum).
-std::vector<Stamped> read_stamped(const std::string& path, bool csv) {
+/// Metres per unit of an input file's lengths.
+double input_metres_per_unit(const std::string& unit, const std::string& option) {
+  if (unit == "m") return 1;
+  if (unit == "mm") return 1e-3;
+  if (unit == "cm") return 1e-2;
+  if (unit == "in") return 0.0254;
+  throw Failure(exit_usage, option + ": expected m, mm, cm or in, got \"" + unit + "\"");
+}
+
+/// Reports, once per file, the rotation matrices that rounding took off the rotations.
+struct Projections {
+  std::size_t count = 0;
+  double worst = 0;
+  void note(const std::string& path) const {
+    if (count)
+      fmt::print(stderr,
+                 "hec: {}: {} rotation matrices orthonormal only to rounding (|R^T R - I| up to {:.2g}): taken as the "
+                 "nearest rotations\n",
+                 path, count, worst);
+  }
+};
+
+/// The pose of one row: x y z then the rotation's numbers, or the 16 numbers of a 4x4 matrix row
+/// by row. Refuses what no rounding explains (a scale, a shear, a reflection), naming it.
+Pose row_pose(const std::vector<double>& v, const RotationConvention& c, double to_session, const std::string& where,
+              Projections& projections) {
+  using Kind = RotationConvention::Kind;
+  if (c.kind == Kind::matrix) {
+    Eigen::Matrix4d m;
+    for (int r = 0; r < 4; ++r)
+      for (int k = 0; k < 4; ++k) m(r, k) = v[std::size_t(4 * r + k)];
+    if (std::abs(m(3, 0)) + std::abs(m(3, 1)) + std::abs(m(3, 2)) > 1e-6 || std::abs(m(3, 3) - 1) > 1e-6)
+      bad(where, "the matrix's last row is not 0 0 0 1");
+    const NearestRotation n = nearest_rotation(m.topLeftCorner<3, 3>());
+    if (!is_near_rotation(n))
+      bad(where, n.determinant < 0
+                     ? fmt::format("the rotation block is a reflection (determinant {:.3g})", n.determinant)
+                     : fmt::format("the rotation block is not a rotation (|R^T R - I| = {:.3g}: a scale or a shear, "
+                                   "more than rounding explains)",
+                                   n.orthogonality_error));
+    if (n.orthogonality_error > 1e-9) {
+      ++projections.count;
+      projections.worst = std::max(projections.worst, n.orthogonality_error);
+    }
+    return {Quat::from_matrix(n.R), m.topRightCorner<3, 1>() * to_session};
+  }
+  const std::vector<double> r(v.begin() + 3, v.end());
+  if (c.kind == Kind::quat_wxyz || c.kind == Kind::quat_xyzw) {
+    const Quat q = c.kind == Kind::quat_wxyz ? Quat{r[0], r[1], r[2], r[3]} : Quat{r[3], r[0], r[1], r[2]};
+    if (!(std::abs(q.norm() - 1) <= quaternion_norm_tolerance))
+      bad(where, fmt::format("quaternion norm {:.3g} outside [0.9, 1.1]", q.norm()));
+  }
+  if (c.kind == Kind::euler && !c.degrees)
+    for (double a : r)
+      if (std::abs(a) > 2 * std::numbers::pi + 1e-9)
+        bad(where, fmt::format("angle {:g} is beyond 2 pi: are these degrees ({} reads radians)?", a, to_string(c)));
+  if (c.kind == Kind::rotation_vector && Eigen::Vector3d(r[0], r[1], r[2]).norm() > 1e6)
+    bad(where, "the rotation vector is too long to be an angle in radians");
+  return {decode_rotation(r, c), Eigen::Vector3d(v[0], v[1], v[2]) * to_session};
+}
+
+/// Reads `[t] x y z <rotation>` rows (or `[t] m00 ... m33`), comma- (csv) or whitespace-separated
+/// (tum); lengths multiplied by `to_session`. Every row has a time or none does.
+std::vector<Stamped> read_pose_rows(const std::string& path, bool csv, const RotationConvention& c, double to_session) {
   const std::string text = read_file(path);
   std::istringstream in(text);
   std::string line;
   int line_no = 0;
   bool first = true;
   std::vector<Stamped> rows;
+  const std::size_t pose_columns = c.kind == RotationConvention::Kind::matrix ? 16 : 3 + c.size();
+  std::optional<bool> timed;
+  Projections projections;
   while (std::getline(in, line)) {
     ++line_no;
     const std::string where = fmt::format("{}:{}", path, line_no);
     const std::string t = trim(line);
     if (t.empty() || t[0] == '#' || t[0] == '%') continue;
     std::vector<std::string> fields;
-    if (csv) {
-      std::istringstream ls(t);
-      std::string f;
+    std::istringstream ls(t);
+    std::string f;
+    if (csv)
       while (std::getline(ls, f, ',')) fields.push_back(f);
-    } else {
-      std::istringstream ls(t);
-      std::string f;
+    else
       while (ls >> f) fields.push_back(f);
-    }
     if (first) {
       first = false;
       // A header line (e.g. "t, x, y, z, q_x, q_y, q_z, q_w") starts with a non-number.
@@ -210,30 +265,48 @@ std::vector<Stamped> read_stamped(const std::string& path, bool csv) {
       std::strtod(f0.c_str(), &end);
       if (!f0.empty() && end == f0.c_str()) continue;
     }
-    if (fields.size() != 8)
-      bad(where, fmt::format("expected 8 {} values (t x y z qx qy qz qw), got {}",
-                             csv ? "comma-separated" : "space-separated", fields.size()));
-    double v[8];
-    for (std::size_t i = 0; i < 8; ++i) v[i] = parse_number(fields[i], fmt::format("{} column {}", where, i + 1));
-    rows.push_back({v[0], Pose{checked_quat(v[7], v[4], v[5], v[6], where), Eigen::Vector3d(v[1], v[2], v[3])}});
+    const bool has_time = fields.size() == pose_columns + 1;
+    if (fields.size() != pose_columns && !has_time)
+      bad(where, fmt::format("expected {} or {} {} values ([t] {}), got {}", pose_columns, pose_columns + 1,
+                             csv ? "comma-separated" : "space-separated",
+                             c.kind == RotationConvention::Kind::matrix ? "and the 16 of a 4x4 matrix row by row"
+                                                                        : "x y z and " + to_string(c),
+                             fields.size()));
+    if (timed && *timed != has_time)
+      bad(where, fmt::format("{} values where the rows before have {}: every row needs a time or none", fields.size(),
+                             *timed ? pose_columns + 1 : pose_columns));
+    timed = has_time;
+    std::vector<double> v;
+    for (std::size_t i = 0; i < fields.size(); ++i)
+      v.push_back(parse_number(fields[i], fmt::format("{} column {}", where, i + 1)));
+    Stamped row;
+    if (has_time) {
+      row.time = v.front();
+      v.erase(v.begin());
+    }
+    row.pose = row_pose(v, c, to_session, where, projections);
+    rows.push_back(row);
   }
   if (rows.empty()) bad(path, "no poses");
+  projections.note(path);
+  if (!*timed) return rows;
   // Logged streams arrive out of order or with repeated (rounded) time stamps: sorted by time,
   // the first of equal stamps kept, and said so.
   std::size_t unordered = 0;
-  for (std::size_t i = 1; i < rows.size(); ++i) unordered += rows[i].time < rows[i - 1].time ? 1 : 0;
+  for (std::size_t i = 1; i < rows.size(); ++i) unordered += *rows[i].time < *rows[i - 1].time ? 1 : 0;
   std::vector<std::size_t> order(rows.size());
   for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return rows[a].time < rows[b].time || (rows[a].time == rows[b].time && a < b);
+    return *rows[a].time < *rows[b].time || (*rows[a].time == *rows[b].time && a < b);
   });
   std::vector<Stamped> sorted;
   sorted.reserve(rows.size());
   for (std::size_t i : order) sorted.push_back(rows[i]);
   rows = std::move(sorted);
   const std::size_t before = rows.size();
-  rows.erase(std::unique(rows.begin(), rows.end(), [](const Stamped& a, const Stamped& b) { return a.time == b.time; }),
-             rows.end());
+  rows.erase(
+      std::unique(rows.begin(), rows.end(), [](const Stamped& a, const Stamped& b) { return *a.time == *b.time; }),
+      rows.end());
   if (unordered > 0 || rows.size() < before)
     fmt::print(stderr, "hec: {}: {} rows out of time order sorted, {} rows repeating a time stamp dropped\n", path,
                unordered, before - rows.size());
@@ -241,22 +314,57 @@ std::vector<Stamped> read_stamped(const std::string& path, bool csv) {
 }
 
 Session import_stamped(const std::string& hand_file, const std::string& camera_file, const ImportOptions& o, bool csv) {
-  const auto hand = read_stamped(hand_file, csv);
-  const auto cam = read_stamped(camera_file, csv);
+  const std::string robot_unit = o.robot_unit.value_or(o.input_unit);
+  const std::string camera_unit = o.camera_unit.value_or(o.input_unit);
+  const double robot_m = input_metres_per_unit(robot_unit, "--robot-unit");
+  const double camera_m = input_metres_per_unit(camera_unit, "--camera-unit");
   Session s;
-  s.length_unit = o.input_unit;
-  metres_per_unit(s.length_unit);
+  // The session's unit: asked for, or the robot file's when it is one a session can hold.
+  s.length_unit = o.session_unit.value_or(robot_unit == "m" || robot_unit == "mm" ? robot_unit : "m");
+  const double session_m = metres_per_unit(s.length_unit);
+  auto hand = read_pose_rows(hand_file, csv, o.robot_rotation, robot_m / session_m);
+  const auto cam = read_pose_rows(camera_file, csv, o.camera_rotation, camera_m / session_m);
+  if (o.robot_files_hold_hand_T_base)
+    for (auto& h : hand) h.pose = h.pose.inverse();
   s.setup = o.setup.value_or(Setup::eye_in_hand);
-  if (!o.nearest_pairs) {
+  const auto camera_pose = [&](const Pose& p) { return o.camera_files_hold_target_T_camera ? p.inverse() : p; };
+  s.import = ImportRecord{
+      csv ? "csv" : "tum",
+      {hand_file, o.robot_rotation, robot_unit, o.robot_files_hold_hand_T_base ? "hand_T_base" : "base_T_hand"},
+      {camera_file, o.camera_rotation, camera_unit,
+       o.camera_files_hold_target_T_camera ? "target_T_camera" : "camera_T_target"}};
+  const bool timed = hand.front().time && cam.front().time;
+  Pairing pairing = o.pairing;
+  if (!timed) {
+    if (o.pairing_given && o.pairing != Pairing::index)
+      bad(hand.front().time ? camera_file : hand_file,
+          "no time column, so the rows can only be paired in order (--pairing index)");
+    pairing = Pairing::index;
+  }
+  if (pairing == Pairing::index) {
+    if (hand.size() != cam.size())
+      bad(camera_file, fmt::format("{} poses, but {} has {}: pairing by index needs as many rows in both", cam.size(),
+                                   hand_file, hand.size()));
+    for (std::size_t i = 0; i < hand.size(); ++i) {
+      SessionFrame f;
+      f.index = static_cast<int>(i);
+      f.time = hand[i].time;
+      f.base_T_hand = hand[i].pose;
+      f.camera_T_target = camera_pose(cam[i].pose);
+      s.frames.push_back(std::move(f));
+    }
+    return finish(std::move(s), o);
+  }
+  if (pairing == Pairing::stream) {
     // Two streams on their own clocks: the hand poses are the robot stream, every camera pose a
     // frame at its time; hec calibrate interpolates and finds the time offset.
     if (hand.size() < 2) bad(hand_file, "a robot stream needs at least 2 poses, found 1");
-    for (const Stamped& h : hand) s.robot_stream.push_back({h.time, h.pose, {}});
+    for (const Stamped& h : hand) s.robot_stream.push_back({*h.time, h.pose, {}});
     for (const Stamped& c : cam) {
       SessionFrame f;
       f.index = static_cast<int>(s.frames.size());
       f.time = c.time;
-      f.camera_T_target = o.camera_files_hold_target_T_camera ? c.pose.inverse() : c.pose;
+      f.camera_T_target = camera_pose(c.pose);
       s.frames.push_back(std::move(f));
     }
     return finish(std::move(s), o);
@@ -264,11 +372,11 @@ Session import_stamped(const std::string& hand_file, const std::string& camera_f
   std::vector<bool> used(cam.size(), false);
   for (const Stamped& h : hand) {
     const auto it =
-        std::lower_bound(cam.begin(), cam.end(), h.time, [](const Stamped& c, double t) { return c.time < t; });
+        std::lower_bound(cam.begin(), cam.end(), *h.time, [](const Stamped& c, double t) { return *c.time < t; });
     std::size_t best = cam.size();
     double best_dt = o.max_time_difference;
     for (auto c = (it == cam.begin() ? it : it - 1); c != cam.end() && c <= it; ++c) {
-      const double dt = std::abs(c->time - h.time);
+      const double dt = std::abs(*c->time - *h.time);
       if (dt <= best_dt) {
         best_dt = dt;
         best = static_cast<std::size_t>(c - cam.begin());
@@ -280,7 +388,7 @@ Session import_stamped(const std::string& hand_file, const std::string& camera_f
     f.index = static_cast<int>(s.frames.size());
     f.time = h.time;
     f.base_T_hand = h.pose;
-    f.camera_T_target = o.camera_files_hold_target_T_camera ? cam[best].pose.inverse() : cam[best].pose;
+    f.camera_T_target = camera_pose(cam[best].pose);
     s.frames.push_back(std::move(f));
   }
   if (s.frames.empty())
@@ -314,6 +422,8 @@ Session import_visp(const std::string& folder, const ImportOptions& o) {
   Session s;
   s.length_unit = "m";
   s.setup = o.setup.value_or(Setup::eye_in_hand);
+  const RotationConvention theta_u{RotationConvention::Kind::rotation_vector};
+  s.import = ImportRecord{"visp", {folder, theta_u, "m", "base_T_hand"}, {folder, theta_u, "m", "camera_T_target"}};
   if (!fpe.empty()) {
     // Poses only: fPe = base_T_hand, cPo = camera_T_target.
     for (const auto& [n, path] : fpe) {
@@ -362,6 +472,8 @@ Session import_moveit(const std::string& file, const ImportOptions& o) {
   Session s;
   s.length_unit = "m";
   s.setup = o.setup.value_or(Setup::eye_to_hand);
+  const RotationConvention matrix{RotationConvention::Kind::matrix};
+  s.import = ImportRecord{"moveit", {file, matrix, "m", "base_T_hand"}, {file, matrix, "m", "camera_T_target"}};
   for (std::size_t i = 0; i < doc.size(); ++i) {
     const auto& sample = doc[i];
     const std::string where = fmt::format("{}: sample {}", file, i);

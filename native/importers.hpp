@@ -8,16 +8,37 @@
 
 namespace hec::cli {
 
+/// How csv and tum rows are paired into frames.
+enum class Pairing {
+  stream,   ///< the hand file is the robot stream, every camera row a frame with its time
+  nearest,  ///< hand and camera rows whose time stamps differ by at most max_time_difference
+  index,    ///< row i of the hand file with row i of the camera file (files without times too)
+};
+
 /// What the command line says where a format does not.
 struct ImportOptions {
-  std::optional<Setup> setup;                     ///< empty: the format's default
-  std::string input_unit = "m";                   ///< csv, tum: unit of the translations in the files
-  std::optional<std::string> session_unit;        ///< unit written; empty: the input's unit
-  bool nearest_pairs = false;                     ///< csv, tum: pair by nearest time stamp instead of a robot stream
-  double max_time_difference = 0.01;              ///< csv, tum, nearest pairs: pairing tolerance in seconds
-  bool camera_files_hold_target_T_camera = true;  ///< csv, tum: second file is the camera pose in the target frame
-  std::string output_path;                        ///< where the session goes (image paths are relative to it)
+  std::optional<Setup> setup;                          ///< empty: the format's default
+  std::string input_unit = "m";                        ///< csv, tum: unit of the translations in both files
+  std::optional<std::string> robot_unit, camera_unit;  ///< csv, tum: per file (m, mm, cm, in), over input_unit
+  std::optional<std::string> session_unit;             ///< unit written; empty: the robot file's unit (m or mm)
+  Pairing pairing = Pairing::stream;                   ///< csv, tum; files without times are paired by index
+  bool pairing_given = false;                          ///< the command line chose the pairing
+  double max_time_difference = 0.01;                   ///< csv, tum, nearest pairs: pairing tolerance in seconds
+  bool camera_files_hold_target_T_camera = true;       ///< csv, tum: second file is the camera pose in the target frame
+  bool robot_files_hold_hand_T_base = false;           ///< csv, tum: the first file holds the inverse robot poses
+  /// csv, tum: how each file writes its rotations (the ethz-asl and TUM layouts: x y z w).
+  RotationConvention robot_rotation{RotationConvention::Kind::quat_xyzw};
+  RotationConvention camera_rotation{RotationConvention::Kind::quat_xyzw};
+  std::string camera_info_path;  ///< intrinsics from a ROS camera_info YAML or an OpenCV FileStorage file
+  std::string output_path;       ///< where the session goes (image paths are relative to it)
 };
+
+/// Intrinsics from a ROS camera_info YAML (ROS 1 camera_calibration_parsers or a ROS 2 message:
+/// image_width/width, camera_matrix/k, distortion_coefficients/d, plumb_bob or rational
+/// polynomial) or an OpenCV FileStorage file, YAML or XML (camera_matrix / cameraMatrix / K,
+/// distortion_coefficients / dist_coeffs / distCoeffs / D, image_width and image_height, or
+/// width and height, or image_size). Throws Failure naming the file and the field.
+CameraInfo read_camera_info(const std::string& path);
 
 /// A folder of ViSP pose files (pose_fPe_N + pose_cPo_N, or *_pose_rPe_N with images).
 Session import_visp(const std::string& folder, const ImportOptions& options);

@@ -55,7 +55,9 @@ void require_length_unit(const std::string& length_unit) {
   using Kind = hec::CalibrationError::Kind;
   if (e.kind() == Kind::invalid_input) throw py::value_error(e.what());
   const py::object cls = py::module_::import("hec").attr("CalibrationError");
-  PyErr_SetObject(cls.ptr(), cls(e.what(), std::string(hec::to_string(e.kind()))).ptr());
+  // The input doctor's findings (the likely cause) as the JSON of `hec calibrate --json`.
+  PyErr_SetObject(cls.ptr(),
+                  cls(e.what(), std::string(hec::to_string(e.kind())), hec::calibration_error_to_json(e)).ptr());
   throw py::error_already_set();
 }
 

@@ -709,23 +709,46 @@ CalibrationResult calibrate(std::span<const Eigen::Matrix4d> base_T_hand,
   if (!frame_index.empty() && frame_index.size() != base_T_hand.size())
     fail(CalibrationError::Kind::invalid_input, "frame_index has " + std::to_string(frame_index.size()) +
                                                     " entries for " + std::to_string(base_T_hand.size()) + " poses");
-  auto rigid = [](const Eigen::Matrix4d& m, std::size_t i, const char* name) {
+  // Exported numbers are rounded: a rotation printed with 6 decimals is not exactly orthonormal.
+  // What rounding explains is taken as the nearest rotation (and said so once, in a note); a
+  // scale, a shear or a reflection is refused.
+  std::size_t projected = 0;
+  double worst = 0;
+  auto rigid = [&](const Eigen::Matrix4d& m, std::size_t i, const char* name) {
     const std::string where = std::string(name) + "[" + std::to_string(i) + "]";
     if (!m.allFinite()) fail(CalibrationError::Kind::invalid_input, where + ": non-finite entries");
-    const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
-    if (!((R.transpose() * R - Eigen::Matrix3d::Identity()).lpNorm<Eigen::Infinity>() <= 1e-6) ||
-        !(R.determinant() > 0))
-      fail(CalibrationError::Kind::invalid_input, where + ": the upper-left 3x3 block is not a rotation");
+    const NearestRotation n = nearest_rotation(m.topLeftCorner<3, 3>());
+    if (n.determinant <= 0)
+      fail(CalibrationError::Kind::invalid_input, where + ": the upper-left 3x3 block is not a rotation (determinant " +
+                                                      short_number(n.determinant) +
+                                                      (n.determinant < 0 ? ": a reflection)" : ")"));
+    if (!is_near_rotation(n))
+      fail(CalibrationError::Kind::invalid_input,
+           where + ": the upper-left 3x3 block is not a rotation (|R^T R - I| = " +
+               short_number(n.orthogonality_error) + ": a scale or a shear, more than rounding explains)");
     if (!(m.row(3) == Eigen::RowVector4d(0, 0, 0, 1)))
       fail(CalibrationError::Kind::invalid_input, where + ": the last row is not 0 0 0 1");
-    return Pose::from_matrix(m);
+    if (n.orthogonality_error > 1e-9) {
+      ++projected;
+      worst = std::max(worst, n.orthogonality_error);
+    }
+    return Pose{Quat::from_matrix(n.R), m.topRightCorner<3, 1>()};
   };
   std::vector<Observation> frames;
   frames.reserve(base_T_hand.size());
   for (std::size_t i = 0; i < base_T_hand.size(); ++i)
     frames.push_back({frame_index.empty() ? static_cast<int>(i) : frame_index[i],
                       rigid(base_T_hand[i], i, "base_T_hand"), rigid(camera_T_target[i], i, "camera_T_target")});
-  return calibrate(frames, setup, options);
+  CalibrationResult r = calibrate(frames, setup, options);
+  if (projected) {
+    QualityFinding note;
+    note.code = "rotations_projected";
+    note.text = std::to_string(projected) + " of the " + std::to_string(2 * frames.size()) +
+                " rotation matrices were orthonormal only to rounding (|R^T R - I| up to " + short_number(worst) +
+                "): the nearest rotations were used";
+    r.quality.findings.push_back(std::move(note));
+  }
+  return r;
 }
 
 }  // namespace hec

@@ -31,16 +31,26 @@ Quat fixed_rotation(const Quat& q, const std::optional<RotationFix>& fix, const 
   return reread_rotation(q, read, fix->as);
 }
 
+/// A pose with its rotation corrected as the file wrote it: when the session holds the file's
+/// pose inverted, inverted back first and again after.
+Pose fixed_side(const Pose& p, const std::optional<RotationFix>& fix, const RotationConvention& read,
+                bool file_inverted) {
+  if (!fix) return p;
+  Pose file = file_inverted ? p.inverse() : p;
+  file.q = fixed_rotation(file.q, fix, read);
+  return file_inverted ? file.inverse() : file;
+}
+
 }  // namespace
 
 Pose corrected_robot_pose(const Pose& p, const InputCorrection& c, const ReadConventions& read) {
-  Pose out{fixed_rotation(p.q, c.robot_rotation, read.robot), p.t};
+  Pose out = fixed_side(p, c.robot_rotation, read.robot, read.robot_inverted);
   if (c.invert_robot) out = out.inverse();
   return out.scaled(c.robot_length_scale);
 }
 
 Pose corrected_camera_pose(const Pose& p, const InputCorrection& c, const ReadConventions& read) {
-  Pose out{fixed_rotation(p.q, c.camera_rotation, read.camera), p.t};
+  Pose out = fixed_side(p, c.camera_rotation, read.camera, read.camera_inverted);
   if (c.invert_camera) out = out.inverse();
   return out.scaled(c.camera_length_scale);
 }
@@ -97,8 +107,8 @@ constexpr double finding_ratio = 4, ambiguity_ratio = 1.6;
 constexpr double rotation_floor_deg = 0.05, translation_floor = 0.004;
 /// Length factors: a mismatch beyond 5 % is alarming, 1 to 5 % a note, both only when significant.
 constexpr double alarming_scale = 0.05, noted_scale = 0.01, scale_significance = 4;
-/// A factor within 2 % of a unit ratio is that ratio.
-constexpr double unit_snap = 0.02;
+/// A factor within 25 % of a unit ratio is that ratio (unit_ratio_near).
+constexpr double unit_snap = 1.25;
 /// A length factor needs this many frames (its jackknife sigma is meaningless over fewer).
 constexpr std::size_t min_scale_frames = 8;
 /// Fewer motions than this (or frames) leave too little to tell readings apart.
@@ -629,11 +639,11 @@ constexpr std::array<UnitRatio, 8> unit_ratios{{{1000, "millimetres", "metres"},
                                                 {100, "centimetres", "metres"},
                                                 {0.01, "metres", "centimetres"}}};
 
-/// The unit ratio that a factor estimated with one-sigma `sigma` is: within 2 % or 3 sigma.
-const UnitRatio* unit_ratio_near(double f, double sigma) {
-  const double tolerance = std::max(unit_snap, 3 * sigma / f);
+/// The unit ratio a factor is: within 25 % of it. Unit ratios lie 2.5 times or more apart, and a
+/// mistaken unit far outweighs a coincidence of a scale that large with one.
+const UnitRatio* unit_ratio_near(double f) {
   for (const auto& u : unit_ratios)
-    if (std::abs(f / u.factor - 1) <= tolerance) return &u;
+    if (std::abs(std::log(f / u.factor)) <= std::log(unit_snap)) return &u;
   return nullptr;
 }
 
@@ -668,7 +678,7 @@ std::optional<InputFinding> length_finding(const ReadingFit& f, const InputCorre
   out.code = "length_scale_mismatch";
   out.factor = k;
   out.alarming = large && strong;
-  const UnitRatio* unit = out.alarming ? unit_ratio_near(k, sigma) : nullptr;
+  const UnitRatio* unit = out.alarming ? unit_ratio_near(k) : nullptr;
   const double applied = unit ? unit->factor : k;
   out.fix = base;
   // Which side to scale: the one whose positions do not fit the session's unit, else the camera
@@ -703,11 +713,16 @@ std::optional<InputFinding> length_finding(const ReadingFit& f, const InputCorre
   if (unit) {
     out.summary = "the camera's lengths look like " + std::string(unit->camera_unit) + " and the robot's like " +
                   unit->robot_unit;
+    const double rest = k / unit->factor;
     out.text = "the camera's translations are " + short_number(k) + " times the robot's (" + factor + ", from " +
                std::to_string(f.motions) + " motions): the camera poses are in " + unit->camera_unit +
                " and the robot poses in " + unit->robot_unit + "; the fix scales the " +
                (scale_robot ? "robot's translations by " + short_number(applied)
                             : "camera's translations by " + short_number(1 / applied));
+    if (std::abs(rest - 1) > noted_scale && std::abs(rest - 1) > scale_significance * sigma / unit->factor)
+      out.text += " (the " + percent_text(std::abs(rest - 1)) +
+                  " left beyond the unit is a scale of its own: check "
+                  "target.square after the fix)";
   } else {
     out.summary = "the camera's lengths are " + short_number(k) + " times the robot's";
     out.text = "the camera's translations are " + short_number(k) + " times the robot's (" + factor + ", from " +

@@ -54,6 +54,9 @@ struct InputCorrection {
 struct ReadConventions {
   RotationConvention robot = session_rotation_convention;
   RotationConvention camera = session_rotation_convention;
+  /// The session holds the inverse of what the file wrote (an import of hand_T_base or of
+  /// target_T_camera): rotations are re-read in the file's frame.
+  bool robot_inverted = false, camera_inverted = false;
 };
 
 /// A robot pose (base_T_hand as given) with the robot's part of a correction applied.

@@ -24,6 +24,8 @@ ReadConventions read_conventions(const Session& s) {
   if (s.import) {
     r.robot = s.import->robot.rotation;
     r.camera = s.import->camera.rotation;
+    r.robot_inverted = s.import->robot.poses == "hand_T_base";
+    r.camera_inverted = s.import->camera.poses == "target_T_camera";
   }
   return r;
 }
@@ -170,6 +172,15 @@ Session apply_correction(const Session& s, const InputCorrection& c) {
       out.import->robot.rotation = c.robot_rotation->as;
     if (c.camera_rotation && c.camera_rotation->kind == RotationFix::Kind::reread)
       out.import->camera.rotation = c.camera_rotation->as;
+    // The file's poses are now held the other way round.
+    const auto flip = [](std::string& poses, const char* a, const char* b) {
+      if (poses == a)
+        poses = b;
+      else if (poses == b)
+        poses = a;
+    };
+    if (c.invert_robot) flip(out.import->robot.poses, "base_T_hand", "hand_T_base");
+    if (c.invert_camera) flip(out.import->camera.poses, "camera_T_target", "target_T_camera");
   }
   out.corrections.push_back({fix_options(c), describe(c, read)});
   return out;

@@ -22,11 +22,14 @@ __all__ = ["calibrate", "calibrate_session", "calibrate_hand_eye", "read_session
 
 class CalibrationError(Exception):
     """The data cannot determine the transform; `kind` says why: "degenerate" (e.g. parallel
-    rotation axes), "too_few_frames" or "too_few_motions"."""
+    rotation axes), "too_few_frames" or "too_few_motions". `findings` holds what the input
+    doctor found before the solve (as in `hec calibrate --json`: code, alarming, text, fix, ...),
+    the likely cause first."""
 
-    def __init__(self, message, kind):
+    def __init__(self, message, kind, error_json=None):
         super().__init__(message)
         self.kind = kind
+        self.findings = json.loads(error_json)["findings"] if error_json else []
 
 
 from . import _core  # noqa: E402  (after CalibrationError, which it raises)

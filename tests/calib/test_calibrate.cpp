@@ -205,7 +205,20 @@ TEST_CASE("calibrate from 4x4 matrices: the same result as from poses, bad matri
         "base_T_hand has 15 poses but camera_T_target 14");
   auto sheared = hand;
   sheared[4](0, 1) += 0.01;
-  CHECK(refused(sheared, camera) == "base_T_hand[4]: the upper-left 3x3 block is not a rotation");
+  CHECK(refused(sheared, camera) ==
+        "base_T_hand[4]: the upper-left 3x3 block is not a rotation (|R^T R - I| = 0.00927: a scale or a shear, more "
+        "than "
+        "rounding explains)");
+  auto mirrored = camera;
+  mirrored[6].col(0).head<3>() *= -1;
+  CHECK(refused(hand, mirrored) ==
+        "camera_T_target[6]: the upper-left 3x3 block is not a rotation (determinant -1: a reflection)");
+  // Rounding (6 decimals, as exports print them) is not refused: the nearest rotations, with a note.
+  auto rounded = hand;
+  for (auto& m : rounded) m = (m.array() * 1e6).round() / 1e6;
+  const CalibrationResult r_rounded = calibrate(rounded, camera, Setup::eye_in_hand);
+  CHECK(std::any_of(r_rounded.quality.findings.begin(), r_rounded.quality.findings.end(),
+                    [](const QualityFinding& f) { return f.code == "rotations_projected" && !f.alarming; }));
   auto projective = camera;
   projective[2](3, 0) = 0.5;
   CHECK(refused(hand, projective) == "camera_T_target[2]: the last row is not 0 0 0 1");

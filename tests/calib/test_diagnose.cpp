@@ -41,8 +41,10 @@ Viewing viewing_session(Setup setup, int n, unsigned seed, double rotation_noise
   auto random_axis = [&] { return Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized(); };
   Viewing v;
   v.setup = setup;
-  const Pose hand_side{Quat::from_axis_angle(random_axis(), std::abs(u(rng)) * 3), random_axis() * (60 + 30 * (1 + u(rng)))};
-  const Pose base_side{Quat::from_axis_angle(random_axis(), std::abs(u(rng)) * 3), random_axis() * (700 + 200 * u(rng))};
+  const Pose hand_side{Quat::from_axis_angle(random_axis(), std::abs(u(rng)) * 3),
+                       random_axis() * (60 + 30 * (1 + u(rng)))};
+  const Pose base_side{Quat::from_axis_angle(random_axis(), std::abs(u(rng)) * 3),
+                       random_axis() * (700 + 200 * u(rng))};
   if (setup == Setup::eye_in_hand) {
     v.X = hand_side;  // hand_T_camera
     v.Y = base_side;  // base_T_target
@@ -78,7 +80,8 @@ DiagnosisOptions mm_diagnosis() {
 const InputFinding* first_alarm(const InputDiagnosis& d) { return d.most_likely_cause(); }
 
 std::size_t alarms(const InputDiagnosis& d) {
-  return std::size_t(std::count_if(d.findings.begin(), d.findings.end(), [](const InputFinding& f) { return f.alarming; }));
+  return std::size_t(
+      std::count_if(d.findings.begin(), d.findings.end(), [](const InputFinding& f) { return f.alarming; }));
 }
 
 // ---- The mistakes, by the test's own arithmetic ----
@@ -123,7 +126,7 @@ Pose scaled(const Pose& p, double k) { return {p.q, p.t * k}; }
 struct Mistake {
   const char* name;
   Mutation apply;
-  const char* code;       // what the doctor must say
+  const char* code;          // what the doctor must say
   bool other_setup = false;  // the mutated session is given with the other setup
 };
 
@@ -154,9 +157,9 @@ bool same_frames(const std::vector<Observation>& a, const std::vector<Observatio
     if (angle_between(a[i].base_T_hand.q, b[i].base_T_hand.q) > tol) return false;
     if ((a[i].base_T_hand.t - b[i].base_T_hand.t).norm() > tol * (1 + b[i].base_T_hand.t.norm())) return false;
     if (bool(a[i].camera_T_target) != bool(b[i].camera_T_target)) return false;
-    if (a[i].camera_T_target && (angle_between(a[i].camera_T_target->q, b[i].camera_T_target->q) > tol ||
-                                 (a[i].camera_T_target->t - b[i].camera_T_target->t).norm() >
-                                     tol * (1 + b[i].camera_T_target->t.norm())))
+    if (a[i].camera_T_target &&
+        (angle_between(a[i].camera_T_target->q, b[i].camera_T_target->q) > tol ||
+         (a[i].camera_T_target->t - b[i].camera_T_target->t).norm() > tol * (1 + b[i].camera_T_target->t.norm())))
       return false;
   }
   return true;
@@ -211,7 +214,8 @@ TEST_CASE("a length factor is reported within 2 % and a unit ratio exactly") {
       REQUIRE(f->factor);
       CHECK(std::abs(*f->factor / k - 1) < 0.02);
       // Unit ratios are applied exactly; other factors as estimated.
-      const double applied = f->fix.camera_length_scale != 1 ? 1 / f->fix.camera_length_scale : f->fix.robot_length_scale;
+      const double applied =
+          f->fix.camera_length_scale != 1 ? 1 / f->fix.camera_length_scale : f->fix.robot_length_scale;
       if (k == 1000 || k == 0.001 || k == 25.4) CHECK(applied == doctest::Approx(k).epsilon(1e-12));
     }
 }
@@ -255,7 +259,8 @@ TEST_CASE("camera poses paired with the wrong robot poses: the shift is found, u
       CHECK(*f->shift == -k);
       const auto fixed = apply_correction(bad, f->fix, {});
       for (std::size_t i = 0; i < fixed.size(); ++i)
-        if (fixed[i].camera_T_target) CHECK(angle_between(fixed[i].camera_T_target->q, v.frames[i].camera_T_target->q) < 1e-12);
+        if (fixed[i].camera_T_target)
+          CHECK(angle_between(fixed[i].camera_T_target->q, v.frames[i].camera_T_target->q) < 1e-12);
     }
 }
 
@@ -265,12 +270,15 @@ TEST_CASE("Euler angles read in the wrong order: the convention they were writte
   const auto kuka_abc = [](const Eigen::Matrix3d& R) {
     return Eigen::Vector3d(std::atan2(R(1, 0), R(0, 0)), std::asin(-R(2, 0)), std::atan2(R(2, 1), R(2, 2)));
   };
-  const auto rpy_matrix = [](const Eigen::Vector3d& v) { return Eigen::Matrix3d(about(2, v[2]) * about(1, v[1]) * about(0, v[0])); };
+  const auto rpy_matrix = [](const Eigen::Vector3d& v) {
+    return Eigen::Matrix3d(about(2, v[2]) * about(1, v[1]) * about(0, v[0]));
+  };
   for (unsigned seed = 1; seed <= 6; ++seed) {
     CAPTURE(seed);
     const Viewing v = viewing_session(Setup::eye_in_hand, 20, seed);
     std::vector<Observation> bad = v.frames;
-    each_robot(bad, [&](const Pose& p) { return Pose{Quat::from_matrix(rpy_matrix(kuka_abc(p.rotation_matrix()))), p.t}; });
+    each_robot(bad,
+               [&](const Pose& p) { return Pose{Quat::from_matrix(rpy_matrix(kuka_abc(p.rotation_matrix()))), p.t}; });
     DiagnosisOptions o = mm_diagnosis();
     o.read.robot = *rotation_convention_from_string("fixed-xyz-deg");
     const InputDiagnosis d = diagnose_input(bad, v.setup, o);
@@ -283,7 +291,8 @@ TEST_CASE("Euler angles read in the wrong order: the convention they were writte
   }
 }
 
-TEST_CASE("no alarm on correct sessions: many seeds, spikes, narrow cones, noise, few frames" * doctest::test_suite("study")) {
+TEST_CASE("no alarm on correct sessions: many seeds, spikes, narrow cones, noise, few frames" *
+          doctest::test_suite("study")) {
   std::size_t sessions = 0, false_alarms = 0;
   auto check = [&](const std::vector<Observation>& frames, Setup setup, const char* kind) {
     ++sessions;
@@ -420,9 +429,12 @@ TEST_CASE("rotation conventions: every one writes and reads back, Euler angles a
   const double a = 0.3, b = -0.7, cc = 1.1;
   const Eigen::Matrix3d kuka = about(2, a) * about(1, b) * about(0, cc);
   const std::vector<double> abc{a, b, cc}, cba{cc, b, a};
-  CHECK(angle_between(decode_rotation(abc, *rotation_convention_from_string("euler-zyx-rad")), Quat::from_matrix(kuka)) < 1e-12);
-  CHECK(angle_between(decode_rotation(cba, *rotation_convention_from_string("fixed-xyz-rad")), Quat::from_matrix(kuka)) < 1e-12);
-  CHECK(angle_between(decode_rotation(cba, *rotation_convention_from_string("rpy-rad")), Quat::from_euler_rpy(cc, b, a)) < 1e-12);
+  CHECK(angle_between(decode_rotation(abc, *rotation_convention_from_string("euler-zyx-rad")),
+                      Quat::from_matrix(kuka)) < 1e-12);
+  CHECK(angle_between(decode_rotation(cba, *rotation_convention_from_string("fixed-xyz-rad")),
+                      Quat::from_matrix(kuka)) < 1e-12);
+  CHECK(angle_between(decode_rotation(cba, *rotation_convention_from_string("rpy-rad")),
+                      Quat::from_euler_rpy(cc, b, a)) < 1e-12);
   CHECK(!rotation_convention_from_string("euler-xxy-deg"));
   CHECK(!rotation_convention_from_string("euler-zyx"));
   CHECK(!rotation_convention_from_string("quat"));

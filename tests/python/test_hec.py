@@ -147,3 +147,41 @@ def test_degenerate_data_raise_calibration_error_with_its_kind():
     with pytest.raises(hec.CalibrationError) as e:
         hec.calibrate(hand[:2], camera[:2])
     assert e.value.kind == "too_few_frames"
+
+
+def test_rotations_rounded_as_exports_print_them_are_taken_and_said_so_once():
+    # Poses printed with 6 decimals (as OpenCV's own calibrateHandEye regression data): not exactly
+    # orthonormal. cv2 takes them; so does hec, with a note, and the result is as accurate.
+    hand, camera, X = poses(12, 4)
+    r_exact = hec.calibrate(hand, camera)
+    r = hec.calibrate(np.round(hand, 6), np.round(camera, 6))
+    notes = [f for f in r.quality["findings"] if f["code"] == "rotations_projected"]
+    assert len(notes) == 1 and not notes[0]["alarming"]
+    assert angle_deg(r.X[:3, :3], r_exact.X[:3, :3]) < 1e-3
+    R, t = hec.calibrate_hand_eye(list(np.round(hand[:, :3, :3], 6)), list(np.round(hand[:, :3, 3], 6)),
+                                  list(np.round(camera[:, :3, :3], 6)), list(np.round(camera[:, :3, 3], 6)))
+    assert angle_deg(R, X[:3, :3]) < 1e-3
+    # What no rounding explains is refused, named.
+    scaled = camera.copy()
+    scaled[3, :3, :3] *= 1.01
+    with pytest.raises(ValueError, match=r"camera_T_target\[3\]: .*not a rotation .*a scale or a shear"):
+        hec.calibrate(hand, scaled)
+    mirrored = hand.copy()
+    mirrored[5, :3, 0] *= -1
+    with pytest.raises(ValueError, match=r"base_T_hand\[5\]: .*reflection"):
+        hec.calibrate(mirrored, camera)
+
+
+def test_the_input_doctor_names_inverted_poses_from_python_too():
+    hand, camera, X = poses(15, 6, noise_rad=1e-4, noise_m=1e-4)
+    inverted = np.linalg.inv(camera)
+    try:
+        r = hec.calibrate(hand, inverted)
+        findings = r.quality["findings"]
+    except hec.CalibrationError as e:
+        findings = e.findings
+    alarms = [f for f in findings if f["alarming"]]
+    assert alarms and alarms[0]["code"] in ("camera_poses_inverted", "robot_poses_inverted", "setup_mismatch")
+    assert alarms[0]["fix"].startswith("hec fix ")
+    # The correct poses: no alarm.
+    assert not [f for f in hec.calibrate(hand, camera).quality["findings"] if f["alarming"]]

@@ -14,3 +14,14 @@ add_test(NAME test_tool_importers COMMAND test_tool "--test-case=visp*,moveit*,u
 add_test(NAME test_tool_workflow COMMAND test_tool "--test-case=bad importer*,simulate*,experiment*")
 add_test(NAME test_tool_guidance COMMAND test_tool "--test-case=verdict*,next-pose*")
 add_test(NAME test_tool_streams COMMAND test_tool "--test-case=streams*")
+
+# The input doctor end to end on every shipped real set (tests/data), through hec and hec-vision.
+add_executable(test_doctor test_doctor.cpp)
+target_link_libraries(test_doctor PRIVATE hec_test_main hec_core)
+target_include_directories(test_doctor PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+target_compile_definitions(test_doctor PRIVATE HEC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" HEC_BINARY_DIR="${PROJECT_BINARY_DIR}")
+hec_warnings(test_doctor)
+add_dependencies(test_doctor hec hec-vision)
+add_test(NAME test_doctor_real_sets COMMAND test_doctor "--test-case=the shipped*,every mistake*")
+add_test(NAME test_doctor_imports COMMAND test_doctor "--test-case=an import*,robot poses exported*,a misread*,hec fix*")
+set_tests_properties(test_doctor_real_sets test_doctor_imports PROPERTIES TIMEOUT 900)

@@ -470,7 +470,7 @@ TEST_CASE("bad importer input: exit 2 naming the file and line or sample") {
   const Run c = run_hec("import csv " + quoted(tmp("short.csv")) + " " + quoted(tmp("short.csv")) + " -o " +
                         quoted(tmp("x.json")));
   CHECK(c.status == 2);
-  CHECK(c.err.find("short.csv:2: expected 8 comma-separated values") != std::string::npos);
+  CHECK(c.err.find("short.csv:2: expected 7 or 8 comma-separated values") != std::string::npos);
   write(tmp("zero-q.tum"), "1.0 0 0 0 0 0 0 0\n");
   const Run t = run_hec("import tum " + quoted(tmp("zero-q.tum")) + " " + quoted(tmp("zero-q.tum")) + " -o " +
                         quoted(tmp("x.json")));
