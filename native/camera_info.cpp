@@ -27,10 +27,10 @@ struct Fields {
 };
 
 /// The field names tools use for the same thing.
-const std::vector<std::string> matrix_names{"camera_matrix", "cameraMatrix", "Camera_Matrix", "K", "k", "intrinsic",
-                                            "intrinsics"};
-const std::vector<std::string> distortion_names{"distortion_coefficients", "dist_coeffs", "distCoeffs",
-                                                "Distortion_Coefficients", "D", "d", "distortion"};
+const std::vector<std::string> matrix_names{"camera_matrix", "cameraMatrix", "Camera_Matrix", "K", "k",
+                                            "intrinsic",     "intrinsics"};
+const std::vector<std::string> distortion_names{
+    "distortion_coefficients", "dist_coeffs", "distCoeffs", "Distortion_Coefficients", "D", "d", "distortion"};
 
 double number_of(const YAML::Node& n, const std::string& where) {
   try {
@@ -52,10 +52,39 @@ std::vector<double> numbers_of(const YAML::Node& n, const std::string& where) {
   return out;
 }
 
+/// yaml-cpp parses nested flows and blocks by recursion: a file nested deeper than any
+/// intrinsics file is refused before it is parsed (a stack overflow is no error message).
+void check_nesting(const std::string& text, const std::string& path) {
+  int depth = 0;
+  std::size_t indent = 0;
+  bool line_start = true;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '\n') {
+      line_start = true;
+      indent = 0;
+      continue;
+    }
+    if (line_start && (c == ' ' || c == '-')) {
+      if (++indent > 200) bad(path, "nested or indented deeper than an intrinsics file is");
+      continue;
+    }
+    line_start = false;
+    if (c == '[' || c == '{') {
+      if (++depth > 16) bad(path, "nested deeper than an intrinsics file is");
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+}
+
 Fields read_yaml(const std::string& text, const std::string& path) {
+  if (text.size() > (1u << 20)) bad(path, "larger than 1 MB: not an intrinsics file");
+  check_nesting(text, path);
   // OpenCV writes a "%YAML:1.0" directive, which is not YAML's spelling ("%YAML 1.0").
   std::string body = text;
-  if (body.rfind("%YAML:", 0) == 0) body = body.substr(body.find('\n') == std::string::npos ? body.size() : body.find('\n'));
+  if (body.rfind("%YAML:", 0) == 0)
+    body = body.substr(body.find('\n') == std::string::npos ? body.size() : body.find('\n'));
   YAML::Node doc;
   try {
     doc = YAML::Load(body);
@@ -111,6 +140,7 @@ std::vector<double> xml_numbers(const pugi::xml_node& n, const std::string& wher
 }
 
 Fields read_xml(const std::string& text, const std::string& path) {
+  if (text.size() > (1u << 20)) bad(path, "larger than 1 MB: not an intrinsics file");
   pugi::xml_document doc;
   const pugi::xml_parse_result r = doc.load_buffer(text.data(), text.size());
   if (!r) bad(path, fmt::format("not XML: {} at byte {}", r.description(), r.offset));

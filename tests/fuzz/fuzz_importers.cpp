@@ -11,6 +11,7 @@
 
 #include "fuzz_input.hpp"
 #include "importers.hpp"
+import hec;
 import hec.session;
 
 namespace {
@@ -28,14 +29,42 @@ hec::Session run(const std::vector<std::string>& parts, const hec::cli::ImportOp
 #elif HEC_FUZZ_FORMAT == 2  // moveit: one pose_samples.json
   hec::fuzz::write_file(dir / "pose_samples.json", parts[0]);
   return hec::cli::import_moveit((dir / "pose_samples.json").string(), o);
-#else                       // csv (3) and tum (4): hand file, NUL, camera file
+#elif HEC_FUZZ_FORMAT == 5  // camera_info: a ROS camera_info YAML or an OpenCV FileStorage file
+  hec::fuzz::write_file(dir / "camera.yaml", parts[0]);
+  hec::Session s;
+  s.frames.push_back({});
+  s.frames[0].base_T_hand = hec::Pose::identity();
+  s.camera = hec::cli::read_camera_info((dir / "camera.yaml").string());
+  (void)o;
+  return s;
+#else  // csv (3) and tum (4): hand file, NUL, camera file[, NUL, the rotation convention and pairing as two bytes]
   const fs::path hand = dir / "hand.txt", camera = dir / "camera.txt";
   hec::fuzz::write_file(hand, parts[0]);
   hec::fuzz::write_file(camera, parts.size() > 1 ? parts[1] : std::string());
+  hec::cli::ImportOptions with = o;
+  if (parts.size() > 2 && !parts[2].empty()) {
+    std::vector<hec::RotationConvention> all{{hec::RotationConvention::Kind::quat_xyzw},
+                                             {hec::RotationConvention::Kind::quat_wxyz},
+                                             {hec::RotationConvention::Kind::rotation_vector},
+                                             {hec::RotationConvention::Kind::matrix}};
+    for (bool degrees : {true, false})
+      for (const auto& c : hec::euler_conventions(degrees)) all.push_back(c);
+    const auto pick = static_cast<unsigned char>(parts[2][0]);
+    with.robot_rotation = all[pick % all.size()];
+    with.camera_rotation = all[(pick / 7) % all.size()];
+    if (parts[2].size() > 1) {
+      const auto p = static_cast<unsigned char>(parts[2][1]);
+      with.pairing = p % 3 == 0   ? hec::cli::Pairing::stream
+                     : p % 3 == 1 ? hec::cli::Pairing::nearest
+                                  : hec::cli::Pairing::index;
+      with.pairing_given = (p & 4) != 0;
+      with.robot_unit = (p & 8) ? "mm" : "in";
+    }
+  }
 #if HEC_FUZZ_FORMAT == 3
-  return hec::cli::import_csv(hand.string(), camera.string(), o);
+  return hec::cli::import_csv(hand.string(), camera.string(), with);
 #else
-  return hec::cli::import_tum(hand.string(), camera.string(), o);
+  return hec::cli::import_tum(hand.string(), camera.string(), with);
 #endif
 #endif
 }

@@ -104,7 +104,8 @@ void shift_camera(json& s, int k) {
   const int n = int(frames.size());
   for (int i = 0; i < n; ++i) {
     const int j = i + k;
-    s["frames"][std::size_t(i)]["camera_T_target"] = j >= 0 && j < n ? frames[std::size_t(j)]["camera_T_target"] : json();
+    s["frames"][std::size_t(i)]["camera_T_target"] =
+        j >= 0 && j < n ? frames[std::size_t(j)]["camera_T_target"] : json();
     s["frames"][std::size_t(i)].erase("corners");
   }
 }
@@ -129,13 +130,17 @@ std::vector<Mistake> mistakes() {
        {"setup_mismatch"}},
       // The rotation conventions are those of the session file itself, as a user's own script writes
       // it (no import record: the quaternions read w x y z).
-      {"robot rotations transposed", [](json& s) { s.erase("import"), each_robot(s, transposed); },
+      {"robot rotations transposed",
+       [](json& s) { s.erase("import"), each_robot(s, transposed); },
        {"robot_rotation_convention"}},
-      {"camera rotations transposed", [](json& s) { s.erase("import"), each_camera(s, transposed); },
+      {"camera rotations transposed",
+       [](json& s) { s.erase("import"), each_camera(s, transposed); },
        {"camera_rotation_convention"}},
-      {"robot quaternions x y z w", [](json& s) { s.erase("import"), each_robot(s, xyzw_as_wxyz); },
+      {"robot quaternions x y z w",
+       [](json& s) { s.erase("import"), each_robot(s, xyzw_as_wxyz); },
        {"robot_rotation_convention"}},
-      {"camera quaternions x y z w", [](json& s) { s.erase("import"), each_camera(s, xyzw_as_wxyz); },
+      {"camera quaternions x y z w",
+       [](json& s) { s.erase("import"), each_camera(s, xyzw_as_wxyz); },
        {"camera_rotation_convention"}},
       {"camera 1000 times", [](json& s) { each_camera(s, [](const json& p) { return scaled(p, 1000); }); }, length},
       {"camera in inches", [](json& s) { each_camera(s, [](const json& p) { return scaled(p, 1 / 25.4); }); }, length},
@@ -271,14 +276,15 @@ TEST_CASE("every mistake on every shipped real session: named, fixed by the comm
       REQUIRE(fixed_session.contains("corrections"));
       const json again = calibrate_json(fixed);
       CHECK(first_alarm(again) == nullptr);
-      const json& reference = *std::min_element(references.begin(), references.end(), [&](const json& a, const json& b) {
-        return difference(again, a).second < difference(again, b).second;
-      });
+      const json& reference = *std::min_element(
+          references.begin(), references.end(),
+          [&](const json& a, const json& b) { return difference(again, a).second < difference(again, b).second; });
       const auto [rot, t] = difference(again, reference);
       // A length factor the fix estimates from the data (not a unit ratio) restores X within X's
       // uncertainty; so does a shift, which loses the frames at the ends; the rest exactly.
       const std::string fix_text = (*f)["fix"].get<std::string>();
-      const bool estimated_scale = fix_text.find("length-scale") != std::string::npos && m.name.find("1000") == std::string::npos &&
+      const bool estimated_scale = fix_text.find("length-scale") != std::string::npos &&
+                                   m.name.find("1000") == std::string::npos &&
                                    m.name.find("inches") == std::string::npos;
       if (m.name.find("frame") != std::string::npos) {
         CHECK(rot < 3 * sigma_r);
@@ -340,9 +346,10 @@ TEST_CASE("robot poses exported as KUKA A B C in mm, camera poses as OpenCV rvec
   }
   robot.close();
   cam.close();
-  const std::string common = "hec import csv '" + tmp("kuka.csv") + "' '" + tmp("rvec.csv") +
-                             "' --robot-unit mm --camera-unit m --camera-rotation rotvec --camera-poses camera_T_target "
-                             "--setup eye-to-hand -o ";
+  const std::string common =
+      "hec import csv '" + tmp("kuka.csv") + "' '" + tmp("rvec.csv") +
+      "' --robot-unit mm --camera-unit m --camera-rotation rotvec --camera-poses camera_T_target "
+      "--setup eye-to-hand -o ";
   const json clean = calibrate_json(real_sessions().at("moveit"));
   // Read right: the same X as MoveIt's own file gives.
   REQUIRE(run(common + "'" + tmp("kuka-right.json") + "' --robot-rotation euler-zyx-deg").status == 0);
@@ -386,7 +393,7 @@ TEST_CASE("a misread session that cannot be solved: exit 3, the likely cause on 
 
 TEST_CASE("hec fix: what it refuses, what it records, and nothing else changed") {
   const std::string in = real_sessions().at("visp-poses");
-  CHECK(run("hec fix '" + in + "' -o '" + tmp("x.json") + "'").status == 1);  // nothing asked
+  CHECK(run("hec fix '" + in + "' -o '" + tmp("x.json") + "'").status == 1);                      // nothing asked
   CHECK(run("hec fix '" + in + "' -o '" + tmp("x.json") + "' --setup eye-in-hand").status == 1);  // already
   CHECK(run("hec fix '" + in + "' -o '" + tmp("x.json") + "' --camera-length-scale -2").status == 1);
   CHECK(run("hec fix '" + in + "' -o '" + tmp("x.json") + "' --robot-rotation euler-zyq-deg").status == 1);

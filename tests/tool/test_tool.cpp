@@ -73,6 +73,20 @@ Run run_hec(const std::string& args) {
   return r;
 }
 
+/// Numbers joined by commas, in the shortest form that reads back (or with `decimals` fixed ones).
+std::string fmt_numbers(const std::vector<double>& v, int decimals = -1) {
+  std::string out;
+  char buf[64];
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    if (decimals >= 0)
+      std::snprintf(buf, sizeof buf, "%.*f", decimals, v[i]);
+    else
+      std::snprintf(buf, sizeof buf, "%.17g", v[i]);
+    out += (i ? "," : "") + std::string(buf);
+  }
+  return out;
+}
+
 std::size_t lines(const std::string& s) {
   std::size_t n = 0;
   for (char c : s) n += c == '\n';
@@ -409,6 +423,140 @@ TEST_CASE("csv and tum importers: the ViSP poses written as ethz-asl CSV and TUM
   const Run no_stream = run_hec("calibrate " + quoted(tmp("visp-ref.json")) + " --time-offset 0.01");
   CHECK(no_stream.status == 1);
   CHECK(no_stream.err.find("has no robot_stream") != std::string::npos);
+}
+
+TEST_CASE("csv importer: every rotation convention, per-file units, rows paired by index, intrinsics files") {
+  // The ViSP poses written out as robot controllers and tools write them, without time stamps.
+  const hec::Session visp =
+      hec::parse_session(slurp(import("visp", quoted(data_dir + "/visp-poses-eye-in-hand"), "visp-conv.json")));
+  const json reference = calibrate_json(tmp("visp-conv.json"));
+  // Rotation numbers by Eigen's arithmetic, independent of hec's conventions module.
+  const auto numbers = [](const Eigen::Matrix3d& R, const std::string& conv) -> std::vector<double> {
+    const Eigen::Quaterniond q(R);
+    const Eigen::AngleAxisd aa(R);
+    if (conv == "quat-xyzw") return {q.x(), q.y(), q.z(), q.w()};
+    if (conv == "quat-wxyz") return {q.w(), q.x(), q.y(), q.z()};
+    if (conv == "rotvec") return {aa.axis().x() * aa.angle(), aa.axis().y() * aa.angle(), aa.axis().z() * aa.angle()};
+    const double k = 180 / std::numbers::pi;
+    // KUKA A B C: R = Rz(A) Ry(B) Rx(C). Fanuc W P R and UR RPY: R = Rz(R) Ry(P) Rx(W), the same
+    // angles in the other order.
+    const double A = std::atan2(R(1, 0), R(0, 0)), B = std::asin(-R(2, 0)), C = std::atan2(R(2, 1), R(2, 2));
+    if (conv == "euler-zyx-deg") return {A * k, B * k, C * k};
+    if (conv == "fixed-xyz-deg") return {C * k, B * k, A * k};
+    if (conv == "fixed-xyz-rad") return {C, B, A};
+    // Staubli's Rx Ry Rz: R = Rx(a) Ry(b) Rz(c).
+    if (conv == "euler-xyz-deg") {
+      const double b = std::asin(R(0, 2)), a = std::atan2(-R(1, 2), R(2, 2)), c = std::atan2(-R(0, 1), R(0, 0));
+      return {a * k, b * k, c * k};
+    }
+    return {};
+  };
+  const auto row = [](const Eigen::Vector3d& t, const std::vector<double>& r) {
+    std::string line = fmt_numbers({t.x(), t.y(), t.z()});
+    return line + "," + fmt_numbers(r) + "\n";
+  };
+  for (const std::string conv :
+       {"quat-wxyz", "rotvec", "euler-zyx-deg", "fixed-xyz-deg", "fixed-xyz-rad", "euler-xyz-deg", "matrix"}) {
+    CAPTURE(conv);
+    std::string hand = "x,y,z,r1,r2,r3,r4\n", camera;
+    for (const auto& f : visp.frames) {
+      const Eigen::Matrix4d H = f.base_T_hand->to_matrix();
+      const Eigen::Matrix4d C = f.camera_T_target->to_matrix();
+      // The robot in mm, the camera (camera_T_target) in m; matrices row by row, printed with 6 decimals.
+      if (conv == "matrix") {
+        Eigen::Matrix4d Hmm = H;
+        Hmm.topRightCorner<3, 1>() *= 1000;
+        const Eigen::Matrix<double, 4, 4, Eigen::RowMajor> h = Hmm, c = C;  // row by row
+        hand += fmt_numbers(std::vector<double>(h.data(), h.data() + 16), 6) + "\n";
+        camera += fmt_numbers(std::vector<double>(c.data(), c.data() + 16), 6) + "\n";
+      } else {
+        hand += row(H.topRightCorner<3, 1>() * 1000, numbers(H.topLeftCorner<3, 3>(), conv));
+        camera += row(C.topRightCorner<3, 1>(), numbers(C.topLeftCorner<3, 3>(), conv));
+      }
+    }
+    write(tmp("conv-hand.csv"), hand);
+    write(tmp("conv-camera.csv"), camera);
+    const std::string path = import(
+        "csv", quoted(tmp("conv-hand.csv")) + " " + quoted(tmp("conv-camera.csv")), "conv.json",
+        "--rotation " + conv + " --robot-unit mm --camera-unit m --session-unit m --camera-poses camera_T_target");
+    const json s = json::parse(slurp(path));
+    CHECK(s["import"]["robot"]["rotation"] == conv);
+    CHECK(s["import"]["robot"]["unit"] == "mm");
+    CHECK(s["frames"].size() == visp.frames.size());
+    const json r = calibrate_json(path);
+    const double tol = conv == "matrix" ? 1e-3 : 1e-7;  // the matrices carry 6 decimals only
+    CHECK(quat(r["hand_T_camera"]["q"]).angularDistance(quat(reference["hand_T_camera"]["q"])) < tol);
+    CHECK((vec3(r["hand_T_camera"]["t"]) - vec3(reference["hand_T_camera"]["t"])).norm() < tol);
+  }
+  // What cannot be read is named: radians that are degrees, a matrix with a scale, a mixed file.
+  write(tmp("deg.csv"), "0,0,0,10,170,30\n0,0,0,15,172,30\n0,0,0,10,150,20\n");
+  Run r = run_hec("import csv " + quoted(tmp("deg.csv")) + " " + quoted(tmp("deg.csv")) +
+                  " --rotation euler-zyx-rad -o " + quoted(tmp("x.json")));
+  CHECK(r.status == 2);
+  CHECK(r.err.find("deg.csv:1: angle 10 is beyond 2 pi: are these degrees") != std::string::npos);
+  write(tmp("scaled.csv"), "1.01,0,0,0,0,1.01,0,0,0,0,1.01,0,0,0,0,1\n");
+  r = run_hec("import csv " + quoted(tmp("scaled.csv")) + " " + quoted(tmp("scaled.csv")) + " --rotation matrix -o " +
+              quoted(tmp("x.json")));
+  CHECK(r.status == 2);
+  CHECK(r.err.find("scaled.csv:1: the rotation block is not a rotation") != std::string::npos);
+  write(tmp("mixed.csv"), "0,0,0,0,0,0,1\n1.0,0,0,0,0,0,0,1\n");
+  r = run_hec("import csv " + quoted(tmp("mixed.csv")) + " " + quoted(tmp("mixed.csv")) + " -o " +
+              quoted(tmp("x.json")));
+  CHECK(r.status == 2);
+  CHECK(r.err.find("mixed.csv:2: 8 values where the rows before have 7") != std::string::npos);
+  write(tmp("short-camera.csv"), "0,0,0,0,0,0,1\n");
+  r = run_hec("import csv " + quoted(tmp("conv-hand.csv")) + " " + quoted(tmp("short-camera.csv")) +
+              " --rotation matrix -o " + quoted(tmp("x.json")));
+  CHECK(r.status == 2);
+  r = run_hec("import csv " + quoted(tmp("mixed.csv")) + " " + quoted(tmp("mixed.csv")) + " --rotation quat-zyxw -o " +
+              quoted(tmp("x.json")));
+  CHECK(r.status == 1);
+  CHECK(r.err.find("--rotation: expected") != std::string::npos);
+  r = run_hec("import moveit " + quoted(data_dir + "/moveit-eye-to-hand/pose_samples.json") + " --rotation rotvec -o " +
+              quoted(tmp("x.json")));
+  CHECK(r.status == 1);
+  CHECK(r.err.find("are for csv and tum") != std::string::npos);
+
+  // Intrinsics: ROS 1 and ROS 2 camera_info, OpenCV FileStorage YAML and XML (the fuzz seeds).
+  const std::string seeds = HEC_SOURCE_DIR "/tests/fuzz/corpus/camera_info/";
+  struct Info {
+    const char* file;
+    int width, height;
+    double fx, cy;
+    std::size_t distortion;
+  };
+  for (const Info& i : {Info{"ros1.bin", 640, 480, 607.59, 243.26, 5}, Info{"ros2.bin", 1280, 720, 900, 360, 5},
+                        Info{"opencv.bin", 640, 480, 535.91573396163199, 235.57082909788173, 5},
+                        Info{"opencv-xml.bin", 640, 480, 535.9, 235.6, 5}}) {
+    CAPTURE(i.file);
+    const std::string path = import("moveit", quoted(data_dir + "/moveit-eye-to-hand/pose_samples.json"),
+                                    "with-camera.json", "--camera-info " + quoted(seeds + i.file));
+    const json s = json::parse(slurp(path));
+    REQUIRE(s.contains("camera"));
+    CHECK(s["camera"]["width"] == i.width);
+    CHECK(s["camera"]["height"] == i.height);
+    CHECK(s["camera"]["K"][0].get<double>() == doctest::Approx(i.fx));
+    CHECK(s["camera"]["K"][5].get<double>() == doctest::Approx(i.cy));
+    CHECK(s["camera"]["distortion"].size() == i.distortion);
+  }
+  for (const auto& [text, message] : std::vector<std::pair<std::string, std::string>>{
+           {"image_width: 640\nimage_height: 480\n", "no camera matrix"},
+           {"width: 640\nheight: 480\nk: [1, 0, 0, 0, 1, 0, 0, 0]\n", "has 8 numbers, expected 9"},
+           {"k: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n", "no image size"},
+           {"width: 640\nheight: 480\nk: [1, 0, 0, 0, 1, 0, 0, 0, 1]\n"
+            "distortion_model: equidistant\n",
+            "equidistant is not supported"},
+           {"k: [1, 0, 0\n", "not YAML"},
+           {"<opencv_storage><K>1 0 0</K>", "not XML"},
+           {std::string(40, '[') + "1" + std::string(40, ']'), "nested deeper"}}) {
+    CAPTURE(message);
+    write(tmp("bad-camera.yaml"), text);
+    const Run b = run_hec("import moveit " + quoted(data_dir + "/moveit-eye-to-hand/pose_samples.json") +
+                          " --camera-info " + quoted(tmp("bad-camera.yaml")) + " -o " + quoted(tmp("x.json")));
+    CHECK(b.status == 2);
+    CHECK(b.err.find("bad-camera.yaml: ") != std::string::npos);
+    CHECK(b.err.find(message) != std::string::npos);
+  }
 }
 
 TEST_CASE("streams: simulate --stream, calibrate finds the time offset; the ethz-asl sets import and calibrate") {
