@@ -357,6 +357,16 @@ void apply_criterion(const std::string& text, const hec::Session& session, hec::
                                   "the page's criterion option");
 }
 
+/// The session's file name the page gives in options.session_name (for the `hec fix` command
+/// lines of the input doctor's findings), or "SESSION.json".
+std::string session_name(const std::string& options_text) {
+  const json j = json::parse(options_text, nullptr, false);
+  if (j.is_object())
+    if (const auto it = j.find("session_name"); it != j.end() && it->is_string() && !it->get<std::string>().empty())
+      return it->get<std::string>();
+  return "SESSION.json";
+}
+
 /// calibrate(sessionText, optionsText) -> the text `hec calibrate --json` prints, or {"error"}.
 std::string calibrate_text(const std::string& session_text, const std::string& options_text) {
   return guarded([&] {
@@ -366,7 +376,23 @@ std::string calibrate_text(const std::string& session_text, const std::string& o
     apply_criterion(options_text, session, options, criterion_note);
     auto r = hec::calibrate_session(session, options, parse_stream_options(options_text));
     if (!criterion_note.empty()) r.image_fallback = criterion_note;
-    return hec::result_to_json(r, session.length_unit, options);
+    return hec::result_to_json(r, session.length_unit, options, session_name(options_text));
+  });
+}
+
+/// fix_session(sessionText, fixOptionsJson) -> the corrected session (what `hec fix` writes), from
+/// a finding's fix_options list, or {"error"}.
+std::string fix_session_text(const std::string& session_text, const std::string& fix_options_text) {
+  return guarded([&] {
+    const hec::Session session = hec::parse_session(session_text);
+    const json j = json::parse(fix_options_text, nullptr, false);
+    if (!j.is_array()) throw std::invalid_argument("fix options: expected a list of hec fix options");
+    std::vector<std::string> options;
+    for (const auto& v : j) {
+      if (!v.is_string()) throw std::invalid_argument("fix options: expected strings");
+      options.push_back(v.get<std::string>());
+    }
+    return hec::to_json(hec::apply_correction(session, hec::correction_from_options(options)));
   });
 }
 
@@ -416,13 +442,15 @@ std::string analyse(const std::string& session_text, const std::string& options_
       if (!criterion_note.empty()) r.image_fallback = criterion_note;
       const auto obs = hec::observations(session, r);
       json out;
-      out["result"] = hec::result_to_json(r, session.length_unit, options);
+      out["result"] = hec::result_to_json(r, session.length_unit, options, session_name(options_text));
       out["views"] = views_json(session, obs, r);
       return out.dump();
     } catch (const hec::CalibrationError& e) {
       json out = json::parse(error_text(std::string("cannot calibrate: ") + e.what(), "calibration"));
       out["views"] = motion_axes_json(session, options);
       out["failure"] = std::string(hec::to_string(e.kind()));
+      // What the input doctor found: the likely cause, with its fix.
+      out["findings"] = json::parse(hec::calibration_error_to_json(e, session_name(options_text)))["findings"];
       return out.dump(-1, ' ', false, json::error_handler_t::replace);
     }
   });
@@ -472,6 +500,17 @@ std::string next_pose_text(const std::string& session_text, const std::string& g
     const hec::Session session = hec::parse_session(session_text);
     hec::CalibrationOptions options = parse_options(options_text, session.length_unit);
     const hec::GuidanceOptions g = parse_guidance_options(guidance_text, session);
+    // A misread session's motions are not the robot's: no pose advice until it is fixed.
+    const hec::InputDiagnosis doctor =
+        hec::diagnose_input(hec::observations(session), session.setup, hec::diagnosis_options(session));
+    if (doctor.alarming()) {
+      const hec::CalibrationError e(hec::CalibrationError::Kind::invalid_input, "the session looks misread",
+                                    doctor.findings);
+      json out = json::parse(
+          error_text("no next pose: " + hec::describe_calibration_error(e, session_name(options_text)), "input"));
+      out["findings"] = json::parse(hec::calibration_error_to_json(e, session_name(options_text)))["findings"];
+      return out.dump(-1, ' ', false, json::error_handler_t::replace);
+    }
     const auto next =
         hec::suggest_next_pose(hec::observations_at_estimated_offset(session, options), session.setup, options, g);
     return hec::next_pose_to_json(next, session.setup, session.length_unit);
@@ -486,4 +525,5 @@ EMSCRIPTEN_BINDINGS(hec) {
   emscripten::function("simulate", &simulate_text);
   emscripten::function("demo_point", &demo_point);
   emscripten::function("next_pose", &next_pose_text);
+  emscripten::function("fix_session", &fix_session_text);
 }

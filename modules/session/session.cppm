@@ -138,6 +138,10 @@ Session apply_correction(const Session& session, const InputCorrection& correcti
 /// The options of `hec fix` that make a correction: "--invert-robot", "--robot-rotation", "xyzw", ...
 std::vector<std::string> fix_options(const InputCorrection& correction);
 
+/// The correction that fix_options wrote (the options of a finding's `fix_options`). Throws
+/// SessionError naming the option it cannot read.
+InputCorrection correction_from_options(const std::vector<std::string>& options);
+
 /// Where `hec fix` writes the corrected session: "dir/name.json" -> "dir/name-fixed.json".
 std::string fixed_session_path(std::string_view session_path);
 

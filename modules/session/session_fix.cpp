@@ -114,6 +114,54 @@ std::vector<std::string> fix_options(const InputCorrection& c) {
   return o;
 }
 
+InputCorrection correction_from_options(const std::vector<std::string>& o) {
+  InputCorrection c;
+  const auto value = [&](std::size_t& i) -> const std::string& {
+    if (i + 1 >= o.size()) fail(o[i], "needs a value");
+    return o[++i];
+  };
+  const auto number = [&](std::size_t& i) {
+    const std::string& v = value(i);
+    const json j = json::parse(v, nullptr, false);
+    if (!j.is_number() || !std::isfinite(j.get<double>())) fail(o[i - 1], "expected a number, got \"" + v + "\"");
+    return j.get<double>();
+  };
+  const auto rotation = [&](std::size_t& i) {
+    const std::string& v = value(i);
+    if (v == "inverse") return RotationFix{RotationFix::Kind::inverse, {}};
+    const auto conv = rotation_convention_from_string(v);
+    if (!conv) fail(o[i - 1], "unknown rotation convention \"" + v + "\"");
+    return RotationFix{RotationFix::Kind::reread, *conv};
+  };
+  for (std::size_t i = 0; i < o.size(); ++i) {
+    const std::string& k = o[i];
+    if (k == "--invert-robot") {
+      c.invert_robot = true;
+    } else if (k == "--invert-camera") {
+      c.invert_camera = true;
+    } else if (k == "--robot-rotation") {
+      c.robot_rotation = rotation(i);
+    } else if (k == "--camera-rotation") {
+      c.camera_rotation = rotation(i);
+    } else if (k == "--robot-length-scale") {
+      c.robot_length_scale = number(i);
+    } else if (k == "--camera-length-scale") {
+      c.camera_length_scale = number(i);
+    } else if (k == "--shift-camera") {
+      const double v = number(i);
+      if (v != std::floor(v) || std::abs(v) > 1e6) fail(k, "expected a whole number of frames");
+      c.camera_shift = static_cast<int>(v);
+    } else if (k == "--setup") {
+      const auto setup = setup_from_string(value(i));
+      if (!setup) fail(k, "expected eye-in-hand or eye-to-hand");
+      c.setup = *setup;
+    } else {
+      fail(k, "not an option of hec fix");
+    }
+  }
+  return c;
+}
+
 std::string fixed_session_path(std::string_view path) {
   std::string p(path);
   const auto slash = p.find_last_of('/');

@@ -269,6 +269,36 @@ test('a bundled real example loads', async () => {
   assert.equal(await page.isHidden('#error'), true);
 });
 
+test('a session with the robot poses exported inverted: the input check first, the CLI\'s fix, applied in the page', async () => {
+  const examples_dir = path.join(root, 'web/examples');
+  const name = 'moveit-robot-poses-inverted.json';
+  const native = run_cli(['calibrate', name, '--json'], examples_dir);
+  assert.equal(native.status, 3);
+  const cause = JSON.parse(native.stdout).findings.find((f) => f.alarming);
+  await page.selectOption('#example', `examples/${name}`);
+  await page.waitForFunction(() => document.getElementById('session-name').textContent.includes('robot-poses-inverted')
+    && document.querySelector('#input-findings'), null, { timeout: 30000 });
+  // First on the page: the finding with its words and its fix, as the CLI prints them.
+  const first = await page.$eval('#result-summary', (el) => el.firstElementChild.id);
+  assert.equal(first, 'input-findings');
+  const box = await page.textContent('#input-findings');
+  assert.ok(box.includes(cause.summary), box);
+  assert.ok(box.includes(cause.text), box);
+  assert.equal(await page.textContent('#fix-command-0'), cause.fix);
+  // No advice on motions for a misread session.
+  assert.equal(await page.$('#next-pose-body .instruction'), null);
+  await page.screenshot({ path: path.join(artifacts, 'web-input-check.png'), fullPage: true });
+  // Applied here: the fixed session is analysed and gives the correct session's X.
+  await page.click('#input-findings .apply-fix');
+  await page.waitForFunction(() => document.getElementById('session-name').textContent === 'moveit-robot-poses-inverted-fixed.json'
+    && document.getElementById('result-json').textContent.length > 0, null, { timeout: 60000 });
+  const shown = JSON.parse(await page.textContent('#result-json'));
+  const good = JSON.parse(cli_calibrate(path.join(examples_dir, 'moveit-eye-to-hand.json')));
+  assert.deepEqual(json_differences(shown.base_T_camera, good.base_T_camera, 1e-9, 1e-12), []);
+  assert.equal(await page.$('#input-findings .apply-fix'), null);
+  assert.equal(await page.isVisible('#download-session'), true);
+});
+
 test('files that are not sessions (PNG, binary, not UTF-8): a message naming the file, the old result gone, no page error', async () => {
   await page.setInputFiles('#session-file', review_session());
   await page.waitForFunction(() => document.getElementById('result-json').textContent.length > 0, null, { timeout: 60000 });

@@ -26,12 +26,46 @@ function same_as_cli(file, options = {}) {
   return wasm;
 }
 
+// The examples that calibrate (the misread one is the input doctor's: below).
+const calibratable = examples.filter((f) => !f.includes('inverted'));
+
 test('bundled examples (real data) give the same result as hec calibrate --json', () => {
-  assert.ok(examples.length >= 2, 'web/examples holds the real data sets');
-  for (const f of examples) {
+  assert.ok(calibratable.length >= 2, 'web/examples holds the real data sets');
+  for (const f of calibratable) {
     same_as_cli(f);
     same_as_cli(f, { refine: false });
   }
+});
+
+test('a misread session: the same findings and fix as the CLI, and fix_session writes what hec fix writes', () => {
+  const file = examples.find((f) => f.includes('robot-poses-inverted'));
+  assert.ok(file, 'the misread example is bundled');
+  const native = run_cli(['calibrate', file, '--json']);
+  assert.equal(native.status, 3, native.stderr);
+  const native_error = JSON.parse(native.stdout);
+  const out = JSON.parse(hec.analyse(fs.readFileSync(file, 'utf8'), JSON.stringify({ session_name: file }), undefined));
+  assert.equal(out.kind, 'calibration');
+  assert.equal(`hec: ${out.error}\n`, native.stderr.replace(/; the likely cause.*$/s, '\n'));
+  assert.deepEqual(json_differences(out.findings, native_error.findings), []);
+  const cause = out.findings.find((f) => f.alarming);
+  assert.equal(cause.code, 'robot_poses_inverted');
+  assert.ok(cause.fix.startsWith(`hec fix ${file} -o `));
+  // The fix here and by the CLI: the same session, and it calibrates to the correct example's X.
+  const fixed = JSON.parse(hec.fix_session(fs.readFileSync(file, 'utf8'), JSON.stringify(cause.fix_options)));
+  const cli_fixed = path.join(dir, 'fixed.json');
+  assert.equal(run_cli(['fix', file, '-o', cli_fixed, ...cause.fix_options]).status, 0);
+  assert.deepEqual(json_differences(fixed, JSON.parse(fs.readFileSync(cli_fixed, 'utf8'))), []);
+  const good = JSON.parse(cli_calibrate(examples.find((f) => f.endsWith('moveit-eye-to-hand.json'))));
+  const again = wasm_result(JSON.stringify(fixed));
+  assert.deepEqual(json_differences(again.base_T_camera, good.base_T_camera, 1e-9, 1e-12), []);
+  // No pose advice for a misread session: next_pose names the cause.
+  const next = JSON.parse(hec.next_pose(fs.readFileSync(file, 'utf8'), '{}', '{}'));
+  assert.match(next.error, /^no next pose: .*the likely cause: the robot poses look inverted/);
+  assert.equal(next.findings[0].code, 'robot_poses_inverted');
+  // What fix_session refuses, named.
+  assert.match(JSON.parse(hec.fix_session(fs.readFileSync(file, 'utf8'), '["--invert-everything"]')).error,
+    /--invert-everything: not an option of hec fix/);
+  assert.match(JSON.parse(hec.fix_session(fs.readFileSync(file, 'utf8'), '"--invert-robot"')).error, /expected a list/);
 });
 
 test('a native simulated session gives the same result in wasm, for every CLI option', () => {

@@ -100,7 +100,7 @@ function read_options() {
     return { error: `${label_of(id)}: ${why}`, field: id };
   };
   const options = { method: $('opt-method').value, refine: $('opt-refine').checked, criterion: $('opt-criterion').value,
-    refine_intrinsics: $('opt-refine-intrinsics').checked };
+    refine_intrinsics: $('opt-refine-intrinsics').checked, session_name: state.session_name || 'SESSION.json' };
   for (const [id, key] of numeric_options) {
     const el = $(id), text = el.value.trim();
     if (text === '' && el.validity.badInput) return bad(id, 'not a number');
@@ -130,14 +130,51 @@ const index_list = (a, shown = 12) => (a.length === 0 ? 'none'
 
 const esc = (t) => String(t).replace(/[&<>"]/g, (c) => ({ '&': '&amp;', '<': '&lt;', '>': '&gt;', '"': '&quot;' })[c]);
 
+// What the input doctor found (hec.diagnose): the first thing said about a session whose poses
+// are misread, with the `hec fix` command and a button that applies the fix here.
+function input_findings_html(findings) {
+  const doctor = (findings || []).filter((f) => f.fix || f.code === 'input_unchecked');
+  if (!doctor.length) return '';
+  const alarming = doctor.some((f) => f.alarming);
+  const items = doctor.map((f, k) => {
+    const others = (f.other_fixes || []).map((c) => `<li><code>${esc(c)}</code></li>`).join('');
+    const fix = f.fix ? `<p class="fix">Fix: <code id="fix-command-${k}">${esc(f.fix)}</code>
+        <button class="apply-fix" data-finding="${k}">Apply this fix here</button></p>` : '';
+    return `<li class="${f.alarming ? 'alarm' : 'note'}" data-code="${esc(f.code)}"><b>${esc(f.summary || f.code)}</b>
+      <p>${esc(f.text)}</p>${fix}${others ? `<p class="fix">The data cannot tell it from:</p><ul>${others}</ul>` : ''}</li>`;
+  }).join('');
+  return `<div id="input-findings" class="verdict ${alarming ? 'weak' : 'good'}" role="${alarming ? 'alert' : 'note'}">
+    <b>${alarming ? 'The input looks misread' : 'Input check'}</b><ul class="reasons">${items}</ul></div>`;
+}
+
+/** Applies a finding's fix to the open session (as `hec fix` would) and analyses the result. */
+async function apply_fix(finding) {
+  if (!finding?.fix_options) return;
+  const text = await review_solver.run({ type: 'fix_session', session: state.session_text, fix_options: finding.fix_options });
+  if (text === null) return;
+  const parsed = JSON.parse(text);
+  if (parsed.error) { show_error(parsed.error); return; }
+  state.fixed_from = state.session_name;
+  open_session(text, state.session_name.replace(/\.json$/i, '') + '-fixed.json');
+}
+
+/** The findings' apply buttons inside `el`, bound to `findings`. */
+function bind_fix_buttons(el, findings) {
+  const doctor = (findings || []).filter((f) => f.fix || f.code === 'input_unchecked');
+  for (const b of el.querySelectorAll('.apply-fix')) b.addEventListener('click', () => apply_fix(doctor[Number(b.dataset.finding)]));
+}
+
 // The verdict (hec.quality) with its reasons and notes, at the top of the result.
 function verdict_html(q, u) {
   if (!q) return '';
-  // The condition number has its own warning (condition_html); the banner has the rest.
-  const notes_shown = q.findings.filter((f) => !f.alarming && f.code !== 'ill_conditioned').map((f) => f.text);
+  // The condition number has its own warning (condition_html), the input doctor's findings theirs
+  // (input_findings_html); the banner has the rest.
+  const doctor = (f) => f.fix || f.code === 'input_unchecked';
+  const notes_shown = q.findings.filter((f) => !f.alarming && f.code !== 'ill_conditioned' && !doctor(f)).map((f) => f.text);
   const tol = `tolerance ${q.tolerance.rotation_deg}°, ${q.tolerance.translation} ${u}`;
   const three = q.three_sigma ? `; 3σ ${q.three_sigma.rotation_deg.toPrecision(3)}°, ${q.three_sigma.translation.toPrecision(3)} ${u}` : '';
-  const reasons = q.reasons.length ? `<ul class="reasons">${q.reasons.map((r) => `<li>${esc(r)}</li>`).join('')}</ul>` : '';
+  const alarms = q.findings.filter((f) => f.alarming && !doctor(f)).map((f) => f.text);
+  const reasons = alarms.length ? `<ul class="reasons">${alarms.map((r) => `<li>${esc(r)}</li>`).join('')}</ul>` : '';
   const notes = notes_shown.length ? `<p class="notes">${notes_shown.map(esc).join('<br>')}</p>` : '';
   return `<div id="verdict" class="verdict ${q.verdict}"><b>Verdict: ${q.verdict}</b> (${tol}${three})${reasons}${notes}</div>`;
 }
@@ -186,7 +223,7 @@ function summary_html(r, views) {
   const R = quat_to_matrix(q), aa = quat_to_axis_angle(q), rpy = matrix_to_rpy(R);
   const M = [...R.map((row, i) => [...row, X.t[i]]), [0, 0, 0, 1]];
   const cells = (vals, d) => vals.map((v) => `<td>${fmt(v, d)}</td>`).join('');
-  return `${verdict_html(r.quality, u)}${condition_html(r)}${criterion_html(r)}<div class="summary">
+  return `${input_findings_html(r.quality?.findings)}${verdict_html(r.quality, u)}${condition_html(r)}${criterion_html(r)}<div class="summary">
     <div><h4>${xname} (${u})</h4><table>
       <tr><th>quaternion w x y z</th>${cells(q, 9)}</tr>
       <tr><th>axis</th>${cells(aa.axis, 6)}<td></td></tr>
@@ -280,6 +317,7 @@ async function show_result(result_text, views) {
   $('result-json-size').textContent = `(${sig(result_text.length / 1024, 3)} kB)`;
   $('download-json').disabled = false;
   $('result-summary').innerHTML = summary_html(r, views);
+  bind_fix_buttons($('result-summary'), r.quality?.findings);
   if (!await current()) return false;
   views3d ??= new View3D($('view-3d'));
   if (!await current()) return false;
@@ -362,9 +400,13 @@ async function run_review() {
   if (out.error) {
     clear_result();
     set_progress('failed', 0);
-    $('result-summary').innerHTML = '<p class="hint">No result.</p>';
+    // A misread session that cannot be solved: the likely cause first, with its fix.
+    const misread = (out.findings || []).some((f) => f.alarming && f.fix);
+    $('result-summary').innerHTML = `${input_findings_html(out.findings)}<p class="hint">No result.</p>`;
+    bind_fix_buttons($('result-summary'), out.findings);
     // As the CLI prints it: session errors name the file.
     show_error(out.kind === 'session' ? `${state.session_name}: ${out.error}` : option_error_text(out.error));
+    if (misread) return;  // no advice on motions that are not the robot's
     // Data that cannot be calibrated still shows its motions' axes (they show why) and gets
     // advice on what to record.
     if (out.kind === 'calibration' && out.views?.motions?.length) {
@@ -391,6 +433,7 @@ function open_session(text, name) {
   state.session_text = text;
   state.session_name = name;
   $('session-name').textContent = name;
+  $('download-session').hidden = !name.endsWith('-fixed.json');
   // Nothing of the previous session stays on screen while this one is analysed.
   clear_result();
   $('result-summary').innerHTML = `<p class="hint">Analysing ${esc(name)}…</p>`;
@@ -480,6 +523,9 @@ drop.addEventListener('drop', (e) => {
 });
 $('example').addEventListener('change', (e) => { open_example(e.target.value); save_url_state(); });
 for (const el of $('options').querySelectorAll('input, select')) el.addEventListener('change', run_review);
+$('download-session').addEventListener('click', () => {
+  download_blob(new Blob([state.session_text], { type: 'application/json' }), state.session_name);
+});
 $('download-json').addEventListener('click', () => {
   download_blob(new Blob([state.result_text], { type: 'application/json' }),
     state.session_name.replace(/\.json$/i, '') + '.result.json');

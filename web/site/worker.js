@@ -25,6 +25,8 @@ function answer(hec, msg) {
     postMessage({ id: msg.id, type: 'done', data });
   } else if (msg.type === 'next_pose') {
     postMessage({ id: msg.id, type: 'done', data: hec.next_pose(msg.session, JSON.stringify(msg.guidance || {}), JSON.stringify(msg.options || {})) });
+  } else if (msg.type === 'fix_session') {
+    postMessage({ id: msg.id, type: 'done', data: hec.fix_session(msg.session, JSON.stringify(msg.fix_options)) });
   } else if (msg.type === 'simulate') {
     postMessage({ id: msg.id, type: 'done', data: hec.simulate(JSON.stringify(msg.simulation)) });
   } else if (msg.type === 'demo') {
