@@ -235,11 +235,19 @@ int probe_core(int n, const Budget& b) {
       b);
   CalibrationResult cr;
   const double t_calib = measure([&] { cr = calibrate(s.frames, s.setup, opt); }, b);
-  g_sink = g_sink + jr.X.t.x() + cr.X.t.x();
+  // The input doctor (part of calibrate()): on the session as recorded, and on the same session
+  // with the robot poses inverted (every reading tested).
+  InputDiagnosis doctor;
+  const double t_doctor = measure([&] { doctor = diagnose_input(s.frames, s.setup, opt.diagnosis); }, b);
+  std::vector<Observation> misread = s.frames;
+  for (auto& f : misread) f.base_T_hand = f.base_T_hand.inverse();
+  const double t_doctor_misread = measure([&] { doctor = diagnose_input(misread, s.setup, opt.diagnosis); }, b);
+  g_sink = g_sink + jr.X.t.x() + cr.X.t.x() + double(doctor.findings.size());
   fmt::print("motions {}\npairs {}\nall_pairs {}\npreselect_s {}\nbrute_s {}\nscalable_s {}\nsame {}\n", motions.size(),
              scal.size(), all_pairs, t_pre, t_brute, t_scal, same);
   fmt::print("ransac_s {}\nransac_samples {}\nsolve_s {}\nrefine_s {}\nrefine_iter {}\ncalibrate_s {}\n", t_ransac,
              rr.samples, t_solve, t_refine, jr.iterations, t_calib);
+  fmt::print("doctor_s {}\ndoctor_misread_s {}\n", t_doctor, t_doctor_misread);
   fmt::print("rot_err_deg {}\npeak_mb {}\n", angle_between(cr.X.q, s.truth_X().q) / deg, peak_mb());
   return 0;
 }
@@ -997,6 +1005,20 @@ std::vector<bench::StudyTarget> all_targets(const AccuracyStudy& acc, const Spee
     if (const SpeedRow* r = speed_at(n))
       targets.push_back({fmt::format("`hec calibrate` process, {} frames: at most {} ms", n, limit_ms),
                          fmt::format("{} ms", ms(r->cli_s)), r->cli_s * 1e3 <= limit_ms});
+  // The input doctor inside calibrate() (issue 30): at most 10 % of it at 100 frames, at most
+  // 20 ms at 10000.
+  if (const SpeedRow* r = speed_at(100))
+    targets.push_back(
+        {"input doctor, 100 frames: at most 10 % of calibrate() in-process",
+         fmt::format("{} ms of {} ms ({} %); a misread session {} ms", ms(get(r->core, "doctor_s")),
+                     ms(get(r->core, "calibrate_s")), num(100 * get(r->core, "doctor_s") / get(r->core, "calibrate_s")),
+                     ms(get(r->core, "doctor_misread_s"))),
+         get(r->core, "doctor_s") <= 0.1 * get(r->core, "calibrate_s")});
+  if (const SpeedRow* r = speed_at(10000))
+    targets.push_back({"input doctor, 10000 frames: at most 20 ms",
+                       fmt::format("{} ms; a misread session {} ms", ms(get(r->core, "doctor_s")),
+                                   ms(get(r->core, "doctor_misread_s"))),
+                       get(r->core, "doctor_s") <= 0.02});
   if (const SpeedRow* r = speed_at(10000))
     targets.push_back({"`hec calibrate` process, 10000 frames: peak memory at most 64 MB",
                        fmt::format("{} MB", num(r->cli_rss)), r->cli_rss <= 64});

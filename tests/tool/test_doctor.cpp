@@ -391,6 +391,26 @@ TEST_CASE("a misread session that cannot be solved: exit 3, the likely cause on 
   }
 }
 
+TEST_CASE("a misread session the solve refuses: exit 3, one line with the likely cause and its fix, JSON on stdout") {
+  // MoveIt's samples with every robot pose inverted (the viewer's bundled example).
+  json s = read_json(real_sessions().at("moveit"));
+  each_robot(s, inverted);
+  write_json(tmp("inverted.json"), s);
+  const Run text = run("hec calibrate '" + tmp("inverted.json") + "'");
+  REQUIRE(text.status == 3);
+  CHECK(std::count(text.err.begin(), text.err.end(), '\n') == 1);
+  CHECK(text.err.rfind("hec: cannot calibrate: ", 0) == 0);
+  CHECK(text.err.find(
+            "; the likely cause: the robot poses look inverted (hand_T_base given as base_T_hand) (fix: hec fix " +
+            tmp("inverted.json") + " -o " + tmp("inverted-fixed.json") + " --invert-robot)") != std::string::npos);
+  const Run js = run("hec calibrate '" + tmp("inverted.json") + "' --json");
+  REQUIRE(js.status == 3);
+  const json e = json::parse(js.out);
+  CHECK(e["error"]["kind"] == "degenerate");
+  CHECK(e["findings"][0]["code"] == "robot_poses_inverted");
+  CHECK(e["findings"][0]["other_fixes"].size() == 2);
+}
+
 TEST_CASE("hec fix: what it refuses, what it records, and nothing else changed") {
   const std::string in = real_sessions().at("visp-poses");
   CHECK(run("hec fix '" + in + "' -o '" + tmp("x.json") + "'").status == 1);                      // nothing asked
