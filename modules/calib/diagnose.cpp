@@ -867,11 +867,40 @@ std::vector<std::size_t> sample_positions(std::span<const Observation> frames) {
 }
 
 /// Frames as the doctor reads them: unit quaternions (the solve's own validation refuses worse).
-std::vector<Observation> normalised(std::span<const Observation> frames) {
+/// A length of the session: the RMS spread of the robot's positions (the camera's when the robot
+/// stands still); 1 when neither moves.
+double session_length(std::span<const Observation> frames) {
+  for (const bool camera : {false, true}) {
+    Vector3<double> mean = Vector3<double>::Zero();
+    std::size_t n = 0;
+    for (const auto& f : frames)
+      if (f.camera_T_target) {
+        mean += camera ? f.camera_T_target->t : f.base_T_hand.t;
+        ++n;
+      }
+    if (n == 0) return 1;
+    mean = mean / double(n);
+    double ss = 0;
+    for (const auto& f : frames)
+      if (f.camera_T_target) ss += ((camera ? f.camera_T_target->t : f.base_T_hand.t) - mean).squaredNorm();
+    const double L = std::sqrt(ss / double(n));
+    if (L > 0 && std::isfinite(L)) return L;
+  }
+  return 1;
+}
+
+/// Frames as the doctor reads them: unit quaternions (the solve's own validation refuses worse),
+/// translations in units of `L` (so that squares of large positions stay finite; the length
+/// factor, a ratio, does not change).
+std::vector<Observation> normalised(std::span<const Observation> frames, double L) {
   std::vector<Observation> out(frames.begin(), frames.end());
   for (auto& f : out) {
     if (f.base_T_hand.q.norm() > 0) f.base_T_hand.q = f.base_T_hand.q.normalized();
-    if (f.camera_T_target && f.camera_T_target->q.norm() > 0) f.camera_T_target->q = f.camera_T_target->q.normalized();
+    f.base_T_hand.t = f.base_T_hand.t / L;
+    if (f.camera_T_target) {
+      if (f.camera_T_target->q.norm() > 0) f.camera_T_target->q = f.camera_T_target->q.normalized();
+      f.camera_T_target->t = f.camera_T_target->t / L;
+    }
   }
   return out;
 }
@@ -881,7 +910,8 @@ std::vector<Observation> normalised(std::span<const Observation> frames) {
 InputDiagnosis diagnose_input(std::span<const Observation> frames_in, Setup setup, const DiagnosisOptions& o) {
   InputDiagnosis out;
   if (!o.enabled) return out;
-  const std::vector<Observation> frames = normalised(frames_in);
+  const double L = session_length(frames_in);
+  const std::vector<Observation> frames = normalised(frames_in, L);
   const std::vector<std::size_t> positions = sample_positions(frames);
   const std::vector<PairIndex> pairs = sample_pairs(positions.size());
   Evaluated given = evaluate(frames, positions, pairs, setup, {}, o.read);
@@ -906,6 +936,12 @@ InputDiagnosis diagnose_input(std::span<const Observation> frames_in, Setup setu
   score(readings);
   std::sort(readings.begin() + 1, readings.end(),
             [](const Evaluated& a, const Evaluated& b) { return a.fit.score < b.fit.score; });
+  for (auto& r : readings) {  // back in the session's unit
+    r.fit.X.t = r.fit.X.t * L;
+    r.fit.Y.t = r.fit.Y.t * L;
+  }
+  given.fit.X.t = given.fit.X.t * L;
+  given.fit.Y.t = given.fit.Y.t * L;
   for (const auto& r : readings) {
     ReadingFit f = r.fit;
     f.description = reading_text(f.correction, o.read);
@@ -932,7 +968,7 @@ InputDiagnosis diagnose_input(std::span<const Observation> frames_in, Setup setu
   // The length factor of the reading that fits (the fix of a finding above includes it).
   if (fitting->valid && (fitting != &given || fits)) {
     const InputCorrection base = out.findings.empty() ? InputCorrection{} : out.findings.front().fix;
-    if (auto lf = length_finding(fitting->fit, base, frames, positions.size(), o)) {
+    if (auto lf = length_finding(fitting->fit, base, frames_in, positions.size(), o)) {
       if (lf->alarming)
         for (auto& f : out.findings) {
           f.fix.robot_length_scale = lf->fix.robot_length_scale;
