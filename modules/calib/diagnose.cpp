@@ -497,6 +497,13 @@ std::string percent_text(double r) {
   return fixed_number(p, p < 0.95 ? 2 : p < 9.95 ? 1 : 0) + " %";
 }
 std::string length_text(double v) { return short_number(v); }
+/// A length factor or its sigma for people: "1040", "25.4", "0.884", "0.00102".
+std::string factor_text(double v) {
+  const double a = std::abs(v);
+  if (a >= 100) return fixed_number(v, 0);
+  if (a >= 10) return fixed_number(v, 1);
+  return short_number(v);
+}
 
 std::string setup_name(Setup s) { return std::string(to_string(s)); }
 std::string x_of(Setup s) { return s == Setup::eye_in_hand ? "hand_T_camera" : "base_T_camera"; }
@@ -697,7 +704,7 @@ std::optional<InputFinding> length_finding(const ReadingFit& f, const InputCorre
     out.fix.camera_length_scale = base.camera_length_scale / applied;
     other.robot_length_scale = base.robot_length_scale * applied;
   }
-  const std::string factor = short_number(k) + " +- " + short_number(sigma);
+  const std::string factor = factor_text(k) + " +- " + factor_text(sigma);
   if (!out.alarming) {
     out.summary = "the camera's lengths look " + percent_text(std::abs(k - 1)) + (k > 1 ? " larger" : " smaller") +
                   " than the robot's";
@@ -706,7 +713,7 @@ std::optional<InputFinding> length_finding(const ReadingFit& f, const InputCorre
                (large ? ", which " + std::to_string(frame_count) + " frames cannot establish"
                       : ": a small scale, as a target's square size printed or measured that much off gives") +
                "; check target.square (the fix scales the camera's translations and target.square by " +
-               short_number(1 / k) + ")";
+               factor_text(1 / k) + ")";
     return out;
   }
   out.other_fixes.push_back(other);
@@ -714,21 +721,21 @@ std::optional<InputFinding> length_finding(const ReadingFit& f, const InputCorre
     out.summary = "the camera's lengths look like " + std::string(unit->camera_unit) + " and the robot's like " +
                   unit->robot_unit;
     const double rest = k / unit->factor;
-    out.text = "the camera's translations are " + short_number(k) + " times the robot's (" + factor + ", from " +
+    out.text = "the camera's translations are " + factor_text(k) + " times the robot's (" + factor + ", from " +
                std::to_string(f.motions) + " motions): the camera poses are in " + unit->camera_unit +
                " and the robot poses in " + unit->robot_unit + "; the fix scales the " +
-               (scale_robot ? "robot's translations by " + short_number(applied)
-                            : "camera's translations by " + short_number(1 / applied));
+               (scale_robot ? "robot's translations by " + factor_text(applied)
+                            : "camera's translations by " + factor_text(1 / applied));
     if (std::abs(rest - 1) > noted_scale && std::abs(rest - 1) > scale_significance * sigma / unit->factor)
       out.text += " (the " + percent_text(std::abs(rest - 1)) +
                   " left beyond the unit is a scale of its own: check "
                   "target.square after the fix)";
   } else {
-    out.summary = "the camera's lengths are " + short_number(k) + " times the robot's";
-    out.text = "the camera's translations are " + short_number(k) + " times the robot's (" + factor + ", from " +
+    out.summary = "the camera's lengths are " + factor_text(k) + " times the robot's";
+    out.text = "the camera's translations are " + factor_text(k) + " times the robot's (" + factor + ", from " +
                std::to_string(f.motions) + " motions), no unit ratio: a wrong target size (target.square " +
                (k > 1 ? "too large" : "too small") + " by that factor) or the camera poses of another tool's scale; " +
-               "the fix scales the camera's translations and target.square by " + short_number(1 / k);
+               "the fix scales the camera's translations and target.square by " + factor_text(1 / k);
   }
   return out;
 }

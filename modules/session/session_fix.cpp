@@ -42,8 +42,9 @@ DiagnosisOptions diagnosis_options(const Session& s) {
 namespace {
 
 std::string number_option(double v) {
-  json j = v;
-  return j.dump();  // shortest form that reads back exactly
+  std::string text = json(v).dump();  // the shortest form that reads back exactly
+  if (text.size() > 2 && text.compare(text.size() - 2, 2, ".0") == 0) text.resize(text.size() - 2);
+  return text;
 }
 
 std::string rotation_option(const RotationFix& f) {

@@ -22,6 +22,12 @@ target_include_directories(test_doctor PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_compile_definitions(test_doctor PRIVATE HEC_SOURCE_DIR="${PROJECT_SOURCE_DIR}" HEC_BINARY_DIR="${PROJECT_BINARY_DIR}")
 hec_warnings(test_doctor)
 add_dependencies(test_doctor hec hec-vision)
-add_test(NAME test_doctor_real_sets COMMAND test_doctor "--test-case=the shipped*,every mistake*")
+# Under the sanitizers (60-90x slower through the CLI on the long streams) the real sets as they are
+# only; the mistakes' code paths run there through test_diagnose and test_doctor_imports.
+if(HEC_SANITIZE)
+  add_test(NAME test_doctor_real_sets COMMAND test_doctor "--test-case=the shipped*")
+else()
+  add_test(NAME test_doctor_real_sets COMMAND test_doctor "--test-case=the shipped*,every mistake*")
+endif()
 add_test(NAME test_doctor_imports COMMAND test_doctor "--test-case=an import*,robot poses exported*,a misread*,hec fix*")
 set_tests_properties(test_doctor_real_sets test_doctor_imports PROPERTIES TIMEOUT 900)

@@ -167,7 +167,10 @@ test('the image criterion on real images: the same result as the CLI, the reproj
     return t && JSON.parse(t).criterion === 'image';
   }, null, { timeout: 60000 });
   const shown = JSON.parse(await page.textContent('#result-json'));
-  const native = JSON.parse(cli_calibrate(detected, ['--criterion', 'image']));
+  // (In the session's folder by its name: the input doctor's fix command lines name it as the page does.)
+  const native_run = run_cli(['calibrate', 'visp-detected.json', '--json', '--criterion', 'image'], dir);
+  assert.equal(native_run.status, 0, native_run.stderr);
+  const native = JSON.parse(native_run.stdout);
   const { rel, floor } = tolerance.refined;
   // (The iteration count may differ by one or two: the last steps gain less than rounding.)
   delete shown.image.iterations;

@@ -193,7 +193,7 @@ test('next_pose gives what hec next-pose --json prints, for simulated and real s
   const file = path.join(dir, 'next.json');
   const r = run_cli(['simulate', '--frames', '20', '--seed', '4', '-o', file]);
   assert.equal(r.status, 0, r.stderr);
-  for (const f of [file, ...examples]) {
+  for (const f of [file, ...calibratable]) {
     const native = run_cli(['next-pose', f, '--json']);
     assert.equal(native.status, 0, native.stderr);
     const out = JSON.parse(hec.next_pose(fs.readFileSync(f, 'utf8'), '{}', '{}'));
