@@ -58,6 +58,18 @@ struct Profile {
   }
 };
 
+/// True when the stream interpolates every time in [t0, t1]: both within it, and no two successive
+/// samples over that stretch more than max_gap apart.
+bool covered_throughout(std::span<const StreamSample> stream, double t0, double t1, double max_gap) {
+  if (stream.empty() || !(t0 >= stream.front().time) || !(t1 <= stream.back().time) || !(t0 <= t1)) return false;
+  auto it =
+      std::upper_bound(stream.begin(), stream.end(), t0, [](double v, const StreamSample& s) { return v < s.time; });
+  if (it != stream.begin()) --it;
+  for (; it + 1 != stream.end() && it->time < t1; ++it)
+    if ((it + 1)->time - it->time > max_gap) return false;
+  return true;
+}
+
 }  // namespace
 
 double stream_period(std::span<const StreamSample> stream) {
@@ -294,11 +306,12 @@ CalibrationResult calibrate_stream(std::span<const StreamSample> stream_in, std:
       frames.size() > 1 ? std::abs(frames.back().time - frames.front().time) / double(frames.size() - 1) : 0;
   const double radius = std::max(8 * grid, 2 * camera_period);
   const double window = radius + 2 * w;
+  // Kept: the frames whose hand poses the stream gives throughout the window (a gap inside it, not
+  // only at its ends, leaves the velocity or the pose of some offset without samples).
   std::vector<TimedFrame> kept;
   for (const auto& f : frames)
     if (f.camera_T_target && used.count(f.index) &&
-        interpolate_stream(stream, f.time + corr.best_offset - window, max_gap) &&
-        interpolate_stream(stream, f.time + corr.best_offset + window, max_gap))
+        covered_throughout(stream, f.time + corr.best_offset - window, f.time + corr.best_offset + window, max_gap))
       kept.push_back(f);
   if (kept.size() < 3)
     throw CalibrationError(CalibrationError::Kind::too_few_frames,
@@ -318,8 +331,9 @@ CalibrationResult calibrate_stream(std::span<const StreamSample> stream_in, std:
     Linearised L{Mat13::Zero(), Vec13::Zero(), rf.final_cost};
     for (const auto& f : kept) {
       const double t = f.time + d;
-      const Pose H = *interpolate_stream(stream, t, max_gap);
-      const Pose Hm = *interpolate_stream(stream, t - w, max_gap), Hp = *interpolate_stream(stream, t + w, max_gap);
+      const Pose H = interpolate_stream(stream, t, max_gap).value();
+      const Pose Hm = interpolate_stream(stream, t - w, max_gap).value(),
+                 Hp = interpolate_stream(stream, t + w, max_gap).value();
       // Body-frame velocity of the hand (rotation vector and translation per second).
       const Pose step = Hm.inverse() * Hp;
       const Vector3<double> omega = step.q.to_rotation_vector() / (2 * w), v = step.t / (2 * w);

@@ -143,3 +143,23 @@ TEST_CASE("frames outside the stream are skipped and reported") {
   CHECK(r.frames_uncovered[0] == 9000);
   CHECK(std::find(r.frames_skipped.begin(), r.frames_skipped.end(), 9000) != r.frames_skipped.end());
 }
+
+TEST_CASE("gaps in the stream beside frames: those frames leave the offset's refinement, the rest calibrates") {
+  // Samples missing for 0.07 s (7 periods, more than the largest gap interpolated across) at
+  // several places: a frame right next to a gap has stream poses at the ends of its refinement
+  // window (+-0.1 s) but not all through it.
+  for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+    CAPTURE(seed);
+    const SimulatedStream s = simulate_stream(short_recording(seed, 0.04));
+    std::vector<StreamSample> gappy;
+    for (const auto& sample : s.robot_stream) {
+      const double phase = std::fmod(sample.time, 2.0);
+      if (!(phase > 1.0 && phase < 1.07)) gappy.push_back(sample);
+    }
+    REQUIRE(gappy.size() < s.robot_stream.size());
+    const CalibrationResult r = calibrate_stream(gappy, s.frames, Setup::eye_in_hand);
+    REQUIRE(r.time_offset);
+    CHECK(std::abs(r.time_offset->seconds - 0.04) < 0.002);
+    CHECK(!r.frames_uncovered.empty());
+  }
+}
