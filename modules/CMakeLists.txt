@@ -42,7 +42,8 @@ target_sources(hec_core
     session/session.cpp
     session/session_read.cpp
     session/session_write.cpp
-    session/session_fix.cpp)
+    session/session_fix.cpp
+    session/request.cpp)
 # nlohmann-json is used inside hec.session's implementation only (its internal partition
 # json_fields, not installed, and the units that import it): not part of the interface.
 find_package(nlohmann_json 3 REQUIRED)

@@ -20,7 +20,7 @@ set(hec_cli_commands
     commands/simulate.cpp)
 set(hec_vision_command_sources commands/hw_detect.cpp commands/hw_record.cpp)
 
-add_library(hec_cli STATIC support.cpp importers.cpp camera_info.cpp ${hec_cli_commands})
+add_library(hec_cli STATIC support.cpp request_options.cpp importers.cpp camera_info.cpp ${hec_cli_commands})
 target_link_libraries(hec_cli PUBLIC hec_core hec_fmt CLI11::CLI11 hec_robot PRIVATE ${HEC_YAML_CPP_ARCHIVE} ${HEC_PUGIXML_ARCHIVE})
 target_include_directories(hec_cli PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 hec_warnings(hec_cli)

@@ -67,82 +67,83 @@ hec::Setup setup_of(const std::string& s) {
   return *setup;
 }
 
-/// Options as `hec calibrate` takes them; the tolerance's length in `length_unit`.
-hec::CalibrationOptions options_of(const py::dict& o, const std::string& length_unit) {
-  hec::CalibrationOptions opt;
-  opt.tolerance = hec::default_tolerance(length_unit);
-  for (const auto& [key, value] : o) {
-    const std::string k = py::str(key);
-    if (value.is_none()) continue;
-    if (k == "method") {
-      const auto m = hec::method_from_string(py::str(value).cast<std::string>());
-      if (!m) throw py::value_error("method: expected robust, best-pairs, all-pairs or temporal");
-      opt.method = *m;
-    } else if (k == "min_angle_deg") {
-      opt.min_angle_deg = value.cast<double>();
-    } else if (k == "max_angle_deg") {
-      opt.max_angle_deg = value.cast<double>();
-    } else if (k == "pair_fraction") {
-      opt.pair_fraction = value.cast<double>();
-    } else if (k == "pair_count") {
-      const long n = value.cast<long>();
-      if (n < 1) throw py::value_error("pair_count: expected a positive integer");
-      opt.pair_count = static_cast<std::size_t>(n);
-    } else if (k == "ransac_rotation_threshold_deg") {
-      opt.ransac_rotation_threshold_deg = value.cast<double>();
-    } else if (k == "ransac_translation_threshold") {
-      opt.ransac_translation_threshold = value.cast<double>();
-    } else if (k == "seed") {
-      const long s = value.cast<long>();
-      if (s < 0) throw py::value_error("seed: expected a non-negative integer");
-      opt.seed = static_cast<unsigned>(s);
-    } else if (k == "refine") {
-      opt.refine = value.cast<bool>();
-    } else if (k == "tolerance") {
-      const auto t = value.cast<std::pair<double, double>>();
-      opt.tolerance = {t.first, t.second};
-    } else {
-      throw py::type_error("calibrate() got an unexpected keyword argument '" + k + "'");
-    }
+/// The keyword arguments (as JSON, python/hec/__init__.py) as a calibration request: the fields of
+/// `hec calibrate` (hec.session's one reader). An unknown keyword is a TypeError, as Python's own.
+hec::CalibrationRequest request_of(const std::string& options_json) {
+  try {
+    return hec::calibration_request_from_json(options_json);
+  } catch (const hec::RequestError& e) {
+    if (!hec::request_field(e.field()))
+      throw py::type_error("calibrate() got an unexpected keyword argument '" + e.field() + "'");
+    throw py::value_error(e.what());
   }
-  return opt;
 }
 
 std::string calibrate_arrays(const Array& base_T_hand, const Array& camera_T_target, const std::string& setup,
                              const std::string& length_unit, const std::optional<std::vector<int>>& frame_index,
-                             const py::dict& options) {
+                             const std::string& options_json) {
   const auto hand = matrices(base_T_hand, "base_T_hand");
   const auto camera = matrices(camera_T_target, "camera_T_target");  // (unequal counts: hec::calibrate says so)
   require_length_unit(length_unit);
-  const auto opt = options_of(options, length_unit);
+  const hec::CalibrationRequest request = request_of(options_json);
+  // Poses without a session: no robot stream, no corners (the image criterion falls back, saying so).
+  hec::Session shell;
+  shell.length_unit = length_unit;
+  shell.setup = setup_of(setup);
+  if (request.stream.time_offset) throw py::value_error("time_offset: poses without a robot stream take no offset");
+  hec::CalibrationOptions opt = hec::resolved_options(shell, request);
+  std::string note;
+  opt.image = hec::choose_criterion(shell, request.criterion, note, "criterion image");
   try {
     const std::vector<int> index = frame_index.value_or(std::vector<int>{});
     hec::CalibrationResult r;
     {
       py::gil_scoped_release release;
-      r = hec::calibrate(hand, camera, setup_of(setup), opt, index);
+      r = hec::calibrate(hand, camera, shell.setup, opt, index);
     }
-    return hec::result_to_json(r, length_unit, opt);
+    if (!note.empty()) r.image_fallback = note;
+    return hec::result_to_json(r, length_unit, opt, request.session_name);
   } catch (const hec::CalibrationError& e) {
     raise(e);
   }
 }
 
 /// The session file's text in, `hec calibrate --json`'s text out (robot streams included).
-std::string calibrate_session_text(const std::string& text, const py::dict& options) {
+std::string calibrate_session_text(const std::string& text, const std::string& options_json) {
   hec::Session session;
   try {
     session = hec::parse_session(text);
   } catch (const std::exception& e) {
     throw py::value_error(e.what());
   }
-  const auto opt = options_of(options, session.length_unit);
+  const hec::CalibrationRequest request = request_of(options_json);
   try {
-    py::gil_scoped_release release;
-    return hec::result_to_json(hec::calibrate_session(session, opt), session.length_unit, opt);
-  } catch (const hec::CalibrationError& e) {  // (the GIL is back: the release ended with the try block)
+    hec::CalibrationResult r;
+    {
+      py::gil_scoped_release release;
+      r = hec::calibrate_session(session, request);
+    }
+    return hec::result_to_json(r, session, request);
+  } catch (const hec::RequestError& e) {
+    throw py::value_error(e.what());
+  } catch (const hec::CalibrationError& e) {  // (the GIL is back: the release ended with its block)
     raise(e);
   }
+}
+
+/// The request's fields: key, flag, value, help, sample (the same table as `hec calibrate`'s options).
+py::list request_fields() {
+  py::list out;
+  for (const auto& f : hec::calibration_request_fields()) {
+    py::dict d;
+    d["key"] = std::string(f.key);
+    d["flag"] = std::string(f.flag);
+    d["value"] = std::string(f.value);
+    d["help"] = std::string(f.help);
+    d["sample"] = std::string(f.sample);
+    out.append(d);
+  }
+  return out;
 }
 
 /// A session's frames as arrays: a NaN matrix where a pose is missing.
@@ -220,6 +221,7 @@ PYBIND11_MODULE(_core, m) {
   m.def("calibrate_arrays", &calibrate_arrays, py::arg("base_T_hand"), py::arg("camera_T_target"), py::arg("setup"),
         py::arg("length_unit"), py::arg("frame_index"), py::arg("options"));
   m.def("calibrate_session_text", &calibrate_session_text, py::arg("text"), py::arg("options"));
+  m.def("request_fields", &request_fields);
   m.def("read_session_text", &read_session_text, py::arg("text"));
   m.def("session_text", &session_text, py::arg("base_T_hand"), py::arg("camera_T_target"), py::arg("setup"),
         py::arg("length_unit"), py::arg("frame_index"));

@@ -48,51 +48,25 @@ std::optional<double> number_field(const json& o, const char* name) {
   const auto it = o.find(name);
   if (it == o.end() || it->is_null()) return std::nullopt;
   if (!it->is_number() || !std::isfinite(it->get<double>()))
-    throw std::invalid_argument(std::string("options.") + name + ": expected a finite number");
+    throw std::invalid_argument(std::string("options.") + name + ": expected a number");
   return it->get<double>();
 }
 
-/// Calibration options from the page's JSON (the fields the CLI exposes); "" means defaults. The
-/// tolerance defaults to the CLI's (0.1 deg, 1 mm in the session's unit).
-hec::CalibrationOptions parse_options(const std::string& text, std::string_view length_unit) {
-  hec::CalibrationOptions o;
-  o.tolerance = hec::default_tolerance(length_unit);
-  if (text.empty()) return o;
-  const json j = json::parse(text, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) throw std::invalid_argument("options: not a JSON object");
-  if (const auto it = j.find("method"); it != j.end() && !it->is_null()) {
-    const auto m = it->is_string() ? hec::method_from_string(it->get<std::string>()) : std::nullopt;
-    if (!m) throw std::invalid_argument("options.method: expected robust, best-pairs, all-pairs or temporal");
-    o.method = *m;
+/// The page's options object as a calibration request (hec.session's one reader: the fields of
+/// `hec calibrate`); its errors name options.KEY.
+hec::CalibrationRequest request_of(const std::string& options_text) {
+  try {
+    return hec::calibration_request_from_json(options_text);
+  } catch (const hec::RequestError& e) {
+    throw std::invalid_argument(e.describe([](std::string_view key) { return "options." + std::string(key); }));
   }
-  if (auto v = number_field(j, "min_angle_deg")) o.min_angle_deg = *v;
-  if (auto v = number_field(j, "max_angle_deg")) o.max_angle_deg = *v;
-  if (auto v = number_field(j, "pair_fraction")) o.pair_fraction = *v;
-  if (auto v = number_field(j, "pair_count")) {
-    if (*v < 1 || *v != std::floor(*v)) throw std::invalid_argument("options.pair_count: expected a positive integer");
-    o.pair_count = static_cast<std::size_t>(*v);
-  }
-  if (auto v = number_field(j, "ransac_rotation_threshold_deg")) o.ransac_rotation_threshold_deg = *v;
-  if (auto v = number_field(j, "ransac_translation_threshold")) o.ransac_translation_threshold = *v;
-  if (auto v = number_field(j, "ransac_confidence")) o.ransac_confidence = *v;
-  if (auto v = number_field(j, "seed")) {
-    if (*v < 0 || *v != std::floor(*v)) throw std::invalid_argument("options.seed: expected a non-negative integer");
-    o.seed = static_cast<unsigned>(*v);
-  }
-  if (const auto it = j.find("refine"); it != j.end() && !it->is_null()) {
-    if (!it->is_boolean()) throw std::invalid_argument("options.refine: expected true or false");
-    o.refine = it->get<bool>();
-  }
-  if (const auto it = j.find("tolerance"); it != j.end() && !it->is_null()) {
-    if (!it->is_object()) throw std::invalid_argument("options.tolerance: expected {rotation_deg, translation}");
-    if (auto v = number_field(*it, "rotation_deg")) o.tolerance.rotation_deg = *v;
-    if (auto v = number_field(*it, "translation")) o.tolerance.translation = *v;
-    if (!(o.tolerance.rotation_deg > 0 && o.tolerance.translation > 0))
-      throw std::invalid_argument("options.tolerance: rotation_deg and translation must be positive");
-  }
-  if (o.min_angle_deg >= o.max_angle_deg)
-    throw std::invalid_argument("options.min_angle_deg must be below options.max_angle_deg");
-  return o;
+}
+
+/// The request's calibration options for a session in `length_unit` (the simulated ones: mm).
+hec::CalibrationOptions options_for(const hec::CalibrationRequest& request, std::string_view length_unit) {
+  hec::Session shell;
+  shell.length_unit = std::string(length_unit);
+  return hec::resolved_options(shell, request);
 }
 
 /// Guidance options from the page's JSON (as `hec next-pose`): fulcrum "auto" | "none" | [x, y, z],
@@ -205,29 +179,6 @@ json nan_to_null(const std::vector<double>& v) {
   return a;
 }
 
-/// The robot-stream options (time_offset "auto" or seconds, max_offset, max_gap) of the options JSON.
-hec::StreamOptions parse_stream_options(const std::string& text) {
-  hec::StreamOptions o;
-  if (text.empty()) return o;
-  const json j = json::parse(text, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) return o;
-  if (const auto it = j.find("time_offset"); it != j.end() && !it->is_null()) {
-    if (it->is_number() && std::isfinite(it->get<double>()))
-      o.time_offset = it->get<double>();
-    else if (!(it->is_string() && *it == "auto"))
-      throw std::invalid_argument("options.time_offset: expected \"auto\" or seconds");
-  }
-  if (auto v = number_field(j, "max_offset")) {
-    if (!(*v >= 0 && *v <= 3600)) throw std::invalid_argument("options.max_offset: expected 0 to 3600 s");
-    o.max_offset = *v;
-  }
-  if (auto v = number_field(j, "max_gap")) {
-    if (!(*v > 0)) throw std::invalid_argument("options.max_gap: expected a positive number of seconds");
-    o.max_gap = *v;
-  }
-  return o;
-}
-
 /// What the views need beyond the CLI's JSON: trajectories and all motion axes.
 json views_json(const hec::Session& session, const std::vector<hec::Observation>& obs,
                 const hec::CalibrationResult& r) {
@@ -312,71 +263,22 @@ std::string guarded(F&& body) {
   }
 }
 
-/// The criterion of the options JSON (as `hec calibrate --criterion`, --robot-accuracy,
-/// --refine-intrinsics): "pose" (default) | "image" | "auto"; robot_accuracy "auto" | "exact" |
-/// {rotation_deg, translation}; refine_intrinsics true | false. Sets options.image from the
-/// session, and `note` when an image criterion asked for cannot be had.
-/// The options' criterion, robot_accuracy and refine_intrinsics as a request.
-hec::CriterionRequest criterion_request(const json& j) {
-  using Kind = hec::CriterionRequest::Kind;
-  hec::CriterionRequest r;
-  if (const auto it = j.find("criterion"); it != j.end() && !it->is_null()) {
-    if (*it == "image")
-      r.kind = Kind::image;
-    else if (*it == "auto")
-      r.kind = Kind::automatic;
-    else if (*it != "pose")
-      throw std::invalid_argument("options.criterion: expected pose, image or auto");
+/// calibrate_session on a request, its errors naming options.KEY.
+hec::CalibrationResult calibrate_request(const hec::Session& session, const hec::CalibrationRequest& request,
+                                         const hec::Progress& progress) {
+  try {
+    return hec::calibrate_session(session, request, progress);
+  } catch (const hec::RequestError& e) {
+    throw std::invalid_argument(e.describe([](std::string_view key) { return "options." + std::string(key); }));
   }
-  if (const auto it = j.find("refine_intrinsics"); it != j.end() && !it->is_null()) {
-    if (!it->is_boolean()) throw std::invalid_argument("options.refine_intrinsics: expected true or false");
-    r.refine_intrinsics = it->get<bool>();
-  }
-  if (const auto it = j.find("robot_accuracy"); it != j.end() && !it->is_null() && *it != "auto") {
-    if (*it == "exact") {
-      r.robot_accuracy = hec::PoseAccuracy{0, 0};
-    } else if (it->is_object()) {
-      const auto rot = number_field(*it, "rotation_deg"), t = number_field(*it, "translation");
-      if (!rot || !t || *rot < 0 || *t < 0)
-        throw std::invalid_argument("options.robot_accuracy: expected rotation_deg and translation, not negative");
-      r.robot_accuracy = hec::PoseAccuracy{*rot, *t};
-    } else {
-      throw std::invalid_argument(
-          "options.robot_accuracy: expected \"auto\", \"exact\" or {rotation_deg, translation}");
-    }
-  }
-  return r;
-}
-
-/// Sets options.image from the options text (its criterion fields); `note` says why the image
-/// criterion that was asked for is not used.
-void apply_criterion(const std::string& text, const hec::Session& session, hec::CalibrationOptions& o,
-                     std::string& note) {
-  if (text.empty()) return;
-  o.image = hec::choose_criterion(session, criterion_request(json::parse(text, nullptr, false)), note,
-                                  "the page's criterion option");
-}
-
-/// The session's file name the page gives in options.session_name (for the `hec fix` command
-/// lines of the input doctor's findings), or "SESSION.json".
-std::string session_name(const std::string& options_text) {
-  const json j = json::parse(options_text, nullptr, false);
-  if (j.is_object())
-    if (const auto it = j.find("session_name"); it != j.end() && it->is_string() && !it->get<std::string>().empty())
-      return it->get<std::string>();
-  return "SESSION.json";
 }
 
 /// calibrate(sessionText, optionsText) -> the text `hec calibrate --json` prints, or {"error"}.
 std::string calibrate_text(const std::string& session_text, const std::string& options_text) {
   return guarded([&] {
     const hec::Session session = hec::parse_session(session_text);
-    hec::CalibrationOptions options = parse_options(options_text, session.length_unit);
-    std::string criterion_note;
-    apply_criterion(options_text, session, options, criterion_note);
-    auto r = hec::calibrate_session(session, options, parse_stream_options(options_text));
-    if (!criterion_note.empty()) r.image_fallback = criterion_note;
-    return hec::result_to_json(r, session.length_unit, options, session_name(options_text));
+    const hec::CalibrationRequest request = request_of(options_text);
+    return hec::result_to_json(calibrate_request(session, request, {}), session, request);
   });
 }
 
@@ -434,23 +336,20 @@ json motion_axes_json(const hec::Session& session, const hec::CalibrationOptions
 std::string analyse(const std::string& session_text, const std::string& options_text, const emscripten::val& progress) {
   return guarded([&] {
     const hec::Session session = hec::parse_session(session_text);
-    hec::CalibrationOptions options = parse_options(options_text, session.length_unit);
-    std::string criterion_note;
-    apply_criterion(options_text, session, options, criterion_note);
+    const hec::CalibrationRequest request = request_of(options_text);
     try {
-      auto r = hec::calibrate_session(session, options, parse_stream_options(options_text), js_progress(progress));
-      if (!criterion_note.empty()) r.image_fallback = criterion_note;
+      const auto r = calibrate_request(session, request, js_progress(progress));
       const auto obs = hec::observations(session, r);
       json out;
-      out["result"] = hec::result_to_json(r, session.length_unit, options, session_name(options_text));
+      out["result"] = hec::result_to_json(r, session, request);
       out["views"] = views_json(session, obs, r);
       return out.dump();
     } catch (const hec::CalibrationError& e) {
       json out = json::parse(error_text(std::string("cannot calibrate: ") + e.what(), "calibration"));
-      out["views"] = motion_axes_json(session, options);
+      out["views"] = motion_axes_json(session, hec::resolved_options(session, request));
       out["failure"] = std::string(hec::to_string(e.kind()));
       // What the input doctor found: the likely cause, with its fix.
-      out["findings"] = json::parse(hec::calibration_error_to_json(e, session_name(options_text)))["findings"];
+      out["findings"] = json::parse(hec::calibration_error_to_json(e, request.session_name))["findings"];
       return out.dump(-1, ' ', false, json::error_handler_t::replace);
     }
   });
@@ -469,7 +368,7 @@ std::string simulate_text(const std::string& options_text) {
 std::string demo_point(const std::string& simulation_text, const std::string& options_text) {
   return guarded([&] {
     const auto so = parse_simulation_options(simulation_text);
-    const auto co = parse_options(options_text, "mm");
+    const auto co = options_for(request_of(options_text), "mm");
     const auto sim = hec::simulate(so);
     json out{{"cone_half_angle_deg", so.cone_half_angle_deg}};
     try {
@@ -498,7 +397,8 @@ std::string next_pose_text(const std::string& session_text, const std::string& g
                            const std::string& options_text) {
   return guarded([&] {
     const hec::Session session = hec::parse_session(session_text);
-    hec::CalibrationOptions options = parse_options(options_text, session.length_unit);
+    const hec::CalibrationRequest request = request_of(options_text);
+    hec::CalibrationOptions options = hec::resolved_options(session, request);
     const hec::GuidanceOptions g = parse_guidance_options(guidance_text, session);
     // A misread session's motions are not the robot's: no pose advice until it is fixed.
     const hec::InputDiagnosis doctor =
@@ -506,15 +406,24 @@ std::string next_pose_text(const std::string& session_text, const std::string& g
     if (doctor.alarming()) {
       const hec::CalibrationError e(hec::CalibrationError::Kind::invalid_input, "the session looks misread",
                                     doctor.findings);
-      json out = json::parse(
-          error_text("no next pose: " + hec::describe_calibration_error(e, session_name(options_text)), "input"));
-      out["findings"] = json::parse(hec::calibration_error_to_json(e, session_name(options_text)))["findings"];
+      json out =
+          json::parse(error_text("no next pose: " + hec::describe_calibration_error(e, request.session_name), "input"));
+      out["findings"] = json::parse(hec::calibration_error_to_json(e, request.session_name))["findings"];
       return out.dump(-1, ' ', false, json::error_handler_t::replace);
     }
     const auto next =
         hec::suggest_next_pose(hec::observations_at_estimated_offset(session, options), session.setup, options, g);
     return hec::next_pose_to_json(next, session.setup, session.length_unit);
   });
+}
+
+/// request_fields() -> [{key, flag, value, help, sample}]: the options calibrate, analyse and
+/// next_pose take (the same table as `hec calibrate`'s options and Python's keyword arguments).
+std::string request_fields_text() {
+  json out = json::array();
+  for (const auto& f : hec::calibration_request_fields())
+    out.push_back({{"key", f.key}, {"flag", f.flag}, {"value", f.value}, {"help", f.help}, {"sample", f.sample}});
+  return out.dump();
 }
 
 }  // namespace
@@ -526,4 +435,5 @@ EMSCRIPTEN_BINDINGS(hec) {
   emscripten::function("demo_point", &demo_point);
   emscripten::function("next_pose", &next_pose_text);
   emscripten::function("fix_session", &fix_session_text);
+  emscripten::function("request_fields", &request_fields_text);
 }

@@ -3,7 +3,9 @@
 // same parser as the command-line tool.
 module;
 #include <array>
+#include <functional>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -148,6 +150,81 @@ std::string fixed_session_path(std::string_view session_path);
 /// The whole command line that writes the corrected session next to the input:
 /// "hec fix 'in.json' -o 'in-fixed.json' --invert-robot" (paths quoted for a POSIX shell when needed).
 std::string fix_command(const InputCorrection& correction, std::string_view session_path);
+
+// ---- One calibration request for every front end (request.cpp) ----
+
+/// A rotation and a length given together (a tolerance, an accuracy): the length in
+/// `length_unit`, or in the session's when that is empty.
+struct RotationAndLength {
+  double rotation_deg = 0, length = 0;
+  std::string length_unit;
+};
+
+/// Everything a calibration of a session is asked for, as the command line, the page and Python
+/// give it (calibration_request_fields).
+struct CalibrationRequest {
+  CalibrationOptions options;                  ///< its tolerance follows from `tolerance` on the session
+  std::optional<RotationAndLength> tolerance;  ///< empty: 0.1 deg and 1 mm
+  StreamOptions stream;
+  CriterionRequest criterion;
+  std::string session_name = "SESSION.json";  ///< the session's file in the input doctor's fix command lines
+};
+
+/// One field of a request: its key (the page's options object, Python's keyword), its
+/// command-line flag ("" when it has none), what it takes and what it does; how a command-line
+/// word becomes JSON; a valid value other than the default, as JSON text.
+struct RequestField {
+  enum class Kind {
+    number,      ///< a number
+    integer,     ///< a whole number
+    text,        ///< a string (or, in JSON, what the field also takes)
+    switch_on,   ///< a flag that sets the field true
+    switch_off,  ///< a flag that sets the field false
+  };
+  std::string_view key, flag, value, help;
+  Kind kind;
+  std::string_view sample;
+};
+
+/// Every field, in the order `hec calibrate --help` lists them.
+std::span<const RequestField> calibration_request_fields();
+/// The field of a key, or nullptr.
+const RequestField* request_field(std::string_view key);
+
+/// A request field that cannot be read or is not valid (as Ceres' Options::IsValid): the field's
+/// key and what is wrong; what() is "key: message". Each front end names fields its own way: the
+/// message names other fields as {key}, which message(name) spells with the front end's name.
+class RequestError : public std::invalid_argument {
+ public:
+  RequestError(std::string field, const std::string& what);
+  const std::string& field() const { return field_; }
+  /// The message with every {key} spelt by `name` (the key itself when empty).
+  std::string message(const std::function<std::string(std::string_view key)>& name = {}) const;
+  /// "FIELD: message", the field and the keys in the message spelt by `name`.
+  std::string describe(const std::function<std::string(std::string_view key)>& name) const;
+
+ private:
+  std::string field_, message_;
+};
+
+/// Reads a request from a JSON object of fields (all optional; null is the default) and validates
+/// it. Throws RequestError naming the field, also for a key that is no field.
+CalibrationRequest calibration_request_from_json(std::string_view json_text);
+
+/// The first field of the request that is not valid, or nothing.
+std::optional<RequestError> validate(const CalibrationRequest& request);
+
+/// The request's calibration options on a session: the tolerance in its unit.
+CalibrationOptions resolved_options(const Session& session, const CalibrationRequest& request);
+
+/// Calibrates a session as asked: the criterion the session allows (and why not, in
+/// image_fallback), a robot stream's time offset, the input doctor. Throws RequestError for a
+/// request the session cannot take (a time offset without a robot stream), CalibrationError.
+CalibrationResult calibrate_session(const Session& session, const CalibrationRequest& request,
+                                    const Progress& progress = {});
+
+/// The result JSON of a request's calibration (its options, its session name in the fixes).
+std::string result_to_json(const CalibrationResult& result, const Session& session, const CalibrationRequest& request);
 
 /// Parses and validates a session document. Throws SessionError.
 Session parse_session(std::string_view json_text);

@@ -10,65 +10,17 @@
 #include <vector>
 
 #include "commands.hpp"
-#include "../support.hpp"
+#include "../request_options.hpp"
 
 namespace hec::cli {
 namespace {
 
 struct CalibrateArgs {
   std::string session_path;
-  std::string method = "robust";
-  CalibrationOptions options;
-  std::size_t pair_count = 0;
-  double ransac_rotation = 0, ransac_translation = 0;
-  bool json = false, no_refine = false, frames_table = false;
+  RequestArguments request;  // every field of the calibration request (hec.session)
+  bool json = false, frames_table = false;
   std::string output;
-  std::string tolerance;
-  std::string time_offset = "auto";
-  double max_offset = 1.0, max_gap = 0;
-  std::string criterion = "pose", robot_accuracy = "auto";
-  bool refine_intrinsics = false;
-  bool no_input_check = false;
 };
-
-/// --criterion, --robot-accuracy and --refine-intrinsics as a request (choose_criterion in
-/// hec.session decides what the session gives).
-CriterionRequest criterion_request(const CalibrateArgs& a, const Session& s) {
-  CriterionRequest r;
-  if (a.criterion == "pose")
-    r.kind = CriterionRequest::Kind::pose;
-  else if (a.criterion == "image")
-    r.kind = CriterionRequest::Kind::image;
-  else if (a.criterion == "auto")
-    r.kind = CriterionRequest::Kind::automatic;
-  else
-    throw Failure(exit_usage, "--criterion: expected auto, pose or image, got \"" + a.criterion + "\"");
-  if (r.kind == CriterionRequest::Kind::pose && a.refine_intrinsics)
-    throw Failure(exit_usage, "--refine-intrinsics needs the image criterion, not --criterion pose");
-  if (a.robot_accuracy == "exact") {
-    r.robot_accuracy = PoseAccuracy{0, 0};
-  } else if (a.robot_accuracy != "auto") {
-    const RotationLength v = parse_rotation_length(a.robot_accuracy, "--robot-accuracy", s.length_unit);
-    r.robot_accuracy = PoseAccuracy{v.rotation_deg, v.length};
-  }
-  r.refine_intrinsics = a.refine_intrinsics;
-  return r;
-}
-
-/// "auto" or seconds.
-std::optional<double> parse_time_offset(const std::string& text) {
-  if (text == "auto") return std::nullopt;
-  std::size_t used = 0;
-  double v = 0;
-  try {
-    v = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size() || !std::isfinite(v))
-    throw Failure(exit_usage, "--time-offset: expected auto or seconds (e.g. 0.035), got \"" + text + "\"");
-  return v;
-}
 
 std::string index_list(const std::vector<int>& v) {
   if (v.empty()) return "none";
@@ -167,55 +119,24 @@ void print_report(const Session& s, const std::string& path, const CalibrationRe
   }
 }
 
-void run(const CalibrateArgs& a_in) {
-  CalibrateArgs a = a_in;
-  const auto method = method_from_string(a.method);
-  if (!method)
-    throw Failure(exit_usage,
-                  "--method: unknown method \"" + a.method + "\" (robust, best-pairs, all-pairs, temporal)");
-  a.options.method = *method;
-  if (a.options.min_angle_deg >= a.options.max_angle_deg)
-    throw Failure(exit_usage, fmt::format("--min-angle {:g} must be below --max-angle {:g}", a.options.min_angle_deg,
-                                          a.options.max_angle_deg));
-  if (a.pair_count > 0) a.options.pair_count = a.pair_count;
-  if (a.ransac_rotation > 0) a.options.ransac_rotation_threshold_deg = a.ransac_rotation;
-  if (a.ransac_translation > 0) a.options.ransac_translation_threshold = a.ransac_translation;
-  a.options.refine = !a.no_refine;
-  a.options.diagnosis.enabled = !a.no_input_check;
-
+void run(const CalibrateArgs& a) {
+  const CalibrationRequest request = request_from_arguments(a.request, a.session_path);
   const Session s = load_session(a.session_path);
-  a.options.tolerance = default_tolerance(s.length_unit);
-  if (!a.tolerance.empty()) {
-    const auto t = parse_rotation_length(a.tolerance, "--tolerance", s.length_unit);
-    a.options.tolerance = {t.rotation_deg, t.length, s.length_unit};
-  }
-  const std::optional<double> offset = parse_time_offset(a.time_offset);
   ProgressPrinter progress;
-  if (offset && s.robot_stream.empty())
-    throw Failure(exit_usage,
-                  "--time-offset: " + a.session_path + " has no robot_stream (its frames hold their own hand poses)");
-  StreamOptions so;
-  so.time_offset = offset;
-  so.max_offset = a.max_offset;
-  if (a.max_gap > 0) so.max_gap = a.max_gap;
-  std::string criterion_note;
-  const CriterionRequest request = criterion_request(a, s);
-  a.options.image =
-      choose_criterion(s, request, criterion_note,
-                       a.refine_intrinsics && a.criterion != "image" ? "--refine-intrinsics" : "--criterion image");
   CalibrationResult r;
   try {
-    r = calibrate_session(s, a.options, so, progress.callback());
+    r = calibrate_session(s, request, progress.callback());
+  } catch (const RequestError& e) {
+    throw Failure(exit_usage, flag_name(e.field()) + ": " + a.session_path + ": " + e.message(flag_name));
   } catch (const CalibrationError& e) {
     throw cannot_calibrate(e, a.session_path, a.json);
   }
-  if (!criterion_note.empty()) r.image_fallback = criterion_note;
-  const std::string json = result_to_json(r, s.length_unit, a.options, a.session_path);
+  const std::string json = result_to_json(r, s, request);
   if (!a.output.empty()) write_file_atomic(a.output, json);
   if (a.json)
     fmt::print("{}", json);
   else
-    print_report(s, a.session_path, r, a.options, a.frames_table);
+    print_report(s, a.session_path, r, resolved_options(s, request), a.frames_table);
 }
 
 }  // namespace
@@ -225,54 +146,7 @@ void add_calibrate_command(CLI::App& app) {
   auto* c = app.add_subcommand("calibrate",
                                "Calibrate a session: robust pipeline (pre-selection, best pairs, RANSAC, refinement)");
   c->add_option("session", args->session_path, "Session file (hec-session JSON)")->required();
-  c->add_option("--method", args->method, "robust | best-pairs | all-pairs | temporal")->capture_default_str();
-  c->add_option("--min-angle", args->options.min_angle_deg, "Pre-selection: smallest camera rotation angle [deg]")
-      ->check(CLI::Range(0.0, 180.0))
-      ->capture_default_str();
-  c->add_option("--max-angle", args->options.max_angle_deg, "Pre-selection: largest camera rotation angle [deg]")
-      ->check(CLI::Range(0.0, 180.0))
-      ->capture_default_str();
-  c->add_option("--pair-fraction", args->options.pair_fraction,
-                "Fraction of movement pairs kept by best-pairs selection")
-      ->check(CLI::Range(1e-9, 1.0))
-      ->capture_default_str();
-  c->add_option("--pair-count", args->pair_count, "Number of movement pairs kept (wins over --pair-fraction)")
-      ->check(CLI::Range(std::size_t{1}, std::size_t{100000000}));
-  c->add_option("--ransac-rotation", args->ransac_rotation, "RANSAC rotation threshold [deg] (default: from the data)")
-      ->check(CLI::PositiveNumber);
-  c->add_option("--ransac-translation", args->ransac_translation,
-                "RANSAC translation threshold [session unit] (default: from the data)")
-      ->check(CLI::PositiveNumber);
-  c->add_option("--ransac-confidence", args->options.ransac_confidence, "RANSAC confidence")
-      ->check(CLI::Range(1e-6, 0.999999))
-      ->capture_default_str();
-  c->add_option("--seed", args->options.seed, "RANSAC random seed")->capture_default_str();
-  c->add_option("--tolerance", args->tolerance,
-                "Verdict tolerance ROT_DEG,LENGTH: good when 3 sigma is within it; LENGTH in the session's unit or "
-                "with mm/m (default 0.1,1mm)");
-  c->add_option("--time-offset", args->time_offset,
-                "Robot stream: auto (estimate it) or SECONDS: the image stamped t was taken at robot time t + offset")
-      ->capture_default_str();
-  c->add_option("--max-offset", args->max_offset, "Robot stream: search the offset within +-SECONDS")
-      ->check(CLI::Range(0.0, 3600.0))
-      ->capture_default_str();
-  c->add_option("--max-gap", args->max_gap,
-                "Robot stream: largest gap to interpolate across [s] (default 5 stream periods)")
-      ->check(CLI::PositiveNumber);
-  c->add_option("--criterion", args->criterion,
-                "What the refinement fits: pose (the frames' camera poses), image (the reprojection of every "
-                "corner, from the pose result; needs corners, target and intrinsics), or auto (image when the "
-                "session has them)")
-      ->capture_default_str();
-  c->add_option("--robot-accuracy", args->robot_accuracy,
-                "Image criterion: the robot's pose accuracy ROT_DEG,LENGTH (1 sigma per axis), exact, or auto "
-                "(estimated from the corners)")
-      ->capture_default_str();
-  c->add_flag("--refine-intrinsics", args->refine_intrinsics,
-              "Image criterion: also refine focal lengths, principal point and distortion");
-  c->add_flag("--no-refine", args->no_refine, "Skip the non-linear refinement");
-  c->add_flag("--no-input-check", args->no_input_check,
-              "Skip the input doctor (the check of the session's conventions, units and pairing before the solve)");
+  add_request_options(c, args->request);
   c->add_flag("--json", args->json, "Print the result as JSON (docs/session-format.md) instead of the report");
   c->add_flag("--frames", args->frames_table, "Add the per-frame error table to the report");
   c->add_option("-o,--output", args->output, "Also write the result JSON to this file");

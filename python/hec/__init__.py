@@ -17,7 +17,7 @@ import tempfile
 import numpy as np
 
 __all__ = ["calibrate", "calibrate_session", "calibrate_hand_eye", "read_session", "write_session",
-           "Result", "Session", "CalibrationError"]
+           "request_fields", "Result", "Session", "CalibrationError"]
 
 
 class CalibrationError(Exception):
@@ -83,25 +83,39 @@ def _stack(poses, name):
     return a
 
 
+def _options_json(options):
+    """Keyword arguments as the request's JSON object (tuples become lists)."""
+    return json.dumps({k: list(v) if isinstance(v, tuple) else v for k, v in options.items()})
+
+
+def request_fields():
+    """The options every front end takes (`hec calibrate`'s, the page's, these keyword arguments):
+    a list of {key, flag, value, help, sample}."""
+    return _core.request_fields()
+
+
 def calibrate(base_T_hand, camera_T_target, setup="eye-in-hand", length_unit="m", frame_index=None, **options):
     """Calibrates from N robot poses base_T_hand and N camera poses camera_T_target ((N, 4, 4)
-    arrays or lists of 4x4 matrices). Options as `hec calibrate`'s: method ("robust",
-    "best-pairs", "all-pairs", "temporal"), min_angle_deg, max_angle_deg, pair_fraction,
-    pair_count, ransac_rotation_threshold_deg, ransac_translation_threshold, seed, refine,
-    tolerance=(degrees, length). length_unit ("m" or "mm") is the translations' unit, for the
-    tolerance's default and the report. Raises ValueError for bad input, CalibrationError for
-    data that cannot determine the transform."""
+    arrays or lists of 4x4 matrices). Options: every option of `hec calibrate` by its key
+    (request_fields(): method, min_angle_deg, max_angle_deg, pair_fraction, pair_count,
+    ransac_rotation_threshold_deg, ransac_translation_threshold, ransac_confidence, seed, refine,
+    input_check, tolerance=(degrees, length) or "0.1,1mm", criterion, robot_accuracy,
+    refine_intrinsics, session_name). length_unit ("m" or "mm") is the translations' unit, for
+    the tolerance's default and the report. Raises ValueError for bad input, TypeError for an
+    unknown option, CalibrationError for data that cannot determine the transform."""
     hand = _stack(base_T_hand, "base_T_hand")
     camera = _stack(camera_T_target, "camera_T_target")
     index = None if frame_index is None else [int(i) for i in frame_index]
-    return Result(_core.calibrate_arrays(hand, camera, setup, length_unit, index, options))
+    return Result(_core.calibrate_arrays(hand, camera, setup, length_unit, index, _options_json(options)))
 
 
 def calibrate_session(path, **options):
-    """Calibrates a session file as `hec calibrate PATH --json` does (robot streams included)."""
+    """Calibrates a session file as `hec calibrate PATH --json` does (robot streams, the image
+    criterion, the time offset: every option of request_fields())."""
     with open(path, "r", encoding="utf-8") as f:
         text = f.read()
-    return Result(_core.calibrate_session_text(text, options))
+    options.setdefault("session_name", os.fspath(path))
+    return Result(_core.calibrate_session_text(text, _options_json(options)))
 
 
 class Session:

@@ -173,9 +173,11 @@ TEST_CASE("a session without corners falls back to the pose criterion with a not
     const std::string err = hec::testing::slurp(log);
     CHECK_MESSAGE(err.find(text) != std::string::npos, err);
   };
-  fails_with("--criterion images", "--criterion: expected auto, pose or image, got \"images\"");
-  fails_with("--criterion pose --refine-intrinsics", "--refine-intrinsics needs the image criterion");
-  fails_with("--criterion image --robot-accuracy 0.01", "--robot-accuracy 0.01: no comma");
+  fails_with("--criterion images", "--criterion: expected one of pose, image, auto, got \"images\"");
+  fails_with("--criterion pose --refine-intrinsics",
+             "--refine-intrinsics: needs the image criterion, not --criterion pose");
+  fails_with("--criterion image --robot-accuracy 0.01",
+             "--robot-accuracy: expected ROT_DEG,LENGTH (e.g. 0.1,1mm), got \"0.01\"");
   // A corner that is no pixel: the session is refused, naming it.
   nlohmann::json huge = read_json(recording());
   std::size_t with = 0;  // the first frame with corners

@@ -185,3 +185,49 @@ def test_the_input_doctor_names_inverted_poses_from_python_too():
     assert alarms[0]["fix"].startswith("hec fix ")
     # The correct poses: no alarm.
     assert not [f for f in hec.calibrate(hand, camera).quality["findings"] if f["alarming"]]
+
+
+def _cli_word(sample):
+    """A field's sample value as the command line writes it."""
+    v = json.loads(sample)
+    return v if isinstance(v, str) else json.dumps(v)
+
+
+def test_one_request_for_every_front_end_python_and_the_command_line_take_the_same_fields(tmp_path):
+    # The same table behind `hec calibrate`'s options, the page's options object and these keywords.
+    fields = hec.request_fields()
+    keys = [f["key"] for f in fields]
+    assert len(keys) == len(set(keys)) >= 19
+    help_text = subprocess.run([CLI, "calibrate", "--help"], capture_output=True, text=True).stdout
+    for f in fields:
+        if f["flag"]:
+            assert f["flag"] in help_text, f["flag"]
+    # Sessions that take every field: frames with corners (the image criterion's), a robot stream.
+    images = tmp_path / "visp.json"
+    data = os.path.join(os.path.dirname(__file__), "..", "data", "visp-franka-eye-in-hand")
+    assert subprocess.run([CLI, "import", "visp", data, "-o", str(tmp_path / "raw.json")]).returncode == 0
+    assert subprocess.run([CLI, "detect", str(tmp_path / "raw.json"), "-o", str(images)]).returncode == 0
+    stream = tmp_path / "stream.json"
+    assert subprocess.run([CLI, "simulate", "--stream", "--duration", "10", "--seed", "3", "-o", str(stream)]).returncode == 0
+    stream_fields = {"time_offset", "max_offset", "max_gap"}
+    compared = 0
+    for f in fields:
+        if not f["flag"]:
+            continue
+        session = stream if f["key"] in stream_fields else images
+        value = json.loads(f["sample"])
+        flags = [f["flag"]] if f["value"] == "" else [f["flag"], _cli_word(f["sample"])]
+        if f["key"] in ("robot_accuracy", "refine_intrinsics"):
+            flags += ["--criterion", "image"]
+        extra = {"criterion": "image"} if f["key"] in ("robot_accuracy", "refine_intrinsics") else {}
+        cli = subprocess.run([CLI, "calibrate", str(session), "--json", *flags], capture_output=True, text=True)
+        assert cli.returncode == 0, (f["key"], cli.stderr)
+        py = hec.calibrate_session(str(session), **{f["key"]: value}, **extra)
+        assert json.loads(cli.stdout) == py.as_dict(), f["key"]
+        compared += 1
+    assert compared == sum(1 for f in fields if f["flag"])
+    # An unknown keyword is refused by name, as Python refuses one; a bad value names the field.
+    with pytest.raises(TypeError, match="unexpected keyword argument 'min_angle'"):
+        hec.calibrate_session(str(images), min_angle=5)
+    with pytest.raises(ValueError, match="max_angle_deg: must lie in 0..180"):
+        hec.calibrate_session(str(images), max_angle_deg=200)

@@ -759,7 +759,8 @@ TEST_CASE("verdict: calibrate reports quality against the tolerance, in text and
     CAPTURE(bad);
     const Run r = run_hec("calibrate " + quoted(session) + " --tolerance " + quoted(bad));
     CHECK(r.status == 1);
-    CHECK(r.err.find("hec: --tolerance " + std::string(bad) + ":") == 0);
+    CHECK(r.err.find("hec: --tolerance: ") == 0);
+    CHECK(r.err.find(bad) != std::string::npos);
     CHECK(lines(r.err) == 1);
   }
 }

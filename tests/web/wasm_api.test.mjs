@@ -68,6 +68,40 @@ test('a misread session: the same findings and fix as the CLI, and fix_session w
   assert.match(JSON.parse(hec.fix_session(fs.readFileSync(file, 'utf8'), '"--invert-robot"')).error, /expected a list/);
 });
 
+test('one request for every front end: the page takes every option hec calibrate takes, with the same result', () => {
+  const fields = JSON.parse(hec.request_fields());
+  const help = run_cli(['calibrate', '--help']).stdout;
+  const images = path.join(dir, 'visp-detected.json'), raw = path.join(dir, 'visp-raw.json');
+  assert.equal(run_cli(['import', 'visp', path.join(root, 'tests/data/visp-franka-eye-in-hand'), '-o', raw]).status, 0);
+  assert.equal(run_cli(['detect', raw, '-o', images]).status, 0);
+  const stream = path.join(dir, 'stream-fields.json');
+  assert.equal(run_cli(['simulate', '--stream', '--duration', '10', '--seed', '3', '-o', stream]).status, 0);
+  let compared = 0;
+  for (const f of fields) {
+    if (!f.flag) continue;
+    assert.ok(help.includes(f.flag), f.flag);
+    const file = ['time_offset', 'max_offset', 'max_gap'].includes(f.key) ? stream : images;
+    const value = JSON.parse(f.sample);
+    const word = typeof value === 'string' ? value : JSON.stringify(value);
+    const image = ['robot_accuracy', 'refine_intrinsics'].includes(f.key);
+    const flags = [...(f.value === '' ? [f.flag] : [f.flag, word]), ...(image ? ['--criterion', 'image'] : [])];
+    const native = run_cli(['calibrate', file, '--json', ...flags]);
+    assert.equal(native.status, 0, `${f.key}: ${native.stderr}`);
+    const options = { [f.key]: value, session_name: file, ...(image ? { criterion: 'image' } : {}) };
+    const wasm = JSON.parse(hec.calibrate(fs.readFileSync(file, 'utf8'), JSON.stringify(options)));
+    assert.equal(wasm.error, undefined, `${f.key}: ${wasm.error}`);
+    const { rel, floor } = tolerance_for(options);
+    const a = JSON.parse(native.stdout);
+    if (a.image) { delete a.image.iterations; delete wasm.image.iterations; }
+    assert.deepEqual(json_differences(wasm, a, rel, floor), [], f.key);
+    ++compared;
+  }
+  assert.equal(compared, fields.filter((f) => f.flag).length);
+  // A key that is no field is named.
+  assert.match(JSON.parse(hec.calibrate(fs.readFileSync(images, 'utf8'), '{"min_angle": 5}')).error,
+    /^options\.min_angle: not a field/);
+});
+
 test('a native simulated session gives the same result in wasm, for every CLI option', () => {
   const file = path.join(dir, 'alf2.json');
   const r = run_cli(['simulate', '--preset', 'alf2', '--seed', '2', '--spike-fraction', '0.05', '-o', file]);

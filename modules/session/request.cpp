@@ -1,0 +1,323 @@
+// hec.session: one calibration request for every front end. The fields and their checks are
+// written once, here: the command line turns its words into this JSON object
+// (native/request_options.cpp), the page and Python hand theirs in as they are.
+module;
+#include <nlohmann/json.hpp>
+#include <array>
+#include <cmath>
+#include <functional>
+#include <cstdint>
+#include <limits>
+#include <map>
+#include <memory>
+#include <optional>
+#include <span>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+module hec.session;
+
+import :json_fields;
+import hec.check;
+
+namespace hec {
+
+namespace {
+
+using Kind = RequestField::Kind;
+
+// The fields, in the order `hec calibrate --help` lists them. `sample` is a valid value other
+// than the default (the front ends' agreement test sets each in turn).
+constexpr std::array<RequestField, 19> fields{{
+    {"method", "--method", "NAME", "robust | best-pairs | all-pairs | temporal (default robust)", Kind::text,
+     "\"best-pairs\""},
+    {"min_angle_deg", "--min-angle", "DEG", "Pre-selection: smallest camera rotation angle (default 10)", Kind::number,
+     "12"},
+    {"max_angle_deg", "--max-angle", "DEG", "Pre-selection: largest camera rotation angle (default 170)", Kind::number,
+     "150"},
+    {"pair_fraction", "--pair-fraction", "F", "Fraction of movement pairs kept by best-pairs selection (default 0.3)",
+     Kind::number, "0.2"},
+    {"pair_count", "--pair-count", "N", "Number of movement pairs kept (wins over --pair-fraction)", Kind::integer,
+     "300"},
+    {"ransac_rotation_threshold_deg", "--ransac-rotation", "DEG", "RANSAC rotation threshold (default: from the data)",
+     Kind::number, "2"},
+    {"ransac_translation_threshold", "--ransac-translation", "LENGTH",
+     "RANSAC translation threshold in the session's unit (default: from the data)", Kind::number, "0.05"},
+    {"ransac_confidence", "--ransac-confidence", "P", "RANSAC confidence (default 0.99)", Kind::number, "0.95"},
+    {"seed", "--seed", "N", "RANSAC random seed (default 1)", Kind::integer, "3"},
+    {"refine", "--no-refine", "", "Skip the non-linear refinement", Kind::switch_off, "false"},
+    {"input_check", "--no-input-check", "",
+     "Skip the input doctor (the check of the session's conventions, units and pairing before the solve)",
+     Kind::switch_off, "false"},
+    {"tolerance", "--tolerance", "ROT_DEG,LENGTH",
+     "Verdict tolerance: good when 3 sigma is within it; LENGTH in the session's unit or with mm/m (default 0.1,1mm)",
+     Kind::text, "\"0.2,2mm\""},
+    {"time_offset", "--time-offset", "auto|SECONDS",
+     "Robot stream: auto (estimate it, the default) or the offset: the image stamped t was taken at robot time t + "
+     "offset",
+     Kind::text, "0.02"},
+    {"max_offset", "--max-offset", "SECONDS", "Robot stream: search the offset within +-SECONDS (default 1)",
+     Kind::number, "0.5"},
+    {"max_gap", "--max-gap", "SECONDS",
+     "Robot stream: largest gap to interpolate across (default 5 stream periods)", Kind::number, "0.5"},
+    {"criterion", "--criterion", "pose|image|auto",
+     "What the refinement fits: pose (the frames' camera poses, the default), image (the reprojection of every corner; "
+     "needs corners, target and intrinsics), or auto (image when the session has them)",
+     Kind::text, "\"auto\""},
+    {"robot_accuracy", "--robot-accuracy", "auto|exact|ROT_DEG,LENGTH",
+     "Image criterion: the robot's pose accuracy (1 sigma per axis), exact, or auto (estimated from the corners, the "
+     "default)",
+     Kind::text, "\"exact\""},
+    {"refine_intrinsics", "--refine-intrinsics", "",
+     "Image criterion: also refine focal lengths, principal point and distortion", Kind::switch_on, "true"},
+    {"session_name", "", "NAME", "The session's file name in the input doctor's hec fix command lines", Kind::text,
+     "\"s.json\""},
+}};
+
+[[noreturn]] void bad(std::string_view field, const std::string& what) { throw RequestError(std::string(field), what); }
+
+double number_of(const json& v, std::string_view field) {
+  if (!v.is_number() || !std::isfinite(v.get<double>())) bad(field, "expected a number, got " + v.dump());
+  return v.get<double>();
+}
+
+/// A whole number of at most `max`.
+long long whole_of(const json& v, std::string_view field, long long min, long long max) {
+  const double d = number_of(v, field);
+  if (d != std::floor(d) || d < double(min) || d > double(max))
+    bad(field, "expected a whole number from " + std::to_string(min) + " to " + std::to_string(max) + ", got " +
+                   v.dump());
+  return static_cast<long long>(d);
+}
+
+bool boolean_of(const json& v, std::string_view field) {
+  if (!v.is_boolean()) bad(field, "expected true or false, got " + v.dump());
+  return v.get<bool>();
+}
+
+/// "ROT_DEG,LENGTH" with LENGTH optionally ending in mm or m; [rot, length]; or
+/// {"rotation_deg", "translation"} (the length in the session's unit).
+RotationAndLength rotation_and_length_of(const json& v, std::string_view field) {
+  RotationAndLength r;
+  if (v.is_object()) {
+    const auto rot = v.find("rotation_deg"), len = v.find("translation");
+    if (rot == v.end() || len == v.end()) bad(field, "expected {\"rotation_deg\": deg, \"translation\": length}");
+    r.rotation_deg = number_of(*rot, field);
+    r.length = number_of(*len, field);
+  } else if (v.is_array()) {
+    if (v.size() != 2) bad(field, "expected [rotation_deg, length]");
+    r.rotation_deg = number_of(v[0], field);
+    r.length = number_of(v[1], field);
+  } else if (v.is_string()) {
+    const std::string text = v.get<std::string>();
+    const auto comma = text.find(',');
+    const auto number = [&](std::string t, bool with_unit) {
+      if (with_unit) {
+        if (t.size() > 2 && t.compare(t.size() - 2, 2, "mm") == 0) {
+          r.length_unit = "mm";
+          t.resize(t.size() - 2);
+        } else if (t.size() > 1 && t.back() == 'm') {
+          r.length_unit = "m";
+          t.pop_back();
+        }
+      }
+      const json n = json::parse(t, nullptr, false);
+      if (!n.is_number() || !std::isfinite(n.get<double>()))
+        bad(field, "expected ROT_DEG,LENGTH (e.g. 0.1,1mm), got \"" + text + "\"");
+      return n.get<double>();
+    };
+    if (comma == std::string::npos) bad(field, "expected ROT_DEG,LENGTH (e.g. 0.1,1mm), got \"" + text + "\"");
+    r.rotation_deg = number(text.substr(0, comma), false);
+    r.length = number(text.substr(comma + 1), true);
+  } else {
+    bad(field, "expected ROT_DEG,LENGTH, [rotation_deg, length] or {rotation_deg, translation}, got " + v.dump());
+  }
+  return r;
+}
+
+std::string name_of(const json& v, std::string_view field, std::initializer_list<std::string_view> allowed) {
+  std::string list;
+  for (auto a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
+  if (!v.is_string()) bad(field, "expected one of " + list + ", got " + v.dump());
+  const std::string s = v.get<std::string>();
+  for (auto a : allowed)
+    if (s == a) return s;
+  bad(field, "expected one of " + list + ", got \"" + s + "\"");
+}
+
+}  // namespace
+
+namespace {
+/// `text` with every {key} replaced by name(key).
+std::string spelt(const std::string& text, const std::function<std::string(std::string_view)>& name) {
+  std::string out;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    const auto close = text[i] == '{' ? text.find('}', i) : std::string::npos;
+    if (close == std::string::npos) {
+      out += text[i];
+      continue;
+    }
+    const std::string_view key(text.data() + i + 1, close - i - 1);
+    out += name ? name(key) : std::string(key);
+    i = close;
+  }
+  return out;
+}
+}  // namespace
+
+RequestError::RequestError(std::string field, const std::string& what)
+    : std::invalid_argument(field + ": " + spelt(what, {})), field_(std::move(field)), message_(what) {}
+
+std::string RequestError::message(const std::function<std::string(std::string_view key)>& name) const {
+  return spelt(message_, name);
+}
+
+std::string RequestError::describe(const std::function<std::string(std::string_view key)>& name) const {
+  return (name ? name(field_) : field_) + ": " + message(name);
+}
+
+std::span<const RequestField> calibration_request_fields() { return fields; }
+
+const RequestField* request_field(std::string_view key) {
+  for (const auto& f : fields)
+    if (f.key == key) return &f;
+  return nullptr;
+}
+
+CalibrationRequest calibration_request_from_json(std::string_view text) {
+  const json j = json::parse(text.empty() ? std::string_view("{}") : text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) throw RequestError("options", "expected a JSON object of request fields");
+  CalibrationRequest r;
+  CalibrationOptions& o = r.options;
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const std::string& k = it.key();
+    const json& v = it.value();
+    if (!request_field(k)) bad(k, "not a field of a calibration request (docs/cli.md lists them)");
+    if (v.is_null()) continue;  // null: the default
+    if (k == "method") {
+      o.method = *method_from_string(name_of(v, k, {"robust", "best-pairs", "all-pairs", "temporal"}));
+    } else if (k == "min_angle_deg") {
+      o.min_angle_deg = number_of(v, k);
+    } else if (k == "max_angle_deg") {
+      o.max_angle_deg = number_of(v, k);
+    } else if (k == "pair_fraction") {
+      o.pair_fraction = number_of(v, k);
+    } else if (k == "pair_count") {
+      o.pair_count = static_cast<std::size_t>(whole_of(v, k, 1, 100000000));
+    } else if (k == "ransac_rotation_threshold_deg") {
+      o.ransac_rotation_threshold_deg = number_of(v, k);
+    } else if (k == "ransac_translation_threshold") {
+      o.ransac_translation_threshold = number_of(v, k);
+    } else if (k == "ransac_confidence") {
+      o.ransac_confidence = number_of(v, k);
+    } else if (k == "seed") {
+      o.seed = static_cast<unsigned>(whole_of(v, k, 0, std::numeric_limits<unsigned>::max()));
+    } else if (k == "refine") {
+      o.refine = boolean_of(v, k);
+    } else if (k == "input_check") {
+      o.diagnosis.enabled = boolean_of(v, k);
+    } else if (k == "tolerance") {
+      r.tolerance = rotation_and_length_of(v, k);
+    } else if (k == "time_offset") {
+      if (!(v.is_string() && v.get<std::string>() == "auto")) {
+        // The command line's words arrive as text: a number in a string is a number.
+        const json n = v.is_string() ? json::parse(v.get<std::string>(), nullptr, false) : v;
+        if (!n.is_number() || !std::isfinite(n.get<double>()))
+          bad(k, "expected auto or seconds (e.g. 0.035), got " + v.dump());
+        r.stream.time_offset = n.get<double>();
+      }
+    } else if (k == "max_offset") {
+      r.stream.max_offset = number_of(v, k);
+    } else if (k == "max_gap") {
+      r.stream.max_gap = number_of(v, k);
+    } else if (k == "criterion") {
+      const std::string c = name_of(v, k, {"pose", "image", "auto"});
+      r.criterion.kind = c == "pose"    ? CriterionRequest::Kind::pose
+                         : c == "image" ? CriterionRequest::Kind::image
+                                        : CriterionRequest::Kind::automatic;
+    } else if (k == "robot_accuracy") {
+      if (v.is_string() && v.get<std::string>() == "exact") {
+        r.criterion.robot_accuracy = PoseAccuracy{0, 0};
+      } else if (!(v.is_string() && v.get<std::string>() == "auto")) {
+        const RotationAndLength a = rotation_and_length_of(v, k);
+        if (!a.length_unit.empty())
+          bad(k, "give the length in the session's unit (no mm or m): the accuracy is not converted");
+        r.criterion.robot_accuracy = PoseAccuracy{a.rotation_deg, a.length};
+      }
+    } else if (k == "refine_intrinsics") {
+      r.criterion.refine_intrinsics = boolean_of(v, k);
+    } else if (k == "session_name") {
+      if (!v.is_string() || v.get<std::string>().empty()) bad(k, "expected a file name");
+      r.session_name = v.get<std::string>();
+    }
+  }
+  if (auto e = validate(r)) throw *e;
+  return r;
+}
+
+std::optional<RequestError> validate(const CalibrationRequest& r) {
+  const CalibrationOptions& o = r.options;
+  auto error = [](std::string_view field, const std::string& what) {
+    return std::optional<RequestError>(RequestError(std::string(field), what));
+  };
+  if (!(o.min_angle_deg >= 0 && o.min_angle_deg <= 180)) return error("min_angle_deg", "must lie in 0..180 degrees");
+  if (!(o.max_angle_deg >= 0 && o.max_angle_deg <= 180)) return error("max_angle_deg", "must lie in 0..180 degrees");
+  if (!(o.min_angle_deg < o.max_angle_deg))
+    return error("min_angle_deg", short_number(o.min_angle_deg) + " must be below {max_angle_deg} " +
+                                      short_number(o.max_angle_deg));
+  if (!(o.pair_fraction > 0 && o.pair_fraction <= 1)) return error("pair_fraction", "must lie in (0, 1]");
+  if (o.ransac_rotation_threshold_deg && !(*o.ransac_rotation_threshold_deg > 0))
+    return error("ransac_rotation_threshold_deg", "must be positive");
+  if (o.ransac_translation_threshold && !(*o.ransac_translation_threshold > 0))
+    return error("ransac_translation_threshold", "must be positive");
+  if (!(o.ransac_confidence > 0 && o.ransac_confidence < 1)) return error("ransac_confidence", "must lie in (0, 1)");
+  if (r.tolerance && !(r.tolerance->rotation_deg > 0 && r.tolerance->length > 0))
+    return error("tolerance", "both values must be positive, got " + short_number(r.tolerance->rotation_deg) + "," +
+                                  short_number(r.tolerance->length) + r.tolerance->length_unit);
+  if (!(r.stream.max_offset >= 0 && r.stream.max_offset <= 3600))
+    return error("max_offset", "must lie in 0..3600 seconds");
+  if (r.stream.max_gap && !(*r.stream.max_gap > 0)) return error("max_gap", "must be a positive number of seconds");
+  if (r.criterion.robot_accuracy &&
+      !(r.criterion.robot_accuracy->rotation_deg >= 0 && r.criterion.robot_accuracy->translation >= 0))
+    return error("robot_accuracy", "must not be negative");
+  if (r.criterion.kind == CriterionRequest::Kind::pose && r.criterion.refine_intrinsics)
+    return error("refine_intrinsics", "needs the image criterion, not {criterion} pose");
+  return std::nullopt;
+}
+
+CalibrationResult calibrate_session(const Session& s, const CalibrationRequest& request, const Progress& progress) {
+  if (auto e = validate(request)) throw *e;
+  if (request.stream.time_offset && s.robot_stream.empty())
+    throw RequestError("time_offset", "the session has no robot_stream (its frames hold their own hand poses)");
+  CalibrationOptions options = resolved_options(s, request);
+  std::string note;
+  const bool explicit_image = request.criterion.kind == CriterionRequest::Kind::image;
+  options.image = choose_criterion(s, request.criterion, note,
+                                   request.criterion.refine_intrinsics && !explicit_image ? "refine_intrinsics"
+                                                                                           : "criterion image");
+  CalibrationResult r = calibrate_session(s, options, request.stream, progress);
+  if (!note.empty()) r.image_fallback = note;
+  return r;
+}
+
+CalibrationOptions resolved_options(const Session& s, const CalibrationRequest& request) {
+  CalibrationOptions options = request.options;
+  options.tolerance = default_tolerance(s.length_unit);
+  if (request.tolerance) {
+    const double k = request.tolerance->length_unit.empty()
+                         ? 1.0
+                         : metres_per_unit(request.tolerance->length_unit) / metres_per_unit(s.length_unit);
+    options.tolerance = {request.tolerance->rotation_deg, request.tolerance->length * k, s.length_unit};
+  }
+  return options;
+}
+
+std::string result_to_json(const CalibrationResult& r, const Session& s, const CalibrationRequest& request) {
+  CalibrationOptions options = resolved_options(s, request);
+  std::string note;  // (the options as used: the criterion the session allowed)
+  options.image = choose_criterion(s, request.criterion, note, "");
+  return result_to_json(r, s.length_unit, options, request.session_name);
+}
+
+}  // namespace hec

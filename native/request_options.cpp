@@ -1,0 +1,59 @@
+// The calibration request's fields (hec.session's calibration_request_fields) as command-line
+// options: each field's flag takes its words, which become the request's JSON object, read and
+// checked by the library's one reader; its errors come back with the flag's name.
+#include <fmt/core.h>
+#include <nlohmann/json.hpp>
+
+#include <string>
+
+#include "request_options.hpp"
+
+namespace hec::cli {
+
+void add_request_options(CLI::App* command, RequestArguments& args) {
+  for (const RequestField& f : calibration_request_fields()) {
+    if (f.flag.empty()) continue;  // (the session's name comes from its path)
+    const std::string key(f.key), flag(f.flag), help(f.help);
+    if (f.kind == RequestField::Kind::switch_on || f.kind == RequestField::Kind::switch_off)
+      command->add_flag(flag, args.switches[key], help);
+    else
+      command->add_option(flag, args.words[key], help)->type_name(std::string(f.value));
+  }
+}
+
+CalibrationRequest request_from_arguments(const RequestArguments& args, const std::string& session_path) {
+  nlohmann::json j = nlohmann::json::object();
+  for (const RequestField& f : calibration_request_fields()) {
+    const std::string key(f.key);
+    using Kind = RequestField::Kind;
+    if (f.kind == Kind::switch_on || f.kind == Kind::switch_off) {
+      const auto it = args.switches.find(key);
+      if (it != args.switches.end() && it->second) j[key] = f.kind == Kind::switch_on;
+      continue;
+    }
+    const auto it = args.words.find(key);
+    if (it == args.words.end() || it->second.empty()) continue;
+    const std::string& word = it->second;
+    if (f.kind == Kind::number || f.kind == Kind::integer) {
+      const nlohmann::json n = nlohmann::json::parse(word, nullptr, false);
+      if (!n.is_number())
+        throw Failure(exit_usage, fmt::format("{}: expected a number, got \"{}\"", f.flag, word));
+      j[key] = n;
+    } else {
+      j[key] = word;
+    }
+  }
+  j["session_name"] = session_path;
+  try {
+    return calibration_request_from_json(j.dump());
+  } catch (const RequestError& e) {
+    throw Failure(exit_usage, e.describe(flag_name));
+  }
+}
+
+std::string flag_name(std::string_view key) {
+  const RequestField* f = request_field(key);
+  return f && !f->flag.empty() ? std::string(f->flag) : std::string(key);
+}
+
+}  // namespace hec::cli
