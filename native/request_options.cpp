@@ -36,8 +36,7 @@ CalibrationRequest request_from_arguments(const RequestArguments& args, const st
     const std::string& word = it->second;
     if (f.kind == Kind::number || f.kind == Kind::integer) {
       const nlohmann::json n = nlohmann::json::parse(word, nullptr, false);
-      if (!n.is_number())
-        throw Failure(exit_usage, fmt::format("{}: expected a number, got \"{}\"", f.flag, word));
+      if (!n.is_number()) throw Failure(exit_usage, fmt::format("{}: expected a number, got \"{}\"", f.flag, word));
       j[key] = n;
     } else {
       j[key] = word;

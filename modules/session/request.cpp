@@ -59,8 +59,8 @@ constexpr std::array<RequestField, 19> fields{{
      Kind::text, "0.02"},
     {"max_offset", "--max-offset", "SECONDS", "Robot stream: search the offset within +-SECONDS (default 1)",
      Kind::number, "0.5"},
-    {"max_gap", "--max-gap", "SECONDS",
-     "Robot stream: largest gap to interpolate across (default 5 stream periods)", Kind::number, "0.5"},
+    {"max_gap", "--max-gap", "SECONDS", "Robot stream: largest gap to interpolate across (default 5 stream periods)",
+     Kind::number, "0.5"},
     {"criterion", "--criterion", "pose|image|auto",
      "What the refinement fits: pose (the frames' camera poses, the default), image (the reprojection of every corner; "
      "needs corners, target and intrinsics), or auto (image when the session has them)",
@@ -86,8 +86,8 @@ double number_of(const json& v, std::string_view field) {
 long long whole_of(const json& v, std::string_view field, long long min, long long max) {
   const double d = number_of(v, field);
   if (d != std::floor(d) || d < double(min) || d > double(max))
-    bad(field, "expected a whole number from " + std::to_string(min) + " to " + std::to_string(max) + ", got " +
-                   v.dump());
+    bad(field,
+        "expected a whole number from " + std::to_string(min) + " to " + std::to_string(max) + ", got " + v.dump());
   return static_cast<long long>(d);
 }
 
@@ -264,8 +264,8 @@ std::optional<RequestError> validate(const CalibrationRequest& r) {
   if (!(o.min_angle_deg >= 0 && o.min_angle_deg <= 180)) return error("min_angle_deg", "must lie in 0..180 degrees");
   if (!(o.max_angle_deg >= 0 && o.max_angle_deg <= 180)) return error("max_angle_deg", "must lie in 0..180 degrees");
   if (!(o.min_angle_deg < o.max_angle_deg))
-    return error("min_angle_deg", short_number(o.min_angle_deg) + " must be below {max_angle_deg} " +
-                                      short_number(o.max_angle_deg));
+    return error("min_angle_deg",
+                 short_number(o.min_angle_deg) + " must be below {max_angle_deg} " + short_number(o.max_angle_deg));
   if (!(o.pair_fraction > 0 && o.pair_fraction <= 1)) return error("pair_fraction", "must lie in (0, 1]");
   if (o.ransac_rotation_threshold_deg && !(*o.ransac_rotation_threshold_deg > 0))
     return error("ransac_rotation_threshold_deg", "must be positive");
@@ -293,9 +293,9 @@ CalibrationResult calibrate_session(const Session& s, const CalibrationRequest& 
   CalibrationOptions options = resolved_options(s, request);
   std::string note;
   const bool explicit_image = request.criterion.kind == CriterionRequest::Kind::image;
-  options.image = choose_criterion(s, request.criterion, note,
-                                   request.criterion.refine_intrinsics && !explicit_image ? "refine_intrinsics"
-                                                                                           : "criterion image");
+  options.image = choose_criterion(
+      s, request.criterion, note,
+      request.criterion.refine_intrinsics && !explicit_image ? "refine_intrinsics" : "criterion image");
   CalibrationResult r = calibrate_session(s, options, request.stream, progress);
   if (!note.empty()) r.image_fallback = note;
   return r;
