@@ -38,6 +38,7 @@ SymmetricEigen<3> symmetric_eigen(const Eigen::Matrix<double, 3, 3>& m) { return
 SymmetricEigen<4> symmetric_eigen(const Eigen::Matrix<double, 4, 4>& m) { return detail::symmetric_eigen_of<4>(m); }
 SymmetricEigen<6> symmetric_eigen(const Eigen::Matrix<double, 6, 6>& m) { return detail::symmetric_eigen_of<6>(m); }
 SymmetricEigen<8> symmetric_eigen(const Eigen::Matrix<double, 8, 8>& m) { return detail::symmetric_eigen_of<8>(m); }
+SymmetricEigen<9> symmetric_eigen(const Eigen::Matrix<double, 9, 9>& m) { return detail::symmetric_eigen_of<9>(m); }
 SymmetricEigen<12> symmetric_eigen(const Eigen::Matrix<double, 12, 12>& m) { return detail::symmetric_eigen_of<12>(m); }
 SymmetricEigen<Eigen::Dynamic> symmetric_eigen(const Eigen::MatrixXd& m) {
   return detail::symmetric_eigen_of<Eigen::Dynamic>(m);

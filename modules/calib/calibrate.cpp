@@ -436,7 +436,16 @@ Refined refine_with_uncertainty(const Pose& X_linear, const std::vector<Observat
   r.frame_rotation_scale = std::max(1e-12, median(fr));
   r.frame_translation_scale = std::max(1e-12, median(ft));
   if (!opt.refine) return r;
-  const auto rf = refine_hand_eye_joint(r.X, r.Y, good, setup, r.frame_rotation_scale, r.frame_translation_scale);
+  JointRefinementResult rf =
+      refine_hand_eye_joint(r.X, r.Y, good, setup, r.frame_rotation_scale, r.frame_translation_scale);
+  // Maximum likelihood: the frames' noise as their residuals show it (the camera's translation
+  // noise seldom isotropic, PnP's depth the least certain; the robot's rotation noise moving the
+  // target through the lever arm), and the refinement again with each frame weighted by it.
+  if (const auto noise = estimate_frame_noise(rf.X, rf.Y, good, setup)) {
+    JointWeights ml{r.frame_rotation_scale, r.frame_translation_scale,
+                    frame_noise_weights(*noise, rf.X, rf.Y, good, setup)};
+    if (!ml.frame_weights.empty()) rf = refine_hand_eye_joint(rf.X, rf.Y, good, setup, ml);
+  }
   r.X = rf.X;
   r.Y = rf.Y;
   r.iterations = rf.iterations;

@@ -8,6 +8,7 @@ module;
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <optional>
 #include <span>
@@ -17,6 +18,7 @@ module;
 export module hec.refine;
 
 export import hec.observation;
+import hec.check;
 import hec.linalg;
 import hec.model;
 
@@ -182,6 +184,200 @@ std::pair<Pose, Pose> perturb_joint(const Pose& X, const Pose& Y, const Eigen::M
   return {perturb_left(X, d.head<6>()), perturb_left(Y, d.tail<6>())};
 }
 
+/// The weights of the joint refinement's residuals: the rotation part divided by
+/// rotation_scale, the translation part (target frame) by translation_scale; or, per frame (in
+/// the order of the frames refined), a 6 x 6 weight M_f applied to the unweighted residual
+/// (log R_E, t_E): M_f = Sigma_f^-1/2 of the frame's noise (frame_noise_weights), the
+/// maximum-likelihood weight, which also weighs an anisotropic camera translation noise (PnP's
+/// depth is the least certain) and the correlation of rotation and translation errors that the
+/// robot's rotation noise brings through its lever arm.
+struct JointWeights {
+  double rotation_scale = 1, translation_scale = 1;
+  std::vector<Eigen::Matrix<double, 6, 6>> frame_weights;  ///< empty: the scales
+};
+
+/// The noise of the frames, as the joint refinement's maximum-likelihood weights need it: the
+/// camera's rotation noise (isotropic, about the target: radians) and translation noise
+/// (covariance in the camera frame), and the robot's rotation and translation noise (isotropic,
+/// at the hand). Lengths in the unit of the frames.
+struct FrameNoise {
+  double camera_rotation_sigma = 0;
+  Matrix3<double> camera_translation_covariance = Matrix3<double>::Zero();
+  double robot_rotation_sigma = 0, robot_translation_sigma = 0;
+};
+
+/// The covariance of a frame's unweighted residual (log R_E, t_E) in the target frame at (X, Y):
+/// the camera's noise as it is, the robot's through the adjoint of target_T_hand (a rotation of the
+/// hand by phi turns the target by R phi and moves it by t x R phi, t the hand in the target frame).
+Eigen::Matrix<double, 6, 6> frame_residual_covariance(const FrameNoise& noise, const Pose& X, const Pose& Y,
+                                                      const Observation& f, Setup setup) {
+  using Mat6 = Eigen::Matrix<double, 6, 6>;
+  const Pose& C = *f.camera_T_target;
+  const Matrix3<double> Rc = C.q.to_matrix();
+  Mat6 S = Mat6::Zero();
+  S.topLeftCorner<3, 3>() = Matrix3<double>::Identity() * (noise.camera_rotation_sigma * noise.camera_rotation_sigma);
+  S.bottomRightCorner<3, 3>() = Rc.transpose() * noise.camera_translation_covariance * Rc;
+  const Pose target_T_hand = setup == Setup::eye_in_hand ? C.inverse() * X.inverse() : Y.inverse();
+  const Matrix3<double> R = target_T_hand.rotation_matrix();
+  Eigen::Matrix<double, 6, 6> A = Mat6::Zero();
+  A.topLeftCorner<3, 3>() = R;
+  A.bottomLeftCorner<3, 3>() = cross_matrix(target_T_hand.t) * R;
+  A.bottomRightCorner<3, 3>() = R;
+  Mat6 D = Mat6::Zero();
+  D.topLeftCorner<3, 3>() = Matrix3<double>::Identity() * (noise.robot_rotation_sigma * noise.robot_rotation_sigma);
+  D.bottomRightCorner<3, 3>() =
+      Matrix3<double>::Identity() * (noise.robot_translation_sigma * noise.robot_translation_sigma);
+  S += A * D * A.transpose();
+  return S;
+}
+
+/// The frames' noise that their residuals at (X, Y) show: a moment fit of the residuals' second
+/// moments r_f r_f^T to frame_residual_covariance, which is linear in the camera's rotation
+/// variance, the six entries of its translation covariance, and the robot's rotation and
+/// translation variances. Directions the frames cannot tell apart (an isotropic robot translation
+/// noise of an eye-in-hand camera is one with the camera's) are split by the least-norm solution;
+/// negative variances are set to zero and the rest fitted again; the camera's covariance is kept
+/// positive definite. Empty with fewer than 30 frames (within the trimming) or when nothing
+/// positive is left.
+std::optional<FrameNoise> estimate_frame_noise(const Pose& X, const Pose& Y, std::span<const Observation> frames,
+                                               Setup setup) {
+  using Mat6 = Eigen::Matrix<double, 6, 6>;
+  constexpr int K = 9;  // a, then S_xx S_yy S_zz S_xy S_xz S_yz (camera frame), then b, c
+  // Nine variances from fewer frames are too uncertain to weigh by (the isotropic weights do
+  // better there).
+  constexpr std::size_t min_frames = 30;
+  if (frames.size() < min_frames) return std::nullopt;
+  std::vector<std::array<Mat6, K>> bases;
+  std::vector<Mat6> moments;
+  bases.reserve(frames.size());
+  // The fit in residuals scaled by their typical sizes (rotation and translation alike), so that
+  // neither part's entries outweigh the other's.
+  std::vector<Eigen::Matrix<double, 6, 1>> residuals;
+  std::vector<double> rot_len, trans_len;
+  for (const auto& f : frames) {
+    const Pose E = f.camera_T_target->inverse() * predicted_camera_T_target(f.base_T_hand, X, Y, setup);
+    Eigen::Matrix<double, 6, 1> r;
+    r << E.q.to_rotation_vector(), E.t;
+    residuals.push_back(r);
+    rot_len.push_back(r.head<3>().norm());
+    trans_len.push_back(r.tail<3>().norm());
+  }
+  std::nth_element(rot_len.begin(), rot_len.begin() + std::ptrdiff_t(rot_len.size() / 2), rot_len.end());
+  std::nth_element(trans_len.begin(), trans_len.begin() + std::ptrdiff_t(trans_len.size() / 2), trans_len.end());
+  const double s_r = rot_len[rot_len.size() / 2], s_t = trans_len[trans_len.size() / 2];
+  if (!(s_r > 0 && s_t > 0)) return std::nullopt;
+  Eigen::Matrix<double, 6, 1> scale;
+  scale << 1 / s_r, 1 / s_r, 1 / s_r, 1 / s_t, 1 / s_t, 1 / s_t;
+  const Mat6 Ds = scale.asDiagonal();
+  // Frames whose scaled residual is beyond 3 times the median do not enter the moments (their
+  // squares would decide them): the spikes that RANSAC let through.
+  std::vector<double> len(frames.size());
+  for (std::size_t i = 0; i < frames.size(); ++i) len[i] = (Ds * residuals[i]).norm();
+  std::vector<double> sorted(len);
+  std::nth_element(sorted.begin(), sorted.begin() + std::ptrdiff_t(sorted.size() / 2), sorted.end());
+  const double cut = 3 * sorted[sorted.size() / 2];
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    if (!(len[i] <= cut)) continue;
+    const Observation& f = frames[i];
+    const Pose& C = *f.camera_T_target;
+    const Eigen::Matrix<double, 6, 1> r = Ds * residuals[i];
+    moments.push_back(r * r.transpose());
+    const Matrix3<double> Rc = C.q.to_matrix();
+    const Pose target_T_hand = setup == Setup::eye_in_hand ? C.inverse() * X.inverse() : Y.inverse();
+    const Matrix3<double> R = target_T_hand.rotation_matrix();
+    Mat6 A = Mat6::Zero();
+    A.topLeftCorner<3, 3>() = R;
+    A.bottomLeftCorner<3, 3>() = cross_matrix(target_T_hand.t) * R;
+    A.bottomRightCorner<3, 3>() = R;
+    std::array<Mat6, K> B;
+    for (auto& b : B) b.setZero();
+    B[0].topLeftCorner<3, 3>().setIdentity();
+    const std::array<std::pair<int, int>, 6> entries{{{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}}};
+    for (int k = 0; k < 6; ++k) {
+      Matrix3<double> U = Matrix3<double>::Zero();
+      U(entries[std::size_t(k)].first, entries[std::size_t(k)].second) = 1;
+      U(entries[std::size_t(k)].second, entries[std::size_t(k)].first) = 1;
+      B[std::size_t(1 + k)].bottomRightCorner<3, 3>() = Rc.transpose() * U * Rc;
+    }
+    Mat6 Dr = Mat6::Zero(), Dt = Mat6::Zero();
+    Dr.topLeftCorner<3, 3>().setIdentity();
+    Dt.bottomRightCorner<3, 3>().setIdentity();
+    B[7] = A * Dr * A.transpose();
+    B[8] = A * Dt * A.transpose();
+    for (auto& b : B) b = Ds * b * Ds;
+    bases.push_back(B);
+  }
+  if (moments.size() < min_frames) return std::nullopt;
+  std::array<bool, K> active;
+  active.fill(true);
+  Eigen::Matrix<double, K, 1> theta = Eigen::Matrix<double, K, 1>::Zero();
+  for (int round = 0; round < 4; ++round) {
+    Eigen::Matrix<double, K, K> G = Eigen::Matrix<double, K, K>::Zero();
+    Eigen::Matrix<double, K, 1> h = Eigen::Matrix<double, K, 1>::Zero();
+    for (std::size_t f = 0; f < moments.size(); ++f)
+      for (int k = 0; k < K; ++k) {
+        if (!active[std::size_t(k)]) continue;
+        h[k] += (bases[f][std::size_t(k)].array() * moments[f].array()).sum();
+        for (int l = 0; l < K; ++l)
+          if (active[std::size_t(l)])
+            G(k, l) += (bases[f][std::size_t(k)].array() * bases[f][std::size_t(l)].array()).sum();
+      }
+    for (int k = 0; k < K; ++k)
+      if (!active[std::size_t(k)]) G(k, k) = 1;
+    // The least-norm solution in Jacobi-scaled unknowns: directions of G below 1e-9 of its largest
+    // (those the frames cannot tell apart) left out.
+    Eigen::Matrix<double, K, 1> d = G.diagonal().cwiseMax(1e-300).cwiseSqrt();
+    const Eigen::Matrix<double, K, K> Gs = d.cwiseInverse().asDiagonal() * G * d.cwiseInverse().asDiagonal();
+    const Eigen::Matrix<double, K, 1> hs = d.cwiseInverse().asDiagonal() * h;
+    const auto e = symmetric_eigen(Eigen::Matrix<double, K, K>((Gs + Gs.transpose()) * 0.5));
+    if (!e.ok) return std::nullopt;
+    Eigen::Matrix<double, K, 1> u = Eigen::Matrix<double, K, 1>::Zero();
+    const double top = e.values.maxCoeff();
+    for (int k = 0; k < K; ++k)
+      if (e.values[k] > 1e-9 * top) u += e.vectors.col(k) * (e.vectors.col(k).dot(hs) / e.values[k]);
+    theta = d.cwiseInverse().asDiagonal() * u;
+    for (int k = 0; k < K; ++k)
+      if (!active[std::size_t(k)]) theta[k] = 0;
+    bool changed = false;
+    for (int k : {0, 7, 8})
+      if (active[std::size_t(k)] && theta[k] < 0) {
+        active[std::size_t(k)] = false;
+        changed = true;
+      }
+    if (!changed) break;
+  }
+  FrameNoise n;
+  n.camera_rotation_sigma = std::sqrt(std::max(0.0, theta[0]));
+  Matrix3<double> S;
+  S << theta[1], theta[4], theta[5], theta[4], theta[2], theta[6], theta[5], theta[6], theta[3];
+  const auto es = symmetric_eigen(S);
+  if (!es.ok) return std::nullopt;
+  // Positive definite: eigenvalues at least 1 % of the largest.
+  const double largest = es.values.maxCoeff();
+  if (!(largest > 0)) return std::nullopt;
+  Eigen::Vector3d v = es.values.cwiseMax(0.01 * largest);
+  n.camera_translation_covariance = es.vectors * v.asDiagonal() * es.vectors.transpose();
+  n.robot_rotation_sigma = std::sqrt(std::max(0.0, theta[7]));
+  n.robot_translation_sigma = std::sqrt(std::max(0.0, theta[8]));
+  if (!(n.camera_rotation_sigma > 0 || n.robot_rotation_sigma > 0)) return std::nullopt;
+  return n;
+}
+
+/// The frames' maximum-likelihood weights for JointWeights::frame_weights: Sigma_f^-1/2 of
+/// frame_residual_covariance; empty when a frame's covariance is not positive definite.
+std::vector<Eigen::Matrix<double, 6, 6>> frame_noise_weights(const FrameNoise& noise, const Pose& X, const Pose& Y,
+                                                             std::span<const Observation> frames, Setup setup) {
+  std::vector<Eigen::Matrix<double, 6, 6>> out;
+  out.reserve(frames.size());
+  for (const auto& f : frames) {
+    const Eigen::Matrix<double, 6, 6> S = frame_residual_covariance(noise, X, Y, f, setup);
+    const auto e = symmetric_eigen(Eigen::Matrix<double, 6, 6>((S + S.transpose()) * 0.5));
+    if (!e.ok || !(e.values.minCoeff() > 0)) return {};
+    out.push_back(e.vectors * e.values.cwiseSqrt().cwiseInverse().asDiagonal() * e.vectors.transpose());
+  }
+  return out;
+}
+
 }  // namespace hec
 
 // Not exported: the implementation's own pieces.
@@ -215,7 +411,8 @@ struct JointResidualJacobian {
 };
 
 JointResidualJacobian joint_residual_with_jacobian(const Pose& X, const Pose& Y, const Observation& f, Setup setup,
-                                                   double rotation_scale, double translation_scale) {
+                                                   const JointWeights& w,
+                                                   const Eigen::Matrix<double, 6, 6>* frame_weight = nullptr) {
   const Pose G = setup == Setup::eye_in_hand ? f.base_T_hand.inverse() : f.base_T_hand;
   const Pose GY = G * Y;
   const Pose P = X.inverse() * GY;
@@ -223,21 +420,40 @@ JointResidualJacobian joint_residual_with_jacobian(const Pose& X, const Pose& Y,
   const Pose E = C.inverse() * P;
   JointResidualJacobian out;
   const Vector3<double> log_E = E.q.to_rotation_vector();
-  out.residual << log_E * (1 / rotation_scale), E.t * (1 / translation_scale);
-
   const Matrix3<double> Rx_T = X.q.to_matrix().transpose();
   const Matrix3<double> Rc_T = C.q.to_matrix().transpose();
   const Matrix3<double> RcRx = Rc_T * Rx_T;
   const Matrix3<double> RcRxRg = RcRx * G.q.to_matrix();
-  const Matrix3<double> rot = detail::so3_left_jacobian_inverse(log_E) * (1 / rotation_scale);
+  if (frame_weight) {
+    // The unweighted residual (log R_E, t_E = R_C^T (t_P - t_C)) and its Jacobian, then M_f.
+    Eigen::Matrix<double, 6, 1> r0;
+    r0 << log_E, Rc_T * (P.t - C.t);
+    Eigen::Matrix<double, 6, 12> J0 = Eigen::Matrix<double, 6, 12>::Zero();
+    const Matrix3<double> rot0 = detail::so3_left_jacobian_inverse(log_E);
+    J0.block<3, 3>(0, 0) = -(rot0 * RcRx);
+    J0.block<3, 3>(0, 6) = rot0 * RcRxRg;
+    J0.block<3, 3>(3, 0) = RcRx * cross_matrix(GY.t - X.t);
+    J0.block<3, 3>(3, 3) = -RcRx;
+    J0.block<3, 3>(3, 9) = RcRxRg;
+    out.residual = *frame_weight * r0;
+    out.J = frame_weight->lazyProduct(J0);
+    return out;
+  }
+  out.residual << log_E * (1 / w.rotation_scale), E.t * (1 / w.translation_scale);
+  const Matrix3<double> rot = detail::so3_left_jacobian_inverse(log_E) * (1 / w.rotation_scale);
   out.J.setZero();
   out.J.block<3, 3>(0, 0) = -(rot * RcRx);
   out.J.block<3, 3>(0, 6) = rot * RcRxRg;
-  const double k = 1 / translation_scale;
+  const double k = 1 / w.translation_scale;
   out.J.block<3, 3>(3, 0) = (RcRx * cross_matrix(GY.t - X.t)) * k;
   out.J.block<3, 3>(3, 3) = -(RcRx * k);
   out.J.block<3, 3>(3, 9) = RcRxRg * k;
   return out;
+}
+
+JointResidualJacobian joint_residual_with_jacobian(const Pose& X, const Pose& Y, const Observation& f, Setup setup,
+                                                   double rotation_scale, double translation_scale) {
+  return joint_residual_with_jacobian(X, Y, f, setup, JointWeights{rotation_scale, translation_scale, {}});
 }
 
 /// Jacobian of joint_residual with respect to (X, Y) perturbed as in perturb_joint.
@@ -265,11 +481,15 @@ Eigen::Matrix<double, 12, 12> joint_information(const Pose& X, const Pose& Y, st
 /// C_pred = predicted_camera_T_target(base_T_hand_f, X, Y). Each frame's noise enters once,
 /// unlike in relative motions, where it enters every motion that the frame takes part in.
 JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std::span<const Observation> frames,
-                                            Setup setup, double rotation_scale, double translation_scale,
-                                            int max_iterations = 100) {
+                                            Setup setup, const JointWeights& weights, int max_iterations = 100) {
   using Vec12 = Eigen::Matrix<double, 12, 1>;
+  const bool per_frame = !weights.frame_weights.empty();
+  ensure(!per_frame || weights.frame_weights.size() == frames.size(), "one frame weight per frame");
+  auto weight_of = [&](const Observation& f) {
+    return per_frame ? &weights.frame_weights[std::size_t(&f - frames.data())] : nullptr;
+  };
   auto residual = [&](const Pose& X, const Pose& Y, const Observation& f) {
-    return joint_residual(X, Y, f, setup, rotation_scale, translation_scale);
+    return joint_residual_with_jacobian(X, Y, f, setup, weights, weight_of(f)).residual;
   };
   const auto apply = perturb_joint;
   auto cost = [&](const Pose& X, const Pose& Y) {
@@ -284,7 +504,7 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
     H.setZero();
     g.setZero();
     for (const auto& f : frames) {
-      const auto [r, J] = joint_residual_with_jacobian(res.X, res.Y, f, setup, rotation_scale, translation_scale);
+      const auto [r, J] = joint_residual_with_jacobian(res.X, res.Y, f, setup, weights, weight_of(f));
       // (lazyProduct: at 12 x 6 Eigen's blocked kernels cost more than the arithmetic.)
       H += J.transpose().lazyProduct(J);
       g += J.transpose().lazyProduct(r);
@@ -340,7 +560,7 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
       const Eigen::Matrix<double, 12, 12> C = lu.inverse() * (current / double(dof));
       FrameRobustCovariance<12> robust{H};
       for (const auto& f : frames) {
-        const auto [r, J] = joint_residual_with_jacobian(res.X, res.Y, f, setup, rotation_scale, translation_scale);
+        const auto [r, J] = joint_residual_with_jacobian(res.X, res.Y, f, setup, weights, weight_of(f));
         robust.add(J, r);
       }
       const auto C_frames = robust.covariance();
@@ -354,6 +574,14 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
   res.Y.q = res.Y.q.canonical();
   res.final_cost = current;
   return res;
+}
+
+/// The same with isotropic weights: rotation over rotation_scale, translation over translation_scale.
+JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std::span<const Observation> frames,
+                                            Setup setup, double rotation_scale, double translation_scale,
+                                            int max_iterations = 100) {
+  return refine_hand_eye_joint(X0, Y0, frames, setup, JointWeights{rotation_scale, translation_scale, {}},
+                               max_iterations);
 }
 
 }  // namespace hec

@@ -190,6 +190,8 @@ bool non_negative(double x) { return std::isfinite(x) && x >= 0.0; }
 
 void check_options(const SimulationOptions& o) {
   ensure(o.frames >= 2, "simulation needs at least 2 frames");
+  ensure(std::isfinite(o.camera_depth_noise_factor) && o.camera_depth_noise_factor > 0,
+         "camera_depth_noise_factor must be positive");
   ensure(non_negative(o.camera_rotation_noise_deg) && non_negative(o.camera_translation_noise) &&
              non_negative(o.robot_rotation_noise_deg) && non_negative(o.robot_translation_noise),
          "noise standard deviations must be finite and >= 0");
@@ -265,9 +267,15 @@ SimulatedSession simulate(const SimulationOptions& options) {
     if (spike[u]) measured_base_T_hand = measured_base_T_hand * *spike[u];
     measured_base_T_hand = measured_base_T_hand * noise_pose(robot_noise_rng, options.robot_rotation_noise_deg * deg,
                                                              options.robot_translation_noise);
-    const Pose measured_camera_T_target =
+    Pose measured_camera_T_target =
         camera_T_target *
         noise_pose(camera_noise_rng, options.camera_rotation_noise_deg * deg, options.camera_translation_noise);
+    if (options.camera_depth_noise_factor != 1) {
+      // The translation noise in the camera frame instead, larger along the optical axis.
+      const double tx = camera_noise_rng.normal(), ty = camera_noise_rng.normal(), tz = camera_noise_rng.normal();
+      measured_camera_T_target.t = camera_T_target.t + Vector3<double>(tx, ty, tz * options.camera_depth_noise_factor) *
+                                                           options.camera_translation_noise;
+    }
     s.frames.push_back({i, measured_base_T_hand, measured_camera_T_target});
     s.times.push_back(frame_period * static_cast<double>(i));
   }

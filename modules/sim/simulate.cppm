@@ -41,8 +41,12 @@ struct SimulationOptions {
   std::uint64_t seed = 1;                   ///< same seed and options, same session
   double camera_rotation_noise_deg = 0.03;  ///< std dev of the rotation noise on camera_T_target
   double camera_translation_noise = 0.1;    ///< per-axis std dev of its translation noise
-  double robot_rotation_noise_deg = 0.02;   ///< std dev of the rotation noise on base_T_hand
-  double robot_translation_noise = 0.1;     ///< per-axis std dev of its translation noise
+  /// The camera's translation noise along its optical axis, as a multiple of the noise across it
+  /// (PnP's depth is the least certain: 3 to 5 is typical). 1: isotropic in the target frame, as
+  /// the noise has always been drawn; otherwise drawn in the camera frame.
+  double camera_depth_noise_factor = 1;
+  double robot_rotation_noise_deg = 0.02;  ///< std dev of the rotation noise on base_T_hand
+  double robot_translation_noise = 0.1;    ///< per-axis std dev of its translation noise
   /// Fraction of frames whose robot pose gets a spike, in [0, 1]; the spikes go to the frames
   /// with the largest change of motion direction (waypoints, reversals).
   double spike_fraction = 0.0;

@@ -131,6 +131,7 @@ void run(SimulateArgs a) {
   info["seed"] = a.o.seed;
   info["camera_rotation_noise_deg"] = a.o.camera_rotation_noise_deg;
   info["camera_translation_noise"] = a.o.camera_translation_noise;
+  if (a.o.camera_depth_noise_factor != 1) info["camera_depth_noise_factor"] = a.o.camera_depth_noise_factor;
   info["robot_rotation_noise_deg"] = a.o.robot_rotation_noise_deg;
   info["robot_translation_noise"] = a.o.robot_translation_noise;
   info["spike_fraction"] = a.o.spike_fraction;
@@ -171,6 +172,11 @@ void add_simulate_command(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--camera-translation-noise", o.camera_translation_noise, "Camera translation noise std dev [mm]")
       ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  c->add_option("--camera-depth-noise-factor", o.camera_depth_noise_factor,
+                "Camera translation noise along the optical axis, as a multiple of the noise across it (1: "
+                "isotropic)")
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   c->add_option("--robot-rotation-noise", o.robot_rotation_noise_deg, "Robot rotation noise std dev [deg]")
       ->check(CLI::NonNegativeNumber)

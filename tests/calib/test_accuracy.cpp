@@ -186,6 +186,30 @@ TEST_CASE("reported uncertainty matches the spread of the estimate" * doctest::t
   }
 }
 
+TEST_CASE("the camera's depth noise 4x its lateral noise: the weighted refinement's uncertainty stays honest" *
+          doctest::test_suite("study")) {
+  // hec.refine's estimate_frame_noise and frame_noise_weights at work (55 frames, the endoscope).
+  double err_r = 0, var_r = 0, err_t = 0, var_t = 0;
+  for (std::uint64_t seed = 0; seed < 80; ++seed) {
+    SimulationOptions o;
+    o.frames = 55;
+    o.seed = 5000 + seed;
+    o.camera_depth_noise_factor = 4;
+    const auto s = simulate(o);
+    const auto r = calibrate(s.frames, s.setup, hec::testing::mm_options());
+    REQUIRE(r.uncertainty);
+    err_r += std::pow(rotation_error_deg(r.X, s.truth_X()), 2);
+    var_r += std::pow(r.uncertainty->rotation_deg, 2);
+    err_t += std::pow(translation_error(r.X, s.truth_X()), 2);
+    var_t += std::pow(r.uncertainty->translation, 2);
+  }
+  MESSAGE("squared error / reported variance: rotation " << err_r / var_r << ", translation " << err_t / var_t);
+  CHECK(err_r / var_r > 0.5);
+  CHECK(err_r / var_r < 1.6);
+  CHECK(err_t / var_t > 0.5);
+  CHECK(err_t / var_t < 1.6);
+}
+
 TEST_CASE("no uncertainty without refinement") {
   const auto s = hec::testing::make_synthetic(10, 3, Setup::eye_in_hand, 1e-3, 1e-3, 0, 0);
   CalibrationOptions o;

@@ -4,6 +4,7 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
@@ -80,4 +81,42 @@ TEST_CASE("noise-free data: hec and OpenCV agree on the truth") {
   CHECK(rotation_error_deg(r.X, s.X) < 1e-6);
   CHECK(rotation_error_deg(park, s.X) < 1e-4);
   CHECK(translation_error(park, r.X) < 1e-5);
+}
+
+TEST_CASE(
+    "clean endoscope sessions with the camera's depth noise 4x its lateral noise: hec at most the best OpenCV "
+    "method in rotation and translation" *
+    doctest::test_suite("study")) {
+  // 55 frames, no spikes; PnP's depth the least certain (hec.refine's camera_translation_whitening).
+  // RMS over 120 seeds the test suite has not used elsewhere (hec's gain in rotation is a few per
+  // cent: fewer seeds would leave it to their draw).
+  const std::vector<std::pair<std::string, cv::HandEyeCalibrationMethod>> methods = {
+      {"Tsai", cv::CALIB_HAND_EYE_TSAI},
+      {"Park", cv::CALIB_HAND_EYE_PARK},
+      {"Horaud", cv::CALIB_HAND_EYE_HORAUD},
+      {"Andreff", cv::CALIB_HAND_EYE_ANDREFF},
+      {"Daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
+  std::vector<double> cv_rot(methods.size(), 0), cv_t(methods.size(), 0);
+  double hec_rot = 0, hec_t = 0;
+  for (std::uint64_t seed = 7001; seed <= 7120; ++seed) {
+    SimulationOptions o;
+    o.frames = 55;
+    o.seed = seed;
+    o.camera_depth_noise_factor = 4;
+    const auto s = simulate(o);
+    const auto r = calibrate(s.frames, s.setup, hec::testing::mm_options());
+    hec_rot += std::pow(rotation_error_deg(r.X, s.truth_X()), 2);
+    hec_t += std::pow(translation_error(r.X, s.truth_X()), 2);
+    for (std::size_t m = 0; m < methods.size(); ++m) {
+      const Pose X = opencv_calibrate(s.frames, methods[m].second);
+      cv_rot[m] += std::pow(rotation_error_deg(X, s.truth_X()), 2);
+      cv_t[m] += std::pow(translation_error(X, s.truth_X()), 2);
+    }
+  }
+  const double best_rot = *std::min_element(cv_rot.begin(), cv_rot.end());
+  const double best_t = *std::min_element(cv_t.begin(), cv_t.end());
+  MESSAGE("hec / best OpenCV (RMS): rotation ", std::sqrt(hec_rot / best_rot), ", translation ",
+          std::sqrt(hec_t / best_t));
+  CHECK(hec_rot <= best_rot);
+  CHECK(hec_t <= best_t);
 }
