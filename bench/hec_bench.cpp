@@ -312,6 +312,7 @@ std::vector<std::string> all_rows() {
 struct Case {
   std::string name;
   SimulationOptions options;
+  int seeds = 0;  ///< its own number of seeds (from 1001 on); 0: the study's
 };
 
 /// Runs every row on one case with the given seeds. Errors in mm (simulated sessions are in mm).
@@ -639,6 +640,9 @@ struct AccuracyStudy {
   std::vector<RealSet> reals;
 };
 
+/// The case with the camera's depth noise 4x its lateral noise (issue 34, part 3).
+constexpr std::string_view depth_noise_case = "clean, camera depth noise 4x its lateral noise (55 frames)";
+
 /// Simulated cases with known truth over seeds 1..opt.seeds, and the real data sets.
 AccuracyStudy run_accuracy(const Options& opt, const fs::path& work) {
   AccuracyStudy acc;
@@ -674,13 +678,22 @@ AccuracyStudy run_accuracy(const Options& opt, const fs::path& work) {
   }
   for (int n : {55, 100, 300})
     cases.push_back({fmt::format("endoscope path, {} frames (ALF-like)", n), alf_like_options(n, 1)});
+  {
+    // PnP's depth is its least certain direction: the camera's translation noise 4x along its axis.
+    SimulationOptions o = base(55);
+    o.camera_depth_noise_factor = 4;
+    // A gain of a few per cent over OpenCV's best: 100 seeds of its own, so that it is not their draw.
+    cases.push_back({std::string(depth_noise_case), o, opt.quick ? 3 : 100});
+  }
 
   acc.rows = all_rows();
   auto& results = acc.results;
   for (const auto& c : cases) {
     fmt::print("  {}\n", c.name);
     std::fflush(stdout);
-    results.emplace_back(c.name, run_case(c, seeds));
+    std::vector<std::uint64_t> own;
+    for (int k = 0; k < c.seeds; ++k) own.push_back(1001 + std::uint64_t(k));
+    results.emplace_back(c.name, run_case(c, c.seeds ? own : seeds));
   }
   acc.reals = real_sets(opt.cli, opt.datasets, work);
   for (const auto& r : acc.reals) {
@@ -977,6 +990,17 @@ std::vector<bench::StudyTarget> all_targets(const AccuracyStudy& acc, const Spee
                                    cvrn, num(cvt / r.trans_mm), cvtn),
                        cvr >= 5 * r.rot_deg && cvt >= 5 * r.trans_mm});
   }
+  for (std::size_t i = 0; i < results.size(); ++i)
+    if (results[i].first == depth_noise_case) {
+      const Err r = summary(i, "hec robust");
+      const auto [cvr, cvrn] = best_cv(i, true);
+      const auto [cvt, cvtn] = best_cv(i, false);
+      targets.push_back({"clean data with the camera's depth noise 4x: at most the best OpenCV method in both",
+                         fmt::format("rotation {} vs {} deg ({}: {}x), translation {} vs {} mm ({}: {}x)",
+                                     num(r.rot_deg), num(cvr), cvrn, num(r.rot_deg / cvr), num(r.trans_mm), num(cvt),
+                                     cvtn, num(r.trans_mm / cvt)),
+                         r.rot_deg <= cvr && r.trans_mm <= cvt});
+    }
   {
     const Err r = summary(0, "hec robust");
     const auto [cvr, cvrn] = best_cv(0, true);
