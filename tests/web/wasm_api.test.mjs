@@ -90,7 +90,9 @@ test('one request for every front end: the page takes every option hec calibrate
     const options = { [f.key]: value, session_name: file, ...(image ? { criterion: 'image' } : {}) };
     const wasm = JSON.parse(hec.calibrate(fs.readFileSync(file, 'utf8'), JSON.stringify(options)));
     assert.equal(wasm.error, undefined, `${f.key}: ${wasm.error}`);
-    const { rel, floor } = tolerance_for(options);
+    // (The image criterion's refinement stops at a relative decrease of its cost, not on the
+    // minimum to rounding as the pose criterion's does: native and wasm libm agree there to 1e-7.)
+    const { rel, floor } = image ? { rel: 1e-7, floor: 1e-7 } : tolerance_for(options);
     const a = JSON.parse(native.stdout);
     if (a.image) { delete a.image.iterations; delete wasm.image.iterations; }
     assert.deepEqual(json_differences(wasm, a, rel, floor), [], f.key);
