@@ -995,11 +995,11 @@ std::vector<bench::StudyTarget> all_targets(const AccuracyStudy& acc, const Spee
       const Err r = summary(i, "hec robust");
       const auto [cvr, cvrn] = best_cv(i, true);
       const auto [cvt, cvtn] = best_cv(i, false);
-      targets.push_back({"clean data with the camera's depth noise 4x: at most the best OpenCV method in both",
-                         fmt::format("rotation {} vs {} deg ({}: {}x), translation {} vs {} mm ({}: {}x)",
-                                     num(r.rot_deg), num(cvr), cvrn, num(r.rot_deg / cvr), num(r.trans_mm), num(cvt),
-                                     cvtn, num(r.trans_mm / cvt)),
-                         r.rot_deg <= cvr && r.trans_mm <= cvt});
+      targets.push_back(
+          {"clean data with the camera's depth noise 4x: at most the best OpenCV method in both",
+           fmt::format("rotation {} vs {} deg ({}: {}x), translation {} vs {} mm ({}: {}x)", num(r.rot_deg), num(cvr),
+                       cvrn, num(r.rot_deg / cvr), num(r.trans_mm), num(cvt), cvtn, num(r.trans_mm / cvt)),
+           r.rot_deg <= cvr && r.trans_mm <= cvt});
     }
   {
     const Err r = summary(0, "hec robust");
