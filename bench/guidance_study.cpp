@@ -66,6 +66,92 @@ Run run_one(const GuidanceScenario& g, bool guided, const GuidanceStudyOptions& 
   return run;
 }
 
+/// Five frames added to an endoscope start session at the pose `next` picks (the robot reaches it
+/// exactly); the calibration of all frames.
+template <class Next>
+CalibrationResult add_frames(const GuidanceScenario& g, int added, Next next) {
+  std::vector<Observation> frames;
+  for (std::size_t i = 0; i < g.start.size(); ++i) frames.push_back(observe(g, g.start[i], static_cast<int>(i)));
+  Pose now = g.start.back();
+  for (int k = 0; k < added; ++k) {
+    now = next(frames, now, k);
+    frames.push_back(observe(g, now, static_cast<int>(frames.size())));
+  }
+  CalibrationOptions cal;
+  cal.tolerance = {0.1, 1.0, "mm"};
+  return calibrate(frames, g.setup, cal);
+}
+
+/// The paper's setting against the strongest control: endoscope sessions in a 10-degree cone,
+/// five frames at the suggestions (the trocar point found, or given exactly) or at random pivots
+/// of 10-40 degrees about the true point.
+void trocar_against_pivots(const GuidanceStudyOptions& o, GuidanceStudyResult& out) {
+  constexpr int added = 5;
+  const int seeds = 2 * o.seeds;
+  std::vector<double> er[3], et[3], offsets;
+  for (int seed = 1; seed <= seeds; ++seed) {
+    const GuidanceScenario g =
+        guidance_scenario(GuidanceScenarioKind::trocar, static_cast<std::uint64_t>(1000 + seed), 6, 10.0);
+    for (int strategy = 0; strategy < 3; ++strategy) {
+      const CalibrationResult r =
+          add_frames(g, added, [&](const std::vector<Observation>& frames, const Pose& now, int k) {
+            if (strategy == 2) return random_trocar_pivot(g, now, static_cast<std::uint64_t>(k));
+            GuidanceOptions go;
+            go.target_point = g.target_point;
+            go.candidates = o.candidates;
+            go.alternatives = 0;
+            go.seed = static_cast<unsigned>(seed * 1000 + k);
+            if (strategy == 1) {
+              go.fulcrum_mode = GuidanceOptions::FulcrumMode::given;
+              go.fulcrum_point = *g.fulcrum;
+            }
+            CalibrationOptions cal;
+            cal.tolerance = {0.1, 1.0, "mm"};
+            const Pose H = suggest_next_pose(frames, g.setup, cal, go).suggestions.front().base_T_hand;
+            if (strategy == 0) offsets.push_back(trocar_offset(g, H));
+            return H;
+          });
+      er[strategy].push_back(angle_between(r.X.q, g.hand_T_camera.q) / deg);
+      et[strategy].push_back((r.X.t - g.hand_T_camera.t).norm());
+    }
+    std::fprintf(stderr,
+                 "  trocar pivots seed %d: found %.4f deg %.4f mm, given %.4f deg %.4f mm, pivots %.4f deg %.4f mm\n",
+                 seed, er[0].back(), et[0].back(), er[1].back(), et[1].back(), er[2].back(), et[2].back());
+  }
+  std::string& md = out.markdown;
+  md += fmt::format(
+      "### At the trocar, against random pivots about the true point\n\n"
+      "Endoscope start sessions of 6 frames whose camera rotation axes lie within a 10-degree cone (seeds 1001..{}),\n"
+      "then {} frames at the best suggestion, with the trocar point found in the session or given exactly, or at "
+      "random\n"
+      "pivots of 10-40 deg about a random axis through the TRUE trocar point, insertion changed by up to 5 mm, the\n"
+      "target in view (`hec::random_trocar_pivot`, the strongest control). The robot reaches every pose exactly, so a\n"
+      "suggestion off the real point is tissue damage: the distance of the suggested shaft from the true point is\n"
+      "measured for every suggestion. Error of X after the {} frames, RMS over the seeds.\n\n"
+      "| strategy | rotation error (deg) | translation error (mm) | over random pivots |\n|---|---|---|---|\n",
+      1000 + seeds, added, added);
+  const char* names[3] = {"guided, trocar point found in the session", "guided, trocar point given exactly",
+                          "random pivots about the true point"};
+  for (int k = 0; k < 3; ++k)
+    md += fmt::format(
+        "| {} | {:.4f} | {:.4f} | {} |\n", names[k], rms(er[k]), rms(et[k]),
+        k == 2 ? std::string("—") : fmt::format("{:.2f}, {:.2f}", rms(er[k]) / rms(er[2]), rms(et[k]) / rms(et[2])));
+  std::sort(offsets.begin(), offsets.end());
+  md += fmt::format(
+      "\nShaft of the {} suggestions (point found) from the true trocar point: median {:.2f} mm, largest {:.2f} "
+      "mm.\n\n",
+      offsets.size(), median(offsets), offsets.back());
+  out.targets.push_back({"guidance at the trocar: every suggestion's shaft within 2 mm of the true point",
+                         fmt::format("largest {:.2f} mm over {} suggestions", offsets.back(), offsets.size()),
+                         offsets.back() <= 2.0});
+  for (int k = 0; k < 2; ++k)
+    out.targets.push_back(
+        {fmt::format("guidance at the trocar ({}): error at most 0.7x random pivots about the true point",
+                     k == 0 ? "point found" : "point given"),
+         fmt::format("rotation {:.2f}x, translation {:.2f}x", rms(er[k]) / rms(er[2]), rms(et[k]) / rms(et[2])),
+         rms(er[k]) <= 0.7 * rms(er[2]) && rms(et[k]) <= 0.7 * rms(et[2])});
+}
+
 }  // namespace
 
 GuidanceStudyResult run_guidance_study(const GuidanceStudyOptions& o) {
@@ -79,11 +165,10 @@ GuidanceStudyResult run_guidance_study(const GuidanceStudyOptions& o) {
       "robot 0.02 deg / 0.1 mm). Then up to {} frames are added one at a time, either at the best `hec next-pose`\n"
       "suggestion (**guided**) or at a random pose drawn by the same sampler under the same constraints (target in\n"
       "view, step limit, trocar) (**random**); the robot reaches the pose and both sensors add their noise\n"
-      "(`hec::observe`). Both find the trocar point in the frames; while it is known only along a line (motions about "
-      "one\n"
-      "axis leave it free to slide along that axis), both keep their steps small enough that turning about the "
-      "estimate\n"
-      "cannot move the shaft more than 0.5 mm off the true point (`trocar_tolerance`).\n"
+      "(`hec::observe`). Both find the trocar point in the frames and keep the shaft within 1 mm (`trocar_tolerance`)\n"
+      "of wherever the frames that found it allow the point to be (motions about one axis leave it free to slide "
+      "along\n"
+      "that axis: turning about that axis costs nothing, turning the shaft about others is limited).\n"
       "Seeds 1..{} per scenario. Target: one-sigma uncertainty of X within {} deg and {} mm.\n"
       "Frames needed: added frames until the reported uncertainty meets the target ({}+ when not within {}).\n"
       "Error after {}: the error of X against the truth after {} added frames, RMS over the seeds. Prediction:\n"
@@ -140,6 +225,7 @@ GuidanceStudyResult run_guidance_study(const GuidanceStudyOptions& o) {
                            mr >= 0.7 && mr <= 1.4 && mt >= 0.7 && mt <= 1.4});
   }
   md += "\n";
+  trocar_against_pivots(o, out);
   return out;
 }
 

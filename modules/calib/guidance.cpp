@@ -155,6 +155,60 @@ std::vector<Pose> thinned(std::span<const Pose> poses, std::size_t cap) {
   return out;
 }
 
+/// The fit's parameters as perturbations of the optimum: the point (3), the line point in the
+/// plane normal to the line (2), the line's direction (2, radians about the plane's axes).
+using Vec7 = Eigen::Matrix<double, 7, 1>;
+using Mat7 = Eigen::Matrix<double, 7, 7>;
+
+/// A fulcrum fit with the covariance of its parameters, for bounding where a pose's line passes.
+struct FulcrumFit {
+  Vector3<double> point = Vector3<double>::Zero(), line_point = Vector3<double>::Zero();
+  Vector3<double> direction = Vector3<double>::UnitZ();
+  Eigen::Matrix<double, 3, 2> plane = Eigen::Matrix<double, 3, 2>::Zero();  ///< basis normal to the direction
+  Mat7 covariance = Mat7::Zero();
+  int dof = 0;
+  /// Where the line of `H`, with the parameters perturbed by `x`, passes the point: the offset
+  /// vector from the line to the point, normal to the line.
+  Vector3<double> offset(const Pose& H, const Vec7& x) const {
+    const Vector3<double> d = (direction + plane.col(0) * x[5] + plane.col(1) * x[6]).normalized();
+    const Vector3<double> o = line_point + plane * x.segment<2>(3);
+    const Vector3<double> u = H.q.rotate(d);
+    const Vector3<double> v = point + x.head<3>() - H * o;
+    return v - u * u.dot(v);
+  }
+  Eigen::Matrix<double, 3, 7> offset_jacobian(const Pose& H) const {
+    Eigen::Matrix<double, 3, 7> J;
+    for (int k = 0; k < 7; ++k) {
+      Vec7 h = Vec7::Zero();
+      h[k] = k < 5 ? 1e-4 * (1 + point.norm()) : 1e-6;
+      J.col(k) = (offset(H, h) - offset(H, -h)) / (2 * h[k]);
+    }
+    return J;
+  }
+};
+
+/// The covariance of the 7 parameters at the optimum `f` for direction `d_in`: Gauss-Newton with
+/// the numeric Jacobian of the offsets, sigma^2 from the offsets (2 per pose). Empty when the
+/// poses leave a parameter free.
+std::optional<FulcrumFit> fulcrum_fit(std::span<const Pose> poses, const Vector3<double>& d_in, const LineFit& f) {
+  FulcrumFit out;
+  out.point = f.point;
+  out.line_point = f.line_point;
+  out.direction = d_in;
+  const Vector3<double> b1 = orthogonal(d_in), b2 = d_in.cross(b1);
+  out.plane << b1, b2;
+  Eigen::MatrixXd J(3 * static_cast<Eigen::Index>(poses.size()), 7);
+  for (std::size_t j = 0; j < poses.size(); ++j)
+    J.middleRows<3>(3 * static_cast<Eigen::Index>(j)) = out.offset_jacobian(poses[j]);
+  out.dof = std::max(1, 2 * static_cast<int>(poses.size()) - 7);
+  const Mat7 JtJ = J.transpose() * J;
+  const Eigen::FullPivLU<Mat7> lu(JtJ);
+  if (!lu.isInvertible()) return std::nullopt;
+  out.covariance = lu.inverse() * (f.cost / out.dof);
+  if (!out.covariance.allFinite()) return std::nullopt;
+  return out;
+}
+
 Fulcrum make_fulcrum(std::span<const Pose> poses, const Vector3<double>& d_in, const LineFit& f, bool given) {
   Fulcrum fl;
   fl.point = f.point;
@@ -162,36 +216,9 @@ Fulcrum make_fulcrum(std::span<const Pose> poses, const Vector3<double>& d_in, c
   fl.rms_distance = std::sqrt(f.cost / double(poses.size()));
   fl.given = given;
   if (!given) {
-    // Covariance of the point from all 7 unknowns (point, line point, line direction): numeric
-    // Jacobian of the distance vectors at the optimum, sigma^2 from the distances (2 per pose).
-    const Vector3<double> b1 = orthogonal(d_in), b2 = d_in.cross(b1);
-    Eigen::Matrix<double, 3, 2> B;
-    B << b1, b2;
-    const Eigen::Vector2d w0 = B.transpose() * f.line_point;
-    auto residuals = [&](const Eigen::Matrix<double, 7, 1>& x) {
-      const Vector3<double> d = (d_in + b1 * x[5] + b2 * x[6]).normalized();
-      const Vector3<double> o = B * (w0 + x.segment<2>(3));
-      Eigen::VectorXd r(3 * static_cast<Eigen::Index>(poses.size()));
-      for (std::size_t j = 0; j < poses.size(); ++j) {
-        const Vector3<double> u = poses[j].q.rotate(d);
-        const Vector3<double> v = f.point + x.head<3>() - poses[j] * o;
-        r.segment<3>(3 * static_cast<Eigen::Index>(j)) = v - u * u.dot(v);
-      }
-      return r;
-    };
-    Eigen::MatrixXd J(3 * static_cast<Eigen::Index>(poses.size()), 7);
-    for (int k = 0; k < 7; ++k) {
-      Eigen::Matrix<double, 7, 1> h = Eigen::Matrix<double, 7, 1>::Zero();
-      h[k] = k < 5 ? 1e-4 * (1 + f.point.norm()) : 1e-6;
-      J.col(k) = (residuals(h) - residuals(-h)) / (2 * h[k]);
-    }
-    const double dof = std::max(1.0, 2.0 * double(poses.size()) - 7);
-    const Eigen::Matrix<double, 7, 7> JtJ = J.transpose() * J;
-    const Eigen::FullPivLU<Eigen::Matrix<double, 7, 7>> lu(JtJ);
     fl.point_sigma = std::numeric_limits<double>::infinity();
-    if (lu.isInvertible()) {
-      const Eigen::Matrix<double, 7, 7> C = lu.inverse() * (f.cost / dof);
-      const auto es = symmetric_eigen(Matrix3<double>(C.topLeftCorner<3, 3>()));
+    if (const auto fit = fulcrum_fit(poses, d_in, f)) {
+      const auto es = symmetric_eigen(Matrix3<double>(fit->covariance.topLeftCorner<3, 3>()));
       if (es.values.allFinite()) {
         fl.point_sigma = std::sqrt(std::max(0.0, es.values[2]));
         fl.uncertain_direction = es.vectors.col(2);
@@ -203,6 +230,72 @@ Fulcrum make_fulcrum(std::span<const Pose> poses, const Vector3<double>& d_in, c
   for (const auto& H : poses) along += H.q.rotate(d_in).dot(f.point - H * f.line_point);
   fl.line_direction = along >= 0 ? d_in : Vector3<double>(-d_in);
   return fl;
+}
+
+/// find_fulcrum, with the fit's covariance.
+struct FoundFulcrum {
+  Fulcrum fulcrum;
+  std::optional<FulcrumFit> fit;
+};
+std::optional<FoundFulcrum> locate_fulcrum(std::span<const Pose> poses_in, double tolerance) {
+  // 7 unknowns, 2 equations per pose: from 6 poses on the point's uncertainty is itself known
+  // (with 4 or 5 it is often underestimated tenfold: the fit follows the noise).
+  if (poses_in.size() < 6) return std::nullopt;
+  std::vector<Pose> poses = thinned(poses_in, 200);
+  // Robot pose spikes put single poses off the line: fit, drop the poses far from it (beyond
+  // three times the median distance and the tolerance), fit again; at most a fifth may go.
+  for (int round = 0; round < 3; ++round) {
+    const auto [d, fit] = best_line(poses, std::nullopt);
+    if (!fit.ok) return std::nullopt;
+    std::vector<double> dist;
+    for (const auto& H : poses) {
+      const Vector3<double> u = H.q.rotate(d), v = fit.point - H * fit.line_point;
+      dist.push_back((v - u * u.dot(v)).norm());
+    }
+    std::vector<double> sorted(dist);
+    std::sort(sorted.begin(), sorted.end());
+    const double cut = std::max(3 * sorted[sorted.size() / 2], tolerance);
+    std::vector<Pose> kept;
+    for (std::size_t j = 0; j < poses.size(); ++j)
+      if (dist[j] <= cut) kept.push_back(poses[j]);
+    if (kept.size() == poses.size() || kept.size() < 6 ||
+        5 * kept.size() < 4 * std::min<std::size_t>(poses_in.size(), 200)) {
+      const Fulcrum fl = make_fulcrum(poses, d, fit, false);
+      if (!(fl.rms_distance <= tolerance)) return std::nullopt;
+      if (!std::isfinite(fit.cost)) return std::nullopt;
+      return FoundFulcrum{fl, fulcrum_fit(poses, d, fit)};
+    }
+    poses = std::move(kept);
+  }
+  const auto [d, fit] = best_line(poses, std::nullopt);
+  if (!fit.ok) return std::nullopt;
+  const Fulcrum fl = make_fulcrum(poses, d, fit, false);
+  if (!(fl.rms_distance <= tolerance) || !std::isfinite(fit.cost)) return std::nullopt;
+  return FoundFulcrum{fl, fulcrum_fit(poses, d, fit)};
+}
+
+/// The trocar as far as the session can vouch for it. A frame recorded at a suggested pose passes
+/// the estimate of the point by construction, so it confirms the estimate whether it is right or
+/// not: along a direction the earlier frames leave open (motions about one axis let the point
+/// slide along it) the estimate keeps its error while its reported uncertainty shrinks. Frames
+/// recorded pivoting about the real point do not do that. When the caller says how many of the
+/// first frames are of that kind (`reference_frames` > 0), their fit is the reference; otherwise
+/// every prefix from half the frames on (at least 6) is one, and a pose must satisfy them all.
+std::vector<std::pair<FulcrumFit, int>> trocar_references(std::span<const Pose> hands, double tolerance,
+                                                          int reference_frames) {
+  const int n = static_cast<int>(hands.size());
+  std::vector<int> lengths;
+  if (reference_frames >= 6 && reference_frames <= n) {
+    lengths.push_back(reference_frames);
+  } else {
+    for (int m = std::max(6, (n + 1) / 2); m <= n; m = m == n ? n + 1 : std::min(n, std::max(m + 1, m * 5 / 4)))
+      lengths.push_back(m);
+  }
+  std::vector<std::pair<FulcrumFit, int>> out;
+  for (const int m : lengths)
+    if (const auto found = locate_fulcrum(hands.first(static_cast<std::size_t>(m)), tolerance); found && found->fit)
+      out.emplace_back(*found->fit, m);
+  return out;
 }
 
 // ---- candidates -----------------------------------------------------------------------------
@@ -253,6 +346,11 @@ struct Problem {
   /// the line's direction is known only as well as those depths vary.
   double depth_lo = 0, depth_hi = 0;
   double insertion_range = 0;  ///< half-range of the insertion changes sampled along the line
+  /// The trocar as the frames that can vouch for it know it (trocar_references), each with its
+  /// number of sigmas: a candidate's shaft must pass every point within them within
+  /// `trocar_tolerance`.
+  std::vector<std::pair<FulcrumFit, double>> trocar_references;
+  double trocar_tolerance = 0;
   Vector3<double> target_point = Vector3<double>::Zero();
   double old_rr = 0, old_tt = 0;  ///< traces of the current model covariance blocks (info units)
   double typical_distance = 1;    ///< median viewing distance of the recorded frames
@@ -336,6 +434,16 @@ double score_of(const Problem& p, const Pose& H) {
   return rr / (tr * tr) + tt / (tt_tol * tt_tol);
 }
 
+/// How far the shaft of `H` may pass from the true trocar point at worst: the offset under the
+/// reference fit plus `k` sigma of its spread (the covariance of the 7 fit parameters carried to
+/// the offset, largest direction).
+double trocar_offset_bound(const FulcrumFit& f, const Pose& H, double k) {
+  const Eigen::Matrix<double, 3, 7> J = f.offset_jacobian(H);
+  const Matrix3<double> S = J * f.covariance * J.transpose();
+  const auto es = symmetric_eigen(S);
+  return f.offset(H, Vec7::Zero()).norm() + k * std::sqrt(std::max(0.0, es.values[2]));
+}
+
 /// A candidate: a recorded (or given) pose turned about the pivot by up to `max_angle`,
 /// shifted along the fulcrum line or a little in space. Empty when it breaks a constraint.
 std::optional<Candidate> sample(const Problem& p, Random& rng, const Pose& from, double max_angle, double shift) {
@@ -348,8 +456,14 @@ std::optional<Candidate> sample(const Problem& p, Random& rng, const Pose& from,
     const Vector3<double> u = H.q.rotate(p.fulcrum->line_direction);
     H.t += u * (rng.uniform(-1.0, 1.0) * shift);
     const double depth = (p.fulcrum->point - H * p.fulcrum->line_point).dot(u);
-    const double slack = 0.25 * (p.depth_hi - p.depth_lo);
-    if (depth < p.depth_lo - slack || depth > p.depth_hi + slack) return std::nullopt;
+    if (!p.trocar_references.empty()) {
+      // The bound carries the uncertainty of the line's direction to any insertion depth.
+      for (const auto& [fit, k] : p.trocar_references)
+        if (!(trocar_offset_bound(fit, H, k) <= p.trocar_tolerance)) return std::nullopt;
+    } else {
+      const double slack = 0.25 * (p.depth_hi - p.depth_lo);
+      if (depth < p.depth_lo - slack || depth > p.depth_hi + slack) return std::nullopt;
+    }
   } else {
     H.t += rng.in_ball(shift);
   }
@@ -500,40 +614,9 @@ NextPose generic(std::span<const Observation> frames, Setup setup, const Guidanc
 }  // namespace
 
 std::optional<Fulcrum> find_fulcrum(std::span<const Pose> poses_in, double tolerance) {
-  // 7 unknowns, 2 equations per pose: from 6 poses on the point's uncertainty is itself known
-  // (with 4 or 5 it is often underestimated tenfold: the fit follows the noise).
-  if (poses_in.size() < 6) return std::nullopt;
-  std::vector<Pose> poses = thinned(poses_in, 200);
-  // Robot pose spikes put single poses off the line: fit, drop the poses far from it (beyond
-  // three times the median distance and the tolerance), fit again; at most a fifth may go.
-  for (int round = 0; round < 3; ++round) {
-    const auto [d, fit] = best_line(poses, std::nullopt);
-    if (!fit.ok) return std::nullopt;
-    std::vector<double> dist;
-    for (const auto& H : poses) {
-      const Vector3<double> u = H.q.rotate(d), v = fit.point - H * fit.line_point;
-      dist.push_back((v - u * u.dot(v)).norm());
-    }
-    std::vector<double> sorted(dist);
-    std::sort(sorted.begin(), sorted.end());
-    const double cut = std::max(3 * sorted[sorted.size() / 2], tolerance);
-    std::vector<Pose> kept;
-    for (std::size_t j = 0; j < poses.size(); ++j)
-      if (dist[j] <= cut) kept.push_back(poses[j]);
-    if (kept.size() == poses.size() || kept.size() < 6 ||
-        5 * kept.size() < 4 * std::min<std::size_t>(poses_in.size(), 200)) {
-      const Fulcrum fl = make_fulcrum(poses, d, fit, false);
-      if (!(fl.rms_distance <= tolerance)) return std::nullopt;
-      if (!std::isfinite(fit.cost)) return std::nullopt;
-      return fl;
-    }
-    poses = std::move(kept);
-  }
-  const auto [d, fit] = best_line(poses, std::nullopt);
-  if (!fit.ok) return std::nullopt;
-  const Fulcrum fl = make_fulcrum(poses, d, fit, false);
-  if (!(fl.rms_distance <= tolerance) || !std::isfinite(fit.cost)) return std::nullopt;
-  return fl;
+  const auto found = locate_fulcrum(poses_in, tolerance);
+  if (!found) return std::nullopt;
+  return found->fulcrum;
 }
 
 Fulcrum fulcrum_through(std::span<const Pose> poses_in, const Vector3<double>& point) {
@@ -617,7 +700,6 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
   p.rotation_scale = r->frame_rotation_scale;
   p.translation_scale = r->frame_translation_scale;
   p.tolerance = calibration.tolerance;
-  p.fulcrum = fl;
   p.target_point = o.target_point;
   p.camera = o.camera;
   p.outline = o.target_outline;
@@ -680,7 +762,20 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
     p.step.translation =
         std::max({span_t, 2 * lever[lever.size() / 2] * std::sin(p.step.rotation_deg * deg / 2), 1e-9});
   }
-  if (fl && 3 * fl->point_sigma > o.trocar_tolerance) {
+  if (fl && o.fulcrum_mode == GuidanceOptions::FulcrumMode::automatic) {
+    // Every candidate's shaft within the trocar tolerance of wherever the reference frames allow
+    // the point to be: 3 sigma, widened for their few degrees of freedom (the variance of
+    // Student's t).
+    for (auto& [fit, frames_in] : trocar_references(hands, o.fulcrum_tolerance, o.trocar_reference_frames)) {
+      const int dof = fit.dof;
+      const auto es = symmetric_eigen(Matrix3<double>(fit.covariance.topLeftCorner<3, 3>()));
+      if (fl->reference_frames == 0 || frames_in < fl->reference_frames) fl->reference_frames = frames_in;
+      fl->reference_point_sigma = std::max(fl->reference_point_sigma, std::sqrt(std::max(0.0, es.values[2])));
+      p.trocar_references.push_back({std::move(fit), 3 * (dof > 2 ? std::sqrt(double(dof) / (dof - 2)) : 2.0)});
+    }
+    p.trocar_tolerance = o.trocar_tolerance;
+  }
+  if (fl && p.trocar_references.empty() && 3 * fl->point_sigma > o.trocar_tolerance) {
     // Turning by theta about a point that is off by e moves the line by 2 e sin(theta / 2).
     const double cap = 2 * std::asin(std::min(1.0, o.trocar_tolerance / (2 * 3 * fl->point_sigma)));
     p.step.rotation_deg = std::min(p.step.rotation_deg, cap / deg);
@@ -695,8 +790,11 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
     p.depth_lo = lo;
     p.depth_hi = hi;
     p.insertion_range = 0.5 * (hi - lo);
+    // With the bound on the offset the depth may go as far as the view allows.
+    if (!p.trocar_references.empty()) p.insertion_range = std::max(p.insertion_range, 0.15 * p.typical_distance);
   }
 
+  p.fulcrum = fl;
   NextPose out;
   out.current = r;
   out.fulcrum = fl;

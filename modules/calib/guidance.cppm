@@ -45,6 +45,13 @@ struct Fulcrum {
   double point_sigma = 0;
   Vector3<double> uncertain_direction = Vector3<double>::UnitX();  ///< base frame
   bool given = false;                                              ///< the point was given, not found in the session
+  /// Frames recorded at suggested poses pass the estimate of the point by construction and
+  /// cannot show where the real point is: the suggestions rely on the fits of the first frames
+  /// (GuidanceOptions::trocar_reference_frames), the shortest of them `reference_frames` long,
+  /// which know it to `reference_point_sigma` at worst (one sigma, worst direction). Set by
+  /// suggest_next_pose for a point found in the session.
+  int reference_frames = 0;
+  double reference_point_sigma = 0;
 };
 
 /// Finds a fulcrum in a sequence of hand poses: the base point and the hand-fixed line that
@@ -76,10 +83,19 @@ struct GuidanceOptions {
   /// RMS distance (session unit) within which the recorded hand lines count as passing
   /// through one point.
   double fulcrum_tolerance = 2;
-  /// How far (session unit) the suggested line may pass from the true fulcrum at worst: when
-  /// the fulcrum found is uncertain (3 sigma beyond this), the rotation of a step is limited so
-  /// that turning about the estimate cannot move the line further than this off the true point.
-  double trocar_tolerance = 0.5;
+  /// How far (session unit) the suggested line may pass from the true fulcrum at worst. For a
+  /// point found in the session: from every point within 3 sigma (widened for few frames) of the
+  /// estimates of the reference frames (trocar_reference_frames), whose covariance carries the
+  /// direction: turning about
+  /// the axis the point is free along costs nothing, turning the shaft about other axes is
+  /// limited. For a given point with a sigma: the rotation of a step is limited so that turning
+  /// about it cannot move the line further than this off a point 3 sigma away.
+  double trocar_tolerance = 1;
+  /// How many of the first frames were recorded pivoting about the real trocar (moved by the
+  /// operator, or by a robot the trocar guides) rather than at suggestions. 0: not known; then
+  /// at least half of them are taken to be, and the bound holds for every prefix from half the
+  /// frames on.
+  int trocar_reference_frames = 0;
   /// The point of the target that must stay in view, in the target frame (e.g. a board's centre).
   Vector3<double> target_point = Vector3<double>::Zero();
   /// When both are given, every outline point (target frame) must also project into the image,

@@ -27,7 +27,7 @@ GuidanceOptions guidance_defaults(const Session& s) {
   GuidanceOptions g;
   const double mm = metres_per_unit("mm") / metres_per_unit(s.length_unit);
   g.fulcrum_tolerance = 2 * mm;
-  g.trocar_tolerance = 0.5 * mm;
+  g.trocar_tolerance = 1 * mm;
   const bool board = s.target && s.target->type == "chessboard" && s.target->cols > 0 && s.target->rows > 0;
   if (board) {
     // The board's centre, in the frame of its first inner corner.

@@ -198,6 +198,10 @@ std::string next_pose_to_json(const NextPose& n, Setup setup, std::string_view l
                     {"point_sigma", f.point_sigma},
                     {"uncertain_direction", vec3_json(f.uncertain_direction)},
                     {"source", f.given ? "option" : "session"}};
+    if (f.reference_frames > 0) {
+      j["fulcrum"]["reference_frames"] = f.reference_frames;
+      j["fulcrum"]["reference_point_sigma"] = f.reference_point_sigma;
+    }
   } else {
     j["fulcrum"] = nullptr;
   }

@@ -5,6 +5,7 @@ module;
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <numbers>
 #include <numeric>
 #include <optional>
@@ -338,6 +339,58 @@ Observation observe(const GuidanceScenario& g, const Pose& true_base_T_hand, int
   const Pose robot_noise = noise_pose(rng, g.robot_rotation_noise_deg * deg, g.robot_translation_noise);
   const Pose camera_noise = noise_pose(rng, g.camera_rotation_noise_deg * deg, g.camera_translation_noise);
   return {index, true_base_T_hand * robot_noise, camera_T_target * camera_noise};
+}
+
+HandLine true_shaft(const GuidanceScenario& g) {
+  ensure(g.fulcrum.has_value() && g.start.size() >= 2, "true_shaft: a trocar scenario is needed");
+  // Every start pose passes the trocar point exactly: seen from the hand, the point lies on the
+  // shaft in each of them.
+  const Vector3<double> a = g.start.front().inverse() * *g.fulcrum, b = g.start.back().inverse() * *g.fulcrum;
+  return {a, (b - a).normalized()};
+}
+
+double trocar_offset(const GuidanceScenario& g, const Pose& H) {
+  const HandLine shaft = true_shaft(g);
+  const Vector3<double> u = H.q.rotate(shaft.direction), v = *g.fulcrum - H * shaft.point;
+  return (v - u * u.dot(v)).norm();
+}
+
+namespace {
+struct TrueView {
+  double distance, off_axis, tilt;
+};
+TrueView true_view(const GuidanceScenario& g, const Pose& H) {
+  const Pose C = (H * g.hand_T_camera).inverse() * g.base_T_target;
+  const Vector3<double> p = C * g.target_point;
+  const Vector3<double> n = C.q.rotate(Vector3<double>::UnitZ());
+  const double d = p.norm();
+  return {d, std::acos(std::clamp(p.z() / d, -1.0, 1.0)), std::acos(std::clamp(std::abs(n.dot(p / d)), 0.0, 1.0))};
+}
+}  // namespace
+
+Pose random_trocar_pivot(const GuidanceScenario& g, const Pose& from, std::uint64_t draw, double distance_margin,
+                         double angle_margin_deg) {
+  const HandLine shaft = true_shaft(g);
+  double dmin = std::numeric_limits<double>::infinity(), dmax = 0, off = 0, tilt = 0;
+  for (const auto& H : g.start) {
+    const TrueView v = true_view(g, H);
+    dmin = std::min(dmin, v.distance);
+    dmax = std::max(dmax, v.distance);
+    off = std::max(off, v.off_axis);
+    tilt = std::max(tilt, v.tilt);
+  }
+  Random rng(stream_seed(g.seed ^ 0x5A5A5A5AULL, draw));
+  for (int attempt = 0; attempt < 1000000; ++attempt) {
+    const Quat R = Quat::from_axis_angle(rng.unit_vector(), rng.uniform(10.0, 40.0) * deg);
+    Pose H{(R * from.q).normalized(), R.rotate(from.t - *g.fulcrum) + *g.fulcrum};
+    H.t += H.q.rotate(shaft.direction) * rng.uniform(-5.0, 5.0);
+    const TrueView v = true_view(g, H);
+    if (v.distance >= dmin / (1 + distance_margin) && v.distance <= dmax * (1 + distance_margin) &&
+        v.off_axis <= off + angle_margin_deg * deg && v.tilt <= std::min(80 * deg, tilt + angle_margin_deg * deg))
+      return H;
+  }
+  ensure(false, "random_trocar_pivot: no pivot keeps the target in view");
+  return from;
 }
 
 Pose SimulatedStream::true_base_T_hand(double t) const {

@@ -116,6 +116,23 @@ GuidanceScenario guidance_scenario(GuidanceScenarioKind kind, std::uint64_t seed
 /// base_T_hand with robot noise (as simulate() draws them), the noise drawn from (seed, index).
 Observation observe(const GuidanceScenario& scenario, const Pose& true_base_T_hand, int index);
 
+/// The shaft of a trocar scenario, a line fixed in the hand: a point of it and its unit direction
+/// (hand frame). Precondition: a trocar scenario.
+struct HandLine {
+  Vector3<double> point = Vector3<double>::Zero(), direction = Vector3<double>::UnitZ();
+};
+HandLine true_shaft(const GuidanceScenario& scenario);
+
+/// How far the shaft passes from the true trocar point at a true hand pose.
+double trocar_offset(const GuidanceScenario& scenario, const Pose& true_base_T_hand);
+
+/// A random pivot about the TRUE trocar point from the true hand pose `from`, the strongest
+/// control for guidance at a trocar: 10-40 degrees about a random axis, the insertion changed by
+/// up to 5 mm, the target point in view within the viewing distances, off-axis and tilt angles of
+/// the start poses widened by the margins (as next-pose widens them). Draw `draw` of the seed's.
+Pose random_trocar_pivot(const GuidanceScenario& scenario, const Pose& from, std::uint64_t draw,
+                         double distance_margin = 0.15, double angle_margin_deg = 5);
+
 /// A continuous recording: the endoscope of the endoscope mode moving smoothly through random
 /// waypoints (at rest at each), the robot reporting its pose at `robot_rate`, the camera taking
 /// images at `camera_rate` stamped by a clock that is `time_offset` behind the robot's: the

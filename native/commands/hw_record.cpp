@@ -473,6 +473,7 @@ void run(const RecordArgs& a) {
   std::optional<hw::JointValues> target;  // where --guided sends the robot before the next frame
   std::optional<PoseSuggestion> target_suggestion;
   bool reached = false, driving = false;
+  int frames_before_driving = 0;           // frames recorded before --guided first sent the robot
   std::optional<Fulcrum> trocar;           // the last trocar point found in the frames
   StepLimit last_step;                     // of the suggestion the robot was last sent to
   std::optional<StepLimit> retreat_step;   // after a frame without the target: smaller steps
@@ -539,6 +540,9 @@ void run(const RecordArgs& a) {
       const hw::JointValues now = q;
       GuidanceOptions g = guidance;
       if (retreat_step) g.max_step = retreat_step;
+      // Frames from here on are recorded where the guidance sent the robot: only those before
+      // vouch for the trocar point.
+      if (driving) g.trocar_reference_frames = frames_before_driving;
       if (a.guided) {
         g.reachable = [&model, now](const Pose& H) { return reach(model, H, now).has_value(); };
       }
@@ -612,6 +616,7 @@ void run(const RecordArgs& a) {
                                   : advice.next ? "no reachable pose to record next"
                                                 : advice.failure,
                                   s.frames.size(), session_path.string()));
+      if (!driving && target) frames_before_driving = static_cast<int>(s.frames.size());
       driving |= target.has_value();
     }
     if (!target) std::this_thread::sleep_until(frame_start + std::chrono::duration<double>(a.interval));

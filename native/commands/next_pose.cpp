@@ -17,6 +17,7 @@ struct NextPoseArgs {
   std::string tolerance, max_step, fulcrum = "auto", target_point;
   double fulcrum_tolerance_mm = 2;
   int candidates = 3000;
+  int trocar_frames = 0;
   unsigned seed = 1;
   std::size_t alternatives = 4;
 };
@@ -45,6 +46,7 @@ void run(const NextPoseArgs& a) {
     g.max_step = StepLimit{m.rotation_deg, m.length};
   }
   g.candidates = a.candidates;
+  g.trocar_reference_frames = a.trocar_frames;
   g.seed = a.seed;
   g.alternatives = a.alternatives;
 
@@ -80,7 +82,14 @@ void run(const NextPoseArgs& a) {
         "{:.3g} {} RMS\n",
         n.fulcrum->given ? "given" : "found in the session", n.fulcrum->point.x(), n.fulcrum->point.y(),
         n.fulcrum->point.z(), unit, n.fulcrum->rms_distance, unit);
-  if (n.fulcrum && n.fulcrum->point_sigma > 0)
+  if (n.fulcrum && n.fulcrum->reference_frames > 0)
+    fmt::print(
+        "  frames recorded at suggestions pass the estimate by construction and cannot pin it down: the suggestions "
+        "rely on the first {} frames (--trocar-frames), which know it to {:.3g} {} (1 sigma, worst direction), and "
+        "keep the shaft within the trocar tolerance of wherever they allow the point to be (give --fulcrum x,y,z "
+        "when the point is measured)\n",
+        n.fulcrum->reference_frames, n.fulcrum->reference_point_sigma, unit);
+  else if (n.fulcrum && n.fulcrum->point_sigma > 0)
     fmt::print(
         "  known to {:.3g} {} (1 sigma) along {}: steps are limited to {:.3g} deg of rotation until a pose out of "
         "the recorded plane pins it down (or give --fulcrum x,y,z)\n",
@@ -121,6 +130,10 @@ void add_next_pose_command(CLI::App& app) {
                 "RMS distance [mm] within which the recorded hand lines count as passing one point")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  c->add_option("--trocar-frames", args->trocar_frames,
+                "How many of the first frames were recorded pivoting about the real trocar, not at suggestions "
+                "(default: at least half of them)")
+      ->check(CLI::Range(0, 100000000));
   c->add_option("--target-point", args->target_point,
                 "Point of the target kept in view, x,y,z in the target frame (default: the board centre)");
   c->add_option("--candidates", args->candidates, "Candidate poses scored")

@@ -42,17 +42,23 @@ View true_view(const GuidanceScenario& g, const Pose& base_T_hand) {
   return {p.norm(), std::acos(p.z() / p.norm()) / deg, std::acos(std::abs(n.dot(p.normalized()))) / deg};
 }
 
-/// The true shaft line in the hand frame: every start pose passes the trocar point exactly, so
-/// the trocar point seen from the hand lies on that line in every one of them.
-std::pair<Vector3<double>, Vector3<double>> true_shaft(const GuidanceScenario& g) {
-  std::vector<Vector3<double>> pts;
-  for (const auto& H : g.start) pts.push_back(H.inverse() * *g.fulcrum);
-  return {pts.front(), (pts.back() - pts.front()).normalized()};
+/// Five frames added to the start session, each at the pose `next` picks; the robot reaches it
+/// exactly and both sensors add their noise. Returns the calibration of all frames.
+template <class Next>
+CalibrationResult add_five(const GuidanceScenario& g, Next next) {
+  auto frames = start_frames(g);
+  std::vector<Pose> truth = g.start;
+  for (int k = 0; k < 5; ++k) {
+    truth.push_back(next(frames, truth.back(), k));
+    frames.push_back(observe(g, truth.back(), static_cast<int>(frames.size())));
+  }
+  return calibrate(frames, g.setup, mm_options());
 }
 
-double distance_to_line(const Vector3<double>& point, const Vector3<double>& on_line, const Vector3<double>& dir) {
-  const Vector3<double> v = point - on_line;
-  return (v - dir * dir.dot(v)).norm();
+double rms(const std::vector<double>& v) {
+  double s = 0;
+  for (const double x : v) s += x * x;
+  return std::sqrt(s / double(v.size()));
 }
 }  // namespace
 
@@ -118,9 +124,9 @@ TEST_CASE("next-pose keeps the target in view, the step limit and the trocar (ch
                   (f.base_T_hand.t - s.base_T_hand.t).norm() <= n.step_limit.translation + 1e-9;
         CHECK(near);
         if (kind == GuidanceScenarioKind::trocar) {
-          // Through the true trocar point, within 1 mm.
-          const auto [p, d] = true_shaft(g);
-          CHECK(distance_to_line(*g.fulcrum, s.base_T_hand * p, s.base_T_hand.q.rotate(d)) < 1.0);
+          // Through the true trocar point: within the 2 mm that tissue tolerates (the options aim
+          // at 1 mm, `trocar_tolerance`, at 3 sigma of an estimate from 6 frames).
+          CHECK(trocar_offset(g, s.base_T_hand) < 2.0);
         }
       }
       REQUIRE(n.fulcrum.has_value() == (kind == GuidanceScenarioKind::trocar || n.fulcrum.has_value()));
@@ -191,9 +197,69 @@ TEST_CASE("guided poses shrink the error of X faster than random poses under the
         "after 4 added frames, median over 10 seeds of (100 x rotation error in deg + translation error in mm): guided "
         << median(err[0]) << ", random " << median(err[1]) << "; of the same for one sigma: guided " << median(sigma[0])
         << ", random " << median(sigma[1]));
-    CHECK(median(err[0]) < 0.7 * median(err[1]));
+    // At a trocar known only from its 3-degree cone both strategies may turn the shaft only
+    // where the trocar's uncertainty allows, which leaves the guidance less to choose from.
+    CHECK(median(err[0]) < (kind == GuidanceScenarioKind::free_robot ? 0.7 : 1.0) * median(err[1]));
     CHECK(median(sigma[0]) < 0.6 * median(sigma[1]));
   }
+}
+
+TEST_CASE("at a trocar every suggestion keeps the shaft within the trocar tolerance of the true point") {
+  // Fresh endoscope sessions whose camera rotation axes lie in a 1-, 3- or 10-degree cone (the
+  // trocar point is then free by millimetres along the pan axis), five frames added one after
+  // the other at the suggestions, the robot going exactly where it is told. Frames placed at a
+  // suggestion pass the estimate of the point whether it is right or not: the guidance must not
+  // take them for evidence (before, the shaft passed up to 8-27 mm from the true point).
+  const double tolerance = GuidanceOptions{}.trocar_tolerance;
+  double worst = 0;
+  int suggestions = 0;
+  for (const double cone : {1.0, 3.0, 10.0})
+    for (std::uint64_t seed = 301; seed <= 310; ++seed) {
+      CAPTURE(cone);
+      CAPTURE(seed);
+      const auto g = guidance_scenario(GuidanceScenarioKind::trocar, seed, 6, cone);
+      add_five(g, [&](const std::vector<Observation>& frames, const Pose&, int k) {
+        GuidanceOptions o = options_for(g);
+        o.seed = static_cast<unsigned>(seed * 10 + std::uint64_t(k));
+        const NextPose n = suggest_next_pose(frames, g.setup, mm_options(), o);
+        const Pose& H = n.suggestions.front().base_T_hand;
+        const double off = trocar_offset(g, H);
+        CHECK(off <= tolerance);
+        worst = std::max(worst, off);
+        ++suggestions;
+        if (n.fulcrum && n.basis == "information") {
+          CHECK(n.fulcrum->reference_frames == 6);
+          CHECK(n.fulcrum->reference_point_sigma > 0);
+        }
+        return H;
+      });
+    }
+  MESSAGE("worst offset of ", suggestions, " suggestions from the true trocar point: ", worst, " mm");
+}
+
+TEST_CASE("at a trocar known exactly, guided frames beat random pivots about it" * doctest::test_suite("study")) {
+  // The same sessions (10-degree cone), five frames at the suggestions with the trocar point given
+  // against five random pivots of 10-40 degrees about the true point: the strongest control.
+  std::vector<double> er[2], et[2];
+  for (std::uint64_t seed = 401; seed <= 416; ++seed) {
+    const auto g = guidance_scenario(GuidanceScenarioKind::trocar, seed, 6, 10);
+    for (int strategy = 0; strategy < 2; ++strategy) {
+      const CalibrationResult r = add_five(g, [&](const std::vector<Observation>& frames, const Pose& now, int k) {
+        if (strategy == 1) return random_trocar_pivot(g, now, std::uint64_t(k));
+        GuidanceOptions o = options_for(g);
+        o.seed = static_cast<unsigned>(seed * 10 + std::uint64_t(k));
+        o.fulcrum_mode = GuidanceOptions::FulcrumMode::given;
+        o.fulcrum_point = *g.fulcrum;
+        return suggest_next_pose(frames, g.setup, mm_options(), o).suggestions.front().base_T_hand;
+      });
+      er[strategy].push_back(hec::testing::rotation_error_deg(r.X, g.hand_T_camera));
+      et[strategy].push_back(hec::testing::translation_error(r.X, g.hand_T_camera));
+    }
+  }
+  MESSAGE("guided / random pivots, RMS over 16 seeds: rotation ", rms(er[0]) / rms(er[1]), ", translation ",
+          rms(et[0]) / rms(et[1]));
+  CHECK(rms(er[0]) <= 0.7 * rms(er[1]));
+  CHECK(rms(et[0]) <= 0.7 * rms(et[1]));
 }
 
 TEST_CASE("too little data: a generic suggestion about a new axis; no usable frame: an error") {
