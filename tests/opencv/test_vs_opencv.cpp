@@ -41,15 +41,18 @@ Pose opencv_calibrate(const std::vector<Observation>& frames, cv::HandEyeCalibra
   cv::cv2eigen(t, te);
   return {Quat::from_matrix(Re), te};
 }
+/// OpenCV's five hand-eye methods, by name.
+std::vector<std::pair<std::string, cv::HandEyeCalibrationMethod>> opencv_methods() {
+  return {{"Tsai", cv::CALIB_HAND_EYE_TSAI},
+          {"Park", cv::CALIB_HAND_EYE_PARK},
+          {"Horaud", cv::CALIB_HAND_EYE_HORAUD},
+          {"Andreff", cv::CALIB_HAND_EYE_ANDREFF},
+          {"Daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
+}
 }  // namespace
 
 TEST_CASE("at OpenCV's test noise hec is at least as accurate as the best OpenCV method") {
-  const std::vector<std::pair<std::string, cv::HandEyeCalibrationMethod>> methods = {
-      {"Tsai", cv::CALIB_HAND_EYE_TSAI},
-      {"Park", cv::CALIB_HAND_EYE_PARK},
-      {"Horaud", cv::CALIB_HAND_EYE_HORAUD},
-      {"Andreff", cv::CALIB_HAND_EYE_ANDREFF},
-      {"Daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
+  const auto methods = opencv_methods();
   std::vector<double> cv_rot(methods.size(), 0), cv_t(methods.size(), 0);
   double hec_rot = 0, hec_t = 0;
   for (unsigned seed = 1; seed <= 60; ++seed) {
@@ -90,12 +93,7 @@ TEST_CASE(
   // 55 frames, no spikes; PnP's depth the least certain (hec.refine's camera_translation_whitening).
   // RMS over 120 seeds the test suite has not used elsewhere (hec's gain in rotation is a few per
   // cent: fewer seeds would leave it to their draw).
-  const std::vector<std::pair<std::string, cv::HandEyeCalibrationMethod>> methods = {
-      {"Tsai", cv::CALIB_HAND_EYE_TSAI},
-      {"Park", cv::CALIB_HAND_EYE_PARK},
-      {"Horaud", cv::CALIB_HAND_EYE_HORAUD},
-      {"Andreff", cv::CALIB_HAND_EYE_ANDREFF},
-      {"Daniilidis", cv::CALIB_HAND_EYE_DANIILIDIS}};
+  const auto methods = opencv_methods();
   std::vector<double> cv_rot(methods.size(), 0), cv_t(methods.size(), 0);
   double hec_rot = 0, hec_t = 0;
   for (std::uint64_t seed = 7001; seed <= 7120; ++seed) {
