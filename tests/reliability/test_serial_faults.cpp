@@ -38,6 +38,8 @@ constexpr int attempts = 3;
 constexpr int timeout_ms = 60;
 constexpr int requests_per_frame = 3;  // read_joints, read_sim_truth (camera), read_joints
 constexpr int startup_requests = 1;    // sim_world: the synthetic camera's world
+// The fake robot's time per request: a frame (three requests) spans 1.25 path poses of 0.04 s.
+constexpr double seconds_per_request = 0.05 / requests_per_frame;
 
 /// What the fake robot does wrong, starting with request number `from` (0-based).
 enum class Fault {
@@ -56,7 +58,7 @@ class FakeRobot {
  public:
   /// `clock_start`: the robot's time at start, seconds along its path (a robot that takes over a
   /// recording carries on from elsewhere on the path instead of repeating the first poses).
-  FakeRobot(Fault fault, int from, double clock_start = 0)
+  FakeRobot(Fault fault, int from, double clock_start = 1.0)
       : fault_(fault), from_(from), clock_start_(clock_start), pty_(hw::open_pty()), robot_(options()) {
     thread_ = std::thread([this] { serve(); });
   }
@@ -83,10 +85,6 @@ class FakeRobot {
   void serve() {
     hw::AesopCodec codec;
     std::mt19937 rng(7);
-    const auto start = std::chrono::steady_clock::now();
-    const auto now = [&] {
-      return clock_start_ + std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    };
     while (!stop_) {
       std::array<std::uint8_t, 256> buf{};
       std::size_t n = 0;
@@ -101,7 +99,9 @@ class FakeRobot {
         const auto* m = std::get_if<hw::Message>(&*ev);
         if (!m) continue;
         const int k = requests_++;
-        const double t = now();
+        // The robot's clock advances per request, not with the wall clock: which poses a session
+        // holds, and so whether it calibrates, must not depend on how fast this machine runs.
+        const double t = clock_start_ + k * seconds_per_request;
         hw::RobotBackend backend;
         backend.joints = [&] { return robot_.measured_joints(t); };
         backend.truth = [&] { return robot_.true_joints(t); };
@@ -247,7 +247,7 @@ void check_persistent_fault(Fault fault, const std::string& name, const std::str
   // Resume on a healthy robot: the first frames are untouched, the session completes, calibrates.
   Recording again;
   {
-    FakeRobot healthy(Fault::none, 0, 0.5);  // (0.5 s on: new poses, the board still in view)
+    FakeRobot healthy(Fault::none, 0, 1.5);  // (0.5 s on: new poses, the board still in view)
     again = record(healthy, dir, total, "second.log");
   }
   INFO(again.log);
