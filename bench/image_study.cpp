@@ -58,10 +58,43 @@ bool failed(const Pose& X) { return !X.t.allFinite() || !std::isfinite(X.q.w); }
 
 // ---- simulated recordings -------------------------------------------------------------------
 
+/// The criteria of SimOutcome: pose; image; image from intrinsics off by intrinsics_error, held
+/// fixed; the same with --refine-intrinsics.
+constexpr int criteria = 4;
+constexpr const char* intrinsics_error = "fx and fy 2 % high, k1 0.02 high";
+
+/// `s` as if its camera's intrinsics were `intrinsics_error` off: the session's K and distortion,
+/// and every frame's camera pose solved again from its corners with them (as `hec detect` would).
+Session with_wrong_intrinsics(Session s) {
+  if (!s.camera || s.camera->distortion.empty() || !s.target) return s;
+  s.camera->K[0] *= 1.02;
+  s.camera->K[4] *= 1.02;
+  s.camera->distortion[0] += 0.02;
+  const std::array<double, 9>& K = s.camera->K;
+  const cv::Matx33d Kcv(K[0], K[1], K[2], K[3], K[4], K[5], K[6], K[7], K[8]);
+  std::vector<cv::Point3d> object;
+  for (const auto& P : target_points(*s.target)) object.emplace_back(P.x(), P.y(), P.z());
+  for (SessionFrame& f : s.frames) {
+    if (f.corners.size() != object.size()) continue;
+    std::vector<cv::Point2d> image;
+    for (const auto& c : f.corners) image.emplace_back(c[0], c[1]);
+    cv::Mat rv, tv;
+    if (!cv::solvePnP(object, image, Kcv, s.camera->distortion, rv, tv)) {
+      f.camera_T_target.reset();
+      continue;
+    }
+    const Eigen::Vector3d r(rv.at<double>(0), rv.at<double>(1), rv.at<double>(2)),
+        t(tv.at<double>(0), tv.at<double>(1), tv.at<double>(2));
+    f.camera_T_target = Pose{Quat::from_rotation_vector(r), t};
+  }
+  return s;
+}
+
 struct SimOutcome {
   bool ok = false;
-  double rot[2] = {nan_v, nan_v}, trans[2] = {nan_v, nan_v};      ///< pose, image criterion: error of X
-  double z_rot[2] = {nan_v, nan_v}, z_trans[2] = {nan_v, nan_v};  ///< the errors over their one sigma
+  double rot[criteria] = {nan_v, nan_v, nan_v, nan_v}, trans[criteria] = {nan_v, nan_v, nan_v, nan_v};  ///< error of X
+  double z_rot[criteria] = {nan_v, nan_v, nan_v, nan_v},
+         z_trans[criteria] = {nan_v, nan_v, nan_v, nan_v};  ///< the errors over their one sigma
   /// OpenCV's methods (cv_methods order) on the same frames: error of X (NaN: it failed).
   std::vector<double> cv_rot, cv_trans;
 };
@@ -79,12 +112,16 @@ SimOutcome criteria_on(const std::string& session_path) {
   std::string why;
   const auto ic = image_criterion(s, why);
   if (!ic) return out;
-  for (int c = 0; c < 2; ++c) {
+  const Session wrong = with_wrong_intrinsics(s);
+  const auto ic_wrong = image_criterion(wrong, why);
+  if (!ic_wrong) return out;
+  for (int c = 0; c < criteria; ++c) {
     CalibrationOptions o;
     if (c == 1) o.image = ic;
+    if (c >= 2) o.image = ic_wrong, o.image->refine_intrinsics = c == 3;
     try {
-      const CalibrationResult r = calibrate_session(s, o);
-      if (c == 1 && !r.image) return out;
+      const CalibrationResult r = calibrate_session(c >= 2 ? wrong : s, o);
+      if (c >= 1 && !r.image) return out;
       out.rot[c] = rotation_deg(r.X, s.ground_truth->X);
       out.trans[c] = (r.X.t - s.ground_truth->X.t).norm();
       if (r.uncertainty) {
@@ -226,6 +263,16 @@ std::map<std::string, HeldOut> leave_one_out(const Session& s) {
         score(row, std::nullopt);
       }
     }
+    // hec auto (`--criterion auto`): the criterion that predicts the training frames' own held-out
+    // frames better, chosen without the frame held out here.
+    try {
+      CalibrationRequest automatic;
+      automatic.criterion.kind = CriterionRequest::Kind::automatic;
+      const CalibrationResult r = calibrate_session(train, automatic);
+      score("hec auto", std::pair{r.X, r.Y});
+    } catch (const CalibrationError&) {
+      score("hec auto", std::nullopt);
+    }
     const std::vector<Observation> obs = observations(train);
     const CvInput in = cv_input(obs, s.setup, metres_per_unit(s.length_unit));
     for (const auto& m : cv_methods) {
@@ -238,6 +285,19 @@ std::map<std::string, HeldOut> leave_one_out(const Session& s) {
     }
   }
   return rows;
+}
+
+/// `--criterion auto` against the better of its two criteria on the same held-out frames (RMS).
+StudyTarget auto_target(const std::string& set_name, const std::map<std::string, HeldOut>& rows) {
+  const std::string what =
+      fmt::format("--criterion auto: {}, held-out corner error at most the better of hec pose and hec image", set_name);
+  const auto a = rows.find("hec auto"), p = rows.find("hec pose"), i = rows.find("hec image");
+  if (a == rows.end() || p == rows.end() || i == rows.end()) return {what, "not run", false};
+  const double auto_px = rms(a->second.px), better = std::min(rms(p->second.px), rms(i->second.px));
+  return {what,
+          fmt::format("{} px; pose {} px, image {} px", fixed(auto_px, 2), fixed(rms(p->second.px), 2),
+                      fixed(rms(i->second.px), 2)),
+          a->second.failed == 0 && auto_px <= better};
 }
 
 // ---- replicas of the real sets -------------------------------------------------------------
@@ -336,9 +396,10 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
       "translation) | 95 % interval (rotation; translation) | z pose (rot, trans) | z image (rot, trans) |\n"
       "|---|---|---|---|---|---|---|---|\n",
       o.frames, o.interval, o.period, o.seeds);
-  std::string opencv_rows;  // the same recordings by OpenCV's methods
+  std::string opencv_rows;      // the same recordings by OpenCV's methods
+  std::string intrinsics_rows;  // the same recordings with wrong intrinsics
   for (const bool noisy : {true, false}) {
-    std::vector<double> r[2], t[2], zr[2], zt[2];
+    std::vector<double> r[criteria], t[criteria], zr[criteria], zt[criteria];
     std::vector<std::vector<double>> cr(cv_methods.size()), ct(cv_methods.size());
     int made = 0;
     for (int seed = 1; seed <= o.seeds; seed += 2) {
@@ -360,7 +421,7 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
         const SimOutcome so = criteria_on(p);
         if (!so.ok) continue;
         ++made;
-        for (int c = 0; c < 2; ++c) {
+        for (int c = 0; c < criteria; ++c) {
           r[c].push_back(so.rot[c]);
           t[c].push_back(so.trans[c]);
           zr[c].push_back(so.z_rot[c]);
@@ -380,6 +441,24 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
                       fixed(rms(r[1]), 4), fixed(rms(t[1]), 3), fixed(ratio_r, 2), fixed(ratio_t, 2), fixed(lo_r, 2),
                       fixed(hi_r, 2), fixed(lo_t, 2), fixed(hi_t, 2), fixed(rms(zr[0]), 2), fixed(rms(zt[0]), 2),
                       fixed(rms(zr[1]), 2), fixed(rms(zt[1]), 2));
+    const std::string noise = noisy ? "0.005 deg / 0.02 mm per joint" : "none";
+    const double refined_r = rms(r[3]) / rms(r[1]), refined_t = rms(t[3]) / rms(t[1]);
+    intrinsics_rows += fmt::format("| {} | {} / {} | {} / {} | {} / {} | {}, {} | {}, {} |\n", noise,
+                                   fixed(rms(r[1]), 4), fixed(rms(t[1]), 3), fixed(rms(r[2]), 3), fixed(rms(t[2]), 2),
+                                   fixed(rms(r[3]), 4), fixed(rms(t[3]), 3), fixed(refined_r, 2), fixed(refined_t, 2),
+                                   fixed(rms(zr[3]), 2), fixed(rms(zt[3]), 2));
+    out.targets.push_back({"--refine-intrinsics from intrinsics " + std::string(intrinsics_error) +
+                               ", simulated recordings " + (noisy ? "with" : "without") +
+                               " robot noise: its one sigma honest (RMS of error / sigma in 0.7..1.4; rotation, "
+                               "translation)",
+                           fmt::format("{}, {}", fixed(rms(zr[3]), 2), fixed(rms(zt[3]), 2)),
+                           rms(zr[3]) >= 0.7 && rms(zr[3]) <= 1.4 && rms(zt[3]) >= 0.7 && rms(zt[3]) <= 1.4});
+    out.targets.push_back({"--refine-intrinsics from intrinsics " + std::string(intrinsics_error) +
+                               ", simulated recordings " + (noisy ? "with" : "without") +
+                               " robot noise: X's error at most 2x that with the true intrinsics (RMS; rotation, "
+                               "translation)",
+                           fmt::format("{}x, {}x", fixed(refined_r, 2), fixed(refined_t, 2)),
+                           refined_r <= 2 && refined_t <= 2});
     opencv_rows += fmt::format("| {} | {} / {} | {} / {} |", noisy ? "0.005 deg / 0.02 mm per joint" : "none",
                                fixed(rms(r[1]), 4), fixed(rms(t[1]), 3), fixed(rms(r[0]), 4), fixed(rms(t[0]), 3));
     for (std::size_t m = 0; m < cv_methods.size(); ++m) {
@@ -413,6 +492,15 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
     separator += "---|";
   }
   md += "\n" + separator + "\n" + opencv_rows;
+  md += fmt::format(
+      "\nThe same recordings with the session's intrinsics wrong ({}; the frames' camera poses solved again "
+      "with them), calibrated with `--criterion image` with the intrinsics held fixed and with "
+      "`--refine-intrinsics` (the robot's accuracy estimated after a first fit of the intrinsics): error of X, RMS "
+      "over the recordings, the refined X's error over that with the true intrinsics, and z of the refined X.\n\n"
+      "| robot noise | true intrinsics (deg / mm) | wrong, held fixed (deg / mm) | wrong, refined (deg / mm) | "
+      "refined / true (rotation, translation) | z refined (rot, trans) |\n|---|---|---|---|---|---|\n",
+      intrinsics_error);
+  md += intrinsics_rows;
 
   // ---- real images ----
   md +=
@@ -460,7 +548,7 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
     for (const auto& [name, h] : rows) {
       md += fmt::format("| {} | {} | {} | {} | {} |\n", name, fixed(rms(h.px), 2), fixed(rms(h.rot), 3),
                         fixed(rms(h.trans), 2), h.failed);
-      if (name.starts_with("hec image")) continue;  // (its variant is not another method)
+      if (name.starts_with("hec image") || name == "hec auto") continue;  // (its variants are not other methods)
       if (h.failed == 0 && rms(h.px) < best_other_px) {
         best_other_px = rms(h.px);
         best_other = name;
@@ -497,6 +585,7 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
     out.targets.push_back({fmt::format("image criterion: {}, held-out corner error lowest of all methods", set.name),
                            fmt::format("{} px; next {} {} px", fixed(mine, 2), best_other, fixed(best_other_px, 2)),
                            std::isfinite(mine) && mine <= best_other_px});
+    out.targets.push_back(auto_target(set.name, rows));
   }
 
   // ---- replicas of the real sets ----
@@ -556,7 +645,7 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
       md += fmt::format("| {} | {} | {} | {} / {} | {} |\n", row, fixed(m, 2),
                         row == "hec image" ? "—" : fmt::format("{} of {}", lower, both),
                         fixed(rms(finite_values(xr[row])), 3), fixed(rms(finite_values(xt[row])), 2), failed);
-      if (!row.starts_with("hec image") && failed == 0 && m < best_other_px) {
+      if (!row.starts_with("hec image") && row != "hec auto" && failed == 0 && m < best_other_px) {
         best_other_px = m;
         best_other = row;
       }
@@ -578,6 +667,13 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
          fmt::format("{} px; next {} {} px; difference {} px (95 % interval {} to {})", fixed(mine_px, 2), best_other,
                      fixed(best_other_px, 2), fixed(dm, 3), fixed(dm - half, 3), fixed(dm + half, 3)),
          std::isfinite(dm) && dm + half < 0});
+    const double auto_px = mean(finite_values(px["hec auto"])), pose_px = mean(finite_values(px["hec pose"]));
+    out.targets.push_back(
+        {fmt::format("--criterion auto: {} copies of {}, held-out corner error (mean over copies) at most the better "
+                     "of hec pose and hec image",
+                     o.replicas, name),
+         fmt::format("{} px; pose {} px, image {} px", fixed(auto_px, 3), fixed(pose_px, 3), fixed(mine_px, 3)),
+         auto_px <= std::min(pose_px, mine_px)});
   }
   return out;
 }

@@ -528,15 +528,27 @@ Refined refine_on_image(const Refined& pose, const std::vector<Observation>& goo
   if (ic.robot_accuracy) {
     o.robot_rotation_sigma = ic.robot_accuracy->rotation_deg * deg;
     o.robot_translation_sigma = ic.robot_accuracy->translation / L;
-  } else {
-    const RobotAccuracy a = estimate_robot_accuracy(pose.X, pose.Y, obs, points, cam, setup);
+  }
+  // The estimate starts from the pose criterion's X and Y and the given intrinsics; when the
+  // intrinsics are refined, from X, Y and intrinsics refined without hand corrections first: their
+  // error would otherwise be read as the robot's (a 2 % focal length error as a 1-degree robot).
+  Pose X0 = pose.X, Y0 = pose.Y;
+  CameraModel cam0 = cam;
+  if (!ic.robot_accuracy && ic.refine_intrinsics) {
+    ImageRefinementOptions exact_hand;
+    exact_hand.refine_intrinsics = true;
+    const ImageRefinementResult first = refine_image(pose.X, pose.Y, obs, points, cam, setup, exact_hand);
+    if (first.X.t.allFinite() && first.Y.t.allFinite()) X0 = first.X, Y0 = first.Y, cam0 = first.camera;
+  }
+  if (!ic.robot_accuracy) {
+    const RobotAccuracy a = estimate_robot_accuracy(X0, Y0, obs, points, cam0, setup);
     o.robot_rotation_sigma = a.rotation_sigma;
     o.robot_translation_sigma = a.translation_sigma;
     out.robot_accuracy_estimated = true;
     out.pixel_sigma = a.pixel_sigma;
   }
   out.robot_accuracy = {o.robot_rotation_sigma / deg, o.robot_translation_sigma * L};
-  const ImageRefinementResult ir = refine_image(pose.X, pose.Y, obs, points, cam, setup, o);
+  const ImageRefinementResult ir = refine_image(X0, Y0, obs, points, cam0, setup, o);
   // Corners that the target's geometry and the intrinsics cannot explain (corners out of order,
   // far wrong intrinsics): no image-level answer to give.
   constexpr double max_robust_scale_px = 20;
@@ -706,6 +718,81 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
     if (diagnosis.findings.empty()) throw;
     throw CalibrationError(e.kind(), e.what(), diagnosis.findings);
   }
+}
+
+std::optional<CalibrationResult::CriterionChoice> choose_criterion_by_held_out_frames(
+    std::span<const Observation> frames, Setup setup, const CalibrationOptions& options) {
+  if (!options.image || options.image->corners.size() != frames.size()) return std::nullopt;
+  const ImageCriterion& ic = *options.image;
+  std::vector<std::size_t> with_corners;
+  for (std::size_t i = 0; i < frames.size(); ++i)
+    if (!ic.corners[i].empty() && frames[i].camera_T_target) with_corners.push_back(i);
+  if (with_corners.size() < 4) return std::nullopt;
+  constexpr std::size_t max_folds = 10;
+  const std::size_t folds = std::min(with_corners.size(), max_folds);
+  const std::vector<Eigen::Vector3d> points(ic.target_points.begin(), ic.target_points.end());
+  CalibrationOptions quiet = options;
+  quiet.diagnosis.enabled = false;  // the input doctor has spoken on the whole session
+  std::vector<double> frame_px[2];  // per held-out frame, its corners' RMS error
+  int calibrations = 0;
+  for (std::size_t fold = 0; fold < folds; ++fold) {
+    std::vector<bool> held(frames.size(), false);
+    for (std::size_t k = fold; k < with_corners.size(); k += folds) held[with_corners[k]] = true;
+    std::vector<Observation> train;
+    ImageCriterion ic_train = ic;
+    ic_train.corners.clear();
+    for (std::size_t i = 0; i < frames.size(); ++i)
+      if (!held[i]) train.push_back(frames[i]), ic_train.corners.push_back(ic.corners[i]);
+    // Each criterion's squared corner errors of the held-out frames (frame RMS, squared).
+    std::vector<double> frame_sq[2];
+    bool ok = true;
+    for (int c = 0; c < 2 && ok; ++c) {
+      CalibrationOptions o = quiet;
+      if (c == 0)
+        o.image.reset();
+      else
+        o.image = ic_train;
+      CalibrationResult r;
+      try {
+        r = calibrate(train, setup, o);
+      } catch (const CalibrationError&) {
+        ok = false;
+        break;
+      }
+      if (c == 1 && !r.image) {
+        ok = false;
+        break;
+      }
+      CameraModel cam{ic.fx, ic.fy, ic.cx, ic.cy, ic.distortion};
+      if (c == 1 && r.image->intrinsics) {
+        const auto& v = *r.image->intrinsics;
+        cam = CameraModel{v[0], v[1], v[2], v[3], {v[4], v[5], v[6], v[7], v[8]}};
+      }
+      for (std::size_t i = 0; i < frames.size(); ++i) {
+        if (!held[i]) continue;
+        std::vector<Eigen::Vector2d> corners;
+        for (const auto& uv : ic.corners[i]) corners.emplace_back(uv[0], uv[1]);
+        std::vector<Eigen::Vector2d> res;
+        image_residuals(r.X, r.Y, frames[i].base_T_hand, corners, points, cam, setup, res, nullptr);
+        double sum = 0;
+        for (const auto& e : res) sum += e.squaredNorm();
+        frame_sq[c].push_back(sum / double(res.size()));
+      }
+    }
+    if (!ok) continue;
+    ++calibrations;
+    for (int c = 0; c < 2; ++c)
+      for (const double v : frame_sq[c]) frame_px[c].push_back(std::sqrt(v));
+  }
+  if (frame_px[0].empty()) return std::nullopt;
+  CalibrationResult::CriterionChoice choice;
+  // The median: a held-out frame whose own hand pose is a spike is mispredicted by both.
+  choice.pose_px = median(frame_px[0]);
+  choice.image_px = median(frame_px[1]);
+  choice.frames = int(frame_px[0].size());
+  choice.folds = calibrations;
+  choice.image = choice.image_px < choice.pose_px;
+  return choice;
 }
 
 CalibrationResult calibrate(std::span<const Eigen::Matrix4d> base_T_hand,

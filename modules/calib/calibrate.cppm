@@ -159,6 +159,14 @@ struct CalibrationResult {
     std::optional<std::array<double, 9>> intrinsics, intrinsics_sigma;
   };
   std::optional<ImageFit> image;
+  /// How `--criterion auto` chose (choose_criterion_by_held_out_frames).
+  struct CriterionChoice {
+    double pose_px = 0, image_px = 0;  ///< median over the held-out frames of their corners' RMS error
+    int frames = 0;                    ///< frames predicted while left out
+    int folds = 0;                     ///< calibrations per criterion (frames left out one at a time, or in groups)
+    bool image = false;                ///< the image criterion was chosen
+  };
+  std::optional<CriterionChoice> criterion_choice;
   /// Why the image criterion that was asked for was not used (the pose criterion's result
   /// stands): e.g. too few kept frames with corners.
   std::string image_fallback;
@@ -211,6 +219,17 @@ using Progress = std::function<void(std::string_view stage, double fraction)>;
 /// the same unit and does not depend on it.
 CalibrationResult calibrate(std::span<const Observation> frames, Setup setup, const CalibrationOptions& options = {},
                             const Progress& progress = {});
+
+/// Which criterion predicts the session's own frames better, for `--criterion auto`: every frame
+/// with corners is left out in turn (one at a time up to 10 such frames, else in 10 interleaved
+/// groups), X and Y are calibrated from the others by the pose criterion and by options.image (its
+/// refined intrinsics with refine_intrinsics), and the left-out frame's corners are predicted from
+/// its hand pose. The image criterion is chosen when its median error over the left-out frames
+/// is the lower (the median: a frame whose own hand pose is a spike is mispredicted by both). Empty without
+/// options.image or with fewer than 4 frames with corners; a group that either criterion cannot
+/// calibrate is left out of both sums.
+std::optional<CalibrationResult::CriterionChoice> choose_criterion_by_held_out_frames(
+    std::span<const Observation> frames, Setup setup, const CalibrationOptions& options);
 
 /// The same from two equally long lists of 4x4 homogeneous transforms, frame i being
 /// base_T_hand[i] (the robot) and camera_T_target[i] (the pattern), as a program holding poses

@@ -296,8 +296,15 @@ CalibrationResult calibrate_session(const Session& s, const CalibrationRequest& 
   options.image = choose_criterion(
       s, request.criterion, note,
       request.criterion.refine_intrinsics && !explicit_image ? "refine_intrinsics" : "criterion image");
+  // auto: the criterion that predicts the session's own held-out frames better.
+  std::optional<CalibrationResult::CriterionChoice> choice;
+  if (request.criterion.kind == CriterionRequest::Kind::automatic && options.image && s.robot_stream.empty()) {
+    choice = choose_criterion_by_held_out_frames(observations(s), s.setup, options);
+    if (choice && !choice->image) options.image.reset();
+  }
   CalibrationResult r = calibrate_session(s, options, request.stream, progress);
   if (!note.empty()) r.image_fallback = note;
+  r.criterion_choice = choice;
   return r;
 }
 

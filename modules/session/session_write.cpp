@@ -290,6 +290,14 @@ json result_object(const CalibrationResult& r, std::string_view length_unit, std
   doc["frame_errors"] = std::move(errors);
   doc["criterion"] = r.image ? "image" : "pose";
   if (!r.image_fallback.empty()) doc["criterion_note"] = r.image_fallback;
+  if (r.criterion_choice) {
+    const auto& c = *r.criterion_choice;
+    doc["criterion_choice"] = {{"pose_px", c.pose_px},
+                               {"image_px", c.image_px},
+                               {"chosen", c.image ? "image" : "pose"},
+                               {"frames", c.frames},
+                               {"folds", c.folds}};
+  }
   if (r.image) {
     const auto& f = *r.image;
     json im = json::object();

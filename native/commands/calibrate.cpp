@@ -110,6 +110,14 @@ void print_report(const Session& s, const std::string& path, const CalibrationRe
     fmt::print("Criterion: pose (the frames' camera poses){}\n",
                r.image_fallback.empty() ? "" : fmt::format("; {}", r.image_fallback));
   }
+  if (r.criterion_choice) {
+    const auto& c = *r.criterion_choice;
+    fmt::print(
+        "Criterion auto: {} predicts the session's frames left out better: their corners off by {:.3f} px "
+        "(median; {} by {:.3f} px) over {} frames in {} calibrations\n",
+        c.image ? "image" : "pose", c.image ? c.image_px : c.pose_px, c.image ? "pose" : "image",
+        c.image ? c.pose_px : c.image_px, c.frames, c.folds);
+  }
   fmt::print("\n{}", describe_quality(r.quality, r.setup, u, path));
   if (frames_table && !r.frame_errors.empty()) {
     fmt::print("\n{:>6} {:>9} {:>10} {:>9} {:>10}\n", "frame", "status", "|dq|", "rot deg", fmt::format("trans {}", u));

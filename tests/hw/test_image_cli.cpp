@@ -4,6 +4,8 @@
 // camera, the fallback on a session without corners, and bad options.
 #include <doctest/doctest.h>
 
+#include <algorithm>
+
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdlib>
@@ -131,9 +133,24 @@ TEST_CASE("--refine-intrinsics recovers the simulator's camera from perturbed in
   CHECK(std::abs(in["sigma"]["fx"].get<double>()) < 1.5);
   CHECK(refined.rotation_error_deg <= 3 * refined.result["uncertainty"]["rotation_deg"].get<double>());
   CHECK(refined.translation_error <= 3 * refined.result["uncertainty"]["translation"].get<double>());
+  // The robot's accuracy is estimated after the intrinsics are fitted: the perturbed intrinsics'
+  // misfit is not read as a robot error (it was, at 40x the accuracy with the true intrinsics, and
+  // X's sigma with it), so X's sigma stays near that with the true intrinsics.
+  const Outcome truth = calibrate(recording(), "--criterion image");
+  const auto& acc_truth = truth.result["image"]["robot_accuracy"];
+  const auto& acc_refined = refined.result["image"]["robot_accuracy"];
+  MESSAGE("robot accuracy estimated: " << acc_truth << " with the true intrinsics, " << acc_refined
+                                       << " refined from perturbed ones; one sigma of X " << truth.result["uncertainty"]
+                                       << " and " << refined.result["uncertainty"]);
+  CHECK(acc_refined["rotation_deg"].get<double>() < 3 * acc_truth["rotation_deg"].get<double>() + 0.005);
+  CHECK(acc_refined["translation"].get<double>() < 3 * acc_truth["translation"].get<double>() + 0.02);
+  CHECK(refined.result["uncertainty"]["rotation_deg"].get<double>() <
+        3 * truth.result["uncertainty"]["rotation_deg"].get<double>());
+  CHECK(refined.result["uncertainty"]["translation"].get<double>() <
+        3 * truth.result["uncertainty"]["translation"].get<double>());
 }
 
-TEST_CASE("a session without corners falls back to the pose criterion with a note; bad options are named") {
+TEST_CASE("a session without corners falls back to the pose criterion with a note") {
   nlohmann::json s = read_json(recording());
   for (auto& f : s["frames"]) f.erase("corners");
   const fs::path bare = work / "rec" / "no-corners.json";
@@ -141,14 +158,52 @@ TEST_CASE("a session without corners falls back to the pose criterion with a not
   const Outcome o = calibrate(bare, "--criterion image");
   CHECK(o.result["criterion"] == "pose");
   CHECK(o.result["criterion_note"].get<std::string>().find("no frame has corners") != std::string::npos);
-  // auto takes the pose criterion silently there, and the image one when corners exist; the
-  // default is the pose criterion.
+  // auto takes the pose criterion silently there (no choice to make); the default is the pose
+  // criterion.
   const Outcome quiet = calibrate(bare, "--criterion auto");
   CHECK(quiet.result["criterion"] == "pose");
   CHECK_FALSE(quiet.result.contains("criterion_note"));
-  CHECK(calibrate(recording(), "--criterion auto").result["criterion"] == "image");
+  CHECK_FALSE(quiet.result.contains("criterion_choice"));
   CHECK(calibrate(recording(), "").result["criterion"] == "pose");
+}
 
+TEST_CASE("--criterion auto takes the criterion that predicts the session's held-out frames better") {
+  // On the recording both predict a left-out frame's corners about equally (its own hand pose's
+  // error dominates): whichever is chosen, the choice is the lower of the two, and reported.
+  const Outcome automatic = calibrate(recording(), "--criterion auto");
+  REQUIRE(automatic.result.contains("criterion_choice"));
+  const auto& c = automatic.result["criterion_choice"];
+  MESSAGE("the recording: " << c);
+  const double pose_px = c["pose_px"].get<double>(), image_px = c["image_px"].get<double>();
+  CHECK(c["chosen"] == (image_px < pose_px ? "image" : "pose"));
+  CHECK(automatic.result["criterion"] == c["chosen"]);
+  const nlohmann::json frames = read_json(recording())["frames"];
+  const auto with_corners =
+      std::count_if(frames.begin(), frames.end(), [](const nlohmann::json& f) { return f.contains("corners"); });
+  CHECK(c["frames"].get<int>() == int(with_corners));  // each predicted once
+  CHECK(c["folds"].get<int>() == 10);
+  CHECK(pose_px > 0);
+  CHECK(pose_px < 1.0);  // the detection noise and the simulated robot's joint noise (median: spikes aside)
+
+  // Intrinsics 2 % / k1 0.02 off: the image criterion with --refine-intrinsics predicts far
+  // better than the pose criterion with the wrong intrinsics, and auto takes it.
+  nlohmann::json s = read_json(recording());
+  s["camera"]["K"][0] = s["camera"]["K"][0].get<double>() * 1.02;
+  s["camera"]["K"][4] = s["camera"]["K"][4].get<double>() * 1.02;
+  s["camera"]["distortion"][0] = s["camera"]["distortion"][0].get<double>() + 0.02;
+  const fs::path wrong = work / "rec" / "wrong-intrinsics.json";
+  write_json(wrong, s);
+  const Outcome refined = calibrate(wrong, "--criterion auto --refine-intrinsics");
+  REQUIRE(refined.result.contains("criterion_choice"));
+  const auto& w = refined.result["criterion_choice"];
+  MESSAGE("with wrong intrinsics: " << w);
+  CHECK(w["chosen"] == "image");
+  CHECK(refined.result["criterion"] == "image");
+  CHECK(w["image_px"].get<double>() < 0.5 * w["pose_px"].get<double>());
+  CHECK(refined.result["image"].contains("intrinsics"));
+}
+
+TEST_CASE("the image criterion falls back on corners the target cannot explain; bad options are named") {
   // Corners that the target cannot explain (each frame's in a scrambled order; a wrong square
   // size is no test of this: a board k times larger k times farther looks the same): the pose
   // criterion, and what to check.

@@ -16,6 +16,7 @@
 #include "support/synthetic.hpp"
 
 using namespace hec;
+using hec::testing::ImageScene;
 using hec::testing::make_scene;
 using hec::testing::rotation_error_deg;
 using hec::testing::translation_error;
@@ -85,7 +86,95 @@ Errors compare(unsigned seed, double robot_rotation_rad, double robot_translatio
           estimated};
 }
 
+/// The image criterion on scene `s` as a session with intrinsics `cam` would give it: the frames'
+/// camera poses solved by PnP with `cam`, the robot's accuracy estimated from the corners.
+CalibrationResult image_fit(const ImageScene& s, const CameraModel& cam, bool refine_intrinsics) {
+  std::vector<cv::Point3f> object;
+  for (const auto& p : s.points) object.emplace_back(float(p.x()), float(p.y()), float(p.z()));
+  std::vector<Observation> frames;
+  ImageCriterion ic;
+  ic.target_points.assign(s.points.begin(), s.points.end());
+  ic.fx = cam.fx, ic.fy = cam.fy, ic.cx = cam.cx, ic.cy = cam.cy;
+  ic.distortion = cam.distortion;
+  ic.refine_intrinsics = refine_intrinsics;
+  for (const auto& f : s.frames) {
+    std::vector<cv::Point2f> corners;
+    auto& image_points = ic.corners.emplace_back();
+    for (const auto& c : f.corners) {
+      corners.emplace_back(float(c.x()), float(c.y()));
+      image_points.push_back({c.x(), c.y()});
+    }
+    const hw::TargetPose p = hw::solve_planar_pose(object, corners, intrinsics_of(cam), cv::SOLVEPNP_ITERATIVE);
+    REQUIRE(p.camera_T_target);
+    frames.push_back({f.index, f.base_T_hand, Pose::from_matrix(*p.camera_T_target)});
+  }
+  CalibrationOptions o = hec::testing::mm_options();
+  o.image = ic;
+  const CalibrationResult r = calibrate(frames, s.setup, o);
+  REQUIRE_MESSAGE(r.image, r.image_fallback);
+  REQUIRE(r.uncertainty);
+  return r;
+}
+
 }  // namespace
+
+TEST_CASE(
+    "--refine-intrinsics from intrinsics 2 % off: the robot's accuracy as with the true ones, X's sigma honest, "
+    "its error near the true intrinsics' (RMS over 20 seeds)" *
+    doctest::test_suite("study")) {
+  // Views spread over the image (the camera up to 20 mm beside an 8 mm board), so that the frames
+  // pin down the principal point and the distortion; the robot 0.02 deg / 0.1 mm per frame.
+  const double robot_rotation = 0.02 * deg, robot_translation = 0.1;
+  std::vector<double> err_true[2], err_refined[2], sigma_refined[2], accuracy_true[2], accuracy_refined[2];
+  for (unsigned seed = 301; seed <= 320; ++seed) {
+    const ImageScene s = make_scene(20, seed, Setup::eye_in_hand, 0.3, robot_rotation, robot_translation,
+                                    /*off_centre=*/20, /*square=*/8);
+    CameraModel wrong = s.camera;
+    wrong.fx *= 1.02;
+    wrong.fy *= 1.02;
+    wrong.distortion[0] += 0.02;
+    const CalibrationResult truth_fit = image_fit(s, s.camera, false), refined = image_fit(s, wrong, true);
+    REQUIRE(refined.image->intrinsics);
+    err_true[0].push_back(rotation_error_deg(truth_fit.X, s.X));
+    err_true[1].push_back(translation_error(truth_fit.X, s.X));
+    err_refined[0].push_back(rotation_error_deg(refined.X, s.X));
+    err_refined[1].push_back(translation_error(refined.X, s.X));
+    sigma_refined[0].push_back(refined.uncertainty->rotation_deg);
+    sigma_refined[1].push_back(refined.uncertainty->translation);
+    accuracy_true[0].push_back(truth_fit.image->robot_accuracy.rotation_deg);
+    accuracy_true[1].push_back(truth_fit.image->robot_accuracy.translation);
+    accuracy_refined[0].push_back(refined.image->robot_accuracy.rotation_deg);
+    accuracy_refined[1].push_back(refined.image->robot_accuracy.translation);
+  }
+  const auto rms = [](const std::vector<double>& v) {
+    double sq = 0;
+    for (const double x : v) sq += x * x;
+    return std::sqrt(sq / double(v.size()));
+  };
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  const std::string names[] = {"rotation [deg]", "translation [mm]"};
+  for (int k = 0; k < 2; ++k) {
+    const double z = rms(err_refined[k]) / rms(sigma_refined[k]), ratio = rms(err_refined[k]) / rms(err_true[k]),
+                 acc_true = median(accuracy_true[k]), acc_refined = median(accuracy_refined[k]);
+    MESSAGE(names[k] << ": RMS error " << rms(err_true[k]) << " with the true intrinsics, " << rms(err_refined[k])
+                     << " refined from wrong ones (" << ratio << "x), refined RMS error / RMS sigma " << z
+                     << "; the robot's accuracy estimated (median) " << acc_true << " with the true intrinsics, "
+                     << acc_refined << " refined");
+    // The intrinsics' error is not taken for the robot's (estimated from the wrong intrinsics, it
+    // was 4-10x the robot's true accuracy).
+    const double robot = k == 0 ? robot_rotation / deg : robot_translation;
+    CHECK(acc_refined < 2.5 * robot);
+    CHECK(acc_refined > 0.4 * robot);
+    // X's sigma carries what the intrinsics leave open, no more.
+    CHECK(z > 0.7);
+    CHECK(z < 1.4);
+    // Nine more unknowns cost accuracy (the principal point trades with X's rotation), but not much.
+    CHECK(ratio < (k == 0 ? 2.5 : 2.0));
+  }
+}
 
 TEST_CASE("the image criterion's error of X is at most 0.8x the pose criterion's (RMS over 20 seeds)" *
           doctest::test_suite("study")) {

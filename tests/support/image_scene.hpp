@@ -39,21 +39,26 @@ struct ImageScene {
 };
 
 /// With robot noise, `frames` hold noisy hand poses (rotation, translation sigma as given);
-/// the corners are those of the true ones.
+/// the corners are those of the true ones. The camera is up to `off_centre` mm beside the centre
+/// of a board of `square` mm: the defaults keep a small board near the image centre; 20 mm beside
+/// an 8 mm board spreads the corners over the image, so that the frames pin down the principal
+/// point and the distortion.
 inline ImageScene make_scene(int n, unsigned seed, Setup setup, double pixel_noise, double robot_rotation_rad = 0,
-                             double robot_translation = 0) {
+                             double robot_translation = 0, double off_centre = 5, double square = 4) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> noise(0, pixel_noise);
   std::uniform_real_distribution<double> u(-1, 1);
   ImageScene s;
   s.setup = setup;
+  s.points = board(square);
   s.X = random_pose(rng, 3.0, 60);
   s.Y = random_pose(rng, 3.0, 400);
   while (int(s.frames.size()) < n) {
     // The camera pose in the target frame: looking at the board from 80-120 mm.
     const Vector3<double> tilt(0.5 * u(rng), 0.5 * u(rng), 3.14159 * u(rng));
     const Quat q = Quat::from_rotation_vector(tilt);
-    const Pose target_T_camera{q, q.rotate(Vector3<double>(5 * u(rng), 5 * u(rng), -100 - 20 * u(rng)))};
+    const Pose target_T_camera{q,
+                               q.rotate(Vector3<double>(off_centre * u(rng), off_centre * u(rng), -100 - 20 * u(rng)))};
     const Pose C = target_T_camera.inverse();  // camera_T_target
     // The hand pose that puts the camera there: C = X^-1 G Y.
     const Pose G = s.X * C * s.Y.inverse();
