@@ -88,15 +88,22 @@ Errors compare(unsigned seed, double robot_rotation_rad, double robot_translatio
 
 /// The image criterion on scene `s` as a session with intrinsics `cam` would give it: the frames'
 /// camera poses solved by PnP with `cam`, the robot's accuracy estimated from the corners.
-CalibrationResult image_fit(const ImageScene& s, const CameraModel& cam, bool refine_intrinsics) {
+struct SceneSession {
+  std::vector<Observation> frames;
+  ImageCriterion criterion;
+};
+
+/// Scene `s` as a session with intrinsics `cam` would give it: the frames' camera poses solved by
+/// PnP with `cam`; the image criterion's inputs.
+SceneSession session_of(const ImageScene& s, const CameraModel& cam) {
+  SceneSession out;
   std::vector<cv::Point3f> object;
   for (const auto& p : s.points) object.emplace_back(float(p.x()), float(p.y()), float(p.z()));
-  std::vector<Observation> frames;
-  ImageCriterion ic;
+  std::vector<Observation>& frames = out.frames;
+  ImageCriterion& ic = out.criterion;
   ic.target_points.assign(s.points.begin(), s.points.end());
   ic.fx = cam.fx, ic.fy = cam.fy, ic.cx = cam.cx, ic.cy = cam.cy;
   ic.distortion = cam.distortion;
-  ic.refine_intrinsics = refine_intrinsics;
   for (const auto& f : s.frames) {
     std::vector<cv::Point2f> corners;
     auto& image_points = ic.corners.emplace_back();
@@ -108,9 +115,16 @@ CalibrationResult image_fit(const ImageScene& s, const CameraModel& cam, bool re
     REQUIRE(p.camera_T_target);
     frames.push_back({f.index, f.base_T_hand, Pose::from_matrix(*p.camera_T_target)});
   }
+  return out;
+}
+
+/// The image criterion on scene `s` with intrinsics `cam`, the robot's accuracy estimated.
+CalibrationResult image_fit(const ImageScene& s, const CameraModel& cam, bool refine_intrinsics) {
+  const SceneSession session = session_of(s, cam);
   CalibrationOptions o = hec::testing::mm_options();
-  o.image = ic;
-  const CalibrationResult r = calibrate(frames, s.setup, o);
+  o.image = session.criterion;
+  o.image->refine_intrinsics = refine_intrinsics;
+  const CalibrationResult r = calibrate(session.frames, s.setup, o);
   REQUIRE_MESSAGE(r.image, r.image_fallback);
   REQUIRE(r.uncertainty);
   return r;
@@ -234,5 +248,62 @@ TEST_CASE("the image criterion's error of X is at most 0.8x the pose criterion's
       CHECK(est_r[10] < 0.005);
       CHECK(est_t[10] < 0.03);
     }
+  }
+}
+
+TEST_CASE("--criterion auto predicts new frames as well as the better of the two criteria (RMS over 20 seeds)" *
+          doctest::test_suite("study")) {
+  // 20 frames to calibrate on, 10 new ones to predict (their corners from their hand poses). With
+  // the robot 0.02 deg / 0.1 mm per frame the two criteria predict new frames about equally well;
+  // with intrinsics 2 % off and --refine-intrinsics the image criterion far better.
+  for (const bool wrong_intrinsics : {false, true}) {
+    double sq[3] = {0, 0, 0};  // pose, image, auto: squared RMS corner error of the new frames
+    int image_chosen = 0;
+    for (unsigned seed = 401; seed <= 420; ++seed) {
+      ImageScene s = make_scene(30, seed, Setup::eye_in_hand, 0.3, 0.02 * deg, 0.1, /*off_centre=*/20, /*square=*/8);
+      CameraModel cam = s.camera;
+      if (wrong_intrinsics) {
+        cam.fx *= 1.02;
+        cam.fy *= 1.02;
+        cam.distortion[0] += 0.02;
+      }
+      const SceneSession all = session_of(s, cam);
+      SceneSession train = all;
+      train.frames.resize(20);
+      train.criterion.corners.resize(20);
+      train.criterion.refine_intrinsics = wrong_intrinsics;
+      CalibrationOptions pose_options = hec::testing::mm_options(), image_options = pose_options;
+      image_options.image = train.criterion;
+      const auto choice = choose_criterion_by_held_out_frames(train.frames, s.setup, image_options);
+      REQUIRE(choice);
+      CHECK(choice->frames == 20);
+      CHECK(choice->folds == 10);
+      const CalibrationResult fits[2] = {calibrate(train.frames, s.setup, pose_options),
+                                         calibrate(train.frames, s.setup, image_options)};
+      REQUIRE(fits[1].image);
+      image_chosen += choice->image;
+      for (int c = 0; c < 3; ++c) {
+        const CalibrationResult& r = fits[c == 2 ? int(choice->image) : c];
+        CameraModel used = cam;  // the prediction's intrinsics: as the session has them, or refined
+        if (r.image && r.image->intrinsics) {
+          const auto& v = *r.image->intrinsics;
+          used = CameraModel{v[0], v[1], v[2], v[3], {v[4], v[5], v[6], v[7], v[8]}};
+        }
+        for (std::size_t i = 20; i < 30; ++i) {
+          std::vector<Eigen::Vector2d> res;
+          image_residuals(r.X, r.Y, s.frames[i].base_T_hand, s.frames[i].corners, s.points, used, s.setup, res,
+                          nullptr);
+          double frame_sq = 0;
+          for (const auto& e : res) frame_sq += e.squaredNorm();
+          sq[c] += frame_sq / double(res.size()) / 200;  // 20 seeds x 10 frames
+        }
+      }
+    }
+    const double pose_px = std::sqrt(sq[0]), image_px = std::sqrt(sq[1]), auto_px = std::sqrt(sq[2]);
+    MESSAGE(std::string(wrong_intrinsics ? "intrinsics 2 % off, refined" : "true intrinsics")
+            << ": new frames predicted to " << pose_px << " px (pose), " << image_px << " px (image), " << auto_px
+            << " px (auto; image chosen in " << image_chosen << " of 20)");
+    CHECK(auto_px <= 1.02 * std::min(pose_px, image_px));
+    if (wrong_intrinsics) CHECK(image_chosen == 20);
   }
 }

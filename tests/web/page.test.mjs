@@ -195,14 +195,26 @@ test('the image criterion on real images: the same result as the CLI, the reproj
   await page.waitForFunction(() => !document.getElementById('criterion-line'), null, { timeout: 60000 });
 });
 
+/** Waits for the page's error line to read as the CLI's message (`hec: ...` on stderr): a
+ * previous test's error may still be up while the new file is read. */
+async function error_shown(stderr) {
+  const expected = stderr.replace(/^hec: /, '').replace(/\n$/, '');
+  try {
+    await page.waitForFunction((t) => { const e = document.getElementById('error'); return !e.hidden && e.textContent === t; },
+      expected, { timeout: 30000 });
+  } catch {
+    // (The difference, not just the timeout.)
+  }
+  assert.equal(`hec: ${await page.textContent('#error')}\n`, stderr);
+}
+
 test('a malformed file shows the CLI message in the page', async () => {
   const name = 'broken.json';
   fs.writeFileSync(path.join(dir, name), '{"format": "hec-session", "version": 1, ');
   const native = run_cli(['calibrate', name, '--json'], dir);
   assert.notEqual(native.status, 0);
   await page.setInputFiles('#session-file', path.join(dir, name));
-  await page.waitForSelector('#error:not([hidden])', { timeout: 30000 });
-  assert.equal(`hec: ${await page.textContent('#error')}\n`, native.stderr);
+  await error_shown(native.stderr);
   assert.equal(await page.textContent('#result-json'), '');
   await page.screenshot({ path: path.join(artifacts, 'web-error.png') });
 });
@@ -213,8 +225,7 @@ test('data that cannot be calibrated: the CLI reason, and a first step to record
   const native = run_cli(['calibrate', file, '--json']);
   assert.equal(native.status, 3);
   await page.setInputFiles('#session-file', file);
-  await page.waitForSelector('#error:not([hidden])', { timeout: 30000 });
-  assert.equal(`hec: ${await page.textContent('#error')}\n`, native.stderr);
+  await error_shown(native.stderr);
   await page.waitForFunction(() => document.querySelector('#next-pose-body .instruction'), null, { timeout: 30000 });
   const next = JSON.parse(run_cli(['next-pose', file, '--json']).stdout);
   assert.equal(next.basis, 'generic');

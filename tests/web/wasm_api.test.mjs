@@ -92,7 +92,10 @@ test('one request for every front end: the page takes every option hec calibrate
     assert.equal(wasm.error, undefined, `${f.key}: ${wasm.error}`);
     // (The image criterion's refinement stops at a relative decrease of its cost, not on the
     // minimum to rounding as the pose criterion's does: native and wasm libm agree there to 1e-7.)
-    const { rel, floor } = image ? { rel: 1e-7, floor: 1e-7 } : tolerance_for(options);
+    // (criterion auto runs that refinement too, on the frames left out in turn; refine_intrinsics
+    // runs it twice, the robot's accuracy estimated between, which doubles the difference.)
+    const { rel, floor } = f.key === 'refine_intrinsics' ? { rel: 1e-6, floor: 1e-7 }
+      : image || f.key === 'criterion' ? { rel: 1e-7, floor: 1e-7 } : tolerance_for(options);
     const a = JSON.parse(native.stdout);
     if (a.image) { delete a.image.iterations; delete wasm.image.iterations; }
     assert.deepEqual(json_differences(wasm, a, rel, floor), [], f.key);

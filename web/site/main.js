@@ -183,10 +183,16 @@ function verdict_html(q, u) {
 // Which criterion the result was refined on: the image fit's RMS, or why an image criterion
 // asked for was not used.
 function criterion_html(r) {
+  const c = r.criterion_choice;
+  const choice = c
+    ? ` Chosen by auto: frames left out are predicted to ${sig(c.image_px, 3)} px (image) and
+      ${sig(c.pose_px, 3)} px (pose), median over ${c.frames} frames.`
+    : '';
   if (r.image)
     return `<p id="criterion-line" class="hint">Criterion: image, ${r.image.corners} corners in ${r.image.frames.length} frames,
-      RMS ${sig(r.image.rms_px, 3)} px (robust scale ${sig(r.image.robust_scale_px, 3)} px).</p>`;
+      RMS ${sig(r.image.rms_px, 3)} px (robust scale ${sig(r.image.robust_scale_px, 3)} px).${choice}</p>`;
   if (r.criterion_note) return `<p id="criterion-line" class="hint">Criterion: pose; ${esc(r.criterion_note)}.</p>`;
+  if (c) return `<p id="criterion-line" class="hint">Criterion: pose.${choice}</p>`;
   return '';
 }
 
