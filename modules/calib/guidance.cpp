@@ -534,6 +534,14 @@ std::string instruction_for(const Problem* p, const std::optional<Fulcrum>& fl, 
   return s;
 }
 
+/// The largest turn about the trocar point found that keeps the shaft within `tolerance` of the
+/// real point when the found one is 3 sigma off: turning by theta about a point that is off by e
+/// moves the line by 2 e sin(theta / 2). A half turn when the point is known well enough.
+double trocar_turn_cap(const Fulcrum& fl, double tolerance) {
+  if (!(3 * fl.point_sigma > tolerance)) return std::numbers::pi;
+  return 2 * std::asin(std::min(1.0, tolerance / (2 * 3 * fl.point_sigma)));
+}
+
 // ---- the two kinds of advice ----------------------------------------------------------------
 
 /// With too little data for an estimate of X: turn about an axis that the recorded hand
@@ -564,12 +572,14 @@ NextPose generic(std::span<const Observation> frames, Setup setup, const Guidanc
   // (GuidanceOptions::reachable), the opposite turn, the other axes, then half the angle.
   Matrix3<double> axes = Matrix3<double>::Identity();
   if (S.trace() > 0) axes = symmetric_eigen(S).vectors;
-  const double full_angle = std::min(30.0, o.max_step ? o.max_step->rotation_deg : 30.0) * deg;
+  // At a trocar, no more than the point found allows (trocar_turn_cap): a recorder that drives
+  // the robot takes this step too. (A roll about the shaft is no way out: the shaft's line in the
+  // hand is as uncertain as the point.)
+  const double uncapped = std::min(30.0, o.max_step ? o.max_step->rotation_deg : 30.0) * deg;
+  const double full_angle = fl ? std::min(uncapped, trocar_turn_cap(*fl, o.trocar_tolerance)) : uncapped;
   const auto step = [&](const Vector3<double>& axis, double angle) {
     if (fl) {
-      // Through the trocar: tilt about an axis through it, perpendicular to the shaft. Not capped
-      // by how well the point is known (as suggest_next_pose's steps are): a first step is for
-      // the operator, who pivots about the real trocar; the note says how far off it may be.
+      // Through the trocar: tilt about an axis through it, perpendicular to the shaft.
       const Vector3<double> shaft = now.base_T_hand.q.rotate(fl->line_direction);
       Vector3<double> a = setup == Setup::eye_in_hand ? now.base_T_hand.q.rotate(axis) : axis;
       a -= shaft * shaft.dot(a);
@@ -597,9 +607,12 @@ NextPose generic(std::span<const Observation> frames, Setup setup, const Guidanc
     }();
   }
   std::string trocar_note;
-  if (fl && 3 * fl->point_sigma > o.trocar_tolerance)
-    trocar_note = "; the trocar point is known to " + fixed_number(3 * fl->point_sigma, 1) +
-                  (unit.empty() ? "" : " " + unit) + " (3 sigma) only: pivot about the real one";
+  const std::string in_unit = unit.empty() ? "" : " " + unit;
+  if (fl && full_angle < uncapped)
+    trocar_note = "; the trocar point is known to " + fixed_number(3 * fl->point_sigma, 1) + in_unit +
+                  " (3 sigma) only: the turn is kept to " + fixed_number(full_angle / deg, 1) +
+                  " deg so that the shaft stays within " + fixed_number(o.trocar_tolerance, 1) + in_unit +
+                  " of the real point; tilts about the real trocar in other directions, by hand, pin it down";
   PoseSuggestion sug;
   sug.base_T_hand = next;
   sug.from_frame = now.index;
@@ -775,11 +788,8 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
     }
     p.trocar_tolerance = o.trocar_tolerance;
   }
-  if (fl && p.trocar_references.empty() && 3 * fl->point_sigma > o.trocar_tolerance) {
-    // Turning by theta about a point that is off by e moves the line by 2 e sin(theta / 2).
-    const double cap = 2 * std::asin(std::min(1.0, o.trocar_tolerance / (2 * 3 * fl->point_sigma)));
-    p.step.rotation_deg = std::min(p.step.rotation_deg, cap / deg);
-  }
+  if (fl && p.trocar_references.empty())
+    p.step.rotation_deg = std::min(p.step.rotation_deg, trocar_turn_cap(*fl, o.trocar_tolerance) / deg);
   if (fl) {
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
     for (const auto& f : p.used) {

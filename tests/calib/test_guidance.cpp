@@ -323,33 +323,41 @@ TEST_CASE("a generic step the robot cannot reach: another axis or a smaller turn
 }
 
 TEST_CASE(
-    "generic first steps at a trocar: a real motion through the trocar, and a note when the point is poorly known") {
+    "generic first steps at a trocar: a tilt about the trocar point found, no larger than keeps the shaft within the "
+    "trocar tolerance of the real point") {
   // Six poses through the trocar in a narrow cone, two of them with the target seen: too little
-  // for an estimate. The step is a 30-degree pivot about the trocar point found (not shrunk to
-  // nothing by its uncertainty: the operator pivots about the real one), and says how well the
-  // point is known when that is worse than the trocar tolerance.
-  int noted = 0;
-  for (unsigned seed = 1; seed <= 10; ++seed) {
+  // for an estimate. The step is a 30-degree tilt about the trocar point found, or less when the
+  // point is known too poorly for the shaft to stay within the trocar tolerance of the real one
+  // (a recorder that drives the robot takes this step too); then a note says why.
+  int capped = 0;
+  for (unsigned seed = 1; seed <= 20; ++seed) {
     CAPTURE(seed);
-    const auto g = guidance_scenario(GuidanceScenarioKind::trocar, seed, 6, 1.0);
+    const auto g = guidance_scenario(GuidanceScenarioKind::trocar, seed, 6, seed <= 10 ? 1.0 : 40.0);
     auto frames = start_frames(g);
     for (std::size_t i = 0; i < 4; ++i) frames[i].camera_T_target.reset();
-    const NextPose n = suggest_next_pose(frames, g.setup, mm_options(), options_for(g));
+    const GuidanceOptions o = options_for(g);
+    const NextPose n = suggest_next_pose(frames, g.setup, mm_options(), o);
     REQUIRE(n.basis == "generic");
     REQUIRE(n.fulcrum);
     const PoseSuggestion& s = n.suggestions.front();
-    CHECK(s.step_rotation_deg == doctest::Approx(30));
-    CHECK(angle_between(s.base_T_hand.q, frames.back().base_T_hand.q) / deg == doctest::Approx(30));
-    // The suggested shaft passes the trocar point found as closely as the recorded ones do.
+    // Turning by theta about a point 3 sigma off moves the shaft by 2 (3 sigma) sin(theta / 2).
+    const double allowed_deg = 2 * std::asin(std::min(1.0, o.trocar_tolerance / (6 * n.fulcrum->point_sigma))) / deg;
+    const bool poor = allowed_deg < 30;
+    CHECK(s.step_rotation_deg == doctest::Approx(std::min(30.0, allowed_deg)));
+    CHECK(angle_between(s.base_T_hand.q, frames.back().base_T_hand.q) / deg == doctest::Approx(s.step_rotation_deg));
+    // The suggested shaft passes the trocar point found as closely as the recorded ones do ...
     const Vector3<double> u = s.base_T_hand.q.rotate(n.fulcrum->line_direction);
     const Vector3<double> v = n.fulcrum->point - s.base_T_hand * n.fulcrum->line_point;
     CHECK((v - u * u.dot(v)).norm() < 3 * n.fulcrum->rms_distance + 1e-6);
-    CHECK(s.instruction.find("tilt the endoscope by 30 deg about the trocar point") != std::string::npos);
-    const bool poor = 3 * n.fulcrum->point_sigma > GuidanceOptions{}.trocar_tolerance;
-    CHECK((s.instruction.find("only: pivot about the real one") != std::string::npos) == poor);
-    noted += poor ? 1 : 0;
+    // ... and the real one within the tolerance, beyond where the current pose passes it.
+    CHECK(trocar_offset(g, s.base_T_hand) < trocar_offset(g, frames.back().base_T_hand) + o.trocar_tolerance);
+    if (s.step_rotation_deg >= 1) CHECK(s.instruction.find("deg about the trocar point") != std::string::npos);
+    CHECK((s.instruction.find("(3 sigma) only: the turn is kept to") != std::string::npos) == poor);
+    capped += poor ? 1 : 0;
   }
-  CHECK(noted > 0);  // a 1-degree cone leaves the point poorly known
+  MESSAGE("tilts kept smaller than 30 degrees: " << capped << " of 20");
+  CHECK(capped > 0);   // a 1-degree cone leaves the point poorly known
+  CHECK(capped < 20);  // a 40-degree one, not always
 }
 
 TEST_CASE("same seed, same suggestion; eye-to-hand sessions get one too") {
