@@ -355,25 +355,20 @@ double trocar_offset(const GuidanceScenario& g, const Pose& H) {
   return (v - u * u.dot(v)).norm();
 }
 
-namespace {
-struct TrueView {
-  double distance, off_axis, tilt;
-};
-TrueView true_view(const GuidanceScenario& g, const Pose& H) {
+TargetView true_view(const GuidanceScenario& g, const Pose& H) {
   const Pose C = (H * g.hand_T_camera).inverse() * g.base_T_target;
   const Vector3<double> p = C * g.target_point;
   const Vector3<double> n = C.q.rotate(Vector3<double>::UnitZ());
   const double d = p.norm();
   return {d, std::acos(std::clamp(p.z() / d, -1.0, 1.0)), std::acos(std::clamp(std::abs(n.dot(p / d)), 0.0, 1.0))};
 }
-}  // namespace
 
 Pose random_trocar_pivot(const GuidanceScenario& g, const Pose& from, std::uint64_t draw, double distance_margin,
                          double angle_margin_deg) {
   const HandLine shaft = true_shaft(g);
   double dmin = std::numeric_limits<double>::infinity(), dmax = 0, off = 0, tilt = 0;
   for (const auto& H : g.start) {
-    const TrueView v = true_view(g, H);
+    const TargetView v = true_view(g, H);
     dmin = std::min(dmin, v.distance);
     dmax = std::max(dmax, v.distance);
     off = std::max(off, v.off_axis);
@@ -384,7 +379,7 @@ Pose random_trocar_pivot(const GuidanceScenario& g, const Pose& from, std::uint6
     const Quat R = Quat::from_axis_angle(rng.unit_vector(), rng.uniform(10.0, 40.0) * deg);
     Pose H{(R * from.q).normalized(), R.rotate(from.t - *g.fulcrum) + *g.fulcrum};
     H.t += H.q.rotate(shaft.direction) * rng.uniform(-5.0, 5.0);
-    const TrueView v = true_view(g, H);
+    const TargetView v = true_view(g, H);
     if (v.distance >= dmin / (1 + distance_margin) && v.distance <= dmax * (1 + distance_margin) &&
         v.off_axis <= off + angle_margin_deg * deg && v.tilt <= std::min(80 * deg, tilt + angle_margin_deg * deg))
       return H;

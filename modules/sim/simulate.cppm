@@ -126,6 +126,13 @@ HandLine true_shaft(const GuidanceScenario& scenario);
 /// How far the shaft passes from the true trocar point at a true hand pose.
 double trocar_offset(const GuidanceScenario& scenario, const Pose& true_base_T_hand);
 
+/// How the camera sees the target point at a true hand pose: its distance, its angle off the
+/// optical axis and the board's tilt to the line of sight (radians).
+struct TargetView {
+  double distance = 0, off_axis = 0, tilt = 0;
+};
+TargetView true_view(const GuidanceScenario& scenario, const Pose& true_base_T_hand);
+
 /// A random pivot about the TRUE trocar point from the true hand pose `from`, the strongest
 /// control for guidance at a trocar: 10-40 degrees about a random axis, the insertion changed by
 /// up to 5 mm, the target point in view within the viewing distances, off-axis and tilt angles of

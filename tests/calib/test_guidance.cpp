@@ -31,17 +31,6 @@ double median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
-/// The true view of the target point: distance, angle off the optical axis, tilt of the board.
-struct View {
-  double distance, off_axis_deg, tilt_deg;
-};
-View true_view(const GuidanceScenario& g, const Pose& base_T_hand) {
-  const Pose C = (base_T_hand * g.hand_T_camera).inverse() * g.base_T_target;
-  const Vector3<double> p = C * g.target_point;
-  const Vector3<double> n = C.q.rotate(Vector3<double>::UnitZ());
-  return {p.norm(), std::acos(p.z() / p.norm()) / deg, std::acos(std::abs(n.dot(p.normalized()))) / deg};
-}
-
 /// Five frames added to the start session, each at the pose `next` picks; the robot reaches it
 /// exactly and both sensors add their noise. Returns the calibration of all frames.
 template <class Next>
@@ -103,20 +92,20 @@ TEST_CASE("next-pose keeps the target in view, the step limit and the trocar (ch
       REQUIRE(!n.suggestions.empty());
       double dmin = 1e300, dmax = 0, off = 0, tilt = 0;
       for (const auto& H : g.start) {
-        const View v = true_view(g, H);
+        const TargetView v = true_view(g, H);
         dmin = std::min(dmin, v.distance);
         dmax = std::max(dmax, v.distance);
-        off = std::max(off, v.off_axis_deg);
-        tilt = std::max(tilt, v.tilt_deg);
+        off = std::max(off, v.off_axis / deg);
+        tilt = std::max(tilt, v.tilt / deg);
       }
       for (const auto& s : n.suggestions) {
         // In view, with the true X and Y: the margins of the options plus a little for the
         // difference between the estimate and the truth.
-        const View v = true_view(g, s.base_T_hand);
+        const TargetView v = true_view(g, s.base_T_hand);
         CHECK(v.distance > 0.97 * dmin / (1 + o.distance_margin));
         CHECK(v.distance < 1.03 * dmax * (1 + o.distance_margin));
-        CHECK(v.off_axis_deg < off + o.angle_margin_deg + 3);
-        CHECK(v.tilt_deg < std::min(tilt + o.angle_margin_deg, 80.0) + 3);
+        CHECK(v.off_axis / deg < off + o.angle_margin_deg + 3);
+        CHECK(v.tilt / deg < std::min(tilt + o.angle_margin_deg, 80.0) + 3);
         // Within the step limit of some recorded pose.
         bool near = false;
         for (const auto& f : frames)
