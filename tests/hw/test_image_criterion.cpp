@@ -40,54 +40,6 @@ struct Errors {
   RobotAccuracy estimated;  ///< the robot's accuracy as estimate_robot_accuracy finds it
 };
 
-/// How the hand poses are treated: as exact, with the robot's true accuracy as the corrections'
-/// prior, or with the accuracy estimated from the corners.
-enum class Corrections { none, known, estimated };
-
-Errors compare(unsigned seed, double robot_rotation_rad, double robot_translation, Corrections corrections) {
-  const auto s = make_scene(20, seed, Setup::eye_in_hand, 0.3, robot_rotation_rad, robot_translation);
-  std::vector<cv::Point3f> object;
-  for (const auto& p : s.points) object.emplace_back(float(p.x()), float(p.y()), float(p.z()));
-  const hw::Intrinsics in = intrinsics_of(s.camera);
-  std::vector<Observation> frames;
-  ImageCriterion ic;
-  ic.target_points.assign(s.points.begin(), s.points.end());
-  ic.fx = s.camera.fx, ic.fy = s.camera.fy, ic.cx = s.camera.cx, ic.cy = s.camera.cy;
-  ic.distortion = s.camera.distortion;
-  for (const auto& f : s.frames) {
-    std::vector<cv::Point2f> corners;
-    auto& image_points = ic.corners.emplace_back();
-    for (const auto& c : f.corners) {
-      corners.emplace_back(float(c.x()), float(c.y()));
-      image_points.push_back({c.x(), c.y()});
-    }
-    const hw::TargetPose p = hw::solve_planar_pose(object, corners, in, cv::SOLVEPNP_ITERATIVE);
-    REQUIRE(p.camera_T_target);
-    frames.push_back({f.index, f.base_T_hand, Pose::from_matrix(*p.camera_T_target)});
-  }
-  const CalibrationResult pose = calibrate(frames, s.setup, hec::testing::mm_options());
-  const RobotAccuracy estimated = estimate_robot_accuracy(pose.X, pose.Y, s.frames, s.points, s.camera, s.setup);
-  if (corrections == Corrections::known) ic.robot_accuracy = PoseAccuracy{robot_rotation_rad / deg, robot_translation};
-  if (corrections == Corrections::none) ic.robot_accuracy = PoseAccuracy{0, 0};
-  CalibrationOptions o = hec::testing::mm_options();
-  o.image = ic;
-  const CalibrationResult image = calibrate(frames, s.setup, o);
-  REQUIRE_MESSAGE(image.image, image.image_fallback);
-  REQUIRE(image.X_covariance);
-  // X = exp(e) X_true: e = (log of the rotation error, translation error), X's parent frame.
-  const Eigen::Vector3d er = (image.X.q * s.X.q.conjugate()).to_rotation_vector(), et = image.X.t - s.X.t;
-  const Eigen::Matrix<double, 6, 6>& C = *image.X_covariance;
-  return {rotation_error_deg(pose.X, s.X),
-          translation_error(pose.X, s.X),
-          rotation_error_deg(image.X, s.X),
-          translation_error(image.X, s.X),
-          er.dot(C.topLeftCorner<3, 3>().inverse() * er) / 3,
-          et.dot(C.bottomRightCorner<3, 3>().inverse() * et) / 3,
-          estimated};
-}
-
-/// The image criterion on scene `s` as a session with intrinsics `cam` would give it: the frames'
-/// camera poses solved by PnP with `cam`, the robot's accuracy estimated from the corners.
 struct SceneSession {
   std::vector<Observation> frames;
   ImageCriterion criterion;
@@ -118,6 +70,38 @@ SceneSession session_of(const ImageScene& s, const CameraModel& cam) {
   return out;
 }
 
+/// How the hand poses are treated: as exact, with the robot's true accuracy as the corrections'
+/// prior, or with the accuracy estimated from the corners.
+enum class Corrections { none, known, estimated };
+
+Errors compare(unsigned seed, double robot_rotation_rad, double robot_translation, Corrections corrections) {
+  const auto s = make_scene(20, seed, Setup::eye_in_hand, 0.3, robot_rotation_rad, robot_translation);
+  const SceneSession session = session_of(s, s.camera);
+  const std::vector<Observation>& frames = session.frames;
+  ImageCriterion ic = session.criterion;
+  const CalibrationResult pose = calibrate(frames, s.setup, hec::testing::mm_options());
+  const RobotAccuracy estimated = estimate_robot_accuracy(pose.X, pose.Y, s.frames, s.points, s.camera, s.setup);
+  if (corrections == Corrections::known) ic.robot_accuracy = PoseAccuracy{robot_rotation_rad / deg, robot_translation};
+  if (corrections == Corrections::none) ic.robot_accuracy = PoseAccuracy{0, 0};
+  CalibrationOptions o = hec::testing::mm_options();
+  o.image = ic;
+  const CalibrationResult image = calibrate(frames, s.setup, o);
+  REQUIRE_MESSAGE(image.image, image.image_fallback);
+  REQUIRE(image.X_covariance);
+  // X = exp(e) X_true: e = (log of the rotation error, translation error), X's parent frame.
+  const Eigen::Vector3d er = (image.X.q * s.X.q.conjugate()).to_rotation_vector(), et = image.X.t - s.X.t;
+  const Eigen::Matrix<double, 6, 6>& C = *image.X_covariance;
+  return {rotation_error_deg(pose.X, s.X),
+          translation_error(pose.X, s.X),
+          rotation_error_deg(image.X, s.X),
+          translation_error(image.X, s.X),
+          er.dot(C.topLeftCorner<3, 3>().inverse() * er) / 3,
+          et.dot(C.bottomRightCorner<3, 3>().inverse() * et) / 3,
+          estimated};
+}
+
+/// The image criterion on scene `s` as a session with intrinsics `cam` would give it: the frames'
+/// camera poses solved by PnP with `cam`, the robot's accuracy estimated from the corners.
 /// The image criterion on scene `s` with intrinsics `cam`, the robot's accuracy estimated.
 CalibrationResult image_fit(const ImageScene& s, const CameraModel& cam, bool refine_intrinsics) {
   const SceneSession session = session_of(s, cam);
