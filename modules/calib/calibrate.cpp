@@ -525,22 +525,22 @@ Refined refine_on_image(const Refined& pose, const std::vector<Observation>& goo
   out.frames_without_corners = without;
   ImageRefinementOptions o;
   o.refine_intrinsics = ic.refine_intrinsics;
+  Pose X0 = pose.X, Y0 = pose.Y;
+  CameraModel cam0 = cam;
   if (ic.robot_accuracy) {
     o.robot_rotation_sigma = ic.robot_accuracy->rotation_deg * deg;
     o.robot_translation_sigma = ic.robot_accuracy->translation / L;
-  }
-  // The estimate starts from the pose criterion's X and Y and the given intrinsics; when the
-  // intrinsics are refined, from X, Y and intrinsics refined without hand corrections first: their
-  // error would otherwise be read as the robot's (a 2 % focal length error as a 1-degree robot).
-  Pose X0 = pose.X, Y0 = pose.Y;
-  CameraModel cam0 = cam;
-  if (!ic.robot_accuracy && ic.refine_intrinsics) {
-    ImageRefinementOptions exact_hand;
-    exact_hand.refine_intrinsics = true;
-    const ImageRefinementResult first = refine_image(pose.X, pose.Y, obs, points, cam, setup, exact_hand);
-    if (first.X.t.allFinite() && first.Y.t.allFinite()) X0 = first.X, Y0 = first.Y, cam0 = first.camera;
-  }
-  if (!ic.robot_accuracy) {
+  } else {
+    // The estimate starts from the pose criterion's X and Y and the given intrinsics; when the
+    // intrinsics are refined, from X, Y and intrinsics refined without hand corrections first:
+    // their error would otherwise be read as the robot's (a 2 % focal length error as a 1-degree
+    // robot).
+    if (ic.refine_intrinsics) {
+      ImageRefinementOptions exact_hand;
+      exact_hand.refine_intrinsics = true;
+      const ImageRefinementResult first = refine_image(pose.X, pose.Y, obs, points, cam, setup, exact_hand);
+      if (first.X.t.allFinite() && first.Y.t.allFinite()) X0 = first.X, Y0 = first.Y, cam0 = first.camera;
+    }
     const RobotAccuracy a = estimate_robot_accuracy(X0, Y0, obs, points, cam0, setup);
     o.robot_rotation_sigma = a.rotation_sigma;
     o.robot_translation_sigma = a.translation_sigma;
@@ -735,6 +735,10 @@ std::optional<CalibrationResult::CriterionChoice> choose_criterion_by_held_out_f
   quiet.diagnosis.enabled = false;  // the input doctor has spoken on the whole session
   std::vector<double> frame_px[2];  // per held-out frame, its corners' RMS error
   int calibrations = 0;
+  // Each frame's corners as pixels, for predicting it when it is left out.
+  std::vector<std::vector<Eigen::Vector2d>> corners(frames.size());
+  for (const std::size_t i : with_corners)
+    for (const auto& uv : ic.corners[i]) corners[i].emplace_back(uv[0], uv[1]);
   for (std::size_t fold = 0; fold < folds; ++fold) {
     std::vector<bool> held(frames.size(), false);
     for (std::size_t k = fold; k < with_corners.size(); k += folds) held[with_corners[k]] = true;
@@ -743,8 +747,8 @@ std::optional<CalibrationResult::CriterionChoice> choose_criterion_by_held_out_f
     ic_train.corners.clear();
     for (std::size_t i = 0; i < frames.size(); ++i)
       if (!held[i]) train.push_back(frames[i]), ic_train.corners.push_back(ic.corners[i]);
-    // Each criterion's squared corner errors of the held-out frames (frame RMS, squared).
-    std::vector<double> frame_sq[2];
+    // Each criterion's held-out frames: their corners' RMS error.
+    std::vector<double> fold_px[2];
     bool ok = true;
     for (int c = 0; c < 2 && ok; ++c) {
       CalibrationOptions o = quiet;
@@ -757,32 +761,28 @@ std::optional<CalibrationResult::CriterionChoice> choose_criterion_by_held_out_f
         r = calibrate(train, setup, o);
       } catch (const CalibrationError&) {
         ok = false;
-        break;
+        continue;
       }
       if (c == 1 && !r.image) {
         ok = false;
-        break;
+        continue;
       }
-      CameraModel cam{ic.fx, ic.fy, ic.cx, ic.cy, ic.distortion};
-      if (c == 1 && r.image->intrinsics) {
-        const auto& v = *r.image->intrinsics;
-        cam = CameraModel{v[0], v[1], v[2], v[3], {v[4], v[5], v[6], v[7], v[8]}};
-      }
+      const CameraModel cam =
+          c == 1 && r.image->intrinsics
+              ? CameraModel::from_parameters(Eigen::Map<const Eigen::Matrix<double, 9, 1>>(r.image->intrinsics->data()))
+              : CameraModel{ic.fx, ic.fy, ic.cx, ic.cy, ic.distortion};
       for (std::size_t i = 0; i < frames.size(); ++i) {
         if (!held[i]) continue;
-        std::vector<Eigen::Vector2d> corners;
-        for (const auto& uv : ic.corners[i]) corners.emplace_back(uv[0], uv[1]);
         std::vector<Eigen::Vector2d> res;
-        image_residuals(r.X, r.Y, frames[i].base_T_hand, corners, points, cam, setup, res, nullptr);
+        image_residuals(r.X, r.Y, frames[i].base_T_hand, corners[i], points, cam, setup, res, nullptr);
         double sum = 0;
         for (const auto& e : res) sum += e.squaredNorm();
-        frame_sq[c].push_back(sum / double(res.size()));
+        fold_px[c].push_back(std::sqrt(sum / double(res.size())));
       }
     }
     if (!ok) continue;
     ++calibrations;
-    for (int c = 0; c < 2; ++c)
-      for (const double v : frame_sq[c]) frame_px[c].push_back(std::sqrt(v));
+    for (int c = 0; c < 2; ++c) frame_px[c].insert(frame_px[c].end(), fold_px[c].begin(), fold_px[c].end());
   }
   if (frame_px[0].empty()) return std::nullopt;
   CalibrationResult::CriterionChoice choice;

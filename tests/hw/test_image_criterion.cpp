@@ -269,10 +269,9 @@ TEST_CASE("--criterion auto predicts new frames as well as the better of the two
       for (int c = 0; c < 3; ++c) {
         const CalibrationResult& r = fits[c == 2 ? int(choice->image) : c];
         CameraModel used = cam;  // the prediction's intrinsics: as the session has them, or refined
-        if (r.image && r.image->intrinsics) {
-          const auto& v = *r.image->intrinsics;
-          used = CameraModel{v[0], v[1], v[2], v[3], {v[4], v[5], v[6], v[7], v[8]}};
-        }
+        if (r.image && r.image->intrinsics)
+          used =
+              CameraModel::from_parameters(Eigen::Map<const Eigen::Matrix<double, 9, 1>>(r.image->intrinsics->data()));
         for (std::size_t i = 20; i < 30; ++i) {
           std::vector<Eigen::Vector2d> res;
           image_residuals(r.X, r.Y, s.frames[i].base_T_hand, s.frames[i].corners, s.points, used, s.setup, res,
