@@ -31,7 +31,7 @@ Run run_one(const GuidanceScenario& g, bool guided, const GuidanceStudyOptions& 
   std::vector<Observation> frames;
   for (std::size_t i = 0; i < g.start.size(); ++i) frames.push_back(observe(g, g.start[i], static_cast<int>(i)));
   CalibrationOptions cal;
-  cal.tolerance = {o.target_rotation_deg * 3, o.target_translation_mm * 3, "mm"};
+  cal.tolerance = {o.target_rotation_deg * 3, o.target_translation_mm * 3, "mm", {}};
   GuidanceOptions go;
   go.target_point = g.target_point;
   go.candidates = o.candidates;
@@ -78,7 +78,7 @@ CalibrationResult add_frames(const GuidanceScenario& g, int added, Next next) {
     frames.push_back(observe(g, now, static_cast<int>(frames.size())));
   }
   CalibrationOptions cal;
-  cal.tolerance = {0.1, 1.0, "mm"};
+  cal.tolerance = {0.1, 1.0, "mm", {}};
   return calibrate(frames, g.setup, cal);
 }
 
@@ -106,7 +106,7 @@ void trocar_against_pivots(const GuidanceStudyOptions& o, GuidanceStudyResult& o
               go.fulcrum_point = *g.fulcrum;
             }
             CalibrationOptions cal;
-            cal.tolerance = {0.1, 1.0, "mm"};
+            cal.tolerance = {0.1, 1.0, "mm", {}};
             const Pose H = suggest_next_pose(frames, g.setup, cal, go).suggestions.front().base_T_hand;
             if (strategy == 0) offsets.push_back(trocar_offset(g, H));
             return H;

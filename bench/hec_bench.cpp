@@ -44,6 +44,7 @@
 #include "guidance_study.hpp"
 #include "stats.hpp"
 #include "image_study.hpp"
+#include "remount_study.hpp"
 #include "stream_study.hpp"
 
 import hec;
@@ -626,6 +627,18 @@ int run_stream_only(const Options& opt) {
   return write_study(opt, "Stream study (hec_bench --study stream)", r.targets, r.markdown, t0);
 }
 
+bench::RemountStudyOptions remount_options(const Options& opt) {
+  bench::RemountStudyOptions r;
+  r.trials = opt.quick ? 40 : 400;
+  return r;
+}
+
+int run_remount_only(const Options& opt) {
+  const double t0 = now_s();
+  const auto r = bench::run_remount_study(remount_options(opt));
+  return write_study(opt, "Re-mount study (hec_bench --study remount)", r.targets, r.markdown, t0);
+}
+
 int run_guidance_only(const Options& opt) {
   const double t0 = now_s();
   const auto r = bench::run_guidance_study(guidance_options(opt));
@@ -1129,7 +1142,8 @@ std::vector<bench::StudyTarget> all_targets(const AccuracyStudy& acc, const Spee
 std::string benchmarks_markdown(const Options& opt, double wall_s, const std::vector<bench::StudyTarget>& targets,
                                 const AccuracyStudy& acc, const SpeedStudy& sp, const SelectionStudy& sel,
                                 const bench::GuidanceStudyResult& guidance, const bench::StreamStudyResult& streams,
-                                const bench::ImageStudyResult& images, bool plotted) {
+                                const bench::ImageStudyResult& images, const bench::RemountStudyResult& remount,
+                                bool plotted) {
   const auto& rows = acc.rows;
   const auto& results = acc.results;
   const auto& reals = acc.reals;
@@ -1301,6 +1315,7 @@ std::string benchmarks_markdown(const Options& opt, double wall_s, const std::ve
   w(guidance.markdown);
   w(streams.markdown);
   w(images.markdown);
+  w("\n" + remount.markdown);
   if (!plotted) w("\n(gnuplot was not available in this run: the plots are from an earlier run.)\n");
   return md;
 }
@@ -1330,9 +1345,13 @@ int run_all(const Options& opt) {
   fmt::print("image criterion study\n");
   std::fflush(stdout);
   const bench::ImageStudyResult images = bench::run_image_study(image_options(opt));
-  const auto targets = all_targets(acc, sp, sel, guidance, streams, images);
+  fmt::print("re-mount study\n");
+  std::fflush(stdout);
+  const bench::RemountStudyResult remount = bench::run_remount_study(remount_options(opt));
+  auto targets = all_targets(acc, sp, sel, guidance, streams, images);
+  targets.insert(targets.end(), remount.targets.begin(), remount.targets.end());
   std::ofstream(opt.out_md) << benchmarks_markdown(opt, now_s() - t_start, targets, acc, sp, sel, guidance, streams,
-                                                   images, plotted);
+                                                   images, remount, plotted);
   fmt::print("wrote {} and plots in {} ({:.0f} s)\n", opt.out_md, opt.plots_dir, now_s() - t_start);
   return 0;
 }
@@ -1367,8 +1386,8 @@ int main(int argc, char** argv) {
   app.add_option("--image-seeds", opt.image_seeds, "Simulated recordings per case of the image study (default 40)")
       ->check(CLI::Range(1, 100));
   app.add_option("--sizes", opt.sizes, "Frame counts of the speed study")->check(CLI::Range(10, 10000));
-  app.add_option("--study", opt.study, "all | guidance | stream | image (only that study)")
-      ->check(CLI::IsMember({"all", "guidance", "stream", "image"}))
+  app.add_option("--study", opt.study, "all | guidance | stream | image | remount (only that study)")
+      ->check(CLI::IsMember({"all", "guidance", "stream", "image", "remount"}))
       ->capture_default_str();
   app.add_option("--probe", probe, "Internal: one measurement in this child process")->expected(1, 4);
   try {
@@ -1402,10 +1421,11 @@ int main(int argc, char** argv) {
     if (!sizes_given) opt.sizes = {25, 50, 100, 200, 500};
   }
   try {
-    return opt.study == "guidance" ? run_guidance_only(opt)
-           : opt.study == "stream" ? run_stream_only(opt)
-           : opt.study == "image"  ? run_image_only(opt)
-                                   : run_all(opt);
+    return opt.study == "guidance"  ? run_guidance_only(opt)
+           : opt.study == "stream"  ? run_stream_only(opt)
+           : opt.study == "image"   ? run_image_only(opt)
+           : opt.study == "remount" ? run_remount_only(opt)
+                                    : run_all(opt);
   } catch (const std::exception& e) {
     fmt::print(stderr, "hec_bench: {}\n", e.what());
     return 1;

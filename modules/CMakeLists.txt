@@ -27,6 +27,7 @@ target_sources(hec_core
     calib/calibrate.cppm
     calib/stream.cppm
     calib/guidance.cppm
+    calib/remount.cppm
     sim/simulate.cppm
     session/error.cppm
     session/session.cppm
@@ -43,7 +44,8 @@ target_sources(hec_core
     session/session_read.cpp
     session/session_write.cpp
     session/session_fix.cpp
-    session/request.cpp)
+    session/request.cpp
+    session/check.cpp)
 # nlohmann-json is used inside hec.session's implementation only (its internal partition
 # json_fields, not installed, and the units that import it): not part of the interface.
 find_package(nlohmann_json 3 REQUIRED)

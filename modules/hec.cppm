@@ -20,5 +20,6 @@ export import hec.quality;
 export import hec.calibrate;
 export import hec.stream;
 export import hec.guidance;
+export import hec.remount;
 export import hec.simulate;
 export import hec.session;

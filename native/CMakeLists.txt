@@ -11,6 +11,7 @@ find_library(HEC_PUGIXML_ARCHIVE NAMES libpugixml.a REQUIRED)
 set(hec_cli_commands
     commands/algebra_demo.cpp
     commands/calibrate.cpp
+    commands/check.cpp
     commands/evaluate.cpp
     commands/experiment.cpp
     commands/fix.cpp

@@ -63,7 +63,7 @@ int main(int argc, char** argv) {
       {"import", add_import_command},         {"fix", add_fix_command},
       {"simulate", add_simulate_command},     {"evaluate", add_evaluate_command},
       {"experiment", add_experiment_command}, {"algebra-demo", add_algebra_demo_command},
-      {"sim-robot", add_sim_robot_command},
+      {"sim-robot", add_sim_robot_command},   {"check", add_check_command},
   };
   // Only the command asked for is set up (its options, checks and defaults), unless the whole
   // help is asked for or the first argument names no command.

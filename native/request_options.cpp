@@ -16,6 +16,8 @@ void add_request_options(CLI::App* command, RequestArguments& args) {
     const std::string key(f.key), flag(f.flag), help(f.help);
     if (f.kind == RequestField::Kind::switch_on || f.kind == RequestField::Kind::switch_off)
       command->add_flag(flag, args.switches[key], help);
+    else if (f.kind == RequestField::Kind::points)
+      command->add_option(flag, args.lists[key], help)->type_name(std::string(f.value))->allow_extra_args(false);
     else
       command->add_option(flag, args.words[key], help)->type_name(std::string(f.value));
   }
@@ -29,6 +31,11 @@ CalibrationRequest request_from_arguments(const RequestArguments& args, const st
     if (f.kind == Kind::switch_on || f.kind == Kind::switch_off) {
       const auto it = args.switches.find(key);
       if (it != args.switches.end() && it->second) j[key] = f.kind == Kind::switch_on;
+      continue;
+    }
+    if (f.kind == Kind::points) {
+      const auto list = args.lists.find(key);
+      if (list != args.lists.end() && !list->second.empty()) j[key] = list->second;
       continue;
     }
     const auto it = args.words.find(key);

@@ -6,6 +6,7 @@
 #include <map>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "support.hpp"
 
@@ -15,6 +16,7 @@ namespace hec::cli {
 struct RequestArguments {
   std::map<std::string, std::string> words;
   std::map<std::string, bool> switches;
+  std::map<std::string, std::vector<std::string>> lists;  ///< repeatable options, one word each
 };
 
 /// Registers every field of calibration_request_fields() that has a flag on `command`.

@@ -20,6 +20,7 @@ enum ExitCode : int {
   exit_cannot_calibrate = 3,  ///< the data cannot determine the answer
   exit_io = 4,                ///< cannot read or write a file
   exit_internal = 5,          ///< unexpected internal error
+  exit_inconsistent = 6,      ///< `hec check`: the stored calibration does not fit the new frames
 };
 
 /// A command's failure: printed as one line `hec: <message>` on stderr, exit with `code`.

@@ -384,6 +384,7 @@ struct Refined {
   int iterations = 0;
   std::optional<CalibrationResult::Uncertainty> uncertainty;  ///< in the session's unit
   std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;    ///< in the session's unit
+  std::optional<FrameNoise> frame_noise;                      ///< in the session's unit
 };
 
 /// The covariance of X reported: each block the larger of the model-based (C) and the
@@ -417,6 +418,39 @@ void set_uncertainty(Refined& r, const Eigen::Matrix<double, 6, 6>& C, const Eig
   r.X_covariance = K;
 }
 
+/// The frames' noise at (X, Y) as the stored result keeps it (CalibrationResult::frame_noise):
+/// the four-variance moment fit (hec.refine's estimate_frame_noise with an isotropic camera
+/// translation), or with fewer than 10 frames camera noise alone at the robust scales; scaled so
+/// that the whitened residuals have one variance per degree of freedom (cost / (6n - 12) = 1).
+std::optional<FrameNoise> measured_frame_noise(const Pose& X, const Pose& Y, const std::vector<Observation>& good,
+                                               Setup setup, double rotation_scale, double translation_scale) {
+  const double dof = 6.0 * double(good.size()) - 12;
+  if (!(dof > 0)) return std::nullopt;
+  FrameNoise noise;
+  if (const auto moments = estimate_frame_noise(X, Y, good, setup, true)) {
+    noise = *moments;
+  } else {
+    noise.camera_rotation_sigma = rotation_scale;
+    noise.camera_translation_covariance = Matrix3<double>::Identity() * (translation_scale * translation_scale);
+  }
+  const auto W = frame_noise_weights(noise, X, Y, good, setup);
+  if (W.empty()) return std::nullopt;
+  double cost = 0;
+  for (std::size_t i = 0; i < good.size(); ++i) {
+    const Pose E = good[i].camera_T_target->inverse() * predicted_camera_T_target(good[i].base_T_hand, X, Y, setup);
+    Eigen::Matrix<double, 6, 1> r;
+    r << E.q.to_rotation_vector(), E.t;
+    cost += (W[i] * r).squaredNorm();
+  }
+  const double v = cost / dof;
+  if (!(v > 0) || !std::isfinite(v)) return std::nullopt;
+  noise.camera_rotation_sigma *= std::sqrt(v);
+  noise.camera_translation_covariance *= v;
+  noise.robot_rotation_sigma *= std::sqrt(v);
+  noise.robot_translation_sigma *= std::sqrt(v);
+  return noise;
+}
+
 /// Stage 4: Y from the kept frames given the linear X, then X and Y refined together over them,
 /// weighted by the robust scales of the per-frame residuals (so the length unit does not matter),
 /// and the uncertainty of X.
@@ -441,10 +475,15 @@ Refined refine_with_uncertainty(const Pose& X_linear, const std::vector<Observat
   // Maximum likelihood: the frames' noise as their residuals show it (the camera's translation
   // noise seldom isotropic, PnP's depth the least certain; the robot's rotation noise moving the
   // target through the lever arm), and the refinement again with each frame weighted by it.
-  if (const auto noise = estimate_frame_noise(rf.X, rf.Y, good, setup)) {
+  if (const auto moments = estimate_frame_noise(rf.X, rf.Y, good, setup)) {
     JointWeights ml{r.frame_rotation_scale, r.frame_translation_scale,
-                    frame_noise_weights(*noise, rf.X, rf.Y, good, setup)};
+                    frame_noise_weights(*moments, rf.X, rf.Y, good, setup)};
     if (!ml.frame_weights.empty()) rf = refine_hand_eye_joint(rf.X, rf.Y, good, setup, ml);
+  }
+  r.frame_noise = measured_frame_noise(rf.X, rf.Y, good, setup, r.frame_rotation_scale, r.frame_translation_scale);
+  if (r.frame_noise) {
+    r.frame_noise->camera_translation_covariance *= L * L;
+    r.frame_noise->robot_translation_sigma *= L;
   }
   r.X = rf.X;
   r.Y = rf.Y;
@@ -620,6 +659,7 @@ void report_result(CalibrationResult& res, const PreparedFrames& p, const Motion
   res.frame_translation_scale = r.frame_translation_scale * L;
   res.uncertainty = r.uncertainty;
   res.X_covariance = r.X_covariance;
+  res.frame_noise = r.frame_noise;
 
   res.X = r.X.scaled(L);
   res.Y = r.Y.scaled(L);
@@ -663,6 +703,10 @@ void report_result(CalibrationResult& res, const PreparedFrames& p, const Motion
   qi.condition_number = res.condition_number;
   qi.noise = noise_split(good, r.X, r.Y, setup, r.frame_rotation_scale, r.frame_translation_scale);
   qi.input_findings = diagnosis.findings;
+  if (res.X_covariance)
+    for (const auto& point : opt.points)
+      res.point_uncertainty.push_back(point_uncertainty(res.X, *res.X_covariance, point));
+  qi.points = res.point_uncertainty;
   res.quality = assess_quality(qi);
 }
 

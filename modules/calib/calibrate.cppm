@@ -16,6 +16,7 @@ export module hec.calibrate;
 export import hec.observation;
 export import hec.metrics;
 export import hec.quality;
+export import hec.refine;
 
 export namespace hec {
 
@@ -78,6 +79,9 @@ struct CalibrationOptions {
   std::optional<ImageCriterion> image;
   /// The input doctor (hec.diagnose), run before the solve.
   DiagnosisOptions diagnosis;
+  /// Working points (camera frame, session unit) at which the accuracy of X is reported
+  /// (CalibrationResult::point_uncertainty) and judged when tolerance.at_point is given.
+  std::vector<Vector3<double>> points;
 };
 
 struct CalibrationResult {
@@ -118,6 +122,14 @@ struct CalibrationResult {
   /// radians, translation in the session's unit. The refinement weighs by them; the next-pose
   /// guidance predicts with them.
   double frame_rotation_scale = 0, frame_translation_scale = 0;
+  /// The frames' noise behind X_covariance (hec.refine's FrameNoise, lengths in the session's
+  /// unit): with at least 30 frames the moment fit of their residuals (estimate_frame_noise),
+  /// otherwise isotropic camera noise (rotation and translation per axis) from the refinement's
+  /// residual variance; in both cases scaled so that the refinement's residuals fit it. What
+  /// `hec check` tests new frames against. Empty without refinement.
+  std::optional<FrameNoise> frame_noise;
+  /// The accuracy of X at each of options.points (from X_covariance; empty without it).
+  std::vector<PointUncertainty> point_uncertainty;
   /// The verdict on this result against options.tolerance.
   QualityReport quality;
   std::vector<FrameError> frame_errors;

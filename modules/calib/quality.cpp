@@ -32,10 +32,10 @@ constexpr double dominant_share = 0.75;
 /// (it is determined through (R_A - I), whose size is 2 sin(angle / 2)).
 constexpr double small_rotation_deg = 25;
 
-/// Two significant digits for uncertainties and tolerances: "0.031", "1.2", "240".
-std::string sig(double v) {
+/// `digits` significant digits, without an exponent: "0.031", "1.2", "240".
+std::string significant(double v, int digits) {
   char buf[48];
-  std::snprintf(buf, sizeof buf, "%.2g", v);
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
   std::string s = buf;
   if (s.find('e') != std::string::npos) {
     std::snprintf(buf, sizeof buf, "%.0f", v);
@@ -43,6 +43,11 @@ std::string sig(double v) {
   }
   return s;
 }
+
+/// Two significant digits for uncertainties and tolerances.
+std::string sig(double v) { return significant(v, 2); }
+/// Up to three for positions: "200", "12.5".
+std::string sig3(double v) { return significant(v, 3); }
 
 /// Eigenvector of the largest eigenvalue and that eigenvalue.
 std::pair<Vector3<double>, double> largest(const Matrix3<double>& m) {
@@ -61,6 +66,11 @@ double frames_needed(std::size_t n, double three_sigma, double tolerance) {
 }
 
 }  // namespace
+
+std::string describe_point(const Vector3<double>& p, const std::string& unit) {
+  if (p.x() == 0 && p.y() == 0 && p.z() > 0) return sig3(p.z()) + unit + " in front of the camera";
+  return "(" + sig3(p.x()) + ", " + sig3(p.y()) + ", " + sig3(p.z()) + ")" + unit + " in the camera frame";
+}
 
 std::string describe_direction(const Vector3<double>& v_in) {
   Vector3<double> v = v_in.normalized();
@@ -181,7 +191,8 @@ QualityReport assess_quality(const QualityInputs& in) {
            " like these in all would do)";
   };
   const bool rotation_fails = q.rotation_3sigma_deg && *q.rotation_3sigma_deg > in.tolerance.rotation_deg;
-  const bool translation_fails = q.translation_3sigma && *q.translation_3sigma > in.tolerance.translation;
+  const bool at_points = in.tolerance.at_point && !in.points.empty();
+  const bool translation_fails = !at_points && q.translation_3sigma && *q.translation_3sigma > in.tolerance.translation;
   if (!in.X_covariance) {
     add("no_uncertainty",
         "no uncertainty could be computed (refinement off, or too few frames for the joint refinement): "
@@ -211,6 +222,20 @@ QualityReport assess_quality(const QualityInputs& in) {
     }
   }
 
+  // The accuracy where the instrument works: a note, or with a tolerance stated there the
+  // condition in place of the translation's.
+  for (const auto& p : in.points) {
+    const bool fails = at_points && 3 * p.sigma > *in.tolerance.at_point;
+    std::string text = "at the working point " + describe_point(p.point, unit) + ": " + sig(p.sigma) + unit +
+                       " (1 sigma; per camera axis " + sig(p.sigma_xyz.x()) + ", " + sig(p.sigma_xyz.y()) + ", " +
+                       sig(p.sigma_xyz.z()) + ")";
+    if (fails)
+      text += ", 3 sigma " + sig(3 * p.sigma) + unit + " above the tolerance of " + sig(*in.tolerance.at_point) + unit +
+              " there: add motions that rotate the camera about other axes, and larger rotations" +
+              more_frames(3 * p.sigma, *in.tolerance.at_point);
+    add(fails ? "point_uncertain" : "point_accuracy", std::move(text), fails);
+  }
+
   if (!in.frames_rejected.empty()) {
     const std::size_t n = in.frames_used + in.frames_rejected.size();
     std::string list;
@@ -230,7 +255,9 @@ QualityReport assess_quality(const QualityInputs& in) {
 
   if (in.noise) {
     const auto& ns = *in.noise;
-    const bool fails = rotation_fails || translation_fails;
+    const bool fails =
+        rotation_fails || translation_fails ||
+        std::any_of(q.findings.begin(), q.findings.end(), [](const auto& f) { return f.code == "point_uncertain"; });
     if (ns.camera_share >= dominant_share)
       add("camera_noise",
           "the frame residuals point at the camera: " + fixed_number(100 * ns.camera_share, 0) +

@@ -7,6 +7,8 @@
 // missing (a rotation axis, larger rotations, more frames, fewer spikes) and what to record.
 module;
 #include <Eigen/Core>
+#include <cmath>
+#include <algorithm>
 #include <optional>
 #include <span>
 #include <string>
@@ -16,8 +18,43 @@ export module hec.quality;
 
 export import hec.observation;
 export import hec.diagnose;
+import hec.linalg;
 
 export namespace hec {
+
+/// The accuracy of X at a point p of the camera frame: the covariance of its position X p in X's
+/// parent frame, first order in X's covariance (CalibrationResult::X_covariance: X perturbed as
+/// (exp(phi) R, t + d), so X p moves by -[R p]x phi + d).
+struct PointUncertainty {
+  Vector3<double> point = Vector3<double>::Zero();       ///< camera frame, session unit
+  double sigma = 0;                                      ///< RMS length of the position error (1 sigma)
+  Vector3<double> sigma_xyz = Vector3<double>::Zero();   ///< per axis of the camera frame
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  ///< of X p, in X's parent frame
+};
+
+/// The 3 x 6 Jacobian of X p with respect to X perturbed as in perturb_left: [-[R p]x, I].
+Eigen::Matrix<double, 3, 6> point_jacobian(const Pose& X, const Vector3<double>& point) {
+  Eigen::Matrix<double, 3, 6> J;
+  J.leftCols<3>() = -cross_matrix(X.q.rotate(point));
+  J.rightCols<3>().setIdentity();
+  return J;
+}
+
+PointUncertainty point_uncertainty(const Pose& X, const Eigen::Matrix<double, 6, 6>& X_covariance,
+                                   const Vector3<double>& point) {
+  const Eigen::Matrix<double, 3, 6> J = point_jacobian(X, point);
+  PointUncertainty u;
+  u.point = point;
+  u.covariance = J * X_covariance * J.transpose();
+  u.sigma = std::sqrt(std::max(0.0, u.covariance.trace()));
+  const Matrix3<double> R = X.q.to_matrix();
+  u.sigma_xyz = (R.transpose() * u.covariance * R).diagonal().cwiseMax(0.0).cwiseSqrt();
+  return u;
+}
+
+/// A working point for the texts: "200 mm in front of the camera" on the optical axis, else
+/// "(10, -5, 200) mm in the camera frame"; `unit` with its leading space (" mm") or empty.
+std::string describe_point(const Vector3<double>& point, const std::string& unit);
 
 /// What "good enough" means: three times the one-sigma uncertainty of X within these.
 /// `translation` is in the session's length unit (the tool and the viewer default to 1 mm).
@@ -25,6 +62,9 @@ struct ResultTolerance {
   double rotation_deg = 0.1;
   double translation = 1.0;
   std::string length_unit;  ///< the name of that unit, for the texts ("" when unknown)
+  /// Stated at the working points instead (QualityInputs::points): three times the one-sigma
+  /// position error at each within this length, in place of the translation's condition.
+  std::optional<double> at_point;
 };
 
 enum class Verdict { good, weak };
@@ -34,7 +74,8 @@ constexpr std::string_view to_string(Verdict v) { return v == Verdict::good ? "g
 struct QualityFinding {
   std::string code;  ///< stable name: parallel_axes, rotation_uncertain, translation_uncertain,
                      ///< pose_spikes, too_few_frames, no_uncertainty, camera_noise, robot_noise,
-                     ///< ill_conditioned, motions_not_judged, and the input doctor's (hec.diagnose)
+                     ///< ill_conditioned, motions_not_judged, point_accuracy, point_uncertain,
+                     ///< and the input doctor's (hec.diagnose)
   std::string text;  ///< plain words: the cause and the remedy
   bool alarming = false;
   /// The input doctor's findings: the correction the data support (`hec fix`), the ones the data
@@ -124,6 +165,8 @@ struct QualityInputs {
   /// What the input doctor found (hec.diagnose). Its findings come first; when one is alarming,
   /// the motions are not judged (their figures describe a misread session).
   std::vector<InputFinding> input_findings;
+  /// The accuracy at the working points asked for (point_uncertainty); the verdict speaks of it.
+  std::vector<PointUncertainty> points;
 };
 
 /// The verdict and its findings.

@@ -238,14 +238,15 @@ Eigen::Matrix<double, 6, 6> frame_residual_covariance(const FrameNoise& noise, c
 /// noise of an eye-in-hand camera is one with the camera's) are split by the least-norm solution;
 /// negative variances are set to zero and the rest fitted again; the camera's covariance is kept
 /// positive definite. Empty with fewer than 30 frames (within the trimming) or when nothing
-/// positive is left.
+/// positive is left. With `isotropic_camera`, the camera's translation noise is one variance
+/// (four unknowns in all), which 10 frames determine.
 std::optional<FrameNoise> estimate_frame_noise(const Pose& X, const Pose& Y, std::span<const Observation> frames,
-                                               Setup setup) {
+                                               Setup setup, bool isotropic_camera = false) {
   using Mat6 = Eigen::Matrix<double, 6, 6>;
   constexpr int K = 9;  // a, then S_xx S_yy S_zz S_xy S_xz S_yz (camera frame), then b, c
   // Nine variances from fewer frames are too uncertain to weigh by (the isotropic weights do
   // better there).
-  constexpr std::size_t min_frames = 30;
+  const std::size_t min_frames = isotropic_camera ? 10 : 30;
   if (frames.size() < min_frames) return std::nullopt;
   std::vector<std::array<Mat6, K>> bases;
   std::vector<Mat6> moments;
@@ -299,6 +300,11 @@ std::optional<FrameNoise> estimate_frame_noise(const Pose& X, const Pose& Y, std
       U(entries[std::size_t(k)].second, entries[std::size_t(k)].first) = 1;
       B[std::size_t(1 + k)].bottomRightCorner<3, 3>() = Rc.transpose() * U * Rc;
     }
+    if (isotropic_camera) {
+      // S = s I: one unknown (S_xx), the others zero.
+      for (int k = 1; k <= 6; ++k) B[std::size_t(k)].setZero();
+      B[1].bottomRightCorner<3, 3>().setIdentity();
+    }
     Mat6 Dr = Mat6::Zero(), Dt = Mat6::Zero();
     Dr.topLeftCorner<3, 3>().setIdentity();
     Dt.bottomRightCorner<3, 3>().setIdentity();
@@ -310,6 +316,8 @@ std::optional<FrameNoise> estimate_frame_noise(const Pose& X, const Pose& Y, std
   if (moments.size() < min_frames) return std::nullopt;
   std::array<bool, K> active;
   active.fill(true);
+  if (isotropic_camera)
+    for (int k = 2; k <= 6; ++k) active[std::size_t(k)] = false;
   Eigen::Matrix<double, K, 1> theta = Eigen::Matrix<double, K, 1>::Zero();
   for (int round = 0; round < 4; ++round) {
     Eigen::Matrix<double, K, K> G = Eigen::Matrix<double, K, K>::Zero();
@@ -339,8 +347,8 @@ std::optional<FrameNoise> estimate_frame_noise(const Pose& X, const Pose& Y, std
     for (int k = 0; k < K; ++k)
       if (!active[std::size_t(k)]) theta[k] = 0;
     bool changed = false;
-    for (int k : {0, 7, 8})
-      if (active[std::size_t(k)] && theta[k] < 0) {
+    for (int k : {0, 1, 7, 8})
+      if ((k != 1 || isotropic_camera) && active[std::size_t(k)] && theta[k] < 0) {
         active[std::size_t(k)] = false;
         changed = true;
       }
@@ -349,6 +357,7 @@ std::optional<FrameNoise> estimate_frame_noise(const Pose& X, const Pose& Y, std
   FrameNoise n;
   n.camera_rotation_sigma = std::sqrt(std::max(0.0, theta[0]));
   Matrix3<double> S;
+  if (isotropic_camera) theta[2] = theta[3] = theta[1];
   S << theta[1], theta[4], theta[5], theta[4], theta[2], theta[6], theta[5], theta[6], theta[3];
   const auto es = symmetric_eigen(S);
   if (!es.ok) return std::nullopt;

@@ -29,7 +29,7 @@ using Kind = RequestField::Kind;
 
 // The fields, in the order `hec calibrate --help` lists them. `sample` is a valid value other
 // than the default (the front ends' agreement test sets each in turn).
-constexpr std::array<RequestField, 19> fields{{
+constexpr std::array<RequestField, 21> fields{{
     {"method", "--method", "NAME", "robust | best-pairs | all-pairs | temporal (default robust)", Kind::text,
      "\"best-pairs\""},
     {"min_angle_deg", "--min-angle", "DEG", "Pre-selection: smallest camera rotation angle (default 10)", Kind::number,
@@ -71,6 +71,13 @@ constexpr std::array<RequestField, 19> fields{{
      Kind::text, "\"exact\""},
     {"refine_intrinsics", "--refine-intrinsics", "",
      "Image criterion: also refine focal lengths, principal point and distortion", Kind::switch_on, "true"},
+    {"point", "--point", "X,Y,Z",
+     "A working point in the camera frame (session unit; repeatable): the accuracy of the result there", Kind::points,
+     "\"0,0,200\""},
+    {"point_tolerance", "--point-tolerance", "LENGTH",
+     "Verdict tolerance at the --point's: good when 3 sigma there is within LENGTH (session unit or with mm/m), in "
+     "place of the translation's",
+     Kind::text, "\"2mm\""},
     {"session_name", "", "NAME", "The session's file name in the input doctor's hec fix command lines", Kind::text,
      "\"s.json\""},
 }};
@@ -134,6 +141,45 @@ RotationAndLength rotation_and_length_of(const json& v, std::string_view field) 
     bad(field, "expected ROT_DEG,LENGTH, [rotation_deg, length] or {rotation_deg, translation}, got " + v.dump());
   }
   return r;
+}
+
+/// A length "2.5", "2.5mm", "0.002m" or a number: the value and its unit ("" for the session's).
+std::pair<double, std::string> length_of(const json& v, std::string_view field) {
+  if (v.is_number()) return {number_of(v, field), ""};
+  if (!v.is_string()) bad(field, "expected a length (e.g. 2mm), got " + v.dump());
+  std::string t = v.get<std::string>(), unit;
+  if (t.size() > 2 && t.compare(t.size() - 2, 2, "mm") == 0) {
+    unit = "mm";
+    t.resize(t.size() - 2);
+  } else if (t.size() > 1 && t.back() == 'm') {
+    unit = "m";
+    t.pop_back();
+  }
+  const json n = json::parse(t, nullptr, false);
+  if (!n.is_number() || !std::isfinite(n.get<double>())) bad(field, "expected a length (e.g. 2mm), got " + v.dump());
+  return {n.get<double>(), unit};
+}
+
+/// Working points: "x,y,z", [x, y, z], or a list of either.
+std::vector<Vector3<double>> points_of(const json& v, std::string_view field) {
+  auto one = [&](const json& p) {
+    json numbers = p;
+    if (p.is_string()) numbers = json::parse("[" + p.get<std::string>() + "]", nullptr, false);
+    if (!numbers.is_array() || numbers.size() != 3)
+      bad(field, "expected a point X,Y,Z (e.g. 0,0,200), got " + p.dump());
+    Vector3<double> x;
+    for (int k = 0; k < 3; ++k) {
+      if (!numbers[std::size_t(k)].is_number() || !std::isfinite(numbers[std::size_t(k)].get<double>()))
+        bad(field, "expected a point X,Y,Z (e.g. 0,0,200), got " + p.dump());
+      x[k] = numbers[std::size_t(k)].get<double>();
+    }
+    return x;
+  };
+  if (v.is_string() || (v.is_array() && v.size() == 3 && v[0].is_number())) return {one(v)};
+  if (!v.is_array()) bad(field, "expected a point X,Y,Z or a list of points, got " + v.dump());
+  std::vector<Vector3<double>> out;
+  for (const auto& p : v) out.push_back(one(p));
+  return out;
 }
 
 std::string name_of(const json& v, std::string_view field, std::initializer_list<std::string_view> allowed) {
@@ -247,6 +293,10 @@ CalibrationRequest calibration_request_from_json(std::string_view text) {
       }
     } else if (k == "refine_intrinsics") {
       r.criterion.refine_intrinsics = boolean_of(v, k);
+    } else if (k == "point") {
+      o.points = points_of(v, k);
+    } else if (k == "point_tolerance") {
+      r.point_tolerance = length_of(v, k);
     } else if (k == "session_name") {
       if (!v.is_string() || v.get<std::string>().empty()) bad(k, "expected a file name");
       r.session_name = v.get<std::string>();
@@ -281,6 +331,10 @@ std::optional<RequestError> validate(const CalibrationRequest& r) {
   if (r.criterion.robot_accuracy &&
       !(r.criterion.robot_accuracy->rotation_deg >= 0 && r.criterion.robot_accuracy->translation >= 0))
     return error("robot_accuracy", "must not be negative");
+  if (r.point_tolerance && !(r.point_tolerance->first > 0))
+    return error("point_tolerance", "must be positive, got " + short_number(r.point_tolerance->first));
+  if (r.point_tolerance && o.points.empty()) return error("point_tolerance", "needs a working point ({point})");
+  if (o.points.size() > 100) return error("point", "at most 100 working points");
   if (r.criterion.kind == CriterionRequest::Kind::pose && r.criterion.refine_intrinsics)
     return error("refine_intrinsics", "needs the image criterion, not {criterion} pose");
   return std::nullopt;
@@ -315,7 +369,11 @@ CalibrationOptions resolved_options(const Session& s, const CalibrationRequest& 
     const double k = request.tolerance->length_unit.empty()
                          ? 1.0
                          : metres_per_unit(request.tolerance->length_unit) / metres_per_unit(s.length_unit);
-    options.tolerance = {request.tolerance->rotation_deg, request.tolerance->length * k, s.length_unit};
+    options.tolerance = {request.tolerance->rotation_deg, request.tolerance->length * k, s.length_unit, {}};
+  }
+  if (request.point_tolerance) {
+    const auto& [length, unit] = *request.point_tolerance;
+    options.tolerance.at_point = length * (unit.empty() ? 1.0 : metres_per_unit(unit) / metres_per_unit(s.length_unit));
   }
   return options;
 }

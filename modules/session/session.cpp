@@ -20,7 +20,7 @@ import hec.check;
 namespace hec {
 
 ResultTolerance default_tolerance(std::string_view length_unit) {
-  return {0.1, 1.0 * metres_per_unit("mm") / metres_per_unit(length_unit), std::string(length_unit)};
+  return {0.1, 1.0 * metres_per_unit("mm") / metres_per_unit(length_unit), std::string(length_unit), {}};
 }
 
 GuidanceOptions guidance_defaults(const Session& s) {

@@ -9,6 +9,7 @@ module;
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 export module hec.session;
 
@@ -16,6 +17,7 @@ export import hec.observation;
 export import hec.calibrate;
 export import hec.guidance;
 export import hec.stream;
+export import hec.remount;
 export import :error;
 
 export namespace hec {
@@ -165,6 +167,9 @@ struct RotationAndLength {
 struct CalibrationRequest {
   CalibrationOptions options;                  ///< its tolerance follows from `tolerance` on the session
   std::optional<RotationAndLength> tolerance;  ///< empty: 0.1 deg and 1 mm
+  /// The tolerance at the working points (options.points): the length and its unit ("" for the
+  /// session's).
+  std::optional<std::pair<double, std::string>> point_tolerance;
   StreamOptions stream;
   CriterionRequest criterion;
   std::string session_name = "SESSION.json";  ///< the session's file in the input doctor's fix command lines
@@ -180,6 +185,7 @@ struct RequestField {
     text,        ///< a string (or, in JSON, what the field also takes)
     switch_on,   ///< a flag that sets the field true
     switch_off,  ///< a flag that sets the field false
+    points,      ///< a repeatable option: each word a point "x,y,z" (in JSON one or a list)
   };
   std::string_view key, flag, value, help;
   Kind kind;
@@ -225,6 +231,30 @@ CalibrationResult calibrate_session(const Session& session, const CalibrationReq
 
 /// The result JSON of a request's calibration (its options, its session name in the fixes).
 std::string result_to_json(const CalibrationResult& result, const Session& session, const CalibrationRequest& request);
+
+// ---- A stored calibration against new frames (check.cpp) ----
+
+/// A stored calibration from a `hec calibrate --json` result: X, its covariance (X_covariance;
+/// from an older result without it, `uncertainty` per axis without correlations) and the frames'
+/// noise (frame_noise; without it, from the motions' residual RMS), lengths in its length_unit.
+/// Throws SessionError naming the field.
+StoredCalibration parse_stored_calibration(std::string_view json_text);
+
+/// The stored calibration with its lengths in `length_unit`.
+StoredCalibration in_unit(const StoredCalibration& stored, std::string_view length_unit);
+
+/// check_calibration of the stored result (in any unit) against the session's frames. Throws
+/// CalibrationError (invalid_input) when the setups differ or the session has a robot stream.
+CheckResult check_session(const StoredCalibration& stored, const Session& session, const CheckOptions& options);
+
+/// The check's one plain sentence: "consistent: the stored hand_T_camera predicts the 5 new
+/// frames within their noise (p = 0.41)" or "the camera has moved by about 1.6 mm and 0.3 deg
+/// since the stored calibration (p = 0.0001): recalibrate".
+std::string check_sentence(const CheckResult& result, Setup setup, std::string_view length_unit);
+
+/// The check as JSON (docs/session-format.md, "The check"), lengths in `length_unit`.
+std::string check_to_json(const CheckResult& result, const StoredCalibration& stored_in_unit,
+                          const CheckOptions& options);
 
 /// Parses and validates a session document. Throws SessionError.
 Session parse_session(std::string_view json_text);

@@ -6,6 +6,8 @@ module;
 #include <cstdint>
 #include <limits>
 #include <map>
+#include <numbers>
+#include <Eigen/Core>
 #include <memory>
 #include <optional>
 #include <string>
@@ -218,6 +220,43 @@ std::string next_pose_to_json(const NextPose& n, Setup setup, std::string_view l
 }
 
 namespace {
+constexpr std::string_view covariance_parametrisation =
+    "rows and columns rx ry rz tx ty tz: X perturbed as (exp([r]x) R, t + d), r the rotation vector in radians in "
+    "X's parent frame (hand for eye-in-hand, base for eye-to-hand), d in the session's unit";
+
+json covariance_json(const Eigen::Matrix<double, 6, 6>& C) {
+  json rows = json::array();
+  for (int i = 0; i < 6; ++i) {
+    json row = json::array();
+    for (int k = 0; k < 6; ++k) row.push_back(C(i, k));
+    rows.push_back(std::move(row));
+  }
+  return {{"parametrisation", covariance_parametrisation}, {"matrix", std::move(rows)}};
+}
+
+json frame_noise_json(const FrameNoise& n) {
+  json S = json::array();
+  for (int i = 0; i < 3; ++i)
+    S.push_back({n.camera_translation_covariance(i, 0), n.camera_translation_covariance(i, 1),
+                 n.camera_translation_covariance(i, 2)});
+  return {{"camera_rotation_deg", n.camera_rotation_sigma / deg},
+          {"camera_translation_covariance", std::move(S)},
+          {"robot_rotation_deg", n.robot_rotation_sigma / deg},
+          {"robot_translation", n.robot_translation_sigma}};
+}
+
+json point_uncertainty_json(const std::vector<PointUncertainty>& points) {
+  json out = json::array();
+  for (const auto& p : points)
+    out.push_back({{"point", vec3_json(p.point)},
+                   {"sigma", p.sigma},
+                   {"sigma_xyz", vec3_json(p.sigma_xyz)},
+                   {"frame", "camera"}});
+  return out;
+}
+}  // namespace
+
+namespace {
 json result_object(const CalibrationResult& r, std::string_view length_unit, std::string_view session_path) {
   json doc = json::object();
   doc[std::string(x_name(r.setup))] = pose_json(r.X);
@@ -244,6 +283,9 @@ json result_object(const CalibrationResult& r, std::string_view length_unit, std
         {"translation", u.translation},
         {"translation_xyz", json::array({u.translation_xyz.x(), u.translation_xyz.y(), u.translation_xyz.z()})}};
   }
+  if (r.X_covariance) doc["X_covariance"] = covariance_json(*r.X_covariance);
+  if (r.frame_noise) doc["frame_noise"] = frame_noise_json(*r.frame_noise);
+  if (!r.point_uncertainty.empty()) doc["point_uncertainty"] = point_uncertainty_json(r.point_uncertainty);
   doc["quality"] = quality_json(r.quality, session_path);
   if (r.input.checked || !r.input.readings.empty()) {
     // The input doctor's readings: the session as given first, then the best alternatives.
@@ -371,6 +413,12 @@ std::string result_to_json(const CalibrationResult& r, std::string_view length_u
   opt["seed"] = o.seed;
   opt["refine"] = o.refine;
   opt["tolerance"] = {{"rotation_deg", o.tolerance.rotation_deg}, {"translation", o.tolerance.translation}};
+  if (o.tolerance.at_point) opt["point_tolerance"] = *o.tolerance.at_point;
+  if (!o.points.empty()) {
+    json points = json::array();
+    for (const auto& p : o.points) points.push_back(vec3_json(p));
+    opt["points"] = std::move(points);
+  }
   opt["criterion"] = o.image ? "image" : "pose";
   if (o.image) {
     opt["robot_accuracy"] = o.image->robot_accuracy ? json{{"rotation_deg", o.image->robot_accuracy->rotation_deg},

@@ -244,6 +244,8 @@ SimulatedSession simulate(const SimulationOptions& options) {
     s.true_base_T_hand = cone_path(n, s.setup, s.cone_axis, options.cone_half_angle_deg * deg, path_rng);
   }
 
+  if (options.target_moved) s.base_T_target = s.base_T_target * *options.target_moved;
+
   const int spike_count = static_cast<int>(std::lround(options.spike_fraction * n));
   s.spike_frames = choose_spike_frames(s.true_base_T_hand, spike_count);
   std::vector<std::optional<Pose>> spike(static_cast<std::size_t>(n));
@@ -331,6 +333,12 @@ GuidanceScenario guidance_scenario(GuidanceScenarioKind kind, std::uint64_t seed
     }
   }
   return g;
+}
+
+Pose remounted(const Pose& X, double rotation_deg, double translation, std::uint64_t seed) {
+  Random rng(stream_seed(seed, 23));
+  const Quat turn = Quat::from_axis_angle(rng.unit_vector(), rotation_deg * deg);
+  return {(turn * X.q).normalized(), X.t + rng.unit_vector() * translation};
 }
 
 Observation observe(const GuidanceScenario& g, const Pose& true_base_T_hand, int index) {

@@ -58,7 +58,16 @@ struct SimulationOptions {
   /// Truth X: hand_T_camera (eye-in-hand) or base_T_camera (eye-to-hand); default: a
   /// plausible endoscope with 30-degree optics (eye-in-hand) or a fixed camera ~1 m away.
   std::optional<Pose> hand_T_camera;
+  /// The target placed anew: Y (base_T_target, or hand_T_target for eye-to-hand) right-multiplied
+  /// by this (a session recorded after the target was moved).
+  std::optional<Pose> target_moved;
 };
+
+/// X after a re-mount of the camera (the paper's setting: the camera head is mounted anew before
+/// every operation): rotated by `rotation_deg` about a random axis and shifted by `translation`
+/// in a random direction, both in X's parent frame (as X perturbed by (exp([r]x) R, t + d)); the
+/// directions drawn from `seed`.
+Pose remounted(const Pose& X, double rotation_deg, double translation, std::uint64_t seed);
 
 /// A simulated session with its ground truth.
 struct SimulatedSession {

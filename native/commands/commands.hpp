@@ -15,6 +15,7 @@ void add_import_command(CLI::App& app);
 void add_simulate_command(CLI::App& app);
 /// `hec fix SESSION -o OUT`: a corrected copy of a session (the input doctor's fixes).
 void add_fix_command(CLI::App& app);
+void add_check_command(CLI::App& app);
 /// `hec evaluate SESSION RESULT_OR_TRUTH`: per-frame errors (Table 1, Fig. 2).
 void add_evaluate_command(CLI::App& app);
 /// `hec experiment table1`: the Table-1-like comparison on simulated ALF-like sequences.

@@ -378,7 +378,7 @@ void run(const RecordArgs& a) {
   cal.tolerance = default_tolerance(s.length_unit);
   if (!a.tolerance.empty()) {
     const auto t = parse_rotation_length(a.tolerance, "--tolerance", s.length_unit);
-    cal.tolerance = {t.rotation_deg, t.length, s.length_unit};
+    cal.tolerance = {t.rotation_deg, t.length, s.length_unit, {}};
   }
   std::optional<RotationLength> until;
   if (!a.until.empty()) until = parse_rotation_length(a.until, "--until", s.length_unit);

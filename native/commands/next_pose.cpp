@@ -38,7 +38,7 @@ void run(const NextPoseArgs& a) {
   cal.tolerance = default_tolerance(unit);
   if (!a.tolerance.empty()) {
     const auto t = parse_rotation_length(a.tolerance, "--tolerance", unit);
-    cal.tolerance = {t.rotation_deg, t.length, unit};
+    cal.tolerance = {t.rotation_deg, t.length, unit, {}};
   }
   GuidanceOptions g = guidance_options_for(s, a.fulcrum, a.target_point, a.fulcrum_tolerance_mm);
   if (!a.max_step.empty()) {

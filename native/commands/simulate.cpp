@@ -21,6 +21,7 @@ struct SimulateArgs {
   std::string preset, scenario;
   SimulationOptions o;
   bool frames_given = false;
+  std::string remount;  ///< ROT_DEG,LENGTH: the default camera moved by a re-mount of that size
   bool stream = false;
   StreamSimulationOptions so;
 };
@@ -118,6 +119,14 @@ void run(SimulateArgs a) {
   if (a.o.frames < 2) throw Failure(exit_usage, "--frames must be at least 2");
   ProgressPrinter progress;
   progress("simulate", 0.0);
+  if (!a.remount.empty()) {
+    // The default camera of the mode, then moved as a re-mount moves it.
+    const RotationLength r = parse_rotation_length(a.remount, "--remount", "mm");
+    SimulationOptions first = a.o;
+    first.frames = 2;
+    a.o.hand_T_camera =
+        remounted(a.o.hand_T_camera.value_or(simulate(first).hand_T_camera), r.rotation_deg, r.length, a.o.seed);
+  }
   const SimulatedSession sim = simulate(a.o);
   Session s;
   s.length_unit = "mm";
@@ -193,6 +202,10 @@ void add_simulate_command(CLI::App& app) {
   c->add_option("--spike-translation", o.spike_translation, "Translation of a spike [mm]")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  c->add_option("--remount", args->remount,
+                "The camera re-mounted: the mode's hand_T_camera turned by ROT_DEG about a random axis and moved by "
+                "LENGTH (mm) in a random direction (from --seed)")
+      ->type_name("ROT_DEG,LENGTH");
   c->add_option("--cone-half-angle", o.cone_half_angle_deg, "Cone mode: half-angle of the rotation axes' cone [deg]")
       ->check(CLI::Range(0.0, 90.0))
       ->capture_default_str();

@@ -181,18 +181,18 @@ TEST_CASE("too few frames, no refinement, tight tolerances") {
   CHECK(linear.quality.verdict == Verdict::weak);
 
   o.refine = true;
-  o.tolerance = {1e-4, 1e-3, "mm"};
+  o.tolerance = {1e-4, 1e-3, "mm", {}};
   const auto tight = calibrate(s60.frames, s60.setup, o);
   CHECK(has(tight.quality, "rotation_uncertain", true));
   CHECK(has(tight.quality, "translation_uncertain", true));
   REQUIRE(tight.uncertainty);
   CHECK(*tight.quality.rotation_3sigma_deg == doctest::Approx(3 * tight.uncertainty->rotation_deg));
   CHECK(*tight.quality.translation_3sigma == doctest::Approx(3 * tight.uncertainty->translation));
-  o.tolerance = {1.0, 10.0, "mm"};
+  o.tolerance = {1.0, 10.0, "mm", {}};
   CHECK(calibrate(s60.frames, s60.setup, o).quality.verdict == Verdict::good);
   // A tolerance far below any uncertainty (found by fuzz_calibrate: the count of frames that
   // would do overflowed): weak, with the reasons, and no count.
-  o.tolerance = {1e-300, 1e-300, "mm"};
+  o.tolerance = {1e-300, 1e-300, "mm", {}};
   const auto absurd = calibrate(s60.frames, s60.setup, o);
   CHECK(absurd.quality.verdict == Verdict::weak);
   for (const auto& r : absurd.quality.reasons()) CHECK(r.find("like these in all would do") == std::string::npos);
@@ -230,10 +230,10 @@ TEST_CASE("the verdict does not depend on the length unit") {
     f.base_T_hand.t /= 1000;
     f.camera_T_target->t /= 1000;
   }
-  for (const ResultTolerance& tol : {ResultTolerance{0.1, 1, "mm"}, ResultTolerance{0.01, 0.05, "mm"}}) {
+  for (const ResultTolerance& tol : {ResultTolerance{0.1, 1, "mm", {}}, ResultTolerance{0.01, 0.05, "mm", {}}}) {
     CalibrationOptions o_mm, o_m;
     o_mm.tolerance = tol;
-    o_m.tolerance = {tol.rotation_deg, tol.translation / 1000, "m"};
+    o_m.tolerance = {tol.rotation_deg, tol.translation / 1000, "m", {}};
     const auto a = calibrate(s.frames, s.setup, o_mm), b = calibrate(metres, s.setup, o_m);
     CHECK(a.quality.verdict == b.quality.verdict);
     REQUIRE(a.quality.findings.size() == b.quality.findings.size());

@@ -1,6 +1,7 @@
 // Fuzz target: the session reader (hec.session parse_session, SESSION_FORMAT.md) and, for every
 // document it accepts, the round trip to_json -> parse_session and observations(). The result
-// reader parse_result is fed the same bytes. Only SessionError may leave the parsers.
+// reader parse_result and the stored-calibration reader of `hec check` are fed the same bytes.
+// Only SessionError may leave the parsers.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -22,6 +23,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   try {
     (void)hec::parse_result(text);
+  } catch (const hec::SessionError&) {
+  }
+  // The stored calibration `hec check` reads: what it accepts converts to other units.
+  try {
+    const hec::StoredCalibration c = hec::parse_stored_calibration(text);
+    (void)hec::in_unit(c, "m");
   } catch (const hec::SessionError&) {
   }
   return 0;

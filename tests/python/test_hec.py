@@ -220,6 +220,9 @@ def test_one_request_for_every_front_end_python_and_the_command_line_take_the_sa
         if f["key"] in ("robot_accuracy", "refine_intrinsics"):
             flags += ["--criterion", "image"]
         extra = {"criterion": "image"} if f["key"] in ("robot_accuracy", "refine_intrinsics") else {}
+        if f["key"] == "point_tolerance":  # a tolerance at the working points needs a point
+            flags += ["--point", "0,0,200", "--point", "10,0,150"]
+            extra = {"point": ["0,0,200", [10, 0, 150]]}
         cli = subprocess.run([CLI, "calibrate", str(session), "--json", *flags], capture_output=True, text=True)
         assert cli.returncode == 0, (f["key"], cli.stderr)
         py = hec.calibrate_session(str(session), **{f["key"]: value}, **extra)

@@ -58,7 +58,7 @@ inline std::vector<Observation> start_frames(const GuidanceScenario& g) {
 /// Calibration options for sessions in millimetres, with the tool's default tolerance.
 inline CalibrationOptions mm_options() {
   CalibrationOptions o;
-  o.tolerance = {0.1, 1.0, "mm"};
+  o.tolerance = {0.1, 1.0, "mm", {}};
   return o;
 }
 

@@ -11,7 +11,7 @@ add_dependencies(test_tool hec)
 add_test(NAME test_tool_usage COMMAND test_tool "--test-case=help*,unreadable*")
 add_test(NAME test_tool_bad_sessions COMMAND test_tool "--test-case=bad session*")
 add_test(NAME test_tool_importers COMMAND test_tool "--test-case=visp*,moveit*,unit*,csv*")
-add_test(NAME test_tool_workflow COMMAND test_tool "--test-case=bad importer*,simulate*,experiment*")
+add_test(NAME test_tool_workflow COMMAND test_tool "--test-case=bad importer*,simulate*,experiment*,check*")
 add_test(NAME test_tool_guidance COMMAND test_tool "--test-case=verdict*,next-pose*")
 add_test(NAME test_tool_streams COMMAND test_tool "--test-case=streams*")
 

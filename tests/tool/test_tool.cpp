@@ -815,3 +815,102 @@ TEST_CASE("next-pose: the suggestion as JSON and as text, generic with few frame
     CHECK(r.err.find("hec: --") == 0);
   }
 }
+
+TEST_CASE("check: a stored result against new frames, exit 0 when consistent and 6 after a re-mount") {
+  const std::string old_session = tmp("check-old.json"), result = tmp("check-result.json");
+  REQUIRE(run_hec("simulate --mode cone --frames 30 --seed 1 -o " + quoted(old_session)).status == 0);
+  REQUIRE(run_hec("calibrate " + quoted(old_session) + " -o " + quoted(result) + " --point 0,0,200").status == 0);
+  const json stored = json::parse(slurp(result));
+  // The result keeps what a check needs: X's covariance (symmetric, its diagonal the squared
+  // uncertainty per axis), the frames' noise, and the accuracy at the point asked for.
+  const json& C = stored["X_covariance"]["matrix"];
+  REQUIRE(C.size() == 6);
+  for (int i = 0; i < 6; ++i)
+    for (int k = 0; k < 6; ++k) CHECK(C[i][k].get<double>() == doctest::Approx(C[k][i].get<double>()));
+  const double sx = stored["uncertainty"]["translation_xyz"][0];
+  CHECK(std::sqrt(C[3][3].get<double>()) == doctest::Approx(sx).epsilon(1e-6));
+  CHECK(stored["frame_noise"]["camera_rotation_deg"].get<double>() > 0);
+  REQUIRE(stored["point_uncertainty"].size() == 1);
+  CHECK(stored["point_uncertainty"][0]["frame"] == "camera");
+  CHECK(stored["point_uncertainty"][0]["sigma"].get<double>() > 0);
+  CHECK(stored["options"]["points"][0][2] == 200.0);
+  const Run report = run_hec("calibrate " + quoted(old_session) + " --point 0,0,200 --point-tolerance 0.001mm");
+  CHECK(report.out.find("at the working point 200 mm in front of the camera") != std::string::npos);
+  CHECK(report.out.find("Verdict: weak") != std::string::npos);
+
+  const std::string same = tmp("check-same.json"), moved = tmp("check-moved.json");
+  REQUIRE(run_hec("simulate --mode cone --frames 5 --seed 2 -o " + quoted(same)).status == 0);
+  REQUIRE(run_hec("simulate --mode cone --frames 5 --seed 3 --remount 0.5,2 -o " + quoted(moved)).status == 0);
+  const Run ok = run_hec("check " + quoted(result) + " " + quoted(same) + " --json --point 0,0,200");
+  REQUIRE_MESSAGE(ok.status == 0, ok.err);
+  const json c = json::parse(ok.out);
+  CHECK(c["consistent"] == true);
+  CHECK(c["frames_used"] == 5);
+  CHECK(c["p_value"].get<double>() >= 0.05);
+  CHECK(c["sentence"].get<std::string>().rfind("consistent: the stored hand_T_camera predicts the 5 new frames", 0) ==
+        0);
+  CHECK(c["point_uncertainty"][0]["change_sigma"].get<double>() > 0);
+  const Run bad = run_hec("check " + quoted(result) + " " + quoted(moved));
+  CHECK(bad.status == 6);
+  CHECK(bad.out.find("since the stored calibration") != std::string::npos);
+  CHECK(bad.err.find("recalibrate") != std::string::npos);
+  const json m = json::parse(run_hec("check " + quoted(result) + " " + quoted(moved) + " --json").out);
+  CHECK(m["consistent"] == false);
+  // The change it reports is the re-mount's (0.5 deg, 2 mm) within a few sigma.
+  CHECK(std::abs(m["change"]["rotation_deg"].get<double>() - 0.5) <
+        4 * m["change"]["rotation_sigma_deg"].get<double>());
+  CHECK(std::abs(m["change"]["translation"].get<double>() - 2) < 4 * m["change"]["translation_sigma"].get<double>());
+
+  // An older result without X_covariance and frame_noise is still read (and says what it derived).
+  json older = stored;
+  older.erase("X_covariance");
+  older.erase("frame_noise");
+  const std::string older_path = tmp("check-older.json");
+  write(older_path, older.dump());
+  const Run o = run_hec("check " + quoted(older_path) + " " + quoted(same) + " --json");
+  REQUIRE_MESSAGE(o.status == 0, o.err);
+  CHECK(json::parse(o.out)["stored_derived"].get<std::string>().find("uncertainty") != std::string::npos);
+  // The stored result in metres, the session in millimetres: the same check.
+  json metres = stored;
+  metres["length_unit"] = "m";
+  for (auto& v : metres["hand_T_camera"]["t"]) v = v.get<double>() / 1000;
+  for (int i = 0; i < 6; ++i)
+    for (int k = 0; k < 6; ++k)
+      metres["X_covariance"]["matrix"][i][k] =
+          C[i][k].get<double>() / ((i >= 3 ? 1000.0 : 1.0) * (k >= 3 ? 1000.0 : 1.0));
+  for (auto& row : metres["frame_noise"]["camera_translation_covariance"])
+    for (auto& v : row) v = v.get<double>() / 1e6;
+  metres["frame_noise"]["robot_translation"] = stored["frame_noise"]["robot_translation"].get<double>() / 1000;
+  const std::string metres_path = tmp("check-metres.json");
+  write(metres_path, metres.dump());
+  const json cm = json::parse(run_hec("check " + quoted(metres_path) + " " + quoted(same) + " --json").out);
+  CHECK(cm["p_value"].get<double>() == doctest::Approx(c["p_value"].get<double>()).epsilon(1e-6));
+  CHECK(cm["length_unit"] == "mm");
+
+  // What it refuses, named, with its exit status.
+  json no_x = stored;
+  no_x.erase("hand_T_camera");
+  write(tmp("check-no-x.json"), no_x.dump());
+  const Run e1 = run_hec("check " + quoted(tmp("check-no-x.json")) + " " + quoted(same));
+  CHECK(e1.status == 2);
+  CHECK(e1.err.find("hand_T_camera") != std::string::npos);
+  const std::string two = tmp("check-two.json"), other_setup = tmp("check-eth.json");
+  REQUIRE(run_hec("simulate --mode cone --frames 2 --seed 4 -o " + quoted(two)).status == 0);
+  const Run e2 = run_hec("check " + quoted(result) + " " + quoted(two));
+  CHECK(e2.status == 3);
+  CHECK(e2.err.find("at least 3 frames") != std::string::npos);
+  REQUIRE(run_hec("simulate --mode cone --setup eye-to-hand --frames 5 --seed 4 -o " + quoted(other_setup)).status ==
+          0);
+  const Run e3 = run_hec("check " + quoted(result) + " " + quoted(other_setup));
+  CHECK(e3.status == 3);
+  CHECK(e3.err.find("the stored calibration is eye-in-hand, the session eye-to-hand") != std::string::npos);
+  const Run e4 = run_hec("check " + quoted(result) + " " + quoted(same) + " --alpha 2");
+  CHECK(e4.status == 1);
+  CHECK(e4.err.find("--alpha") != std::string::npos);
+  const Run e5 = run_hec("calibrate " + quoted(old_session) + " --point 0,0");
+  CHECK(e5.status == 1);
+  CHECK(e5.err.find("--point") != std::string::npos);
+  const Run e6 = run_hec("calibrate " + quoted(old_session) + " --point-tolerance 1mm");
+  CHECK(e6.status == 1);
+  CHECK(e6.err.find("--point-tolerance: needs a working point (--point)") != std::string::npos);
+}

@@ -84,10 +84,14 @@ test('one request for every front end: the page takes every option hec calibrate
     const value = JSON.parse(f.sample);
     const word = typeof value === 'string' ? value : JSON.stringify(value);
     const image = ['robot_accuracy', 'refine_intrinsics'].includes(f.key);
-    const flags = [...(f.value === '' ? [f.flag] : [f.flag, word]), ...(image ? ['--criterion', 'image'] : [])];
+    // (A tolerance at the working points needs a point.)
+    const at_point = f.key === 'point_tolerance';
+    const flags = [...(f.value === '' ? [f.flag] : [f.flag, word]), ...(image ? ['--criterion', 'image'] : []),
+      ...(at_point ? ['--point', '0,0,200', '--point', '10,0,150'] : [])];
     const native = run_cli(['calibrate', file, '--json', ...flags]);
     assert.equal(native.status, 0, `${f.key}: ${native.stderr}`);
-    const options = { [f.key]: value, session_name: file, ...(image ? { criterion: 'image' } : {}) };
+    const options = { [f.key]: value, session_name: file, ...(image ? { criterion: 'image' } : {}),
+      ...(at_point ? { point: ['0,0,200', [10, 0, 150]] } : {}) };
     const wasm = JSON.parse(hec.calibrate(fs.readFileSync(file, 'utf8'), JSON.stringify(options)));
     assert.equal(wasm.error, undefined, `${f.key}: ${wasm.error}`);
     // (The image criterion's refinement stops at a relative decrease of its cost, not on the
