@@ -282,6 +282,33 @@ std::string calibrate_text(const std::string& session_text, const std::string& o
   });
 }
 
+/// check(storedText, sessionText, optionsJson {alpha, point}) -> what `hec check --json` prints
+/// for a stored result (`hec calibrate --json`) and a session of new frames, or {"error"}.
+std::string check_text(const std::string& stored_text, const std::string& session_text,
+                       const std::string& options_text) {
+  return guarded([&] {
+    hec::StoredCalibration stored;
+    try {
+      stored = hec::parse_stored_calibration(stored_text);
+    } catch (const hec::SessionError& e) {
+      throw std::invalid_argument(std::string("stored result: ") + e.what());
+    }
+    const hec::Session session = hec::parse_session(session_text);
+    hec::CheckOptions options;
+    try {
+      options = hec::check_options_from_json(options_text);
+    } catch (const hec::RequestError& e) {
+      throw std::invalid_argument(e.describe([](std::string_view key) { return "options." + std::string(key); }));
+    }
+    try {
+      const hec::CheckResult r = hec::check_session(stored, session, options);
+      return hec::check_to_json(r, hec::in_unit(stored, session.length_unit), options);
+    } catch (const hec::CalibrationError& e) {
+      throw std::invalid_argument(std::string("cannot check: ") + e.what());
+    }
+  });
+}
+
 /// fix_session(sessionText, fixOptionsJson) -> the corrected session (what `hec fix` writes), from
 /// a finding's fix_options list, or {"error"}.
 std::string fix_session_text(const std::string& session_text, const std::string& fix_options_text) {
@@ -435,5 +462,6 @@ EMSCRIPTEN_BINDINGS(hec) {
   emscripten::function("demo_point", &demo_point);
   emscripten::function("next_pose", &next_pose_text);
   emscripten::function("fix_session", &fix_session_text);
+  emscripten::function("check", &check_text);
   emscripten::function("request_fields", &request_fields_text);
 }

@@ -140,6 +140,27 @@ CheckResult check_session(const StoredCalibration& stored, const Session& sessio
   return check_calibration(in_unit(stored, session.length_unit), observations(session), options);
 }
 
+CheckOptions check_options_from_json(std::string_view text) {
+  const json j = json::parse(text.empty() ? std::string_view("{}") : text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) throw RequestError("options", "expected a JSON object of check options");
+  CheckOptions o;
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    if (it.value().is_null()) continue;
+    if (it.key() == "alpha") {
+      const json& a = it.value();
+      if (!a.is_number() || !(a.get<double>() > 0 && a.get<double>() < 1))
+        throw RequestError("alpha", "must lie in (0, 1), got " + a.dump());
+      o.alpha = a.get<double>();
+    } else if (it.key() == "point") {
+      // The calibration request's reader of working points, and its messages.
+      o.points = calibration_request_from_json(json{{"point", it.value()}}.dump()).options.points;
+    } else {
+      throw RequestError(it.key(), "not an option of a check (alpha, point)");
+    }
+  }
+  return o;
+}
+
 std::string check_sentence(const CheckResult& r, Setup setup, std::string_view length_unit) {
   const std::string unit = " " + std::string(length_unit);
   const std::string frames = std::to_string(r.frames_used.size()) + " new frames";

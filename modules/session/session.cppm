@@ -247,6 +247,10 @@ StoredCalibration in_unit(const StoredCalibration& stored, std::string_view leng
 /// CalibrationError (invalid_input) when the setups differ or the session has a robot stream.
 CheckResult check_session(const StoredCalibration& stored, const Session& session, const CheckOptions& options);
 
+/// A check's options from a JSON object {"alpha": 0.05, "point": "x,y,z" | [x, y, z] | [...]}
+/// (the page's and Python's), both optional. Throws RequestError naming the field.
+CheckOptions check_options_from_json(std::string_view json_text);
+
 /// The check's one plain sentence: "consistent: the stored hand_T_camera predicts the 5 new
 /// frames within their noise (p = 0.41)" or "the camera has moved by about 1.6 mm and 0.3 deg
 /// since the stored calibration (p = 0.0001): recalibrate".

@@ -114,6 +114,47 @@ test('upload a session: #result-json equals hec calibrate --json, views drawn', 
   assert.deepEqual(json_differences(JSON.parse(fs.readFileSync(saved, 'utf8')), shown), []);
 });
 
+test('a stored result with a session of new frames: the check hec check makes, and the accuracy at the working point', async () => {
+  const old = path.join(dir, 'check-old.json'), stored = path.join(dir, 'check-stored.json');
+  const same = path.join(dir, 'check-same.json'), moved = path.join(dir, 'check-moved.json');
+  for (const args of [['simulate', '--mode', 'cone', '--frames', '30', '--seed', '1', '-o', old],
+    ['calibrate', old, '-o', stored], ['simulate', '--mode', 'cone', '--frames', '5', '--seed', '2', '-o', same],
+    ['simulate', '--mode', 'cone', '--frames', '5', '--seed', '3', '--remount', '0.5,2', '-o', moved]])
+    assert.equal(run_cli(args).status, 0, args.join(' '));
+  const cli_moved = JSON.parse(run_cli(['check', stored, moved, '--json', '--point', '0,0,200']).stdout);
+  assert.equal(cli_moved.consistent, false);
+  await page.fill('#opt-point', '0,0,200');
+  await page.dispatchEvent('#opt-point', 'change');
+  await page.setInputFiles('#stored-file', stored);
+  await page.setInputFiles('#session-file', moved);
+  await page.waitForFunction(() => document.querySelector('#check-verdict'), null, { timeout: 60000 });
+  assert.equal((await page.textContent('#check-verdict b')).trim(), cli_moved.sentence);
+  assert.match(await page.getAttribute('#check-verdict', 'class'), /weak/);
+  // The working point's accuracy in the result, as hec calibrate --point gives it.
+  await page.waitForFunction(() => document.querySelector('#result-summary tr.point-uncertainty'), null, { timeout: 60000 });
+  const shown = JSON.parse(await page.textContent('#result-json'));
+  const cli_result = JSON.parse(cli_calibrate(moved, ['--point', '0,0,200']));
+  assert.deepEqual(json_differences(shown.point_uncertainty, cli_result.point_uncertainty, 1e-6, 1e-9), []);
+  assert.match(await page.textContent('#result-summary tr.point-uncertainty'), /\(0, 0, 200\) mm/);
+  // The result shown kept as the stored one: a session of the same camera is consistent with it.
+  await page.setInputFiles('#session-file', old);
+  await page.waitForFunction(() => !document.getElementById('store-result').disabled, null, { timeout: 60000 });
+  await page.click('#store-result');
+  await page.setInputFiles('#session-file', same);
+  await page.waitForFunction(() => document.querySelector('#check-verdict b')?.textContent.startsWith('consistent'),
+    null, { timeout: 60000 });
+  const cli_same = JSON.parse(run_cli(['check', stored, same, '--json', '--point', '0,0,200']).stdout);
+  assert.equal(cli_same.consistent, true);
+  await page.screenshot({ path: path.join(artifacts, 'web-check.png'), fullPage: true });
+  // A file that is not a result: its name and the field.
+  await page.evaluate(() => window.hec_viewer.set_stored('{"setup": "eye-in-hand"}', 'not-a-result.json'));
+  await page.waitForFunction(() => document.querySelector('#check-error'), null, { timeout: 60000 });
+  assert.match(await page.textContent('#check-error'), /^not-a-result\.json: stored result: hand_T_camera: /);
+  // The page as the other tests expect it: no working point, no stored result.
+  await page.fill('#opt-point', '');
+  await page.evaluate(() => { window.hec_viewer.state.stored_text = null; window.hec_viewer.run_check(); });
+});
+
 test('a robot-stream session: the time offset with its sigma and the correlation curve', async () => {
   const file = path.join(dir, 'stream.json');
   const r = run_cli(['simulate', '--stream', '--duration', '12', '--time-offset', '-0.0427', '--seed', '3', '-o', file]);

@@ -68,6 +68,25 @@ test('a misread session: the same findings and fix as the CLI, and fix_session w
   assert.match(JSON.parse(hec.fix_session(fs.readFileSync(file, 'utf8'), '"--invert-robot"')).error, /expected a list/);
 });
 
+test('check: a stored result against new frames, as hec check --json gives it; errors named', () => {
+  const old = path.join(dir, 'check-old.json'), stored = path.join(dir, 'check-stored.json');
+  const moved = path.join(dir, 'check-moved.json');
+  for (const args of [['simulate', '--mode', 'cone', '--frames', '30', '--seed', '1', '-o', old],
+    ['calibrate', old, '-o', stored],
+    ['simulate', '--mode', 'cone', '--frames', '6', '--seed', '3', '--remount', '0.2,1', '-o', moved]])
+    assert.equal(run_cli(args).status, 0, args.join(' '));
+  const native = run_cli(['check', stored, moved, '--json', '--point', '0,0,200', '--point', '10,0,150']);
+  const wasm = JSON.parse(hec.check(fs.readFileSync(stored, 'utf8'), fs.readFileSync(moved, 'utf8'),
+    '{"point": ["0,0,200", [10, 0, 150]]}'));
+  assert.equal(wasm.error, undefined, wasm.error);
+  assert.deepEqual(json_differences(wasm, JSON.parse(native.stdout), 1e-6, 1e-9), []);
+  assert.match(JSON.parse(hec.check('{}', fs.readFileSync(moved, 'utf8'), '{}')).error, /^stored result: setup: /);
+  assert.match(JSON.parse(hec.check(fs.readFileSync(stored, 'utf8'), fs.readFileSync(moved, 'utf8'), '{"alpha": 2}')).error,
+    /^options\.alpha: must lie in \(0, 1\)/);
+  assert.match(JSON.parse(hec.check(fs.readFileSync(stored, 'utf8'), fs.readFileSync(moved, 'utf8'), '{"point": "1,2"}')).error,
+    /^options\.point: expected a point X,Y,Z/);
+});
+
 test('one request for every front end: the page takes every option hec calibrate takes, with the same result', () => {
   const fields = JSON.parse(hec.request_fields());
   const help = run_cli(['calibrate', '--help']).stdout;

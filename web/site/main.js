@@ -56,10 +56,11 @@ class Solver {
 const review_solver = new Solver();
 const demo_solver = new Solver();
 const current_solver = new Solver();
+const check_solver = new Solver();
 
 // ---- review tab ---------------------------------------------------------------------------
 const state = { session_text: null, session_name: '', result_text: '', views: null, next_pose: null, next_pose_text: '',
-  scene: null, shown: 0 };
+  scene: null, shown: 0, stored_text: null, stored_name: '' };
 let views3d = null, views_axes = null;
 
 const large_text = 100 * 1024;
@@ -101,6 +102,8 @@ function read_options() {
   };
   const options = { method: $('opt-method').value, refine: $('opt-refine').checked, criterion: $('opt-criterion').value,
     refine_intrinsics: $('opt-refine-intrinsics').checked, session_name: state.session_name || 'SESSION.json' };
+  const point = $('opt-point').value.trim();
+  if (point) options.point = point;
   for (const [id, key] of numeric_options) {
     const el = $(id), text = el.value.trim();
     if (text === '' && el.validity.badInput) return bad(id, 'not a number');
@@ -119,7 +122,7 @@ function read_options() {
 /** An error of the wasm API about an option, with the field's label instead of the key. */
 function option_error_text(message) {
   let out = message;
-  for (const [id, key] of numeric_options) out = out.replaceAll(`options.${key}`, label_of(id));
+  for (const [id, key] of [...numeric_options, ['opt-point', 'point']]) out = out.replaceAll(`options.${key}`, label_of(id));
   return out;
 }
 
@@ -235,7 +238,7 @@ function summary_html(r, views) {
       <tr><th>axis</th>${cells(aa.axis, 6)}<td></td></tr>
       <tr><th>angle [deg]</th><td>${fmt(aa.angle, 6)}</td></tr>
       <tr><th>roll pitch yaw [deg]</th>${cells(rpy, 4)}<td></td></tr>
-      <tr><th>translation [${u}]</th>${cells(X.t, 4)}<td></td></tr>${uncertainty_rows(r.uncertainty, u)}${truth_html(r, views)}</table></div>
+      <tr><th>translation [${u}]</th>${cells(X.t, 4)}<td></td></tr>${uncertainty_rows(r.uncertainty, u)}${point_rows(r.point_uncertainty, u)}${truth_html(r, views)}</table></div>
     <div><h4>4x4 matrix</h4><table>${M.map((row) => `<tr>${cells(row, 6)}</tr>`).join('')}</table></div>
     <div><h4>Frames and motions</h4><table>
       <tr><th>frames used</th><td>${r.frames_used}</td></tr>
@@ -248,6 +251,12 @@ function summary_html(r, views) {
       <tr><th>RMS rotation [deg]</th><td>${sig(r.rotation_rms_deg)}</td></tr>
       <tr><th>RMS translation [${u}]</th><td>${sig(r.translation_rms)}</td></tr></table></div>
   </div>`;
+}
+
+// The accuracy at the working points asked for (--point).
+function point_rows(points, u) {
+  return (points || []).map((p) => `
+      <tr class="point-uncertainty"><th>1 sigma at (${p.point.join(', ')}) ${u}</th>${p.sigma_xyz.map((v) => `<td>${sig(v)}</td>`).join('')}<td>radius ${sig(p.sigma)}</td></tr>`).join('');
 }
 
 // One-sigma uncertainty of the unknown (present when refinement ran).
@@ -322,6 +331,7 @@ async function show_result(result_text, views) {
   $('result-json-box').open = result_text.length < large_text;
   $('result-json-size').textContent = `(${sig(result_text.length / 1024, 3)} kB)`;
   $('download-json').disabled = false;
+  $('store-result').disabled = false;
   $('result-summary').innerHTML = summary_html(r, views);
   bind_fix_buttons($('result-summary'), r.quality?.findings);
   if (!await current()) return false;
@@ -362,6 +372,7 @@ function clear_result() {
   $('result-json').textContent = '';
   $('result-json-size').textContent = '';
   $('download-json').disabled = true;
+  $('store-result').disabled = true;
   // No stale views of an earlier session next to an error.
   const empty = { lines: [], points: [], triads: [] };
   views3d?.set(empty);
@@ -435,6 +446,43 @@ async function run_review() {
   show_next_pose(next);
 }
 
+// ---- the check of a stored calibration against the session (hec check) ----------------------
+function check_html(c) {
+  const u = c.length_unit, x = c.setup === 'eye-in-hand' ? 'hand_T_camera' : 'base_T_camera';
+  const change = c.change ? `<tr><th>change of ${x}</th><td>${sig(c.change.rotation_deg, 3)}° (1σ ${sig(c.change.rotation_sigma_deg)})</td>
+      <td>${sig(c.change.translation, 3)} ${u} (1σ ${sig(c.change.translation_sigma)})</td></tr>` : '';
+  const points = (c.point_uncertainty || []).map((p) => `<tr><th>at (${p.point.join(', ')}) ${u}</th>
+      <td>stored 1σ ${sig(p.sigma)} ${u}</td><td>${p.change === null ? '' : `moved ${sig(p.change)} ${u} (1σ ${sig(p.change_sigma)})`}</td></tr>`).join('');
+  const dof = Array.isArray(c.degrees_of_freedom) ? `F(${c.degrees_of_freedom.join(', ')})` : `chi-square(${c.degrees_of_freedom})`;
+  return `<div id="check-verdict" class="verdict ${c.consistent ? 'good' : 'weak'}"><b>${esc(c.sentence)}</b></div>
+    <table><tr><th>test</th><td>${c.test}: ${dof} = ${sig(c.statistic, 3)}</td><td>p = ${sig(c.p_value, 2)} (alpha ${c.alpha})</td></tr>
+      ${change}${points}
+      <tr><th>frames used</th><td>${c.frames_used}</td><td>rejected as spikes: ${index_list(c.frames_rejected)}</td></tr></table>
+    ${c.stored_derived ? `<p class="hint">An older stored result: ${esc(c.stored_derived)}.</p>` : ''}`;
+}
+
+async function run_check() {
+  check_solver.cancel();
+  if (state.stored_text === null || state.session_text === null) { $('check').hidden = true; return; }
+  const point = $('opt-point').value.trim();
+  $('check').hidden = false;
+  $('check-body').innerHTML = '<p class="hint">checking…</p>';
+  const text = await check_solver.run({ type: 'check', stored: state.stored_text, session: state.session_text,
+    options: point ? { point } : {} });
+  if (text === null) return;  // a newer check took over
+  const c = JSON.parse(text);
+  $('check-body').innerHTML = c.error
+    ? `<p id="check-error" class="error">${esc(c.error.startsWith('stored result') ? `${state.stored_name}: ${c.error}` : c.error)}</p>`
+    : check_html(c);
+}
+
+function set_stored(text, name) {
+  state.stored_text = text;
+  state.stored_name = name;
+  $('stored-name').textContent = `Stored: ${name}`;
+  run_check();
+}
+
 function open_session(text, name) {
   state.session_text = text;
   state.session_name = name;
@@ -444,6 +492,7 @@ function open_session(text, name) {
   clear_result();
   $('result-summary').innerHTML = `<p class="hint">Analysing ${esc(name)}…</p>`;
   run_review();
+  run_check();
 }
 
 /** A file that is not a session: the message, and no result of an earlier one. */
@@ -519,6 +568,17 @@ function read_file(file) {
 }
 
 $('session-file').addEventListener('change', (e) => { if (e.target.files[0]) read_file(e.target.files[0]); });
+$('stored-file').addEventListener('change', (e) => {
+  const file = e.target.files[0];
+  if (!file) return;
+  const reader = new FileReader();
+  reader.onload = () => set_stored(String(reader.result), file.name);
+  reader.readAsText(file);
+});
+$('store-result').addEventListener('click', () => {
+  if (state.result_text) set_stored(state.result_text, `the result of ${state.session_name}`);
+});
+$('opt-point').addEventListener('change', run_check);
 const drop = $('drop-zone');
 drop.addEventListener('dragover', (e) => { e.preventDefault(); drop.classList.add('over'); });
 drop.addEventListener('dragleave', () => drop.classList.remove('over'));
@@ -743,5 +803,5 @@ setTimeout(() => {
 }, 0);
 
 // Test hook: the page state for automated checks.
-window.hec_viewer = { state, open_session, demo_sweep: () => sweep, views: () => ({ trajectory: views3d, axes: views_axes, demo: demo_axes }) };
+window.hec_viewer = { state, open_session, set_stored, run_check, demo_sweep: () => sweep, views: () => ({ trajectory: views3d, axes: views_axes, demo: demo_axes }) };
 load_url_state();

@@ -1,5 +1,5 @@
 // Web Worker running the hec solver (hec.wasm, the same C++ modules as the CLI), so that the
-// page never freezes. Messages in: {id, type: 'analyse'|'simulate'|'demo', ...}; out:
+// page never freezes. Messages in: {id, type: 'analyse'|'next_pose'|'check'|'fix_session'|'simulate'|'demo', ...}; out:
 // {id, type: 'progress'|'done', ...}. Every answer is JSON text from the wasm API.
 /* global importScripts, create_hec */
 importScripts('hec.js');
@@ -25,6 +25,8 @@ function answer(hec, msg) {
     postMessage({ id: msg.id, type: 'done', data });
   } else if (msg.type === 'next_pose') {
     postMessage({ id: msg.id, type: 'done', data: hec.next_pose(msg.session, JSON.stringify(msg.guidance || {}), JSON.stringify(msg.options || {})) });
+  } else if (msg.type === 'check') {
+    postMessage({ id: msg.id, type: 'done', data: hec.check(msg.stored, msg.session, JSON.stringify(msg.options || {})) });
   } else if (msg.type === 'fix_session') {
     postMessage({ id: msg.id, type: 'done', data: hec.fix_session(msg.session, JSON.stringify(msg.fix_options)) });
   } else if (msg.type === 'simulate') {
