@@ -49,6 +49,11 @@ CalibrationRequest request_from_arguments(const RequestArguments& args, const st
       j[key] = word;
     }
   }
+  for (const auto& [key, text] : args.json_texts) {
+    const nlohmann::json v = nlohmann::json::parse(text, nullptr, false);
+    if (v.is_discarded()) throw Failure(exit_bad_input, fmt::format("{}: not JSON", flag_name(key)));
+    j[key] = v;
+  }
   j["session_name"] = session_path;
   try {
     return calibration_request_from_json(j.dump());
@@ -58,6 +63,9 @@ CalibrationRequest request_from_arguments(const RequestArguments& args, const st
 }
 
 std::string flag_name(std::string_view key) {
+  // Fields the command line fills itself (hec calibrate reads the prior from a file).
+  if (key == "prior") return "--prior";
+  if (key == "prior_spread") return "--prior-spread";
   const RequestField* f = request_field(key);
   return f && !f->flag.empty() ? std::string(f->flag) : std::string(key);
 }

@@ -17,6 +17,7 @@ struct RequestArguments {
   std::map<std::string, std::string> words;
   std::map<std::string, bool> switches;
   std::map<std::string, std::vector<std::string>> lists;  ///< repeatable options, one word each
+  std::map<std::string, std::string> json_texts;          ///< fields given as JSON text (a file's content)
 };
 
 /// Registers every field of calibration_request_fields() that has a flag on `command`.

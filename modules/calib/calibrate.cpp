@@ -385,6 +385,7 @@ struct Refined {
   std::optional<CalibrationResult::Uncertainty> uncertainty;  ///< in the session's unit
   std::optional<Eigen::Matrix<double, 6, 6>> X_covariance;    ///< in the session's unit
   std::optional<FrameNoise> frame_noise;                      ///< in the session's unit
+  std::optional<CalibrationResult::PriorUse> prior;
 };
 
 /// The covariance of X reported: each block the larger of the model-based (C) and the
@@ -451,6 +452,49 @@ std::optional<FrameNoise> measured_frame_noise(const Pose& X, const Pose& Y, con
   return noise;
 }
 
+/// A covariance of X in the session's unit in units of L (the translation rows and columns over
+/// L), or back with 1 / L.
+Eigen::Matrix<double, 6, 6> covariance_over(Eigen::Matrix<double, 6, 6> C, double L) {
+  C.topRightCorner<3, 3>() /= L;
+  C.bottomLeftCorner<3, 3>() /= L;
+  C.bottomRightCorner<3, 3>() /= L * L;
+  return C;
+}
+
+/// Stage 4c (CalibrationOptions::prior): the frames' X against the prior (chi-square of their
+/// difference over both covariances); when they agree, X and Y refined over the frames and the
+/// prior together, weighted by the stored noise (or the frames' own), with that covariance.
+void apply_prior(Refined& r, const std::vector<Observation>& good, Setup setup, const CalibrationOptions::Prior& p,
+                 double L) {
+  if (!r.X_covariance) return;
+  const XPrior prior{Pose{p.X.X.q, p.X.X.t / L}, covariance_over(p.X.covariance, L)};
+  const Eigen::Matrix<double, 6, 6> C_frames = covariance_over(*r.X_covariance, L);
+  Eigen::Matrix<double, 6, 1> d;
+  d << (r.X.q * prior.X.q.conjugate()).to_rotation_vector(), r.X.t - prior.X.t;
+  CalibrationResult::PriorUse use;
+  use.p_value = chi_square_survival_even(d.dot((C_frames + prior.covariance).ldlt().solve(d)), 6);
+  use.rotation_deg = d.head<3>().norm() / deg;
+  use.translation = d.tail<3>().norm() * L;
+  r.prior = use;
+  if (use.p_value < p.min_p) return;
+  std::optional<FrameNoise> noise = p.noise ? p.noise : r.frame_noise;
+  if (!noise) return;
+  noise->camera_translation_covariance /= L * L;
+  noise->robot_translation_sigma /= L;
+  const auto W = frame_noise_weights(*noise, r.X, r.Y, good, setup);
+  if (W.empty()) return;
+  const PriorRefinementResult pr = refine_hand_eye_with_prior(r.X, r.Y, good, setup, W, prior);
+  if (!pr.covariance) return;
+  const Eigen::Matrix<double, 6, 6> C = covariance_over(pr.covariance->topLeftCorner<6, 6>(), 1 / L);
+  r.X = pr.X;
+  r.Y = pr.Y;
+  r.X_covariance = C;
+  r.uncertainty = CalibrationResult::Uncertainty{std::sqrt(C.topLeftCorner<3, 3>().trace()) / deg,
+                                                 std::sqrt(C.bottomRightCorner<3, 3>().trace()),
+                                                 C.bottomRightCorner<3, 3>().diagonal().cwiseSqrt()};
+  r.prior->used = true;
+}
+
 /// Stage 4: Y from the kept frames given the linear X, then X and Y refined together over them,
 /// weighted by the robust scales of the per-frame residuals (so the length unit does not matter),
 /// and the uncertainty of X.
@@ -489,6 +533,7 @@ Refined refine_with_uncertainty(const Pose& X_linear, const std::vector<Observat
   r.Y = rf.Y;
   r.iterations = rf.iterations;
   if (rf.X_covariance) set_uncertainty(r, *rf.X_covariance, rf.X_covariance_frames.value_or(*rf.X_covariance), L, opt);
+  if (opt.prior) apply_prior(r, good, setup, *opt.prior, L);
   return r;
 }
 
@@ -660,6 +705,7 @@ void report_result(CalibrationResult& res, const PreparedFrames& p, const Motion
   res.uncertainty = r.uncertainty;
   res.X_covariance = r.X_covariance;
   res.frame_noise = r.frame_noise;
+  res.prior = r.prior;
 
   res.X = r.X.scaled(L);
   res.Y = r.Y.scaled(L);
@@ -707,6 +753,7 @@ void report_result(CalibrationResult& res, const PreparedFrames& p, const Motion
     for (const auto& point : opt.points)
       res.point_uncertainty.push_back(point_uncertainty(res.X, *res.X_covariance, point));
   qi.points = res.point_uncertainty;
+  qi.prior = res.prior;
   res.quality = assess_quality(qi);
 }
 

@@ -82,6 +82,16 @@ struct CalibrationOptions {
   /// Working points (camera frame, session unit) at which the accuracy of X is reported
   /// (CalibrationResult::point_uncertainty) and judged when tolerance.at_point is given.
   std::vector<Vector3<double>> points;
+  /// A prior on X (a stored calibration with a re-mount's spread added, in the session's unit),
+  /// fused with the frames by hec.refine's refine_hand_eye_with_prior under the pose criterion,
+  /// unless the frames contradict it (their X and the prior's differ beyond p = min_p): then the
+  /// result is the frames' own and `prior` in the result says by how much.
+  struct Prior {
+    XPrior X;
+    std::optional<FrameNoise> noise;  ///< the frames' noise the stored result measured (session unit)
+    double min_p = 0.01;
+  };
+  std::optional<Prior> prior;
 };
 
 struct CalibrationResult {
@@ -128,6 +138,10 @@ struct CalibrationResult {
   /// residual variance; in both cases scaled so that the refinement's residuals fit it. What
   /// `hec check` tests new frames against. Empty without refinement.
   std::optional<FrameNoise> frame_noise;
+  /// With options.prior: whether it was used, how well the frames' own X agrees with it (the
+  /// chi-square p-value of their difference against both covariances) and how far apart they are.
+  using PriorUse = QualityInputs::Prior;
+  std::optional<PriorUse> prior;
   /// The accuracy of X at each of options.points (from X_covariance; empty without it).
   std::vector<PointUncertainty> point_uncertainty;
   /// The verdict on this result against options.tolerance.

@@ -236,6 +236,22 @@ QualityReport assess_quality(const QualityInputs& in) {
     add(fails ? "point_uncertain" : "point_accuracy", std::move(text), fails);
   }
 
+  if (in.prior) {
+    const auto& p = *in.prior;
+    const std::string apart = sig(p.translation) + unit + " and " + sig(p.rotation_deg) + " deg";
+    if (p.used)
+      add("prior_used",
+          "the stored " + X + " entered as a prior: the frames' own estimate lies " + apart +
+              " from it, within its spread (p = " + sig(p.p_value) + ")",
+          false);
+    else
+      add("prior_inconsistent",
+          "the frames contradict the prior: their own " + X + " lies " + apart + " from it (p = " + sig(p.p_value) +
+              "), more than its covariance and the re-mount's spread allow; the result is the frames' own, "
+              "without the prior",
+          false);
+  }
+
   if (!in.frames_rejected.empty()) {
     const std::size_t n = in.frames_used + in.frames_rejected.size();
     std::string list;

@@ -75,6 +75,7 @@ struct QualityFinding {
   std::string code;  ///< stable name: parallel_axes, rotation_uncertain, translation_uncertain,
                      ///< pose_spikes, too_few_frames, no_uncertainty, camera_noise, robot_noise,
                      ///< ill_conditioned, motions_not_judged, point_accuracy, point_uncertain,
+                     ///< prior_used, prior_inconsistent,
                      ///< and the input doctor's (hec.diagnose)
   std::string text;  ///< plain words: the cause and the remedy
   bool alarming = false;
@@ -167,6 +168,13 @@ struct QualityInputs {
   std::vector<InputFinding> input_findings;
   /// The accuracy at the working points asked for (point_uncertainty); the verdict speaks of it.
   std::vector<PointUncertainty> points;
+  /// With a prior on X: whether it was used, the p-value of the frames' agreement with it and
+  /// how far the frames' own X lies from it (rotation in degrees, translation in the unit).
+  struct Prior {
+    bool used = false;
+    double p_value = 1, rotation_deg = 0, translation = 0;
+  };
+  std::optional<Prior> prior;
 };
 
 /// The verdict and its findings.

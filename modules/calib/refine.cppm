@@ -585,6 +585,103 @@ JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std:
   return res;
 }
 
+/// What is known of X before the frames: its mean and covariance (coordinates of perturb_left),
+/// e.g. a stored calibration with the spread of a re-mount added.
+struct XPrior {
+  Pose X;
+  Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Identity();
+};
+
+/// X and Y refined over the frames and a prior on X: the maximum a posteriori estimate for
+/// whitened frame residuals (frame_weights from the frames' noise, each residual of unit variance)
+/// and the prior's term |C_p^-1/2 e|^2, e = (log(R R_p^T), t - t_p), whose Jacobian is
+/// (J_l^-1(log(R R_p^T)), I). The covariance of (X, Y) is the inverse of the whole information
+/// (no variance factor: the weights are absolute); empty when it is singular.
+struct PriorRefinementResult {
+  Pose X, Y;
+  std::optional<Eigen::Matrix<double, 12, 12>> covariance;
+};
+
+PriorRefinementResult refine_hand_eye_with_prior(const Pose& X0, const Pose& Y0, std::span<const Observation> frames,
+                                                 Setup setup, const std::vector<Eigen::Matrix<double, 6, 6>>& weights,
+                                                 const XPrior& prior, int max_iterations = 50) {
+  using Mat12 = Eigen::Matrix<double, 12, 12>;
+  using Vec12 = Eigen::Matrix<double, 12, 1>;
+  ensure(weights.size() == frames.size(), "one frame weight per frame");
+  const auto es = symmetric_eigen(Eigen::Matrix<double, 6, 6>((prior.covariance + prior.covariance.transpose()) * 0.5));
+  ensure(es.ok && es.values.minCoeff() > 0, "the prior's covariance must be positive definite");
+  const Eigen::Matrix<double, 6, 6> Wp =
+      es.vectors * es.values.cwiseSqrt().cwiseInverse().asDiagonal() * es.vectors.transpose();
+  const JointWeights unit{1, 1, {}};
+  auto prior_residual = [&](const Pose& X, Eigen::Matrix<double, 6, 6>* J) {
+    const Vector3<double> e_rot = (X.q * prior.X.q.conjugate()).to_rotation_vector();
+    Eigen::Matrix<double, 6, 1> e;
+    e << e_rot, X.t - prior.X.t;
+    if (J) {
+      J->setZero();
+      J->topLeftCorner<3, 3>() = detail::so3_left_jacobian_inverse(e_rot);
+      J->bottomRightCorner<3, 3>().setIdentity();
+      *J = Wp * *J;
+    }
+    return Eigen::Matrix<double, 6, 1>(Wp * e);
+  };
+  auto cost = [&](const Pose& X, const Pose& Y) {
+    double c = prior_residual(X, nullptr).squaredNorm();
+    for (std::size_t i = 0; i < frames.size(); ++i)
+      c += joint_residual_with_jacobian(X, Y, frames[i], setup, unit, &weights[i]).residual.squaredNorm();
+    return c;
+  };
+  auto normal_equations = [&](const Pose& X, const Pose& Y, Mat12& H, Vec12& g) {
+    H.setZero();
+    g.setZero();
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      const auto [r, J] = joint_residual_with_jacobian(X, Y, frames[i], setup, unit, &weights[i]);
+      H += J.transpose().lazyProduct(J);
+      g += J.transpose().lazyProduct(r);
+    }
+    Eigen::Matrix<double, 6, 6> Jp;
+    const Eigen::Matrix<double, 6, 1> rp = prior_residual(X, &Jp);
+    H.topLeftCorner<6, 6>() += Jp.transpose() * Jp;
+    g.head<6>() += Jp.transpose() * rp;
+  };
+  PriorRefinementResult out{X0, Y0, std::nullopt};
+  double current = cost(X0, Y0), lambda = 1e-3;
+  Mat12 H;
+  Vec12 g;
+  for (int it = 0; it < max_iterations; ++it) {
+    normal_equations(out.X, out.Y, H, g);
+    bool improved = false;
+    for (int tries = 0; tries < 10 && !improved; ++tries) {
+      Mat12 Hd = H;
+      Hd.diagonal() *= 1 + lambda;
+      const Vec12 step = -Hd.ldlt().solve(g);
+      const auto [Xc, Yc] = perturb_joint(out.X, out.Y, step);
+      const double c = cost(Xc, Yc);
+      if (c < current) {
+        const double gain = current - c;
+        out.X = Xc;
+        out.Y = Yc;
+        current = c;
+        lambda = std::max(1e-9, lambda / 10);
+        improved = true;
+        if (gain < 1e-15 * (1 + c) || step.norm() < 1e-13) it = max_iterations;
+      } else {
+        lambda *= 10;
+      }
+    }
+    if (!improved) break;
+  }
+  normal_equations(out.X, out.Y, H, g);
+  const Eigen::FullPivLU<Mat12> lu(H);
+  if (lu.isInvertible()) {
+    const Mat12 C = lu.inverse();
+    if (C.allFinite()) out.covariance = (C + C.transpose()) * 0.5;
+  }
+  out.X.q = out.X.q.canonical();
+  out.Y.q = out.Y.q.canonical();
+  return out;
+}
+
 /// The same with isotropic weights: rotation over rotation_scale, translation over translation_scale.
 JointRefinementResult refine_hand_eye_joint(const Pose& X0, const Pose& Y0, std::span<const Observation> frames,
                                             Setup setup, double rotation_scale, double translation_scale,

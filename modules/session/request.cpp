@@ -9,6 +9,8 @@ module;
 #include <cstdint>
 #include <limits>
 #include <map>
+#include <numbers>
+#include <Eigen/Core>
 #include <memory>
 #include <optional>
 #include <span>
@@ -29,7 +31,7 @@ using Kind = RequestField::Kind;
 
 // The fields, in the order `hec calibrate --help` lists them. `sample` is a valid value other
 // than the default (the front ends' agreement test sets each in turn).
-constexpr std::array<RequestField, 21> fields{{
+constexpr std::array<RequestField, 23> fields{{
     {"method", "--method", "NAME", "robust | best-pairs | all-pairs | temporal (default robust)", Kind::text,
      "\"best-pairs\""},
     {"min_angle_deg", "--min-angle", "DEG", "Pre-selection: smallest camera rotation angle (default 10)", Kind::number,
@@ -78,6 +80,13 @@ constexpr std::array<RequestField, 21> fields{{
      "Verdict tolerance at the --point's: good when 3 sigma there is within LENGTH (session unit or with mm/m), in "
      "place of the translation's",
      Kind::text, "\"2mm\""},
+    {"prior", "", "RESULT",
+     "A stored result (hec calibrate --json) as a prior on X, its covariance plus prior_spread; the command line "
+     "reads it from a file (--prior)",
+     Kind::text, "null"},
+    {"prior_spread", "", "ROT_DEG,LENGTH",
+     "The spread of a re-mount (1 sigma per axis), added to the prior's covariance (--prior-spread; default none)",
+     Kind::text, "null"},
     {"session_name", "", "NAME", "The session's file name in the input doctor's hec fix command lines", Kind::text,
      "\"s.json\""},
 }};
@@ -297,6 +306,14 @@ CalibrationRequest calibration_request_from_json(std::string_view text) {
       o.points = points_of(v, k);
     } else if (k == "point_tolerance") {
       r.point_tolerance = length_of(v, k);
+    } else if (k == "prior") {
+      try {
+        r.prior = parse_stored_calibration(v.is_string() ? v.get<std::string>() : v.dump());
+      } catch (const SessionError& e) {
+        bad(k, std::string("not a stored result: ") + e.what());
+      }
+    } else if (k == "prior_spread") {
+      r.prior_spread = rotation_and_length_of(v, k);
     } else if (k == "session_name") {
       if (!v.is_string() || v.get<std::string>().empty()) bad(k, "expected a file name");
       r.session_name = v.get<std::string>();
@@ -335,6 +352,12 @@ std::optional<RequestError> validate(const CalibrationRequest& r) {
     return error("point_tolerance", "must be positive, got " + short_number(r.point_tolerance->first));
   if (r.point_tolerance && o.points.empty()) return error("point_tolerance", "needs a working point ({point})");
   if (o.points.size() > 100) return error("point", "at most 100 working points");
+  if (r.prior_spread && !r.prior) return error("prior_spread", "needs a prior ({prior})");
+  if (r.prior_spread && !(r.prior_spread->rotation_deg >= 0 && r.prior_spread->length >= 0))
+    return error("prior_spread", "must not be negative");
+  if (r.prior && r.criterion.kind != CriterionRequest::Kind::pose)
+    return error("prior", "is applied under the pose criterion, not {criterion} " +
+                              std::string(r.criterion.kind == CriterionRequest::Kind::image ? "image" : "auto"));
   if (r.criterion.kind == CriterionRequest::Kind::pose && r.criterion.refine_intrinsics)
     return error("refine_intrinsics", "needs the image criterion, not {criterion} pose");
   return std::nullopt;
@@ -370,6 +393,24 @@ CalibrationOptions resolved_options(const Session& s, const CalibrationRequest& 
                          ? 1.0
                          : metres_per_unit(request.tolerance->length_unit) / metres_per_unit(s.length_unit);
     options.tolerance = {request.tolerance->rotation_deg, request.tolerance->length * k, s.length_unit, {}};
+  }
+  if (request.prior) {
+    if (request.prior->setup != s.setup)
+      throw RequestError("prior", "the stored calibration is " + std::string(to_string(request.prior->setup)) +
+                                      ", the session " + std::string(to_string(s.setup)));
+    const StoredCalibration p = in_unit(*request.prior, s.length_unit);
+    Eigen::Matrix<double, 6, 6> C = p.X_covariance;
+    if (request.prior_spread) {
+      const auto& sp = *request.prior_spread;
+      const double rot = sp.rotation_deg * std::numbers::pi / 180;
+      const double len =
+          sp.length * (sp.length_unit.empty() ? 1.0 : metres_per_unit(sp.length_unit) / metres_per_unit(s.length_unit));
+      for (int k = 0; k < 3; ++k) {
+        C(k, k) += rot * rot;
+        C(3 + k, 3 + k) += len * len;
+      }
+    }
+    options.prior = CalibrationOptions::Prior{XPrior{p.X, C}, p.noise, 0.01};
   }
   if (request.point_tolerance) {
     const auto& [length, unit] = *request.point_tolerance;

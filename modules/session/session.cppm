@@ -170,6 +170,10 @@ struct CalibrationRequest {
   /// The tolerance at the working points (options.points): the length and its unit ("" for the
   /// session's).
   std::optional<std::pair<double, std::string>> point_tolerance;
+  /// A stored result (`hec calibrate --json`) as a prior on X, with a re-mount's spread added to
+  /// its covariance (1 sigma per axis; empty: none). Under the pose criterion.
+  std::optional<StoredCalibration> prior;
+  std::optional<RotationAndLength> prior_spread;
   StreamOptions stream;
   CriterionRequest criterion;
   std::string session_name = "SESSION.json";  ///< the session's file in the input doctor's fix command lines

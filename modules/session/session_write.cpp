@@ -286,6 +286,11 @@ json result_object(const CalibrationResult& r, std::string_view length_unit, std
   if (r.X_covariance) doc["X_covariance"] = covariance_json(*r.X_covariance);
   if (r.frame_noise) doc["frame_noise"] = frame_noise_json(*r.frame_noise);
   if (!r.point_uncertainty.empty()) doc["point_uncertainty"] = point_uncertainty_json(r.point_uncertainty);
+  if (r.prior)
+    doc["prior"] = {{"used", r.prior->used},
+                    {"p_value", r.prior->p_value},
+                    {"rotation_deg", r.prior->rotation_deg},
+                    {"translation", r.prior->translation}};
   doc["quality"] = quality_json(r.quality, session_path);
   if (r.input.checked || !r.input.readings.empty()) {
     // The input doctor's readings: the session as given first, then the best alternatives.
@@ -414,6 +419,7 @@ std::string result_to_json(const CalibrationResult& r, std::string_view length_u
   opt["refine"] = o.refine;
   opt["tolerance"] = {{"rotation_deg", o.tolerance.rotation_deg}, {"translation", o.tolerance.translation}};
   if (o.tolerance.at_point) opt["point_tolerance"] = *o.tolerance.at_point;
+  if (o.prior) opt["prior"] = {{"X", pose_json(o.prior->X.X)}, {"covariance", covariance_json(o.prior->X.covariance)}};
   if (!o.points.empty()) {
     json points = json::array();
     for (const auto& p : o.points) points.push_back(vec3_json(p));

@@ -186,3 +186,105 @@ TEST_CASE("check: a long session of new frames is checked too, its spikes named"
   const SimulatedSession moved = new_frames(s, remounted(s.truth.truth_X(), 0.1, 0.5, 33), 60, 34, 3);
   CHECK_FALSE(check_calibration(s.calibration, moved.frames, {}).consistent);
 }
+
+namespace {
+/// X moved by a re-mount drawn from the spread: per axis N(0, rotation_sigma_deg) of the rotation
+/// vector and N(0, translation_sigma) of the translation, in X's parent frame.
+Pose remount_drawn(const Pose& X, double rotation_sigma_deg, double translation_sigma, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n;
+  const Vector3<double> r(n(rng), n(rng), n(rng)), t(n(rng), n(rng), n(rng));
+  return {(Quat::from_rotation_vector(r * rotation_sigma_deg * rad) * X.q).normalized(), X.t + t * translation_sigma};
+}
+
+/// A short, poorly spread session after the re-mount: 6 frames, rotation axes in a 5-degree cone.
+SimulatedSession short_session(const Pose& X_now, unsigned seed) {
+  SimulationOptions o;
+  o.mode = SimulationMode::cone;
+  o.frames = 6;
+  o.seed = seed;
+  o.cone_half_angle_deg = 5;
+  o.hand_T_camera = X_now;
+  return simulate(o);
+}
+
+CalibrationOptions with_prior(const StoredCalibration& stored, double spread_deg, double spread_mm) {
+  CalibrationOptions o = mm_options();
+  Eigen::Matrix<double, 6, 6> C = stored.X_covariance;
+  for (int k = 0; k < 3; ++k) {
+    C(k, k) += (spread_deg * rad) * (spread_deg * rad);
+    C(3 + k, 3 + k) += spread_mm * spread_mm;
+  }
+  o.prior = CalibrationOptions::Prior{XPrior{stored.X, C}, stored.noise, 0.01};
+  return o;
+}
+}  // namespace
+
+TEST_CASE(
+    "prior: a short, poorly spread session after a re-mount is better with the stored X than without, sigma honest") {
+  // 30 re-mounts drawn from a spread of 0.15 deg and 0.75 mm per axis; each new session 6 frames
+  // about axes in a 5-degree cone. Errors against the new truth: the frames alone, the stored X
+  // alone, and both.
+  const int trials = 30;
+  std::vector<double> rot_data, rot_stored, rot_fused, tr_data, tr_stored, tr_fused, z_rot, z_tr;
+  int used = 0;
+  for (int k = 0; k < trials; ++k) {
+    const Stored s = stored_calibration(30, 2000 + unsigned(k), Setup::eye_in_hand);
+    const Pose X_now = remount_drawn(s.truth.truth_X(), 0.15, 0.75, 2100 + unsigned(k));
+    const SimulatedSession fresh = short_session(X_now, 2200 + unsigned(k));
+    const CalibrationResult alone = calibrate(fresh.frames, fresh.setup, mm_options());
+    const CalibrationResult fused = calibrate(fresh.frames, fresh.setup, with_prior(s.calibration, 0.15, 0.75));
+    REQUIRE(fused.prior);
+    used += fused.prior->used;
+    REQUIRE(fused.uncertainty);
+    rot_data.push_back(hec::testing::rotation_error_deg(alone.X, X_now));
+    rot_stored.push_back(hec::testing::rotation_error_deg(s.calibration.X, X_now));
+    rot_fused.push_back(hec::testing::rotation_error_deg(fused.X, X_now));
+    tr_data.push_back(hec::testing::translation_error(alone.X, X_now));
+    tr_stored.push_back(hec::testing::translation_error(s.calibration.X, X_now));
+    tr_fused.push_back(hec::testing::translation_error(fused.X, X_now));
+    z_rot.push_back(rot_fused.back() / fused.uncertainty->rotation_deg);
+    z_tr.push_back(tr_fused.back() / fused.uncertainty->translation);
+  }
+  auto rms = [](const std::vector<double>& v) {
+    double s = 0;
+    for (double x : v) s += x * x;
+    return std::sqrt(s / double(v.size()));
+  };
+  std::printf(
+      "prior: rotation error RMS frames alone %.4f, stored X %.4f, both %.4f deg; translation %.3f, %.3f, %.3f mm; "
+      "error / sigma %.2f, %.2f; prior used %d of %d\n",
+      rms(rot_data), rms(rot_stored), rms(rot_fused), rms(tr_data), rms(tr_stored), rms(tr_fused), rms(z_rot),
+      rms(z_tr), used, trials);
+  CHECK(used >= trials - 1);
+  CHECK(rms(rot_fused) <= 1.05 * std::min(rms(rot_data), rms(rot_stored)));
+  CHECK(rms(tr_fused) <= 1.05 * std::min(rms(tr_data), rms(tr_stored)));
+  CHECK(rms(tr_fused) < 0.8 * rms(tr_data));
+  CHECK(rms(z_rot) > 0.6);
+  CHECK(rms(z_rot) < 1.5);
+  CHECK(rms(z_tr) > 0.6);
+  CHECK(rms(z_tr) < 1.5);
+}
+
+TEST_CASE("prior: a wrong prior is named and not followed") {
+  // The camera moved by 2 deg and 10 mm while the spread says 0.15 deg and 0.75 mm.
+  int named = 0;
+  const int trials = 20;
+  for (int k = 0; k < trials; ++k) {
+    const Stored s = stored_calibration(30, 2300 + unsigned(k), Setup::eye_in_hand);
+    const Pose X_now = remounted(s.truth.truth_X(), 2, 10, 2400 + unsigned(k));
+    const SimulatedSession fresh = short_session(X_now, 2500 + unsigned(k));
+    const CalibrationResult alone = calibrate(fresh.frames, fresh.setup, mm_options());
+    const CalibrationResult r = calibrate(fresh.frames, fresh.setup, with_prior(s.calibration, 0.15, 0.75));
+    REQUIRE(r.prior);
+    if (!r.prior->used) {
+      ++named;
+      CHECK(r.X.t.isApprox(alone.X.t, 1e-12));
+      CHECK(r.prior->rotation_deg > 1);
+      bool finding = false;
+      for (const auto& f : r.quality.findings) finding |= f.code == "prior_inconsistent";
+      CHECK(finding);
+    }
+  }
+  CHECK(named >= trials - 1);
+}

@@ -910,6 +910,34 @@ TEST_CASE("check: a stored result against new frames, exit 0 when consistent and
   const Run e5 = run_hec("calibrate " + quoted(old_session) + " --point 0,0");
   CHECK(e5.status == 1);
   CHECK(e5.err.find("--point") != std::string::npos);
+  // The stored result as a prior for a short session after a re-mount; a wrong one is named.
+  const std::string short_session = tmp("check-short.json"), far = tmp("check-far.json");
+  REQUIRE(run_hec("simulate --mode cone --cone-half-angle 5 --frames 6 --seed 7 --remount 0.15,0.75 -o " +
+                  quoted(short_session))
+              .status == 0);
+  REQUIRE(
+      run_hec("simulate --mode cone --cone-half-angle 5 --frames 6 --seed 7 --remount 2,10 -o " + quoted(far)).status ==
+      0);
+  const json alone = calibrate_json(short_session);
+  const json with = calibrate_json(short_session, "--prior " + quoted(result) + " --prior-spread 0.15,0.75mm");
+  CHECK(with["prior"]["used"] == true);
+  CHECK(with["uncertainty"]["translation"].get<double>() < alone["uncertainty"]["translation"].get<double>());
+  CHECK(with["options"]["prior"]["covariance"]["matrix"][3][3].get<double>() ==
+        doctest::Approx(C[3][3].get<double>() + 0.75 * 0.75));
+  const json wrong = calibrate_json(far, "--prior " + quoted(result) + " --prior-spread 0.15,0.75");
+  CHECK(wrong["prior"]["used"] == false);
+  CHECK(wrong["hand_T_camera"] == calibrate_json(far)["hand_T_camera"]);
+  const Run told = run_hec("calibrate " + quoted(far) + " --prior " + quoted(result) + " --prior-spread 0.15,0.75");
+  CHECK(told.out.find("the frames contradict the prior") != std::string::npos);
+  const Run p1 = run_hec("calibrate " + quoted(short_session) + " --prior-spread 0.15,0.75");
+  CHECK(p1.status == 1);
+  CHECK(p1.err.find("--prior-spread: needs a prior (--prior)") != std::string::npos);
+  const Run p2 = run_hec("calibrate " + quoted(short_session) + " --prior " + quoted(tmp("check-no-x.json")));
+  CHECK(p2.status == 2);
+  CHECK(p2.err.find("check-no-x.json: hand_T_camera") != std::string::npos);
+  const Run p3 = run_hec("calibrate " + quoted(short_session) + " --prior " + quoted(result) + " --criterion image");
+  CHECK(p3.status == 1);
+  CHECK(p3.err.find("--prior: is applied under the pose criterion") != std::string::npos);
   const Run e6 = run_hec("calibrate " + quoted(old_session) + " --point-tolerance 1mm");
   CHECK(e6.status == 1);
   CHECK(e6.err.find("--point-tolerance: needs a working point (--point)") != std::string::npos);
