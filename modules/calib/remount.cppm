@@ -53,12 +53,13 @@ struct CheckOptions {
 struct CheckResult {
   bool consistent = true;
   double p_value = 1;
-  /// The test: "change" (the change of X the new frames show, against its covariance, chi-square
-  /// with 6 degrees of freedom) or "residuals" (the frames do not determine X on their own: their
-  /// residuals with the stored X, chi-square with 6n - 6).
+  /// The test: "change" (the change of X the new frames show against its covariance, over the
+  /// new frames' residual variance: F with (6, 6n - 12) degrees of freedom) or "residuals" (the
+  /// frames do not determine X on their own: their residuals with the stored X, chi-square with
+  /// 6n - 6).
   std::string test = "change";
   double statistic = 0;
-  int degrees_of_freedom = 6;
+  int degrees_of_freedom = 6;  ///< the F test's second (6n - 12), or the chi-square's
   /// How far X seems to have moved: the new frames' own estimate against the stored one, with the
   /// 1 sigma of that difference (RMS lengths; empty sigmas for the residual test).
   struct Change {

@@ -176,7 +176,8 @@ TEST_CASE("--criterion auto takes the criterion that predicts the session's held
   const auto with_corners =
       std::count_if(frames.begin(), frames.end(), [](const nlohmann::json& f) { return f.contains("corners"); });
   CHECK(c["frames"].get<int>() == int(with_corners));  // each predicted once
-  CHECK(c["folds"].get<int>() == 10);
+  // Frames left out one at a time, or in 10 groups when there are more (calibrate.cpp's max_folds).
+  CHECK(c["folds"].get<int>() == std::min<int>(int(with_corners), 10));
   CHECK(pose_px > 0);
   CHECK(pose_px < 1.0);  // the detection noise and the simulated robot's joint noise (median: spikes aside)
 
