@@ -630,6 +630,7 @@ int run_stream_only(const Options& opt) {
 bench::RemountStudyOptions remount_options(const Options& opt) {
   bench::RemountStudyOptions r;
   r.trials = opt.quick ? 40 : 400;
+  if (opt.quick) r.recalibration_seeds = 4;
   return r;
 }
 

@@ -5,8 +5,10 @@
 
 #include <fmt/core.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -41,6 +43,50 @@ double point_ratio(Setup setup, const Vector3<double>& point, int seeds, int fra
   return rms(err) / rms(sigma);
 }
 
+/// A guided re-calibration of the simulated endoscope (trocar scenario) after a re-mount: its
+/// poor start frames, then frames at the suggestions until the reported one-sigma uncertainty
+/// meets the target, with or without the stored X as a prior.
+struct Recalibration {
+  int frames_added = -1;  ///< -1: not within max_added
+  double rot_err = 0, tr_err = 0, rot_sigma = 0, tr_sigma = 0;
+  bool prior_used = false;
+};
+
+Recalibration guided_recalibration(const GuidanceScenario& g, const std::optional<CalibrationOptions::Prior>& prior,
+                                   const RecalibrationTarget& target, unsigned seed) {
+  std::vector<Observation> frames;
+  for (std::size_t i = 0; i < g.start.size(); ++i) frames.push_back(observe(g, g.start[i], static_cast<int>(i)));
+  CalibrationOptions cal;
+  cal.tolerance = {target.rotation_deg * 3, target.translation_mm * 3, "mm", {}};
+  cal.prior = prior;
+  GuidanceOptions go;
+  go.target_point = g.target_point;
+  go.candidates = target.candidates;
+  go.alternatives = 0;
+  Recalibration out;
+  for (int k = 0; k <= target.max_added; ++k) {
+    try {
+      const CalibrationResult r = calibrate(frames, g.setup, cal);
+      if (r.uncertainty && r.uncertainty->rotation_deg <= target.rotation_deg &&
+          r.uncertainty->translation <= target.translation_mm) {
+        out.frames_added = k;
+        out.rot_err = angle_between(r.X.q, g.hand_T_camera.q) / deg;
+        out.tr_err = (r.X.t - g.hand_T_camera.t).norm();
+        out.rot_sigma = r.uncertainty->rotation_deg;
+        out.tr_sigma = r.uncertainty->translation;
+        out.prior_used = r.prior && r.prior->used;
+        return out;
+      }
+    } catch (const CalibrationError&) {
+    }
+    if (k == target.max_added) break;
+    go.seed = seed * 1000 + unsigned(k);
+    const NextPose n = suggest_next_pose(frames, g.setup, cal, go);
+    frames.push_back(observe(g, n.suggestions.front().base_T_hand, static_cast<int>(frames.size())));
+  }
+  return out;
+}
+
 }  // namespace
 
 RemountStudyResult run_remount_study(const RemountStudyOptions& opt) {
@@ -62,7 +108,7 @@ RemountStudyResult run_remount_study(const RemountStudyOptions& opt) {
       {"eye-to-hand, stored 30 frames, 5 new", Setup::eye_to_hand, 30, 5, 0.15, 0.75},
   };
   std::string md =
-      "## Re-mounted camera: `hec check` and the accuracy at a point\n\n"
+      "## Re-mounted camera: `hec check`, the prior and the accuracy at a point\n\n"
       "A stored calibration (hec calibrate on a simulated free-robot session, cone mode, default noise) checked "
       "against new frames of a free robot at a target placed anew (moved by up to 100 mm and 10 deg), of the same "
       "camera (false alarms at alpha = 0.05) and of a camera re-mounted by the stated rotation and translation in "
@@ -108,6 +154,60 @@ RemountStudyResult run_remount_study(const RemountStudyOptions& opt) {
       "reported sigma there (RMS over {} calibrations of 15 frames, axes in a 20-degree cone; 1 is honest): "
       "eye-in-hand {:.2f} at (0, 0, 200) mm and {:.2f} at (40, -30, 150) mm, eye-to-hand {:.2f} at (0, 0, 200) mm.\n",
       point_seeds, in_on, in_off, to_on);
+
+  // The prior's benefit with a short, poorly spread session (fresh seeds; the test uses 2000 on).
+  const PriorBenefit b = prior_benefit(std::max(30, n / 4), 60000);
+  md += fmt::format(
+      "\nThe prior (`--prior`, `--prior-spread 0.15,0.75mm`): {} stored calibrations (30 frames), re-mounts drawn "
+      "from that spread per axis, each new session 6 frames about axes in a 5-degree cone. RMS error against the "
+      "new truth:\n\n"
+      "| | frames alone | stored X alone | both (hec) |\n|---|---|---|---|\n"
+      "| rotation [deg] | {:.4f} | {:.4f} | {:.4f} |\n| translation [mm] | {:.3f} | {:.3f} | {:.3f} |\n\n"
+      "The prior was used in {} of {}; its error over the reported sigma (RMS; 1 is honest): rotation {:.2f}, "
+      "translation {:.2f}.\n",
+      b.trials, b.rot_data, b.rot_stored, b.rot_fused, b.tr_data, b.tr_stored, b.tr_fused, b.used, b.trials, b.z_rot,
+      b.z_tr);
+
+  // Guided re-calibration of the simulated endoscope with and without the prior.
+  const RecalibrationTarget target{opt.recalibration_max_added, opt.recalibration_candidates, 0.05, 0.3};
+  std::vector<double> need[2], zr[2], zt[2];
+  int reached[2] = {0, 0}, used = 0;
+  for (int k = 0; k < opt.recalibration_seeds; ++k) {
+    const unsigned seed = 3000 + unsigned(k);
+    GuidanceScenario g = guidance_scenario(GuidanceScenarioKind::trocar, seed, 6, 10.0);
+    const CalibrationOptions::Prior prior = endoscope_prior(g.hand_T_camera, seed + 100, 0.15, 0.75);
+    g.hand_T_camera = remount_drawn(g.hand_T_camera, 0.15, 0.75, seed + 200);
+    for (int with = 0; with < 2; ++with) {
+      const Recalibration r = guided_recalibration(g, with ? std::optional(prior) : std::nullopt, target, seed);
+      need[with].push_back(r.frames_added >= 0 ? r.frames_added : target.max_added + 1);
+      if (r.frames_added >= 0) {
+        ++reached[with];
+        zr[with].push_back(r.rot_err / r.rot_sigma);
+        zt[with].push_back(r.tr_err / r.tr_sigma);
+        used += with && r.prior_used;
+      }
+    }
+    fmt::print("  guided re-calibration seed {}: {} frames without the prior, {} with it\n", seed, need[0].back(),
+               need[1].back());
+  }
+  const double frames_without = median(need[0]), frames_with = median(need[1]);
+  std::vector<double> saved;
+  for (std::size_t k = 0; k < need[0].size(); ++k) saved.push_back(need[0][k] - need[1][k]);
+  md += fmt::format(
+      "\nGuided re-calibration of the simulated endoscope (`hec record --guided --prior RESULT --until 0.05,0.3mm`): "
+      "{} re-mounts (spread 0.15 deg, 0.75 mm per axis) of the trocar scenario's camera, stored from 40 frames of "
+      "the endoscope simulator; the new session starts with 6 frames tilted in one plane (axes in a 10-degree cone), "
+      "then adds frames at `next-pose`'s suggestion until the reported one sigma is within 0.05 deg and 0.3 mm "
+      "(at most {} added).\n\n"
+      "| | frames added (median) | mean | reached | error / sigma at the end (RMS): rotation | translation |\n"
+      "|---|---|---|---|---|---|\n"
+      "| without the prior | {:g} | {:.1f} | {} of {} | {:.2f} | {:.2f} |\n"
+      "| with the prior | {:g} | {:.1f} | {} of {} | {:.2f} | {:.2f} |\n\n"
+      "The prior was used in {} of the {} runs that reached the target with it; frames saved per re-mount: mean "
+      "{:.2f} (paired sign-flip p = {:.3g}).\n",
+      opt.recalibration_seeds, target.max_added, frames_without, mean(need[0]), reached[0], opt.recalibration_seeds,
+      rms(zr[0]), rms(zt[0]), frames_with, mean(need[1]), reached[1], opt.recalibration_seeds, rms(zr[1]), rms(zt[1]),
+      used, reached[1], mean(saved), sign_flip_p(saved));
   out.markdown = md;
   out.targets.push_back({"check: false alarms at alpha 0.05 (worst row)", pct(worst_fa), worst_fa <= 0.065});
   out.targets.push_back(
@@ -116,6 +216,17 @@ RemountStudyResult run_remount_study(const RemountStudyOptions& opt) {
       std::max({std::abs(std::log(in_on)), std::abs(std::log(in_off)), std::abs(std::log(to_on))});
   out.targets.push_back({"point sigma honest: realised / reported within 0.8-1.25",
                          fmt::format("{:.2f}, {:.2f}, {:.2f}", in_on, in_off, to_on), worst_point <= std::log(1.25)});
+  out.targets.push_back(
+      {"prior: a short session better with the stored X than both alone, sigma honest (0.6-1.5)",
+       fmt::format("{:.4f} deg, {:.3f} mm (alone {:.4f}, {:.3f}; stored {:.4f}, {:.3f}); {:.2f}, {:.2f}", b.rot_fused,
+                   b.tr_fused, b.rot_data, b.tr_data, b.rot_stored, b.tr_stored, b.z_rot, b.z_tr),
+       b.rot_fused <= std::min(b.rot_data, b.rot_stored) * 1.05 &&
+           b.tr_fused <= std::min(b.tr_data, b.tr_stored) * 1.05 && b.z_rot > 0.6 && b.z_rot < 1.5 && b.z_tr > 0.6 &&
+           b.z_tr < 1.5});
+  out.targets.push_back(
+      {"guided re-calibration: fewer frames to 0.05 deg, 0.3 mm with the prior (median)",
+       fmt::format("{:g} with, {:g} without (mean saved {:.2f})", frames_with, frames_without, mean(saved)),
+       frames_with < frames_without && mean(saved) > 0});
   return out;
 }
 

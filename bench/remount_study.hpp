@@ -11,7 +11,17 @@
 namespace hec::bench {
 
 struct RemountStudyOptions {
-  int trials = 400;  ///< stored calibrations per row
+  int trials = 400;                  ///< stored calibrations per row
+  int recalibration_seeds = 20;      ///< re-mounts of the guided re-calibration
+  int recalibration_max_added = 30;  ///< frames it adds at most
+  int recalibration_candidates = 1000;
+};
+
+/// What a guided re-calibration must reach: at most max_added frames, next-pose's candidates,
+/// the one-sigma uncertainty to reach.
+struct RecalibrationTarget {
+  int max_added = 30, candidates = 1000;
+  double rotation_deg = 0.05, translation_mm = 0.3;
 };
 
 struct RemountStudyResult {

@@ -17,15 +17,24 @@ struct RequestArguments {
   std::map<std::string, std::string> words;
   std::map<std::string, bool> switches;
   std::map<std::string, std::vector<std::string>> lists;  ///< repeatable options, one word each
-  std::map<std::string, std::string> json_texts;          ///< fields given as JSON text (a file's content)
+  std::string prior_path, prior_spread;                   ///< --prior RESULT, --prior-spread ROT_DEG,LENGTH
 };
 
-/// Registers every field of calibration_request_fields() that has a flag on `command`.
-void add_request_options(CLI::App* command, RequestArguments& args);
+/// Registers the fields of calibration_request_fields() that have a flag on `command`: every one,
+/// or those of `keys`.
+void add_request_options(CLI::App* command, RequestArguments& args, std::vector<std::string_view> keys = {});
+
+/// --prior RESULT (a stored result, read from its file) and --prior-spread ROT_DEG,LENGTH: the
+/// request's prior and prior_spread.
+void add_prior_options(CLI::App* command, RequestArguments& args);
 
 /// The request the options give, with `session_path` as the session's name in the fix command
 /// lines. Throws Failure(exit_usage) naming the option.
 CalibrationRequest request_from_arguments(const RequestArguments& args, const std::string& session_path);
+
+/// A request that does not fit the session (RequestError from the library) as the command's
+/// usage error, the field named by its flag.
+Failure request_failure(const RequestError& e, const std::string& session_path);
 
 /// A field's name on the command line: its flag ("--min-angle"), or its key when it has none.
 std::string flag_name(std::string_view key);

@@ -353,7 +353,13 @@ struct Problem {
   double trocar_tolerance = 0;
   Vector3<double> target_point = Vector3<double>::Zero();
   double old_rr = 0, old_tt = 0;  ///< traces of the current model covariance blocks (info units)
-  double typical_distance = 1;    ///< median viewing distance of the recorded frames
+  /// Working points (camera frame) and the variances of X p at them now (info units).
+  std::vector<Vector3<double>> points;
+  std::vector<double> old_point_variance;
+  /// With a prior the frames agree with: their noise, which makes the information absolute (each
+  /// frame whitened by it) so that the prior's inverse covariance can join it.
+  std::optional<FrameNoise> noise;
+  double typical_distance = 1;  ///< median viewing distance of the recorded frames
   std::optional<CameraImage> camera;
   std::vector<Vector3<double>> outline;
   double image_margin = 0;
@@ -404,23 +410,43 @@ int within_step(const Problem& p, const Pose& H) {
   return best;
 }
 
-/// Traces of the rotation and translation blocks of X's covariance with `extra` information.
-std::pair<double, double> covariance_traces(const Problem& p, const Mat12& extra) {
+/// X's covariance (info units) with `extra` information, and what the score and the prediction
+/// take from it: the traces of its rotation and translation blocks, the variances of X p at the
+/// working points.
+struct Spread {
+  Eigen::Matrix<double, 6, 6> X_covariance;
+  double rr = 0, tt = 0;
+  std::vector<double> point_variance;
+};
+
+Spread spread_with(const Problem& p, const Mat12& extra) {
   Mat12 Hn = p.info + extra;
   Hn.diagonal().array() += 1e-12 * Hn.diagonal().maxCoeff();
   const Eigen::LDLT<Mat12> ldlt(Hn);
   const Eigen::Matrix<double, 12, 6> Z = ldlt.solve(Eigen::Matrix<double, 12, 6>::Identity());
-  return {Z.topRows<3>().diagonal().sum(), Z.block<3, 3>(3, 3).diagonal().sum()};
+  Spread s{Z.topRows<6>(), Z.topRows<3>().diagonal().sum(), Z.block<3, 3>(3, 3).diagonal().sum(), {}};
+  for (const auto& q : p.points) {
+    const Eigen::Matrix<double, 3, 6> J = point_jacobian(p.X, q);
+    s.point_variance.push_back((J * s.X_covariance * J.transpose()).trace());
+  }
+  return s;
 }
 
 /// The information a frame at H would add. For choosing (`weighted`), a camera pose from a
 /// target seen farther away counts less: image errors scale with the distance, so its weight is
 /// (typical distance / distance)^2. The refinement weighs every frame alike, so the predicted
-/// uncertainty uses the plain information.
+/// uncertainty uses the plain information. With the frames' noise (Problem::noise) the frame is
+/// whitened by it, as refine_hand_eye_with_prior weighs it.
 Mat12 frame_information(const Problem& p, const Pose& H, bool weighted) {
   const Observation o{0, H, predicted_view(p, H)};
-  const Eigen::Matrix<double, 6, 12> J =
-      joint_residual_jacobian(p.X, p.Y, o, p.setup, p.rotation_scale, p.translation_scale);
+  Eigen::Matrix<double, 6, 12> J;
+  if (p.noise) {
+    const auto W = frame_noise_weights(*p.noise, p.X, p.Y, std::span(&o, 1), p.setup);
+    J = W.empty() ? Eigen::Matrix<double, 6, 12>::Zero()
+                  : joint_residual_with_jacobian(p.X, p.Y, o, p.setup, JointWeights{}, &W.front()).J;
+  } else {
+    J = joint_residual_jacobian(p.X, p.Y, o, p.setup, p.rotation_scale, p.translation_scale);
+  }
   if (!weighted) return J.transpose() * J;
   const double d = viewing(o.camera_T_target.value(), p.target_point).distance;
   const double w = d > 0 ? std::min(4.0, std::pow(p.typical_distance / d, 2)) : 1.0;
@@ -428,10 +454,10 @@ Mat12 frame_information(const Problem& p, const Pose& H, bool weighted) {
 }
 
 double score_of(const Problem& p, const Pose& H) {
-  const auto [rr, tt] = covariance_traces(p, frame_information(p, H, true));
+  const Spread s = spread_with(p, frame_information(p, H, true));
   const double tr = p.tolerance.rotation_deg * deg, tt_tol = p.tolerance.translation;
   // The variance factor is common to every candidate: relative scores need no absolute scale.
-  return rr / (tr * tr) + tt / (tt_tol * tt_tol);
+  return s.rr / (tr * tr) + s.tt / (tt_tol * tt_tol);
 }
 
 /// How far the shaft of `H` may pass from the true trocar point at worst: the offset under the
@@ -725,8 +751,28 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
     for (const auto& f : frames)
       if (f.camera_T_target && std::binary_search(used.begin(), used.end(), f.index)) p.used.push_back(f);
   }
-  p.info = joint_information(p.X, p.Y, p.used, setup, p.rotation_scale, p.translation_scale);
-  std::tie(p.old_rr, p.old_tt) = covariance_traces(p, Mat12::Zero());
+  p.points = calibration.points;
+  if (r->prior && r->prior->used && calibration.prior) {
+    // The frames whitened by their noise, and the prior's information on X (its inverse
+    // covariance; the Jacobian of its residual is near the identity at the posterior).
+    p.noise = calibration.prior->noise ? calibration.prior->noise : r->frame_noise;
+    const auto W =
+        p.noise ? frame_noise_weights(*p.noise, p.X, p.Y, p.used, setup) : std::vector<Eigen::Matrix<double, 6, 6>>{};
+    if (W.size() != p.used.size()) {
+      p.noise.reset();
+    } else {
+      for (std::size_t i = 0; i < p.used.size(); ++i) {
+        const auto J = joint_residual_with_jacobian(p.X, p.Y, p.used[i], setup, JointWeights{}, &W[i]).J;
+        p.info += J.transpose() * J;
+      }
+      p.info.topLeftCorner<6, 6>() += calibration.prior->X.covariance.inverse();
+    }
+  }
+  if (!p.noise) p.info = joint_information(p.X, p.Y, p.used, setup, p.rotation_scale, p.translation_scale);
+  const Spread now_spread = spread_with(p, Mat12::Zero());
+  p.old_rr = now_spread.rr;
+  p.old_tt = now_spread.tt;
+  p.old_point_variance = now_spread.point_variance;
 
   // The views seen so far.
   double dmin = std::numeric_limits<double>::infinity(), dmax = 0, off = 0, tilt = 0;
@@ -881,12 +927,22 @@ NextPose suggest_next_pose(std::span<const Observation> frames, Setup setup, con
     sug.base_T_hand = c.H;
     sug.base_T_hand.q = sug.base_T_hand.q.canonical();
     sug.camera_T_target = predicted_view(p, c.H);
-    const auto [rr, tt] = covariance_traces(p, frame_information(p, c.H, false));
+    const Spread after = spread_with(p, frame_information(p, c.H, false));
     CalibrationResult::Uncertainty pred;
-    pred.rotation_deg = sigma_r * std::sqrt(rr / p.old_rr);
-    pred.translation = sigma_t * std::sqrt(tt / p.old_tt);
-    pred.translation_xyz = r->uncertainty->translation_xyz * std::sqrt(tt / p.old_tt);
+    pred.rotation_deg = sigma_r * std::sqrt(after.rr / p.old_rr);
+    pred.translation = sigma_t * std::sqrt(after.tt / p.old_tt);
+    pred.translation_xyz = r->uncertainty->translation_xyz * std::sqrt(after.tt / p.old_tt);
     sug.predicted = pred;
+    // At the working points: the calibration's covariance there, shrunk as the model's.
+    for (std::size_t k = 0; k < r->point_uncertainty.size() && k < after.point_variance.size(); ++k) {
+      const double shrink = p.old_point_variance[k] > 0 ? after.point_variance[k] / p.old_point_variance[k] : 1.0;
+      const PointUncertainty& now_at = r->point_uncertainty[k];
+      PointUncertainty at = now_at;
+      at.covariance = now_at.covariance * shrink;
+      at.sigma = now_at.sigma * std::sqrt(shrink);
+      at.sigma_xyz = now_at.sigma_xyz * std::sqrt(shrink);
+      sug.predicted_points.push_back(at);
+    }
     const Pose B = now_view * sug.camera_T_target.inverse();  // camera motion, as hec.motion's B
     const auto aa = B.q.canonical().to_axis_angle();
     sug.camera_rotation_axis = aa.axis;

@@ -4,7 +4,11 @@
 // are sampled around the recorded ones under the constraints of a real setup, and the one that
 // shrinks the predicted uncertainty of X the most wins. The prediction adds the hypothetical
 // frame's Gauss-Newton information J^T J to that of the recorded frames in the joint
-// refinement (hec.refine), at the current estimate of X and Y.
+// refinement (hec.refine), at the current estimate of X and Y. With a prior on X that the frames
+// agree with (CalibrationOptions::prior), the prediction is absolute: the frames' information
+// whitened by their noise plus the prior's, as refine_hand_eye_with_prior weighs them. With
+// working points (CalibrationOptions::points) each suggestion also predicts the accuracy there;
+// candidates are still scored by X's variance, of whose parts a point's error is made.
 //
 // Constraints: the target stays in view (in front of the camera, within the viewing distances,
 // off-axis and tilt angles already seen, plus a margin); the step from the nearest recorded pose
@@ -119,6 +123,7 @@ struct PoseSuggestion {
   Pose base_T_hand;
   Pose camera_T_target;                                     ///< predicted view of the target (when X is known)
   std::optional<CalibrationResult::Uncertainty> predicted;  ///< one sigma after recording it
+  std::vector<PointUncertainty> predicted_points;           ///< at CalibrationOptions::points, after recording it
   std::optional<Vector3<double>> camera_rotation_axis;  ///< of the camera motion from the current pose, camera frame
   int from_frame = 0;                                   ///< the nearest recorded frame (the step limit is kept to it)
   double step_rotation_deg = 0, step_translation = 0;   ///< from the current pose (last frame)

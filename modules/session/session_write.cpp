@@ -167,10 +167,25 @@ json uncertainty_json(const std::optional<CalibrationResult::Uncertainty>& u) {
           {"translation_xyz", vec3_json(u->translation_xyz)}};
 }
 
+json point_uncertainty_json(const std::vector<PointUncertainty>& points) {
+  json out = json::array();
+  for (const auto& p : points)
+    out.push_back({{"point", vec3_json(p.point)},
+                   {"sigma", p.sigma},
+                   {"sigma_xyz", vec3_json(p.sigma_xyz)},
+                   {"frame", "camera"}});
+  return out;
+}
+
+json prior_use_json(const CalibrationResult::PriorUse& p) {
+  return {{"used", p.used}, {"p_value", p.p_value}, {"rotation_deg", p.rotation_deg}, {"translation", p.translation}};
+}
+
 json suggestion_json(const PoseSuggestion& s) {
   json j = json::object();
   j["base_T_hand"] = pose_json(s.base_T_hand);
   j["predicted_uncertainty"] = uncertainty_json(s.predicted);
+  if (!s.predicted_points.empty()) j["predicted_point_uncertainty"] = point_uncertainty_json(s.predicted_points);
   j["camera_rotation_axis"] = s.camera_rotation_axis ? vec3_json(*s.camera_rotation_axis) : json(nullptr);
   j["instruction"] = s.instruction;
   j["from_frame"] = s.from_frame;
@@ -185,6 +200,9 @@ std::string next_pose_to_json(const NextPose& n, Setup setup, std::string_view l
   json j = json::object();
   if (!n.suggestions.empty()) j = suggestion_json(n.suggestions.front());
   j["current_uncertainty"] = uncertainty_json(n.current ? n.current->uncertainty : std::nullopt);
+  if (n.current && !n.current->point_uncertainty.empty())
+    j["current_point_uncertainty"] = point_uncertainty_json(n.current->point_uncertainty);
+  if (n.current && n.current->prior) j["prior"] = prior_use_json(*n.current->prior);
   j["basis"] = n.basis;
   if (n.basis != "information") j["generic_reason"] = n.generic_reason;
   j["current_frame"] = n.current_frame;
@@ -245,15 +263,6 @@ json frame_noise_json(const FrameNoise& n) {
           {"robot_translation", n.robot_translation_sigma}};
 }
 
-json point_uncertainty_json(const std::vector<PointUncertainty>& points) {
-  json out = json::array();
-  for (const auto& p : points)
-    out.push_back({{"point", vec3_json(p.point)},
-                   {"sigma", p.sigma},
-                   {"sigma_xyz", vec3_json(p.sigma_xyz)},
-                   {"frame", "camera"}});
-  return out;
-}
 }  // namespace
 
 namespace {
@@ -286,11 +295,7 @@ json result_object(const CalibrationResult& r, std::string_view length_unit, std
   if (r.X_covariance) doc["X_covariance"] = covariance_json(*r.X_covariance);
   if (r.frame_noise) doc["frame_noise"] = frame_noise_json(*r.frame_noise);
   if (!r.point_uncertainty.empty()) doc["point_uncertainty"] = point_uncertainty_json(r.point_uncertainty);
-  if (r.prior)
-    doc["prior"] = {{"used", r.prior->used},
-                    {"p_value", r.prior->p_value},
-                    {"rotation_deg", r.prior->rotation_deg},
-                    {"translation", r.prior->translation}};
+  if (r.prior) doc["prior"] = prior_use_json(*r.prior);
   doc["quality"] = quality_json(r.quality, session_path);
   if (r.input.checked || !r.input.readings.empty()) {
     // The input doctor's readings: the session as given first, then the best alternatives.

@@ -20,7 +20,7 @@ struct CalibrateArgs {
   std::string session_path;
   RequestArguments request;  // every field of the calibration request (hec.session)
   bool json = false, frames_table = false;
-  std::string output, prior_path, prior_spread;
+  std::string output;
 };
 
 std::string index_list(const std::vector<int>& v) {
@@ -128,17 +128,7 @@ void print_report(const Session& s, const std::string& path, const CalibrationRe
   }
 }
 
-void run(CalibrateArgs a) {
-  if (!a.prior_path.empty()) {
-    const std::string text = read_file(a.prior_path);
-    try {
-      (void)parse_stored_calibration(text);
-    } catch (const SessionError& e) {
-      throw Failure(exit_bad_input, a.prior_path + ": " + e.what());
-    }
-    a.request.json_texts["prior"] = text;
-  }
-  if (!a.prior_spread.empty()) a.request.json_texts["prior_spread"] = nlohmann::json(a.prior_spread).dump();
+void run(const CalibrateArgs& a) {
   const CalibrationRequest request = request_from_arguments(a.request, a.session_path);
   const Session s = load_session(a.session_path);
   ProgressPrinter progress;
@@ -146,7 +136,7 @@ void run(CalibrateArgs a) {
   try {
     r = calibrate_session(s, request, progress.callback());
   } catch (const RequestError& e) {
-    throw Failure(exit_usage, flag_name(e.field()) + ": " + a.session_path + ": " + e.message(flag_name));
+    throw request_failure(e, a.session_path);
   } catch (const CalibrationError& e) {
     throw cannot_calibrate(e, a.session_path, a.json);
   }
@@ -166,13 +156,7 @@ void add_calibrate_command(CLI::App& app) {
                                "Calibrate a session: robust pipeline (pre-selection, best pairs, RANSAC, refinement)");
   c->add_option("session", args->session_path, "Session file (hec-session JSON)")->required();
   add_request_options(c, args->request);
-  c->add_option("--prior", args->prior_path,
-                "A stored result (hec calibrate -o) as a prior on the transform: a short session after a re-mount")
-      ->type_name("RESULT");
-  c->add_option("--prior-spread", args->prior_spread,
-                "With --prior: the spread of a re-mount, 1 sigma per axis, added to the prior's covariance "
-                "(LENGTH in the session's unit or with mm/m; default none)")
-      ->type_name("ROT_DEG,LENGTH");
+  add_prior_options(c, args->request);
   c->add_flag("--json", args->json, "Print the result as JSON (docs/session-format.md) instead of the report");
   c->add_flag("--frames", args->frames_table, "Add the per-frame error table to the report");
   c->add_option("-o,--output", args->output, "Also write the result JSON to this file");

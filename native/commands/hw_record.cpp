@@ -15,6 +15,7 @@
 #include <fcntl.h>
 #include <filesystem>
 #include <fmt/core.h>
+#include <fmt/ranges.h>
 #include <memory>
 #include <mutex>
 #include <numbers>
@@ -30,6 +31,7 @@
 #include "hw/robot/robot_link.hpp"
 #include "hw/robot/sim_server.hpp"
 #include "hw_support.hpp"
+#include "../request_options.hpp"
 
 namespace hec::cli {
 namespace {
@@ -47,7 +49,8 @@ struct RecordArgs {
   int timeout_ms = 200, attempts = 5;
   // Guidance.
   bool guided = false, no_advice = false;
-  std::string until, tolerance, fulcrum = "auto";
+  std::string until, fulcrum = "auto";
+  RequestArguments request;  // the verdict's tolerance, working points and a prior (hec.session's request)
   double settle = 0.05, move_timeout = 60;
   // Continuous recording.
   bool stream = false;
@@ -159,6 +162,14 @@ Advice advise(const Session& s, const CalibrationOptions& cal, const GuidanceOpt
   return a;
 }
 
+/// The one-sigma length --until compares: at the working points (--point) the largest sigma
+/// there, else that of X's translation.
+double until_length(const CalibrationResult& r) {
+  double worst = 0;
+  for (const auto& p : r.point_uncertainty) worst = std::max(worst, p.sigma);
+  return r.point_uncertainty.empty() ? r.uncertainty->translation : worst;
+}
+
 /// --until is reached when the frames so far give X within both limits, and there are enough
 /// of them for that uncertainty itself to be known (no too_few_frames finding).
 bool within_until(const NextPose& next, const RotationLength& until) {
@@ -167,7 +178,7 @@ bool within_until(const NextPose& next, const RotationLength& until) {
   const bool too_few =
       std::any_of(findings.begin(), findings.end(), [](const QualityFinding& f) { return f.code == "too_few_frames"; });
   return !too_few && next.current->uncertainty->rotation_deg <= until.rotation_deg &&
-         next.current->uncertainty->translation <= until.length;
+         until_length(*next.current) <= until.length;
 }
 
 void print_advice(const Advice& a, const std::string& unit) {
@@ -179,8 +190,14 @@ void print_advice(const Advice& a, const std::string& unit) {
   if (n.current && n.current->uncertainty) {
     const auto& q = n.current->quality;
     const auto reasons = q.reasons();
-    fmt::print(stderr, "hec record:   verdict {}, 1 sigma {:.4f} deg, {:.4f} {}{}\n", to_string(q.verdict),
+    std::vector<std::string> notes;
+    if (!n.current->point_uncertainty.empty())
+      notes.push_back(fmt::format("{:.4f} {} at the working point{}", until_length(*n.current), unit,
+                                  n.current->point_uncertainty.size() > 1 ? "s, at worst" : ""));
+    if (n.current->prior) notes.push_back(n.current->prior->used ? "with the prior" : "the prior not used");
+    fmt::print(stderr, "hec record:   verdict {}, 1 sigma {:.4f} deg, {:.4f} {}{}{}\n", to_string(q.verdict),
                n.current->uncertainty->rotation_deg, n.current->uncertainty->translation, unit,
+               notes.empty() ? "" : fmt::format(" ({})", fmt::join(notes, "; ")),
                reasons.empty()
                    ? ""
                    : fmt::format(": {}{}", reasons.front(),
@@ -375,10 +392,10 @@ void run(const RecordArgs& a) {
 
   // Guidance settings (all lengths of the recorder are in mm).
   CalibrationOptions cal;
-  cal.tolerance = default_tolerance(s.length_unit);
-  if (!a.tolerance.empty()) {
-    const auto t = parse_rotation_length(a.tolerance, "--tolerance", s.length_unit);
-    cal.tolerance = {t.rotation_deg, t.length, s.length_unit, {}};
+  try {
+    cal = resolved_options(s, request_from_arguments(a.request, session_path.string()));
+  } catch (const RequestError& e) {
+    throw request_failure(e, session_path.string());
   }
   std::optional<RotationLength> until;
   if (!a.until.empty()) until = parse_rotation_length(a.until, "--until", s.length_unit);
@@ -694,8 +711,10 @@ void add_record_command(CLI::App& app) {
               "Drive the robot to each suggested next pose (inverse kinematics of the DH model), record, repeat; "
               "from the first estimate of X on (and, with --fulcrum auto, once the trocar point is found)");
   c->add_option("--until", args->until,
-                "Stop once the one-sigma uncertainty is within ROT_DEG,LENGTH (e.g. 0.05,0.3mm)");
-  c->add_option("--tolerance", args->tolerance, "Verdict tolerance ROT_DEG,LENGTH (default 0.1,1mm)");
+                "Stop once the one-sigma uncertainty is within ROT_DEG,LENGTH (e.g. 0.05,0.3mm); with --point, "
+                "LENGTH at the working points");
+  add_request_options(c, args->request, {"tolerance", "point", "point_tolerance"});
+  add_prior_options(c, args->request);
   c->add_option("--fulcrum", args->fulcrum, "Trocar point for the guidance: auto | none | x,y,z (base frame, mm)")
       ->capture_default_str();
   c->add_option("--settle", args->settle, "--guided: seconds to wait after the robot arrives")

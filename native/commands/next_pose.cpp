@@ -6,15 +6,16 @@
 #include <string>
 
 #include "commands.hpp"
-#include "../support.hpp"
+#include "../request_options.hpp"
 
 namespace hec::cli {
 namespace {
 
 struct NextPoseArgs {
   std::string session_path;
+  RequestArguments request;  // the verdict's tolerance, working points and a prior (hec.session's request)
   bool json = false;
-  std::string tolerance, max_step, fulcrum = "auto", target_point;
+  std::string max_step, fulcrum = "auto", target_point;
   double fulcrum_tolerance_mm = 2;
   int candidates = 3000;
   int trocar_frames = 0;
@@ -31,14 +32,22 @@ void print_uncertainty(const char* label, const std::optional<CalibrationResult:
     fmt::print("{}: not known yet\n", label);
 }
 
+/// The predicted accuracy at the working points (--point).
+void print_points(const char* indent, const std::vector<PointUncertainty>& points, const std::string& unit) {
+  for (const auto& p : points)
+    fmt::print("{}at the working point {}: {:.4f} {} (1 sigma)\n", indent, describe_point(p.point, " " + unit), p.sigma,
+               unit);
+}
+
 void run(const NextPoseArgs& a) {
+  const CalibrationRequest request = request_from_arguments(a.request, a.session_path);
   const Session s = load_session(a.session_path);
   const std::string& unit = s.length_unit;
   CalibrationOptions cal;
-  cal.tolerance = default_tolerance(unit);
-  if (!a.tolerance.empty()) {
-    const auto t = parse_rotation_length(a.tolerance, "--tolerance", unit);
-    cal.tolerance = {t.rotation_deg, t.length, unit, {}};
+  try {
+    cal = resolved_options(s, request);
+  } catch (const RequestError& e) {
+    throw request_failure(e, a.session_path);
   }
   GuidanceOptions g = guidance_options_for(s, a.fulcrum, a.target_point, a.fulcrum_tolerance_mm);
   if (!a.max_step.empty()) {
@@ -98,6 +107,7 @@ void run(const NextPoseArgs& a) {
   const PoseSuggestion& best = n.suggestions.front();
   fmt::print("\nNext pose, base_T_hand:\n{}", describe_pose(best.base_T_hand, unit, "  "));
   print_uncertainty("Predicted after recording it", best.predicted, unit);
+  print_points("  ", best.predicted_points, unit);
   fmt::print("\n{}\n", best.instruction);
   if (n.suggestions.size() > 1) {
     fmt::print("\nAlternatives (if the pose above cannot be reached):\n");
@@ -119,8 +129,8 @@ void add_next_pose_command(CLI::App& app) {
                                "The robot pose to record next: largest predicted gain in accuracy, target in view");
   c->add_option("session", args->session_path, "Session file (hec-session JSON)")->required();
   c->add_flag("--json", args->json, "Print the suggestion as JSON (docs/cli.md) instead of the text");
-  c->add_option("--tolerance", args->tolerance,
-                "Tolerance ROT_DEG,LENGTH that weighs rotation against translation (default 0.1,1mm)");
+  add_request_options(c, args->request, {"tolerance", "point", "point_tolerance"});
+  add_prior_options(c, args->request);
   c->add_option("--max-step", args->max_step,
                 "Largest step DEG,LENGTH from the nearest recorded pose (default: the span of the session)");
   c->add_option("--fulcrum", args->fulcrum,

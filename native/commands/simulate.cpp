@@ -70,13 +70,20 @@ void write_stream(const SimulateArgs& a) {
              sim.spike_samples.size());
 }
 
+/// The camera X moved as --remount ROT_DEG,LENGTH says (random directions from the seed).
+Pose remounted_by(const std::string& remount, const Pose& X, std::uint64_t seed) {
+  const RotationLength r = parse_rotation_length(remount, "--remount", "mm");
+  return remounted(X, r.rotation_deg, r.length, seed);
+}
+
 /// `--scenario`: the poor start session of a guidance scenario (hec.simulate), with its truth.
 void write_scenario(const SimulateArgs& a) {
   const bool trocar = a.scenario == "trocar";
   const int frames = a.frames_given ? a.o.frames : 6;
   if (frames < 3 || frames > 1000) throw Failure(exit_usage, "--frames must be 3 to 1000 with --scenario");
-  const GuidanceScenario g =
+  GuidanceScenario g =
       guidance_scenario(trocar ? GuidanceScenarioKind::trocar : GuidanceScenarioKind::free_robot, a.o.seed, frames);
+  if (!a.remount.empty()) g.hand_T_camera = remounted_by(a.remount, g.hand_T_camera, a.o.seed);
   Session s;
   s.length_unit = "mm";
   s.setup = g.setup;
@@ -121,11 +128,9 @@ void run(SimulateArgs a) {
   progress("simulate", 0.0);
   if (!a.remount.empty()) {
     // The default camera of the mode, then moved as a re-mount moves it.
-    const RotationLength r = parse_rotation_length(a.remount, "--remount", "mm");
     SimulationOptions first = a.o;
     first.frames = 2;
-    a.o.hand_T_camera =
-        remounted(a.o.hand_T_camera.value_or(simulate(first).hand_T_camera), r.rotation_deg, r.length, a.o.seed);
+    a.o.hand_T_camera = remounted_by(a.remount, a.o.hand_T_camera.value_or(simulate(first).hand_T_camera), a.o.seed);
   }
   const SimulatedSession sim = simulate(a.o);
   Session s;
@@ -203,7 +208,8 @@ void add_simulate_command(CLI::App& app) {
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   c->add_option("--remount", args->remount,
-                "The camera re-mounted: the mode's hand_T_camera turned by ROT_DEG about a random axis and moved by "
+                "The camera re-mounted: the mode's (or scenario's) hand_T_camera turned by ROT_DEG about a random axis "
+                "and moved by "
                 "LENGTH (mm) in a random direction (from --seed)")
       ->type_name("ROT_DEG,LENGTH");
   c->add_option("--cone-half-angle", o.cone_half_angle_deg, "Cone mode: half-angle of the rotation axes' cone [deg]")

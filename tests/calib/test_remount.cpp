@@ -6,6 +6,7 @@
 #include <doctest/doctest.h>
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -187,83 +188,24 @@ TEST_CASE("check: a long session of new frames is checked too, its spikes named"
   CHECK_FALSE(check_calibration(s.calibration, moved.frames, {}).consistent);
 }
 
-namespace {
-/// X moved by a re-mount drawn from the spread: per axis N(0, rotation_sigma_deg) of the rotation
-/// vector and N(0, translation_sigma) of the translation, in X's parent frame.
-Pose remount_drawn(const Pose& X, double rotation_sigma_deg, double translation_sigma, unsigned seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> n;
-  const Vector3<double> r(n(rng), n(rng), n(rng)), t(n(rng), n(rng), n(rng));
-  return {(Quat::from_rotation_vector(r * rotation_sigma_deg * rad) * X.q).normalized(), X.t + t * translation_sigma};
-}
-
-/// A short, poorly spread session after the re-mount: 6 frames, rotation axes in a 5-degree cone.
-SimulatedSession short_session(const Pose& X_now, unsigned seed) {
-  SimulationOptions o;
-  o.mode = SimulationMode::cone;
-  o.frames = 6;
-  o.seed = seed;
-  o.cone_half_angle_deg = 5;
-  o.hand_T_camera = X_now;
-  return simulate(o);
-}
-
-CalibrationOptions with_prior(const StoredCalibration& stored, double spread_deg, double spread_mm) {
-  CalibrationOptions o = mm_options();
-  Eigen::Matrix<double, 6, 6> C = stored.X_covariance;
-  for (int k = 0; k < 3; ++k) {
-    C(k, k) += (spread_deg * rad) * (spread_deg * rad);
-    C(3 + k, 3 + k) += spread_mm * spread_mm;
-  }
-  o.prior = CalibrationOptions::Prior{XPrior{stored.X, C}, stored.noise, 0.01};
-  return o;
-}
-}  // namespace
-
 TEST_CASE(
     "prior: a short, poorly spread session after a re-mount is better with the stored X than without, sigma honest") {
   // 30 re-mounts drawn from a spread of 0.15 deg and 0.75 mm per axis; each new session 6 frames
   // about axes in a 5-degree cone. Errors against the new truth: the frames alone, the stored X
   // alone, and both.
-  const int trials = 30;
-  std::vector<double> rot_data, rot_stored, rot_fused, tr_data, tr_stored, tr_fused, z_rot, z_tr;
-  int used = 0;
-  for (int k = 0; k < trials; ++k) {
-    const Stored s = stored_calibration(30, 2000 + unsigned(k), Setup::eye_in_hand);
-    const Pose X_now = remount_drawn(s.truth.truth_X(), 0.15, 0.75, 2100 + unsigned(k));
-    const SimulatedSession fresh = short_session(X_now, 2200 + unsigned(k));
-    const CalibrationResult alone = calibrate(fresh.frames, fresh.setup, mm_options());
-    const CalibrationResult fused = calibrate(fresh.frames, fresh.setup, with_prior(s.calibration, 0.15, 0.75));
-    REQUIRE(fused.prior);
-    used += fused.prior->used;
-    REQUIRE(fused.uncertainty);
-    rot_data.push_back(hec::testing::rotation_error_deg(alone.X, X_now));
-    rot_stored.push_back(hec::testing::rotation_error_deg(s.calibration.X, X_now));
-    rot_fused.push_back(hec::testing::rotation_error_deg(fused.X, X_now));
-    tr_data.push_back(hec::testing::translation_error(alone.X, X_now));
-    tr_stored.push_back(hec::testing::translation_error(s.calibration.X, X_now));
-    tr_fused.push_back(hec::testing::translation_error(fused.X, X_now));
-    z_rot.push_back(rot_fused.back() / fused.uncertainty->rotation_deg);
-    z_tr.push_back(tr_fused.back() / fused.uncertainty->translation);
-  }
-  auto rms = [](const std::vector<double>& v) {
-    double s = 0;
-    for (double x : v) s += x * x;
-    return std::sqrt(s / double(v.size()));
-  };
+  const PriorBenefit b = prior_benefit(30, 2000);
   std::printf(
       "prior: rotation error RMS frames alone %.4f, stored X %.4f, both %.4f deg; translation %.3f, %.3f, %.3f mm; "
       "error / sigma %.2f, %.2f; prior used %d of %d\n",
-      rms(rot_data), rms(rot_stored), rms(rot_fused), rms(tr_data), rms(tr_stored), rms(tr_fused), rms(z_rot),
-      rms(z_tr), used, trials);
-  CHECK(used >= trials - 1);
-  CHECK(rms(rot_fused) <= 1.05 * std::min(rms(rot_data), rms(rot_stored)));
-  CHECK(rms(tr_fused) <= 1.05 * std::min(rms(tr_data), rms(tr_stored)));
-  CHECK(rms(tr_fused) < 0.8 * rms(tr_data));
-  CHECK(rms(z_rot) > 0.6);
-  CHECK(rms(z_rot) < 1.5);
-  CHECK(rms(z_tr) > 0.6);
-  CHECK(rms(z_tr) < 1.5);
+      b.rot_data, b.rot_stored, b.rot_fused, b.tr_data, b.tr_stored, b.tr_fused, b.z_rot, b.z_tr, b.used, b.trials);
+  CHECK(b.used >= b.trials - 1);
+  CHECK(b.rot_fused <= 1.05 * std::min(b.rot_data, b.rot_stored));
+  CHECK(b.tr_fused <= 1.05 * std::min(b.tr_data, b.tr_stored));
+  CHECK(b.tr_fused < 0.8 * b.tr_data);
+  CHECK(b.z_rot > 0.6);
+  CHECK(b.z_rot < 1.5);
+  CHECK(b.z_tr > 0.6);
+  CHECK(b.z_tr < 1.5);
 }
 
 TEST_CASE("prior: a wrong prior is named and not followed") {
@@ -287,4 +229,92 @@ TEST_CASE("prior: a wrong prior is named and not followed") {
     }
   }
   CHECK(named >= trials - 1);
+}
+
+TEST_CASE("next pose with a prior: the predicted uncertainty, and at the working point, is what recording it gives" *
+          doctest::test_suite("study")) {
+  // The simulated endoscope re-mounted (spread 0.15 deg, 0.75 mm per axis), its stored X as the
+  // prior; three steps from the poor start session, each suggestion recorded and calibrated.
+  std::vector<double> ratio_r, ratio_t, ratio_p;
+  int used = 0, steps = 0;
+  const Vector3<double> point(0, 0, 100);
+  for (unsigned seed = 1; seed <= 10; ++seed) {
+    GuidanceScenario g = guidance_scenario(GuidanceScenarioKind::trocar, 5000 + seed, 6, 10.0);
+    CalibrationOptions cal = mm_options();
+    cal.prior = endoscope_prior(g.hand_T_camera, 5100 + seed, 0.15, 0.75);
+    cal.points = {point};
+    g.hand_T_camera = remount_drawn(g.hand_T_camera, 0.15, 0.75, 5200 + seed);
+    auto frames = hec::testing::start_frames(g);
+    GuidanceOptions go;
+    go.target_point = g.target_point;
+    go.alternatives = 0;
+    go.candidates = 500;
+    for (int step = 0; step < 3; ++step) {
+      const NextPose n = suggest_next_pose(frames, g.setup, cal, go);
+      REQUIRE(n.current);
+      REQUIRE(n.current->prior);
+      const PoseSuggestion& s = n.suggestions.front();
+      REQUIRE(s.predicted);
+      REQUIRE(s.predicted_points.size() == 1);
+      frames.push_back(observe(g, s.base_T_hand, static_cast<int>(frames.size())));
+      const CalibrationResult r = calibrate(frames, g.setup, cal);
+      REQUIRE(r.uncertainty);
+      REQUIRE(r.point_uncertainty.size() == 1);
+      ++steps;
+      used += n.current->prior->used && r.prior && r.prior->used;
+      ratio_r.push_back(s.predicted->rotation_deg / r.uncertainty->rotation_deg);
+      ratio_t.push_back(s.predicted->translation / r.uncertainty->translation);
+      ratio_p.push_back(s.predicted_points[0].sigma / r.point_uncertainty[0].sigma);
+    }
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  std::printf(
+      "next pose with a prior: predicted / obtained, median of %d steps: rotation %.3f, translation %.3f, "
+      "at the point %.3f; prior used in %d\n",
+      steps, median(ratio_r), median(ratio_t), median(ratio_p), used);
+  CHECK(used >= steps - 2);
+  for (const auto* v : {&ratio_r, &ratio_t, &ratio_p}) {
+    CHECK(median(*v) > 0.8);
+    CHECK(median(*v) < 1.25);
+  }
+}
+
+TEST_CASE("next pose at a working point: the sigma it predicts there is what recording the pose gives" *
+          doctest::test_suite("study")) {
+  // Without a prior the prediction scales the calibration's covariance at the point by the model's
+  // shrinking; after recording, the calibration's own sigma there (its residuals' scale).
+  std::vector<double> ratio;
+  for (const auto kind : {GuidanceScenarioKind::free_robot, GuidanceScenarioKind::trocar}) {
+    for (unsigned seed = 1; seed <= 10; ++seed) {
+      const GuidanceScenario g = guidance_scenario(kind, 5300 + seed);
+      CalibrationOptions cal = mm_options();
+      cal.points = {Vector3<double>(0, 0, 150), Vector3<double>(30, -20, 400)};
+      GuidanceOptions go;
+      go.target_point = g.target_point;
+      go.alternatives = 0;
+      go.candidates = 500;
+      auto frames = hec::testing::start_frames(g);
+      for (int step = 0; step < 3; ++step) {
+        const PoseSuggestion s = suggest_next_pose(frames, g.setup, cal, go).suggestions.front();
+        REQUIRE(s.predicted_points.size() == 2);
+        frames.push_back(observe(g, s.base_T_hand, static_cast<int>(frames.size())));
+        const CalibrationResult r = calibrate(frames, g.setup, cal);
+        REQUIRE(r.point_uncertainty.size() == 2);
+        for (std::size_t k = 0; k < 2; ++k) {
+          CHECK(s.predicted_points[k].point == cal.points[k]);
+          ratio.push_back(s.predicted_points[k].sigma / r.point_uncertainty[k].sigma);
+        }
+      }
+    }
+  }
+  std::sort(ratio.begin(), ratio.end());
+  std::printf(
+      "next pose at working points: predicted / obtained sigma there, median of %zu: %.3f (quartiles %.3f, "
+      "%.3f)\n",
+      ratio.size(), ratio[ratio.size() / 2], ratio[ratio.size() / 4], ratio[3 * ratio.size() / 4]);
+  CHECK(ratio[ratio.size() / 2] > 0.7);
+  CHECK(ratio[ratio.size() / 2] < 1.4);
 }

@@ -225,6 +225,40 @@ TEST_CASE("guided simulated recording: advice after every frame, --until reached
   CHECK(c.rotation_error_deg <= 3 * sr);
   CHECK(c.translation_error <= 3 * st);
   check_stored_corners(c.session);
+
+  // Before the next operation: a guided re-calibration with the stored result as the prior and
+  // --until at a working point 100 mm in front of the camera.
+  const fs::path again = fresh_dir("guided-prior");
+  const int rec2 = wait_for(spawn({hec_bin,
+                                   "record",
+                                   "--simulate",
+                                   "--guided",
+                                   "--prior",
+                                   (dir / "result.json").string(),
+                                   "--prior-spread",
+                                   "0.15,0.75",
+                                   "--point",
+                                   "0,0,100",
+                                   "--until",
+                                   "0.03,0.3",
+                                   "--frames",
+                                   "45",
+                                   "--joint-speed",
+                                   "300",
+                                   "--seed",
+                                   "4",
+                                   "-o",
+                                   (again / "rec").string()},
+                                  (again / "record.log").string()));
+  const std::string log2 = hec::testing::slurp(again / "record.log");
+  INFO(log2);
+  REQUIRE(rec2 == 0);
+  CHECK(log2.find("mm at the working point; with the prior)") != std::string::npos);
+  CHECK(log2.find("the uncertainty is within --until (0.03 deg, 0.3 mm): done") != std::string::npos);
+  const auto s2 = try_read(again / "rec" / "session.json");
+  REQUIRE(s2);
+  MESSAGE("guided with the prior: " << (*s2)["frames"].size() << " frames");
+  CHECK((*s2)["frames"].size() < 45);
 }
 
 TEST_CASE("stream recording: robot stream and timed images; calibrate finds the simulated camera latency; resumable") {

@@ -941,4 +941,36 @@ TEST_CASE("check: a stored result against new frames, exit 0 when consistent and
   const Run e6 = run_hec("calibrate " + quoted(old_session) + " --point-tolerance 1mm");
   CHECK(e6.status == 1);
   CHECK(e6.err.find("--point-tolerance: needs a working point (--point)") != std::string::npos);
+
+  // next-pose takes the same prior and working point: it starts from the fused estimate and
+  // predicts the accuracy at the point after the suggested frame.
+  const std::string prior_args = " --prior " + quoted(result) + " --prior-spread 0.15,0.75mm --point 0,0,200";
+  const Run np = run_hec("next-pose " + quoted(short_session) + " --json" + prior_args);
+  REQUIRE_MESSAGE(np.status == 0, np.err);
+  const json n = json::parse(np.out);
+  CHECK(n["prior"]["used"] == true);
+  CHECK(n["current_uncertainty"]["translation"].get<double>() ==
+        doctest::Approx(with["uncertainty"]["translation"].get<double>()).epsilon(1e-6));
+  REQUIRE(n["current_point_uncertainty"].size() == 1);
+  REQUIRE(n["predicted_point_uncertainty"].size() == 1);
+  CHECK(n["predicted_point_uncertainty"][0]["point"][2] == 200.0);
+  CHECK(n["predicted_point_uncertainty"][0]["sigma"].get<double>() <
+        n["current_point_uncertainty"][0]["sigma"].get<double>());
+  const json n_alone = json::parse(run_hec("next-pose " + quoted(short_session) + " --json --point 0,0,200").out);
+  CHECK(n_alone.count("prior") == 0);
+  CHECK(n_alone["current_point_uncertainty"][0]["sigma"].get<double>() >
+        n["current_point_uncertainty"][0]["sigma"].get<double>());
+  const Run np_text = run_hec("next-pose " + quoted(short_session) + prior_args);
+  CHECK(np_text.out.find("the stored hand_T_camera entered as a prior") != std::string::npos);
+  CHECK(np_text.out.find("  at the working point 200 mm in front of the camera: ") != std::string::npos);
+  const Run np1 = run_hec("next-pose " + quoted(short_session) + " --prior " + quoted(tmp("check-no-x.json")));
+  CHECK(np1.status == 2);
+  CHECK(np1.err.find("check-no-x.json: hand_T_camera") != std::string::npos);
+  const Run np2 = run_hec("next-pose " + quoted(short_session) + " --point-tolerance 1mm");
+  CHECK(np2.status == 1);
+  CHECK(np2.err.find("--point-tolerance: needs a working point (--point)") != std::string::npos);
+  const Run np3 = run_hec("next-pose " + quoted(other_setup) + " --prior " + quoted(result));
+  CHECK(np3.status == 1);
+  CHECK(np3.err.find("--prior") != std::string::npos);
+  CHECK(np3.err.find("eye-to-hand") != std::string::npos);
 }
