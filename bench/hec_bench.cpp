@@ -631,6 +631,10 @@ bench::RemountStudyOptions remount_options(const Options& opt) {
   bench::RemountStudyOptions r;
   r.trials = opt.quick ? 40 : 400;
   if (opt.quick) r.recalibration_seeds = 4;
+  r.aesop_seeds = opt.quick ? 2 : 8;
+  r.cli = opt.cli;
+  r.work = (fs::path(opt.data_dir) / "work").string();
+  fs::create_directories(r.work);
   return r;
 }
 

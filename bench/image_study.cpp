@@ -1,6 +1,7 @@
 // The image-criterion study of hec_bench (image_study.hpp).
 #include "image_study.hpp"
 #include "stats.hpp"
+#include "text.hpp"
 
 #include <fmt/core.h>
 
@@ -29,15 +30,6 @@ namespace {
 
 namespace fs = std::filesystem;
 constexpr double nan_v = std::numeric_limits<double>::quiet_NaN();
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-std::string fixed(double v, int digits) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, digits) : "—"; }
 
 constexpr double deg = std::numbers::pi / 180;  ///< radians per degree
 

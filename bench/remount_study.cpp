@@ -1,6 +1,7 @@
 // Re-mount study (see remount_study.hpp).
 #include "remount_study.hpp"
 #include "stats.hpp"
+#include "text.hpp"
 #include "support/remount.hpp"
 
 #include <fmt/core.h>
@@ -8,6 +9,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
@@ -85,6 +88,98 @@ Recalibration guided_recalibration(const GuidanceScenario& g, const std::optiona
     frames.push_back(observe(g, n.suggestions.front().base_T_hand, static_cast<int>(frames.size())));
   }
   return out;
+}
+
+/// One guided recording on the simulated AESOP, calibrated as hec calibrate would (with the
+/// prior when given): frames recorded, and the error of X over its reported sigma.
+struct AesopRun {
+  bool ok = false;
+  int frames = 0;
+  double rot_err = 0, tr_err = 0, rot_sigma = 0, tr_sigma = 0;
+};
+
+AesopRun aesop_outcome(const std::string& dir, const std::string& prior_text) {
+  AesopRun out;
+  try {
+    const Session s = parse_session(slurp(dir + "/session.json"));
+    if (!s.ground_truth) return out;
+    const std::string request_text =
+        prior_text.empty() ? "{}" : "{\"prior\": " + prior_text + ", \"prior_spread\": \"0.15,0.75mm\"}";
+    const CalibrationResult r = calibrate_session(s, calibration_request_from_json(request_text));
+    if (!r.uncertainty) return out;
+    out.ok = true;
+    out.frames = int(s.frames.size());
+    out.rot_err = angle_between(r.X.q, s.ground_truth->X.q) / deg;
+    out.tr_err = (r.X.t - s.ground_truth->X.t).norm();
+    out.rot_sigma = r.uncertainty->rotation_deg;
+    out.tr_sigma = r.uncertainty->translation;
+  } catch (const std::exception&) {
+  }
+  return out;
+}
+
+/// Re-calibrations of the simulated AESOP after a re-mount: a stored calibration from a guided
+/// recording of 25 frames, then the camera head re-mounted (0.2 deg, 1 mm) and a new guided
+/// recording until --until 0.05,0.3, with and without the stored result as the prior (the two
+/// run side by side). The markdown section, and the median frames with and without.
+std::string aesop_recalibration(const RemountStudyOptions& o, double& frames_with, double& frames_without) {
+  namespace fs = std::filesystem;
+  std::vector<double> need[2], zr[2], zt[2], saved;
+  int failed = 0;
+  const std::string common = "record --simulate --guided --joint-speed 300 --frames 40";
+  for (int k = 1; k <= o.aesop_seeds; ++k) {
+    const std::string stored = fmt::format("{}/aesop-stored-{}", o.work, k);
+    const std::string runs[2] = {fmt::format("{}/aesop-plain-{}", o.work, k),
+                                 fmt::format("{}/aesop-prior-{}", o.work, k)};
+    for (const auto& d : {stored, runs[0], runs[1]}) fs::remove_all(d);
+    const std::string first = fmt::format(
+        "'{0}' record --simulate --guided --joint-speed 300 --frames 25 --seed {1} -o '{2}' > '{2}.log' 2>&1 && "
+        "'{0}' calibrate '{2}/session.json' -o '{2}.json' > /dev/null 2>&1",
+        o.cli, k, stored);
+    if (std::system(first.c_str()) != 0) {
+      ++failed;
+      continue;
+    }
+    const std::string again = fmt::format(
+        "'{0}' {1} --remount 0.2,1 --until 0.05,0.3 --seed {2} -o '{3}' > '{3}.log' 2>&1 & "
+        "'{0}' {1} --remount 0.2,1 --until 0.05,0.3 --seed {2} --prior '{4}.json' --prior-spread 0.15,0.75 -o '{5}' "
+        "> '{5}.log' 2>&1 & wait",
+        o.cli, common, 100 + k, runs[0], stored, runs[1]);
+    if (std::system(again.c_str()) != 0) {
+      ++failed;
+      continue;
+    }
+    const std::string prior_text = slurp(stored + ".json");
+    const AesopRun r[2] = {aesop_outcome(runs[0], ""), aesop_outcome(runs[1], prior_text)};
+    if (!r[0].ok || !r[1].ok) {
+      ++failed;
+      continue;
+    }
+    for (int with = 0; with < 2; ++with) {
+      need[with].push_back(r[with].frames);
+      zr[with].push_back(r[with].rot_err / r[with].rot_sigma);
+      zt[with].push_back(r[with].tr_err / r[with].tr_sigma);
+    }
+    saved.push_back(r[0].frames - r[1].frames);
+    fmt::print("  AESOP re-calibration seed {}: {} frames without the prior, {} with it\n", k, r[0].frames,
+               r[1].frames);
+  }
+  frames_without = median(need[0]);
+  frames_with = median(need[1]);
+  return fmt::format(
+      "\nOn the simulated AESOP (`hec record --simulate --guided`: the DH model driven over its serial protocol, the "
+      "synthetic camera's images, chessboard detection and PnP): a stored calibration from a guided recording of 25 "
+      "frames (seed k), then the camera head re-mounted by 0.2 deg and 1 mm (`--remount 0.2,1`) and a new guided "
+      "recording (seed 100 + k) until `--until 0.05,0.3`, without and with `--prior STORED --prior-spread "
+      "0.15,0.75`; {} re-mounts{}. Frames recorded (including those before the first estimate):\n\n"
+      "| | frames (median) | mean | error / sigma of the final calibration (RMS): rotation | translation |\n"
+      "|---|---|---|---|---|\n"
+      "| without the prior | {:g} | {:.1f} | {:.2f} | {:.2f} |\n"
+      "| with the prior | {:g} | {:.1f} | {:.2f} | {:.2f} |\n\n"
+      "Frames saved per re-mount: mean {:.2f} (paired sign-flip p = {:.3g}).\n",
+      need[0].size(), failed ? fmt::format(" ({} runs failed and are left out)", failed) : "", frames_without,
+      mean(need[0]), rms(zr[0]), rms(zt[0]), frames_with, mean(need[1]), rms(zr[1]), rms(zt[1]), mean(saved),
+      sign_flip_p(saved));
 }
 
 }  // namespace
@@ -208,6 +303,8 @@ RemountStudyResult run_remount_study(const RemountStudyOptions& opt) {
       opt.recalibration_seeds, target.max_added, frames_without, mean(need[0]), reached[0], opt.recalibration_seeds,
       rms(zr[0]), rms(zt[0]), frames_with, mean(need[1]), reached[1], opt.recalibration_seeds, rms(zr[1]), rms(zt[1]),
       used, reached[1], mean(saved), sign_flip_p(saved));
+  double aesop_with = 0, aesop_without = 0;
+  if (opt.aesop_seeds > 0 && !opt.cli.empty()) md += aesop_recalibration(opt, aesop_with, aesop_without);
   out.markdown = md;
   out.targets.push_back({"check: false alarms at alpha 0.05 (worst row)", pct(worst_fa), worst_fa <= 0.065});
   out.targets.push_back(
@@ -227,6 +324,10 @@ RemountStudyResult run_remount_study(const RemountStudyOptions& opt) {
       {"guided re-calibration: fewer frames to 0.05 deg, 0.3 mm with the prior (median)",
        fmt::format("{:g} with, {:g} without (mean saved {:.2f})", frames_with, frames_without, mean(saved)),
        frames_with < frames_without && mean(saved) > 0});
+  if (opt.aesop_seeds > 0 && !opt.cli.empty())
+    out.targets.push_back({"guided re-calibration of the simulated AESOP: fewer frames with the prior (median)",
+                           fmt::format("{:g} with, {:g} without", aesop_with, aesop_without),
+                           aesop_with < aesop_without});
   return out;
 }
 

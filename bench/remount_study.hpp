@@ -15,6 +15,10 @@ struct RemountStudyOptions {
   int recalibration_seeds = 20;      ///< re-mounts of the guided re-calibration
   int recalibration_max_added = 30;  ///< frames it adds at most
   int recalibration_candidates = 1000;
+  /// Re-calibrations on the simulated AESOP (`hec record --simulate --guided`, real images of
+  /// the synthetic camera) with and without the prior; 0: none. They need the tool and a folder.
+  int aesop_seeds = 8;
+  std::string cli, work;
 };
 
 /// What a guided re-calibration must reach: at most max_added frames, next-pose's candidates,

@@ -1,6 +1,7 @@
 // Stream study (see stream_study.hpp).
 #include "stream_study.hpp"
 #include "stats.hpp"
+#include "text.hpp"
 #include "support/ethz_asl.hpp"
 
 #include <fmt/core.h>
@@ -23,15 +24,6 @@ namespace hec::bench {
 namespace {
 
 constexpr double nan_v = std::numeric_limits<double>::quiet_NaN();
-
-std::string fixed(double v, int digits) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, digits) : "—"; }
-
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 /// The nearest stream sample within max_dt (what pairing by time stamp gives), or none.
 std::optional<Pose> nearest_sample(const std::vector<StreamSample>& stream, double t, double max_dt) {

@@ -68,7 +68,10 @@ SimRobot::SimRobot(const SimRobotOptions& options)
     }
     if (best == 0) break;
   }
-  hand_T_camera_ = sim.hand_T_camera.to_matrix();
+  hand_T_camera_ = (options.remount_deg > 0 || options.remount_mm > 0
+                        ? remounted(sim.hand_T_camera, options.remount_deg, options.remount_mm, options.seed + 7919)
+                        : sim.hand_T_camera)
+                       .to_matrix();
   Eigen::Matrix4d target_T_board = Eigen::Matrix4d::Identity();
   target_T_board(0, 3) = -options.board_centre_x;
   target_T_board(1, 3) = -options.board_centre_y;

@@ -30,6 +30,9 @@ struct SimRobotOptions {
   double board_centre_x = 40.0, board_centre_y = 25.0;
   double joint_speed_deg = 30;  ///< commanded motion: speed of the revolute joints [deg/s]
   double slide_speed_mm = 30;   ///< commanded motion: speed of joint 1 [mm/s]
+  /// The camera head re-mounted: hand_T_camera turned by remount_deg about a random axis and
+  /// moved by remount_mm in a random direction (hec::remounted, from the seed); 0, 0: as is.
+  double remount_deg = 0, remount_mm = 0;
 };
 
 /// Deterministic for a given seed: the recorder's synthetic camera builds the same robot to know

@@ -31,6 +31,7 @@
 #include "hw/robot/robot_link.hpp"
 #include "hw/robot/sim_server.hpp"
 #include "hw_support.hpp"
+#include "sim_remount.hpp"
 #include "../request_options.hpp"
 
 namespace hec::cli {
@@ -51,6 +52,7 @@ struct RecordArgs {
   bool guided = false, no_advice = false;
   std::string until, fulcrum = "auto";
   RequestArguments request;  // the verdict's tolerance, working points and a prior (hec.session's request)
+  std::string sim_remount;   // --remount ROT_DEG,LENGTH of the simulated robot
   double settle = 0.05, move_timeout = 60;
   // Continuous recording.
   bool stream = false;
@@ -353,6 +355,8 @@ void run(const RecordArgs& a) {
     throw Failure(exit_usage, "--no-advice leaves nothing to guide by: drop it, or --guided and --until");
   if (a.stream && (a.guided || !a.until.empty()))
     throw Failure(exit_usage, "--stream records continuously; --guided and --until work frame by frame: drop one");
+  if (!a.sim_remount.empty() && !a.simulate)
+    throw Failure(exit_usage, "--remount re-mounts the simulated robot's camera: with --simulate");
   if (a.camera_latency_ms != 0 && !(a.simulate || a.camera == "sim"))
     throw Failure(exit_usage,
                   "--camera-latency-ms simulates a latency of the synthetic camera: with --simulate or --camera sim");
@@ -402,6 +406,7 @@ void run(const RecordArgs& a) {
 
   // The robot: a serial device, or the simulator on its own pseudo-terminal in this process.
   hw::SimRobotOptions sim_options = a.sim;
+  apply_remount(a.sim_remount, sim_options);
   sim_options.board_centre_x = 0.5 * (spec.cols - 1) * spec.square;
   sim_options.board_centre_y = 0.5 * (spec.rows - 1) * spec.square;
   std::unique_ptr<hw::SimRobot> sim_robot;
@@ -703,6 +708,10 @@ void add_record_command(CLI::App& app) {
   c->add_option("--joint-noise-mm", args->sim.joint_noise_mm, "Simulator std dev of joint 1 readings [mm] (--simulate)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  c->add_option("--remount", args->sim_remount,
+                "Simulator camera head re-mounted by ROT_DEG about a random axis and LENGTH (mm) in a random "
+                "direction, from --seed (--simulate)")
+      ->type_name("ROT_DEG,LENGTH");
   c->add_option("--joint-speed", args->sim.joint_speed_deg,
                 "Simulator joint speed of commanded motions [deg/s] (--simulate)")
       ->check(CLI::PositiveNumber)

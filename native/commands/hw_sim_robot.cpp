@@ -12,7 +12,7 @@
 
 #include "commands.hpp"
 #include "hw/robot/sim_server.hpp"
-#include "../support.hpp"
+#include "sim_remount.hpp"
 
 namespace hec::cli {
 namespace {
@@ -24,6 +24,7 @@ extern "C" void on_stop_signal(int) { stop_requested.store(true); }
 struct SimRobotArgs {
   std::string link;
   hw::SimRobotOptions o;
+  std::string remount;  ///< ROT_DEG,LENGTH
   int cols = 9, rows = 6;
   double square = 10;
 };
@@ -36,6 +37,7 @@ void run(const SimRobotArgs& a) {
     throw Failure(exit_usage, fmt::format("--link {}: exists and is not a symlink; not replacing it", a.link));
   }
   hw::SimRobotOptions o = a.o;
+  apply_remount(a.remount, o);
   // The target point the simulated endoscope looks at: the board's centre.
   o.board_centre_x = 0.5 * (a.cols - 1) * a.square;
   o.board_centre_y = 0.5 * (a.rows - 1) * a.square;
@@ -90,6 +92,10 @@ void add_sim_robot_command(CLI::App& app) {
   c->add_option("--slide-speed", o.slide_speed_mm, "Speed of commanded motions, joint 1 [mm/s]")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  c->add_option("--remount", args->remount,
+                "The camera head re-mounted: hand_T_camera turned by ROT_DEG about a random axis and moved by LENGTH "
+                "(mm) in a random direction (from --seed)")
+      ->type_name("ROT_DEG,LENGTH");
   c->add_option("--cols", args->cols, "Board the simulated camera looks at: inner corners per row")
       ->check(CLI::Range(2, 100))
       ->capture_default_str();
