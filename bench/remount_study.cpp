@@ -171,7 +171,8 @@ std::string aesop_recalibration(const RemountStudyOptions& o, double& frames_wit
       "synthetic camera's images, chessboard detection and PnP): a stored calibration from a guided recording of 25 "
       "frames (seed k), then the camera head re-mounted by 0.2 deg and 1 mm (`--remount 0.2,1`) and a new guided "
       "recording (seed 100 + k) until `--until 0.05,0.3`, without and with `--prior STORED --prior-spread "
-      "0.15,0.75`; {} re-mounts{}. Frames recorded (including those before the first estimate):\n\n"
+      "0.15,0.75`; {} re-mounts{}. The recorder runs in real time, so a rerun differs frame by frame. Frames "
+      "recorded (including those before the first estimate):\n\n"
       "| | frames (median) | mean | error / sigma of the final calibration (RMS): rotation | translation |\n"
       "|---|---|---|---|---|\n"
       "| without the prior | {:g} | {:.1f} | {:.2f} | {:.2f} |\n"
@@ -289,7 +290,8 @@ RemountStudyResult run_remount_study(const RemountStudyOptions& opt) {
   std::vector<double> saved;
   for (std::size_t k = 0; k < need[0].size(); ++k) saved.push_back(need[0][k] - need[1][k]);
   md += fmt::format(
-      "\nGuided re-calibration of the simulated endoscope (`hec record --guided --prior RESULT --until 0.05,0.3mm`): "
+      "\nGuided re-calibration of the simulated endoscope (in-process: the robot reaches each suggestion exactly, "
+      "frames drawn with the simulator's noise): "
       "{} re-mounts (spread 0.15 deg, 0.75 mm per axis) of the trocar scenario's camera, stored from 40 frames of "
       "the endoscope simulator; the new session starts with 6 frames tilted in one plane (axes in a 10-degree cone), "
       "then adds frames at `next-pose`'s suggestion until the reported one sigma is within 0.05 deg and 0.3 mm "

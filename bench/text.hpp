@@ -18,8 +18,6 @@ inline std::string slurp(const std::string& path) {
 }
 
 /// `v` with `digits` after the point, or "—" when it is not finite.
-inline std::string fixed(double v, int digits) {
-  return std::isfinite(v) ? fmt::format("{:.{}f}", v, digits) : "—";
-}
+inline std::string fixed(double v, int digits) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, digits) : "—"; }
 
 }  // namespace hec::bench

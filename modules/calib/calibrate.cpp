@@ -392,6 +392,12 @@ struct Refined {
 /// frame-robust estimate (S, hec.refine's FrameRobustCovariance), so that it stays honest when
 /// the frame noise comes from the robot rather than the camera, and on few frames; back in the
 /// session's unit, plus a covariance the caller adds.
+/// The one-sigma figures of a covariance of X (session unit): rotation in degrees, translation.
+CalibrationResult::Uncertainty uncertainty_of(const Eigen::Matrix<double, 6, 6>& K) {
+  return {std::sqrt(K.topLeftCorner<3, 3>().trace()) / deg, std::sqrt(K.bottomRightCorner<3, 3>().trace()),
+          K.bottomRightCorner<3, 3>().diagonal().cwiseSqrt()};
+}
+
 void set_uncertainty(Refined& r, const Eigen::Matrix<double, 6, 6>& C, const Eigen::Matrix<double, 6, 6>& S, double L,
                      const CalibrationOptions& opt) {
   const CalibrationResult::Uncertainty u{
@@ -412,9 +418,7 @@ void set_uncertainty(Refined& r, const Eigen::Matrix<double, 6, 6>& C, const Eig
   }
   if (opt.added_X_covariance) {
     K += *opt.added_X_covariance;
-    r.uncertainty = CalibrationResult::Uncertainty{std::sqrt(K.topLeftCorner<3, 3>().trace()) / deg,
-                                                   std::sqrt(K.bottomRightCorner<3, 3>().trace()),
-                                                   K.bottomRightCorner<3, 3>().diagonal().cwiseSqrt()};
+    r.uncertainty = uncertainty_of(K);
   }
   r.X_covariance = K;
 }
@@ -437,12 +441,8 @@ std::optional<FrameNoise> measured_frame_noise(const Pose& X, const Pose& Y, con
   const auto W = frame_noise_weights(noise, X, Y, good, setup);
   if (W.empty()) return std::nullopt;
   double cost = 0;
-  for (std::size_t i = 0; i < good.size(); ++i) {
-    const Pose E = good[i].camera_T_target->inverse() * predicted_camera_T_target(good[i].base_T_hand, X, Y, setup);
-    Eigen::Matrix<double, 6, 1> r;
-    r << E.q.to_rotation_vector(), E.t;
-    cost += (W[i] * r).squaredNorm();
-  }
+  for (std::size_t i = 0; i < good.size(); ++i)
+    cost += joint_residual_with_jacobian(X, Y, good[i], setup, JointWeights{}, &W[i]).residual.squaredNorm();
   const double v = cost / dof;
   if (!(v > 0) || !std::isfinite(v)) return std::nullopt;
   noise.camera_rotation_sigma *= std::sqrt(v);
@@ -489,9 +489,7 @@ void apply_prior(Refined& r, const std::vector<Observation>& good, Setup setup, 
   r.X = pr.X;
   r.Y = pr.Y;
   r.X_covariance = C;
-  r.uncertainty = CalibrationResult::Uncertainty{std::sqrt(C.topLeftCorner<3, 3>().trace()) / deg,
-                                                 std::sqrt(C.bottomRightCorner<3, 3>().trace()),
-                                                 C.bottomRightCorner<3, 3>().diagonal().cwiseSqrt()};
+  r.uncertainty = uncertainty_of(C);
   r.prior->used = true;
 }
 

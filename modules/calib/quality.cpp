@@ -32,18 +32,6 @@ constexpr double dominant_share = 0.75;
 /// (it is determined through (R_A - I), whose size is 2 sin(angle / 2)).
 constexpr double small_rotation_deg = 25;
 
-/// `digits` significant digits, without an exponent: "0.031", "1.2", "240".
-std::string significant(double v, int digits) {
-  char buf[48];
-  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-  std::string s = buf;
-  if (s.find('e') != std::string::npos) {
-    std::snprintf(buf, sizeof buf, "%.0f", v);
-    s = buf;
-  }
-  return s;
-}
-
 /// Two significant digits for uncertainties and tolerances.
 std::string sig(double v) { return significant(v, 2); }
 /// Up to three for positions: "200", "12.5".
@@ -66,6 +54,25 @@ double frames_needed(std::size_t n, double three_sigma, double tolerance) {
 }
 
 }  // namespace
+
+std::string significant(double v, int digits) {
+  char buf[48];
+  std::snprintf(buf, sizeof buf, "%.*g", digits, v);
+  std::string s = buf;
+  if (s.find('e') != std::string::npos) {
+    std::snprintf(buf, sizeof buf, "%.0f", v);
+    s = buf;
+  }
+  return s;
+}
+
+std::string p_value_text(double p) {
+  if (p >= 0.001) return significant(p, 2);
+  if (p < 1e-16) return "0";  // (beyond what double precision resolves near 1)
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.1e", p);
+  return buf;
+}
 
 std::string describe_point(const Vector3<double>& p, const std::string& unit) {
   if (p.x() == 0 && p.y() == 0 && p.z() > 0) return sig3(p.z()) + unit + " in front of the camera";
@@ -242,11 +249,12 @@ QualityReport assess_quality(const QualityInputs& in) {
     if (p.used)
       add("prior_used",
           "the stored " + X + " entered as a prior: the frames' own estimate lies " + apart +
-              " from it, within its spread (p = " + sig(p.p_value) + ")",
+              " from it, within its spread (p = " + p_value_text(p.p_value) + ")",
           false);
     else
       add("prior_inconsistent",
-          "the frames contradict the prior: their own " + X + " lies " + apart + " from it (p = " + sig(p.p_value) +
+          "the frames contradict the prior: their own " + X + " lies " + apart +
+              " from it (p = " + p_value_text(p.p_value) +
               "), more than its covariance and the re-mount's spread allow; the result is the frames' own, "
               "without the prior",
           false);

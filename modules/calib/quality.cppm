@@ -52,6 +52,12 @@ PointUncertainty point_uncertainty(const Pose& X, const Eigen::Matrix<double, 6,
   return u;
 }
 
+/// `digits` significant digits without an exponent, as the texts write numbers: "0.031", "1.2",
+/// "240".
+std::string significant(double v, int digits);
+/// A p-value as the texts write it: two significant digits, "3.2e-07" below 0.001, "0" below 1e-16.
+std::string p_value_text(double p);
+
 /// A working point for the texts: "200 mm in front of the camera" on the optical axis, else
 /// "(10, -5, 200) mm in the camera frame"; `unit` with its leading space (" mm") or empty.
 std::string describe_point(const Vector3<double>& point, const std::string& unit);

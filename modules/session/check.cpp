@@ -58,18 +58,6 @@ FrameNoise get_frame_noise(const json& j, const std::string& path) {
   return n;
 }
 
-std::string p_text(double p) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, p >= 0.001 ? "%.2g" : "%.1e", p);
-  return buf;
-}
-
-std::string two_digits(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, v >= 10 ? "%.0f" : "%.2g", v);
-  return buf;
-}
-
 }  // namespace
 
 StoredCalibration parse_stored_calibration(std::string_view text) {
@@ -167,20 +155,20 @@ std::string check_sentence(const CheckResult& r, Setup setup, std::string_view l
   std::string s;
   if (r.consistent) {
     s = "consistent: the stored " + std::string(x_name(setup)) + " predicts the " + frames +
-        " within their noise (p = " + p_text(r.p_value) + ")";
+        " within their noise (p = " + p_value_text(r.p_value) + ")";
   } else if (r.X_new) {
-    s = "the camera has moved by about " + two_digits(r.change.translation) + unit + " and " +
-        two_digits(r.change.rotation_deg) + " deg since the stored calibration (p = " + p_text(r.p_value) +
+    s = "the camera has moved by about " + significant(r.change.translation, 2) + unit + " and " +
+        significant(r.change.rotation_deg, 2) + " deg since the stored calibration (p = " + p_value_text(r.p_value) +
         "): recalibrate";
   } else {
-    s = "the stored " + std::string(x_name(setup)) + " does not predict the " + frames + " (p = " + p_text(r.p_value) +
-        "): recalibrate";
+    s = "the stored " + std::string(x_name(setup)) + " does not predict the " + frames +
+        " (p = " + p_value_text(r.p_value) + "): recalibrate";
   }
   for (const auto& p : r.points)
     if (p.change_sigma)
       s += "; at the working point " + describe_point(p.stored.point, unit) + " it " +
-           (r.consistent ? "moved by " : "has moved by about ") + two_digits(p.change) + unit + " (1 sigma " +
-           two_digits(*p.change_sigma) + unit + ")";
+           (r.consistent ? "moved by " : "has moved by about ") + significant(p.change, 2) + unit + " (1 sigma " +
+           significant(*p.change_sigma, 2) + unit + ")";
   if (!r.frames_rejected.empty()) {
     std::string list;
     for (std::size_t i = 0; i < r.frames_rejected.size(); ++i)

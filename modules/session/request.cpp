@@ -17,6 +17,7 @@ module;
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <tuple>
 #include <vector>
 module hec.session;
 
@@ -112,6 +113,22 @@ bool boolean_of(const json& v, std::string_view field) {
   return v.get<bool>();
 }
 
+/// "2.5", "2.5mm" or "0.002m": the value and its unit ("" for the session's); empty when the text
+/// is not one.
+std::optional<std::pair<double, std::string>> length_in_text(std::string t) {
+  std::string unit;
+  if (t.size() > 2 && t.compare(t.size() - 2, 2, "mm") == 0) {
+    unit = "mm";
+    t.resize(t.size() - 2);
+  } else if (t.size() > 1 && t.back() == 'm') {
+    unit = "m";
+    t.pop_back();
+  }
+  const json n = json::parse(t, nullptr, false);
+  if (!n.is_number() || !std::isfinite(n.get<double>())) return std::nullopt;
+  return std::pair{n.get<double>(), unit};
+}
+
 /// "ROT_DEG,LENGTH" with LENGTH optionally ending in mm or m; [rot, length]; or
 /// {"rotation_deg", "translation"} (the length in the session's unit).
 RotationAndLength rotation_and_length_of(const json& v, std::string_view field) {
@@ -128,24 +145,13 @@ RotationAndLength rotation_and_length_of(const json& v, std::string_view field) 
   } else if (v.is_string()) {
     const std::string text = v.get<std::string>();
     const auto comma = text.find(',');
-    const auto number = [&](std::string t, bool with_unit) {
-      if (with_unit) {
-        if (t.size() > 2 && t.compare(t.size() - 2, 2, "mm") == 0) {
-          r.length_unit = "mm";
-          t.resize(t.size() - 2);
-        } else if (t.size() > 1 && t.back() == 'm') {
-          r.length_unit = "m";
-          t.pop_back();
-        }
-      }
-      const json n = json::parse(t, nullptr, false);
-      if (!n.is_number() || !std::isfinite(n.get<double>()))
-        bad(field, "expected ROT_DEG,LENGTH (e.g. 0.1,1mm), got \"" + text + "\"");
-      return n.get<double>();
-    };
-    if (comma == std::string::npos) bad(field, "expected ROT_DEG,LENGTH (e.g. 0.1,1mm), got \"" + text + "\"");
-    r.rotation_deg = number(text.substr(0, comma), false);
-    r.length = number(text.substr(comma + 1), true);
+    const auto expected = [&] { bad(field, "expected ROT_DEG,LENGTH (e.g. 0.1,1mm), got \"" + text + "\""); };
+    if (comma == std::string::npos) expected();
+    const json rotation = json::parse(text.substr(0, comma), nullptr, false);
+    const auto length = length_in_text(text.substr(comma + 1));
+    if (!rotation.is_number() || !std::isfinite(rotation.get<double>()) || !length) expected();
+    r.rotation_deg = rotation.get<double>();
+    std::tie(r.length, r.length_unit) = *length;
   } else {
     bad(field, "expected ROT_DEG,LENGTH, [rotation_deg, length] or {rotation_deg, translation}, got " + v.dump());
   }
@@ -155,18 +161,9 @@ RotationAndLength rotation_and_length_of(const json& v, std::string_view field) 
 /// A length "2.5", "2.5mm", "0.002m" or a number: the value and its unit ("" for the session's).
 std::pair<double, std::string> length_of(const json& v, std::string_view field) {
   if (v.is_number()) return {number_of(v, field), ""};
-  if (!v.is_string()) bad(field, "expected a length (e.g. 2mm), got " + v.dump());
-  std::string t = v.get<std::string>(), unit;
-  if (t.size() > 2 && t.compare(t.size() - 2, 2, "mm") == 0) {
-    unit = "mm";
-    t.resize(t.size() - 2);
-  } else if (t.size() > 1 && t.back() == 'm') {
-    unit = "m";
-    t.pop_back();
-  }
-  const json n = json::parse(t, nullptr, false);
-  if (!n.is_number() || !std::isfinite(n.get<double>())) bad(field, "expected a length (e.g. 2mm), got " + v.dump());
-  return {n.get<double>(), unit};
+  const auto length = v.is_string() ? length_in_text(v.get<std::string>()) : std::nullopt;
+  if (!length) bad(field, "expected a length (e.g. 2mm), got " + v.dump());
+  return *length;
 }
 
 /// Working points: "x,y,z", [x, y, z], or a list of either.
@@ -385,14 +382,21 @@ CalibrationResult calibrate_session(const Session& s, const CalibrationRequest& 
   return r;
 }
 
+namespace {
+/// The factor from a length in `unit` ("" for the session's own) to the session's unit.
+double to_session_unit(const std::string& unit, const Session& s) {
+  return unit.empty() ? 1.0 : metres_per_unit(unit) / metres_per_unit(s.length_unit);
+}
+}  // namespace
+
 CalibrationOptions resolved_options(const Session& s, const CalibrationRequest& request) {
   CalibrationOptions options = request.options;
   options.tolerance = default_tolerance(s.length_unit);
   if (request.tolerance) {
-    const double k = request.tolerance->length_unit.empty()
-                         ? 1.0
-                         : metres_per_unit(request.tolerance->length_unit) / metres_per_unit(s.length_unit);
-    options.tolerance = {request.tolerance->rotation_deg, request.tolerance->length * k, s.length_unit, {}};
+    options.tolerance = {request.tolerance->rotation_deg,
+                         request.tolerance->length * to_session_unit(request.tolerance->length_unit, s),
+                         s.length_unit,
+                         {}};
   }
   if (request.prior) {
     if (request.prior->setup != s.setup)
@@ -403,8 +407,7 @@ CalibrationOptions resolved_options(const Session& s, const CalibrationRequest& 
     if (request.prior_spread) {
       const auto& sp = *request.prior_spread;
       const double rot = sp.rotation_deg * std::numbers::pi / 180;
-      const double len =
-          sp.length * (sp.length_unit.empty() ? 1.0 : metres_per_unit(sp.length_unit) / metres_per_unit(s.length_unit));
+      const double len = sp.length * to_session_unit(sp.length_unit, s);
       for (int k = 0; k < 3; ++k) {
         C(k, k) += rot * rot;
         C(3 + k, 3 + k) += len * len;
@@ -414,7 +417,7 @@ CalibrationOptions resolved_options(const Session& s, const CalibrationRequest& 
   }
   if (request.point_tolerance) {
     const auto& [length, unit] = *request.point_tolerance;
-    options.tolerance.at_point = length * (unit.empty() ? 1.0 : metres_per_unit(unit) / metres_per_unit(s.length_unit));
+    options.tolerance.at_point = length * to_session_unit(unit, s);
   }
   return options;
 }
