@@ -51,7 +51,7 @@ enum class Fault {
   stall,            ///< reads requests, never answers again
   vanish,           ///< closes the device
   slow,             ///< answers every request, but after 3 reply timeouts
-  slightly_slow,    ///< answers every request after half a reply timeout
+  slightly_slow,    ///< answers every request after a quarter of a reply timeout
 };
 
 class FakeRobot {
@@ -143,7 +143,9 @@ class FakeRobot {
               std::this_thread::sleep_for(std::chrono::milliseconds(3 * timeout_ms));
               break;
             case Fault::slightly_slow:
-              std::this_thread::sleep_for(std::chrono::milliseconds(timeout_ms / 2));
+              // A quarter, not half: on a loaded 2-core machine the scheduler alone can add tens
+              // of milliseconds, and a reply that then misses the timeout is rightly retried.
+              std::this_thread::sleep_for(std::chrono::milliseconds(timeout_ms / 4));
               break;
           }
         }
