@@ -16,6 +16,7 @@ set(hec_vision_sources
     capture/frame_source.cpp
     capture/exposure.cpp
     vision/apriltag.cpp
+    vision/charuco.cpp
     vision/chessboard.cpp)
 
 add_library(hec_robot STATIC ${hec_robot_sources})

@@ -13,7 +13,7 @@ namespace hec::hw {
 
 std::vector<cv::Point3f> chessboard_points(const ChessboardSpec& spec) {
   std::vector<cv::Point3f> pts;
-  for (const auto& p : target_points(TargetInfo{"chessboard", spec.cols, spec.rows, spec.square}))
+  for (const auto& p : target_points(chessboard_target(spec.cols, spec.rows, spec.square)))
     pts.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
   return pts;
 }

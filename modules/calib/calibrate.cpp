@@ -535,6 +535,18 @@ Refined refine_with_uncertainty(const Pose& X_linear, const std::vector<Observat
   return r;
 }
 
+/// Frame i of the image criterion as hec.image sees it: its hand pose, corners and, for a
+/// partial view, the target points (of `points`, the target's) they are at.
+ImageObservation image_observation(const Observation& f, const ImageCriterion& ic, std::size_t i,
+                                   std::span<const Eigen::Vector3d> points) {
+  ImageObservation o{f.index, f.base_T_hand, {}, {}};
+  o.corners.reserve(ic.corners[i].size());
+  for (const auto& uv : ic.corners[i]) o.corners.emplace_back(uv[0], uv[1]);
+  if (i < ic.corner_ids.size())
+    for (const int id : ic.corner_ids[i]) o.points.push_back(points[std::size_t(id)]);
+  return o;
+}
+
 /// Stage 4b (CalibrationOptions::image): X and Y refined on the reprojection error of the kept
 /// frames' corners from the pose criterion's estimate, with per-frame hand corrections whose
 /// prior is the robot's accuracy (given or estimated), and the uncertainty from that model. In
@@ -569,10 +581,17 @@ Refined refine_on_image(const Refined& pose, const std::vector<Observation>& goo
     position.emplace(frames_in[i].index, i);
     const auto& c = ic.corners[i];
     if (c.empty()) continue;
-    if (c.size() != ic.target_points.size())
+    const std::vector<int> no_ids;
+    const std::vector<int>& ids = i < ic.corner_ids.size() ? ic.corner_ids[i] : no_ids;
+    if (ids.empty() && c.size() != ic.target_points.size())
       fail(CalibrationError::Kind::invalid_input, "frame " + std::to_string(frames_in[i].index) + ": " +
                                                       std::to_string(c.size()) + " corners for " +
                                                       std::to_string(ic.target_points.size()) + " target points");
+    if (!ids.empty() && (ids.size() != c.size() || std::any_of(ids.begin(), ids.end(), [&](int id) {
+                           return id < 0 || std::size_t(id) >= ic.target_points.size();
+                         })))
+      fail(CalibrationError::Kind::invalid_input,
+           "frame " + std::to_string(frames_in[i].index) + ": corner_ids must name one target point per corner");
     // (A million pixels off the principal point is no image's pixel: such numbers only
     // overflow the solve.)
     for (const auto& uv : c)
@@ -581,27 +600,24 @@ Refined refine_on_image(const Refined& pose, const std::vector<Observation>& goo
                                                         short_number(uv[0]) + ", " + short_number(uv[1]) +
                                                         ") is not a pixel of the image");
   }
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(ic.target_points.size());
+  for (const auto& P : ic.target_points) points.push_back(P / L);
   std::vector<ImageObservation> obs;
   std::vector<int> without;
   for (const auto& f : good) {
-    const auto& c = ic.corners[position.at(f.index)];
-    if (c.empty()) {
+    const std::size_t i = position.at(f.index);
+    if (ic.corners[i].empty()) {
       without.push_back(f.index);
       continue;
     }
-    ImageObservation o{f.index, f.base_T_hand, {}};
-    o.corners.reserve(c.size());
-    for (const auto& uv : c) o.corners.emplace_back(uv[0], uv[1]);
-    obs.push_back(std::move(o));
+    obs.push_back(image_observation(f, ic, i, points));
   }
   if (obs.size() < 3) {
     fallback = "only " + std::to_string(obs.size()) + " of the " + std::to_string(good.size()) +
                " frames kept have corners, at least 3 are needed: the pose criterion is used";
     return pose;
   }
-  std::vector<Eigen::Vector3d> points;
-  points.reserve(ic.target_points.size());
-  for (const auto& P : ic.target_points) points.push_back(P / L);
   const CameraModel cam{ic.fx, ic.fy, ic.cx, ic.cy, ic.distortion};
   CalibrationResult::ImageFit out;
   out.frames_without_corners = without;
@@ -825,17 +841,21 @@ std::optional<CalibrationResult::CriterionChoice> choose_criterion_by_held_out_f
   std::vector<double> frame_px[2];  // per held-out frame, its corners' RMS error
   int calibrations = 0;
   // Each frame's corners as pixels, for predicting it when it is left out.
-  std::vector<std::vector<Eigen::Vector2d>> corners(frames.size());
-  for (const std::size_t i : with_corners)
-    for (const auto& uv : ic.corners[i]) corners[i].emplace_back(uv[0], uv[1]);
+  std::vector<ImageObservation> seen(frames.size());
+  for (const std::size_t i : with_corners) seen[i] = image_observation(frames[i], ic, i, points);
   for (std::size_t fold = 0; fold < folds; ++fold) {
     std::vector<bool> held(frames.size(), false);
     for (std::size_t k = fold; k < with_corners.size(); k += folds) held[with_corners[k]] = true;
     std::vector<Observation> train;
     ImageCriterion ic_train = ic;
     ic_train.corners.clear();
-    for (std::size_t i = 0; i < frames.size(); ++i)
-      if (!held[i]) train.push_back(frames[i]), ic_train.corners.push_back(ic.corners[i]);
+    ic_train.corner_ids.clear();
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      if (held[i]) continue;
+      train.push_back(frames[i]);
+      ic_train.corners.push_back(ic.corners[i]);
+      if (i < ic.corner_ids.size()) ic_train.corner_ids.push_back(ic.corner_ids[i]);
+    }
     // Each criterion's held-out frames: their corners' RMS error.
     std::vector<double> fold_px[2];
     bool ok = true;
@@ -863,7 +883,7 @@ std::optional<CalibrationResult::CriterionChoice> choose_criterion_by_held_out_f
       for (std::size_t i = 0; i < frames.size(); ++i) {
         if (!held[i]) continue;
         std::vector<Eigen::Vector2d> res;
-        image_residuals(r.X, r.Y, frames[i].base_T_hand, corners[i], points, cam, setup, res, nullptr);
+        image_residuals(r.X, r.Y, seen[i], points, cam, setup, res, nullptr);
         double sum = 0;
         for (const auto& e : res) sum += e.squaredNorm();
         fold_px[c].push_back(std::sqrt(sum / double(res.size())));

@@ -44,6 +44,9 @@ struct ImageCriterion {
   /// Per frame given to calibrate (same order): the detected image points, point k of
   /// target_points at [k]; empty for a frame without them (it is left out of the image fit).
   std::vector<std::vector<std::array<double, 2>>> corners;
+  /// Per frame (empty, or as many as corners): a partial view of a coded target, corners[k] at
+  /// target point corner_ids[k]; empty: all the points in order.
+  std::vector<std::vector<int>> corner_ids;
   double fx = 0, fy = 0, cx = 0, cy = 0;  ///< pixels
   std::array<double, 5> distortion{};     ///< OpenCV's k1 k2 p1 p2 k3
   /// The robot's accuracy, the prior of a per-frame correction of the hand pose; {0, 0}: the

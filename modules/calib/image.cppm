@@ -86,12 +86,19 @@ struct CameraModel {
 };
 
 /// One frame as the image criterion sees it: the robot's pose and the detected image points,
-/// point k of `target_points` at corners[k].
+/// point k of `target_points` at corners[k]; for a partial view of a coded target, corners[k]
+/// at points[k] instead.
 struct ImageObservation {
   int index = 0;
   Pose base_T_hand;
   std::vector<Eigen::Vector2d> corners;
+  std::vector<Eigen::Vector3d> points;  ///< empty: all of target_points, in order
 };
+
+/// The target points of a frame's corners.
+std::span<const Eigen::Vector3d> points_of(const ImageObservation& f, std::span<const Eigen::Vector3d> target_points) {
+  return f.points.empty() ? target_points : std::span<const Eigen::Vector3d>(f.points);
+}
 
 struct ImageRefinementResult {
   Pose X, Y;
@@ -178,7 +185,7 @@ void image_residuals(const Pose& X, const Pose& Y, const ImageObservation& f,
                      std::vector<Eigen::Vector2d>& r, std::vector<Eigen::Matrix<double, 2, 12>>* J,
                      std::vector<Eigen::Matrix<double, 2, 6>>* J_hand = nullptr,
                      std::vector<Eigen::Matrix<double, 2, 9>>* J_camera = nullptr) {
-  image_residuals(X, Y, f.base_T_hand, f.corners, target_points, cam, setup, r, J, J_hand, J_camera);
+  image_residuals(X, Y, f.base_T_hand, f.corners, points_of(f, target_points), cam, setup, r, J, J_hand, J_camera);
 }
 
 /// The accuracy of the robot's poses as the corners show it, for the hand corrections' prior.
@@ -208,7 +215,7 @@ RobotAccuracy estimate_robot_accuracy(const Pose& X, const Pose& Y, std::span<co
   double pixel_sq = 0;
   std::ptrdiff_t pixel_dof = 0;
   for (const auto& f : frames) {
-    image_residuals(X, Y, f.base_T_hand, f.corners, target_points, cam, setup, r, &J, &Jh);
+    image_residuals(X, Y, f.base_T_hand, f.corners, points_of(f, target_points), cam, setup, r, &J, &Jh);
     if (r.size() < 4) continue;
     Mat6 H = Mat6::Zero();
     Vec6 g = Vec6::Zero();
@@ -326,7 +333,8 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
   auto errors = [&](const Pose& X, const Pose& Y, const CameraModel& cam, const std::vector<Vec6>& di) {
     std::vector<double> e;
     for (std::size_t i = 0; i < frames.size(); ++i) {
-      image_residuals(X, Y, hand(i, di), frames[i].corners, target_points, cam, setup, r, nullptr);
+      image_residuals(X, Y, hand(i, di), frames[i].corners, points_of(frames[i], target_points), cam, setup, r,
+                      nullptr);
       for (const auto& v : r) e.push_back(v.norm());
     }
     return e;
@@ -355,8 +363,8 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
     gA.setZero();
     weighted_sq = 0;
     for (std::size_t i = 0; i < frames.size(); ++i) {
-      image_residuals(res.X, res.Y, hand(i, d), frames[i].corners, target_points, res.camera, setup, r, &J,
-                      correct ? &Jh : nullptr, opt.refine_intrinsics ? &Jc : nullptr);
+      image_residuals(res.X, res.Y, hand(i, d), frames[i].corners, points_of(frames[i], target_points), res.camera,
+                      setup, r, &J, correct ? &Jh : nullptr, opt.refine_intrinsics ? &Jc : nullptr);
       if (correct) {
         B[i].setZero(P, 6);
         D[i] = prior.asDiagonal();
@@ -464,7 +472,8 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
   double total = 0;
   res.frame_rms_px.clear();
   for (std::size_t i = 0; i < frames.size(); ++i) {
-    image_residuals(res.X, res.Y, hand(i, d), frames[i].corners, target_points, res.camera, setup, r, nullptr);
+    image_residuals(res.X, res.Y, hand(i, d), frames[i].corners, points_of(frames[i], target_points), res.camera, setup,
+                    r, nullptr);
     double sq = 0;
     for (const auto& v : r) sq += v.squaredNorm();
     res.frame_rms_px.push_back(r.empty() ? 0.0 : std::sqrt(sq / double(r.size())));
@@ -478,8 +487,8 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
   // own correction eliminated), for the frame-robust estimate.
   FrameRobustCovariance robust{S};
   for (std::size_t i = 0; i < frames.size(); ++i) {
-    image_residuals(res.X, res.Y, hand(i, d), frames[i].corners, target_points, res.camera, setup, r, &J,
-                    correct ? &Jh : nullptr, opt.refine_intrinsics ? &Jc : nullptr);
+    image_residuals(res.X, res.Y, hand(i, d), frames[i].corners, points_of(frames[i], target_points), res.camera, setup,
+                    r, &J, correct ? &Jh : nullptr, opt.refine_intrinsics ? &Jc : nullptr);
     Vec gi = Vec::Zero(P);
     Mat Ai = Mat::Zero(P, P);
     Mat Bi = Mat::Zero(P, 6);

@@ -97,7 +97,7 @@ std::optional<ImageCriterion> image_criterion(const Session& s, std::string& why
   } else if (!s.camera) {
     why_not = "the session has no camera intrinsics";
   } else if (!s.target || target_points(*s.target).empty()) {
-    why_not = "the session has no chessboard or AprilTag target";
+    why_not = "the session has no chessboard, AprilTag or ChArUco target";
   } else if (!s.robot_stream.empty()) {
     why_not = "with a robot stream the frames are calibrated on their poses";
   } else if (std::any_of(
@@ -114,7 +114,11 @@ std::optional<ImageCriterion> image_criterion(const Session& s, std::string& why
     ic.cy = K[5];
     for (std::size_t k = 0; k < 5 && k < s.camera->distortion.size(); ++k) ic.distortion[k] = s.camera->distortion[k];
     ic.corners.reserve(s.frames.size());
-    for (const SessionFrame& f : s.frames) ic.corners.push_back(f.corners);
+    ic.corner_ids.reserve(s.frames.size());
+    for (const SessionFrame& f : s.frames) {
+      ic.corners.push_back(f.corners);
+      ic.corner_ids.push_back(f.corner_ids);
+    }
     why_not.clear();
     return ic;
   }

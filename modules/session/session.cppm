@@ -31,10 +31,28 @@ struct CameraInfo {
 
 /// The calibration pattern.
 struct TargetInfo {
-  std::string type = "chessboard";  ///< e.g. "chessboard", "apriltag"
+  std::string type = "chessboard";  ///< "chessboard", "apriltag" or "charuco"
   int cols = 0, rows = 0;           ///< inner corners (chessboard)
   double square = 0;                ///< square (or tag) size, in the session's length unit
+  /// ChArUco (OpenCV's board): squares per row and column, marker side (session unit) and the
+  /// ArUco dictionary's OpenCV name ("DICT_6X6_250"). Inner corner k lies at
+  /// ((k % (squares_x - 1)) + 1, (k / (squares_x - 1)) + 1) * square, z = 0.
+  int squares_x = 0, squares_y = 0;
+  double marker = 0;
+  std::string dictionary;
 };
+
+/// A chessboard of cols x rows inner corners with squares of side `square`.
+TargetInfo chessboard_target(int cols, int rows, double square) {
+  TargetInfo t;
+  t.cols = cols;
+  t.rows = rows;
+  t.square = square;
+  return t;
+}
+
+/// The ArUco dictionaries a ChArUco target may name (OpenCV's predefined ones).
+std::span<const std::string_view> aruco_dictionary_names();
 
 /// One recorded frame of a session.
 struct SessionFrame {
@@ -49,6 +67,9 @@ struct SessionFrame {
   /// Detected image points [u, v] in pixels, in the target's point order (target_point_count,
   /// docs/session-format.md); empty when the file holds none.
   std::vector<std::array<double, 2>> corners;
+  /// A partial view of a coded target (ChArUco): corners[i] is target point corner_ids[i]. Empty:
+  /// the corners are all the target's points in order.
+  std::vector<int> corner_ids;
   std::string extra;  ///< unknown fields as a JSON object text ("" if none)
 };
 

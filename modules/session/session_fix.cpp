@@ -201,6 +201,7 @@ Session apply_correction(const Session& s, const InputCorrection& c) {
       f.camera_T_target.reset();
       f.image.reset();
       f.corners.clear();
+      f.corner_ids.clear();
       f.extra = with_detection_of(f.extra, "");
       continue;
     }
@@ -211,10 +212,14 @@ Session apply_correction(const Session& s, const InputCorrection& c) {
     if (c.camera_shift) {
       f.image = from.image;
       f.corners = from.corners;
+      f.corner_ids = from.corner_ids;
       f.extra = with_detection_of(f.extra, from.extra);
     }
   }
-  if (out.target && c.camera_length_scale != 1) out.target->square *= c.camera_length_scale;
+  if (out.target && c.camera_length_scale != 1) {
+    out.target->square *= c.camera_length_scale;
+    out.target->marker *= c.camera_length_scale;
+  }
   if (c.setup) out.setup = *c.setup;
   if (out.import) {
     if (c.robot_rotation && c.robot_rotation->kind == RotationFix::Kind::reread)

@@ -1,6 +1,7 @@
 // hec.session: the session reader (docs/session-format.md, version 1) and the result reader.
 module;
 #include <nlohmann/json.hpp>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -8,6 +9,7 @@ module;
 #include <map>
 #include <memory>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -39,14 +41,32 @@ SessionFrame parse_frame(const json& j, const std::string& path, bool has_stream
     f.corners.reserve(c->size());
     for (std::size_t k = 0; k < c->size(); ++k) f.corners.push_back(get_fixed<2>((*c)[k], at_index(cp, k)));
   }
-  f.extra = extras_of(j, {"index", "time", "base_T_hand", "camera_T_target", "joints", "image", "corners"});
+  if (const json* ids = optional_member(j, "corner_ids")) {
+    const std::string ip = join(path, "corner_ids");
+    if (!ids->is_array()) fail(ip, "expected an array of target point numbers, got " + describe(*ids));
+    for (std::size_t k = 0; k < ids->size(); ++k) f.corner_ids.push_back(get_int((*ids)[k], at_index(ip, k)));
+  }
+  f.extra =
+      extras_of(j, {"index", "time", "base_T_hand", "camera_T_target", "joints", "image", "corners", "corner_ids"});
   return f;
 }
 
 std::size_t target_point_count(const TargetInfo& target) {
   if (target.type == "chessboard") return std::size_t(target.cols) * std::size_t(target.rows);
   if (target.type == "apriltag") return 4;
+  if (target.type == "charuco") return std::size_t(target.squares_x - 1) * std::size_t(target.squares_y - 1);
   return 0;
+}
+
+std::span<const std::string_view> aruco_dictionary_names() {
+  // In OpenCV's order (cv::aruco::PREDEFINED_DICTIONARY_NAME 0..20).
+  static constexpr std::array<std::string_view, 21> names{
+      "DICT_4X4_50",        "DICT_4X4_100",        "DICT_4X4_250",       "DICT_4X4_1000",      "DICT_5X5_50",
+      "DICT_5X5_100",       "DICT_5X5_250",        "DICT_5X5_1000",      "DICT_6X6_50",        "DICT_6X6_100",
+      "DICT_6X6_250",       "DICT_6X6_1000",       "DICT_7X7_50",        "DICT_7X7_100",       "DICT_7X7_250",
+      "DICT_7X7_1000",      "DICT_ARUCO_ORIGINAL", "DICT_APRILTAG_16h5", "DICT_APRILTAG_25h9", "DICT_APRILTAG_36h10",
+      "DICT_APRILTAG_36h11"};
+  return names;
 }
 
 std::vector<Vector3<double>> target_points(const TargetInfo& target) {
@@ -58,6 +78,10 @@ std::vector<Vector3<double>> target_points(const TargetInfo& target) {
   } else if (target.type == "apriltag") {
     p = {Vector3<double>(-s / 2, s / 2, 0), Vector3<double>(s / 2, s / 2, 0), Vector3<double>(s / 2, -s / 2, 0),
          Vector3<double>(-s / 2, -s / 2, 0)};
+  } else if (target.type == "charuco") {
+    const int per_row = target.squares_x - 1;
+    for (int k = 0; k < per_row * (target.squares_y - 1); ++k)
+      p.emplace_back((k % per_row + 1) * s, (k / per_row + 1) * s, 0.0);
   }
   return p;
 }
@@ -69,9 +93,25 @@ void check_corners(const SessionFrame& f, const std::optional<TargetInfo>& targe
   if (!target) fail(cp, "image points without a target (the session needs \"target\" to say which points they are)");
   const std::size_t n = target_point_count(*target);
   if (n == 0) fail(cp, "image points of a target of type \"" + target->type + "\", whose points hec does not know");
-  if (f.corners.size() != n)
-    fail(cp,
-         "holds " + std::to_string(f.corners.size()) + " points, the " + target->type + " has " + std::to_string(n));
+  if (!f.corner_ids.empty()) {
+    // A partial view: one distinct target point per corner.
+    const std::string ip = join(path, "corner_ids");
+    if (f.corner_ids.size() != f.corners.size())
+      fail(ip, "holds " + std::to_string(f.corner_ids.size()) + " numbers for " + std::to_string(f.corners.size()) +
+                   " corners");
+    std::vector<bool> seen(n, false);
+    for (std::size_t k = 0; k < f.corner_ids.size(); ++k) {
+      const int id = f.corner_ids[k];
+      if (id < 0 || std::size_t(id) >= n)
+        fail(at_index(ip, k),
+             std::to_string(id) + " is not a point of the " + target->type + " (0 to " + std::to_string(n - 1) + ")");
+      if (seen[std::size_t(id)]) fail(at_index(ip, k), "point " + std::to_string(id) + " appears twice");
+      seen[std::size_t(id)] = true;
+    }
+  } else if (f.corners.size() != n) {
+    fail(cp, "holds " + std::to_string(f.corners.size()) + " points, the " + target->type + " has " +
+                 std::to_string(n) + (target->type == "charuco" ? " (a partial view needs corner_ids)" : ""));
+  }
   // Pixels of an image: a million pixels or more is no camera's.
   for (std::size_t k = 0; k < f.corners.size(); ++k)
     for (const double v : f.corners[k])
@@ -125,6 +165,19 @@ TargetInfo parse_target(const json& j) {
   if (const json* s = optional_member(j, "square")) {
     t.square = get_number(*s, "target.square");
     if (!(t.square > 0)) fail("target.square", "must be positive");
+  }
+  if (t.type == "charuco") {
+    t.squares_x = get_int(require(j, "squares_x", path), "target.squares_x");
+    t.squares_y = get_int(require(j, "squares_y", path), "target.squares_y");
+    if (t.squares_x < 3 || t.squares_x > 100) fail("target.squares_x", "must be 3 to 100");
+    if (t.squares_y < 3 || t.squares_y > 100) fail("target.squares_y", "must be 3 to 100");
+    if (!(t.square > 0)) fail("target.square", "missing (the side of a ChArUco square)");
+    t.marker = get_number(require(j, "marker", path), "target.marker");
+    if (!(t.marker > 0 && t.marker < t.square)) fail("target.marker", "must be positive and smaller than the square");
+    t.dictionary = get_string(require(j, "dictionary", path), "target.dictionary");
+    const auto names = aruco_dictionary_names();
+    if (std::find(names.begin(), names.end(), t.dictionary) == names.end())
+      fail("target.dictionary", "\"" + t.dictionary + "\" is not an OpenCV ArUco dictionary (e.g. DICT_6X6_250)");
   }
   return t;
 }

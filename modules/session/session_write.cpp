@@ -42,6 +42,12 @@ std::string to_json(const Session& s) {
     t["cols"] = s.target->cols;
     t["rows"] = s.target->rows;
     t["square"] = s.target->square;
+    if (s.target->type == "charuco") {
+      t["squares_x"] = s.target->squares_x;
+      t["squares_y"] = s.target->squares_y;
+      t["marker"] = s.target->marker;
+      t["dictionary"] = s.target->dictionary;
+    }
     doc["target"] = t;
   }
   json frames = json::array();
@@ -54,6 +60,7 @@ std::string to_json(const Session& s) {
     if (f.joints) j["joints"] = *f.joints;
     if (f.image) j["image"] = *f.image;
     if (!f.corners.empty()) j["corners"] = f.corners;
+    if (!f.corner_ids.empty()) j["corner_ids"] = f.corner_ids;
     append_extras(j, f.extra);
     frames.push_back(std::move(j));
   }

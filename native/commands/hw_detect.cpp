@@ -1,27 +1,30 @@
 // `hec detect SESSION -o OUT`: camera_T_target (and intrinsics if missing) from the session's
-// images: chessboard corners (or one AprilTag's), calibrateCamera, PnP, chessboard corner order
-// checked against robot motions.
+// images: chessboard corners (or one AprilTag's, or the corners of a ChArUco board seen in part),
+// calibrateCamera, PnP, chessboard corner order checked against robot motions.
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <fmt/core.h>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "commands.hpp"
 #include "hw_support.hpp"
 #include "hw/vision/apriltag.hpp"
+#include "hw/vision/charuco.hpp"
 
 namespace hec::cli {
 
 namespace fs = std::filesystem;
 
-/// The session's pattern: a chessboard or one AprilTag 36h11.
+/// The session's pattern: a chessboard, one AprilTag 36h11 or a ChArUco board.
 struct PatternSpec {
-  bool apriltag = false;
+  bool apriltag = false, charuco = false;
   hw::ChessboardSpec board;
   hw::AprilTagSpec tag;
+  hw::CharucoSpec coded;
 };
 
 PatternSpec pattern_of(const Session& s) {
@@ -33,9 +36,15 @@ PatternSpec pattern_of(const Session& s) {
     p.tag.size = s.target->square;
     return p;
   }
+  if (s.target->type == "charuco") {  // (its fields are checked when the session is read)
+    p.charuco = true;
+    p.coded = {s.target->squares_x, s.target->squares_y, s.target->square, s.target->marker, s.target->dictionary};
+    return p;
+  }
   if (s.target->type != "chessboard") {
     throw Failure(exit_bad_input,
-                  fmt::format("target type \"{}\" is not supported (\"chessboard\" or \"apriltag\")", s.target->type));
+                  fmt::format("target type \"{}\" is not supported (\"chessboard\", \"apriltag\" or \"charuco\")",
+                              s.target->type));
   }
   if (s.target->cols < 2 || s.target->rows < 2 || !(s.target->square > 0)) {
     throw Failure(exit_bad_input, "target: cols and rows must be at least 2 and square positive");
@@ -46,7 +55,9 @@ PatternSpec pattern_of(const Session& s) {
 
 hw::ChessboardSpec chessboard_of(const Session& s) {
   const PatternSpec p = pattern_of(s);
-  if (p.apriltag) throw Failure(exit_bad_input, "target type \"apriltag\": recording detects chessboards only");
+  if (p.apriltag || p.charuco)
+    throw Failure(exit_bad_input,
+                  fmt::format("target type \"{}\": recording detects chessboards only", s.target->type));
   return p.board;
 }
 
@@ -96,6 +107,14 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
   const std::size_t n = s.frames.size();
   std::vector<FrameDetectionInfo> info(n);
   std::vector<hw::CornerDetection> corners(n);
+  std::vector<hw::CharucoDetection> coded(n);  // a ChArUco board's corners: any part of it
+  const bool have_k = s.camera && s.camera->K[0] > 0 && s.camera->K[4] > 0;
+  if ((!have_k || recalibrate) && (pattern.apriltag || pattern.charuco)) {
+    throw Failure(exit_bad_input, fmt::format("{} target needs the session's camera intrinsics (camera.K); "
+                                              "intrinsic calibration (--calibrate-intrinsics) needs a chessboard",
+                                              pattern.apriltag ? "an AprilTag" : "a ChArUco"));
+  }
+  const std::optional<hw::Intrinsics> given = have_k ? std::optional(intrinsics_of(*s.camera)) : std::nullopt;
   cv::Size size(0, 0);
   ProgressPrinter progress("hec detect");
   for (std::size_t i = 0; i < n; ++i) {
@@ -117,14 +136,13 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
                                    size.height);
       continue;
     }
+    if (pattern.charuco) {
+      coded[i] = hw::detect_charuco(img, pattern.coded, given ? &*given : nullptr);
+      if (!coded[i].found()) info[i].reason = coded[i].reason;
+      continue;
+    }
     corners[i] = pattern.apriltag ? hw::detect_apriltag(img, pattern.tag) : hw::detect_chessboard(img, spec);
     if (!corners[i].found()) info[i].reason = corners[i].reason;
-  }
-  const bool have_k = s.camera && s.camera->K[0] > 0 && s.camera->K[4] > 0;
-  if ((!have_k || recalibrate) && pattern.apriltag) {
-    throw Failure(exit_bad_input,
-                  "an AprilTag target needs the session's camera intrinsics (camera.K); "
-                  "intrinsic calibration (--calibrate-intrinsics) needs a chessboard");
   }
   if (!have_k || recalibrate) {
     std::vector<std::vector<cv::Point2f>> sets;
@@ -151,9 +169,10 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
   const std::vector<Observation> robot = observations(s);  // the hand poses (a robot stream at offset 0)
   for (std::size_t i = 0; i < n; ++i) {
     hands[i] = matrix_of(robot[i].base_T_hand);
-    if (!corners[i].found()) continue;
-    const hw::TargetPose p = pattern.apriltag ? hw::solve_apriltag_pose(corners[i].corners, pattern.tag, intr)
-                                              : hw::solve_target_pose(corners[i].corners, spec, intr);
+    if (!corners[i].found() && !coded[i].found()) continue;
+    const hw::TargetPose p = pattern.charuco    ? hw::solve_charuco_pose(coded[i], pattern.coded, intr)
+                             : pattern.apriltag ? hw::solve_apriltag_pose(corners[i].corners, pattern.tag, intr)
+                                                : hw::solve_target_pose(corners[i].corners, spec, intr);
     if (!p.camera_T_target) {
       info[i].reason = p.reason;
       continue;
@@ -162,17 +181,24 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
     info[i].found = true;
     info[i].reprojection_rms_px = p.reprojection_rms_px;
   }
-  // A chessboard's frame can flip by 180 degrees between images; a tag's id fixes its frame.
-  if (!pattern.apriltag) {
+  // A chessboard's frame can flip by 180 degrees between images; a tag's or marker's id fixes it.
+  if (!pattern.apriltag && !pattern.charuco) {
     for (std::size_t k : hw::orient_by_motion(cams, hands, s.setup == Setup::eye_in_hand, spec)) {
       info[k].flipped_by_motion = true;
     }
   }
   for (std::size_t i = 0; i < n; ++i) {
     s.frames[i].camera_T_target = cams[i] ? std::optional<Pose>(pose_of(*cams[i])) : std::nullopt;
-    // The image points in the order of the target frame the pose refers to (flipped with it).
-    s.frames[i].corners =
-        corners_of(info[i].flipped_by_motion ? hw::flipped_corners(corners[i].corners) : corners[i].corners);
+    // The image points in the order of the target frame the pose refers to (flipped with it); a
+    // ChArUco view's with the numbers of its corners.
+    if (pattern.charuco) {
+      s.frames[i].corners = corners_of(coded[i].corners);
+      s.frames[i].corner_ids = coded[i].ids;
+    } else {
+      s.frames[i].corners =
+          corners_of(info[i].flipped_by_motion ? hw::flipped_corners(corners[i].corners) : corners[i].corners);
+      s.frames[i].corner_ids.clear();
+    }
     set_detection_extra(s.frames[i], info[i]);
   }
   if (!quiet) progress("corners", 1.0);
@@ -216,7 +242,8 @@ void run(const DetectArgs& a) {
 void add_detect_command(CLI::App& app) {
   auto args = std::make_shared<DetectArgs>();
   auto* c = app.add_subcommand(
-      "detect", "Find the chessboard or AprilTag in the session's images: camera_T_target (and intrinsics)");
+      "detect",
+      "Find the chessboard, AprilTag or ChArUco board in the session's images: camera_T_target (and intrinsics)");
   c->add_option("session", args->input, "Session file with images")->required();
   c->add_option("-o,--output", args->output, "Session file to write")->required();
   c->add_flag("--calibrate-intrinsics", args->recalibrate, "Estimate the intrinsics even if the session has them");

@@ -385,7 +385,7 @@ void run(const RecordArgs& a) {
     s.length_unit = "mm";
     s.setup = Setup::eye_in_hand;
     s.robot_model = a.simulate || sim_camera ? "AESOP 3000 (simulated)" : model.robot;
-    s.target = TargetInfo{"chessboard", a.cols, a.rows, a.square};
+    s.target = chessboard_target(a.cols, a.rows, a.square);
     s.extra = nlohmann::ordered_json{{"joints_unit", "joint 1 mm, joints 2-7 rad"}}.dump();
   }
   if (static_cast<int>(s.frames.size()) >= a.frames) {

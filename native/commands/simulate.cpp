@@ -89,7 +89,7 @@ void write_scenario(const SimulateArgs& a) {
   s.setup = g.setup;
   s.robot_model = trocar ? "simulated endoscope robot" : "simulated robot arm";
   // The free robot looks at a 9 x 6 board of 25 mm squares (next-pose keeps its centre in view).
-  if (!trocar) s.target = TargetInfo{"chessboard", 9, 6, 25.0};
+  if (!trocar) s.target = chessboard_target(9, 6, 25.0);
   for (std::size_t i = 0; i < g.start.size(); ++i) {
     const Observation o = observe(g, g.start[i], static_cast<int>(i));
     SessionFrame f;

@@ -281,6 +281,58 @@ TEST_CASE("detected image points (corners): kept through a round trip, checked a
         "frames[0].corners: image points without a target (the session needs \"target\" to say which points they are)");
 }
 
+TEST_CASE("ChArUco targets and partial views (corner_ids): read, written, checked") {
+  auto with = [](const std::string& target, const std::string& frame_fields) {
+    return R"({"format": "hec-session", "version": 1, "length_unit": "m", "setup": "eye-to-hand", "target": )" +
+           target + R"(, "frames": [{"index": 3, "base_T_hand": {"q": [1, 0, 0, 0], "t": [0, 0, 0]}, )" + frame_fields +
+           "}]}";
+  };
+  const std::string board =
+      R"({"type": "charuco", "squares_x": 5, "squares_y": 7, "square": 0.04, "marker": 0.02, "dictionary": "DICT_6X6_250"})";
+  const std::string three = R"("corners": [[1, 2], [3, 4], [5, 6]], "corner_ids": [0, 5, 23])";
+  const Session s = parse_session(with(board, three));
+  REQUIRE(s.target);
+  CHECK(s.target->squares_x == 5);
+  CHECK(s.target->squares_y == 7);
+  CHECK(s.target->marker == 0.02);
+  CHECK(s.target->dictionary == "DICT_6X6_250");
+  // OpenCV's numbering: (squares_x - 1) * (squares_y - 1) inner corners, k at ((k % 4) + 1, (k / 4) + 1) squares.
+  CHECK(target_point_count(*s.target) == 24);
+  const auto points = target_points(*s.target);
+  CHECK(points[5].x() == doctest::Approx(0.08));
+  CHECK(points[5].y() == doctest::Approx(0.08));
+  CHECK(points[23].x() == doctest::Approx(0.16));
+  CHECK(points[23].y() == doctest::Approx(0.24));
+  CHECK((s.frames[0].corner_ids == std::vector<int>{0, 5, 23}));
+  CHECK(s.frames[0].extra.empty());
+  const Session again = parse_session(to_json(s));
+  CHECK((again.frames[0].corner_ids == s.frames[0].corner_ids));
+  CHECK(again.target->dictionary == "DICT_6X6_250");
+  CHECK(again.target->marker == 0.02);
+
+  CHECK(error_of(with(board, R"("corners": [[1, 2], [3, 4]], "corner_ids": [0, 0])")) ==
+        "frames[0].corner_ids[1]: point 0 appears twice");
+  CHECK(error_of(with(board, R"("corners": [[1, 2], [3, 4]], "corner_ids": [0, 24])")) ==
+        "frames[0].corner_ids[1]: 24 is not a point of the charuco (0 to 23)");
+  CHECK(error_of(with(board, R"("corners": [[1, 2], [3, 4]], "corner_ids": [0])")) ==
+        "frames[0].corner_ids: holds 1 numbers for 2 corners");
+  CHECK(error_of(with(board, R"("corners": [[1, 2], [3, 4]])")) ==
+        "frames[0].corners: holds 2 points, the charuco has 24 (a partial view needs corner_ids)");
+  CHECK(error_of(with(board, R"("corners": [[1, 2]], "corner_ids": "all")")) ==
+        "frames[0].corner_ids: expected an array of target point numbers, got a string");
+  auto board_with = [&](const std::string& field, const std::string& value) {
+    std::string b = board;
+    const auto at = b.find("\"" + field + "\": ");
+    const auto end = b.find_first_of(",}", at);
+    return b.substr(0, at) + "\"" + field + "\": " + value + b.substr(end);
+  };
+  CHECK(error_of(with(board_with("dictionary", R"("DICT_9X9_1")"), three)) ==
+        "target.dictionary: \"DICT_9X9_1\" is not an OpenCV ArUco dictionary (e.g. DICT_6X6_250)");
+  CHECK(error_of(with(board_with("marker", "0.04"), three)) ==
+        "target.marker: must be positive and smaller than the square");
+  CHECK(error_of(with(board_with("squares_x", "2"), three)) == "target.squares_x: must be 3 to 100");
+}
+
 TEST_CASE("the criterion a request gets: the image criterion when the session has its inputs, else a note") {
   using Kind = CriterionRequest::Kind;
   Session s = parse_session(

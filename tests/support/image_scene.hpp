@@ -63,7 +63,7 @@ inline ImageScene make_scene(int n, unsigned seed, Setup setup, double pixel_noi
     // The hand pose that puts the camera there: C = X^-1 G Y.
     const Pose G = s.X * C * s.Y.inverse();
     const Pose H = setup == Setup::eye_in_hand ? G.inverse() : G;
-    ImageObservation f{int(s.frames.size()), H * small_noise(rng, robot_rotation_rad, robot_translation), {}};
+    ImageObservation f{int(s.frames.size()), H * small_noise(rng, robot_rotation_rad, robot_translation), {}, {}};
     bool in_view = true;
     for (const auto& P : s.points) {
       const Eigen::Vector3d pc = C.q.rotate(P) + C.t;

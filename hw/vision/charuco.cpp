@@ -1,0 +1,131 @@
+#include "hw/vision/charuco.hpp"
+
+#include <fmt/core.h>
+#include <opencv2/aruco/charuco.hpp>
+#include <opencv2/calib3d.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+import hec;
+
+namespace hec::hw {
+namespace {
+
+/// OpenCV's predefined dictionary of a name (the session format's, in OpenCV's order), or -1.
+int dictionary_id(const std::string& name) {
+  const auto names = aruco_dictionary_names();
+  const auto it = std::find(names.begin(), names.end(), name);
+  return it == names.end() ? -1 : static_cast<int>(it - names.begin());  // (the enum's values are 0..20)
+}
+
+cv::Ptr<cv::aruco::CharucoBoard> board_of(const CharucoSpec& spec) {
+  const int id = dictionary_id(spec.dictionary);
+  if (id < 0) return nullptr;
+  return cv::aruco::CharucoBoard::create(spec.squares_x, spec.squares_y, static_cast<float>(spec.square),
+                                         static_cast<float>(spec.marker),
+                                         cv::aruco::getPredefinedDictionary(cv::aruco::PREDEFINED_DICTIONARY_NAME(id)));
+}
+
+/// Whether the points span a plane rather than a line: the smaller spread over the larger
+/// above 1 % (a row of corners alone leaves the board's tilt about it open).
+bool spans_plane(const std::vector<cv::Point3f>& p) {
+  double mx = 0, my = 0;
+  for (const auto& q : p) mx += q.x, my += q.y;
+  mx /= double(p.size());
+  my /= double(p.size());
+  double sxx = 0, syy = 0, sxy = 0;
+  for (const auto& q : p) {
+    sxx += (q.x - mx) * (q.x - mx);
+    syy += (q.y - my) * (q.y - my);
+    sxy += (q.x - mx) * (q.y - my);
+  }
+  const double tr = sxx + syy, det = sxx * syy - sxy * sxy;
+  const double disc = std::sqrt(std::max(0.0, tr * tr / 4 - det));
+  const double lo = tr / 2 - disc, hi = tr / 2 + disc;
+  return hi > 0 && lo / hi > 1e-4;
+}
+
+}  // namespace
+
+std::vector<cv::Point3f> charuco_points(const CharucoSpec& spec) {
+  std::vector<cv::Point3f> p;
+  const int per_row = spec.squares_x - 1;
+  for (int k = 0; k < per_row * (spec.squares_y - 1); ++k)
+    p.emplace_back(static_cast<float>((k % per_row + 1) * spec.square),
+                   static_cast<float>((k / per_row + 1) * spec.square), 0.0f);
+  return p;
+}
+
+CharucoDetection detect_charuco(const cv::Mat& image, const CharucoSpec& spec, const Intrinsics* intrinsics,
+                                int min_corners) {
+  CharucoDetection out;
+  if (image.empty()) {
+    out.reason = "empty image";
+    return out;
+  }
+  const auto board = board_of(spec);
+  if (!board) {
+    out.reason = fmt::format("\"{}\" is not an OpenCV ArUco dictionary", spec.dictionary);
+    return out;
+  }
+  const cv::Mat gray = gray8(image);
+  std::vector<std::vector<cv::Point2f>> markers, rejected;
+  std::vector<int> marker_ids;
+  const cv::Ptr<cv::aruco::DetectorParameters> params = cv::aruco::DetectorParameters::create();
+  cv::aruco::detectMarkers(gray, board->dictionary, markers, marker_ids, params, rejected);
+  if (marker_ids.empty()) {
+    out.reason = fmt::format("no {} marker of the ChArUco board found", spec.dictionary);
+    return out;
+  }
+  cv::Mat K, dist;
+  if (intrinsics) {
+    K = cv::Mat(intrinsics->K);
+    if (!intrinsics->distortion.empty()) dist = cv::Mat(intrinsics->distortion, true);
+  }
+  // Markers the first pass missed, looked for where the board says they are.
+  cv::aruco::refineDetectedMarkers(gray, board, markers, marker_ids, rejected, K, dist);
+  std::vector<cv::Point2f> corners;
+  std::vector<int> ids;
+  cv::aruco::interpolateCornersCharuco(markers, marker_ids, gray, board, corners, ids, K, dist, 2);
+  if (static_cast<int>(ids.size()) < min_corners) {
+    out.reason = fmt::format("{} ChArUco corners found ({} markers), at least {} are needed", ids.size(),
+                             marker_ids.size(), min_corners);
+    return out;
+  }
+  const auto all = charuco_points(spec);
+  std::vector<cv::Point3f> seen;
+  for (const int id : ids) seen.push_back(all[std::size_t(id)]);
+  if (!spans_plane(seen)) {
+    out.reason = fmt::format("the {} ChArUco corners found lie on one line", ids.size());
+    return out;
+  }
+  // In the order of the corner numbers (the session's corner_ids need not be, but are then easy
+  // to read).
+  std::vector<std::size_t> order(ids.size());
+  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return ids[a] < ids[b]; });
+  for (const std::size_t k : order) {
+    out.ids.push_back(ids[k]);
+    out.corners.push_back(corners[k]);
+  }
+  return out;
+}
+
+TargetPose solve_charuco_pose(const CharucoDetection& d, const CharucoSpec& spec, const Intrinsics& intrinsics) {
+  const auto all = charuco_points(spec);
+  std::vector<cv::Point3f> obj;
+  for (const int id : d.ids) obj.push_back(all[std::size_t(id)]);
+  if (obj.size() < 4) {
+    TargetPose out;
+    out.reason = fmt::format("{} corners, at least 4 are needed for a pose", obj.size());
+    return out;
+  }
+  return solve_planar_pose(obj, d.corners, intrinsics, cv::SOLVEPNP_ITERATIVE);
+}
+
+}  // namespace hec::hw

@@ -1,0 +1,34 @@
+#!/usr/bin/env python3
+"""Writes session.json (hec-session version 1) from the published cal_data.yaml and poses/N.yaml:
+the robot's wrist pose per frame (metres, quaternion), the images, the calibrated intrinsics and
+the ChArUco board the target finder describes. Run from this folder: python3 make_session.py"""
+import json
+import yaml
+
+cal = yaml.safe_load(open("cal_data.yaml"))
+k = cal["intrinsics"]
+t = cal["target_finder"]
+frames = []
+for i, entry in enumerate(cal["data"]):
+    p = yaml.safe_load(open(entry["pose"]))
+    frames.append({
+        "index": i,
+        "base_T_hand": {"q": [p["qw"], p["qx"], p["qy"], p["qz"]], "t": [p["x"], p["y"], p["z"]]},
+        "camera_T_target": None,
+        "image": entry["image"],
+    })
+session = {
+    "format": "hec-session",
+    "version": 1,
+    "length_unit": "m",
+    "setup": "eye-to-hand",
+    "robot": {"model": "industrial_calibration test_set_charuco (robot of the ROS-Industrial example)"},
+    "camera": {"width": 1600, "height": 1200,
+               "K": [k["fx"], 0, k["cx"], 0, k["fy"], k["cy"], 0, 0, 1], "distortion": [0, 0, 0, 0, 0]},
+    # OpenCV's CharucoBoard_create(cols 5, rows 7, ...) with dictionary 10 = DICT_6X6_250.
+    "target": {"type": "charuco", "squares_x": t["cols"], "squares_y": t["rows"], "square": t["chessboard_dim"],
+               "marker": t["aruco_marker_dim"], "dictionary": "DICT_6X6_250"},
+    "frames": frames,
+}
+json.dump(session, open("session.json", "w"), indent=2)
+print("wrote session.json:", len(frames), "frames")

@@ -1,0 +1,188 @@
+// ChArUco boards seen in part: `hec detect` on the ROS-Industrial ChArUco set (a fixed camera, the
+// board on the robot's wrist; tests/data/ros-industrial-charuco/PROVENANCE.md), the session's
+// corner_ids, and `hec calibrate` judged by predicting each frame's corners from its robot pose
+// when it is left out, against OpenCV's five methods on the same detections.
+#include <doctest/doctest.h>
+
+#include <Eigen/Core>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/core/eigen.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <limits>
+#include <fmt/core.h>
+#include <string>
+#include <vector>
+
+#include "hw/vision/charuco.hpp"
+#include "support/files.hpp"
+#include "support/synthetic.hpp"
+#include "bench/opencv_peers.hpp"  // (after the import: it uses hec's types; its includes are above)
+
+namespace fs = std::filesystem;
+using namespace hec;
+
+namespace {
+const std::string hec_bin = std::string(HEC_BINARY_DIR) + "/bin/hec";
+
+/// `hec detect` of the set (once per run).
+const Session& detected() {
+  static const Session s = [] {
+    const fs::path dir = fs::path(HEC_BINARY_DIR) / "test-hw-charuco";
+    fs::create_directories(dir);
+    const std::string data = std::string(HEC_SOURCE_DIR) + "/tests/data/ros-industrial-charuco/session.json";
+    const fs::path out = dir / "detected.json";
+    const int rc = std::system(fmt::format("'{}' detect '{}' -o '{}' 2> '{}'", hec_bin, data, out.string(),
+                                           (dir / "detect.log").string())
+                                   .c_str());
+    REQUIRE_MESSAGE(rc == 0, hec::testing::slurp(dir / "detect.log"));
+    return parse_session(hec::testing::slurp(out));
+  }();
+  return s;
+}
+
+/// The median over frames of the RMS pixel error of a frame's corners predicted from its robot
+/// pose by X (and the target's pose, from the other frames) when the frame is left out.
+template <class Solve>
+double held_out_px(const Session& s, Solve solve) {
+  const auto points = target_points(*s.target);
+  const auto& K = s.camera->K;
+  std::vector<double> px;
+  const std::vector<Observation> all = observations(s);
+  for (std::size_t k = 0; k < all.size(); ++k) {
+    if (!all[k].camera_T_target) continue;
+    std::vector<Observation> train;
+    for (std::size_t i = 0; i < all.size(); ++i)
+      if (i != k && all[i].camera_T_target) train.push_back(all[i]);
+    const Pose X = solve(train);
+    if (!X.t.allFinite()) return std::numeric_limits<double>::infinity();
+    std::vector<Pose> targets;
+    for (const auto& f : train) targets.push_back(target_from_frame(f, X, s.setup));
+    const Pose Y = mean_pose(targets);
+    const Pose C = predicted_camera_T_target(all[k].base_T_hand, X, Y, s.setup);
+    const SessionFrame& f = s.frames[k];
+    double sum = 0;
+    for (std::size_t j = 0; j < f.corners.size(); ++j) {
+      const Vector3<double> p = C * points[std::size_t(f.corner_ids[j])];
+      const double u = K[0] * p.x() / p.z() + K[2], v = K[4] * p.y() / p.z() + K[5];
+      sum += std::pow(u - f.corners[j][0], 2) + std::pow(v - f.corners[j][1], 2);
+    }
+    px.push_back(std::sqrt(sum / double(f.corners.size())));
+  }
+  std::sort(px.begin(), px.end());
+  return px[px.size() / 2];
+}
+}  // namespace
+
+TEST_CASE("ChArUco: every frame with enough of the board is found, its corners numbered; too few are named") {
+  const Session& s = detected();
+  REQUIRE(s.frames.size() == 16);
+  int found = 0, partial = 0;
+  for (const SessionFrame& f : s.frames) {
+    CAPTURE(f.index);
+    if (!f.camera_T_target) {
+      // Frames 2 and 15 show 5 corners (README): no pose from them, and the reason says so.
+      CHECK((f.index == 2 || f.index == 15));
+      CHECK(f.extra.find("ChArUco corners found") != std::string::npos);  // (none in this set)
+      continue;
+    }
+    ++found;
+    REQUIRE(f.corner_ids.size() == f.corners.size());
+    CHECK(f.corners.size() >= 12);
+    CHECK(std::is_sorted(f.corner_ids.begin(), f.corner_ids.end()));
+    partial += f.corners.size() < target_point_count(*s.target) ? 1 : 0;
+    // The board in front of the camera, about 1 m away, and its corners fit the pose.
+    CHECK(f.camera_T_target->t.z() > 0.3);
+    CHECK(f.camera_T_target->t.z() < 3.0);
+    CHECK(f.extra.find("\"reprojection_rms_px\"") != std::string::npos);
+  }
+  MESSAGE("ChArUco: pose in " << found << " of 16 frames, " << partial << " of them partial views");
+  // Plain corner interpolation finds 5 corners in frames 2 and 15 (PROVENANCE.md); looking again
+  // for the markers the first pass missed, where the board puts them, recovers them.
+  CHECK(found == 16);
+  // The detected session reads back as written (corner_ids and the board's description).
+  const Session again = parse_session(to_json(s));
+  CHECK(again.frames[0].corner_ids == s.frames[0].corner_ids);
+  CHECK(again.target->dictionary == "DICT_6X6_250");
+  CHECK(again.target->marker == doctest::Approx(0.018256));
+}
+
+TEST_CASE("ChArUco: hec predicts held-out frames' corners as well as the best OpenCV method on the same detections") {
+  const Session& s = detected();
+  CalibrationOptions o;
+  o.diagnosis.enabled = false;
+  const double hec_px = held_out_px(s, [&](const std::vector<Observation>& f) { return calibrate(f, s.setup, o).X; });
+  double best = std::numeric_limits<double>::infinity();
+  std::string line;
+  for (const auto& m : bench::cv_methods) {
+    const double px = held_out_px(s, [&](const std::vector<Observation>& f) {
+      return bench::cv_solve(bench::cv_input(f, s.setup, 1.0), m.id);
+    });
+    best = std::min(best, px);
+    line += fmt::format(" {} {:.2f}", m.name, px);
+  }
+  MESSAGE("ChArUco held-out corners, median RMS px: hec " << hec_px << ";" << line);
+  CHECK(hec_px <= 1.05 * best);
+  CHECK(hec_px < 10);
+  // The image criterion takes the partial views as they are.
+  CalibrationOptions image = o;
+  std::string why;
+  image.image = image_criterion(s, why);
+  REQUIRE_MESSAGE(image.image, why);
+  const CalibrationResult r = calibrate(observations(s), s.setup, image);
+  REQUIRE(r.image);
+  MESSAGE("image criterion on the partial views: " << r.image->corners << " corners, RMS " << r.image->rms_px
+                                                   << " px");
+  CHECK(r.image->rms_px < 5);
+}
+
+TEST_CASE("ChArUco: with half the board hidden in every image, the partial views calibrate nearly as well") {
+  const Session& full = detected();
+  const fs::path dir = fs::path(HEC_BINARY_DIR) / "test-hw-charuco";  // (the detected session's image paths)
+  const hw::CharucoSpec spec{full.target->squares_x, full.target->squares_y, full.target->square,
+                             full.target->marker, full.target->dictionary};
+  hw::Intrinsics intr;
+  intr.width = full.camera->width;
+  intr.height = full.camera->height;
+  intr.K = cv::Matx33d(full.camera->K.data());
+  Session half = full;
+  int kept = 0;
+  for (SessionFrame& f : half.frames) {
+    cv::Mat img = cv::imread((dir / *f.image).string(), cv::IMREAD_GRAYSCALE);
+    REQUIRE(!img.empty());
+    // Everything right of the board's middle (in the image) painted white.
+    double lo = 1e9, hi = -1e9;
+    for (const auto& c : f.corners) lo = std::min(lo, c[0]), hi = std::max(hi, c[0]);
+    const int cut = int(0.5 * (lo + hi));
+    img(cv::Rect(cut, 0, img.cols - cut, img.rows)).setTo(255);
+    const hw::CharucoDetection d = hw::detect_charuco(img, spec, &intr);
+    f.camera_T_target.reset();
+    f.corners.clear();
+    f.corner_ids.clear();
+    if (!d.found()) {
+      CHECK(!d.reason.empty());
+      continue;
+    }
+    CHECK(d.ids.size() < 20);
+    const hw::TargetPose p = hw::solve_charuco_pose(d, spec, intr);
+    if (!p.camera_T_target) continue;
+    f.camera_T_target = Pose::from_matrix(*p.camera_T_target);
+    for (const auto& c : d.corners) f.corners.push_back({double(c.x), double(c.y)});
+    f.corner_ids = d.ids;
+    ++kept;
+  }
+  CalibrationOptions o;
+  o.diagnosis.enabled = false;
+  auto solve = [&](const std::vector<Observation>& frames) { return calibrate(frames, half.setup, o).X; };
+  const double half_px = held_out_px(half, solve), full_px = held_out_px(full, solve);
+  MESSAGE("ChArUco, half the board hidden: " << kept << " of 16 frames posed; held-out corners median " << half_px
+                                              << " px (whole board " << full_px << " px)");
+  CHECK(kept >= 14);
+  CHECK(half_px < 1.5 * full_px);
+  // A chessboard detector would have kept none of these frames: the board is never whole.
+}
