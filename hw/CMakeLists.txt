@@ -17,6 +17,7 @@ set(hec_vision_sources
     capture/exposure.cpp
     vision/apriltag.cpp
     vision/charuco.cpp
+    vision/circles.cpp
     vision/chessboard.cpp)
 
 add_library(hec_robot STATIC ${hec_robot_sources})

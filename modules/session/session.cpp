@@ -29,10 +29,14 @@ GuidanceOptions guidance_defaults(const Session& s) {
   g.fulcrum_tolerance = 2 * mm;
   g.trocar_tolerance = 1 * mm;
   const bool board = s.target && s.target->type == "chessboard" && s.target->cols > 0 && s.target->rows > 0;
-  if (board) {
-    // The board's centre, in the frame of its first inner corner.
-    g.target_point = Vector3<double>(0.5 * (s.target->cols - 1) * s.target->square,
-                                     0.5 * (s.target->rows - 1) * s.target->square, 0);
+  if (s.target) {
+    // The target's centre: the mean of its points (a chessboard's centre, in the frame of its
+    // first inner corner). A coded board need not be whole in the image: only a chessboard gets
+    // the outline below.
+    const auto points = target_points(*s.target);
+    Vector3<double> sum = Vector3<double>::Zero();
+    for (const auto& p : points) sum += p;
+    if (!points.empty()) g.target_point = sum / double(points.size());
   }
   if (board && s.camera && s.camera->width > 0 && s.camera->height > 0) {
     // The whole board must stay in the image: its inner corners, the squares around them and
@@ -97,7 +101,7 @@ std::optional<ImageCriterion> image_criterion(const Session& s, std::string& why
   } else if (!s.camera) {
     why_not = "the session has no camera intrinsics";
   } else if (!s.target || target_points(*s.target).empty()) {
-    why_not = "the session has no chessboard, AprilTag or ChArUco target";
+    why_not = "the session has no chessboard, AprilTag, ChArUco or circle-grid target";
   } else if (!s.robot_stream.empty()) {
     why_not = "with a robot stream the frames are calibrated on their poses";
   } else if (std::any_of(
@@ -185,7 +189,11 @@ Session with_length_unit(const Session& s, std::string_view length_unit) {
     if (f.camera_T_target) f.camera_T_target = f.camera_T_target->scaled(k);
   }
   for (StreamSample& r : out.robot_stream) r.base_T_hand = r.base_T_hand.scaled(k);
-  if (out.target) out.target->square *= k;
+  if (out.target) {
+    out.target->square *= k;
+    out.target->marker *= k;
+    out.target->spacing *= k;
+  }
   if (out.ground_truth) {
     out.ground_truth->X = out.ground_truth->X.scaled(k);
     if (out.ground_truth->Y) out.ground_truth->Y = out.ground_truth->Y->scaled(k);

@@ -31,7 +31,7 @@ struct CameraInfo {
 
 /// The calibration pattern.
 struct TargetInfo {
-  std::string type = "chessboard";  ///< "chessboard", "apriltag" or "charuco"
+  std::string type = "chessboard";  ///< "chessboard", "apriltag", "charuco" or "circles"
   int cols = 0, rows = 0;           ///< inner corners (chessboard)
   double square = 0;                ///< square (or tag) size, in the session's length unit
   /// ChArUco (OpenCV's board): squares per row and column, marker side (session unit) and the
@@ -40,6 +40,12 @@ struct TargetInfo {
   int squares_x = 0, squares_y = 0;
   double marker = 0;
   std::string dictionary;
+  /// Circle grid ("circles"): cols x rows dots `spacing` apart; symmetric: dot k at
+  /// ((k % cols) * spacing, (k / cols) * spacing, 0); asymmetric (OpenCV's layout): dot k =
+  /// (i = k / cols, j = k % cols) at ((2 j + i % 2) * spacing, i * spacing, 0). marked_origin:
+  /// dot 0 is larger than the others (ROS-Industrial's modified circle grid).
+  double spacing = 0;
+  bool asymmetric = false, marked_origin = false;
 };
 
 /// A chessboard of cols x rows inner corners with squares of side `square`.

@@ -219,6 +219,7 @@ Session apply_correction(const Session& s, const InputCorrection& c) {
   if (out.target && c.camera_length_scale != 1) {
     out.target->square *= c.camera_length_scale;
     out.target->marker *= c.camera_length_scale;
+    out.target->spacing *= c.camera_length_scale;
   }
   if (c.setup) out.setup = *c.setup;
   if (out.import) {

@@ -55,6 +55,7 @@ std::size_t target_point_count(const TargetInfo& target) {
   if (target.type == "chessboard") return std::size_t(target.cols) * std::size_t(target.rows);
   if (target.type == "apriltag") return 4;
   if (target.type == "charuco") return std::size_t(target.squares_x - 1) * std::size_t(target.squares_y - 1);
+  if (target.type == "circles") return std::size_t(target.cols) * std::size_t(target.rows);
   return 0;
 }
 
@@ -78,6 +79,11 @@ std::vector<Vector3<double>> target_points(const TargetInfo& target) {
   } else if (target.type == "apriltag") {
     p = {Vector3<double>(-s / 2, s / 2, 0), Vector3<double>(s / 2, s / 2, 0), Vector3<double>(s / 2, -s / 2, 0),
          Vector3<double>(-s / 2, -s / 2, 0)};
+  } else if (target.type == "circles") {
+    for (int k = 0; k < target.cols * target.rows; ++k) {
+      const int i = k / target.cols, j = k % target.cols;
+      p.emplace_back((target.asymmetric ? 2 * j + i % 2 : j) * target.spacing, i * target.spacing, 0.0);
+    }
   } else if (target.type == "charuco") {
     const int per_row = target.squares_x - 1;
     for (int k = 0; k < per_row * (target.squares_y - 1); ++k)
@@ -165,6 +171,26 @@ TargetInfo parse_target(const json& j) {
   if (const json* s = optional_member(j, "square")) {
     t.square = get_number(*s, "target.square");
     if (!(t.square > 0)) fail("target.square", "must be positive");
+  }
+  if (t.type == "circles") {
+    t.cols = get_int(require(j, "cols", path), "target.cols");
+    t.rows = get_int(require(j, "rows", path), "target.rows");
+    if (t.cols < 2 || t.cols > 100) fail("target.cols", "must be 2 to 100");
+    if (t.rows < 2 || t.rows > 100) fail("target.rows", "must be 2 to 100");
+    t.spacing = get_number(require(j, "spacing", path), "target.spacing");
+    if (!(t.spacing > 0)) fail("target.spacing", "must be positive");
+    const auto flag = [&](const char* key) {
+      const json* v = optional_member(j, key);
+      if (v && !v->is_boolean()) fail(std::string("target.") + key, "expected true or false, got " + describe(*v));
+      return v && v->get<bool>();
+    };
+    t.asymmetric = flag("asymmetric");
+    t.marked_origin = flag("marked_origin");
+    if (t.asymmetric && t.marked_origin)
+      fail("target.marked_origin", "an asymmetric grid needs no mark (its layout fixes its frame)");
+    if (!t.asymmetric && !t.marked_origin && t.cols == t.rows)
+      fail("target.marked_origin",
+           "a square symmetric grid needs its origin marked (its numbering is otherwise ambiguous by quarter turns)");
   }
   if (t.type == "charuco") {
     t.squares_x = get_int(require(j, "squares_x", path), "target.squares_x");

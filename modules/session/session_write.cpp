@@ -42,6 +42,12 @@ std::string to_json(const Session& s) {
     t["cols"] = s.target->cols;
     t["rows"] = s.target->rows;
     t["square"] = s.target->square;
+    if (s.target->type == "circles") {
+      t.erase("square");
+      t["spacing"] = s.target->spacing;
+      t["asymmetric"] = s.target->asymmetric;
+      t["marked_origin"] = s.target->marked_origin;
+    }
     if (s.target->type == "charuco") {
       t["squares_x"] = s.target->squares_x;
       t["squares_y"] = s.target->squares_y;

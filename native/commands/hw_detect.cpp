@@ -2,6 +2,7 @@
 // images: chessboard corners (or one AprilTag's, or the corners of a ChArUco board seen in part),
 // calibrateCamera, PnP, chessboard corner order checked against robot motions.
 #include <nlohmann/json.hpp>
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <fmt/core.h>
 #include <filesystem>
@@ -14,17 +15,21 @@
 #include "hw_support.hpp"
 #include "hw/vision/apriltag.hpp"
 #include "hw/vision/charuco.hpp"
+#include "hw/vision/circles.hpp"
 
 namespace hec::cli {
 
 namespace fs = std::filesystem;
 
-/// The session's pattern: a chessboard, one AprilTag 36h11 or a ChArUco board.
+/// The session's pattern: a chessboard, one AprilTag 36h11, a ChArUco board or a circle grid.
 struct PatternSpec {
-  bool apriltag = false, charuco = false;
-  hw::ChessboardSpec board;
+  bool apriltag = false, charuco = false, circles = false;
+  hw::ChessboardSpec board;  // (for a circle grid without a marked origin: its 180-degree turn)
   hw::AprilTagSpec tag;
   hw::CharucoSpec coded;
+  hw::CircleGridSpec grid;
+  /// The numbering can turn by 180 degrees between images: undone with the robot's motions.
+  bool ambiguous() const { return !apriltag && !charuco && !(circles && (grid.asymmetric || grid.marked_origin)); }
 };
 
 PatternSpec pattern_of(const Session& s) {
@@ -36,6 +41,13 @@ PatternSpec pattern_of(const Session& s) {
     p.tag.size = s.target->square;
     return p;
   }
+  if (s.target->type == "circles") {  // (its fields are checked when the session is read)
+    p.circles = true;
+    const TargetInfo& t = *s.target;
+    p.grid = {t.cols, t.rows, t.spacing, t.asymmetric, t.marked_origin};
+    p.board = {t.cols, t.rows, t.spacing};
+    return p;
+  }
   if (s.target->type == "charuco") {  // (its fields are checked when the session is read)
     p.charuco = true;
     p.coded = {s.target->squares_x, s.target->squares_y, s.target->square, s.target->marker, s.target->dictionary};
@@ -43,7 +55,8 @@ PatternSpec pattern_of(const Session& s) {
   }
   if (s.target->type != "chessboard") {
     throw Failure(exit_bad_input,
-                  fmt::format("target type \"{}\" is not supported (\"chessboard\", \"apriltag\" or \"charuco\")",
+                  fmt::format("target type \"{}\" is not supported (\"chessboard\", \"apriltag\", \"charuco\" or "
+                              "\"circles\")",
                               s.target->type));
   }
   if (s.target->cols < 2 || s.target->rows < 2 || !(s.target->square > 0)) {
@@ -55,7 +68,7 @@ PatternSpec pattern_of(const Session& s) {
 
 hw::ChessboardSpec chessboard_of(const Session& s) {
   const PatternSpec p = pattern_of(s);
-  if (p.apriltag || p.charuco)
+  if (p.apriltag || p.charuco || p.circles)
     throw Failure(exit_bad_input,
                   fmt::format("target type \"{}\": recording detects chessboards only", s.target->type));
   return p.board;
@@ -109,10 +122,12 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
   std::vector<hw::CornerDetection> corners(n);
   std::vector<hw::CharucoDetection> coded(n);  // a ChArUco board's corners: any part of it
   const bool have_k = s.camera && s.camera->K[0] > 0 && s.camera->K[4] > 0;
-  if ((!have_k || recalibrate) && (pattern.apriltag || pattern.charuco)) {
+  if ((!have_k || recalibrate) && (pattern.apriltag || pattern.charuco || pattern.circles)) {
     throw Failure(exit_bad_input, fmt::format("{} target needs the session's camera intrinsics (camera.K); "
                                               "intrinsic calibration (--calibrate-intrinsics) needs a chessboard",
-                                              pattern.apriltag ? "an AprilTag" : "a ChArUco"));
+                                              pattern.apriltag  ? "an AprilTag"
+                                              : pattern.charuco ? "a ChArUco"
+                                                                : "a circle grid"));
   }
   const std::optional<hw::Intrinsics> given = have_k ? std::optional(intrinsics_of(*s.camera)) : std::nullopt;
   cv::Size size(0, 0);
@@ -141,7 +156,9 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
       if (!coded[i].found()) info[i].reason = coded[i].reason;
       continue;
     }
-    corners[i] = pattern.apriltag ? hw::detect_apriltag(img, pattern.tag) : hw::detect_chessboard(img, spec);
+    corners[i] = pattern.apriltag  ? hw::detect_apriltag(img, pattern.tag)
+                 : pattern.circles ? hw::detect_circle_grid(img, pattern.grid)
+                                   : hw::detect_chessboard(img, spec);
     if (!corners[i].found()) info[i].reason = corners[i].reason;
   }
   if (!have_k || recalibrate) {
@@ -172,6 +189,8 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
     if (!corners[i].found() && !coded[i].found()) continue;
     const hw::TargetPose p = pattern.charuco    ? hw::solve_charuco_pose(coded[i], pattern.coded, intr)
                              : pattern.apriltag ? hw::solve_apriltag_pose(corners[i].corners, pattern.tag, intr)
+                             : pattern.circles  ? hw::solve_planar_pose(hw::circle_grid_points(pattern.grid),
+                                                                        corners[i].corners, intr, cv::SOLVEPNP_ITERATIVE)
                                                 : hw::solve_target_pose(corners[i].corners, spec, intr);
     if (!p.camera_T_target) {
       info[i].reason = p.reason;
@@ -181,8 +200,9 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
     info[i].found = true;
     info[i].reprojection_rms_px = p.reprojection_rms_px;
   }
-  // A chessboard's frame can flip by 180 degrees between images; a tag's or marker's id fixes it.
-  if (!pattern.apriltag && !pattern.charuco) {
+  // A chessboard's frame (or a symmetric circle grid's) can flip by 180 degrees between images; a
+  // tag's or marker's id, a marked origin or an asymmetric layout fixes it.
+  if (pattern.ambiguous()) {
     for (std::size_t k : hw::orient_by_motion(cams, hands, s.setup == Setup::eye_in_hand, spec)) {
       info[k].flipped_by_motion = true;
     }
@@ -243,7 +263,8 @@ void add_detect_command(CLI::App& app) {
   auto args = std::make_shared<DetectArgs>();
   auto* c = app.add_subcommand(
       "detect",
-      "Find the chessboard, AprilTag or ChArUco board in the session's images: camera_T_target (and intrinsics)");
+      "Find the chessboard, AprilTag, ChArUco board or circle grid in the session's images: camera_T_target (and "
+      "intrinsics)");
   c->add_option("session", args->input, "Session file with images")->required();
   c->add_option("-o,--output", args->output, "Session file to write")->required();
   c->add_flag("--calibrate-intrinsics", args->recalibrate, "Estimate the intrinsics even if the session has them");

@@ -1,7 +1,9 @@
-// ChArUco boards seen in part: `hec detect` on the ROS-Industrial ChArUco set (a fixed camera, the
-// board on the robot's wrist; tests/data/ros-industrial-charuco/PROVENANCE.md), the session's
-// corner_ids, and `hec calibrate` judged by predicting each frame's corners from its robot pose
-// when it is left out, against OpenCV's five methods on the same detections.
+// Targets beyond a chessboard on real images. ChArUco boards seen in part: `hec detect` on the
+// ROS-Industrial ChArUco set (a fixed camera, the board on the robot's wrist;
+// tests/data/ros-industrial-charuco/PROVENANCE.md), the session's corner_ids, and `hec calibrate`
+// judged by predicting each frame's corners from its robot pose when it is left out, against
+// OpenCV's five methods on the same detections. The ROS-Industrial modified circle grid (a camera
+// on the wrist): every frame found, numbered from its larger dot.
 #include <doctest/doctest.h>
 
 #include <Eigen/Core>
@@ -30,19 +32,22 @@ using namespace hec;
 namespace {
 const std::string hec_bin = std::string(HEC_BINARY_DIR) + "/bin/hec";
 
-/// `hec detect` of the set (once per run).
+/// `hec detect` of a set in tests/data (once per run), its images' paths relative to
+/// HEC_BINARY_DIR/test-hw-NAME.
+Session detect(const std::string& name) {
+  const fs::path dir = fs::path(HEC_BINARY_DIR) / ("test-hw-" + name);
+  fs::create_directories(dir);
+  const std::string data = std::string(HEC_SOURCE_DIR) + "/tests/data/ros-industrial-" + name + "/session.json";
+  const fs::path out = dir / "detected.json";
+  const int rc = std::system(
+      fmt::format("'{}' detect '{}' -o '{}' 2> '{}'", hec_bin, data, out.string(), (dir / "detect.log").string())
+          .c_str());
+  REQUIRE_MESSAGE(rc == 0, hec::testing::slurp(dir / "detect.log"));
+  return parse_session(hec::testing::slurp(out));
+}
+
 const Session& detected() {
-  static const Session s = [] {
-    const fs::path dir = fs::path(HEC_BINARY_DIR) / "test-hw-charuco";
-    fs::create_directories(dir);
-    const std::string data = std::string(HEC_SOURCE_DIR) + "/tests/data/ros-industrial-charuco/session.json";
-    const fs::path out = dir / "detected.json";
-    const int rc = std::system(fmt::format("'{}' detect '{}' -o '{}' 2> '{}'", hec_bin, data, out.string(),
-                                           (dir / "detect.log").string())
-                                   .c_str());
-    REQUIRE_MESSAGE(rc == 0, hec::testing::slurp(dir / "detect.log"));
-    return parse_session(hec::testing::slurp(out));
-  }();
+  static const Session s = detect("charuco");
   return s;
 }
 
@@ -120,9 +125,8 @@ TEST_CASE("ChArUco: hec predicts held-out frames' corners as well as the best Op
   double best = std::numeric_limits<double>::infinity();
   std::string line;
   for (const auto& m : bench::cv_methods) {
-    const double px = held_out_px(s, [&](const std::vector<Observation>& f) {
-      return bench::cv_solve(bench::cv_input(f, s.setup, 1.0), m.id);
-    });
+    const double px = held_out_px(
+        s, [&](const std::vector<Observation>& f) { return bench::cv_solve(bench::cv_input(f, s.setup, 1.0), m.id); });
     best = std::min(best, px);
     line += fmt::format(" {} {:.2f}", m.name, px);
   }
@@ -136,16 +140,15 @@ TEST_CASE("ChArUco: hec predicts held-out frames' corners as well as the best Op
   REQUIRE_MESSAGE(image.image, why);
   const CalibrationResult r = calibrate(observations(s), s.setup, image);
   REQUIRE(r.image);
-  MESSAGE("image criterion on the partial views: " << r.image->corners << " corners, RMS " << r.image->rms_px
-                                                   << " px");
+  MESSAGE("image criterion on the partial views: " << r.image->corners << " corners, RMS " << r.image->rms_px << " px");
   CHECK(r.image->rms_px < 5);
 }
 
 TEST_CASE("ChArUco: with half the board hidden in every image, the partial views calibrate nearly as well") {
   const Session& full = detected();
   const fs::path dir = fs::path(HEC_BINARY_DIR) / "test-hw-charuco";  // (the detected session's image paths)
-  const hw::CharucoSpec spec{full.target->squares_x, full.target->squares_y, full.target->square,
-                             full.target->marker, full.target->dictionary};
+  const hw::CharucoSpec spec{full.target->squares_x, full.target->squares_y, full.target->square, full.target->marker,
+                             full.target->dictionary};
   hw::Intrinsics intr;
   intr.width = full.camera->width;
   intr.height = full.camera->height;
@@ -181,8 +184,37 @@ TEST_CASE("ChArUco: with half the board hidden in every image, the partial views
   auto solve = [&](const std::vector<Observation>& frames) { return calibrate(frames, half.setup, o).X; };
   const double half_px = held_out_px(half, solve), full_px = held_out_px(full, solve);
   MESSAGE("ChArUco, half the board hidden: " << kept << " of 16 frames posed; held-out corners median " << half_px
-                                              << " px (whole board " << full_px << " px)");
+                                             << " px (whole board " << full_px << " px)");
   CHECK(kept >= 14);
   CHECK(half_px < 1.5 * full_px);
   // A chessboard detector would have kept none of these frames: the board is never whole.
+}
+
+TEST_CASE("circle grid: the modified grid is found in every frame and numbered from its larger dot") {
+  const Session s = detect("circle-grid");
+  REQUIRE(s.frames.size() == 15);
+  int found = 0;
+  for (const SessionFrame& f : s.frames) {
+    CAPTURE(f.index);
+    if (!f.camera_T_target) continue;
+    ++found;
+    CHECK(f.corners.size() == 100);
+    CHECK(f.corner_ids.empty());
+    CHECK(f.camera_T_target->t.z() > 0.2);
+  }
+  CHECK(found == 15);
+  // One numbering in every frame: the target's pose in the base, seen through the calibrated X
+  // from each frame, agrees to a few degrees (a quarter turn of the numbering would put a frame
+  // 90 degrees off; the set's scatter is up to 5 degrees).
+  CalibrationOptions o;
+  o.diagnosis.enabled = false;
+  const std::vector<Observation> frames = observations(s);
+  const CalibrationResult r = calibrate(frames, s.setup, o);
+  double worst = 0;
+  for (const auto& f : frames)
+    worst = std::max(worst, angle_between(target_from_frame(f, r.X, s.setup).q, r.Y.q) / deg);
+  MESSAGE("circle grid: " << found << " of 15 frames; the target's pose in the base within " << worst
+                          << " deg of the mean; X one sigma " << r.uncertainty->rotation_deg << " deg, "
+                          << r.uncertainty->translation * 1000 << " mm; verdict " << to_string(r.quality.verdict));
+  CHECK(worst < 10);
 }

@@ -275,8 +275,24 @@ TEST_CASE("detected image points (corners): kept through a round trip, checked a
         "frames[0].corners[2][1]: non-finite number 1e999");
   CHECK(error_of(with_target(board, R"("none")")) ==
         "frames[0].corners: expected an array of [u, v] image points, got a string");
-  CHECK(error_of(with_target(R"({"type": "circles", "cols": 3, "rows": 2, "square": 10})", six)) ==
-        "frames[0].corners: image points of a target of type \"circles\", whose points hec does not know");
+  CHECK(error_of(with_target(R"({"type": "aprilgrid", "cols": 3, "rows": 2, "square": 10})", six)) ==
+        "frames[0].corners: image points of a target of type \"aprilgrid\", whose points hec does not know");
+  // A circle grid: symmetric dot k at ((k % cols), (k / cols)) * spacing; asymmetric in OpenCV's layout.
+  const std::string grid = R"({"type": "circles", "cols": 3, "rows": 2, "spacing": 10})";
+  const Session c = parse_session(with_target(grid, six));
+  CHECK(target_points(*c.target)[4].x() == 10);
+  CHECK(target_points(*c.target)[4].y() == 10);
+  const Session a = parse_session(
+      with_target(R"({"type": "circles", "cols": 3, "rows": 2, "spacing": 10, "asymmetric": true})", six));
+  CHECK(target_points(*a.target)[4].x() == 30);  // (2 * 1 + 1 % 2) * 10
+  CHECK(parse_session(to_json(a)).target->asymmetric);
+  CHECK(parse_session(to_json(c)).target->spacing == 10);
+  CHECK(
+      error_of(with_target(R"({"type": "circles", "cols": 3, "rows": 3, "spacing": 10})", six)) ==
+      "target.marked_origin: a square symmetric grid needs its origin marked (its numbering is otherwise ambiguous by "
+      "quarter turns)");
+  CHECK(error_of(with_target(R"({"type": "circles", "cols": 3, "rows": 2, "spacing": 10, "asymmetric": 1})", six)) ==
+        "target.asymmetric: expected true or false, got a number");
   CHECK(error_of(minimal(R"([{"index": 0, "base_T_hand": {"q": [1,0,0,0], "t": [0,0,0]}, "corners": [[1, 2]]}])")) ==
         "frames[0].corners: image points without a target (the session needs \"target\" to say which points they are)");
 }

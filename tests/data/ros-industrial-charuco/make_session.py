@@ -9,7 +9,10 @@ cal = yaml.safe_load(open("cal_data.yaml"))
 k = cal["intrinsics"]
 t = cal["target_finder"]
 frames = []
-for i, entry in enumerate(cal["data"]):
+# Frame index: the number in the files' names (poses/N.yaml, images/N.jpg), in that order.
+entries = sorted(cal["data"], key=lambda e: int(e["pose"].split("/")[-1].split(".")[0]))
+for entry in entries:
+    i = int(entry["pose"].split("/")[-1].split(".")[0])
     p = yaml.safe_load(open(entry["pose"]))
     frames.append({
         "index": i,
