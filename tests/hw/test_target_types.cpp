@@ -73,7 +73,7 @@ double held_out_px(const Session& s, Solve solve) {
     const SessionFrame& f = s.frames[k];
     double sum = 0;
     for (std::size_t j = 0; j < f.corners.size(); ++j) {
-      const Vector3<double> p = C * points[std::size_t(f.corner_ids[j])];
+      const Vector3<double> p = C * points[f.corner_ids.empty() ? j : std::size_t(f.corner_ids[j])];
       const double u = K[0] * p.x() / p.z() + K[2], v = K[4] * p.y() / p.z() + K[5];
       sum += std::pow(u - f.corners[j][0], 2) + std::pow(v - f.corners[j][1], 2);
     }
@@ -81,6 +81,17 @@ double held_out_px(const Session& s, Solve solve) {
   }
   std::sort(px.begin(), px.end());
   return px[px.size() / 2];
+}
+/// held_out_px of OpenCV's best method on the session; `line` lists every method's.
+double best_opencv_px(const Session& s, std::string& line) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& m : bench::cv_methods) {
+    const double px = held_out_px(
+        s, [&](const std::vector<Observation>& f) { return bench::cv_solve(bench::cv_input(f, s.setup, 1.0), m.id); });
+    best = std::min(best, px);
+    line += fmt::format(" {} {:.2f}", m.name, px);
+  }
+  return best;
 }
 }  // namespace
 
@@ -122,14 +133,8 @@ TEST_CASE("ChArUco: hec predicts held-out frames' corners as well as the best Op
   CalibrationOptions o;
   o.diagnosis.enabled = false;
   const double hec_px = held_out_px(s, [&](const std::vector<Observation>& f) { return calibrate(f, s.setup, o).X; });
-  double best = std::numeric_limits<double>::infinity();
   std::string line;
-  for (const auto& m : bench::cv_methods) {
-    const double px = held_out_px(
-        s, [&](const std::vector<Observation>& f) { return bench::cv_solve(bench::cv_input(f, s.setup, 1.0), m.id); });
-    best = std::min(best, px);
-    line += fmt::format(" {} {:.2f}", m.name, px);
-  }
+  const double best = best_opencv_px(s, line);
   MESSAGE("ChArUco held-out corners, median RMS px: hec " << hec_px << ";" << line);
   CHECK(hec_px <= 1.05 * best);
   CHECK(hec_px < 10);
@@ -213,6 +218,13 @@ TEST_CASE("circle grid: the modified grid is found in every frame and numbered f
   double worst = 0;
   for (const auto& f : frames)
     worst = std::max(worst, angle_between(target_from_frame(f, r.X, s.setup).q, r.Y.q) / deg);
+  // Held-out frames' dots from their robot poses: hec against OpenCV's methods on the same
+  // detections (a noisy set: nominal intrinsics, small images, 10 of 15 frames pure translations).
+  const double hec_px = held_out_px(s, [&](const std::vector<Observation>& f) { return calibrate(f, s.setup, o).X; });
+  std::string line;
+  const double best = best_opencv_px(s, line);
+  MESSAGE("circle grid held-out dots, median RMS px: hec " << hec_px << ";" << line);
+  CHECK(hec_px <= 1.05 * best);
   MESSAGE("circle grid: " << found << " of 15 frames; the target's pose in the base within " << worst
                           << " deg of the mean; X one sigma " << r.uncertainty->rotation_deg << " deg, "
                           << r.uncertainty->translation * 1000 << " mm; verdict " << to_string(r.quality.verdict));
