@@ -53,12 +53,13 @@ bool spans_plane(const std::vector<cv::Point3f>& p) {
 }  // namespace
 
 std::vector<cv::Point3f> charuco_points(const CharucoSpec& spec) {
-  std::vector<cv::Point3f> p;
-  const int per_row = spec.squares_x - 1;
-  for (int k = 0; k < per_row * (spec.squares_y - 1); ++k)
-    p.emplace_back(static_cast<float>((k % per_row + 1) * spec.square),
-                   static_cast<float>((k / per_row + 1) * spec.square), 0.0f);
-  return p;
+  // The session format's numbering (hec::target_points), as OpenCV's points.
+  TargetInfo t;
+  t.type = "charuco";
+  t.squares_x = spec.squares_x;
+  t.squares_y = spec.squares_y;
+  t.square = spec.square;
+  return as_cv_points(target_points(t));
 }
 
 CharucoDetection detect_charuco(const cv::Mat& image, const CharucoSpec& spec, const Intrinsics* intrinsics,

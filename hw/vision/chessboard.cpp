@@ -11,11 +11,15 @@ import hec.session; // hec::target_points: the one definition of the point order
 
 namespace hec::hw {
 
-std::vector<cv::Point3f> chessboard_points(const ChessboardSpec& spec) {
+std::vector<cv::Point3f> as_cv_points(const std::vector<Eigen::Vector3d>& points) {
   std::vector<cv::Point3f> pts;
-  for (const auto& p : target_points(chessboard_target(spec.cols, spec.rows, spec.square)))
+  for (const auto& p : points)
     pts.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
   return pts;
+}
+
+std::vector<cv::Point3f> chessboard_points(const ChessboardSpec& spec) {
+  return as_cv_points(target_points(chessboard_target(spec.cols, spec.rows, spec.square)));
 }
 
 std::vector<cv::Point2f> flipped_corners(const std::vector<cv::Point2f>& corners) {

@@ -38,6 +38,9 @@ struct TargetPose {
   std::string reason;
 };
 
+/// Target points (hec::target_points, session unit) as OpenCV's.
+std::vector<cv::Point3f> as_cv_points(const std::vector<Eigen::Vector3d>& points);
+
 /// The 3D corner positions in the target frame, in the order of the detected corners.
 std::vector<cv::Point3f> chessboard_points(const ChessboardSpec& spec);
 

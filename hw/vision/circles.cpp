@@ -9,6 +9,8 @@
 #include <limits>
 #include <vector>
 
+import hec;
+
 namespace hec::hw {
 namespace {
 
@@ -35,13 +37,14 @@ std::vector<cv::Point2f> mirrored(const std::vector<cv::Point2f>& p, int cols, i
 }  // namespace
 
 std::vector<cv::Point3f> circle_grid_points(const CircleGridSpec& spec) {
-  std::vector<cv::Point3f> p;
-  for (int k = 0; k < spec.cols * spec.rows; ++k) {
-    const int i = k / spec.cols, j = k % spec.cols;
-    const double x = spec.asymmetric ? (2 * j + i % 2) * spec.spacing : j * spec.spacing;
-    p.emplace_back(static_cast<float>(x), static_cast<float>(i * spec.spacing), 0.0f);
-  }
-  return p;
+  // The session format's numbering (hec::target_points), as OpenCV's points.
+  TargetInfo t;
+  t.type = "circles";
+  t.cols = spec.cols;
+  t.rows = spec.rows;
+  t.spacing = spec.spacing;
+  t.asymmetric = spec.asymmetric;
+  return as_cv_points(target_points(t));
 }
 
 CornerDetection detect_circle_grid(const cv::Mat& image, const CircleGridSpec& spec) {

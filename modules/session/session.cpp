@@ -189,11 +189,7 @@ Session with_length_unit(const Session& s, std::string_view length_unit) {
     if (f.camera_T_target) f.camera_T_target = f.camera_T_target->scaled(k);
   }
   for (StreamSample& r : out.robot_stream) r.base_T_hand = r.base_T_hand.scaled(k);
-  if (out.target) {
-    out.target->square *= k;
-    out.target->marker *= k;
-    out.target->spacing *= k;
-  }
+  if (out.target) out.target->scale_lengths(k);
   if (out.ground_truth) {
     out.ground_truth->X = out.ground_truth->X.scaled(k);
     if (out.ground_truth->Y) out.ground_truth->Y = out.ground_truth->Y->scaled(k);

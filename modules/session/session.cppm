@@ -46,6 +46,12 @@ struct TargetInfo {
   /// dot 0 is larger than the others (ROS-Industrial's modified circle grid).
   double spacing = 0;
   bool asymmetric = false, marked_origin = false;
+  /// Every length of the target multiplied by k (a change of unit, a corrected scale).
+  void scale_lengths(double k) {
+    square *= k;
+    marker *= k;
+    spacing *= k;
+  }
 };
 
 /// A chessboard of cols x rows inner corners with squares of side `square`.

@@ -216,11 +216,7 @@ Session apply_correction(const Session& s, const InputCorrection& c) {
       f.extra = with_detection_of(f.extra, from.extra);
     }
   }
-  if (out.target && c.camera_length_scale != 1) {
-    out.target->square *= c.camera_length_scale;
-    out.target->marker *= c.camera_length_scale;
-    out.target->spacing *= c.camera_length_scale;
-  }
+  if (out.target && c.camera_length_scale != 1) out.target->scale_lengths(c.camera_length_scale);
   if (c.setup) out.setup = *c.setup;
   if (out.import) {
     if (c.robot_rotation && c.robot_rotation->kind == RotationFix::Kind::reread)
