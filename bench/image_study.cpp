@@ -35,8 +35,11 @@ constexpr double deg = std::numbers::pi / 180;  ///< radians per degree
 
 double rotation_deg(const Pose& a, const Pose& b) { return angle_between(a.q, b.q) / deg; }
 
-/// The rows of hec in the tables, and the options each calibrates with.
-constexpr const char* hec_rows[] = {"hec image", "hec pose", "hec image, hand poses exact"};
+/// The rows of hec in the tables, and how each calibrates: `hec image` as `hec calibrate
+/// --criterion image` does (the hand corrections checked on the session's held-out frames), the
+/// others with those options fixed.
+constexpr const char* hec_rows[] = {"hec image", "hec image, corrections always kept", "hec pose",
+                                    "hec image, hand poses exact"};
 CalibrationOptions options_for(const std::string& row, const Session& s) {
   CalibrationOptions o;
   std::string why;
@@ -44,15 +47,23 @@ CalibrationOptions options_for(const std::string& row, const Session& s) {
   if (o.image && row == "hec image, hand poses exact") o.image->robot_accuracy = PoseAccuracy{0, 0};  // exact
   return o;
 }
+CalibrationResult calibrate_row(const std::string& row, const Session& s) {
+  if (row != "hec image") return calibrate_session(s, options_for(row, s));
+  CalibrationRequest image;
+  image.criterion.kind = CriterionRequest::Kind::image;
+  return calibrate_session(s, image);
+}
 
 /// cv_solve's answer when the method failed.
 bool failed(const Pose& X) { return !X.t.allFinite() || !std::isfinite(X.q.w); }
 
 // ---- simulated recordings -------------------------------------------------------------------
 
-/// The criteria of SimOutcome: pose; image; image from intrinsics off by intrinsics_error, held
-/// fixed; the same with --refine-intrinsics.
-constexpr int criteria = 4;
+/// The criteria of SimOutcome: pose; image (`--criterion image`: the hand corrections checked on
+/// held-out frames); image from intrinsics off by intrinsics_error, held fixed; the same with
+/// --refine-intrinsics (these two with the corrections always kept); image with the corrections
+/// always kept (`--robot-accuracy estimated`).
+constexpr int criteria = 5;
 constexpr const char* intrinsics_error = "fx and fy 2 % high, k1 0.02 high";
 
 /// `s` as if its camera's intrinsics were `intrinsics_error` off: the session's K and distortion,
@@ -84,9 +95,11 @@ Session with_wrong_intrinsics(Session s) {
 
 struct SimOutcome {
   bool ok = false;
-  double rot[criteria] = {nan_v, nan_v, nan_v, nan_v}, trans[criteria] = {nan_v, nan_v, nan_v, nan_v};  ///< error of X
-  double z_rot[criteria] = {nan_v, nan_v, nan_v, nan_v},
-         z_trans[criteria] = {nan_v, nan_v, nan_v, nan_v};  ///< the errors over their one sigma
+  double rot[criteria] = {nan_v, nan_v, nan_v, nan_v, nan_v},
+         trans[criteria] = {nan_v, nan_v, nan_v, nan_v, nan_v};  ///< error of X
+  double z_rot[criteria] = {nan_v, nan_v, nan_v, nan_v, nan_v},
+         z_trans[criteria] = {nan_v, nan_v, nan_v, nan_v, nan_v};  ///< the errors over their one sigma
+  bool exact_hand = false;                                         ///< `--criterion image` took the hand poses as exact
   /// OpenCV's methods (cv_methods order) on the same frames: error of X (NaN: it failed).
   std::vector<double> cv_rot, cv_trans;
 };
@@ -109,11 +122,15 @@ SimOutcome criteria_on(const std::string& session_path) {
   if (!ic_wrong) return out;
   for (int c = 0; c < criteria; ++c) {
     CalibrationOptions o;
-    if (c == 1) o.image = ic;
-    if (c >= 2) o.image = ic_wrong, o.image->refine_intrinsics = c == 3;
+    if (c == 4) o.image = ic;
+    if (c == 2 || c == 3) o.image = ic_wrong, o.image->refine_intrinsics = c == 3;
+    CalibrationRequest image;
+    image.criterion.kind = CriterionRequest::Kind::image;
     try {
-      const CalibrationResult r = calibrate_session(c >= 2 ? wrong : s, o);
+      const CalibrationResult r =
+          c == 1 ? calibrate_session(s, image) : calibrate_session(c == 2 || c == 3 ? wrong : s, o);
       if (c >= 1 && !r.image) return out;
+      if (c == 1) out.exact_hand = r.image->hand_choice && r.image->hand_choice->exact;
       out.rot[c] = rotation_deg(r.X, s.ground_truth->X);
       out.trans[c] = (r.X.t - s.ground_truth->X.t).norm();
       if (r.uncertainty) {
@@ -238,7 +255,8 @@ std::map<std::string, HeldOut> leave_one_out(const Session& s) {
       const Pose C = predicted_camera_T_target(*held.base_T_hand, X, Y, s.setup);
       double sq = 0;
       for (std::size_t j = 0; j < held.corners.size(); ++j) {
-        const Eigen::Vector3d pc = C.q.rotate(ic_all->target_points[j]) + C.t;
+        const std::size_t id = held.corner_ids.empty() ? j : std::size_t(held.corner_ids[j]);
+        const Eigen::Vector3d pc = C.q.rotate(ic_all->target_points[id]) + C.t;
         sq += (cam.project(pc) - Eigen::Vector2d(held.corners[j][0], held.corners[j][1])).squaredNorm();
       }
       h.px.push_back(std::sqrt(sq / double(held.corners.size())));
@@ -249,7 +267,7 @@ std::map<std::string, HeldOut> leave_one_out(const Session& s) {
     // (`--robot-accuracy exact`): the fit that trusts the robot fully.
     for (const char* row : hec_rows) {
       try {
-        const CalibrationResult r = calibrate_session(train, options_for(row, train));
+        const CalibrationResult r = calibrate_row(row, train);
         score(row, std::pair{r.X, r.Y});
       } catch (const CalibrationError&) {
         score(row, std::nullopt);
@@ -290,6 +308,17 @@ StudyTarget auto_target(const std::string& set_name, const std::map<std::string,
           fmt::format("{} px; pose {} px, image {} px", fixed(auto_px, 2), fixed(rms(p->second.px), 2),
                       fixed(rms(i->second.px), 2)),
           a->second.failed == 0 && auto_px <= better};
+}
+
+/// The rows of leave_one_out as a markdown table: RMS and median over the held-out frames.
+std::string held_out_table(const std::map<std::string, HeldOut>& rows) {
+  std::string md =
+      "| method | corners [px] | corners, median [px] | rotation [deg] | translation [mm] | failed |\n"
+      "|---|---|---|---|---|---|\n";
+  for (const auto& [name, h] : rows)
+    md += fmt::format("| {} | {} | {} | {} | {} | {} |\n", name, fixed(rms(h.px), 2), fixed(median(h.px), 2),
+                      fixed(rms(h.rot), 3), fixed(rms(h.trans), 2), h.failed);
+  return md;
 }
 
 // ---- replicas of the real sets -------------------------------------------------------------
@@ -347,7 +376,7 @@ std::map<std::string, std::pair<double, double>> errors_of_X(const Session& s) {
   const auto error = [&](const Pose& X) { return std::pair{rotation_deg(X, truth), (X.t - truth.t).norm()}; };
   for (const char* row : hec_rows) {
     try {
-      out[row] = error(calibrate_session(s, options_for(row, s)).X);
+      out[row] = error(calibrate_row(row, s).X);
     } catch (const CalibrationError&) {
       out[row] = {nan_v, nan_v};
     }
@@ -390,10 +419,11 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
       o.frames, o.interval, o.period, o.seeds);
   std::string opencv_rows;      // the same recordings by OpenCV's methods
   std::string intrinsics_rows;  // the same recordings with wrong intrinsics
+  std::string hand_rows;        // the hand corrections checked against always kept
   for (const bool noisy : {true, false}) {
     std::vector<double> r[criteria], t[criteria], zr[criteria], zt[criteria];
     std::vector<std::vector<double>> cr(cv_methods.size()), ct(cv_methods.size());
-    int made = 0;
+    int made = 0, exact_hands = 0;
     for (int seed = 1; seed <= o.seeds; seed += 2) {
       // Two recordings at a time (one per core): each runs in real time.
       std::string cmd;
@@ -413,6 +443,7 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
         const SimOutcome so = criteria_on(p);
         if (!so.ok) continue;
         ++made;
+        exact_hands += so.exact_hand ? 1 : 0;
         for (int c = 0; c < criteria; ++c) {
           r[c].push_back(so.rot[c]);
           t[c].push_back(so.trans[c]);
@@ -434,6 +465,16 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
                       fixed(hi_r, 2), fixed(lo_t, 2), fixed(hi_t, 2), fixed(rms(zr[0]), 2), fixed(rms(zt[0]), 2),
                       fixed(rms(zr[1]), 2), fixed(rms(zt[1]), 2));
     const std::string noise = noisy ? "0.005 deg / 0.02 mm per joint" : "none";
+    const double kept_r = rms(r[1]) / rms(r[4]), kept_t = rms(t[1]) / rms(t[4]);
+    hand_rows +=
+        fmt::format("| {} | {} / {} | {} / {} | {}, {} | {} of {} |\n", noise, fixed(rms(r[1]), 4), fixed(rms(t[1]), 3),
+                    fixed(rms(r[4]), 4), fixed(rms(t[4]), 3), fixed(kept_r, 2), fixed(kept_t, 2), exact_hands, made);
+    out.targets.push_back({"image criterion: simulated recordings " + std::string(noisy ? "with" : "without") +
+                               " robot noise, the hand corrections' held-out check costs no accuracy: X's error at "
+                               "most 1.05x that with the corrections always kept (RMS; rotation, translation)",
+                           fmt::format("{}x, {}x (exact hand poses taken in {} of {})", fixed(kept_r, 2),
+                                       fixed(kept_t, 2), exact_hands, made),
+                           kept_r <= 1.05 && kept_t <= 1.05});
     const double refined_r = rms(r[3]) / rms(r[1]), refined_t = rms(t[3]) / rms(t[1]);
     intrinsics_rows += fmt::format("| {} | {} / {} | {} / {} | {} / {} | {}, {} | {}, {} |\n", noise,
                                    fixed(rms(r[1]), 4), fixed(rms(t[1]), 3), fixed(rms(r[2]), 3), fixed(rms(t[2]), 2),
@@ -493,6 +534,13 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
       "refined / true (rotation, translation) | z refined (rot, trans) |\n|---|---|---|---|---|---|\n",
       intrinsics_error);
   md += intrinsics_rows;
+  md +=
+      "\nThe image criterion's hand corrections (the same recordings, true intrinsics): `--criterion image` keeps "
+      "them unless exact hand poses predict the session's frames left out better by a sign test at 5 % "
+      "(docs/cli.md); `--robot-accuracy estimated` always keeps them. Error of X, RMS over the recordings.\n\n"
+      "| robot noise | checked, the default (deg / mm) | always kept (deg / mm) | ratio (rotation, translation) | "
+      "exact hand poses taken |\n|---|---|---|---|---|\n";
+  md += hand_rows;
 
   // ---- real images ----
   md +=
@@ -534,12 +582,10 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
     real_sets.push_back({set.name, session, model});
     const auto rows = leave_one_out(session);
     const double floor_px = model ? held_out_floor_px(session, *model) : nan_v;
-    md += "| method | corners [px] | rotation [deg] | translation [mm] | failed |\n|---|---|---|---|---|\n";
+    md += held_out_table(rows);
     std::string best_other;
     double best_other_px = std::numeric_limits<double>::infinity();
     for (const auto& [name, h] : rows) {
-      md += fmt::format("| {} | {} | {} | {} | {} |\n", name, fixed(rms(h.px), 2), fixed(rms(h.rot), 3),
-                        fixed(rms(h.trans), 2), h.failed);
       if (name.starts_with("hec image") || name == "hec auto") continue;  // (its variants are not other methods)
       if (h.failed == 0 && rms(h.px) < best_other_px) {
         best_other_px = rms(h.px);
@@ -578,6 +624,43 @@ ImageStudyResult run_image_study(const ImageStudyOptions& o) {
                            fmt::format("{} px; next {} {} px", fixed(mine, 2), best_other, fixed(best_other_px, 2)),
                            std::isfinite(mine) && mine <= best_other_px});
     out.targets.push_back(auto_target(set.name, rows));
+  }
+
+  // ---- real sets of 15 frames and more ----
+  md +=
+      "## Image criterion: the ROS-Industrial sets, leave one frame out\n\n"
+      "tests/data/ros-industrial-charuco (16 frames, a ChArUco board on the wrist seen by a fixed camera, partial "
+      "views) and ros-industrial-circle-grid (15 frames, a camera on the wrist, nominal intrinsics), detected by "
+      "`hec detect`. Each frame in turn is held out of the whole calibration (the held-out choices of `hec image` "
+      "and `hec auto` are made on the others) and predicted as above.\n\n";
+  const std::pair<const char*, const char*> ros_sets[] = {{"ROS-Industrial ChArUco, eye-to-hand", "charuco"},
+                                                          {"ROS-Industrial circle grid, eye-in-hand", "circle-grid"}};
+  for (const auto& [name, folder] : ros_sets) {
+    const std::string detected = fmt::format("{}/ros-industrial-{}-det.json", o.work, folder);
+    const std::string cmd = fmt::format("'{}' detect '{}/ros-industrial-{}/session.json' -o '{}' > /dev/null 2>&1",
+                                        o.cli, o.datasets, folder, detected);
+    md += fmt::format("### {}\n\n", name);
+    const std::string target =
+        fmt::format("image criterion: {}, held-out corner error at most the pose criterion's", name);
+    if (std::system(cmd.c_str()) != 0) {
+      md += "detection failed\n\n";
+      out.targets.push_back({target, "not run", false});
+      continue;
+    }
+    const auto rows = leave_one_out(parse_session(slurp(detected)));
+    md += held_out_table(rows) + "\n";
+    const auto i = rows.find("hec image"), p = rows.find("hec pose"),
+               k = rows.find("hec image, corrections always kept");
+    if (i == rows.end() || p == rows.end() || k == rows.end()) {
+      out.targets.push_back({target, "not run", false});
+      continue;
+    }
+    out.targets.push_back(
+        {target,
+         fmt::format("{} px against {} px (RMS; {} px with the corrections always kept)", fixed(rms(i->second.px), 2),
+                     fixed(rms(p->second.px), 2), fixed(rms(k->second.px), 2)),
+         i->second.failed == 0 && rms(i->second.px) <= rms(p->second.px)});
+    out.targets.push_back(auto_target(name, rows));
   }
 
   // ---- replicas of the real sets ----

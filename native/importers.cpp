@@ -163,6 +163,7 @@ std::string relative_to_output(const fs::path& file, const std::string& output_p
 Session finish(Session s, const ImportOptions& o) {
   if (o.session_unit) s = with_length_unit(s, *o.session_unit);
   if (!o.camera_info_path.empty()) s.camera = read_camera_info(o.camera_info_path);
+  if (!o.target.empty()) s.target = target_description(o.target, s.length_unit);
   return s;
 }
 
@@ -397,6 +398,34 @@ Session import_stamped(const std::string& hand_file, const std::string& camera_f
 }
 
 }  // namespace
+
+TargetInfo target_description(const std::string& text, const std::string& length_unit) {
+  const bool from_file = !text.empty() && text[0] == '@';
+  const std::string where = from_file ? "--target " + text.substr(1) : std::string("--target");
+  const std::string body = from_file ? read_file(text.substr(1)) : text;
+  nlohmann::json target;
+  try {
+    target = nlohmann::json::parse(body);
+  } catch (const nlohmann::json::exception& e) {
+    throw Failure(exit_usage, where + ": not JSON (" + std::string(e.what()) + "); expected e.g. {\"type\": " +
+                                  "\"charuco\", \"squares_x\": 5, \"squares_y\": 7, \"square\": 0.036, " +
+                                  "\"marker\": 0.018, \"dictionary\": \"DICT_6X6_250\"} or @FILE");
+  }
+  // Checked by the session reader itself, as the target of a session of one still frame.
+  const nlohmann::json frame = {{"index", 0}, {"base_T_hand", {{"q", {1, 0, 0, 0}}, {"t", {0, 0, 0}}}}};
+  const nlohmann::json session = {{"format", "hec-session"}, {"version", 1},     {"length_unit", length_unit},
+                                  {"setup", "eye-in-hand"},  {"target", target}, {"frames", {frame}}};
+  Session s;
+  try {
+    s = parse_session(session.dump());
+  } catch (const SessionError& e) {
+    throw Failure(exit_usage, where + ": " + e.what());
+  }
+  if (!s.target || target_point_count(*s.target) == 0)
+    throw Failure(exit_usage, where + ": type \"" + (s.target ? s.target->type : std::string()) +
+                                  "\" describes no points (chessboard, charuco, circles or apriltag)");
+  return *s.target;
+}
 
 Session import_visp(const std::string& folder, const ImportOptions& o) {
   const fs::path dir(folder);

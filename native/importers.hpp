@@ -31,7 +31,14 @@ struct ImportOptions {
   RotationConvention camera_rotation{RotationConvention::Kind::quat_xyzw};
   std::string camera_info_path;  ///< intrinsics from a ROS camera_info YAML or an OpenCV FileStorage file
   std::string output_path;       ///< where the session goes (image paths are relative to it)
+  /// The target's description (docs/session-format.md, "target"), as JSON text or @FILE; lengths
+  /// in the written session's unit. It replaces what the input describes.
+  std::string target;
 };
+
+/// The target description of `text` (JSON, or @FILE for a file's): checked as a session's
+/// `target` in the unit `length_unit`. Throws Failure naming the field that is wrong.
+TargetInfo target_description(const std::string& text, const std::string& length_unit);
 
 /// Intrinsics from a ROS camera_info YAML (ROS 1 camera_calibration_parsers or a ROS 2 message:
 /// image_width/width, camera_matrix/k, distortion_coefficients/d, plumb_bob or rational

@@ -62,4 +62,14 @@ double f_survival_even(double f, int d1, int d2) {
   return std::min(1.0, sum);
 }
 
+/// P(Binomial(n, 1/2) >= k): the one-sided sign test's p-value for k of n paired comparisons
+/// going one way.
+double binomial_half_survival(int k, int n) {
+  if (k <= 0) return 1;
+  double sum = 0;
+  for (int i = k; i <= n; ++i)
+    sum += std::exp(std::lgamma(n + 1.0) - std::lgamma(i + 1.0) - std::lgamma(n - i + 1.0) - n * std::log(2.0));
+  return std::min(1.0, sum);
+}
+
 }  // namespace hec

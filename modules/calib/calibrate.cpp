@@ -826,19 +826,29 @@ CalibrationResult calibrate(std::span<const Observation> frames_in, Setup setup,
 }
 
 std::optional<CalibrationResult::CriterionChoice> choose_criterion_by_held_out_frames(
-    std::span<const Observation> frames, Setup setup, const CalibrationOptions& options) {
+    std::span<const Observation> frames, Setup setup, const CalibrationOptions& options, HeldOutCandidates candidates) {
   if (!options.image || options.image->corners.size() != frames.size()) return std::nullopt;
   const ImageCriterion& ic = *options.image;
   std::vector<std::size_t> with_corners;
   for (std::size_t i = 0; i < frames.size(); ++i)
     if (!ic.corners[i].empty() && frames[i].camera_T_target) with_corners.push_back(i);
   if (with_corners.size() < 4) return std::nullopt;
+  // The candidates: the pose criterion (no image criterion), the image criterion as asked, and
+  // with exact hand poses.
+  std::vector<std::optional<ImageCriterion>> variants;
+  if (candidates.pose) variants.emplace_back();
+  variants.emplace_back(ic);
+  const bool hand = candidates.exact_hand && !ic.robot_accuracy;
+  if (hand) {
+    variants.emplace_back(ic);
+    variants.back()->robot_accuracy = PoseAccuracy{0, 0};
+  }
   constexpr std::size_t max_folds = 10;
   const std::size_t folds = std::min(with_corners.size(), max_folds);
   const std::vector<Eigen::Vector3d> points(ic.target_points.begin(), ic.target_points.end());
   CalibrationOptions quiet = options;
-  quiet.diagnosis.enabled = false;  // the input doctor has spoken on the whole session
-  std::vector<double> frame_px[2];  // per held-out frame, its corners' RMS error
+  quiet.diagnosis.enabled = false;                             // the input doctor has spoken on the whole session
+  std::vector<std::vector<double>> frame_px(variants.size());  // per held-out frame, its corners' RMS error
   int calibrations = 0;
   // Each frame's corners as pixels, for predicting it when it is left out.
   std::vector<ImageObservation> seen(frames.size());
@@ -847,24 +857,21 @@ std::optional<CalibrationResult::CriterionChoice> choose_criterion_by_held_out_f
     std::vector<bool> held(frames.size(), false);
     for (std::size_t k = fold; k < with_corners.size(); k += folds) held[with_corners[k]] = true;
     std::vector<Observation> train;
-    ImageCriterion ic_train = ic;
-    ic_train.corners.clear();
-    ic_train.corner_ids.clear();
+    std::vector<std::vector<std::array<double, 2>>> corners;
+    std::vector<std::vector<int>> corner_ids;
     for (std::size_t i = 0; i < frames.size(); ++i) {
       if (held[i]) continue;
       train.push_back(frames[i]);
-      ic_train.corners.push_back(ic.corners[i]);
-      if (i < ic.corner_ids.size()) ic_train.corner_ids.push_back(ic.corner_ids[i]);
+      corners.push_back(ic.corners[i]);
+      if (i < ic.corner_ids.size()) corner_ids.push_back(ic.corner_ids[i]);
     }
-    // Each criterion's held-out frames: their corners' RMS error.
-    std::vector<double> fold_px[2];
+    // Each candidate's held-out frames: their corners' RMS error.
+    std::vector<std::vector<double>> fold_px(variants.size());
     bool ok = true;
-    for (int c = 0; c < 2 && ok; ++c) {
+    for (std::size_t c = 0; c < variants.size() && ok; ++c) {
       CalibrationOptions o = quiet;
-      if (c == 0)
-        o.image.reset();
-      else
-        o.image = ic_train;
+      o.image = variants[c];
+      if (o.image) o.image->corners = corners, o.image->corner_ids = corner_ids;
       CalibrationResult r;
       try {
         r = calibrate(train, setup, o);
@@ -872,12 +879,12 @@ std::optional<CalibrationResult::CriterionChoice> choose_criterion_by_held_out_f
         ok = false;
         continue;
       }
-      if (c == 1 && !r.image) {
+      if (variants[c] && !r.image) {
         ok = false;
         continue;
       }
       const CameraModel cam =
-          c == 1 && r.image->intrinsics
+          r.image && r.image->intrinsics
               ? CameraModel::from_parameters(Eigen::Map<const Eigen::Matrix<double, 9, 1>>(r.image->intrinsics->data()))
               : CameraModel{ic.fx, ic.fy, ic.cx, ic.cy, ic.distortion};
       for (std::size_t i = 0; i < frames.size(); ++i) {
@@ -891,16 +898,38 @@ std::optional<CalibrationResult::CriterionChoice> choose_criterion_by_held_out_f
     }
     if (!ok) continue;
     ++calibrations;
-    for (int c = 0; c < 2; ++c) frame_px[c].insert(frame_px[c].end(), fold_px[c].begin(), fold_px[c].end());
+    for (std::size_t c = 0; c < variants.size(); ++c)
+      frame_px[c].insert(frame_px[c].end(), fold_px[c].begin(), fold_px[c].end());
   }
   if (frame_px[0].empty()) return std::nullopt;
   CalibrationResult::CriterionChoice choice;
-  // The median: a held-out frame whose own hand pose is a spike is mispredicted by both.
-  choice.pose_px = median(frame_px[0]);
-  choice.image_px = median(frame_px[1]);
+  constexpr double significance = 0.05;  // of the sign test that overrides a default
+  // The median: a held-out frame whose own hand pose is a spike is mispredicted by all.
+  std::size_t c = 0;
+  choice.pose_compared = candidates.pose;
+  choice.pose_px = candidates.pose ? median(frame_px[c++]) : std::numeric_limits<double>::quiet_NaN();
+  choice.image_px = median(frame_px[c++]);
   choice.frames = int(frame_px[0].size());
   choice.folds = calibrations;
-  choice.image = choice.image_px < choice.pose_px;
+  if (hand) {
+    CalibrationResult::ImageFit::HandChoice h;
+    h.corrections_px = choice.image_px;
+    h.exact_px = median(frame_px[c]);
+    const std::vector<double>& corrected = frame_px[c - 1];
+    for (std::size_t i = 0; i < corrected.size(); ++i) h.exact_better += frame_px[c][i] < corrected[i] ? 1 : 0;
+    h.p_value = binomial_half_survival(h.exact_better, int(corrected.size()));
+    h.exact = h.exact_px < h.corrections_px && h.p_value < significance;
+    h.frames = choice.frames;
+    h.folds = choice.folds;
+    choice.image_px = h.exact ? h.exact_px : h.corrections_px;
+    choice.hand = h;
+  }
+  if (candidates.pose) {
+    const std::vector<double>& image = frame_px[hand && choice.hand->exact ? 2 : 1];
+    for (std::size_t i = 0; i < image.size(); ++i) choice.pose_better += frame_px[0][i] < image[i] ? 1 : 0;
+    choice.p_value = binomial_half_survival(choice.pose_better, int(image.size()));
+  }
+  choice.image = !candidates.pose || !(choice.pose_px < choice.image_px && choice.p_value < significance);
   return choice;
 }
 

@@ -186,6 +186,19 @@ struct CalibrationResult {
     double pixel_sigma = 0;  ///< the corners' noise per coordinate, as the estimate found it (0: not estimated)
     /// With refine_intrinsics: fx fy cx cy k1 k2 p1 p2 k3, and their one-sigma uncertainty.
     std::optional<std::array<double, 9>> intrinsics, intrinsics_sigma;
+    /// How the hand corrections were chosen on the session's held-out frames, when the robot's
+    /// accuracy was to be estimated (choose_criterion_by_held_out_frames).
+    struct HandChoice {
+      double corrections_px = 0;  ///< median held-out error with corrections at the accuracy estimated from the corners
+      double exact_px = 0;        ///< ... with the hand poses taken as exact
+      /// Held-out frames that exact hand poses predict better, and the sign test's one-sided
+      /// p-value of that many.
+      int exact_better = 0;
+      double p_value = 1;
+      bool exact = false;         ///< the hand poses were taken as exact: the lower median and p_value < 0.05
+      int frames = 0, folds = 0;  ///< as CriterionChoice's
+    };
+    std::optional<HandChoice> hand_choice;
   };
   std::optional<ImageFit> image;
   /// How `--criterion auto` chose (choose_criterion_by_held_out_frames).
@@ -194,6 +207,14 @@ struct CalibrationResult {
     int frames = 0;                    ///< frames predicted while left out
     int folds = 0;                     ///< calibrations per criterion (frames left out one at a time, or in groups)
     bool image = false;                ///< the image criterion was chosen
+    /// Held-out frames that the pose criterion predicts better than the image criterion (as
+    /// chosen), and the sign test's one-sided p-value of that many.
+    int pose_better = 0;
+    double p_value = 1;
+    /// With the hand corrections among the candidates: both image variants (image_px is the
+    /// lower of the two).
+    std::optional<ImageFit::HandChoice> hand;
+    bool pose_compared = true;  ///< false: only the image criterion's variants were compared (pose_px is NaN)
   };
   std::optional<CriterionChoice> criterion_choice;
   /// Why the image criterion that was asked for was not used (the pose criterion's result
@@ -249,16 +270,34 @@ using Progress = std::function<void(std::string_view stage, double fraction)>;
 CalibrationResult calibrate(std::span<const Observation> frames, Setup setup, const CalibrationOptions& options = {},
                             const Progress& progress = {});
 
+/// What choose_criterion_by_held_out_frames compares.
+struct HeldOutCandidates {
+  bool pose = true;  ///< the pose criterion against the image criterion
+  /// With options.image's robot accuracy to be estimated: the image criterion also with the hand
+  /// poses taken as exact. Hand corrections fitted per frame can absorb what is systematic (a
+  /// robot's error that is smooth over its workspace, intrinsics slightly off) and leave X and Y
+  /// to explain the rest; whether they pay is a question of the data.
+  bool exact_hand = false;
+};
+
 /// Which criterion predicts the session's own frames better, for `--criterion auto`: every frame
 /// with corners is left out in turn (one at a time up to 10 such frames, else in 10 interleaved
-/// groups), X and Y are calibrated from the others by the pose criterion and by options.image (its
-/// refined intrinsics with refine_intrinsics), and the left-out frame's corners are predicted from
-/// its hand pose. The image criterion is chosen when its median error over the left-out frames
-/// is the lower (the median: a frame whose own hand pose is a spike is mispredicted by both). Empty without
-/// options.image or with fewer than 4 frames with corners; a group that either criterion cannot
-/// calibrate is left out of both sums.
+/// groups), X and Y are calibrated from the others by each candidate (the pose criterion,
+/// options.image with its refined intrinsics with refine_intrinsics, and options.image with exact
+/// hand poses), and the left-out frame's corners are predicted from its hand pose. The candidate
+/// with the lower median error over the left-out frames replaces the model's default only when
+/// it also predicts more of the frames better than a sign test at 5 % allows by chance (the
+/// median: a frame whose own hand pose is a spike is mispredicted by all). The defaults are the
+/// image criterion over the pose criterion, and hand corrections over exact hand poses: held-out
+/// frames are predicted from their own hand poses, whose random error dominates the comparison,
+/// so on a robot with random errors the candidates predict about equally well while X is more
+/// accurate with the image criterion and its corrections. Hand corrections lose clearly where the
+/// robot's error is systematic or the intrinsics are off, and the corrections absorb it.
+/// Empty without options.image or with fewer than 4 frames with corners; a group that a candidate
+/// cannot calibrate is left out of every sum.
 std::optional<CalibrationResult::CriterionChoice> choose_criterion_by_held_out_frames(
-    std::span<const Observation> frames, Setup setup, const CalibrationOptions& options);
+    std::span<const Observation> frames, Setup setup, const CalibrationOptions& options,
+    HeldOutCandidates candidates = {});
 
 /// The same from two equally long lists of 4x4 homogeneous transforms, frame i being
 /// base_T_hand[i] (the robot) and camera_T_target[i] (the pattern), as a program holding poses

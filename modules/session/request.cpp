@@ -68,9 +68,10 @@ constexpr std::array<RequestField, 23> fields{{
      "What the refinement fits: pose (the frames' camera poses, the default), image (the reprojection of every corner; "
      "needs corners, target and intrinsics), or auto (image when the session has them)",
      Kind::text, "\"auto\""},
-    {"robot_accuracy", "--robot-accuracy", "auto|exact|ROT_DEG,LENGTH",
-     "Image criterion: the robot's pose accuracy (1 sigma per axis), exact, or auto (estimated from the corners, the "
-     "default)",
+    {"robot_accuracy", "--robot-accuracy", "auto|estimated|exact|ROT_DEG,LENGTH",
+     "Image criterion: the robot's pose accuracy (1 sigma per axis), exact, estimated (from the corners), or auto "
+     "(estimated, and the hand corrections kept only where they predict the session's frames left out better than "
+     "exact hand poses; the default)",
      Kind::text, "\"exact\""},
     {"refine_intrinsics", "--refine-intrinsics", "",
      "Image criterion: also refine focal lengths, principal point and distortion", Kind::switch_on, "true"},
@@ -289,9 +290,10 @@ CalibrationRequest calibration_request_from_json(std::string_view text) {
                          : c == "image" ? CriterionRequest::Kind::image
                                         : CriterionRequest::Kind::automatic;
     } else if (k == "robot_accuracy") {
+      r.criterion.hand_corrections_by_held_out_frames = !(v.is_string() && v.get<std::string>() == "estimated");
       if (v.is_string() && v.get<std::string>() == "exact") {
         r.criterion.robot_accuracy = PoseAccuracy{0, 0};
-      } else if (!(v.is_string() && v.get<std::string>() == "auto")) {
+      } else if (!(v.is_string() && (v.get<std::string>() == "auto" || v.get<std::string>() == "estimated"))) {
         const RotationAndLength a = rotation_and_length_of(v, k);
         if (!a.length_unit.empty())
           bad(k, "give the length in the session's unit (no mm or m): the accuracy is not converted");
@@ -370,15 +372,24 @@ CalibrationResult calibrate_session(const Session& s, const CalibrationRequest& 
   options.image = choose_criterion(
       s, request.criterion, note,
       request.criterion.refine_intrinsics && !explicit_image ? "refine_intrinsics" : "criterion image");
-  // auto: the criterion that predicts the session's own held-out frames better.
+  // auto: the criterion that predicts the session's own held-out frames better; with the robot's
+  // accuracy estimated, the image criterion with and without hand corrections.
   std::optional<CalibrationResult::CriterionChoice> choice;
-  if (request.criterion.kind == CriterionRequest::Kind::automatic && options.image && s.robot_stream.empty()) {
-    choice = choose_criterion_by_held_out_frames(observations(s), s.setup, options);
+  const bool automatic = request.criterion.kind == CriterionRequest::Kind::automatic;
+  const bool hand =
+      options.image && !options.image->robot_accuracy && request.criterion.hand_corrections_by_held_out_frames;
+  if (options.image && s.robot_stream.empty() && (automatic || hand)) {
+    if (progress) progress("choosing the criterion on frames left out", 0);
+    choice = choose_criterion_by_held_out_frames(observations(s), s.setup, options,
+                                                 HeldOutCandidates{.pose = automatic, .exact_hand = hand});
     if (choice && !choice->image) options.image.reset();
+    if (choice && choice->image && choice->hand && choice->hand->exact)
+      options.image->robot_accuracy = PoseAccuracy{0, 0};
   }
   CalibrationResult r = calibrate_session(s, options, request.stream, progress);
   if (!note.empty()) r.image_fallback = note;
-  r.criterion_choice = choice;
+  if (choice && choice->hand && r.image) r.image->hand_choice = choice->hand;
+  if (automatic) r.criterion_choice = choice;
   return r;
 }
 

@@ -147,6 +147,10 @@ struct CriterionRequest {
   enum class Kind { pose, image, automatic } kind = Kind::pose;
   std::optional<PoseAccuracy> robot_accuracy;  ///< the hand corrections' prior; empty: estimate it
   bool refine_intrinsics = false;
+  /// With robot_accuracy empty: keep the corrections at the estimated accuracy only when they
+  /// predict the session's held-out frames better than the hand poses taken as exact ("auto");
+  /// false: keep them ("estimated").
+  bool hand_corrections_by_held_out_frames = true;
 };
 
 /// The criterion a request gets on this session: the image criterion when it is asked for

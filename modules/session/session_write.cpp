@@ -190,6 +190,17 @@ json point_uncertainty_json(const std::vector<PointUncertainty>& points) {
   return out;
 }
 
+/// The image criterion's hand corrections against exact hand poses on the held-out frames.
+json hand_choice_json(const CalibrationResult::ImageFit::HandChoice& h) {
+  return {{"corrections_px", h.corrections_px},
+          {"exact_px", h.exact_px},
+          {"exact_better", h.exact_better},
+          {"p_value", h.p_value},
+          {"chosen", h.exact ? "exact" : "corrections"},
+          {"frames", h.frames},
+          {"folds", h.folds}};
+}
+
 json prior_use_json(const CalibrationResult::PriorUse& p) {
   return {{"used", p.used}, {"p_value", p.p_value}, {"rotation_deg", p.rotation_deg}, {"translation", p.translation}};
 }
@@ -357,11 +368,10 @@ json result_object(const CalibrationResult& r, std::string_view length_unit, std
   if (!r.image_fallback.empty()) doc["criterion_note"] = r.image_fallback;
   if (r.criterion_choice) {
     const auto& c = *r.criterion_choice;
-    doc["criterion_choice"] = {{"pose_px", c.pose_px},
-                               {"image_px", c.image_px},
-                               {"chosen", c.image ? "image" : "pose"},
-                               {"frames", c.frames},
-                               {"folds", c.folds}};
+    doc["criterion_choice"] = {{"pose_px", c.pose_px}, {"image_px", c.image_px}, {"chosen", c.image ? "image" : "pose"},
+                               {"frames", c.frames},   {"folds", c.folds},       {"pose_better", c.pose_better},
+                               {"p_value", c.p_value}};
+    if (c.hand) doc["criterion_choice"]["hand"] = hand_choice_json(*c.hand);
   }
   if (r.image) {
     const auto& f = *r.image;
@@ -374,6 +384,7 @@ json result_object(const CalibrationResult& r, std::string_view length_unit, std
                             {"translation", f.robot_accuracy.translation},
                             {"estimated", f.robot_accuracy_estimated}};
     if (f.robot_accuracy_estimated) im["pixel_sigma"] = f.pixel_sigma;
+    if (f.hand_choice) im["robot_accuracy"]["held_out"] = hand_choice_json(*f.hand_choice);
     json frames = json::array();
     for (const auto& e : f.frames)
       frames.push_back({{"index", e.index}, {"rms_px", e.rms_px}, {"inconsistent", e.inconsistent}});

@@ -87,12 +87,23 @@ void print_report(const Session& s, const std::string& path, const CalibrationRe
     std::vector<int> off;
     for (const auto& e : f.frames)
       if (e.inconsistent) off.push_back(e.index);
+    const bool exact_hand = f.robot_accuracy.rotation_deg == 0 && f.robot_accuracy.translation == 0;
     fmt::print(
-        "Criterion: image (reprojection of {} corners in {} frames): RMS {:.3f} px, robust scale {:.3f} px; hand "
-        "corrections with the robot's accuracy {} {:.4f} deg, {:.4f} {}\n",
+        "Criterion: image (reprojection of {} corners in {} frames): RMS {:.3f} px, robust scale {:.3f} px; {}\n",
         f.corners, f.frames.size(), f.rms_px, f.robust_scale_px,
-        f.robot_accuracy_estimated ? "estimated from the corners at" : "given as", f.robot_accuracy.rotation_deg,
-        f.robot_accuracy.translation, u);
+        exact_hand ? std::string("hand poses taken as exact")
+                   : fmt::format("hand corrections with the robot's accuracy {} {:.4f} deg, {:.4f} {}",
+                                 f.robot_accuracy_estimated ? "estimated from the corners at" : "given as",
+                                 f.robot_accuracy.rotation_deg, f.robot_accuracy.translation, u));
+    if (f.hand_choice) {
+      const auto& h = *f.hand_choice;
+      fmt::print(
+          "          {}: the session's frames left out are predicted to {:.3f} px with exact hand poses and {:.3f} px "
+          "with hand corrections (median over {} frames in {} calibrations), exact better in {} of them (sign test "
+          "p = {:.2g}; exact replaces the corrections below 0.05)\n",
+          h.exact ? "hand corrections dropped" : "hand corrections kept", h.exact_px, h.corrections_px, h.frames,
+          h.folds, h.exact_better, h.p_value);
+    }
     if (!off.empty())
       fmt::print("          frames whose corners do not fit (RMS above 3 robust scales): {}\n", index_list(off));
     if (!f.frames_without_corners.empty())
@@ -114,10 +125,10 @@ void print_report(const Session& s, const std::string& path, const CalibrationRe
   if (r.criterion_choice) {
     const auto& c = *r.criterion_choice;
     fmt::print(
-        "Criterion auto: {} predicts the session's frames left out better: their corners off by {:.3f} px "
-        "(median; {} by {:.3f} px) over {} frames in {} calibrations\n",
-        c.image ? "image" : "pose", c.image ? c.image_px : c.pose_px, c.image ? "pose" : "image",
-        c.image ? c.pose_px : c.image_px, c.frames, c.folds);
+        "Criterion auto: {}; the session's frames left out are predicted to {:.3f} px by the image criterion and "
+        "{:.3f} px by the pose criterion (median over {} frames in {} calibrations), the pose criterion better in {} "
+        "of them (sign test p = {:.2g}; it replaces the image criterion below 0.05)\n",
+        c.image ? "image" : "pose", c.image_px, c.pose_px, c.frames, c.folds, c.pose_better, c.p_value);
   }
   fmt::print("\n{}", describe_quality(r.quality, r.setup, u, path));
   if (frames_table && !r.frame_errors.empty()) {

@@ -23,6 +23,7 @@ struct ImportArgs {
   std::string camera_info;
   double max_dt = 0.01;
   std::string pairing;
+  std::string target;
 };
 
 RotationConvention convention(const std::string& text, const char* option) {
@@ -55,6 +56,7 @@ void run(const ImportArgs& a) {
   if (!a.camera_rotation.empty()) o.camera_rotation = convention(a.camera_rotation, "--camera-rotation");
   o.camera_info_path = a.camera_info;
   o.output_path = a.output;
+  o.target = a.target;
   const bool stamped = a.format == "csv" || a.format == "tum";
   if (!stamped && (!a.rotation.empty() || !a.robot_rotation.empty() || !a.camera_rotation.empty() ||
                    !a.robot_unit.empty() || !a.camera_unit.empty() || !a.pairing.empty()))
@@ -141,6 +143,11 @@ void add_import_command(CLI::App& app) {
   c->add_option("--camera-info", args->camera_info,
                 "Camera intrinsics from a ROS camera_info YAML or an OpenCV FileStorage file (YAML or XML)");
   c->add_option("--robot-model", args->robot_model, "Robot model written to the session");
+  c->add_option("--target", args->target,
+                "The target as JSON or @FILE, lengths in the session's unit (docs/session-format.md): e.g. "
+                "'{\"type\": \"charuco\", \"squares_x\": 5, \"squares_y\": 7, \"square\": 0.036, \"marker\": "
+                "0.018, \"dictionary\": \"DICT_6X6_250\"}'; replaces the input's")
+      ->type_name("JSON|@FILE");
   c->callback([args] { run(*args); });
 }
 

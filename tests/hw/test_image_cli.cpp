@@ -162,16 +162,45 @@ TEST_CASE("a session without corners falls back to the pose criterion with a not
   CHECK(calibrate(recording(), "").result["criterion"] == "pose");
 }
 
+namespace {
+/// P(Binomial(n, 1/2) >= k), summed term by term.
+double sign_test_p(int k, int n) {
+  double p = 0, term = std::pow(0.5, n);  // C(n, 0) / 2^n
+  for (int i = 0; i <= n; ++i) {
+    if (i >= k) p += term;
+    term = term * double(n - i) / double(i + 1);
+  }
+  return p;
+}
+}  // namespace
+
 TEST_CASE("--criterion auto takes the criterion that predicts the session's held-out frames better") {
   // On the recording both predict a left-out frame's corners about equally (its own hand pose's
-  // error dominates): whichever is chosen, the choice is the lower of the two, and reported.
+  // error dominates): the image criterion stays unless the pose criterion is both lower and
+  // better in more frames than chance allows (sign test at 5 %), and the choice is reported.
   const Outcome automatic = calibrate(recording(), "--criterion auto");
   REQUIRE(automatic.result.contains("criterion_choice"));
   const auto& c = automatic.result["criterion_choice"];
   MESSAGE("the recording: " << c);
   const double pose_px = c["pose_px"].get<double>(), image_px = c["image_px"].get<double>();
-  CHECK(c["chosen"] == (image_px < pose_px ? "image" : "pose"));
+  const double p = sign_test_p(c["pose_better"].get<int>(), c["frames"].get<int>());
+  CHECK(c["p_value"].get<double>() == doctest::Approx(p).epsilon(1e-9));
+  CHECK(c["chosen"] == (pose_px < image_px && p < 0.05 ? "pose" : "image"));
   CHECK(automatic.result["criterion"] == c["chosen"]);
+  // The hand corrections were compared too (the robot's accuracy estimated): on a simulated robot
+  // with random joint errors they are kept.
+  REQUIRE(c.contains("hand"));
+  CHECK(c["hand"]["chosen"] == "corrections");
+  CHECK(c["hand"]["p_value"].get<double>() ==
+        doctest::Approx(sign_test_p(c["hand"]["exact_better"].get<int>(), c["frames"].get<int>())).epsilon(1e-9));
+  CHECK(image_px == (c["hand"]["chosen"] == "exact" ? c["hand"]["exact_px"] : c["hand"]["corrections_px"]));
+  // --robot-accuracy estimated keeps the corrections without the check.
+  const Outcome estimated = calibrate(recording(), "--criterion image --robot-accuracy estimated");
+  CHECK(estimated.result["image"]["robot_accuracy"]["estimated"] == true);
+  CHECK_FALSE(estimated.result["image"]["robot_accuracy"].contains("held_out"));
+  const Outcome image = calibrate(recording(), "--criterion image");
+  REQUIRE(image.result["image"]["robot_accuracy"].contains("held_out"));
+  CHECK(image.result["image"]["robot_accuracy"]["held_out"]["chosen"] == "corrections");
   const nlohmann::json frames = read_json(recording())["frames"];
   const auto with_corners =
       std::count_if(frames.begin(), frames.end(), [](const nlohmann::json& f) { return f.contains("corners"); });

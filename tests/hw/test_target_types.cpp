@@ -50,6 +50,55 @@ const Session& detected() {
   static const Session s = detect("charuco");
   return s;
 }
+const Session& circle_grid() {
+  static const Session s = detect("circle-grid");
+  return s;
+}
+
+/// The RMS pixel error of frame k's corners predicted from its robot pose by a calibration that
+/// did not see it (X, Y and, when refined, the intrinsics).
+double predicted_px(const Session& s, std::size_t k, const CalibrationResult& r) {
+  const auto points = target_points(*s.target);
+  const SessionFrame& f = s.frames[k];
+  const Pose C = predicted_camera_T_target(*f.base_T_hand, r.X, r.Y, s.setup);
+  std::vector<cv::Point3d> object;
+  for (std::size_t j = 0; j < f.corners.size(); ++j) {
+    const Vector3<double> p = C * points[f.corner_ids.empty() ? j : std::size_t(f.corner_ids[j])];
+    object.emplace_back(p.x(), p.y(), p.z());
+  }
+  cv::Matx33d K(s.camera->K.data());
+  std::vector<double> dist(s.camera->distortion.begin(), s.camera->distortion.end());
+  if (r.image && r.image->intrinsics) {
+    const auto& v = *r.image->intrinsics;
+    K = cv::Matx33d(v[0], 0, v[2], 0, v[1], v[3], 0, 0, 1);
+    dist.assign(v.begin() + 4, v.end());
+  }
+  std::vector<cv::Point2d> uv;
+  cv::projectPoints(object, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), K, dist, uv);
+  double sum = 0;
+  for (std::size_t j = 0; j < uv.size(); ++j)
+    sum += std::pow(uv[j].x - f.corners[j][0], 2) + std::pow(uv[j].y - f.corners[j][1], 2);
+  return std::sqrt(sum / double(uv.size()));
+}
+
+/// Per criterion request, the median over the session's frames of predicted_px when each frame
+/// in turn is left out of the whole request (its own held-out choices included).
+std::vector<double> nested_held_out_px(const Session& s, const std::vector<CalibrationRequest>& requests) {
+  std::vector<std::vector<double>> px(requests.size());
+  for (std::size_t k = 0; k < s.frames.size(); ++k) {
+    if (!s.frames[k].camera_T_target || !s.frames[k].base_T_hand || s.frames[k].corners.empty()) continue;
+    Session without = s;
+    without.frames.erase(without.frames.begin() + std::ptrdiff_t(k));
+    for (std::size_t c = 0; c < requests.size(); ++c)
+      px[c].push_back(predicted_px(s, k, calibrate_session(without, requests[c])));
+  }
+  std::vector<double> out;
+  for (auto& v : px) {
+    std::sort(v.begin(), v.end());
+    out.push_back(v[v.size() / 2]);
+  }
+  return out;
+}
 
 /// The median over frames of the RMS pixel error of a frame's corners predicted from its robot
 /// pose by X (and the target's pose, from the other frames) when the frame is left out.
@@ -196,7 +245,7 @@ TEST_CASE("ChArUco: with half the board hidden in every image, the partial views
 }
 
 TEST_CASE("circle grid: the modified grid is found in every frame and numbered from its larger dot") {
-  const Session s = detect("circle-grid");
+  const Session& s = circle_grid();
   REQUIRE(s.frames.size() == 15);
   int found = 0;
   for (const SessionFrame& f : s.frames) {
@@ -229,4 +278,38 @@ TEST_CASE("circle grid: the modified grid is found in every frame and numbered f
                           << " deg of the mean; X one sigma " << r.uncertainty->rotation_deg << " deg, "
                           << r.uncertainty->translation * 1000 << " mm; verdict " << to_string(r.quality.verdict));
   CHECK(worst < 10);
+}
+
+TEST_CASE(
+    "real sets of 15 frames and more: the image criterion predicts frames it never saw at least as well as the pose "
+    "criterion, auto as well as the better") {
+  // Each frame is left out of the whole request (the criterion's own held-out choices are made
+  // on the others), then predicted from its robot pose. Hand corrections fitted per frame, at
+  // the robot accuracy estimated from the corners, absorb here what is systematic (nominal
+  // intrinsics, an unmodelled lens): the held-out check takes the hand poses as exact instead.
+  CalibrationRequest pose, image, estimated, automatic;
+  for (CalibrationRequest* r : {&pose, &image, &estimated, &automatic}) r->options.diagnosis.enabled = false;
+  image.criterion.kind = estimated.criterion.kind = CriterionRequest::Kind::image;
+  estimated.criterion.hand_corrections_by_held_out_frames = false;  // (--robot-accuracy estimated)
+  automatic.criterion.kind = CriterionRequest::Kind::automatic;
+  for (const std::string name : {"charuco", "circle-grid"}) {
+    const Session& s = name == "charuco" ? detected() : circle_grid();
+    CAPTURE(name);
+    REQUIRE(s.frames.size() >= 15);
+    const std::vector<double> px = nested_held_out_px(s, {pose, image, estimated, automatic});
+    MESSAGE(name << ": frames left out, their corners predicted to (median px): pose " << px[0] << ", image " << px[1]
+                 << " (with the hand corrections always kept " << px[2] << "), auto " << px[3]);
+    CHECK(px[1] <= px[0]);
+    CHECK(px[3] <= std::min(px[0], px[1]) * 1.02);
+    // The check matters: kept corrections predict worse than the pose criterion on both sets.
+    CHECK(px[2] > px[1]);
+  }
+  // The choice is reported: the whole session's held-out medians and what was chosen.
+  const CalibrationResult r = calibrate_session(circle_grid(), image);
+  REQUIRE(r.image);
+  REQUIRE(r.image->hand_choice);
+  CHECK(r.image->hand_choice->exact);
+  CHECK(r.image->hand_choice->exact_px < r.image->hand_choice->corrections_px);
+  CHECK(r.image->robot_accuracy.rotation_deg == 0);
+  CHECK(r.image->hand_choice->frames == 15);
 }

@@ -974,3 +974,50 @@ TEST_CASE("check: a stored result against new frames, exit 0 when consistent and
   CHECK(np3.err.find("--prior") != std::string::npos);
   CHECK(np3.err.find("eye-to-hand") != std::string::npos);
 }
+
+TEST_CASE("import --target: the board from the command line or a file, checked as a session's target") {
+  const std::string samples = quoted(data_dir + "/moveit-eye-to-hand/pose_samples.json");
+  const std::string charuco =
+      R"({"type": "charuco", "squares_x": 5, "squares_y": 7, "square": 0.036195, "marker": 0.018256, "dictionary": "DICT_6X6_250"})";
+  const Run given =
+      run_hec("import moveit " + samples + " --target " + quoted(charuco) + " -o " + quoted(tmp("t.json")));
+  REQUIRE_MESSAGE(given.status == 0, given.err);
+  const hec::Session s = hec::parse_session(slurp(tmp("t.json")));
+  REQUIRE(s.target);
+  CHECK(s.target->type == "charuco");
+  CHECK(hec::target_point_count(*s.target) == 24);
+  CHECK(s.target->marker == doctest::Approx(0.018256));
+  // From a file, in the unit the session is written in (here millimetres).
+  write(tmp("grid.json"), R"({"type": "circles", "cols": 10, "rows": 10, "spacing": 25.4, "marked_origin": true})");
+  const Run file = run_hec("import moveit " + samples + " --session-unit mm --target @" + quoted(tmp("grid.json")) +
+                           " -o " + quoted(tmp("t2.json")));
+  REQUIRE_MESSAGE(file.status == 0, file.err);
+  const hec::Session g = hec::parse_session(slurp(tmp("t2.json")));
+  REQUIRE(g.target);
+  CHECK(g.target->spacing == 25.4);
+  CHECK(g.length_unit == "mm");
+  // Wrong descriptions: exit 1, one line naming the field; nothing written.
+  struct Bad {
+    std::string target, says;
+  };
+  for (
+      const Bad& b :
+      {Bad{R"({"type": "charuco", "squares_x": 5, "squares_y": 7, "square": 0.03, "marker": 0.04, "dictionary": "DICT_6X6_250"})",
+           "target.marker: must be positive and smaller than the square"},
+       Bad{R"({"type": "charuco", "squares_x": 5, "squares_y": 7, "square": 0.03, "marker": 0.02, "dictionary": "DICT_9X9"})",
+           "target.dictionary"},
+       Bad{R"({"type": "circles", "cols": 4, "rows": 4, "spacing": 0.02})", "target.marked_origin"},
+       Bad{R"({"type": "ring"})", "describes no points"}, Bad{R"({"type": "charuco", )", "--target: not JSON"}}) {
+    CAPTURE(b.target);
+    const Run r =
+        run_hec("import moveit " + samples + " --target " + quoted(b.target) + " -o " + quoted(tmp("t3.json")));
+    CHECK(r.status == 1);
+    CHECK(r.err.find(b.says) != std::string::npos);
+    CHECK(lines(r.err) == 1);
+    CHECK_FALSE(fs::exists(tmp("t3.json")));
+  }
+  const Run missing = run_hec("import moveit " + samples + " --target @" + quoted(tmp("no-such.json")) + " -o " +
+                              quoted(tmp("t3.json")));
+  CHECK(missing.status == 4);
+  CHECK(missing.err.find("no-such.json") != std::string::npos);
+}

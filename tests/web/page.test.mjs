@@ -221,6 +221,11 @@ test('the image criterion on real images: the same result as the CLI, the reproj
   assert.equal(await canvas_drawn('#plot-reprojection canvas'), true);
   assert.match(await page.textContent('#reprojection-text'), new RegExp(`RMS over all corners ${native.image.rms_px.toPrecision(3)} px`));
   assert.match(await page.textContent('#criterion-line'), /Criterion: image, 432 corners in 8 frames/);
+  // The hand corrections' held-out check, as the CLI made it.
+  const held_out = native.image.robot_accuracy.held_out;
+  assert.ok(held_out, 'the CLI reports the held-out check');
+  assert.match(await page.textContent('#criterion-line'),
+    new RegExp(`Hand corrections ${held_out.chosen === 'exact' ? 'dropped' : 'kept'}.*exact better in ${held_out.exact_better} of ${held_out.frames}`));
   // Back to the pose criterion: the plot goes.
   await page.selectOption('#opt-criterion', 'pose');
   await page.waitForFunction(() => JSON.parse(document.getElementById('result-json').textContent || '{}').criterion === 'pose',

@@ -191,9 +191,15 @@ function criterion_html(r) {
     ? ` Chosen by auto: frames left out are predicted to ${sig(c.image_px, 3)} px (image) and
       ${sig(c.pose_px, 3)} px (pose), median over ${c.frames} frames.`
     : '';
+  const h = r.image && r.image.robot_accuracy && r.image.robot_accuracy.held_out;
+  const hand = h
+    ? ` Hand corrections ${h.chosen === 'exact' ? 'dropped' : 'kept'}: frames left out are predicted to
+      ${sig(h.exact_px, 3)} px with exact hand poses and ${sig(h.corrections_px, 3)} px with corrections
+      (exact better in ${h.exact_better} of ${h.frames}, sign test p = ${sig(h.p_value, 2)}).`
+    : '';
   if (r.image)
     return `<p id="criterion-line" class="hint">Criterion: image, ${r.image.corners} corners in ${r.image.frames.length} frames,
-      RMS ${sig(r.image.rms_px, 3)} px (robust scale ${sig(r.image.robust_scale_px, 3)} px).${choice}</p>`;
+      RMS ${sig(r.image.rms_px, 3)} px (robust scale ${sig(r.image.robust_scale_px, 3)} px).${hand}${choice}</p>`;
   if (r.criterion_note) return `<p id="criterion-line" class="hint">Criterion: pose; ${esc(r.criterion_note)}.</p>`;
   if (c) return `<p id="criterion-line" class="hint">Criterion: pose.${choice}</p>`;
   return '';
