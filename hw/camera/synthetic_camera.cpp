@@ -15,6 +15,20 @@ Intrinsics default_sim_intrinsics() {
   return in;
 }
 
+BoardTexture charuco_texture(const CharucoSpec& spec, int pixels_per_square) {
+  BoardTexture t;
+  t.image = draw_charuco(spec, pixels_per_square);
+  t.unit_per_pixel = spec.square / pixels_per_square;
+  t.margin = spec.square;
+  t.y_up = false;
+  return t;
+}
+
+SyntheticCamera::SyntheticCamera(Intrinsics intrinsics, BoardTexture texture, RenderOptions options, std::uint64_t seed)
+    : SyntheticCamera(std::move(intrinsics), ChessboardSpec{}, options, seed) {
+  texture_ = std::move(texture);
+}
+
 SyntheticCamera::SyntheticCamera(Intrinsics intrinsics, ChessboardSpec spec, RenderOptions options, std::uint64_t seed)
     : intrinsics_(std::move(intrinsics)), spec_(spec), options_(options), rng_(seed) {
   const int s = std::max(1, options_.supersampling);
@@ -44,12 +58,26 @@ cv::Mat SyntheticCamera::render(const Eigen::Matrix4d& camera_T_target) {
   // sub-pixel, and under the sanitizers Eigen's small-matrix expressions are not inlined.
   const Eigen::Vector3d n = R.col(2);  // board normal in the camera frame
   const double nt = n.dot(t);
-  const double inv_sq = 1.0 / spec_.square;
-  const Eigen::Vector3d r0 = R.col(0) * inv_sq, r1 = R.col(1) * inv_sq;  // target x and y, in squares
+  // Target x and y: in squares for the chessboard, in texture pixels for a texture.
+  const double inv_sq = texture_ ? 1.0 / texture_->unit_per_pixel : 1.0 / spec_.square;
+  const Eigen::Vector3d r0 = R.col(0) * inv_sq, r1 = R.col(1) * inv_sq;
   const double r0t = r0.dot(t), r1t = r1.dot(t);
   const double nx = n.x(), ny = n.y(), nz = n.z();
   const double r0x = r0.x(), r0y = r0.y(), r0z = r0.z(), r1x = r1.x(), r1y = r1.y(), r1z = r1.z();
   const double cols = spec_.cols, rows = spec_.rows;
+  // The texture's grey at target (x, y) in texture pixels from (x0, y0), the margin white; the
+  // background outside.
+  const auto textured = [this](double x, double y) -> double {
+    const BoardTexture& tx = *texture_;
+    const double w = tx.image.cols, h = tx.image.rows, m = tx.margin / tx.unit_per_pixel;
+    x -= tx.x0 / tx.unit_per_pixel;
+    y -= tx.y0 / tx.unit_per_pixel;
+    if (tx.y_up) y = h - y;
+    if (!(x >= -m && x < w + m && y >= -m && y < h + m)) return options_.background;
+    if (!(x >= 0 && x < w && y >= 0 && y < h)) return options_.white;
+    const double level = tx.image.at<std::uint8_t>(static_cast<int>(y), static_cast<int>(x)) / 255.0;
+    return options_.black + level * (options_.white - options_.black);
+  };
   cv::Mat acc(intrinsics_.height, intrinsics_.width, CV_32F, cv::Scalar(0));
   std::size_t k = 0;
   for (int v = 0; v < intrinsics_.height; ++v) {
@@ -64,6 +92,10 @@ cv::Mat SyntheticCamera::render(const Eigen::Matrix4d& camera_T_target) {
           const double depth = nt / nd;
           const double x = depth * (r0x * dx + r0y * dy + r0z) - r0t;
           const double y = depth * (r1x * dx + r1y * dy + r1z) - r1t;
+          if (texture_) {
+            sum += static_cast<float>(textured(x, y));
+            continue;
+          }
           // Squares of the board span [-1, cols] x [-1, rows] in square units; white margin of one more square.
           if (x >= -2 && x < cols + 1 && y >= -2 && y < rows + 1) {
             grey = options_.white;

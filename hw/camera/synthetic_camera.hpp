@@ -1,12 +1,15 @@
-// A synthetic camera: renders the chessboard as a pinhole camera with radial + tangential
-// distortion sees it, with image noise, so that detection, PnP and calibration run on pixels.
+// A synthetic camera: renders the chessboard (or a ChArUco board, from OpenCV's drawing of it) as
+// a pinhole camera with radial + tangential distortion sees it, with image noise, so that detection, PnP and
+// calibration run on pixels.
 #pragma once
 #include <Eigen/Core>
 #include <cstdint>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <random>
 #include <vector>
 
+#include "hw/vision/charuco.hpp"
 #include "hw/vision/chessboard.hpp"
 
 namespace hec::hw {
@@ -19,10 +22,26 @@ struct RenderOptions {
   std::uint8_t black = 30, white = 220, background = 110;
 };
 
-/// Renders a board of `spec` with a one-square white margin at camera_T_target.
+/// A planar target as a picture: `image` (8-bit grey, 0 black to 255 white) covers the target
+/// plane from (x0, y0), `unit_per_pixel` target units per pixel, x along its columns and y along
+/// its rows (up its rows with `y_up`, as OpenCV draws its boards); a white margin of `margin`
+/// target units around it.
+struct BoardTexture {
+  cv::Mat image;
+  double x0 = 0, y0 = 0, unit_per_pixel = 1, margin = 0;
+  bool y_up = false;
+};
+
+/// A ChArUco board of `spec` as OpenCV draws it (its markers' real bitmaps) in its target frame
+/// (hw/vision/charuco.hpp), with a one-square white margin.
+BoardTexture charuco_texture(const CharucoSpec& spec, int pixels_per_square = 60);
+
+/// Renders a board of `spec` with a one-square white margin at camera_T_target, or any board
+/// given as a texture.
 class SyntheticCamera {
  public:
   SyntheticCamera(Intrinsics intrinsics, ChessboardSpec spec, RenderOptions options = {}, std::uint64_t seed = 1);
+  SyntheticCamera(Intrinsics intrinsics, BoardTexture texture, RenderOptions options = {}, std::uint64_t seed = 1);
   /// An 8-bit grey image of the board seen from camera_T_target (p_camera = camera_T_target p_target).
   cv::Mat render(const Eigen::Matrix4d& camera_T_target);
   const Intrinsics& intrinsics() const { return intrinsics_; }
@@ -30,6 +49,7 @@ class SyntheticCamera {
  private:
   Intrinsics intrinsics_;
   ChessboardSpec spec_;
+  std::optional<BoardTexture> texture_;
   RenderOptions options_;
   std::mt19937_64 rng_;
   std::vector<cv::Point2f> rays_;  ///< undistorted normalised coordinates of every sub-sample

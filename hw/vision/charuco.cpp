@@ -3,6 +3,7 @@
 #include <fmt/core.h>
 #include <opencv2/aruco/charuco.hpp>
 #include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -52,6 +53,14 @@ bool spans_plane(const std::vector<cv::Point3f>& p) {
 
 }  // namespace
 
+cv::Mat draw_charuco(const CharucoSpec& spec, int pixels_per_square) {
+  const auto board = board_of(spec);
+  if (!board) return {};
+  cv::Mat image;
+  board->draw(cv::Size(spec.squares_x * pixels_per_square, spec.squares_y * pixels_per_square), image, 0, 1);
+  return image;
+}
+
 std::vector<cv::Point3f> charuco_points(const CharucoSpec& spec) {
   // The session format's numbering (hec::target_points), as OpenCV's points.
   TargetInfo t;
@@ -93,6 +102,20 @@ CharucoDetection detect_charuco(const cv::Mat& image, const CharucoSpec& spec, c
   std::vector<cv::Point2f> corners;
   std::vector<int> ids;
   cv::aruco::interpolateCornersCharuco(markers, marker_ids, gray, board, corners, ids, K, dist, 2);
+  // OpenCV 4.5.4 to 4.12 shift the refined corners by half a pixel in x and y after their
+  // cornerSubPix (opencv/opencv#25539, fixed by #28380): refined again here, in the image
+  // coordinates cornerSubPix works in (pixel centres at integers), with a window that stays
+  // clear of the markers' corners, as OpenCV sizes it.
+  for (std::size_t k = 0; k < corners.size(); ++k) {
+    double nearest = 1e9;
+    for (const auto& m : markers)
+      for (const auto& c : m) nearest = std::min(nearest, double(cv::norm(c - corners[k])));
+    const int half = std::clamp(static_cast<int>(0.5 * nearest), 2, 5);
+    std::vector<cv::Point2f> one{corners[k]};
+    cv::cornerSubPix(gray, one, cv::Size(half, half), cv::Size(-1, -1),
+                     cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-3));
+    if (cv::norm(one[0] - corners[k]) < 2) corners[k] = one[0];  // (a saddle that far off is not this corner)
+  }
   if (static_cast<int>(ids.size()) < min_corners) {
     out.reason = fmt::format("{} ChArUco corners found ({} markers), at least {} are needed", ids.size(),
                              marker_ids.size(), min_corners);

@@ -20,6 +20,11 @@ struct CharucoSpec {
   std::string dictionary = "DICT_6X6_250";
 };
 
+/// The board as OpenCV draws it: squares_x * pixels_per_square columns, squares_y *
+/// pixels_per_square rows, the markers' bitmaps in their squares; the board frame's y axis up
+/// the image. Empty for an unknown dictionary.
+cv::Mat draw_charuco(const CharucoSpec& spec, int pixels_per_square);
+
 /// The board's inner corners in the target frame, by corner number.
 std::vector<cv::Point3f> charuco_points(const CharucoSpec& spec);
 

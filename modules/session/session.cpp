@@ -46,6 +46,17 @@ GuidanceOptions guidance_defaults(const Session& s) {
     const double q = s.target->square, w = (s.target->cols + 1) * q, h = (s.target->rows + 1) * q;
     g.target_outline = {{-2 * q, -2 * q, 0}, {w, -2 * q, 0}, {w, h, 0}, {-2 * q, h, 0}};
   }
+  const bool coded = s.target && s.target->type == "charuco" && s.target->square > 0;
+  if (coded && s.camera && s.camera->width > 0 && s.camera->height > 0) {
+    // A ChArUco board counts where enough of it is seen: the 4 x 4 squares about its centre (9
+    // corners, each next to a marker in the patch) must be in the image, not the whole board.
+    const auto& K = s.camera->K;
+    g.camera = CameraImage{K[0], K[4], K[2], K[5], s.camera->width, s.camera->height, s.camera->distortion};
+    const double q = s.target->square, w = s.target->squares_x * q, h = s.target->squares_y * q;
+    const double x0 = std::max(0.0, g.target_point.x() - 2 * q), x1 = std::min(w, g.target_point.x() + 2 * q);
+    const double y0 = std::max(0.0, g.target_point.y() - 2 * q), y1 = std::min(h, g.target_point.y() + 2 * q);
+    g.target_outline = {{x0, y0, 0}, {x1, y0, 0}, {x1, y1, 0}, {x0, y1, 0}};
+  }
   return g;
 }
 

@@ -21,17 +21,6 @@ namespace hec::cli {
 
 namespace fs = std::filesystem;
 
-/// The session's pattern: a chessboard, one AprilTag 36h11, a ChArUco board or a circle grid.
-struct PatternSpec {
-  bool apriltag = false, charuco = false, circles = false;
-  hw::ChessboardSpec board;  // (for a circle grid without a marked origin: its 180-degree turn)
-  hw::AprilTagSpec tag;
-  hw::CharucoSpec coded;
-  hw::CircleGridSpec grid;
-  /// The numbering can turn by 180 degrees between images: undone with the robot's motions.
-  bool ambiguous() const { return !apriltag && !charuco && !(circles && (grid.asymmetric || grid.marked_origin)); }
-};
-
 PatternSpec pattern_of(const Session& s) {
   if (!s.target) throw Failure(exit_bad_input, "session has no \"target\": cannot detect a pattern");
   PatternSpec p;
@@ -64,14 +53,6 @@ PatternSpec pattern_of(const Session& s) {
   }
   p.board = {s.target->cols, s.target->rows, s.target->square};
   return p;
-}
-
-hw::ChessboardSpec chessboard_of(const Session& s) {
-  const PatternSpec p = pattern_of(s);
-  if (p.apriltag || p.charuco || p.circles)
-    throw Failure(exit_bad_input,
-                  fmt::format("target type \"{}\": recording detects chessboards only", s.target->type));
-  return p.board;
 }
 
 hw::Intrinsics intrinsics_of(const CameraInfo& c) {
@@ -114,13 +95,44 @@ void set_detection_extra(SessionFrame& f, const FrameDetectionInfo& info) {
   set_frame_extra(f, "detection", d.dump());
 }
 
+PatternDetection detect_pattern(const cv::Mat& image, const PatternSpec& pattern, const hw::Intrinsics* intrinsics) {
+  PatternDetection d;
+  if (pattern.charuco) {
+    d.coded = hw::detect_charuco(image, pattern.coded, intrinsics);
+    d.reason = d.coded.reason;
+    return d;
+  }
+  d.corners = pattern.apriltag  ? hw::detect_apriltag(image, pattern.tag)
+              : pattern.circles ? hw::detect_circle_grid(image, pattern.grid)
+                                : hw::detect_chessboard(image, pattern.board);
+  d.reason = d.corners.reason;
+  return d;
+}
+
+hw::TargetPose pose_of_pattern(const PatternDetection& d, const PatternSpec& pattern, const hw::Intrinsics& intr) {
+  return pattern.charuco    ? hw::solve_charuco_pose(d.coded, pattern.coded, intr)
+         : pattern.apriltag ? hw::solve_apriltag_pose(d.corners.corners, pattern.tag, intr)
+         : pattern.circles  ? hw::solve_planar_pose(hw::circle_grid_points(pattern.grid), d.corners.corners, intr,
+                                                    cv::SOLVEPNP_ITERATIVE)
+                            : hw::solve_target_pose(d.corners.corners, pattern.board, intr);
+}
+
+void store_points(SessionFrame& f, const PatternDetection& d, bool flipped) {
+  if (d.coded.found()) {
+    f.corners = corners_of(d.coded.corners);
+    f.corner_ids = d.coded.ids;
+  } else {
+    f.corners = corners_of(flipped ? hw::flipped_corners(d.corners.corners) : d.corners.corners);
+    f.corner_ids.clear();
+  }
+}
+
 std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& session_dir, bool recalibrate, bool quiet) {
   const PatternSpec pattern = pattern_of(s);
   const hw::ChessboardSpec& spec = pattern.board;
   const std::size_t n = s.frames.size();
   std::vector<FrameDetectionInfo> info(n);
-  std::vector<hw::CornerDetection> corners(n);
-  std::vector<hw::CharucoDetection> coded(n);  // a ChArUco board's corners: any part of it
+  std::vector<PatternDetection> found(n);
   const bool have_k = s.camera && s.camera->K[0] > 0 && s.camera->K[4] > 0;
   if ((!have_k || recalibrate) && (pattern.apriltag || pattern.charuco || pattern.circles)) {
     throw Failure(exit_bad_input, fmt::format("{} target needs the session's camera intrinsics (camera.K); "
@@ -151,20 +163,13 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
                                    size.height);
       continue;
     }
-    if (pattern.charuco) {
-      coded[i] = hw::detect_charuco(img, pattern.coded, given ? &*given : nullptr);
-      if (!coded[i].found()) info[i].reason = coded[i].reason;
-      continue;
-    }
-    corners[i] = pattern.apriltag  ? hw::detect_apriltag(img, pattern.tag)
-                 : pattern.circles ? hw::detect_circle_grid(img, pattern.grid)
-                                   : hw::detect_chessboard(img, spec);
-    if (!corners[i].found()) info[i].reason = corners[i].reason;
+    found[i] = detect_pattern(img, pattern, given ? &*given : nullptr);
+    if (!found[i].found()) info[i].reason = found[i].reason;
   }
   if (!have_k || recalibrate) {
     std::vector<std::vector<cv::Point2f>> sets;
-    for (const auto& c : corners) {
-      if (c.found()) sets.push_back(c.corners);
+    for (const auto& d : found) {
+      if (d.corners.found()) sets.push_back(d.corners.corners);
     }
     if (sets.size() < 3) {
       throw Failure(
@@ -186,12 +191,8 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
   const std::vector<Observation> robot = observations(s);  // the hand poses (a robot stream at offset 0)
   for (std::size_t i = 0; i < n; ++i) {
     hands[i] = matrix_of(robot[i].base_T_hand);
-    if (!corners[i].found() && !coded[i].found()) continue;
-    const hw::TargetPose p = pattern.charuco    ? hw::solve_charuco_pose(coded[i], pattern.coded, intr)
-                             : pattern.apriltag ? hw::solve_apriltag_pose(corners[i].corners, pattern.tag, intr)
-                             : pattern.circles  ? hw::solve_planar_pose(hw::circle_grid_points(pattern.grid),
-                                                                        corners[i].corners, intr, cv::SOLVEPNP_ITERATIVE)
-                                                : hw::solve_target_pose(corners[i].corners, spec, intr);
+    if (!found[i].found()) continue;
+    const hw::TargetPose p = pose_of_pattern(found[i], pattern, intr);
     if (!p.camera_T_target) {
       info[i].reason = p.reason;
       continue;
@@ -211,14 +212,7 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
     s.frames[i].camera_T_target = cams[i] ? std::optional<Pose>(pose_of(*cams[i])) : std::nullopt;
     // The image points in the order of the target frame the pose refers to (flipped with it); a
     // ChArUco view's with the numbers of its corners.
-    if (pattern.charuco) {
-      s.frames[i].corners = corners_of(coded[i].corners);
-      s.frames[i].corner_ids = coded[i].ids;
-    } else {
-      s.frames[i].corners =
-          corners_of(info[i].flipped_by_motion ? hw::flipped_corners(corners[i].corners) : corners[i].corners);
-      s.frames[i].corner_ids.clear();
-    }
+    store_points(s.frames[i], found[i], info[i].flipped_by_motion);
     set_detection_extra(s.frames[i], info[i]);
   }
   if (!quiet) progress("corners", 1.0);

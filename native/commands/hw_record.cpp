@@ -32,6 +32,7 @@
 #include "hw/robot/sim_server.hpp"
 #include "hw_support.hpp"
 #include "sim_remount.hpp"
+#include "../importers.hpp"
 #include "../request_options.hpp"
 
 namespace hec::cli {
@@ -46,6 +47,9 @@ struct RecordArgs {
   double interval = 0.2;
   int cols = 9, rows = 6;
   double square = 10.0;
+  bool board_given = false;  // --cols, --rows or --square on the command line
+  std::string target;        // --target JSON|@FILE (mm)
+  std::string camera_info;   // --camera-info FILE
   hw::SimRobotOptions sim;
   int timeout_ms = 200, attempts = 5;
   // Guidance.
@@ -102,29 +106,30 @@ auto on_link(const Session& s, const fs::path& session_path, F&& step) {
   }
 }
 
-/// The chessboard in a recorded image: camera_T_target into the frame when found, and the
-/// detection extra (found, reprojection RMS or the reason) either way.
-FrameDetectionInfo detect_into(SessionFrame& f, const cv::Mat& img, const Session& s, const hw::ChessboardSpec& spec,
+/// The pattern in a recorded image: camera_T_target into the frame when found, and the
+/// detection extra (found, reprojection RMS or the reason) either way. Without intrinsics a
+/// chessboard's corners only (the intrinsics come from them when the recording ends).
+FrameDetectionInfo detect_into(SessionFrame& f, const cv::Mat& img, const Session& s, const PatternSpec& pattern,
                                const std::string& without_intrinsics) {
   FrameDetectionInfo info;
   f.corners.clear();
-  if (s.camera) {
-    const auto corners = hw::detect_chessboard(img, spec);
-    f.corners = corners_of(corners.corners);
-    if (corners.found()) {
-      const auto p = hw::solve_target_pose(corners.corners, spec, intrinsics_of(*s.camera));
-      if (p.camera_T_target) {
-        f.camera_T_target = pose_of(*p.camera_T_target);
-        info.found = true;
-        info.reprojection_rms_px = p.reprojection_rms_px;
-      } else {
-        info.reason = p.reason;
-      }
+  f.corner_ids.clear();
+  const std::optional<hw::Intrinsics> intr = s.camera ? std::optional(intrinsics_of(*s.camera)) : std::nullopt;
+  const PatternDetection d = detect_pattern(img, pattern, intr ? &*intr : nullptr);
+  store_points(f, d, false);
+  if (!intr) {
+    info.reason = without_intrinsics;
+  } else if (d.found()) {
+    const auto p = pose_of_pattern(d, pattern, *intr);
+    if (p.camera_T_target) {
+      f.camera_T_target = pose_of(*p.camera_T_target);
+      info.found = true;
+      info.reprojection_rms_px = p.reprojection_rms_px;
     } else {
-      info.reason = corners.reason;
+      info.reason = p.reason;
     }
   } else {
-    info.reason = without_intrinsics;
+    info.reason = d.reason;
   }
   set_detection_extra(f, info);
   return info;
@@ -132,7 +137,9 @@ FrameDetectionInfo detect_into(SessionFrame& f, const cv::Mat& img, const Sessio
 
 /// One corner order of the chessboard for all frames, checked against the robot motions (the
 /// board looks the same turned by 180 degrees about its centre; hw::orient_by_motion).
-void orient_frames(Session& s, const hw::ChessboardSpec& spec) {
+void orient_frames(Session& s, const PatternSpec& pattern) {
+  if (!pattern.ambiguous()) return;  // a coded target's ids, a marked origin fix its frame
+  const hw::ChessboardSpec& spec = pattern.board;
   std::vector<std::optional<Eigen::Matrix4d>> cams;
   std::vector<Eigen::Matrix4d> hands;
   for (const auto& f : s.frames) {
@@ -224,7 +231,7 @@ void print_advice(const Advice& a, const std::string& unit) {
 /// the stream and the frames one second after their last time stamps (never interpolated across).
 void record_stream(const RecordArgs& a, Session& s, const fs::path& session_path, hw::RobotLink& link,
                    std::mutex& link_mutex, hw::FrameSource& source, const hw::DhModel& model,
-                   const hw::ChessboardSpec& spec,
+                   const PatternSpec& pattern,
                    const std::optional<std::chrono::steady_clock::time_point>* sim_exposure) {
   const bool sim_camera = sim_exposure != nullptr;
   if (!s.frames.empty() && s.robot_stream.empty())
@@ -324,7 +331,7 @@ void record_stream(const RecordArgs& a, Session& s, const fs::path& session_path
     save_png_atomic(session_path.parent_path() / rel, *img);
     f.image = rel;
     const FrameDetectionInfo info =
-        detect_into(f, *img, s, spec, "no intrinsics (give a camera with them, or run hec detect on the recording)");
+        detect_into(f, *img, s, pattern, "no intrinsics (give a camera with them, or run hec detect on the recording)");
     found += info.found ? 1 : 0;
     s.frames.push_back(std::move(f));
     if (std::chrono::steady_clock::now() - last_write > std::chrono::seconds(1)) {
@@ -351,6 +358,9 @@ void record_stream(const RecordArgs& a, Session& s, const fs::path& session_path
 
 void run(const RecordArgs& a) {
   if (a.simulate == !a.robot.empty()) throw Failure(exit_usage, "give exactly one of --robot PATH and --simulate");
+  if (a.board_given && !a.target.empty())
+    throw Failure(exit_usage,
+                  "give the target by --target or as a chessboard by --cols, --rows and --square, not both");
   if (a.no_advice && (a.guided || !a.until.empty()))
     throw Failure(exit_usage, "--no-advice leaves nothing to guide by: drop it, or --guided and --until");
   if (a.stream && (a.guided || !a.until.empty()))
@@ -385,14 +395,31 @@ void run(const RecordArgs& a) {
     s.length_unit = "mm";
     s.setup = Setup::eye_in_hand;
     s.robot_model = a.simulate || sim_camera ? "AESOP 3000 (simulated)" : model.robot;
-    s.target = chessboard_target(a.cols, a.rows, a.square);
+    s.target = a.target.empty() ? chessboard_target(a.cols, a.rows, a.square) : target_description(a.target, "mm");
+    if (!a.camera_info.empty()) s.camera = read_camera_info(a.camera_info);
     s.extra = nlohmann::ordered_json{{"joints_unit", "joint 1 mm, joints 2-7 rad"}}.dump();
+  }
+  if (!s.frames.empty() && !a.target.empty()) {
+    const TargetInfo given = target_description(a.target, s.length_unit);
+    if (!s.target || given.type != s.target->type || target_points(given) != target_points(*s.target))
+      throw Failure(exit_usage, fmt::format("--target: {} was recorded with another target (type \"{}\"); record "
+                                            "this one into a new folder",
+                                            session_path.string(), s.target ? s.target->type : ""));
   }
   if (static_cast<int>(s.frames.size()) >= a.frames) {
     fmt::print(stderr, "hec record: {} already holds {} frames\n", session_path.string(), s.frames.size());
     return;
   }
-  const hw::ChessboardSpec spec = chessboard_of(s);
+  const PatternSpec pattern = pattern_of(s);
+  const bool chessboard = !pattern.apriltag && !pattern.charuco && !pattern.circles;
+  if (!chessboard && !sim_camera && !s.camera)
+    throw Failure(exit_usage, fmt::format("target type \"{}\" is found with the camera's intrinsics: give "
+                                          "--camera-info FILE (a chessboard's are estimated from the recording)",
+                                          s.target->type));
+  if (sim_camera && !chessboard && !pattern.charuco)
+    throw Failure(exit_usage,
+                  fmt::format("the synthetic camera renders chessboards and ChArUco boards, not target type \"{}\"",
+                              s.target->type));
 
   // Guidance settings (all lengths of the recorder are in mm).
   CalibrationOptions cal;
@@ -407,8 +434,13 @@ void run(const RecordArgs& a) {
   // The robot: a serial device, or the simulator on its own pseudo-terminal in this process.
   hw::SimRobotOptions sim_options = a.sim;
   apply_remount(a.sim_remount, sim_options);
-  sim_options.board_centre_x = 0.5 * (spec.cols - 1) * spec.square;
-  sim_options.board_centre_y = 0.5 * (spec.rows - 1) * spec.square;
+  // The simulated camera looks at the target's centre.
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  const auto points = target_points(*s.target);
+  for (const auto& P : points) centre += P;
+  centre /= double(points.size());
+  sim_options.board_centre_x = centre.x();
+  sim_options.board_centre_y = centre.y();
   std::unique_ptr<hw::SimRobot> sim_robot;
   std::optional<hw::PtyPair> pty;
   std::atomic<bool> stop_server{false};
@@ -454,8 +486,11 @@ void run(const RecordArgs& a) {
     } catch (const hw::SerialError& e) {
       throw Failure(exit_io, fmt::format("robot link: {}", e.what()));
     }
-    hw::SyntheticCamera cam(hw::default_sim_intrinsics(), spec, hw::RenderOptions{},
-                            a.sim.seed + 1000u * s.frames.size());
+    const std::uint64_t seed = a.sim.seed + 1000u * s.frames.size();
+    hw::SyntheticCamera cam =
+        pattern.charuco ? hw::SyntheticCamera(hw::default_sim_intrinsics(), hw::charuco_texture(pattern.coded),
+                                              hw::RenderOptions{}, seed)
+                        : hw::SyntheticCamera(hw::default_sim_intrinsics(), pattern.board, hw::RenderOptions{}, seed);
     auto judge = std::make_shared<hw::RoundTripJudge>();
     source = hw::make_sim_source(std::move(cam), [&link, &link_mutex, &sim_exposure, &model, world, judge] {
       const hw::JointValues q = [&] {
@@ -484,7 +519,7 @@ void run(const RecordArgs& a) {
 
   const bool have_intrinsics = s.camera.has_value();
   if (a.stream) {
-    record_stream(a, s, session_path, link, link_mutex, *source, model, spec, sim_camera ? &sim_exposure : nullptr);
+    record_stream(a, s, session_path, link, link_mutex, *source, model, pattern, sim_camera ? &sim_exposure : nullptr);
     return;
   }
   // (After the camera: with intrinsics the guidance keeps the whole board in the image.)
@@ -538,7 +573,7 @@ void run(const RecordArgs& a) {
       fmt::print(stderr, "hec record: frame {}: warning: {}\n", f.index, lim);
     }
     const FrameDetectionInfo info =
-        detect_into(f, *img, s, spec, "no intrinsics yet (estimated when the recording ends)");
+        detect_into(f, *img, s, pattern, "no intrinsics yet (estimated when the recording ends)");
     if (target_suggestion) {
       // Recorded at a suggestion: what next-pose predicted, to compare with what it gave.
       nlohmann::ordered_json gj = {{"suggested_by", "hec next-pose"}};
@@ -550,7 +585,7 @@ void run(const RecordArgs& a) {
     s.frames.push_back(f);
     // The advice calibrates: every frame in one corner order first (a roll past 90 degrees turns
     // the detected board by 180), as the final pass does.
-    if (have_intrinsics && f.camera_T_target) orient_frames(s, spec);
+    if (have_intrinsics && f.camera_T_target) orient_frames(s, pattern);
     write_file_atomic(session_path.string(), to_json(s));
     fmt::print(stderr, "hec record: frame {} ({}/{}): {}\n", f.index, s.frames.size(), a.frames,
                info.found ? fmt::format("pattern found, {:.2f} px", info.reprojection_rms_px) : info.reason);
@@ -649,7 +684,7 @@ void run(const RecordArgs& a) {
   if (!have_intrinsics) {
     for (const auto& r : detect_session(s, dir, false, true)) found += r.found ? 1 : 0;
   } else {
-    orient_frames(s, spec);
+    orient_frames(s, pattern);
     for (const auto& f : s.frames) found += f.camera_T_target ? 1 : 0;
   }
   write_file_atomic(session_path.string(), to_json(s));
@@ -682,13 +717,22 @@ void add_record_command(CLI::App& app) {
       ->check(CLI::Range(1, 60000))
       ->capture_default_str();
   c->add_option("--attempts", args->attempts, "Attempts per request")->check(CLI::Range(1, 100))->capture_default_str();
-  c->add_option("--cols", args->cols, "Chessboard inner corners per row")
-      ->check(CLI::Range(2, 100))
-      ->capture_default_str();
-  c->add_option("--rows", args->rows, "Chessboard inner corners per column")
-      ->check(CLI::Range(2, 100))
-      ->capture_default_str();
-  c->add_option("--square", args->square, "Chessboard square [mm]")->check(CLI::PositiveNumber)->capture_default_str();
+  auto* cols = c->add_option("--cols", args->cols, "Chessboard inner corners per row")
+                   ->check(CLI::Range(2, 100))
+                   ->capture_default_str();
+  auto* rows = c->add_option("--rows", args->rows, "Chessboard inner corners per column")
+                   ->check(CLI::Range(2, 100))
+                   ->capture_default_str();
+  auto* square = c->add_option("--square", args->square, "Chessboard square [mm]")
+                     ->check(CLI::PositiveNumber)
+                     ->capture_default_str();
+  c->add_option("--target", args->target,
+                "The target as JSON or @FILE in mm (docs/session-format.md), in place of --cols/--rows/--square: e.g. "
+                "a ChArUco board, which counts where it is partly in view")
+      ->type_name("JSON|@FILE");
+  c->add_option("--camera-info", args->camera_info,
+                "The camera's intrinsics (ROS camera_info YAML or OpenCV FileStorage), for a new recording: needed to "
+                "find a coded target or a circle grid");
   c->add_option("--seed", args->sim.seed,
                 "Seed of the synthetic camera's noise (and, with --simulate, of the simulated robot)")
       ->capture_default_str();
@@ -743,7 +787,10 @@ void add_record_command(CLI::App& app) {
                 "--stream with the synthetic camera: stamp each image this much after it was taken")
       ->check(CLI::Range(-1000.0, 1000.0))
       ->capture_default_str();
-  c->callback([args] { run(*args); });
+  c->callback([args, cols, rows, square] {
+    args->board_given = cols->count() + rows->count() + square->count() > 0;
+    run(*args);
+  });
 }
 
 }  // namespace hec::cli

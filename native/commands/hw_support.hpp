@@ -6,7 +6,10 @@
 #include <string>
 #include <vector>
 
+#include "hw/vision/apriltag.hpp"
+#include "hw/vision/charuco.hpp"
 #include "hw/vision/chessboard.hpp"
+#include "hw/vision/circles.hpp"
 #include "../support.hpp"
 
 namespace hec::cli {
@@ -19,8 +22,36 @@ struct FrameDetectionInfo {
   bool flipped_by_motion = false;
 };
 
-/// Board description of a session; throws Failure if the session has no usable chessboard target.
-hw::ChessboardSpec chessboard_of(const Session& s);
+/// The session's pattern: a chessboard, one AprilTag 36h11, a ChArUco board or a circle grid.
+struct PatternSpec {
+  bool apriltag = false, charuco = false, circles = false;
+  hw::ChessboardSpec board;  // (for a circle grid without a marked origin: its 180-degree turn)
+  hw::AprilTagSpec tag;
+  hw::CharucoSpec coded;
+  hw::CircleGridSpec grid;
+  /// The numbering can turn by 180 degrees between images: undone with the robot's motions.
+  bool ambiguous() const { return !apriltag && !charuco && !(circles && (grid.asymmetric || grid.marked_origin)); }
+};
+
+/// The session's target as a pattern to detect; throws Failure naming what is missing.
+PatternSpec pattern_of(const Session& s);
+
+/// The pattern's image points in one image: a chessboard's, a tag's or a grid's in the target's
+/// order, or a ChArUco board's, any part of it, with their numbers.
+struct PatternDetection {
+  hw::CornerDetection corners;
+  hw::CharucoDetection coded;
+  std::string reason;  ///< why not found
+  bool found() const { return corners.found() || coded.found(); }
+};
+PatternDetection detect_pattern(const cv::Mat& image, const PatternSpec& pattern, const hw::Intrinsics* intrinsics);
+
+/// camera_T_target by PnP from a detection.
+hw::TargetPose pose_of_pattern(const PatternDetection& d, const PatternSpec& pattern, const hw::Intrinsics& intr);
+
+/// The detection's image points into the frame (corners, and a ChArUco view's corner_ids);
+/// `flipped`: in the order of the target frame turned by 180 degrees.
+void store_points(SessionFrame& f, const PatternDetection& d, bool flipped);
 
 /// Intrinsics of the session's camera.
 hw::Intrinsics intrinsics_of(const CameraInfo& c);

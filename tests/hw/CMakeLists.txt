@@ -11,7 +11,7 @@ hec_add_test(test_exposure test_exposure.cpp LIBS hec_hw)
 # One entry per recording (5 test cases), run beside the other tests: the recorder takes an
 # image again when its bracket of joint readings was held up, and the stream recording leaves
 # out readings with a slow round trip, so a loaded machine costs time, not accuracy.
-hec_add_test(test_record test_record.cpp LIBS hec_hw SHARDS 5 TIMEOUT 1800)
+hec_add_test(test_record test_record.cpp LIBS hec_hw SHARDS 6 TIMEOUT 1800)
 add_dependencies(test_record hec)
 hec_add_test(test_image_criterion test_image_criterion.cpp LIBS hec_hw)
 hec_add_test(test_image_cli test_image_cli.cpp LIBS hec_hw)

@@ -295,3 +295,63 @@ TEST_CASE("stream recording: robot stream and timed images; calibrate finds the 
   for (std::size_t i = 0; i < c.session["robot_stream"].size(); ++i)
     REQUIRE((*s)["robot_stream"][i]["time"] == c.session["robot_stream"][i]["time"]);  // kept as recorded
 }
+
+TEST_CASE("ChArUco board larger than the view: hec record --target keeps the frames that show part of it") {
+  // The same simulated path with a chessboard and with a ChArUco board of the same size (its
+  // squares 25 mm, 8 x 6 inner corners; the path takes it partly out of view at many poses). A
+  // chessboard counts only where it is whole; the coded board wherever enough of it is seen.
+  const std::string charuco =
+      R"({"type": "charuco", "squares_x": 9, "squares_y": 7, "square": 25, "marker": 18, "dictionary": "DICT_5X5_100"})";
+  std::vector<std::string> common = {hec_bin, "record",      "--simulate", "--frames", "30",       "--interval",
+                                     "0.1",   "--no-advice", "--seed",     "5",        "--period", "0.05"};
+  const fs::path board_dir = fresh_dir("charuco-board"), coded_dir = fresh_dir("charuco");
+  std::vector<std::string> board = common, coded = common;
+  board.insert(board.end(), {"--cols", "8", "--rows", "6", "--square", "25", "-o", (board_dir / "rec").string()});
+  coded.insert(coded.end(), {"--target", charuco, "-o", (coded_dir / "rec").string()});
+  REQUIRE(wait_for(spawn(board, (board_dir / "record.log").string())) == 0);
+  const int rec = wait_for(spawn(coded, (coded_dir / "record.log").string()));
+  REQUIRE_MESSAGE(rec == 0, hec::testing::slurp(coded_dir / "record.log"));
+  const auto count = [](const nlohmann::json& s, bool partial_only) {
+    int n = 0;
+    for (const auto& f : s["frames"])
+      if (!f["camera_T_target"].is_null())
+        n += !partial_only || (f.contains("corner_ids") && f["corner_ids"].size() < 48) ? 1 : 0;
+    return n;
+  };
+  const auto board_session = try_read(board_dir / "rec" / "session.json");
+  REQUIRE(board_session);
+  const Calibrated c = calibrate_recording(coded_dir);
+  CHECK(c.session["target"]["type"] == "charuco");
+  const int seen = count(c.session, false), partial = count(c.session, true), whole = count(*board_session, false);
+  MESSAGE("30 frames: the ChArUco board posed in " << seen << " (" << partial << " of them partial views), the "
+                                                   << "chessboard in " << whole << "; X from the ChArUco frames "
+                                                   << c.rotation_error_deg << " deg, " << c.translation_error << " mm");
+  CHECK(partial >= 3);
+  CHECK(seen >= whole + 3);
+  CHECK(c.rotation_error_deg < 0.2);
+  CHECK(c.translation_error < 1.0);
+  // The board is never flipped (its markers fix its frame), and the image criterion takes the
+  // partial views.
+  const fs::path image = coded_dir / "image.json";
+  REQUIRE(std::system(fmt::format("'{}' calibrate '{}' --criterion image --json > '{}' 2>/dev/null", hec_bin,
+                                  (coded_dir / "rec" / "session.json").string(), image.string())
+                          .c_str()) == 0);
+  const auto r = try_read(image);
+  REQUIRE(r);
+  CHECK((*r)["criterion"] == "image");
+
+  // Bad targets for the recorder: named, nothing recorded.
+  const fs::path bad = fresh_dir("charuco-bad");
+  const auto refused = [&](std::vector<std::string> extra, const std::string& says) {
+    std::vector<std::string> cmd = {hec_bin, "record", "--simulate", "--frames", "3", "-o", (bad / "rec").string()};
+    cmd.insert(cmd.end(), extra.begin(), extra.end());
+    CHECK(wait_for(spawn(cmd, (bad / "log").string())) == 1);
+    const std::string log = hec::testing::slurp(bad / "log");
+    CHECK_MESSAGE(log.find(says) != std::string::npos, log);
+    CHECK_FALSE(fs::exists(bad / "rec" / "session.json"));
+  };
+  refused({"--target", charuco, "--cols", "8"}, "not both");
+  refused({"--target", R"({"type": "circles", "cols": 4, "rows": 5, "spacing": 20})"},
+          "renders chessboards and ChArUco boards");
+  refused({"--target", R"({"type": "charuco", "squares_x": 9})"}, "target.squares_y");
+}

@@ -3,11 +3,14 @@
 #include <doctest/doctest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
+#include <opencv2/calib3d.hpp>
 #include <random>
 #include <vector>
 
 #include "hw/camera/synthetic_camera.hpp"
+#include "hw/vision/charuco.hpp"
 #include "hw/vision/chessboard.hpp"
 
 using namespace hec::hw;
@@ -52,6 +55,58 @@ TEST_CASE("rendered board: detection + PnP recover the rendered pose") {
     CHECK(p.reprojection_rms_px < 0.3);
   }
   CHECK(found == 6);
+}
+
+TEST_CASE("rendered ChArUco board, whole and larger than the view: its corners found by number, the pose recovered") {
+  const CharucoSpec spec{7, 5, 30.0, 22.0, "DICT_5X5_100"};  // mm
+  SyntheticCamera cam(default_sim_intrinsics(), charuco_texture(spec));
+  const Eigen::Vector3d centre(0.5 * spec.squares_x * spec.square, 0.5 * spec.squares_y * spec.square, 0);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> a(-0.35, 0.35);
+  int partial = 0;
+  for (int k = 0; k < 8; ++k) {
+    // Whole boards about 200 mm away; then boards 70 mm away, their centre off the optical axis,
+    // so that part of the board is outside the image.
+    const bool close = k >= 4;
+    const Eigen::Matrix4d T0 = pose(a(rng), a(rng), a(rng) * 2, close ? 40 * a(rng) : 0, close ? 30 * a(rng) : 0,
+                                    close ? 75 : 260 + 20 * a(rng));
+    Eigen::Matrix4d T = T0;
+    T.topRightCorner<3, 1>() -= T0.topLeftCorner<3, 3>() * centre;
+    const cv::Mat img = cam.render(T);
+    const CharucoDetection d = detect_charuco(img, spec, &cam.intrinsics());
+    CAPTURE(k);
+    REQUIRE_MESSAGE(d.found(), d.reason);
+    const std::size_t all = std::size_t((spec.squares_x - 1) * (spec.squares_y - 1));
+    if (close) {
+      CHECK(d.ids.size() < all);  // the board is larger than the view
+      partial += d.ids.size() < all ? 1 : 0;
+    } else {
+      CHECK(d.ids.size() == all);
+    }
+    // Each corner where its number says: the truth's projection of that target point.
+    const std::vector<cv::Point3f> points = charuco_points(spec);
+    double worst = 0, sum = 0;
+    for (std::size_t j = 0; j < d.ids.size(); ++j) {
+      const cv::Point3f& P = points[std::size_t(d.ids[j])];
+      const Eigen::Vector4d pc = T * Eigen::Vector4d(P.x, P.y, P.z, 1);
+      std::vector<cv::Point2d> uv;
+      cv::projectPoints(std::vector<cv::Point3d>{{pc.x(), pc.y(), pc.z()}}, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0),
+                        cam.intrinsics().K, cam.intrinsics().distortion, uv);
+      const double e = std::hypot(uv[0].x - d.corners[j].x, uv[0].y - d.corners[j].y);
+      worst = std::max(worst, e);
+      sum += e * e;
+    }
+    const double rms = std::sqrt(sum / double(d.ids.size()));
+    MESSAGE("frame " << k << ": " << d.ids.size() << " corners, RMS " << rms << " px, worst " << worst << " px");
+    // (OpenCV 4.6's interpolation alone leaves every corner (0.5, 0.5) px off: 0.7 px RMS.)
+    CHECK(rms < 0.25);
+    CHECK(worst < 0.5);
+    const TargetPose p = solve_charuco_pose(d, spec, cam.intrinsics());
+    REQUIRE(p.camera_T_target);
+    CHECK(rot_deg(*p.camera_T_target, T) < 0.3);  // never flipped: the markers fix the frame
+    CHECK((*p.camera_T_target - T).topRightCorner<3, 1>().norm() < 1.0);
+  }
+  CHECK(partial == 4);
 }
 
 TEST_CASE("calibrateCamera on rendered boards recovers intrinsics and distortion" * doctest::test_suite("study")) {
