@@ -216,16 +216,21 @@ test('the image criterion on real images: the same result as the CLI, the reproj
   // (The iteration count may differ by one or two: the last steps gain less than rounding.)
   delete shown.image.iterations;
   delete native.image.iterations;
+  // The held-out check's medians come from 20 fold calibrations, whose last steps may differ by
+  // rounding between the builds: compared to 1e-6.
+  const held_out = native.image.robot_accuracy.held_out;
+  assert.ok(held_out, 'the CLI reports the held-out check');
+  assert.deepEqual(json_differences(shown.image.robot_accuracy.held_out, held_out, 1e-6, floor), []);
+  delete shown.image.robot_accuracy.held_out;
+  delete native.image.robot_accuracy.held_out;
   assert.deepEqual(json_differences(shown, native, rel, floor), []);
   await page.waitForSelector('#plot-reprojection canvas', { state: 'visible', timeout: 30000 });  // (drawn in steps)
   assert.equal(await canvas_drawn('#plot-reprojection canvas'), true);
   assert.match(await page.textContent('#reprojection-text'), new RegExp(`RMS over all corners ${native.image.rms_px.toPrecision(3)} px`));
   assert.match(await page.textContent('#criterion-line'), /Criterion: image, 432 corners in 8 frames/);
   // The hand corrections' held-out check, as the CLI made it.
-  const held_out = native.image.robot_accuracy.held_out;
-  assert.ok(held_out, 'the CLI reports the held-out check');
   assert.match(await page.textContent('#criterion-line'),
-    new RegExp(`Hand corrections ${held_out.chosen === 'exact' ? 'dropped' : 'kept'}.*exact better in ${held_out.exact_better} of ${held_out.frames}`));
+    new RegExp(`Hand corrections ${held_out.chosen === 'exact' ? 'dropped' : 'kept'}[\\s\\S]*exact better in ${held_out.exact_better} of ${held_out.frames}`));
   // Back to the pose criterion: the plot goes.
   await page.selectOption('#opt-criterion', 'pose');
   await page.waitForFunction(() => JSON.parse(document.getElementById('result-json').textContent || '{}').criterion === 'pose',
