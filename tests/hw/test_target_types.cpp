@@ -282,7 +282,10 @@ TEST_CASE("circle grid: the modified grid is found in every frame and numbered f
 
 TEST_CASE(
     "real sets of 15 frames and more: the image criterion predicts frames it never saw at least as well as the pose "
-    "criterion, auto as well as the better") {
+    "criterion, auto as well as the better" *
+    doctest::test_suite("study")) {
+  // (Some thousand image-criterion calibrations: left out under the sanitizers with the other
+  // accuracy studies; test_image_cli runs the held-out check's code there.)
   // Each frame is left out of the whole request (the criterion's own held-out choices are made
   // on the others), then predicted from its robot pose. Hand corrections fitted per frame, at
   // the robot accuracy estimated from the corners, absorb here what is systematic (nominal
