@@ -29,15 +29,9 @@ GuidanceOptions guidance_defaults(const Session& s) {
   g.fulcrum_tolerance = 2 * mm;
   g.trocar_tolerance = 1 * mm;
   const bool board = s.target && s.target->type == "chessboard" && s.target->cols > 0 && s.target->rows > 0;
-  if (s.target) {
-    // The target's centre: the mean of its points (a chessboard's centre, in the frame of its
-    // first inner corner). A coded board need not be whole in the image: only a chessboard gets
-    // the outline below.
-    const auto points = target_points(*s.target);
-    Vector3<double> sum = Vector3<double>::Zero();
-    for (const auto& p : points) sum += p;
-    if (!points.empty()) g.target_point = sum / double(points.size());
-  }
+  // The point kept in view. A coded board need not be whole in the image: only a chessboard gets
+  // the outline below.
+  if (s.target) g.target_point = target_centre(*s.target);
   if (board && s.camera && s.camera->width > 0 && s.camera->height > 0) {
     // The whole board must stay in the image: its inner corners, the squares around them and
     // the white border that the corner detector needs (taken as one more square).

@@ -136,6 +136,10 @@ std::size_t target_point_count(const TargetInfo& target);
 /// (docs/session-format.md); empty when the type is not one target_point_count knows.
 std::vector<Vector3<double>> target_points(const TargetInfo& target);
 
+/// The mean of the target's points (a chessboard's centre, in the frame of its first inner
+/// corner): where a camera aimed at the target looks. Zero when it has no points.
+Vector3<double> target_centre(const TargetInfo& target);
+
 /// The image criterion's inputs from a session: every frame's corners, the target's points and
 /// the camera's intrinsics (the robot accuracy left to be estimated). Empty, with `why_not`
 /// saying what is missing, when the session has no frame with corners, no target or no

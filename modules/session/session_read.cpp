@@ -92,6 +92,13 @@ std::vector<Vector3<double>> target_points(const TargetInfo& target) {
   return p;
 }
 
+Vector3<double> target_centre(const TargetInfo& target) {
+  const auto points = target_points(target);
+  Vector3<double> sum = Vector3<double>::Zero();
+  for (const auto& p : points) sum += p;
+  return points.empty() ? sum : Vector3<double>(sum / double(points.size()));
+}
+
 /// A frame's corners must be the target's points, one each.
 void check_corners(const SessionFrame& f, const std::optional<TargetInfo>& target, const std::string& path) {
   if (f.corners.empty()) return;

@@ -107,20 +107,24 @@ auto on_link(const Session& s, const fs::path& session_path, F&& step) {
 }
 
 /// The pattern in a recorded image: camera_T_target into the frame when found, and the
-/// detection extra (found, reprojection RMS or the reason) either way. Without intrinsics a
-/// chessboard's corners only (the intrinsics come from them when the recording ends).
+/// detection extra (found, reprojection RMS or the reason) either way. Without intrinsics
+/// nothing is detected yet: the final pass (detect_session) estimates them from the saved images
+/// and then detects every frame.
 FrameDetectionInfo detect_into(SessionFrame& f, const cv::Mat& img, const Session& s, const PatternSpec& pattern,
                                const std::string& without_intrinsics) {
   FrameDetectionInfo info;
   f.corners.clear();
   f.corner_ids.clear();
-  const std::optional<hw::Intrinsics> intr = s.camera ? std::optional(intrinsics_of(*s.camera)) : std::nullopt;
-  const PatternDetection d = detect_pattern(img, pattern, intr ? &*intr : nullptr);
-  store_points(f, d, false);
-  if (!intr) {
+  if (!s.camera) {
     info.reason = without_intrinsics;
-  } else if (d.found()) {
-    const auto p = pose_of_pattern(d, pattern, *intr);
+    set_detection_extra(f, info);
+    return info;
+  }
+  const hw::Intrinsics intr = intrinsics_of(*s.camera);
+  const PatternDetection d = detect_pattern(img, pattern, &intr);
+  store_points(f, d, false);
+  if (d.found()) {
+    const auto p = pose_of_pattern(d, pattern, intr);
     if (p.camera_T_target) {
       f.camera_T_target = pose_of(*p.camera_T_target);
       info.found = true;
@@ -435,10 +439,7 @@ void run(const RecordArgs& a) {
   hw::SimRobotOptions sim_options = a.sim;
   apply_remount(a.sim_remount, sim_options);
   // The simulated camera looks at the target's centre.
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-  const auto points = target_points(*s.target);
-  for (const auto& P : points) centre += P;
-  centre /= double(points.size());
+  const Eigen::Vector3d centre = target_centre(*s.target);
   sim_options.board_centre_x = centre.x();
   sim_options.board_centre_y = centre.y();
   std::unique_ptr<hw::SimRobot> sim_robot;
