@@ -5,9 +5,11 @@
 #include <pugixml.hpp>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "importers.hpp"
@@ -197,8 +199,15 @@ CameraInfo read_camera_info(const std::string& path) {
   c.height = static_cast<int>(*f.height);
   for (std::size_t i = 0; i < 9; ++i) c.K[i] = f.K[i];
   c.distortion = f.distortion;
-  // (Trailing zero coefficients beyond the five of hec's model change nothing.)
-  while (c.distortion.size() > 5 && c.distortion.back() == 0) c.distortion.pop_back();
+  // Trailing groups of zero coefficients change nothing and are dropped, down to one of OpenCV's
+  // counts: zero tilt (14 -> 12), thin prism (12 -> 8), k4 k5 k6 (8 -> 5). A rational_polynomial
+  // camera whose k4 k5 k6 are all zero is the default model (--refine-intrinsics then fits nine
+  // intrinsics); with any of them set it keeps its eight.
+  const auto zero_from = [&](std::size_t k) {
+    return std::all_of(c.distortion.begin() + std::ptrdiff_t(k), c.distortion.end(), [](double v) { return v == 0; });
+  };
+  for (const auto [from, to] : {std::pair<std::size_t, std::size_t>{14, 12}, {12, 8}, {8, 5}})
+    if (c.distortion.size() == from && zero_from(to)) c.distortion.resize(to);
   return c;
 }
 

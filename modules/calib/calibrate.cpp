@@ -618,7 +618,7 @@ Refined refine_on_image(const Refined& pose, const std::vector<Observation>& goo
                " frames kept have corners, at least 3 are needed: the pose criterion is used";
     return pose;
   }
-  const CameraModel cam{ic.fx, ic.fy, ic.cx, ic.cy, ic.distortion};
+  const CameraModel cam{ic.fx, ic.fy, ic.cx, ic.cy, ic.distortion, ic.rational_distortion};
   CalibrationResult::ImageFit out;
   out.frames_without_corners = without;
   ImageRefinementOptions o;
@@ -671,13 +671,12 @@ Refined refine_on_image(const Refined& pose, const std::vector<Observation>& goo
   for (std::size_t i = 0; i < obs.size(); ++i)
     out.frames.push_back({obs[i].index, ir.frame_rms_px[i], ir.frame_rms_px[i] > 3 * ir.robust_scale_px});
   if (ic.refine_intrinsics) {
-    const Eigen::Matrix<double, 9, 1> v = ir.camera.parameters();
-    out.intrinsics.emplace();
-    for (int k = 0; k < 9; ++k) (*out.intrinsics)[std::size_t(k)] = v[k];
+    const CameraModel::Parameters v = ir.camera.parameters();
+    out.intrinsics.emplace(v.begin(), v.end());
     if (ir.camera_covariance) {
       out.intrinsics_sigma.emplace();
-      for (int k = 0; k < 9; ++k)
-        (*out.intrinsics_sigma)[std::size_t(k)] = std::sqrt(std::max(0.0, (*ir.camera_covariance)(k, k)));
+      for (Eigen::Index k = 0; k < v.size(); ++k)
+        out.intrinsics_sigma->push_back(std::sqrt(std::max(0.0, (*ir.camera_covariance)(k, k))));
     }
   }
   fit = std::move(out);
@@ -883,10 +882,10 @@ std::optional<CalibrationResult::CriterionChoice> choose_criterion_by_held_out_f
         ok = false;
         continue;
       }
-      const CameraModel cam =
-          r.image && r.image->intrinsics
-              ? CameraModel::from_parameters(Eigen::Map<const Eigen::Matrix<double, 9, 1>>(r.image->intrinsics->data()))
-              : CameraModel{ic.fx, ic.fy, ic.cx, ic.cy, ic.distortion};
+      const CameraModel cam = r.image && r.image->intrinsics
+                                  ? CameraModel::from_parameters(Eigen::Map<const Eigen::VectorXd>(
+                                        r.image->intrinsics->data(), Eigen::Index(r.image->intrinsics->size())))
+                                  : CameraModel{ic.fx, ic.fy, ic.cx, ic.cy, ic.distortion, ic.rational_distortion};
       for (std::size_t i = 0; i < frames.size(); ++i) {
         if (!held[i]) continue;
         std::vector<Eigen::Vector2d> res;

@@ -48,7 +48,9 @@ struct ImageCriterion {
   /// target point corner_ids[k]; empty: all the points in order.
   std::vector<std::vector<int>> corner_ids;
   double fx = 0, fy = 0, cx = 0, cy = 0;  ///< pixels
-  std::array<double, 5> distortion{};     ///< OpenCV's k1 k2 p1 p2 k3
+  std::array<double, 8> distortion{};     ///< OpenCV's k1 k2 p1 p2 k3 k4 k5 k6 (rational: k4-k6)
+  /// OpenCV's rational model: k4 k5 k6 are part of the camera (refined with the intrinsics).
+  bool rational_distortion = false;
   /// The robot's accuracy, the prior of a per-frame correction of the hand pose; {0, 0}: the
   /// hand poses are exact; empty: estimated from the corners (hec.image's
   /// estimate_robot_accuracy).
@@ -184,8 +186,9 @@ struct CalibrationResult {
     PoseAccuracy robot_accuracy;              ///< the hand corrections' prior ({0, 0}: none)
     bool robot_accuracy_estimated = false;
     double pixel_sigma = 0;  ///< the corners' noise per coordinate, as the estimate found it (0: not estimated)
-    /// With refine_intrinsics: fx fy cx cy k1 k2 p1 p2 k3, and their one-sigma uncertainty.
-    std::optional<std::array<double, 9>> intrinsics, intrinsics_sigma;
+    /// With refine_intrinsics: fx fy cx cy k1 k2 p1 p2 k3 (and k4 k5 k6 with the rational
+    /// model), and their one-sigma uncertainty.
+    std::optional<std::vector<double>> intrinsics, intrinsics_sigma;
     /// How the hand corrections were chosen on the session's held-out frames, when the robot's
     /// accuracy was to be estimated (choose_criterion_by_held_out_frames).
     struct HandChoice {

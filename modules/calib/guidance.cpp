@@ -366,12 +366,13 @@ struct Problem {
   std::vector<Pose> failed;  ///< hand poses of frames where the target was not found
 };
 
-/// Pixel of a camera-frame point (OpenCV's distortion model); empty behind the camera.
+/// Pixel of a camera-frame point (OpenCV's distortion model, k1 k2 p1 p2 k3 and the rational
+/// model's k4 k5 k6); empty behind the camera.
 std::optional<Eigen::Vector2d> project(const CameraImage& c, const Vector3<double>& p) {
   if (!(p.z() > 0)) return std::nullopt;
   const double x = p.x() / p.z(), y = p.y() / p.z(), r2 = x * x + y * y;
   const auto k = [&](std::size_t i) { return i < c.distortion.size() ? c.distortion[i] : 0.0; };
-  const double radial = 1 + k(0) * r2 + k(1) * r2 * r2 + k(4) * r2 * r2 * r2;
+  const double radial = (1 + r2 * (k(0) + r2 * (k(1) + r2 * k(4)))) / (1 + r2 * (k(5) + r2 * (k(6) + r2 * k(7))));
   const double xd = x * radial + 2 * k(2) * x * y + k(3) * (r2 + 2 * x * x);
   const double yd = y * radial + k(2) * (r2 + 2 * y * y) + 2 * k(3) * x * y;
   return Eigen::Vector2d(c.fx * xd + c.cx, c.fy * yd + c.cy);

@@ -3,13 +3,14 @@
 // direction than across it, and that criterion cannot know it. Here X and the by-product Y are
 // refined on the reprojection error of every detected corner (Koide & Menegatti 2019; Tabb &
 // Ahmad Yousef 2017), with a Huber loss whose scale comes from the data, by Levenberg-Marquardt
-// with analytic Jacobians: OpenCV's pinhole model with distortion k1 k2 p1 p2 k3, and the pose
-// chain camera_T_target = X^-1 G Y (G = base_T_hand^-1 eye-in-hand, base_T_hand eye-to-hand).
+// with analytic Jacobians: OpenCV's pinhole model with distortion k1 k2 p1 p2 k3 (and the
+// rational model's k4 k5 k6), and the pose chain camera_T_target = X^-1 G Y
+// (G = base_T_hand^-1 eye-in-hand, base_T_hand eye-to-hand).
 // With noise on the robot's poses every frame's hand pose gets a correction tied to zero by the
 // robot's accuracy as a prior; taken as exact, noisy hand poses make X worse than the pose
 // criterion's. On simulated endoscope corners (tests/hw/test_image_criterion.cpp, 20 seeds) X's
 // error is 0.24x / 0.17x (rotation / translation) the pose criterion's without robot noise and
-// 0.75x / 0.59x with it, corrections on. Optionally the nine intrinsics are refined with them
+// 0.75x / 0.59x with it, corrections on. Optionally the 9 (or 12) intrinsics are refined with them
 // (tests/calib/test_image.cpp: from 3 % / 8 px / 20 % off, errors within their reported sigma).
 module;
 #include <Eigen/Cholesky>
@@ -32,21 +33,31 @@ import hec.refine; // perturb_left
 
 export namespace hec {
 
-/// Pinhole intrinsics with OpenCV's distortion (k1, k2, p1, p2, k3), pixels.
+/// Pinhole intrinsics with OpenCV's distortion, pixels: k1 k2 p1 p2 k3, and with `rational`
+/// also k4 k5 k6 of OpenCV's rational model (CALIB_RATIONAL_MODEL; ROS "rational_polynomial"),
+/// the radial factor (1 + k1 r^2 + k2 r^4 + k3 r^6) / (1 + k4 r^2 + k5 r^4 + k6 r^6).
 struct CameraModel {
   double fx = 1, fy = 1, cx = 0, cy = 0;
-  std::array<double, 5> distortion{};  ///< k1 k2 p1 p2 k3 (missing ones 0)
+  std::array<double, 8> distortion{};  ///< k1 k2 p1 p2 k3 k4 k5 k6 (missing ones 0)
+  /// Whether k4 k5 k6 are part of the model: refined with the intrinsics, in parameters().
+  bool rational = false;
+
+  /// The intrinsics as one vector (parameters() order), 9 or 12 long, on the stack.
+  using Parameters = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 12, 1>;
+  using ParametersJacobian = Eigen::Matrix<double, 2, Eigen::Dynamic, 0, 2, 12>;
 
   /// The pixel of a point in the camera frame (z > 0).
   Eigen::Vector2d project(const Eigen::Vector3d& p) const { return project_with_jacobian(p).first; }
 
   /// The pixel and its derivative by the point, d(u, v) / d(x, y, z).
   std::pair<Eigen::Vector2d, Eigen::Matrix<double, 2, 3>> project_with_jacobian(const Eigen::Vector3d& p) const {
-    const auto [k1, k2, p1, p2, k3] = distortion;
+    const auto [k1, k2, p1, p2, k3, k4, k5, k6] = distortion;
     const double iz = 1 / p.z(), x = p.x() * iz, y = p.y() * iz;
     const double r2 = x * x + y * y;
-    const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
-    const double dradial = k1 + r2 * (2 * k2 + 3 * k3 * r2);  // d radial / d r2
+    const double num = 1 + r2 * (k1 + r2 * (k2 + r2 * k3)), den = 1 + r2 * (k4 + r2 * (k5 + r2 * k6));
+    const double radial = num / den;
+    // d radial / d r2, the quotient rule
+    const double dradial = (k1 + r2 * (2 * k2 + 3 * k3 * r2) - radial * (k4 + r2 * (2 * k5 + 3 * k6 * r2))) / den;
     const double xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x);
     const double yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y;
     Eigen::Matrix2d Jd;  // d(xd, yd) / d(x, y)
@@ -60,27 +71,40 @@ struct CameraModel {
     return {Eigen::Vector2d(fx * xd + cx, fy * yd + cy), J};
   }
 
-  /// The nine intrinsics as one vector: fx fy cx cy k1 k2 p1 p2 k3.
-  Eigen::Matrix<double, 9, 1> parameters() const {
-    Eigen::Matrix<double, 9, 1> v;
-    v << fx, fy, cx, cy, distortion[0], distortion[1], distortion[2], distortion[3], distortion[4];
+  /// 9 (fx fy cx cy k1 k2 p1 p2 k3), or 12 with the rational model's k4 k5 k6.
+  Eigen::Index parameter_count() const { return rational ? 12 : 9; }
+
+  /// The intrinsics as one vector: fx fy cx cy k1 k2 p1 p2 k3 [k4 k5 k6].
+  Parameters parameters() const {
+    Parameters v(parameter_count());
+    v.head<4>() << fx, fy, cx, cy;
+    for (Eigen::Index k = 4; k < v.size(); ++k) v[k] = distortion[std::size_t(k - 4)];
     return v;
   }
-  static CameraModel from_parameters(const Eigen::Matrix<double, 9, 1>& v) {
-    return CameraModel{v[0], v[1], v[2], v[3], {v[4], v[5], v[6], v[7], v[8]}};
+  /// The camera of a parameters() vector: 12 long, the rational model.
+  template <class Vector>
+  static CameraModel from_parameters(const Vector& v) {
+    CameraModel c{v[0], v[1], v[2], v[3], {}, v.size() == 12};
+    for (Eigen::Index k = 4; k < v.size(); ++k) c.distortion[std::size_t(k - 4)] = v[k];
+    return c;
   }
 
   /// The pixel's derivative by the intrinsics (parameters() order) at a camera-frame point.
-  Eigen::Matrix<double, 2, 9> intrinsics_jacobian(const Eigen::Vector3d& p) const {
-    const auto [k1, k2, p1, p2, k3] = distortion;
+  ParametersJacobian intrinsics_jacobian(const Eigen::Vector3d& p) const {
+    const auto [k1, k2, p1, p2, k3, k4, k5, k6] = distortion;
     const double iz = 1 / p.z(), x = p.x() * iz, y = p.y() * iz;
     const double r2 = x * x + y * y, r4 = r2 * r2, r6 = r4 * r2;
-    const double radial = 1 + k1 * r2 + k2 * r4 + k3 * r6;
+    const double den = 1 + k4 * r2 + k5 * r4 + k6 * r6, radial = (1 + k1 * r2 + k2 * r4 + k3 * r6) / den;
     const double xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x);
     const double yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y;
-    Eigen::Matrix<double, 2, 9> J;
-    J << xd, 0, 1, 0, fx * x * r2, fx * x * r4, fx * 2 * x * y, fx * (r2 + 2 * x * x), fx * x * r6,  //
-        0, yd, 0, 1, fy * y * r2, fy * y * r4, fy * (r2 + 2 * y * y), fy * 2 * x * y, fy * y * r6;
+    ParametersJacobian J(2, parameter_count());
+    // d radial / d k1..k3 is r^2n / den; / d k4..k6 it is -radial r^2n / den.
+    const double fxx = fx * x / den, fyy = fy * y / den;
+    J.leftCols<9>() << xd, 0, 1, 0, fxx * r2, fxx * r4, fx * 2 * x * y, fx * (r2 + 2 * x * x), fxx * r6,  //
+        0, yd, 0, 1, fyy * r2, fyy * r4, fy * (r2 + 2 * y * y), fy * 2 * x * y, fyy * r6;
+    if (rational)
+      J.rightCols<3>() << -fxx * radial * r2, -fxx * radial * r4, -fxx * radial * r6,  //
+          -fyy * radial * r2, -fyy * radial * r4, -fyy * radial * r6;
     return J;
   }
 };
@@ -121,7 +145,7 @@ struct ImageRefinementResult {
   /// The intrinsics: refined with ImageRefinementOptions::refine_intrinsics, else as given; and
   /// their covariance (CameraModel::parameters() order) when refined and determined.
   CameraModel camera;
-  std::optional<Eigen::Matrix<double, 9, 9>> camera_covariance;
+  std::optional<Eigen::MatrixXd> camera_covariance;
 };
 
 /// The residuals (predicted minus measured pixel) of one frame's corners and, when `J` is
@@ -132,7 +156,7 @@ void image_residuals(const Pose& X, const Pose& Y, const Pose& base_T_hand, std:
                      std::span<const Eigen::Vector3d> target_points, const CameraModel& cam, Setup setup,
                      std::vector<Eigen::Vector2d>& r, std::vector<Eigen::Matrix<double, 2, 12>>* J,
                      std::vector<Eigen::Matrix<double, 2, 6>>* J_hand = nullptr,
-                     std::vector<Eigen::Matrix<double, 2, 9>>* J_camera = nullptr) {
+                     std::vector<CameraModel::ParametersJacobian>* J_camera = nullptr) {
   const Pose G = setup == Setup::eye_in_hand ? base_T_hand.inverse() : base_T_hand;
   const Pose C = X.inverse() * G * Y;  // camera_T_target
   const Eigen::Matrix3d RxT = X.rotation_matrix().transpose(), Ry = Y.rotation_matrix();
@@ -184,7 +208,7 @@ void image_residuals(const Pose& X, const Pose& Y, const ImageObservation& f,
                      std::span<const Eigen::Vector3d> target_points, const CameraModel& cam, Setup setup,
                      std::vector<Eigen::Vector2d>& r, std::vector<Eigen::Matrix<double, 2, 12>>* J,
                      std::vector<Eigen::Matrix<double, 2, 6>>* J_hand = nullptr,
-                     std::vector<Eigen::Matrix<double, 2, 9>>* J_camera = nullptr) {
+                     std::vector<CameraModel::ParametersJacobian>* J_camera = nullptr) {
   image_residuals(X, Y, f.base_T_hand, f.corners, points_of(f, target_points), cam, setup, r, J, J_hand, J_camera);
 }
 
@@ -296,8 +320,8 @@ struct ImageRefinementOptions {
   /// poses are taken as exact.
   double robot_rotation_sigma = 0, robot_translation_sigma = 0;
   int max_iterations = 50;
-  /// Also refine the nine intrinsics (focal lengths, principal point, distortion) of the
-  /// camera model given, which is then the starting point.
+  /// Also refine the intrinsics (focal lengths, principal point, distortion: 9, or 12 with the
+  /// rational model) of the camera model given, which is then the starting point.
   bool refine_intrinsics = false;
 };
 
@@ -312,17 +336,17 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
                                    const ImageRefinementOptions& opt = {}) {
   using Vec6 = Eigen::Matrix<double, 6, 1>;
   using Mat6 = Eigen::Matrix<double, 6, 6>;
-  using Vec9 = Eigen::Matrix<double, 9, 1>;
   using Vec = Eigen::VectorXd;
   using Mat = Eigen::MatrixXd;
   const bool correct = opt.robot_rotation_sigma > 0 && opt.robot_translation_sigma > 0;
-  const Eigen::Index P = opt.refine_intrinsics ? 21 : 12;  // X, Y [, intrinsics]
+  const Eigen::Index nc = opt.refine_intrinsics ? cam0.parameter_count() : 0;
+  const Eigen::Index P = 12 + nc;  // X, Y [, intrinsics]
   ImageRefinementResult res{X0, Y0, std::nullopt, std::nullopt, 0, 0, {}, 0, 0, {}, cam0, std::nullopt};
   std::vector<Vec6> d(frames.size(), Vec6::Zero());  // hand corrections
   std::vector<Eigen::Vector2d> r;
   std::vector<Eigen::Matrix<double, 2, 12>> J;
   std::vector<Eigen::Matrix<double, 2, 6>> Jh;
-  std::vector<Eigen::Matrix<double, 2, 9>> Jc;
+  std::vector<CameraModel::ParametersJacobian> Jc;
   // Frame i's hand pose with its correction.
   auto hand = [&](std::size_t i, const std::vector<Vec6>& di) {
     return correct ? perturb_left(frames[i].base_T_hand, di[i]) : frames[i].base_T_hand;
@@ -373,7 +397,7 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
       for (std::size_t k = 0; k < r.size(); ++k) {
         const double e = r[k].norm(), w = e <= huber ? 1.0 : huber / e;  // IRLS weight of rho
         Jk.leftCols<12>() = J[k];
-        if (opt.refine_intrinsics) Jk.rightCols<9>() = Jc[k];
+        if (opt.refine_intrinsics) Jk.rightCols(nc) = Jc[k];
         A.noalias() += w * Jk.transpose() * Jk;
         gA.noalias() += w * Jk.transpose() * r[k];
         weighted_sq += w * e * e;
@@ -438,9 +462,10 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
             local += di.squaredNorm();
           }
         const auto [Xc, Yc] = perturb_joint(res.X, res.Y, Eigen::Matrix<double, 12, 1>(step.head<12>()));
-        const CameraModel camc = opt.refine_intrinsics
-                                     ? CameraModel::from_parameters(res.camera.parameters() + Vec9(step.tail<9>()))
-                                     : res.camera;
+        const CameraModel camc =
+            opt.refine_intrinsics
+                ? CameraModel::from_parameters(Eigen::VectorXd(res.camera.parameters() + step.tail(nc)))
+                : res.camera;
         const double c = cost(Xc, Yc, camc, dc);
         if (c < current) {
           const double gain = current - c;
@@ -497,7 +522,7 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
     for (std::size_t k = 0; k < r.size(); ++k) {
       const double e = r[k].norm(), w = e <= huber ? 1.0 : huber / e;
       Jk.leftCols<12>() = J[k];
-      if (opt.refine_intrinsics) Jk.rightCols<9>() = Jc[k];
+      if (opt.refine_intrinsics) Jk.rightCols(nc) = Jc[k];
       gi.noalias() += w * Jk.transpose() * r[k];
       Ai.noalias() += w * Jk.transpose() * Jk;
       if (correct) {
@@ -514,14 +539,17 @@ ImageRefinementResult refine_image(const Pose& X0, const Pose& Y0, std::span<con
     robust.add(Ai, gi);
   }
   const std::ptrdiff_t dof = 2 * std::ptrdiff_t(n) - P;
-  if (dof > 0) {
-    const Eigen::FullPivLU<Mat> lu(S);
+  // S is inverted scaled to a unit diagonal: the parameters' units (pixels, distortion
+  // coefficients of r^2 to r^6) span many orders, which alone would make S look singular.
+  const Vec unit = S.diagonal().cwiseMax(std::numeric_limits<double>::min()).cwiseSqrt().cwiseInverse();
+  if (dof > 0 && unit.allFinite()) {
+    const Eigen::FullPivLU<Mat> lu(unit.asDiagonal() * S * unit.asDiagonal());
     if (lu.isInvertible()) {
-      const Mat Si = lu.inverse();
+      const Mat Si = unit.asDiagonal() * lu.inverse() * unit.asDiagonal();
       const Mat C = Si * (weighted_sq / double(dof));
       if (C.allFinite()) {
         res.X_covariance = C.topLeftCorner<6, 6>();
-        if (opt.refine_intrinsics) res.camera_covariance = C.bottomRightCorner<9, 9>();
+        if (opt.refine_intrinsics) res.camera_covariance = C.bottomRightCorner(nc, nc);
       }
       if (const auto C_frames = robust.covariance()) res.X_covariance_frames = C_frames->topLeftCorner<6, 6>();
     }

@@ -110,9 +110,10 @@ std::optional<ImageCriterion> image_criterion(const Session& s, std::string& why
   } else if (!s.robot_stream.empty()) {
     why_not = "with a robot stream the frames are calibrated on their poses";
   } else if (std::any_of(
-                 s.camera->distortion.begin() + std::ptrdiff_t(std::min<std::size_t>(5, s.camera->distortion.size())),
+                 s.camera->distortion.begin() + std::ptrdiff_t(std::min<std::size_t>(8, s.camera->distortion.size())),
                  s.camera->distortion.end(), [](double k) { return k != 0; })) {
-    why_not = "the camera has distortion terms beyond k1 k2 p1 p2 k3";
+    why_not =
+        "the camera has distortion terms beyond the rational model's k1 k2 p1 p2 k3 k4 k5 k6 (thin prism or tilt)";
   } else {
     ImageCriterion ic;
     ic.target_points = target_points(*s.target);
@@ -121,7 +122,9 @@ std::optional<ImageCriterion> image_criterion(const Session& s, std::string& why
     ic.fy = K[4];
     ic.cx = K[2];
     ic.cy = K[5];
-    for (std::size_t k = 0; k < 5 && k < s.camera->distortion.size(); ++k) ic.distortion[k] = s.camera->distortion[k];
+    for (std::size_t k = 0; k < 8 && k < s.camera->distortion.size(); ++k) ic.distortion[k] = s.camera->distortion[k];
+    // Eight coefficients or more: OpenCV's rational model (its k4 k5 k6 refined with the rest).
+    ic.rational_distortion = s.camera->distortion.size() >= 8;
     ic.corners.reserve(s.frames.size());
     ic.corner_ids.reserve(s.frames.size());
     for (const SessionFrame& f : s.frames) {

@@ -162,7 +162,14 @@ CameraInfo parse_camera(const json& j) {
   if (c.height <= 0) fail("camera.height", "must be positive");
   c.K = get_fixed<9>(require(j, "K", path), "camera.K");
   if (!(c.K[0] > 0 && c.K[4] > 0)) fail("camera.K", "focal lengths K[0] and K[4] must be positive");
-  if (const json* d = optional_member(j, "distortion")) c.distortion = get_numbers(*d, "camera.distortion");
+  if (const json* d = optional_member(j, "distortion")) {
+    c.distortion = get_numbers(*d, "camera.distortion");
+    const std::size_t n = c.distortion.size();
+    if (n != 0 && n != 4 && n != 5 && n != 8 && n != 12 && n != 14)
+      fail("camera.distortion", "holds " + std::to_string(n) +
+                                    " coefficients: OpenCV's model has 4 or 5 (k1 k2 p1 p2 [k3]), 8 (the rational "
+                                    "model's k1 k2 p1 p2 k3 k4 k5 k6), 12 or 14");
+  }
   return c;
 }
 

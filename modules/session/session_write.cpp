@@ -393,14 +393,14 @@ json result_object(const CalibrationResult& r, std::string_view length_unit, std
     if (f.intrinsics) {
       const auto& v = *f.intrinsics;
       json in = {{"K", json::array({v[0], 0.0, v[2], 0.0, v[1], v[3], 0.0, 0.0, 1.0})},
-                 {"distortion", json::array({v[4], v[5], v[6], v[7], v[8]})}};
+                 {"distortion", std::vector<double>(v.begin() + 4, v.end())}};
       if (f.intrinsics_sigma) {
         const auto& e = *f.intrinsics_sigma;
         in["sigma"] = {{"fx", e[0]},
                        {"fy", e[1]},
                        {"cx", e[2]},
                        {"cy", e[3]},
-                       {"distortion", json::array({e[4], e[5], e[6], e[7], e[8]})}};
+                       {"distortion", std::vector<double>(e.begin() + 4, e.end())}};
       }
       im["intrinsics"] = std::move(in);
     }

@@ -138,6 +138,23 @@ TEST_CASE("--refine-intrinsics recovers the simulator's camera from perturbed in
   CHECK(std::abs(in["sigma"]["fx"].get<double>()) < 1.5);
   CHECK(refined.rotation_error_deg <= 3 * refined.result["uncertainty"]["rotation_deg"].get<double>());
   CHECK(refined.translation_error <= 3 * refined.result["uncertainty"]["translation"].get<double>());
+  CHECK(in["distortion"].size() == 5);
+  // The same camera written as OpenCV's rational model (k4 k5 k6 zero): twelve intrinsics refined
+  // and reported, and the same lens found.
+  for (int k = 0; k < 3; ++k) s["camera"]["distortion"].push_back(0.0);
+  const fs::path rational = work / "rec" / "perturbed-rational.json";
+  write_json(rational, s);
+  const Outcome refined8 = calibrate(rational, "--criterion image --refine-intrinsics");
+  const auto& in8 = refined8.result["image"]["intrinsics"];
+  CHECK(in8["distortion"].size() == 8);
+  CHECK(in8["sigma"]["distortion"].size() == 8);
+  CHECK(refined8.result["image"]["rms_px"].get<double>() < 0.2);
+  for (const int k : {0, 2, 4, 5}) {
+    CAPTURE(k);
+    CHECK(std::abs(in8["K"][k].get<double>() - truth_K[k].get<double>()) < 1.5);
+  }
+  CHECK(refined8.rotation_error_deg <= 3 * refined8.result["uncertainty"]["rotation_deg"].get<double>());
+  CHECK(refined8.translation_error <= 3 * refined8.result["uncertainty"]["translation"].get<double>());
   // The robot's accuracy as estimated with the true intrinsics and after refining perturbed ones,
   // printed: one real-time recording is one draw, and on some (15 frames under load) the first
   // fit with the intrinsics free and the hand poses exact inflates the estimate (0.18 deg /

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -56,6 +57,7 @@ SceneSession session_of(const ImageScene& s, const CameraModel& cam) {
   ic.target_points.assign(s.points.begin(), s.points.end());
   ic.fx = cam.fx, ic.fy = cam.fy, ic.cx = cam.cx, ic.cy = cam.cy;
   ic.distortion = cam.distortion;
+  ic.rational_distortion = cam.rational;
   for (const auto& f : s.frames) {
     std::vector<cv::Point2f> corners;
     auto& image_points = ic.corners.emplace_back();
@@ -115,6 +117,54 @@ CalibrationResult image_fit(const ImageScene& s, const CameraModel& cam, bool re
 }
 
 }  // namespace
+
+TEST_CASE("the image criterion's camera is OpenCV's projectPoints, with 5 coefficients and the rational model's 8") {
+  std::mt19937 rng(12);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (const CameraModel& c : {hec::testing::endoscope_camera(), hec::testing::rational_camera()}) {
+    const hw::Intrinsics in = intrinsics_of(c);
+    std::vector<cv::Point3d> points;
+    for (int k = 0; k < 500; ++k) points.emplace_back(80 * u(rng), 60 * u(rng), 100 + 20 * u(rng));
+    std::vector<cv::Point2d> opencv;
+    cv::projectPoints(points, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), in.K, in.distortion, opencv);
+    double worst = 0;
+    for (std::size_t k = 0; k < points.size(); ++k) {
+      const Eigen::Vector2d uv = c.project({points[k].x, points[k].y, points[k].z});
+      worst = std::max(worst, std::hypot(uv.x() - opencv[k].x, uv.y() - opencv[k].y));
+    }
+    CAPTURE(c.rational);
+    CHECK(worst < 1e-9);
+  }
+}
+
+TEST_CASE(
+    "a wide-angle lens with the rational model: PnP, the image criterion and --refine-intrinsics take its 8 "
+    "coefficients") {
+  const ImageScene s = make_scene(20, 7, Setup::eye_in_hand, 0.3, 0, 0, /*off_centre=*/60, /*square=*/20,
+                                  hec::testing::rational_camera());
+  CameraModel start = s.camera;
+  start.fx *= 1.02;
+  for (double& k : start.distortion) k *= 0.9;
+  const CalibrationResult fixed = image_fit(s, s.camera, false), refined = image_fit(s, start, true);
+  REQUIRE(refined.image->intrinsics);
+  REQUIRE(refined.image->intrinsics_sigma);
+  CHECK(refined.image->intrinsics->size() == 12);
+  CHECK(refined.image->intrinsics_sigma->size() == 12);
+  const CameraModel got = CameraModel::from_parameters(Eigen::Map<const Eigen::VectorXd>(
+      refined.image->intrinsics->data(), Eigen::Index(refined.image->intrinsics->size())));
+  MESSAGE("true lens: X off by " << rotation_error_deg(fixed.X, s.X) << " deg / " << translation_error(fixed.X, s.X)
+                                 << " mm, " << fixed.image->rms_px
+                                 << " px; refined from 2 % / 10 % off: " << rotation_error_deg(refined.X, s.X)
+                                 << " deg / " << translation_error(refined.X, s.X) << " mm, " << refined.image->rms_px
+                                 << " px, fx " << got.fx << " (truth " << s.camera.fx << ")");
+  CHECK(got.rational);
+  CHECK(std::abs(got.fx - s.camera.fx) < 3 * (*refined.image->intrinsics_sigma)[0] + 0.05);
+  for (const CalibrationResult* r : {&fixed, &refined}) {
+    CHECK(r->image->rms_px < 0.5);
+    CHECK(rotation_error_deg(r->X, s.X) < 0.15);
+    CHECK(translation_error(r->X, s.X) < 0.3);
+  }
+}
 
 TEST_CASE(
     "--refine-intrinsics from intrinsics 2 % off: the robot's accuracy as with the true ones, X's sigma honest, "
@@ -270,8 +320,8 @@ TEST_CASE("--criterion auto predicts new frames as well as the better of the two
         const CalibrationResult& r = fits[c == 2 ? int(choice->image) : c];
         CameraModel used = cam;  // the prediction's intrinsics: as the session has them, or refined
         if (r.image && r.image->intrinsics)
-          used =
-              CameraModel::from_parameters(Eigen::Map<const Eigen::Matrix<double, 9, 1>>(r.image->intrinsics->data()));
+          used = CameraModel::from_parameters(Eigen::Map<const Eigen::VectorXd>(
+              r.image->intrinsics->data(), Eigen::Index(r.image->intrinsics->size())));
         for (std::size_t i = 20; i < 30; ++i) {
           std::vector<Eigen::Vector2d> res;
           image_residuals(r.X, r.Y, s.frames[i].base_T_hand, s.frames[i].corners, s.points, used, s.setup, res,

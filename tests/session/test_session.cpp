@@ -394,3 +394,45 @@ TEST_CASE("the criterion a request gets: the image criterion when the session ha
   CHECK_FALSE(choose_criterion(s, {Kind::image, std::nullopt, false}, note, "y"));
   CHECK(note.find("no frame has corners") != std::string::npos);
 }
+
+TEST_CASE("camera.distortion: OpenCV's 4, 5, 8 (rational), 12 or 14 coefficients; the image criterion takes 8") {
+  const auto with_distortion = [](const std::string& d) {
+    return R"({"format": "hec-session", "version": 1, "length_unit": "mm", "setup": "eye-in-hand",
+          "camera": {"width": 640, "height": 480, "K": [500, 0, 320, 0, 510, 240, 0, 0, 1], "distortion": )" +
+           d + R"(},
+          "target": {"type": "chessboard", "cols": 3, "rows": 2, "square": 10},
+          "frames": [{"index": 0, "base_T_hand": {"q": [1, 0, 0, 0], "t": [0, 0, 0]},
+                      "corners": [[1, 2], [3, 4], [5, 6], [7, 8], [9, 10], [11, 12]]}]})";
+  };
+  for (const char* d : {"[]", "[0.1, 0, 0, 0]", "[0.1, 0, 0, 0, 0]", "[0.1, 0, 0, 0, 0, 0.2, 0, 0]",
+                        "[0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]", "[0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0]"}) {
+    CAPTURE(d);
+    CHECK(error_of(with_distortion(d)).empty());
+  }
+  for (const char* d : {"[0.1]", "[0.1, 0, 0, 0, 0, 0]", "[0.1, 0, 0, 0, 0, 0, 0]", "[0, 0, 0, 0, 0, 0, 0, 0, 0]"}) {
+    CAPTURE(d);
+    const std::string e = error_of(with_distortion(d));
+    CHECK(e.find("camera.distortion") != std::string::npos);
+    CHECK(e.find("OpenCV's model has 4 or 5") != std::string::npos);
+  }
+  using Kind = CriterionRequest::Kind;
+  std::string note;
+  // Eight: the rational model, its k4 k5 k6 kept (and refined with the intrinsics).
+  const auto rational =
+      choose_criterion(parse_session(with_distortion("[0.1, -0.2, 0.001, 0.002, 0.05, 0.3, 0.02, 0.004]")),
+                       {Kind::image, std::nullopt, true}, note, "x");
+  REQUIRE(rational);
+  CHECK(rational->rational_distortion);
+  CHECK(rational->distortion[4] == 0.05);
+  CHECK(rational->distortion[5] == 0.3);
+  CHECK(rational->distortion[7] == 0.004);
+  const auto five = choose_criterion(parse_session(with_distortion("[0.1, -0.2, 0, 0, 0.05]")),
+                                     {Kind::image, std::nullopt, true}, note, "x");
+  REQUIRE(five);
+  CHECK_FALSE(five->rational_distortion);
+  CHECK(five->distortion[5] == 0);
+  // A thin-prism term is beyond the model: the pose criterion, and why.
+  CHECK_FALSE(choose_criterion(parse_session(with_distortion("[0.1, 0, 0, 0, 0, 0, 0, 0, 0.01, 0, 0, 0]")),
+                               {Kind::image, std::nullopt, false}, note, "--criterion image"));
+  CHECK(note.find("beyond the rational model's k1 k2 p1 p2 k3 k4 k5 k6") != std::string::npos);
+}

@@ -20,6 +20,19 @@ inline CameraModel endoscope_camera() {
   return c;
 }
 
+/// A wide-angle camera whose lens needs OpenCV's rational model (k4 k5 k6): the radial factor
+/// falls to 0.8 at 45 degrees off the axis.
+inline CameraModel rational_camera() {
+  CameraModel c;
+  c.fx = 190;
+  c.fy = 189;
+  c.cx = 318;
+  c.cy = 243;
+  c.distortion = {0.9, -0.05, 0.0005, -0.0004, 0.002, 1.2, 0.1, 0.005};
+  c.rational = true;
+  return c;
+}
+
 /// A 9 x 6 board of `square` centred on the target origin.
 inline std::vector<Eigen::Vector3d> board(double square) {
   std::vector<Eigen::Vector3d> p;
@@ -44,13 +57,15 @@ struct ImageScene {
 /// an 8 mm board spreads the corners over the image, so that the frames pin down the principal
 /// point and the distortion.
 inline ImageScene make_scene(int n, unsigned seed, Setup setup, double pixel_noise, double robot_rotation_rad = 0,
-                             double robot_translation = 0, double off_centre = 5, double square = 4) {
+                             double robot_translation = 0, double off_centre = 5, double square = 4,
+                             const CameraModel& camera = endoscope_camera()) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> noise(0, pixel_noise);
   std::uniform_real_distribution<double> u(-1, 1);
   ImageScene s;
   s.setup = setup;
   s.points = board(square);
+  s.camera = camera;
   s.X = random_pose(rng, 3.0, 60);
   s.Y = random_pose(rng, 3.0, 400);
   while (int(s.frames.size()) < n) {

@@ -525,9 +525,10 @@ TEST_CASE("csv importer: every rotation convention, per-file units, rows paired 
     double fx, cy;
     std::size_t distortion;
   };
-  for (const Info& i : {Info{"ros1.bin", 640, 480, 607.59, 243.26, 5}, Info{"ros2.bin", 1280, 720, 900, 360, 5},
-                        Info{"opencv.bin", 640, 480, 535.91573396163199, 235.57082909788173, 5},
-                        Info{"opencv-xml.bin", 640, 480, 535.9, 235.6, 5}}) {
+  for (const Info& i :
+       {Info{"ros1.bin", 640, 480, 607.59, 243.26, 5}, Info{"ros2.bin", 1280, 720, 900, 360, 5},
+        Info{"opencv.bin", 640, 480, 535.91573396163199, 235.57082909788173, 5},
+        Info{"opencv-xml.bin", 640, 480, 535.9, 235.6, 5}, Info{"ros-rational.bin", 1280, 1024, 402.1, 509.3, 8}}) {
     CAPTURE(i.file);
     const std::string path = import("moveit", quoted(data_dir + "/moveit-eye-to-hand/pose_samples.json"),
                                     "with-camera.json", "--camera-info " + quoted(seeds + i.file));
@@ -538,6 +539,23 @@ TEST_CASE("csv importer: every rotation convention, per-file units, rows paired 
     CHECK(s["camera"]["K"][0].get<double>() == doctest::Approx(i.fx));
     CHECK(s["camera"]["K"][5].get<double>() == doctest::Approx(i.cy));
     CHECK(s["camera"]["distortion"].size() == i.distortion);
+  }
+  // Zero groups of coefficients are dropped down to one of OpenCV's counts, never into the middle
+  // of a group: the rational model's k4 stays with k5 and k6 zero.
+  for (const auto& [coefficients, kept] :
+       std::vector<std::pair<std::string, std::size_t>>{{"[0.1, -0.2, 0, 0, 0.01, 0.3, 0, 0]", 8},
+                                                        {"[0.1, -0.2, 0, 0, 0.01, 0.3, 0, 0.002, 0, 0, 0, 0, 0, 0]", 8},
+                                                        {"[0.1, -0.2, 0, 0, 0.01, 0, 0, 0, 0, 0, 0, 0]", 5},
+                                                        {"[0.1, -0.2, 0, 0, 0, 0, 0, 0]", 5}}) {
+    CAPTURE(coefficients);
+    write(tmp("rational.yaml"),
+          "width: 640\nheight: 480\nk: [500, 0, 320, 0, 500, 240, 0, 0, 1]\n"
+          "distortion_model: rational_polynomial\nd: " +
+              coefficients + "\n");
+    const std::string path = import("moveit", quoted(data_dir + "/moveit-eye-to-hand/pose_samples.json"),
+                                    "with-rational.json", "--camera-info " + quoted(tmp("rational.yaml")));
+    const json s = json::parse(slurp(path));
+    CHECK(s["camera"]["distortion"].size() == kept);
   }
   for (const auto& [text, message] : std::vector<std::pair<std::string, std::string>>{
            {"image_width: 640\nimage_height: 480\n", "no camera matrix"},
