@@ -16,6 +16,7 @@ set(hec_vision_sources
     capture/frame_source.cpp
     capture/exposure.cpp
     vision/apriltag.cpp
+    vision/aprilgrid.cpp
     vision/charuco.cpp
     vision/circles.cpp
     vision/chessboard.cpp)

@@ -423,7 +423,7 @@ TargetInfo target_description(const std::string& text, const std::string& length
   }
   if (!s.target || target_point_count(*s.target) == 0)
     throw Failure(exit_usage, where + ": type \"" + (s.target ? s.target->type : std::string()) +
-                                  "\" describes no points (chessboard, charuco, circles or apriltag)");
+                                  "\" describes no points (chessboard, charuco, aprilgrid, circles or apriltag)");
   return *s.target;
 }
 

@@ -1,5 +1,6 @@
 #include "hw/camera/synthetic_camera.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -21,6 +22,25 @@ BoardTexture charuco_texture(const CharucoSpec& spec, int pixels_per_square) {
   t.unit_per_pixel = spec.square / pixels_per_square;
   t.margin = spec.square;
   t.y_up = false;
+  return t;
+}
+
+BoardTexture aprilgrid_texture(const AprilGridSpec& spec, int pixels_per_tag) {
+  // A whole number of pixels per bit (8 bits across a 36h11 tag with its border, 7 for 25h9, 6
+  // for 16h5), and the gap as near a whole number of pixels as a few sizes allow.
+  const int bits = spec.family == "tag16h5" ? 6 : spec.family == "tag25h9" ? 7 : 8;
+  int best = std::max(bits, pixels_per_tag / bits * bits);
+  double best_off = 1;
+  for (int p = best; p <= 4 * best; p += bits) {
+    const double off = std::abs(spec.spacing * p - std::round(spec.spacing * p));
+    if (off < best_off - 1e-9) best_off = off, best = p;
+    if (off < 1e-6) break;
+  }
+  BoardTexture t;
+  t.image = draw_aprilgrid(spec, best);
+  t.unit_per_pixel = spec.tag / best;
+  t.margin = spec.tag;
+  t.y_up = true;
   return t;
 }
 

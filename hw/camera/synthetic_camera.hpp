@@ -9,6 +9,7 @@
 #include <random>
 #include <vector>
 
+#include "hw/vision/aprilgrid.hpp"
 #include "hw/vision/charuco.hpp"
 #include "hw/vision/chessboard.hpp"
 
@@ -35,6 +36,11 @@ struct BoardTexture {
 /// A ChArUco board of `spec` as OpenCV draws it (its markers' real bitmaps) in its target frame
 /// (hw/vision/charuco.hpp), with a one-square white margin.
 BoardTexture charuco_texture(const CharucoSpec& spec, int pixels_per_square = 60);
+
+/// An AprilGrid of `spec` as printed (its tags' real bitmaps, hw/vision/aprilgrid.hpp) in its
+/// target frame, with a white margin of one tag. `pixels_per_tag` is rounded to a whole number of
+/// pixels per bit and chosen so that the gaps between the tags are whole pixels too.
+BoardTexture aprilgrid_texture(const AprilGridSpec& spec, int pixels_per_tag = 80);
 
 /// Renders a board of `spec` with a one-square white margin at camera_T_target, or any board
 /// given as a texture.

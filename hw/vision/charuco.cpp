@@ -32,25 +32,6 @@ cv::Ptr<cv::aruco::CharucoBoard> board_of(const CharucoSpec& spec) {
                                          cv::aruco::getPredefinedDictionary(cv::aruco::PREDEFINED_DICTIONARY_NAME(id)));
 }
 
-/// Whether the points span a plane rather than a line: the smaller spread over the larger
-/// above 1 % (a row of corners alone leaves the board's tilt about it open).
-bool spans_plane(const std::vector<cv::Point3f>& p) {
-  double mx = 0, my = 0;
-  for (const auto& q : p) mx += q.x, my += q.y;
-  mx /= double(p.size());
-  my /= double(p.size());
-  double sxx = 0, syy = 0, sxy = 0;
-  for (const auto& q : p) {
-    sxx += (q.x - mx) * (q.x - mx);
-    syy += (q.y - my) * (q.y - my);
-    sxy += (q.x - mx) * (q.y - my);
-  }
-  const double tr = sxx + syy, det = sxx * syy - sxy * sxy;
-  const double disc = std::sqrt(std::max(0.0, tr * tr / 4 - det));
-  const double lo = tr / 2 - disc, hi = tr / 2 + disc;
-  return hi > 0 && lo / hi > 1e-4;
-}
-
 }  // namespace
 
 cv::Mat draw_charuco(const CharucoSpec& spec, int pixels_per_square) {
@@ -124,7 +105,7 @@ CharucoDetection detect_charuco(const cv::Mat& image, const CharucoSpec& spec, c
   const auto all = charuco_points(spec);
   std::vector<cv::Point3f> seen;
   for (const int id : ids) seen.push_back(all[std::size_t(id)]);
-  if (!spans_plane(seen)) {
+  if (!points_span_plane(seen)) {
     out.reason = fmt::format("the {} ChArUco corners found lie on one line", ids.size());
     return out;
   }

@@ -139,6 +139,25 @@ double calibrate_intrinsics(const std::vector<std::vector<cv::Point2f>>& corner_
   return rms;
 }
 
+/// Whether the points span a plane rather than a line: the smaller spread over the larger
+/// above 1 % (a row of corners alone leaves the board's tilt about it open).
+bool points_span_plane(const std::vector<cv::Point3f>& p) {
+  double mx = 0, my = 0;
+  for (const auto& q : p) mx += q.x, my += q.y;
+  mx /= double(p.size());
+  my /= double(p.size());
+  double sxx = 0, syy = 0, sxy = 0;
+  for (const auto& q : p) {
+    sxx += (q.x - mx) * (q.x - mx);
+    syy += (q.y - my) * (q.y - my);
+    sxy += (q.x - mx) * (q.y - my);
+  }
+  const double tr = sxx + syy, det = sxx * syy - sxy * sxy;
+  const double disc = std::sqrt(std::max(0.0, tr * tr / 4 - det));
+  const double lo = tr / 2 - disc, hi = tr / 2 + disc;
+  return hi > 0 && lo / hi > 1e-4;
+}
+
 namespace {
 double angle_of(const Eigen::Matrix4d& T) {
   const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();

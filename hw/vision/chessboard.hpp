@@ -66,6 +66,10 @@ TargetPose solve_planar_pose(const std::vector<cv::Point3f>& target_points,
                              const std::vector<cv::Point2f>& image_points, const Intrinsics& intrinsics,
                              int pnp_method);
 
+/// Whether target points span a plane rather than a line: the smaller spread over the larger
+/// above 1 % (a row of corners alone leaves the board's tilt about it open).
+bool points_span_plane(const std::vector<cv::Point3f>& points);
+
 /// The image as 8-bit grey (colour and deeper images converted).
 cv::Mat gray8(const cv::Mat& image);
 

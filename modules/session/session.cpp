@@ -51,6 +51,17 @@ GuidanceOptions guidance_defaults(const Session& s) {
     const double y0 = std::max(0.0, g.target_point.y() - 2 * q), y1 = std::min(h, g.target_point.y() + 2 * q);
     g.target_outline = {{x0, y0, 0}, {x1, y0, 0}, {x1, y1, 0}, {x0, y1, 0}};
   }
+  const bool grid = s.target && s.target->type == "aprilgrid" && s.target->square > 0;
+  if (grid && s.camera && s.camera->width > 0 && s.camera->height > 0) {
+    // An AprilGrid counts where the 2 x 2 tags about its centre are seen (16 corners).
+    const auto& K = s.camera->K;
+    g.camera = CameraImage{K[0], K[4], K[2], K[5], s.camera->width, s.camera->height, s.camera->distortion};
+    const double t = s.target->square, pitch = (1 + s.target->tag_spacing) * t;
+    const double w = (s.target->tags_x - 1) * pitch + t, h = (s.target->tags_y - 1) * pitch + t;
+    const double x0 = std::max(0.0, g.target_point.x() - pitch), x1 = std::min(w, g.target_point.x() + pitch);
+    const double y0 = std::max(0.0, g.target_point.y() - pitch), y1 = std::min(h, g.target_point.y() + pitch);
+    g.target_outline = {{x0, y0, 0}, {x1, y0, 0}, {x1, y1, 0}, {x0, y1, 0}};
+  }
   return g;
 }
 
@@ -106,7 +117,7 @@ std::optional<ImageCriterion> image_criterion(const Session& s, std::string& why
   } else if (!s.camera) {
     why_not = "the session has no camera intrinsics";
   } else if (!s.target || target_points(*s.target).empty()) {
-    why_not = "the session has no chessboard, AprilTag, ChArUco or circle-grid target";
+    why_not = "the session has no chessboard, AprilTag, ChArUco, AprilGrid or circle-grid target";
   } else if (!s.robot_stream.empty()) {
     why_not = "with a robot stream the frames are calibrated on their poses";
   } else if (std::any_of(

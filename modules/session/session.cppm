@@ -31,7 +31,7 @@ struct CameraInfo {
 
 /// The calibration pattern.
 struct TargetInfo {
-  std::string type = "chessboard";  ///< "chessboard", "apriltag", "charuco" or "circles"
+  std::string type = "chessboard";  ///< "chessboard", "apriltag", "charuco", "aprilgrid" or "circles"
   int cols = 0, rows = 0;           ///< inner corners (chessboard)
   double square = 0;                ///< square (or tag) size, in the session's length unit
   /// ChArUco (OpenCV's board): squares per row and column, marker side (session unit) and the
@@ -46,6 +46,14 @@ struct TargetInfo {
   /// dot 0 is larger than the others (ROS-Industrial's modified circle grid).
   double spacing = 0;
   bool asymmetric = false, marked_origin = false;
+  /// AprilGrid (Kalibr's): tags_x by tags_y AprilTags of `family` ("tag36h11"), of side `square`
+  /// (the JSON's "tag"), `tag_spacing` apart (the JSON's "spacing": the gap over the tag's side).
+  /// Tag t at column t % tags_x, row t / tags_x from the bottom; corner k at row r = k / (2 tags_x),
+  /// column c = k % (2 tags_x) of the tags' corners: (((c / 2) (1 + spacing) + c % 2) tag,
+  /// ((r / 2) (1 + spacing) + r % 2) tag, 0), x right and y up the printed grid.
+  int tags_x = 0, tags_y = 0;
+  double tag_spacing = 0;
+  std::string family;
   /// Every length of the target multiplied by k (a change of unit, a corrected scale).
   void scale_lengths(double k) {
     square *= k;
@@ -65,6 +73,9 @@ TargetInfo chessboard_target(int cols, int rows, double square) {
 
 /// The ArUco dictionaries a ChArUco target may name (OpenCV's predefined ones).
 std::span<const std::string_view> aruco_dictionary_names();
+
+/// The AprilTag families an AprilGrid may name ("tag36h11", ...: those OpenCV's aruco module has).
+std::span<const std::string_view> apriltag_family_names();
 
 /// One recorded frame of a session.
 struct SessionFrame {

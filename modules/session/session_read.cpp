@@ -56,6 +56,7 @@ std::size_t target_point_count(const TargetInfo& target) {
   if (target.type == "apriltag") return 4;
   if (target.type == "charuco") return std::size_t(target.squares_x - 1) * std::size_t(target.squares_y - 1);
   if (target.type == "circles") return std::size_t(target.cols) * std::size_t(target.rows);
+  if (target.type == "aprilgrid") return 4 * std::size_t(target.tags_x) * std::size_t(target.tags_y);
   return 0;
 }
 
@@ -67,6 +68,12 @@ std::span<const std::string_view> aruco_dictionary_names() {
       "DICT_6X6_250",       "DICT_6X6_1000",       "DICT_7X7_50",        "DICT_7X7_100",       "DICT_7X7_250",
       "DICT_7X7_1000",      "DICT_ARUCO_ORIGINAL", "DICT_APRILTAG_16h5", "DICT_APRILTAG_25h9", "DICT_APRILTAG_36h10",
       "DICT_APRILTAG_36h11"};
+  return names;
+}
+
+std::span<const std::string_view> apriltag_family_names() {
+  // OpenCV's AprilTag dictionaries (DICT_APRILTAG_16h5 .. 36h11), by the AprilTag library's names.
+  static constexpr std::array<std::string_view, 4> names{"tag16h5", "tag25h9", "tag36h10", "tag36h11"};
   return names;
 }
 
@@ -88,6 +95,13 @@ std::vector<Vector3<double>> target_points(const TargetInfo& target) {
     const int per_row = target.squares_x - 1;
     for (int k = 0; k < per_row * (target.squares_y - 1); ++k)
       p.emplace_back((k % per_row + 1) * s, (k / per_row + 1) * s, 0.0);
+  } else if (target.type == "aprilgrid") {
+    const int per_row = 2 * target.tags_x;  // Kalibr's GridCalibrationTargetAprilgrid numbering
+    const double pitch = (1 + target.tag_spacing) * s;
+    for (int k = 0; k < per_row * 2 * target.tags_y; ++k) {
+      const int r = k / per_row, c = k % per_row;
+      p.emplace_back((c / 2) * pitch + (c % 2) * s, (r / 2) * pitch + (r % 2) * s, 0.0);
+    }
   }
   return p;
 }
@@ -122,8 +136,9 @@ void check_corners(const SessionFrame& f, const std::optional<TargetInfo>& targe
       seen[std::size_t(id)] = true;
     }
   } else if (f.corners.size() != n) {
-    fail(cp, "holds " + std::to_string(f.corners.size()) + " points, the " + target->type + " has " +
-                 std::to_string(n) + (target->type == "charuco" ? " (a partial view needs corner_ids)" : ""));
+    fail(cp,
+         "holds " + std::to_string(f.corners.size()) + " points, the " + target->type + " has " + std::to_string(n) +
+             (target->type == "charuco" || target->type == "aprilgrid" ? " (a partial view needs corner_ids)" : ""));
   }
   // Pixels of an image: a million pixels or more is no camera's.
   for (std::size_t k = 0; k < f.corners.size(); ++k)
@@ -218,6 +233,26 @@ TargetInfo parse_target(const json& j) {
     const auto names = aruco_dictionary_names();
     if (std::find(names.begin(), names.end(), t.dictionary) == names.end())
       fail("target.dictionary", "\"" + t.dictionary + "\" is not an OpenCV ArUco dictionary (e.g. DICT_6X6_250)");
+  }
+  if (t.type == "aprilgrid") {
+    t.tags_x = get_int(require(j, "tags_x", path), "target.tags_x");
+    t.tags_y = get_int(require(j, "tags_y", path), "target.tags_y");
+    if (t.tags_x < 1 || t.tags_x > 100) fail("target.tags_x", "must be 1 to 100");
+    if (t.tags_y < 1 || t.tags_y > 100) fail("target.tags_y", "must be 1 to 100");
+    if (t.tags_x * t.tags_y < 2) fail("target.tags_x", "a grid of one tag is an \"apriltag\" target");
+    t.square = get_number(require(j, "tag", path), "target.tag");
+    if (!(t.square > 0)) fail("target.tag", "must be positive (the tag's side, edge to edge of its black border)");
+    t.tag_spacing = get_number(require(j, "spacing", path), "target.spacing");
+    if (!(t.tag_spacing > 0 && t.tag_spacing <= 10))
+      fail("target.spacing",
+           "must be above 0 and at most 10 (the gap between tags over the tag's side, Kalibr's "
+           "tagSpacing)");
+    t.family = get_string(require(j, "family", path), "target.family");
+    const auto families = apriltag_family_names();
+    if (std::find(families.begin(), families.end(), t.family) == families.end())
+      fail("target.family", "\"" + t.family +
+                                "\" is not an AprilTag family hec detects (tag36h11, tag36h10, tag25h9 or "
+                                "tag16h5)");
   }
   return t;
 }

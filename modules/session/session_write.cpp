@@ -54,6 +54,14 @@ std::string to_json(const Session& s) {
       t["marker"] = s.target->marker;
       t["dictionary"] = s.target->dictionary;
     }
+    if (s.target->type == "aprilgrid") {
+      for (const char* k : {"cols", "rows", "square"}) t.erase(k);
+      t["tags_x"] = s.target->tags_x;
+      t["tags_y"] = s.target->tags_y;
+      t["tag"] = s.target->square;
+      t["spacing"] = s.target->tag_spacing;
+      t["family"] = s.target->family;
+    }
     doc["target"] = t;
   }
   json frames = json::array();

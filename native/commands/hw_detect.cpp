@@ -42,10 +42,15 @@ PatternSpec pattern_of(const Session& s) {
     p.coded = {s.target->squares_x, s.target->squares_y, s.target->square, s.target->marker, s.target->dictionary};
     return p;
   }
+  if (s.target->type == "aprilgrid") {  // (its fields are checked when the session is read)
+    p.aprilgrid = true;
+    p.tags = {s.target->tags_x, s.target->tags_y, s.target->square, s.target->tag_spacing, s.target->family};
+    return p;
+  }
   if (s.target->type != "chessboard") {
     throw Failure(exit_bad_input,
-                  fmt::format("target type \"{}\" is not supported (\"chessboard\", \"apriltag\", \"charuco\" or "
-                              "\"circles\")",
+                  fmt::format("target type \"{}\" is not supported (\"chessboard\", \"apriltag\", \"charuco\", "
+                              "\"aprilgrid\" or \"circles\")",
                               s.target->type));
   }
   if (s.target->cols < 2 || s.target->rows < 2 || !(s.target->square > 0)) {
@@ -102,6 +107,11 @@ PatternDetection detect_pattern(const cv::Mat& image, const PatternSpec& pattern
     d.reason = d.coded.reason;
     return d;
   }
+  if (pattern.aprilgrid) {
+    d.coded = hw::detect_aprilgrid(image, pattern.tags, intrinsics);
+    d.reason = d.coded.reason;
+    return d;
+  }
   d.corners = pattern.apriltag  ? hw::detect_apriltag(image, pattern.tag)
               : pattern.circles ? hw::detect_circle_grid(image, pattern.grid)
                                 : hw::detect_chessboard(image, pattern.board);
@@ -110,11 +120,12 @@ PatternDetection detect_pattern(const cv::Mat& image, const PatternSpec& pattern
 }
 
 hw::TargetPose pose_of_pattern(const PatternDetection& d, const PatternSpec& pattern, const hw::Intrinsics& intr) {
-  return pattern.charuco    ? hw::solve_charuco_pose(d.coded, pattern.coded, intr)
-         : pattern.apriltag ? hw::solve_apriltag_pose(d.corners.corners, pattern.tag, intr)
-         : pattern.circles  ? hw::solve_planar_pose(hw::circle_grid_points(pattern.grid), d.corners.corners, intr,
-                                                    cv::SOLVEPNP_ITERATIVE)
-                            : hw::solve_target_pose(d.corners.corners, pattern.board, intr);
+  return pattern.charuco     ? hw::solve_charuco_pose(d.coded, pattern.coded, intr)
+         : pattern.aprilgrid ? hw::solve_aprilgrid_pose(d.coded, pattern.tags, intr)
+         : pattern.apriltag  ? hw::solve_apriltag_pose(d.corners.corners, pattern.tag, intr)
+         : pattern.circles   ? hw::solve_planar_pose(hw::circle_grid_points(pattern.grid), d.corners.corners, intr,
+                                                     cv::SOLVEPNP_ITERATIVE)
+                             : hw::solve_target_pose(d.corners.corners, pattern.board, intr);
 }
 
 void store_points(SessionFrame& f, const PatternDetection& d, bool flipped) {
@@ -134,12 +145,13 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
   std::vector<FrameDetectionInfo> info(n);
   std::vector<PatternDetection> found(n);
   const bool have_k = s.camera && s.camera->K[0] > 0 && s.camera->K[4] > 0;
-  if ((!have_k || recalibrate) && (pattern.apriltag || pattern.charuco || pattern.circles)) {
+  if ((!have_k || recalibrate) && (pattern.apriltag || pattern.partial_views() || pattern.circles)) {
     throw Failure(exit_bad_input, fmt::format("{} target needs the session's camera intrinsics (camera.K); "
                                               "intrinsic calibration (--calibrate-intrinsics) needs a chessboard",
-                                              pattern.apriltag  ? "an AprilTag"
-                                              : pattern.charuco ? "a ChArUco"
-                                                                : "a circle grid"));
+                                              pattern.apriltag    ? "an AprilTag"
+                                              : pattern.charuco   ? "a ChArUco"
+                                              : pattern.aprilgrid ? "an AprilGrid"
+                                                                  : "a circle grid"));
   }
   const std::optional<hw::Intrinsics> given = have_k ? std::optional(intrinsics_of(*s.camera)) : std::nullopt;
   cv::Size size(0, 0);

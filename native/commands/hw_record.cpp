@@ -415,15 +415,15 @@ void run(const RecordArgs& a) {
     return;
   }
   const PatternSpec pattern = pattern_of(s);
-  const bool chessboard = !pattern.apriltag && !pattern.charuco && !pattern.circles;
+  const bool chessboard = !pattern.apriltag && !pattern.partial_views() && !pattern.circles;
   if (!chessboard && !sim_camera && !s.camera)
     throw Failure(exit_usage, fmt::format("target type \"{}\" is found with the camera's intrinsics: give "
                                           "--camera-info FILE (a chessboard's are estimated from the recording)",
                                           s.target->type));
-  if (sim_camera && !chessboard && !pattern.charuco)
-    throw Failure(exit_usage,
-                  fmt::format("the synthetic camera renders chessboards and ChArUco boards, not target type \"{}\"",
-                              s.target->type));
+  if (sim_camera && !chessboard && !pattern.partial_views())
+    throw Failure(exit_usage, fmt::format("the synthetic camera renders chessboards, ChArUco boards and AprilGrids, "
+                                          "not target type \"{}\"",
+                                          s.target->type));
 
   // Guidance settings (all lengths of the recorder are in mm).
   CalibrationOptions cal;
@@ -491,9 +491,21 @@ void run(const RecordArgs& a) {
     hw::SyntheticCamera cam =
         pattern.charuco ? hw::SyntheticCamera(hw::default_sim_intrinsics(), hw::charuco_texture(pattern.coded),
                                               hw::RenderOptions{}, seed)
-                        : hw::SyntheticCamera(hw::default_sim_intrinsics(), pattern.board, hw::RenderOptions{}, seed);
+        : pattern.aprilgrid
+            ? hw::SyntheticCamera(hw::default_sim_intrinsics(), hw::aprilgrid_texture(pattern.tags),
+                                  hw::RenderOptions{}, seed)
+            : hw::SyntheticCamera(hw::default_sim_intrinsics(), pattern.board, hw::RenderOptions{}, seed);
     auto judge = std::make_shared<hw::RoundTripJudge>();
-    source = hw::make_sim_source(std::move(cam), [&link, &link_mutex, &sim_exposure, &model, world, judge] {
+    // The simulated board faces the camera along its frame's +z (a chessboard's and OpenCV's
+    // boards' frames); an AprilGrid's frame (Kalibr's) has z out of its printed face: that frame
+    // is the simulator's turned by 180 degrees about the line x = centre's through its centre.
+    Eigen::Matrix4d target_frame = Eigen::Matrix4d::Identity();
+    if (pattern.aprilgrid) {
+      target_frame.topLeftCorner<3, 3>() = Eigen::Vector3d(1, -1, -1).asDiagonal();
+      target_frame(1, 3) = 2 * centre.y();
+    }
+    source = hw::make_sim_source(std::move(cam), [&link, &link_mutex, &sim_exposure, &model, world, judge,
+                                                  target_frame] {
       const hw::JointValues q = [&] {
         std::lock_guard lock(link_mutex);
         hw::JointValues truth{};
@@ -506,10 +518,11 @@ void run(const RecordArgs& a) {
         }
         return truth;
       }();
-      return Eigen::Matrix4d((model.forward(q) * world.hand_T_camera).inverse() * world.base_T_target);
+      return Eigen::Matrix4d((model.forward(q) * world.hand_T_camera).inverse() * world.base_T_target * target_frame);
     });
     s.camera = camera_info_of(*source->intrinsics());
-    s.ground_truth = GroundTruth{pose_of(world.hand_T_camera), pose_of(world.base_T_target), std::nullopt};
+    s.ground_truth =
+        GroundTruth{pose_of(world.hand_T_camera), pose_of(world.base_T_target * target_frame), std::nullopt};
   } else {
     try {
       source = hw::open_frame_source(a.camera);

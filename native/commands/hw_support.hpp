@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "hw/vision/aprilgrid.hpp"
 #include "hw/vision/apriltag.hpp"
 #include "hw/vision/charuco.hpp"
 #include "hw/vision/chessboard.hpp"
@@ -22,22 +23,28 @@ struct FrameDetectionInfo {
   bool flipped_by_motion = false;
 };
 
-/// The session's pattern: a chessboard, one AprilTag 36h11, a ChArUco board or a circle grid.
+/// The session's pattern: a chessboard, one AprilTag 36h11, a ChArUco board, an AprilGrid or a
+/// circle grid.
 struct PatternSpec {
-  bool apriltag = false, charuco = false, circles = false;
+  bool apriltag = false, charuco = false, aprilgrid = false, circles = false;
   hw::ChessboardSpec board;  // (for a circle grid without a marked origin: its 180-degree turn)
   hw::AprilTagSpec tag;
   hw::CharucoSpec coded;
+  hw::AprilGridSpec tags;
   hw::CircleGridSpec grid;
+  /// Identified corner by corner, so that any part of it counts (corner_ids).
+  bool partial_views() const { return charuco || aprilgrid; }
   /// The numbering can turn by 180 degrees between images: undone with the robot's motions.
-  bool ambiguous() const { return !apriltag && !charuco && !(circles && (grid.asymmetric || grid.marked_origin)); }
+  bool ambiguous() const {
+    return !apriltag && !partial_views() && !(circles && (grid.asymmetric || grid.marked_origin));
+  }
 };
 
 /// The session's target as a pattern to detect; throws Failure naming what is missing.
 PatternSpec pattern_of(const Session& s);
 
 /// The pattern's image points in one image: a chessboard's, a tag's or a grid's in the target's
-/// order, or a ChArUco board's, any part of it, with their numbers.
+/// order, or a ChArUco board's or an AprilGrid's, any part of it, with their numbers.
 struct PatternDetection {
   hw::CornerDetection corners;
   hw::CharucoDetection coded;

@@ -15,9 +15,24 @@ namespace hec::testing {
 
 /// Point k of the session's target in the target frame: chessboard row by row from the first
 /// inner corner (x along a row), AprilTag corners top-left, top-right, bottom-right, bottom-left
-/// about the tag centre (x right, y up).
+/// about the tag centre (x right, y up); AprilGrid as Kalibr numbers its tags' corners: rows of
+/// 2 tags_x corners from the bottom, tag t's bottom left at row 2 (t / tags_x), column 2 (t % tags_x).
 inline std::vector<cv::Point3d> target_points(const nlohmann::json& target) {
   std::vector<cv::Point3d> out;
+  if (target["type"] == "aprilgrid") {
+    const int tx = target["tags_x"].get<int>(), ty = target["tags_y"].get<int>();
+    const double tag = target["tag"].get<double>(), gap = target["spacing"].get<double>() * tag;
+    out.resize(std::size_t(4 * tx * ty));
+    for (int t = 0; t < tx * ty; ++t) {
+      const double x = (t % tx) * (tag + gap), y = (t / tx) * (tag + gap);
+      const int b = (t / tx) * 4 * tx + (t % tx) * 2;  // bottom left, bottom right, top right, top left
+      out[std::size_t(b)] = {x, y, 0};
+      out[std::size_t(b + 1)] = {x + tag, y, 0};
+      out[std::size_t(b + 2 * tx + 1)] = {x + tag, y + tag, 0};
+      out[std::size_t(b + 2 * tx)] = {x, y + tag, 0};
+    }
+    return out;
+  }
   const double s = target["square"].get<double>();
   if (target["type"] == "apriltag")
     return {{-s / 2, s / 2, 0}, {s / 2, s / 2, 0}, {s / 2, -s / 2, 0}, {-s / 2, -s / 2, 0}};
@@ -44,8 +59,14 @@ inline std::optional<double> corner_reprojection_rms(const nlohmann::json& sessi
   cv::Mat Km(3, 3, CV_64F);
   for (int i = 0; i < 9; ++i) Km.at<double>(i / 3, i % 3) = K[std::size_t(i)].get<double>();
   const std::vector<double> dist = session["camera"]["distortion"].get<std::vector<double>>();
+  std::vector<cv::Point3d> points = target_points(session["target"]);
+  if (frame.contains("corner_ids")) {  // a partial view: corner k is target point corner_ids[k]
+    std::vector<cv::Point3d> seen;
+    for (const auto& id : frame["corner_ids"]) seen.push_back(points.at(id.get<std::size_t>()));
+    points = seen;
+  }
   std::vector<cv::Point2d> projected;
-  cv::projectPoints(target_points(session["target"]), rvec, tvec, Km, dist, projected);
+  cv::projectPoints(points, rvec, tvec, Km, dist, projected);
   const auto& corners = frame["corners"];
   if (corners.size() != projected.size()) return 1e9;
   double sum = 0;

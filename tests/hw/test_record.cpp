@@ -352,6 +352,37 @@ TEST_CASE("ChArUco board larger than the view: hec record --target keeps the fra
   };
   refused({"--target", charuco, "--cols", "8"}, "not both");
   refused({"--target", R"({"type": "circles", "cols": 4, "rows": 5, "spacing": 20})"},
-          "renders chessboards and ChArUco boards");
+          "renders chessboards, ChArUco boards and AprilGrids");
   refused({"--target", R"({"type": "charuco", "squares_x": 9})"}, "target.squares_y");
+  refused({"--target", R"({"type": "aprilgrid", "tags_x": 6, "tags_y": 5, "tag": 24, "spacing": 0.3, "family": "x"})"},
+          "not an AprilTag family");
+}
+
+TEST_CASE("AprilGrid larger than the view: hec record --target records Kalibr's grid, its partial views posed") {
+  // Kalibr's AprilGrid of 6 x 5 tags of 30 mm (225 x 186 mm), on the simulated path of the
+  // ChArUco case: tags found by their ids wherever part of the grid is seen, the pose never
+  // flipped, X near the simulator's truth.
+  const std::string grid = R"({"type": "aprilgrid", "tags_x": 6, "tags_y": 5, "tag": 30, "spacing": 0.25,
+                               "family": "tag36h11"})";
+  const fs::path dir = fresh_dir("aprilgrid");
+  const int rec = wait_for(spawn({hec_bin, "record", "--simulate", "--frames", "30", "--interval", "0.1", "--no-advice",
+                                  "--seed", "5", "--period", "0.05", "--target", grid, "-o", (dir / "rec").string()},
+                                 (dir / "record.log").string()));
+  REQUIRE_MESSAGE(rec == 0, hec::testing::slurp(dir / "record.log"));
+  const Calibrated c = calibrate_recording(dir);
+  CHECK(c.session["target"]["type"] == "aprilgrid");
+  CHECK(c.session["target"]["spacing"] == 0.25);
+  int seen = 0, partial = 0;
+  for (const auto& f : c.session["frames"]) {
+    if (f["camera_T_target"].is_null()) continue;
+    ++seen;
+    partial += f.contains("corner_ids") && f["corner_ids"].size() < 120 ? 1 : 0;
+  }
+  MESSAGE("30 frames: the AprilGrid posed in " << seen << " (" << partial << " partial views); X "
+                                               << c.rotation_error_deg << " deg, " << c.translation_error << " mm");
+  CHECK(seen >= 10);
+  CHECK(partial >= 3);
+  CHECK(c.rotation_error_deg < 0.2);
+  CHECK(c.translation_error < 1.0);
+  check_stored_corners(c.session);
 }

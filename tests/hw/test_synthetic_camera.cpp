@@ -109,6 +109,75 @@ TEST_CASE("rendered ChArUco board, whole and larger than the view: its corners f
   CHECK(partial == 4);
 }
 
+TEST_CASE(
+    "rendered AprilGrid, whole and larger than the view: its tags' corners found by Kalibr's numbers, the pose "
+    "recovered") {
+  const AprilGridSpec spec{6, 5, 24.0, 0.3, "tag36h11"};  // mm
+  SyntheticCamera cam(default_sim_intrinsics(), aprilgrid_texture(spec));
+  const double pitch = (1 + spec.spacing) * spec.tag;
+  const Eigen::Vector3d centre(0.5 * ((spec.tags_x - 1) * pitch + spec.tag),
+                               0.5 * ((spec.tags_y - 1) * pitch + spec.tag), 0);
+  // Kalibr's numbering, independently: tag 7 (column 1, row 1 from the bottom) has its bottom
+  // left corner at row 2, column 2 of the corners, number 2 * 12 + 2, at (pitch, pitch).
+  const std::vector<cv::Point3f> points = aprilgrid_points(spec);
+  REQUIRE(points.size() == 120);
+  CHECK(points[26].x == doctest::Approx(pitch));
+  CHECK(points[26].y == doctest::Approx(pitch));
+  CHECK(points[39].x == doctest::Approx(pitch + spec.tag));  // its top right: row 3, column 3
+  CHECK(points[39].y == doctest::Approx(pitch + spec.tag));
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> a(-0.35, 0.35);
+  int partial = 0;
+  for (int k = 0; k < 8; ++k) {
+    // Whole grids about 190 mm away; then grids 60 mm away, their centre off the optical axis.
+    const bool close = k >= 4;
+    // Kalibr's target frame has z out of the printed grid: seen from the front, turned by 180
+    // degrees about x.
+    const Eigen::Matrix4d T0 = pose(a(rng), a(rng), a(rng) * 2, close ? 40 * a(rng) : 0, close ? 30 * a(rng) : 0,
+                                    close ? 60 : 190 + 20 * a(rng)) *
+                               pose(3.14159265358979, 0, 0, 0, 0, 0);
+    Eigen::Matrix4d T = T0;
+    T.topRightCorner<3, 1>() -= T0.topLeftCorner<3, 3>() * centre;
+    const cv::Mat img = cam.render(T);
+    const CharucoDetection d = detect_aprilgrid(img, spec, &cam.intrinsics());
+    CAPTURE(k);
+    REQUIRE_MESSAGE(d.found(), d.reason);
+    if (close) {
+      CHECK(d.ids.size() < points.size());
+      partial += d.ids.size() < points.size() ? 1 : 0;
+    } else {
+      CHECK(d.ids.size() >= points.size() - 20);  // (tags of 4 px per bit: a few may be missed)
+    }
+    double worst = 0, sum = 0;
+    for (std::size_t j = 0; j < d.ids.size(); ++j) {
+      const cv::Point3f& P = points[std::size_t(d.ids[j])];
+      const Eigen::Vector4d pc = T * Eigen::Vector4d(P.x, P.y, P.z, 1);
+      std::vector<cv::Point2d> uv;
+      cv::projectPoints(std::vector<cv::Point3d>{{pc.x(), pc.y(), pc.z()}}, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0),
+                        cam.intrinsics().K, cam.intrinsics().distortion, uv);
+      const double e = std::hypot(uv[0].x - d.corners[j].x, uv[0].y - d.corners[j].y);
+      worst = std::max(worst, e);
+      sum += e * e;
+    }
+    const double rms = std::sqrt(sum / double(d.ids.size()));
+    MESSAGE("frame " << k << ": " << d.ids.size() << " corners, RMS " << rms << " px, worst " << worst << " px");
+    // (Tags of 4 px per bit seen at a slant: up to 0.32 px RMS; larger ones about 0.1 px.)
+    CHECK(rms < 0.4);
+    CHECK(worst < 1.0);
+    const TargetPose p = solve_aprilgrid_pose(d, spec, cam.intrinsics());
+    REQUIRE(p.camera_T_target);
+    CHECK(rot_deg(*p.camera_T_target, T) < 0.3);  // never flipped: the tags' ids fix the frame
+    CHECK((*p.camera_T_target - T).topRightCorner<3, 1>().norm() < 1.0);
+  }
+  CHECK(partial == 4);
+  // A grid with ids the image does not show: nothing of it found, and why.
+  const AprilGridSpec other{6, 5, 24.0, 0.3, "tag25h9"};
+  const CharucoDetection none =
+      detect_aprilgrid(cam.render(pose(0, 0, 0, 0, 0, 190) * pose(3.14159265358979, 0, 0, 0, 0, 0)), other, nullptr);
+  CHECK_FALSE(none.found());
+  CHECK(none.reason.find("no tag25h9 tag of the AprilGrid found") != std::string::npos);
+}
+
 TEST_CASE("calibrateCamera on rendered boards recovers intrinsics and distortion" * doctest::test_suite("study")) {
   const ChessboardSpec spec{9, 6, 10.0};
   const Intrinsics truth = default_sim_intrinsics();

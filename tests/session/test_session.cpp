@@ -275,8 +275,8 @@ TEST_CASE("detected image points (corners): kept through a round trip, checked a
         "frames[0].corners[2][1]: non-finite number 1e999");
   CHECK(error_of(with_target(board, R"("none")")) ==
         "frames[0].corners: expected an array of [u, v] image points, got a string");
-  CHECK(error_of(with_target(R"({"type": "aprilgrid", "cols": 3, "rows": 2, "square": 10})", six)) ==
-        "frames[0].corners: image points of a target of type \"aprilgrid\", whose points hec does not know");
+  CHECK(error_of(with_target(R"({"type": "ring_grid", "cols": 3, "rows": 2, "square": 10})", six)) ==
+        "frames[0].corners: image points of a target of type \"ring_grid\", whose points hec does not know");
   // A circle grid: symmetric dot k at ((k % cols), (k / cols)) * spacing; asymmetric in OpenCV's layout.
   const std::string grid = R"({"type": "circles", "cols": 3, "rows": 2, "spacing": 10})";
   const Session c = parse_session(with_target(grid, six));
@@ -435,4 +435,58 @@ TEST_CASE("camera.distortion: OpenCV's 4, 5, 8 (rational), 12 or 14 coefficients
   CHECK_FALSE(choose_criterion(parse_session(with_distortion("[0.1, 0, 0, 0, 0, 0, 0, 0, 0.01, 0, 0, 0]")),
                                {Kind::image, std::nullopt, false}, note, "--criterion image"));
   CHECK(note.find("beyond the rational model's k1 k2 p1 p2 k3 k4 k5 k6") != std::string::npos);
+}
+
+TEST_CASE("an AprilGrid target: Kalibr's layout and numbering, partial views, checked fields, a round trip") {
+  const auto with_target = [](const std::string& t, const std::string& frame_points) {
+    return R"({"format": "hec-session", "version": 1, "length_unit": "m", "setup": "eye-in-hand", "target": )" + t +
+           R"(, "frames": [{"index": 0, "base_T_hand": {"q": [1, 0, 0, 0], "t": [0, 0, 0]})" + frame_points + "}]}";
+  };
+  const std::string grid =
+      R"({"type": "aprilgrid", "tags_x": 6, "tags_y": 6, "tag": 0.088, "spacing": 0.3, "family": "tag36h11"})";
+  const Session s = parse_session(with_target(grid, R"(, "corners": [[1, 2], [3, 4], [5, 6], [7, 8], [9, 10], [11, 12]],
+                                                        "corner_ids": [0, 1, 12, 13, 143, 142])"));
+  REQUIRE(s.target);
+  CHECK(s.target->tags_x == 6);
+  CHECK(s.target->square == 0.088);
+  CHECK(s.target->tag_spacing == 0.3);
+  const auto p = target_points(*s.target);
+  REQUIRE(p.size() == 144);  // Kalibr's 6 x 6 grid: 4 corners a tag
+  // Tag 0's corners: 0 and 1 along the bottom, 12 and 13 above them (rows of 12 corners).
+  CHECK(p[1].x() == doctest::Approx(0.088));
+  CHECK(p[12].y() == doctest::Approx(0.088));
+  CHECK(p[13].x() == doctest::Approx(0.088));
+  // Corner 2, the next tag's bottom left, one tag and one gap (0.3 x 0.088) along x.
+  CHECK(p[2].x() == doctest::Approx(0.088 * 1.3));
+  // The last corner, tag 35's top right: 5 pitches and a tag each way.
+  CHECK(p[143].x() == doctest::Approx(5 * 0.088 * 1.3 + 0.088));
+  CHECK(p[143].y() == doctest::Approx(5 * 0.088 * 1.3 + 0.088));
+  const Session again = parse_session(to_json(s));
+  REQUIRE(again.target);
+  CHECK(again.target->type == "aprilgrid");
+  CHECK(again.target->family == "tag36h11");
+  CHECK(again.target->tag_spacing == 0.3);
+  CHECK(again.frames[0].corner_ids == s.frames[0].corner_ids);
+  // In millimetres the tag scales, the spacing (a ratio) does not.
+  const Session mm = with_length_unit(s, "mm");
+  CHECK(mm.target->square == doctest::Approx(88));
+  CHECK(mm.target->tag_spacing == 0.3);
+  for (const auto& [t, says] : std::vector<std::pair<std::string, std::string>>{
+           {R"({"type": "aprilgrid", "tags_x": 6, "tags_y": 6, "tag": 0.088, "spacing": 0.3})", "target.family"},
+           {R"({"type": "aprilgrid", "tags_x": 6, "tags_y": 6, "tag": 0.088, "spacing": 0.3, "family": "t36h11"})",
+            "not an AprilTag family"},
+           {R"({"type": "aprilgrid", "tags_x": 0, "tags_y": 6, "tag": 0.088, "spacing": 0.3, "family": "tag36h11"})",
+            "target.tags_x"},
+           {R"({"type": "aprilgrid", "tags_x": 6, "tags_y": 6, "tag": -1, "spacing": 0.3, "family": "tag36h11"})",
+            "target.tag"},
+           {R"({"type": "aprilgrid", "tags_x": 6, "tags_y": 6, "tag": 0.088, "spacing": 0, "family": "tag36h11"})",
+            "target.spacing"}}) {
+    CAPTURE(t);
+    CHECK(error_of(with_target(t, "")).find(says) != std::string::npos);
+  }
+  // A partial view needs corner_ids; with them, each a corner of the grid.
+  CHECK(error_of(with_target(grid, R"(, "corners": [[1, 2], [3, 4]])")).find("a partial view needs corner_ids") !=
+        std::string::npos);
+  CHECK(error_of(with_target(grid, R"(, "corners": [[1, 2]], "corner_ids": [144])")).find("0 to 143") !=
+        std::string::npos);
 }

@@ -1,0 +1,178 @@
+#include "hw/vision/aprilgrid.hpp"
+
+#include <fmt/core.h>
+#include <opencv2/aruco.hpp>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+import hec;
+
+namespace hec::hw {
+namespace {
+
+/// OpenCV's dictionary of an AprilTag family, or null.
+cv::Ptr<cv::aruco::Dictionary> dictionary_of(const std::string& family) {
+  if (family == "tag16h5") return cv::aruco::getPredefinedDictionary(cv::aruco::DICT_APRILTAG_16h5);
+  if (family == "tag25h9") return cv::aruco::getPredefinedDictionary(cv::aruco::DICT_APRILTAG_25h9);
+  if (family == "tag36h10") return cv::aruco::getPredefinedDictionary(cv::aruco::DICT_APRILTAG_36h10);
+  if (family == "tag36h11") return cv::aruco::getPredefinedDictionary(cv::aruco::DICT_APRILTAG_36h11);
+  return nullptr;
+}
+
+}  // namespace
+
+std::vector<cv::Point3f> aprilgrid_points(const AprilGridSpec& spec) {
+  TargetInfo t;
+  t.type = "aprilgrid";
+  t.tags_x = spec.tags_x;
+  t.tags_y = spec.tags_y;
+  t.square = spec.tag;
+  t.tag_spacing = spec.spacing;
+  return as_cv_points(target_points(t));
+}
+
+cv::Mat draw_aprilgrid(const AprilGridSpec& spec, int pixels_per_tag) {
+  const auto dict = dictionary_of(spec.family);
+  if (!dict) return {};
+  const int P = pixels_per_tag, G = static_cast<int>(std::lround(spec.spacing * P));
+  const int W = spec.tags_x * P + (spec.tags_x - 1) * G, H = spec.tags_y * P + (spec.tags_y - 1) * G;
+  cv::Mat image(H, W, CV_8U, cv::Scalar(255));
+  for (int t = 0; t < spec.tags_x * spec.tags_y; ++t) {
+    const int c = t % spec.tags_x, r = t / spec.tags_x;  // r counts from the bottom
+    cv::Mat tag;
+    cv::aruco::drawMarker(dict, t, P, tag, 1);
+    tag.copyTo(image(cv::Rect(c * (P + G), H - r * (P + G) - P, P, P)));
+  }
+  return image;
+}
+
+CharucoDetection detect_aprilgrid(const cv::Mat& image, const AprilGridSpec& spec, const Intrinsics* intrinsics,
+                                  int min_corners) {
+  CharucoDetection out;
+  if (image.empty()) {
+    out.reason = "empty image";
+    return out;
+  }
+  const auto dict = dictionary_of(spec.family);
+  if (!dict) {
+    out.reason = fmt::format("\"{}\" is not an AprilTag family hec detects", spec.family);
+    return out;
+  }
+  cv::Mat gray = gray8(image);
+  const bool undistort =
+      intrinsics && !intrinsics->distortion.empty() &&
+      std::any_of(intrinsics->distortion.begin(), intrinsics->distortion.end(), [](double k) { return k != 0; });
+  // With intrinsics: the same camera without its distortion, at the same focal lengths, on a
+  // canvas a quarter larger each way, so that a barrel-distorted image's edges stay in it; what
+  // lies outside the image taken is a grey that makes no edges.
+  cv::Matx33d straight_K = intrinsics ? intrinsics->K : cv::Matx33d::eye();
+  if (undistort) {
+    const int pad_x = gray.cols / 4, pad_y = gray.rows / 4;
+    straight_K(0, 2) += pad_x;
+    straight_K(1, 2) += pad_y;
+    cv::Mat map_x, map_y, straight;
+    cv::initUndistortRectifyMap(cv::Mat(intrinsics->K), cv::Mat(intrinsics->distortion, true), cv::Mat(),
+                                cv::Mat(straight_K), cv::Size(gray.cols + 2 * pad_x, gray.rows + 2 * pad_y), CV_32FC1,
+                                map_x, map_y);
+    cv::remap(gray, straight, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(128));
+    gray = straight;
+  }
+  std::vector<std::vector<cv::Point2f>> markers;
+  std::vector<int> marker_ids;
+  const cv::Ptr<cv::aruco::DetectorParameters> params = cv::aruco::DetectorParameters::create();
+  // The AprilTag library's refinement (the tag's edges fitted as lines): 0.12 px on rendered tags,
+  // where cornerSubPix, made for saddles, leaves these L-shaped corners 0.35-0.6 px off.
+  params->cornerRefinementMethod = cv::aruco::CORNER_REFINE_APRILTAG;
+  cv::aruco::detectMarkers(gray, dict, markers, marker_ids, params);
+  const int tags = spec.tags_x * spec.tags_y, per_row = 2 * spec.tags_x;
+  std::vector<int> seen_count(std::size_t(tags), 0);
+  for (const int id : marker_ids)
+    if (id >= 0 && id < tags) ++seen_count[std::size_t(id)];
+  // The AprilTag library puts pixel centres at half-integers: its corners are (0.5, 0.5) px off
+  // OpenCV's convention (centres at integers) on rendered tags (0.45 px measured on average).
+  for (auto& m : markers)
+    for (auto& c : m) c -= cv::Point2f(0.5f, 0.5f);
+  // A tag whose white surround (a quarter of its side) reaches past the image it was found in has
+  // edges the refinement cannot fit: left out.
+  std::vector<bool> clear(markers.size());
+  for (std::size_t m = 0; m < markers.size(); ++m) {
+    const auto& q = markers[m];
+    const double side =
+        0.25 * (cv::norm(q[0] - q[1]) + cv::norm(q[1] - q[2]) + cv::norm(q[2] - q[3]) + cv::norm(q[3] - q[0]));
+    const double margin = std::max(2.0, 0.25 * side);
+    clear[m] = std::all_of(q.begin(), q.end(), [&](const cv::Point2f& c) {
+      return c.x >= margin && c.y >= margin && c.x <= gray.cols - 1 - margin && c.y <= gray.rows - 1 - margin;
+    });
+  }
+  if (undistort) {
+    // Back into the image as taken: each corner's ray through the undistorted camera, projected
+    // with the distortion.
+    std::vector<cv::Point3d> rays;
+    const cv::Matx33d& K = straight_K;
+    for (const auto& m : markers)
+      for (const auto& p : m) rays.emplace_back((p.x - K(0, 2)) / K(0, 0), (p.y - K(1, 2)) / K(1, 1), 1.0);
+    std::vector<cv::Point2d> pixels;
+    if (!rays.empty())
+      cv::projectPoints(rays, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0), intrinsics->K, intrinsics->distortion, pixels);
+    for (std::size_t m = 0, k = 0; m < markers.size(); ++m)
+      for (auto& c : markers[m]) c = cv::Point2f(static_cast<float>(pixels[k].x), static_cast<float>(pixels[k].y)), ++k;
+  }
+  std::vector<std::pair<int, cv::Point2f>> found;
+  int tags_found = 0;
+  for (std::size_t m = 0; m < marker_ids.size(); ++m) {
+    const int id = marker_ids[m];
+    if (id < 0 || id >= tags || seen_count[std::size_t(id)] != 1) continue;  // not this grid's, or seen twice
+    if (!clear[m]) continue;
+    // ... and so is one whose corners are not all in the image taken.
+    const auto& q = markers[m];
+    const bool inside = std::all_of(q.begin(), q.end(), [&](const cv::Point2f& c) {
+      return c.x >= 0 && c.y >= 0 && double(c.x) <= image.cols - 1 && double(c.y) <= image.rows - 1;
+    });
+    if (!inside) continue;
+    ++tags_found;
+    // OpenCV's corners run clockwise from the tag's top left as printed: top left, top right,
+    // bottom right, bottom left; Kalibr's of tag t are its bottom left b, b + 1, and above them
+    // b + 2 tags_x + 1, b + 2 tags_x.
+    const int b = (id / spec.tags_x) * 2 * per_row + (id % spec.tags_x) * 2;
+    const int number[4] = {b + per_row, b + per_row + 1, b + 1, b};
+    for (int k = 0; k < 4; ++k) found.emplace_back(number[k], q[std::size_t(k)]);
+  }
+  if (static_cast<int>(found.size()) < min_corners) {
+    out.reason = marker_ids.empty() ? fmt::format("no {} tag of the AprilGrid found", spec.family)
+                                    : fmt::format("{} AprilGrid corners found ({} of its tags), at least {} are needed",
+                                                  found.size(), tags_found, min_corners);
+    return out;
+  }
+  std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  const auto all = aprilgrid_points(spec);
+  std::vector<cv::Point3f> seen;
+  for (const auto& [id, pixel] : found) seen.push_back(all[std::size_t(id)]);
+  if (!points_span_plane(seen)) {
+    out.reason = fmt::format("the {} AprilGrid corners found lie on one line", found.size());
+    return out;
+  }
+  for (const auto& [id, pixel] : found) {
+    out.ids.push_back(id);
+    out.corners.push_back(pixel);
+  }
+  return out;
+}
+
+TargetPose solve_aprilgrid_pose(const CharucoDetection& d, const AprilGridSpec& spec, const Intrinsics& intrinsics) {
+  const auto all = aprilgrid_points(spec);
+  std::vector<cv::Point3f> obj;
+  for (const int id : d.ids) obj.push_back(all[std::size_t(id)]);
+  if (obj.size() < 4) {
+    TargetPose out;
+    out.reason = fmt::format("{} corners, at least 4 are needed for a pose", obj.size());
+    return out;
+  }
+  return solve_planar_pose(obj, d.corners, intrinsics, cv::SOLVEPNP_ITERATIVE);
+}
+
+}  // namespace hec::hw
