@@ -164,15 +164,7 @@ CharucoDetection detect_aprilgrid(const cv::Mat& image, const AprilGridSpec& spe
 }
 
 TargetPose solve_aprilgrid_pose(const CharucoDetection& d, const AprilGridSpec& spec, const Intrinsics& intrinsics) {
-  const auto all = aprilgrid_points(spec);
-  std::vector<cv::Point3f> obj;
-  for (const int id : d.ids) obj.push_back(all[std::size_t(id)]);
-  if (obj.size() < 4) {
-    TargetPose out;
-    out.reason = fmt::format("{} corners, at least 4 are needed for a pose", obj.size());
-    return out;
-  }
-  return solve_planar_pose(obj, d.corners, intrinsics, cv::SOLVEPNP_ITERATIVE);
+  return solve_partial_view_pose(d, aprilgrid_points(spec), intrinsics);
 }
 
 }  // namespace hec::hw

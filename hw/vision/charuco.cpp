@@ -122,7 +122,11 @@ CharucoDetection detect_charuco(const cv::Mat& image, const CharucoSpec& spec, c
 }
 
 TargetPose solve_charuco_pose(const CharucoDetection& d, const CharucoSpec& spec, const Intrinsics& intrinsics) {
-  const auto all = charuco_points(spec);
+  return solve_partial_view_pose(d, charuco_points(spec), intrinsics);
+}
+
+TargetPose solve_partial_view_pose(const CharucoDetection& d, const std::vector<cv::Point3f>& all,
+                                   const Intrinsics& intrinsics) {
   std::vector<cv::Point3f> obj;
   for (const int id : d.ids) obj.push_back(all[std::size_t(id)]);
   if (obj.size() < 4) {

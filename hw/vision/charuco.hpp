@@ -44,4 +44,8 @@ CharucoDetection detect_charuco(const cv::Mat& image, const CharucoSpec& spec, c
 /// camera_T_target by PnP from the corners found (iterative, refined by Levenberg-Marquardt).
 TargetPose solve_charuco_pose(const CharucoDetection& d, const CharucoSpec& spec, const Intrinsics& intrinsics);
 
+/// The same for any coded target's partial view: `points` holds the target's points by number.
+TargetPose solve_partial_view_pose(const CharucoDetection& d, const std::vector<cv::Point3f>& points,
+                                   const Intrinsics& intrinsics);
+
 }  // namespace hec::hw

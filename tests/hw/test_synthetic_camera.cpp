@@ -7,6 +7,7 @@
 #include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "hw/camera/synthetic_camera.hpp"
@@ -24,6 +25,23 @@ Eigen::Matrix4d pose(double rx, double ry, double rz, double x, double y, double
           .toRotationMatrix();
   T.topRightCorner<3, 1>() = Eigen::Vector3d(x, y, z);
   return T;
+}
+/// RMS and largest distance [px] of a partial view's corners from the truth's projection of the
+/// target points their numbers name, seen from camera_T_target T.
+std::pair<double, double> corner_errors(const CharucoDetection& d, const std::vector<cv::Point3f>& points,
+                                        const Eigen::Matrix4d& T, const Intrinsics& intrinsics) {
+  double worst = 0, sum = 0;
+  for (std::size_t j = 0; j < d.ids.size(); ++j) {
+    const cv::Point3f& P = points[std::size_t(d.ids[j])];
+    const Eigen::Vector4d pc = T * Eigen::Vector4d(P.x, P.y, P.z, 1);
+    std::vector<cv::Point2d> uv;
+    cv::projectPoints(std::vector<cv::Point3d>{{pc.x(), pc.y(), pc.z()}}, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0),
+                      intrinsics.K, intrinsics.distortion, uv);
+    const double e = std::hypot(uv[0].x - d.corners[j].x, uv[0].y - d.corners[j].y);
+    worst = std::max(worst, e);
+    sum += e * e;
+  }
+  return {std::sqrt(sum / double(d.ids.size())), worst};
 }
 double rot_deg(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b) {
   return Eigen::AngleAxisd(Eigen::Matrix3d(a.topLeftCorner<3, 3>().transpose() * b.topLeftCorner<3, 3>())).angle() *
@@ -84,19 +102,7 @@ TEST_CASE("rendered ChArUco board, whole and larger than the view: its corners f
       CHECK(d.ids.size() == all);
     }
     // Each corner where its number says: the truth's projection of that target point.
-    const std::vector<cv::Point3f> points = charuco_points(spec);
-    double worst = 0, sum = 0;
-    for (std::size_t j = 0; j < d.ids.size(); ++j) {
-      const cv::Point3f& P = points[std::size_t(d.ids[j])];
-      const Eigen::Vector4d pc = T * Eigen::Vector4d(P.x, P.y, P.z, 1);
-      std::vector<cv::Point2d> uv;
-      cv::projectPoints(std::vector<cv::Point3d>{{pc.x(), pc.y(), pc.z()}}, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0),
-                        cam.intrinsics().K, cam.intrinsics().distortion, uv);
-      const double e = std::hypot(uv[0].x - d.corners[j].x, uv[0].y - d.corners[j].y);
-      worst = std::max(worst, e);
-      sum += e * e;
-    }
-    const double rms = std::sqrt(sum / double(d.ids.size()));
+    const auto [rms, worst] = corner_errors(d, charuco_points(spec), T, cam.intrinsics());
     MESSAGE("frame " << k << ": " << d.ids.size() << " corners, RMS " << rms << " px, worst " << worst << " px");
     // (OpenCV 4.6's interpolation alone leaves every corner (0.5, 0.5) px off: 0.7 px RMS.)
     CHECK(rms < 0.25);
@@ -148,18 +154,7 @@ TEST_CASE(
     } else {
       CHECK(d.ids.size() >= points.size() - 20);  // (tags of 4 px per bit: a few may be missed)
     }
-    double worst = 0, sum = 0;
-    for (std::size_t j = 0; j < d.ids.size(); ++j) {
-      const cv::Point3f& P = points[std::size_t(d.ids[j])];
-      const Eigen::Vector4d pc = T * Eigen::Vector4d(P.x, P.y, P.z, 1);
-      std::vector<cv::Point2d> uv;
-      cv::projectPoints(std::vector<cv::Point3d>{{pc.x(), pc.y(), pc.z()}}, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0),
-                        cam.intrinsics().K, cam.intrinsics().distortion, uv);
-      const double e = std::hypot(uv[0].x - d.corners[j].x, uv[0].y - d.corners[j].y);
-      worst = std::max(worst, e);
-      sum += e * e;
-    }
-    const double rms = std::sqrt(sum / double(d.ids.size()));
+    const auto [rms, worst] = corner_errors(d, points, T, cam.intrinsics());
     MESSAGE("frame " << k << ": " << d.ids.size() << " corners, RMS " << rms << " px, worst " << worst << " px");
     // (Tags of 4 px per bit seen at a slant: up to 0.32 px RMS; larger ones about 0.1 px.)
     CHECK(rms < 0.4);
