@@ -136,8 +136,11 @@ TEST_CASE("--refine-intrinsics recovers the simulator's camera from perturbed in
     CHECK(std::abs(in["K"][k].get<double>() - truth_K[k].get<double>()) < 1.5);
   }
   CHECK(std::abs(in["sigma"]["fx"].get<double>()) < 1.5);
-  CHECK(refined.rotation_error_deg <= 3 * refined.result["uncertainty"]["rotation_deg"].get<double>());
-  CHECK(refined.translation_error <= 3 * refined.result["uncertainty"]["translation"].get<double>());
+  // One real-time draw against its sigma (the length of a 3-vector error): 4 sigma, as 3 sigma is
+  // passed by chance in a few per cent of draws (under the sanitizers, 0.44 mm at one sigma of
+  // 0.11 mm on a recording of 15 frames).
+  CHECK(refined.rotation_error_deg <= 4 * refined.result["uncertainty"]["rotation_deg"].get<double>());
+  CHECK(refined.translation_error <= 4 * refined.result["uncertainty"]["translation"].get<double>());
   CHECK(in["distortion"].size() == 5);
   // The same camera written as OpenCV's rational model (k4 k5 k6 zero): twelve intrinsics refined
   // and reported, and the same lens found.
@@ -153,8 +156,8 @@ TEST_CASE("--refine-intrinsics recovers the simulator's camera from perturbed in
     CAPTURE(k);
     CHECK(std::abs(in8["K"][k].get<double>() - truth_K[k].get<double>()) < 1.5);
   }
-  CHECK(refined8.rotation_error_deg <= 3 * refined8.result["uncertainty"]["rotation_deg"].get<double>());
-  CHECK(refined8.translation_error <= 3 * refined8.result["uncertainty"]["translation"].get<double>());
+  CHECK(refined8.rotation_error_deg <= 4 * refined8.result["uncertainty"]["rotation_deg"].get<double>());
+  CHECK(refined8.translation_error <= 4 * refined8.result["uncertainty"]["translation"].get<double>());
   // The robot's accuracy as estimated with the true intrinsics and after refining perturbed ones,
   // printed: one real-time recording is one draw, and on some (15 frames under load) the first
   // fit with the intrinsics free and the hand poses exact inflates the estimate (0.18 deg /
