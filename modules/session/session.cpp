@@ -23,44 +23,57 @@ ResultTolerance default_tolerance(std::string_view length_unit) {
   return {0.1, 1.0 * metres_per_unit("mm") / metres_per_unit(length_unit), std::string(length_unit), {}};
 }
 
+namespace {
+
+// The rectangle of the target plane (z = 0) within `half` of `centre` along x and y, clipped to
+// the board's extent [0, width] x [0, height].
+std::vector<Vector3<double>> window_about(const Vector3<double>& centre, double half, double width, double height) {
+  const double x0 = std::max(0.0, centre.x() - half), x1 = std::min(width, centre.x() + half);
+  const double y0 = std::max(0.0, centre.y() - half), y1 = std::min(height, centre.y() + half);
+  return {{x0, y0, 0}, {x1, y0, 0}, {x1, y1, 0}, {x0, y1, 0}};
+}
+
+// The bounding rectangle of points on the target plane, widened by `margin` on every side.
+std::vector<Vector3<double>> padded_bounds(const std::vector<Vector3<double>>& points, double margin) {
+  Vector3<double> lo = points.front(), hi = points.front();
+  for (const auto& p : points) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  lo.array() -= margin, hi.array() += margin;
+  return {{lo.x(), lo.y(), 0}, {hi.x(), lo.y(), 0}, {hi.x(), hi.y(), 0}, {lo.x(), hi.y(), 0}};
+}
+
+// The part of the target the guidance keeps in the image; empty when the target has none.
+std::vector<Vector3<double>> view_outline(const TargetInfo& t, const Vector3<double>& centre) {
+  if (t.type == "chessboard" && t.cols > 0 && t.rows > 0)
+    // The whole board must stay in the image: its inner corners, the squares around them and
+    // the white border that the corner detector needs (taken as one more square).
+    return padded_bounds(target_points(t), 2 * t.square);
+  if (t.type == "circles" && t.cols > 0 && t.rows > 0)
+    // The whole grid must be seen: its dots and the white about the outer ones.
+    return padded_bounds(target_points(t), t.spacing);
+  // A coded board counts where enough of it is seen, not the whole board.
+  if (t.type == "charuco" && t.square > 0)  // the 4 x 4 squares about its centre: 9 corners, each next to a marker
+    return window_about(centre, 2 * t.square, t.squares_x * t.square, t.squares_y * t.square);
+  if (t.type == "aprilgrid" && t.square > 0) {  // the 2 x 2 tags about its centre: 16 corners
+    const double pitch = (1 + t.tag_spacing) * t.square;
+    return window_about(centre, pitch, (t.tags_x - 1) * pitch + t.square, (t.tags_y - 1) * pitch + t.square);
+  }
+  return {};
+}
+
+}  // namespace
+
 GuidanceOptions guidance_defaults(const Session& s) {
   GuidanceOptions g;
   const double mm = metres_per_unit("mm") / metres_per_unit(s.length_unit);
   g.fulcrum_tolerance = 2 * mm;
   g.trocar_tolerance = 1 * mm;
-  const bool board = s.target && s.target->type == "chessboard" && s.target->cols > 0 && s.target->rows > 0;
-  // The point kept in view. A coded board need not be whole in the image: only a chessboard gets
-  // the outline below.
-  if (s.target) g.target_point = target_centre(*s.target);
-  if (board && s.camera && s.camera->width > 0 && s.camera->height > 0) {
-    // The whole board must stay in the image: its inner corners, the squares around them and
-    // the white border that the corner detector needs (taken as one more square).
+  if (!s.target) return g;
+  g.target_point = target_centre(*s.target);  // the point kept in view
+  std::vector<Vector3<double>> outline = view_outline(*s.target, g.target_point);
+  if (!outline.empty() && s.camera && s.camera->width > 0 && s.camera->height > 0) {
     const auto& K = s.camera->K;
     g.camera = CameraImage{K[0], K[4], K[2], K[5], s.camera->width, s.camera->height, s.camera->distortion};
-    const double q = s.target->square, w = (s.target->cols + 1) * q, h = (s.target->rows + 1) * q;
-    g.target_outline = {{-2 * q, -2 * q, 0}, {w, -2 * q, 0}, {w, h, 0}, {-2 * q, h, 0}};
-  }
-  const bool coded = s.target && s.target->type == "charuco" && s.target->square > 0;
-  if (coded && s.camera && s.camera->width > 0 && s.camera->height > 0) {
-    // A ChArUco board counts where enough of it is seen: the 4 x 4 squares about its centre (9
-    // corners, each next to a marker in the patch) must be in the image, not the whole board.
-    const auto& K = s.camera->K;
-    g.camera = CameraImage{K[0], K[4], K[2], K[5], s.camera->width, s.camera->height, s.camera->distortion};
-    const double q = s.target->square, w = s.target->squares_x * q, h = s.target->squares_y * q;
-    const double x0 = std::max(0.0, g.target_point.x() - 2 * q), x1 = std::min(w, g.target_point.x() + 2 * q);
-    const double y0 = std::max(0.0, g.target_point.y() - 2 * q), y1 = std::min(h, g.target_point.y() + 2 * q);
-    g.target_outline = {{x0, y0, 0}, {x1, y0, 0}, {x1, y1, 0}, {x0, y1, 0}};
-  }
-  const bool grid = s.target && s.target->type == "aprilgrid" && s.target->square > 0;
-  if (grid && s.camera && s.camera->width > 0 && s.camera->height > 0) {
-    // An AprilGrid counts where the 2 x 2 tags about its centre are seen (16 corners).
-    const auto& K = s.camera->K;
-    g.camera = CameraImage{K[0], K[4], K[2], K[5], s.camera->width, s.camera->height, s.camera->distortion};
-    const double t = s.target->square, pitch = (1 + s.target->tag_spacing) * t;
-    const double w = (s.target->tags_x - 1) * pitch + t, h = (s.target->tags_y - 1) * pitch + t;
-    const double x0 = std::max(0.0, g.target_point.x() - pitch), x1 = std::min(w, g.target_point.x() + pitch);
-    const double y0 = std::max(0.0, g.target_point.y() - pitch), y1 = std::min(h, g.target_point.y() + pitch);
-    g.target_outline = {{x0, y0, 0}, {x1, y0, 0}, {x1, y1, 0}, {x0, y1, 0}};
+    g.target_outline = std::move(outline);
   }
   return g;
 }

@@ -2,6 +2,7 @@
 
 #include <doctest/doctest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <optional>
@@ -489,4 +490,58 @@ TEST_CASE("an AprilGrid target: Kalibr's layout and numbering, partial views, ch
         std::string::npos);
   CHECK(error_of(with_target(grid, R"(, "corners": [[1, 2]], "corner_ids": [144])")).find("0 to 143") !=
         std::string::npos);
+}
+
+TEST_CASE("the guidance keeps in view a whole chessboard or circle grid, and enough of a coded board") {
+  const auto session_with = [](const std::string& target) {
+    return parse_session(
+        R"({"format": "hec-session", "version": 1, "length_unit": "m", "setup": "eye-in-hand", "target": )" + target +
+        R"(, "camera": {"width": 640, "height": 480, "K": [600, 0, 320, 0, 600, 240, 0, 0, 1], "distortion": []},
+            "frames": [{"index": 0, "base_T_hand": {"q": [1, 0, 0, 0], "t": [0, 0, 0]}}]})");
+  };
+  const auto inside = [](const auto& outline, const auto& p, double margin) {
+    return p.x() >= outline[0].x() + margin && p.x() <= outline[2].x() - margin && p.y() >= outline[0].y() + margin &&
+           p.y() <= outline[2].y() - margin;
+  };
+  struct Case {
+    std::string target;
+    double margin;           // how far inside the outline every point must lie (whole targets)
+    std::size_t min_points;  // how many points the outline must hold (0: all of them)
+  };
+  for (const Case& c : std::vector<Case>{
+           {R"({"type": "chessboard", "cols": 9, "rows": 6, "square": 0.025})", 0.05, 0},
+           {R"({"type": "circles", "cols": 4, "rows": 11, "spacing": 0.02, "asymmetric": true})", 0.02, 0},
+           {R"({"type": "circles", "cols": 10, "rows": 10, "spacing": 0.03, "marked_origin": true})", 0.03, 0},
+           {R"({"type": "charuco", "squares_x": 12, "squares_y": 9, "square": 0.03, "marker": 0.022,
+                "dictionary": "DICT_5X5_250"})",
+            0, 9},
+           {R"({"type": "aprilgrid", "tags_x": 6, "tags_y": 6, "tag": 0.088, "spacing": 0.3, "family": "tag36h11"})", 0,
+            16}}) {
+    CAPTURE(c.target);
+    const Session s = session_with(c.target);
+    const GuidanceOptions g = guidance_defaults(s);
+    REQUIRE(g.camera);
+    REQUIRE(g.target_outline.size() == 4);
+    const auto points = target_points(*s.target);
+    const Vector3<double> centre = target_centre(*s.target);
+    CHECK((g.target_point - centre).norm() < 1e-12);
+    std::size_t held = 0;
+    for (const auto& p : points) held += inside(g.target_outline, p, c.margin * (1 - 1e-9)) ? 1 : 0;
+    if (c.min_points == 0) {
+      CHECK(held == points.size());
+    } else {
+      // A window about the centre that holds enough points and lies on the board, not the whole board.
+      CHECK(held >= c.min_points);
+      CHECK(held < points.size() / 2);
+      CHECK(inside(g.target_outline, centre, 0));
+      // Never beyond the board's edge (within one square of its outer corners).
+      double lo = 1e9, hi = -1e9;
+      for (const auto& p : points) lo = std::min({lo, p.x(), p.y()}), hi = std::max({hi, p.x(), p.y()});
+      CHECK(std::min(g.target_outline[0].x(), g.target_outline[0].y()) >= lo - 0.03 - 1e-12);
+      CHECK(std::max(g.target_outline[2].x(), g.target_outline[2].y()) <= hi + 0.03 + 1e-12);
+    }
+  }
+  // A single tag has no outline: only its centre is kept in view.
+  const GuidanceOptions tag = guidance_defaults(session_with(R"({"type": "apriltag", "square": 0.05})"));
+  CHECK(tag.target_outline.empty());
 }
