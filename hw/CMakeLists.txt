@@ -19,6 +19,7 @@ set(hec_vision_sources
     vision/aprilgrid.cpp
     vision/charuco.cpp
     vision/circles.cpp
+    vision/markers.cpp
     vision/chessboard.cpp)
 
 add_library(hec_robot STATIC ${hec_robot_sources})

@@ -10,21 +10,11 @@
 #include <string>
 #include <vector>
 
+#include "hw/vision/markers.hpp"
+
 import hec;
 
 namespace hec::hw {
-namespace {
-
-/// OpenCV's dictionary of an AprilTag family, or null.
-cv::Ptr<cv::aruco::Dictionary> dictionary_of(const std::string& family) {
-  if (family == "tag16h5") return cv::aruco::getPredefinedDictionary(cv::aruco::DICT_APRILTAG_16h5);
-  if (family == "tag25h9") return cv::aruco::getPredefinedDictionary(cv::aruco::DICT_APRILTAG_25h9);
-  if (family == "tag36h10") return cv::aruco::getPredefinedDictionary(cv::aruco::DICT_APRILTAG_36h10);
-  if (family == "tag36h11") return cv::aruco::getPredefinedDictionary(cv::aruco::DICT_APRILTAG_36h11);
-  return nullptr;
-}
-
-}  // namespace
 
 std::vector<cv::Point3f> aprilgrid_points(const AprilGridSpec& spec) {
   TargetInfo t;
@@ -37,7 +27,7 @@ std::vector<cv::Point3f> aprilgrid_points(const AprilGridSpec& spec) {
 }
 
 cv::Mat draw_aprilgrid(const AprilGridSpec& spec, int pixels_per_tag) {
-  const auto dict = dictionary_of(spec.family);
+  const auto dict = aruco_dictionary(spec.family);
   if (!dict) return {};
   const int P = pixels_per_tag, G = static_cast<int>(std::lround(spec.spacing * P));
   const int W = spec.tags_x * P + (spec.tags_x - 1) * G, H = spec.tags_y * P + (spec.tags_y - 1) * G;
@@ -58,7 +48,7 @@ CharucoDetection detect_aprilgrid(const cv::Mat& image, const AprilGridSpec& spe
     out.reason = "empty image";
     return out;
   }
-  const auto dict = dictionary_of(spec.family);
+  const auto dict = aruco_dictionary(spec.family);
   if (!dict) {
     out.reason = fmt::format("\"{}\" is not an AprilTag family hec detects", spec.family);
     return out;
@@ -84,19 +74,11 @@ CharucoDetection detect_aprilgrid(const cv::Mat& image, const AprilGridSpec& spe
   }
   std::vector<std::vector<cv::Point2f>> markers;
   std::vector<int> marker_ids;
-  const cv::Ptr<cv::aruco::DetectorParameters> params = cv::aruco::DetectorParameters::create();
-  // The AprilTag library's refinement (the tag's edges fitted as lines): 0.12 px on rendered tags,
-  // where cornerSubPix, made for saddles, leaves these L-shaped corners 0.35-0.6 px off.
-  params->cornerRefinementMethod = cv::aruco::CORNER_REFINE_APRILTAG;
-  cv::aruco::detectMarkers(gray, dict, markers, marker_ids, params);
+  detect_apriltag_markers(gray, dict, markers, marker_ids);
   const int tags = spec.tags_x * spec.tags_y, per_row = 2 * spec.tags_x;
   std::vector<int> seen_count(std::size_t(tags), 0);
   for (const int id : marker_ids)
     if (id >= 0 && id < tags) ++seen_count[std::size_t(id)];
-  // The AprilTag library puts pixel centres at half-integers: its corners are (0.5, 0.5) px off
-  // OpenCV's convention (centres at integers) on rendered tags (0.45 px measured on average).
-  for (auto& m : markers)
-    for (auto& c : m) c -= cv::Point2f(0.5f, 0.5f);
   // A tag whose white surround (a quarter of its side) reaches past the image it was found in has
   // edges the refinement cannot fit: left out.
   std::vector<bool> clear(markers.size());

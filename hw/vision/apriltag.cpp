@@ -1,8 +1,9 @@
 #include "hw/vision/apriltag.hpp"
 
 #include <fmt/core.h>
-#include <opencv2/aruco.hpp>
 #include <opencv2/calib3d.hpp>
+
+#include "hw/vision/markers.hpp"
 
 namespace hec::hw {
 
@@ -17,12 +18,9 @@ CornerDetection detect_apriltag(const cv::Mat& image, const AprilTagSpec& spec) 
     out.reason = "empty image";
     return out;
   }
-  const cv::Ptr<cv::aruco::Dictionary> dict = cv::aruco::getPredefinedDictionary(cv::aruco::DICT_APRILTAG_36h11);
-  const cv::Ptr<cv::aruco::DetectorParameters> params = cv::aruco::DetectorParameters::create();
-  params->cornerRefinementMethod = cv::aruco::CORNER_REFINE_APRILTAG;
   std::vector<std::vector<cv::Point2f>> corners;
   std::vector<int> ids;
-  cv::aruco::detectMarkers(gray8(image), dict, corners, ids, params);
+  detect_apriltag_markers(gray8(image), aruco_dictionary("tag36h11"), corners, ids);
   if (ids.empty()) {
     out.reason = "no AprilTag 36h11 found";
     return out;

@@ -7,29 +7,21 @@
 
 #include <algorithm>
 #include <cmath>
-#include <span>
 #include <string>
-#include <string_view>
 #include <vector>
+
+#include "hw/vision/markers.hpp"
 
 import hec;
 
 namespace hec::hw {
 namespace {
 
-/// OpenCV's predefined dictionary of a name (the session format's, in OpenCV's order), or -1.
-int dictionary_id(const std::string& name) {
-  const auto names = aruco_dictionary_names();
-  const auto it = std::find(names.begin(), names.end(), name);
-  return it == names.end() ? -1 : static_cast<int>(it - names.begin());  // (the enum's values are 0..20)
-}
-
 cv::Ptr<cv::aruco::CharucoBoard> board_of(const CharucoSpec& spec) {
-  const int id = dictionary_id(spec.dictionary);
-  if (id < 0) return nullptr;
+  const auto dictionary = aruco_dictionary(spec.dictionary);
+  if (!dictionary) return nullptr;
   return cv::aruco::CharucoBoard::create(spec.squares_x, spec.squares_y, static_cast<float>(spec.square),
-                                         static_cast<float>(spec.marker),
-                                         cv::aruco::getPredefinedDictionary(cv::aruco::PREDEFINED_DICTIONARY_NAME(id)));
+                                         static_cast<float>(spec.marker), dictionary);
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "hw/camera/synthetic_camera.hpp"
+#include "hw/vision/apriltag.hpp"
 #include "hw/vision/charuco.hpp"
 #include "hw/vision/chessboard.hpp"
 
@@ -171,6 +172,56 @@ TEST_CASE(
       detect_aprilgrid(cam.render(pose(0, 0, 0, 0, 0, 190) * pose(3.14159265358979, 0, 0, 0, 0, 0)), other, nullptr);
   CHECK_FALSE(none.found());
   CHECK(none.reason.find("no tag25h9 tag of the AprilGrid found") != std::string::npos);
+}
+
+TEST_CASE("rendered single AprilTag: its corners where the tag's are, no half-pixel offset, the pose recovered") {
+  // One tag of 36h11 (id 0) as a 1 x 1 AprilGrid prints it: its bottom-left corner at the grid's
+  // origin, so the tag's own frame (origin at its centre) is the grid's moved by half a side.
+  const AprilGridSpec grid{1, 1, 24.0, 0.3, "tag36h11"};  // mm
+  const AprilTagSpec tag{24.0, 0};
+  SyntheticCamera cam(default_sim_intrinsics(), aprilgrid_texture(grid));
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> a(-0.35, 0.35);
+  const std::vector<cv::Point3f> points = apriltag_points(tag);
+  Eigen::Vector2d mean_offset = Eigen::Vector2d::Zero();
+  double sum_sq = 0;
+  int corners = 0;
+  for (int k = 0; k < 8; ++k) {
+    // Seen from the front (the tag's z towards the camera), 90-130 mm away, a little off-axis.
+    const Eigen::Matrix4d camera_T_tag = pose(a(rng), a(rng), a(rng) * 2, 20 * a(rng), 20 * a(rng), 110 + 40 * a(rng)) *
+                                         pose(3.14159265358979, 0, 0, 0, 0, 0);
+    const Eigen::Matrix4d camera_T_grid = camera_T_tag * pose(0, 0, 0, -12.0, -12.0, 0);
+    const CornerDetection d = detect_apriltag(cam.render(camera_T_grid), tag);
+    CAPTURE(k);
+    REQUIRE_MESSAGE(d.found(), d.reason);
+    REQUIRE(d.corners.size() == 4);
+    CharucoDetection as_partial;
+    as_partial.ids = {0, 1, 2, 3};
+    as_partial.corners = d.corners;
+    const auto [rms, worst] = corner_errors(as_partial, points, camera_T_tag, cam.intrinsics());
+    CHECK(worst < 0.6);
+    sum_sq += rms * rms * 4;
+    for (int j = 0; j < 4; ++j) {
+      const cv::Point3f& P = points[std::size_t(j)];
+      const Eigen::Vector4d pc = camera_T_tag * Eigen::Vector4d(P.x, P.y, P.z, 1);
+      std::vector<cv::Point2d> uv;
+      cv::projectPoints(std::vector<cv::Point3d>{{pc.x(), pc.y(), pc.z()}}, cv::Vec3d(0, 0, 0), cv::Vec3d(0, 0, 0),
+                        cam.intrinsics().K, cam.intrinsics().distortion, uv);
+      mean_offset += Eigen::Vector2d(d.corners[std::size_t(j)].x - uv[0].x, d.corners[std::size_t(j)].y - uv[0].y);
+      ++corners;
+    }
+    const TargetPose p = solve_apriltag_pose(d.corners, tag, cam.intrinsics());
+    REQUIRE(p.camera_T_target);
+    CHECK(rot_deg(*p.camera_T_target, camera_T_tag) < 2.0);  // (four corners: the tilt is poorly fixed)
+    CHECK((*p.camera_T_target - camera_T_tag).topRightCorner<3, 1>().norm() < 2.0);
+  }
+  mean_offset /= corners;
+  const double rms = std::sqrt(sum_sq / corners);
+  MESSAGE("single tag: corners " << rms << " px RMS, mean offset (" << mean_offset.x() << ", " << mean_offset.y()
+                                 << ") px");
+  // A systematic offset (the AprilTag library's pixel centres at half-integers) would show here.
+  CHECK(mean_offset.norm() < 0.15);
+  CHECK(rms < 0.3);
 }
 
 TEST_CASE("calibrateCamera on rendered boards recovers intrinsics and distortion" * doctest::test_suite("study")) {
