@@ -127,10 +127,16 @@ TargetPose solve_planar_pose(const std::vector<cv::Point3f>& obj, const std::vec
 
 double calibrate_intrinsics(const std::vector<std::vector<cv::Point2f>>& corner_sets, const ChessboardSpec& spec,
                             cv::Size image_size, Intrinsics& out) {
-  const std::vector<std::vector<cv::Point3f>> obj(corner_sets.size(), chessboard_points(spec));
+  return calibrate_intrinsics(std::vector<std::vector<cv::Point3f>>(corner_sets.size(), chessboard_points(spec)),
+                              corner_sets, image_size, out);
+}
+
+double calibrate_intrinsics(const std::vector<std::vector<cv::Point3f>>& object_sets,
+                            const std::vector<std::vector<cv::Point2f>>& image_sets, cv::Size image_size,
+                            Intrinsics& out) {
   cv::Mat K, dist;
   std::vector<cv::Mat> rvecs, tvecs;
-  const double rms = cv::calibrateCamera(obj, corner_sets, image_size, K, dist, rvecs, tvecs, 0,
+  const double rms = cv::calibrateCamera(object_sets, image_sets, image_size, K, dist, rvecs, tvecs, 0,
                                          cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-12));
   out.width = image_size.width;
   out.height = image_size.height;

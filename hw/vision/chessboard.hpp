@@ -78,6 +78,12 @@ cv::Mat gray8(const cv::Mat& image);
 double calibrate_intrinsics(const std::vector<std::vector<cv::Point2f>>& corner_sets, const ChessboardSpec& spec,
                             cv::Size image_size, Intrinsics& out);
 
+/// The same from views of any planar target, each image's points with the target points they
+/// are (a partial view's subset): object_sets[k][j] is seen at image_sets[k][j].
+double calibrate_intrinsics(const std::vector<std::vector<cv::Point3f>>& object_sets,
+                            const std::vector<std::vector<cv::Point2f>>& image_sets, cv::Size image_size,
+                            Intrinsics& out);
+
 /// Makes the target frame consistent across frames using the robot: the rotation angle of every
 /// relative camera motion must equal that of the matching robot motion (A X = X B preserves
 /// angles). For each frame, picks the original or the flipped target frame, whichever matches

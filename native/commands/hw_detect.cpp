@@ -13,6 +13,7 @@
 
 #include "commands.hpp"
 #include "hw_support.hpp"
+#include "hw/vision/aprilgrid.hpp"
 #include "hw/vision/apriltag.hpp"
 #include "hw/vision/charuco.hpp"
 #include "hw/vision/circles.hpp"
@@ -138,63 +139,96 @@ void store_points(SessionFrame& f, const PatternDetection& d, bool flipped) {
   }
 }
 
+/// The target's points by number, in the target frame.
+std::vector<cv::Point3f> pattern_points(const PatternSpec& pattern) {
+  return pattern.charuco     ? hw::charuco_points(pattern.coded)
+         : pattern.aprilgrid ? hw::aprilgrid_points(pattern.tags)
+         : pattern.apriltag  ? hw::apriltag_points(pattern.tag)
+         : pattern.circles   ? hw::circle_grid_points(pattern.grid)
+                             : hw::chessboard_points(pattern.board);
+}
+
 std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& session_dir, bool recalibrate, bool quiet) {
   const PatternSpec pattern = pattern_of(s);
-  const hw::ChessboardSpec& spec = pattern.board;
   const std::size_t n = s.frames.size();
   std::vector<FrameDetectionInfo> info(n);
   std::vector<PatternDetection> found(n);
   const bool have_k = s.camera && s.camera->K[0] > 0 && s.camera->K[4] > 0;
-  if ((!have_k || recalibrate) && (pattern.apriltag || pattern.partial_views() || pattern.circles)) {
-    throw Failure(exit_bad_input, fmt::format("{} target needs the session's camera intrinsics (camera.K); "
-                                              "intrinsic calibration (--calibrate-intrinsics) needs a chessboard",
-                                              pattern.apriltag    ? "an AprilTag"
-                                              : pattern.charuco   ? "a ChArUco"
-                                              : pattern.aprilgrid ? "an AprilGrid"
-                                                                  : "a circle grid"));
+  if ((!have_k || recalibrate) && pattern.apriltag) {
+    throw Failure(exit_bad_input,
+                  "an AprilTag target needs the session's camera intrinsics (camera.K): a single tag's 4 corners "
+                  "cannot calibrate a lens (--calibrate-intrinsics needs a board or a grid)");
   }
   const std::optional<hw::Intrinsics> given = have_k ? std::optional(intrinsics_of(*s.camera)) : std::nullopt;
   cv::Size size(0, 0);
   ProgressPrinter progress("hec detect");
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!quiet) progress("corners", static_cast<double>(i) / static_cast<double>(n));
-    SessionFrame& f = s.frames[i];
-    if (!f.image) {
-      info[i].reason = "frame has no image";
-      continue;
+  const auto detect_all = [&](const hw::Intrinsics* intrinsics, const char* stage) {
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!quiet) progress(stage, static_cast<double>(i) / static_cast<double>(n));
+      SessionFrame& f = s.frames[i];
+      info[i] = {};
+      found[i] = {};
+      if (!f.image) {
+        info[i].reason = "frame has no image";
+        continue;
+      }
+      const fs::path path = session_dir / *f.image;
+      const cv::Mat img = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
+      if (img.empty()) {
+        info[i].reason = fmt::format("cannot read image {}", path.string());
+        continue;
+      }
+      if (size.width == 0) size = img.size();
+      if (img.size() != size) {
+        info[i].reason = fmt::format("image {} is {}x{}, others are {}x{}", path.string(), img.cols, img.rows,
+                                     size.width, size.height);
+        continue;
+      }
+      found[i] = detect_pattern(img, pattern, intrinsics);
+      if (!found[i].found()) info[i].reason = found[i].reason;
     }
-    const fs::path path = session_dir / *f.image;
-    const cv::Mat img = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
-    if (img.empty()) {
-      info[i].reason = fmt::format("cannot read image {}", path.string());
-      continue;
-    }
-    if (size.width == 0) size = img.size();
-    if (img.size() != size) {
-      info[i].reason = fmt::format("image {} is {}x{}, others are {}x{}", path.string(), img.cols, img.rows, size.width,
-                                   size.height);
-      continue;
-    }
-    found[i] = detect_pattern(img, pattern, given ? &*given : nullptr);
-    if (!found[i].found()) info[i].reason = found[i].reason;
-  }
+  };
+  detect_all(given ? &*given : nullptr, "corners");
   if (!have_k || recalibrate) {
-    std::vector<std::vector<cv::Point2f>> sets;
-    for (const auto& d : found) {
-      if (d.corners.found()) sets.push_back(d.corners.corners);
-    }
-    if (sets.size() < 3) {
-      throw Failure(
-          exit_cannot_calibrate,
-          fmt::format("intrinsic calibration needs the pattern in at least 3 images, found in {}", sets.size()));
-    }
-    hw::Intrinsics in;
-    const double rms = hw::calibrate_intrinsics(sets, spec, size, in);
-    s.camera = camera_info_of(in);
-    if (!quiet) {
-      fmt::print(stderr,
-                 "hec detect: intrinsics from {} images: fx {:.2f} fy {:.2f} cx {:.2f} cy {:.2f}, rms {:.3f} px\n",
-                 sets.size(), in.K(0, 0), in.K(1, 1), in.K(0, 2), in.K(1, 2), rms);
+    // calibrateCamera on every view found: a whole board's points, or a coded board's corners by
+    // their numbers (any part of it).
+    const std::vector<cv::Point3f> points = pattern_points(pattern);
+    const auto calibrate = [&](const char* pass) {
+      std::vector<std::vector<cv::Point3f>> object_sets;
+      std::vector<std::vector<cv::Point2f>> image_sets;
+      for (const auto& d : found) {
+        if (d.coded.found()) {
+          std::vector<cv::Point3f> seen;
+          for (const int id : d.coded.ids) seen.push_back(points[std::size_t(id)]);
+          object_sets.push_back(std::move(seen));
+          image_sets.push_back(d.coded.corners);
+        } else if (d.corners.found()) {
+          object_sets.push_back(points);
+          image_sets.push_back(d.corners.corners);
+        }
+      }
+      if (image_sets.size() < 3) {
+        throw Failure(exit_cannot_calibrate,
+                      fmt::format("intrinsic calibration needs the pattern in at least 3 images, found in {}",
+                                  image_sets.size()));
+      }
+      hw::Intrinsics in;
+      const double rms = hw::calibrate_intrinsics(object_sets, image_sets, size, in);
+      s.camera = camera_info_of(in);
+      if (!quiet) {
+        fmt::print(stderr,
+                   "hec detect: intrinsics from {} images{}: fx {:.2f} fy {:.2f} cx {:.2f} cy {:.2f}, rms {:.3f} px\n",
+                   image_sets.size(), pass, in.K(0, 0), in.K(1, 1), in.K(0, 2), in.K(1, 2), rms);
+      }
+      return in;
+    };
+    const hw::Intrinsics first = calibrate("");
+    if (pattern.partial_views()) {
+      // A coded board's detector uses the intrinsics (markers matched to the board with them, an
+      // AprilGrid found in the undistorted image): found again with the first estimate, and the
+      // lens calibrated again on those corners.
+      detect_all(&first, "corners with the estimated lens");
+      calibrate(" (corners found again with the first estimate)");
     }
   }
   const hw::Intrinsics intr = intrinsics_of(*s.camera);
@@ -216,7 +250,7 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
   // A chessboard's frame (or a symmetric circle grid's) can flip by 180 degrees between images; a
   // tag's or marker's id, a marked origin or an asymmetric layout fixes it.
   if (pattern.ambiguous()) {
-    for (std::size_t k : hw::orient_by_motion(cams, hands, s.setup == Setup::eye_in_hand, spec)) {
+    for (std::size_t k : hw::orient_by_motion(cams, hands, s.setup == Setup::eye_in_hand, pattern.board)) {
       info[k].flipped_by_motion = true;
     }
   }

@@ -416,10 +416,10 @@ void run(const RecordArgs& a) {
   }
   const PatternSpec pattern = pattern_of(s);
   const bool chessboard = !pattern.apriltag && !pattern.partial_views() && !pattern.circles;
-  if (!chessboard && !sim_camera && !s.camera)
-    throw Failure(exit_usage, fmt::format("target type \"{}\" is found with the camera's intrinsics: give "
-                                          "--camera-info FILE (a chessboard's are estimated from the recording)",
-                                          s.target->type));
+  if (pattern.apriltag && !sim_camera && !s.camera)
+    throw Failure(exit_usage,
+                  "a single AprilTag is posed with the camera's intrinsics: give --camera-info FILE (a "
+                  "board's or a grid's are estimated from the recording)");
   if (sim_camera && !chessboard && !pattern.partial_views())
     throw Failure(exit_usage, fmt::format("the synthetic camera renders chessboards, ChArUco boards and AprilGrids, "
                                           "not target type \"{}\"",
@@ -745,8 +745,8 @@ void add_record_command(CLI::App& app) {
                 "a ChArUco board, which counts where it is partly in view")
       ->type_name("JSON|@FILE");
   c->add_option("--camera-info", args->camera_info,
-                "The camera's intrinsics (ROS camera_info YAML or OpenCV FileStorage), for a new recording: needed to "
-                "find a coded target or a circle grid");
+                "The camera's intrinsics (ROS camera_info YAML or OpenCV FileStorage), for a new recording; without "
+                "them they are estimated from the images when the recording ends (a single AprilTag needs them)");
   c->add_option("--seed", args->sim.seed,
                 "Seed of the synthetic camera's noise (and, with --simulate, of the simulated robot)")
       ->capture_default_str();

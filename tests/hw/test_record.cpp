@@ -81,6 +81,41 @@ Calibrated calibrate_recording(const fs::path& dir) {
   c.translation_error = (vec(truth["t"]) - vec((*r)["hand_T_camera"]["t"])).norm();
   return c;
 }
+/// `hec detect` on the recording with its camera, corners and poses removed: the intrinsics it
+/// estimates from the images (every view of the board, partial ones too) against the synthetic
+/// camera's, which the recorder stored; and the frames posed again.
+void check_intrinsics_from_images(const fs::path& dir) {
+  auto s = try_read(dir / "rec" / "session.json");
+  REQUIRE(s);
+  const nlohmann::json truth = (*s)["camera"];
+  s->erase("camera");
+  for (auto& f : (*s)["frames"]) {
+    f.erase("corners");
+    f.erase("corner_ids");
+    f["camera_T_target"] = nullptr;
+  }
+  const fs::path bare = dir / "rec" / "without-camera.json", detected = dir / "rec" / "detected.json";
+  std::ofstream(bare) << s->dump();
+  const int rc = std::system(fmt::format("'{}' detect '{}' -o '{}' > '{}' 2>&1", hec_bin, bare.string(),
+                                         detected.string(), (dir / "detect.log").string())
+                                 .c_str());
+  REQUIRE_MESSAGE(rc == 0, hec::testing::slurp(dir / "detect.log"));
+  const auto d = try_read(detected);
+  REQUIRE(d);
+  const auto& K = (*d)["camera"]["K"];
+  MESSAGE("intrinsics from the images: fx " << K[0] << " fy " << K[4] << " cx " << K[2] << " cy " << K[5] << " k1 "
+                                            << (*d)["camera"]["distortion"][0]);
+  CHECK(K[0].get<double>() == doctest::Approx(truth["K"][0].get<double>()).epsilon(0.01));
+  CHECK(K[4].get<double>() == doctest::Approx(truth["K"][4].get<double>()).epsilon(0.01));
+  CHECK(std::abs(K[2].get<double>() - truth["K"][2].get<double>()) < 3);
+  CHECK(std::abs(K[5].get<double>() - truth["K"][5].get<double>()) < 3);
+  CHECK(std::abs((*d)["camera"]["distortion"][0].get<double>() - truth["distortion"][0].get<double>()) < 0.03);
+  int posed = 0, before = 0;
+  for (const auto& f : (*d)["frames"]) posed += f["camera_T_target"].is_null() ? 0 : 1;
+  for (const auto& f : (*try_read(dir / "rec" / "session.json"))["frames"])
+    before += f["camera_T_target"].is_null() ? 0 : 1;
+  CHECK(posed >= before - 2);
+}
 }  // namespace
 
 TEST_CASE("recorder killed mid-session keeps every finished frame and resumes") {
@@ -170,6 +205,7 @@ TEST_CASE("sim-robot -> record -> calibrate lands within 0.2 degrees and 1 mm of
   CHECK(c.rotation_error_deg < 0.2);
   CHECK(c.translation_error < 1.0);
   check_stored_corners(c.session);
+  check_intrinsics_from_images(dir);
 }
 
 TEST_CASE("the synthetic camera renders the simulator's world, whatever the recorder's seed") {
@@ -339,6 +375,30 @@ TEST_CASE("ChArUco board larger than the view: hec record --target keeps the fra
   const auto r = try_read(image);
   REQUIRE(r);
   CHECK((*r)["criterion"] == "image");
+  // Without intrinsics, `hec detect` estimates them from the partial views.
+  check_intrinsics_from_images(coded_dir);
+  {
+    // And so does the recorder with a camera that has none (here a folder of those images): its
+    // last pass estimates them and poses the board.
+    const fs::path live = fresh_dir("charuco-live"), link = live / "robot";
+    const pid_t robot = start_sim_robot(link, {"--seed", "5", "--period", "0.05"}, live / "robot.log");
+    REQUIRE(fs::is_symlink(link));
+    const int recorded = wait_for(
+        spawn({hec_bin, "record", "--robot", link.string(), "--camera", (coded_dir / "rec" / "frames").string(),
+               "--frames", "12", "--interval", "0.1", "--target", charuco, "-o", (live / "rec").string()},
+              (live / "record.log").string()));
+    ::kill(robot, SIGTERM);
+    wait_for(robot);
+    REQUIRE_MESSAGE(recorded == 0, hec::testing::slurp(live / "record.log"));
+    const auto s = try_read(live / "rec" / "session.json");
+    REQUIRE(s);
+    REQUIRE(s->contains("camera"));
+    CHECK((*s)["camera"]["K"][0].get<double>() ==
+          doctest::Approx(c.session["camera"]["K"][0].get<double>()).epsilon(0.01));
+    int posed = 0;
+    for (const auto& f : (*s)["frames"]) posed += f["camera_T_target"].is_null() ? 0 : 1;
+    CHECK(posed >= 8);
+  }
 
   // Bad targets for the recorder: named, nothing recorded.
   const fs::path bad = fresh_dir("charuco-bad");
@@ -385,4 +445,5 @@ TEST_CASE("AprilGrid larger than the view: hec record --target records Kalibr's 
   CHECK(c.rotation_error_deg < 0.2);
   CHECK(c.translation_error < 1.0);
   check_stored_corners(c.session);
+  check_intrinsics_from_images(dir);
 }

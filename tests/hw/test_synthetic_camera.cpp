@@ -249,3 +249,61 @@ TEST_CASE("calibrateCamera on rendered boards recovers intrinsics and distortion
   CHECK(std::abs(est.K(1, 2) - truth.K(1, 2)) < 3);
   CHECK(std::abs(est.distortion[0] - truth.distortion[0]) < 0.03);
 }
+
+TEST_CASE("calibrateCamera from coded boards seen only in part recovers intrinsics and distortion" *
+          doctest::test_suite("study")) {
+  // Boards larger than the view, every image a partial view, corners found as `hec detect` finds
+  // them without intrinsics (then again with the first estimate), each image's corners with the
+  // board points their numbers name.
+  const Intrinsics truth = default_sim_intrinsics();
+  const CharucoSpec board{12, 9, 20.0, 15.0, "DICT_5X5_250"};  // 240 x 180 mm
+  const AprilGridSpec grid{7, 6, 24.0, 0.3, "tag36h11"};       // 212 x 181 mm
+  for (const bool coded_grid : {false, true}) {
+    CAPTURE(coded_grid);
+    SyntheticCamera cam(truth, coded_grid ? aprilgrid_texture(grid) : charuco_texture(board), RenderOptions{}, 9);
+    const std::vector<cv::Point3f> points = coded_grid ? aprilgrid_points(grid) : charuco_points(board);
+    const Eigen::Vector3d centre = coded_grid ? Eigen::Vector3d(106, 90, 0) : Eigen::Vector3d(120, 90, 0);
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> a(-0.5, 0.5);
+    std::vector<cv::Mat> images;
+    for (int k = 0; k < 14; ++k) {
+      // 110-150 mm away: the 640 x 480 view spans about half the board.
+      const Eigen::Matrix4d R0 = pose(0.9 * a(rng), 0.9 * a(rng), 2 * a(rng), 0, 0, 0) *
+                                 (coded_grid ? pose(3.14159265358979, 0, 0, 0, 0, 0) : Eigen::Matrix4d::Identity());
+      Eigen::Matrix4d T = R0;
+      T.topRightCorner<3, 1>() =
+          Eigen::Vector3d(50 * a(rng), 40 * a(rng), 130 + 40 * a(rng)) - R0.topLeftCorner<3, 3>() * centre;
+      images.push_back(cam.render(T));
+    }
+    const auto calibrate = [&](const Intrinsics* lens, Intrinsics& out, int& partial) {
+      std::vector<std::vector<cv::Point3f>> object_sets;
+      std::vector<std::vector<cv::Point2f>> image_sets;
+      partial = 0;
+      for (const cv::Mat& img : images) {
+        const CharucoDetection d = coded_grid ? detect_aprilgrid(img, grid, lens) : detect_charuco(img, board, lens);
+        if (!d.found()) continue;
+        partial += d.ids.size() < points.size() ? 1 : 0;
+        std::vector<cv::Point3f> seen;
+        for (const int id : d.ids) seen.push_back(points[std::size_t(id)]);
+        object_sets.push_back(seen);
+        image_sets.push_back(d.corners);
+      }
+      REQUIRE(image_sets.size() >= 10);
+      return calibrate_intrinsics(object_sets, image_sets, {640, 480}, out);
+    };
+    Intrinsics first, est;
+    int partial = 0;
+    calibrate(nullptr, first, partial);
+    const double rms = calibrate(&first, est, partial);
+    MESSAGE(std::string(coded_grid ? "AprilGrid" : "ChArUco")
+            << ": " << partial << " partial views; fx " << est.K(0, 0) << " fy " << est.K(1, 1) << " cx " << est.K(0, 2)
+            << " cy " << est.K(1, 2) << " k1 " << est.distortion[0] << ", rms " << rms << " px");
+    CHECK(partial >= 10);
+    CHECK(rms < 0.4);
+    CHECK(est.K(0, 0) == doctest::Approx(truth.K(0, 0)).epsilon(0.01));
+    CHECK(est.K(1, 1) == doctest::Approx(truth.K(1, 1)).epsilon(0.01));
+    CHECK(std::abs(est.K(0, 2) - truth.K(0, 2)) < 3);
+    CHECK(std::abs(est.K(1, 2) - truth.K(1, 2)) < 3);
+    CHECK(std::abs(est.distortion[0] - truth.distortion[0]) < 0.03);
+  }
+}
