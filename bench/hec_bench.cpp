@@ -45,6 +45,7 @@
 #include "stats.hpp"
 #include "image_study.hpp"
 #include "remount_study.hpp"
+#include "target_study.hpp"
 #include "stream_study.hpp"
 
 import hec;
@@ -644,6 +645,20 @@ int run_remount_only(const Options& opt) {
   return write_study(opt, "Re-mount study (hec_bench --study remount)", r.targets, r.markdown, t0);
 }
 
+bench::TargetStudyOptions target_options(const Options& opt) {
+  bench::TargetStudyOptions t;
+  t.seeds = opt.quick ? 1 : 20;
+  t.cli = opt.cli;
+  t.work = (fs::path(opt.data_dir) / "work" / "targets").string();
+  return t;
+}
+
+int run_targets_only(const Options& opt) {
+  const double t0 = now_s();
+  const auto r = bench::run_target_study(target_options(opt));
+  return write_study(opt, "Target study (hec_bench --study targets)", r.targets, r.markdown, t0);
+}
+
 int run_guidance_only(const Options& opt) {
   const double t0 = now_s();
   const auto r = bench::run_guidance_study(guidance_options(opt));
@@ -1148,7 +1163,7 @@ std::string benchmarks_markdown(const Options& opt, double wall_s, const std::ve
                                 const AccuracyStudy& acc, const SpeedStudy& sp, const SelectionStudy& sel,
                                 const bench::GuidanceStudyResult& guidance, const bench::StreamStudyResult& streams,
                                 const bench::ImageStudyResult& images, const bench::RemountStudyResult& remount,
-                                bool plotted) {
+                                const bench::TargetStudyResult& coded, bool plotted) {
   const auto& rows = acc.rows;
   const auto& results = acc.results;
   const auto& reals = acc.reals;
@@ -1321,6 +1336,7 @@ std::string benchmarks_markdown(const Options& opt, double wall_s, const std::ve
   w(streams.markdown);
   w(images.markdown);
   w("\n" + remount.markdown);
+  w("\n" + coded.markdown);
   if (!plotted) w("\n(gnuplot was not available in this run: the plots are from an earlier run.)\n");
   return md;
 }
@@ -1355,8 +1371,12 @@ int run_all(const Options& opt) {
   const bench::RemountStudyResult remount = bench::run_remount_study(remount_options(opt));
   auto targets = all_targets(acc, sp, sel, guidance, streams, images);
   targets.insert(targets.end(), remount.targets.begin(), remount.targets.end());
+  fmt::print("target study\n");
+  std::fflush(stdout);
+  const bench::TargetStudyResult coded = bench::run_target_study(target_options(opt));
+  targets.insert(targets.end(), coded.targets.begin(), coded.targets.end());
   std::ofstream(opt.out_md) << benchmarks_markdown(opt, now_s() - t_start, targets, acc, sp, sel, guidance, streams,
-                                                   images, remount, plotted);
+                                                   images, remount, coded, plotted);
   fmt::print("wrote {} and plots in {} ({:.0f} s)\n", opt.out_md, opt.plots_dir, now_s() - t_start);
   return 0;
 }
@@ -1391,8 +1411,8 @@ int main(int argc, char** argv) {
   app.add_option("--image-seeds", opt.image_seeds, "Simulated recordings per case of the image study (default 40)")
       ->check(CLI::Range(1, 100));
   app.add_option("--sizes", opt.sizes, "Frame counts of the speed study")->check(CLI::Range(10, 10000));
-  app.add_option("--study", opt.study, "all | guidance | stream | image | remount (only that study)")
-      ->check(CLI::IsMember({"all", "guidance", "stream", "image", "remount"}))
+  app.add_option("--study", opt.study, "all | guidance | stream | image | remount | targets (only that study)")
+      ->check(CLI::IsMember({"all", "guidance", "stream", "image", "remount", "targets"}))
       ->capture_default_str();
   app.add_option("--probe", probe, "Internal: one measurement in this child process")->expected(1, 4);
   try {
@@ -1430,6 +1450,7 @@ int main(int argc, char** argv) {
            : opt.study == "stream"  ? run_stream_only(opt)
            : opt.study == "image"   ? run_image_only(opt)
            : opt.study == "remount" ? run_remount_only(opt)
+           : opt.study == "targets" ? run_targets_only(opt)
                                     : run_all(opt);
   } catch (const std::exception& e) {
     fmt::print(stderr, "hec_bench: {}\n", e.what());
