@@ -89,7 +89,7 @@ bench-ci: build
 # committed seeds; the corpus it grows stays in build-asan/fuzz/corpus/, crash inputs in
 # build-asan/fuzz/crashes/ (add them to tests/fuzz/corpus/<target>/ with a regression test).
 # fuzz-ci: 30 s per target from a fixed libFuzzer seed (FUZZ_SEED=0 means a random one).
-FUZZ_TARGETS := session visp moveit csv tum camera_info aesop calibrate
+FUZZ_TARGETS := session visp moveit csv tum camera_info target aesop calibrate
 FUZZ_SECONDS ?= 85
 FUZZ_SEED ?= 0
 fuzz-build: setup

@@ -421,6 +421,9 @@ TargetInfo target_description(const std::string& text, const std::string& length
   } catch (const SessionError& e) {
     throw Failure(exit_usage, where + ": " + e.what());
   }
+  if (s.target && (s.target->type == "chessboard" || s.target->type == "apriltag") && !(s.target->square > 0))
+    throw Failure(exit_usage, where + ": target.square: missing (the side of a " +
+                                  (s.target->type == "apriltag" ? "tag" : "square") + ", " + length_unit + ")");
   if (!s.target || target_point_count(*s.target) == 0)
     throw Failure(exit_usage, where + ": type \"" + (s.target ? s.target->type : std::string()) +
                                   "\" describes no points (chessboard, charuco, aprilgrid, circles or apriltag)");

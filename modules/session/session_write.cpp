@@ -41,7 +41,7 @@ std::string to_json(const Session& s) {
     t["type"] = s.target->type;
     t["cols"] = s.target->cols;
     t["rows"] = s.target->rows;
-    t["square"] = s.target->square;
+    if (s.target->square > 0) t["square"] = s.target->square;  // (0: not given, which the reader takes)
     if (s.target->type == "circles") {
       t.erase("square");
       t["spacing"] = s.target->spacing;

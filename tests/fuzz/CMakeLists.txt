@@ -31,5 +31,6 @@ hec_fuzz_target(moveit fuzz_importers.cpp LIBS hec_cli DEFINES HEC_FUZZ_FORMAT=2
 hec_fuzz_target(csv fuzz_importers.cpp LIBS hec_cli DEFINES HEC_FUZZ_FORMAT=3)
 hec_fuzz_target(tum fuzz_importers.cpp LIBS hec_cli DEFINES HEC_FUZZ_FORMAT=4)
 hec_fuzz_target(camera_info fuzz_importers.cpp LIBS hec_cli DEFINES HEC_FUZZ_FORMAT=5)
+hec_fuzz_target(target fuzz_importers.cpp LIBS hec_cli DEFINES HEC_FUZZ_FORMAT=6)
 hec_fuzz_target(aesop fuzz_aesop.cpp LIBS hec_hw)
 hec_fuzz_target(calibrate fuzz_calibrate.cpp)

@@ -1,7 +1,7 @@
 // Fuzz targets for the importers of native/importers.hpp (one executable per format, chosen by
-// HEC_FUZZ_FORMAT at compile time). The input is cut at NUL bytes into the files the importer
-// reads (written to a private scratch folder). Only hec::cli::Failure may leave an importer, and
-// every session it returns must pass through the session writer and reader.
+// HEC_FUZZ_FORMAT at compile time; 6 is the `--target` text of hec record and hec import). The input is cut at NUL
+// bytes into the files the importer reads (written to a private scratch folder). Only hec::cli::Failure may leave an
+// importer, and every session it returns must pass through the session writer and reader.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -35,6 +35,18 @@ hec::Session run(const std::vector<std::string>& parts, const hec::cli::ImportOp
   s.frames.push_back({});
   s.frames[0].base_T_hand = hec::Pose::identity();
   s.camera = hec::cli::read_camera_info((dir / "camera.yaml").string());
+  (void)o;
+  return s;
+#elif HEC_FUZZ_FORMAT == 6  // target: `--target` text[, NUL, a file's body for "@FILE"[, NUL, the unit as a byte]]
+  const bool from_file = parts.size() > 1 && !parts[1].empty();
+  if (from_file) hec::fuzz::write_file(dir / "target.json", parts[1]);
+  const std::string unit = parts.size() > 2 && !parts[2].empty() && (parts[2][0] & 1) ? "m" : "mm";
+  hec::Session s;
+  s.length_unit = unit;
+  s.frames.push_back({});
+  s.frames[0].base_T_hand = hec::Pose::identity();
+  s.target = hec::cli::target_description(from_file ? "@" + (dir / "target.json").string() : parts[0], unit);
+  if (hec::target_point_count(*s.target) == 0) __builtin_trap();  // a target it accepts has points
   (void)o;
   return s;
 #else  // csv (3) and tum (4): hand file, NUL, camera file[, NUL, the rotation convention and pairing as two bytes]

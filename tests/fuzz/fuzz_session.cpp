@@ -16,8 +16,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     const hec::Session s = hec::parse_session(text);
     const std::string again = hec::to_json(s);
-    const hec::Session s2 = hec::parse_session(again);  // must accept its own output
-    if (hec::to_json(s2) != again) std::abort();        // and be stable
+    hec::Session s2;
+    try {
+      s2 = hec::parse_session(again);  // must accept its own output
+    } catch (const hec::SessionError&) {
+      std::abort();
+    }
+    if (hec::to_json(s2) != again) std::abort();  // and be stable
     (void)hec::observations(s);
   } catch (const hec::SessionError&) {
   }
