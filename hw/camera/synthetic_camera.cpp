@@ -26,9 +26,9 @@ BoardTexture charuco_texture(const CharucoSpec& spec, int pixels_per_square) {
 }
 
 BoardTexture aprilgrid_texture(const AprilGridSpec& spec, int pixels_per_tag) {
-  // A whole number of pixels per bit (8 bits across a 36h11 tag with its border, 7 for 25h9, 6
-  // for 16h5), and the gap as near a whole number of pixels as a few sizes allow.
-  const int bits = spec.family == "tag16h5" ? 6 : spec.family == "tag25h9" ? 7 : 8;
+  // A whole number of pixels per bit (10 bits across a 36h11 tag with Kalibr's border), and the
+  // gap as near a whole number of pixels as a few sizes allow.
+  const int bits = aprilgrid_tag_bits(spec);
   int best = std::max(bits, pixels_per_tag / bits * bits);
   double best_off = 1;
   for (int p = best; p <= 4 * best; p += bits) {
@@ -39,6 +39,8 @@ BoardTexture aprilgrid_texture(const AprilGridSpec& spec, int pixels_per_tag) {
   BoardTexture t;
   t.image = draw_aprilgrid(spec, best);
   t.unit_per_pixel = spec.tag / best;
+  t.x0 = t.y0 =
+      -static_cast<double>(std::lround(spec.spacing * best)) * t.unit_per_pixel;  // (the drawing's border of one gap)
   t.margin = spec.tag;
   t.y_up = true;
   return t;

@@ -22,8 +22,16 @@ struct AprilGridSpec {
   std::string family = "tag36h11";
 };
 
-/// The grid as printed, upright (tag 0 at the bottom left): `pixels_per_tag` a multiple of the
-/// tag's bits; white between the tags. Empty for an unknown family.
+/// The bits across one of the grid's tags: its code's and Kalibr's black border of 2 bits on
+/// either side (10 for tag36h11).
+int aprilgrid_tag_bits(const AprilGridSpec& spec);
+
+/// The grid as Kalibr prints it (kalibr_create_target_pdf), upright (tag 0 at the bottom left):
+/// each tag's code turned by 180 degrees inside a black border of 2 bits, a black square of the
+/// gap's side at every tag corner; `pixels_per_tag` a multiple of aprilgrid_tag_bits(); white
+/// between the tags and a white border of one gap (round(spacing * pixels_per_tag)) around the
+/// grid, so that the grid's origin is that many pixels in from the image's bottom left. Empty for
+/// an unknown family.
 cv::Mat draw_aprilgrid(const AprilGridSpec& spec, int pixels_per_tag);
 
 /// The grid's tag corners in the target frame, by corner number.

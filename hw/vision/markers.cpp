@@ -26,7 +26,7 @@ void detect_apriltag_markers(const cv::Mat& gray, const cv::Ptr<cv::aruco::Dicti
   cv::aruco::detectMarkers(gray, dictionary, corners, ids, params);
   // The AprilTag library puts pixel centres at half-integers (its maintainers' answer in
   // AprilRobotics/apriltag#121), OpenCV at integers: on rendered tags its corners are 0.45 px off
-  // along each axis on average, single tags and grids alike (tests/hw/test_synthetic_camera.cpp).
+  // along each axis on average (tests/hw/test_synthetic_camera.cpp).
   for (auto& marker : corners)
     for (auto& c : marker) c -= cv::Point2f(0.5f, 0.5f);
 }

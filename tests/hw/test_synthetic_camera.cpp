@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <opencv2/aruco.hpp>
 #include <opencv2/calib3d.hpp>
 #include <random>
 #include <utility>
@@ -157,9 +158,10 @@ TEST_CASE(
     }
     const auto [rms, worst] = corner_errors(d, points, T, cam.intrinsics());
     MESSAGE("frame " << k << ": " << d.ids.size() << " corners, RMS " << rms << " px, worst " << worst << " px");
-    // (Tags of 4 px per bit seen at a slant: up to 0.32 px RMS; larger ones about 0.1 px.)
-    CHECK(rms < 0.4);
-    CHECK(worst < 1.0);
+    // (Kalibr's corner squares make every corner a saddle: 0.05-0.14 px RMS, at most 0.32 px for
+    // tags of 3 px per bit seen at a slant.)
+    CHECK(rms < 0.25);
+    CHECK(worst < 0.6);
     const TargetPose p = solve_aprilgrid_pose(d, spec, cam.intrinsics());
     REQUIRE(p.camera_T_target);
     CHECK(rot_deg(*p.camera_T_target, T) < 0.3);  // never flipped: the tags' ids fix the frame
@@ -175,11 +177,16 @@ TEST_CASE(
 }
 
 TEST_CASE("rendered single AprilTag: its corners where the tag's are, no half-pixel offset, the pose recovered") {
-  // One tag of 36h11 (id 0) as a 1 x 1 AprilGrid prints it: its bottom-left corner at the grid's
-  // origin, so the tag's own frame (origin at its centre) is the grid's moved by half a side.
-  const AprilGridSpec grid{1, 1, 24.0, 0.3, "tag36h11"};  // mm
+  // One tag of 36h11 (id 0) as the AprilTag library prints it (a black border of one bit), 80
+  // px across, its centre at the target frame's origin, y up the tag.
   const AprilTagSpec tag{24.0, 0};
-  SyntheticCamera cam(default_sim_intrinsics(), aprilgrid_texture(grid));
+  BoardTexture texture;
+  cv::aruco::drawMarker(cv::aruco::getPredefinedDictionary(cv::aruco::DICT_APRILTAG_36h11), 0, 80, texture.image, 1);
+  texture.unit_per_pixel = tag.size / 80;
+  texture.x0 = texture.y0 = -tag.size / 2;
+  texture.margin = tag.size / 2;
+  texture.y_up = true;
+  SyntheticCamera cam(default_sim_intrinsics(), texture);
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> a(-0.35, 0.35);
   const std::vector<cv::Point3f> points = apriltag_points(tag);
@@ -190,8 +197,7 @@ TEST_CASE("rendered single AprilTag: its corners where the tag's are, no half-pi
     // Seen from the front (the tag's z towards the camera), 90-130 mm away, a little off-axis.
     const Eigen::Matrix4d camera_T_tag = pose(a(rng), a(rng), a(rng) * 2, 20 * a(rng), 20 * a(rng), 110 + 40 * a(rng)) *
                                          pose(3.14159265358979, 0, 0, 0, 0, 0);
-    const Eigen::Matrix4d camera_T_grid = camera_T_tag * pose(0, 0, 0, -12.0, -12.0, 0);
-    const CornerDetection d = detect_apriltag(cam.render(camera_T_grid), tag);
+    const CornerDetection d = detect_apriltag(cam.render(camera_T_tag), tag);
     CAPTURE(k);
     REQUIRE_MESSAGE(d.found(), d.reason);
     REQUIRE(d.corners.size() == 4);

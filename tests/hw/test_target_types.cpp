@@ -3,10 +3,12 @@
 // tests/data/ros-industrial-charuco/PROVENANCE.md), the session's corner_ids, and `hec calibrate`
 // judged by predicting each frame's corners from its robot pose when it is left out, against
 // OpenCV's five methods on the same detections. The ROS-Industrial modified circle grid (a camera
-// on the wrist): every frame found, numbered from its larger dot.
+// on the wrist): every frame found, numbered from its larger dot. Kalibr's AprilGrid on a real
+// stereo pair (EuRoC): the two cameras' poses of the grid against the published stereo extrinsics.
 #include <doctest/doctest.h>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
@@ -21,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "hw/vision/aprilgrid.hpp"
 #include "hw/vision/charuco.hpp"
 #include "support/files.hpp"
 #include "support/synthetic.hpp"
@@ -315,4 +318,54 @@ TEST_CASE(
   CHECK(r.image->hand_choice->exact_px < r.image->hand_choice->corrections_px);
   CHECK(r.image->robot_accuracy.rotation_deg == 0);
   CHECK(r.image->hand_choice->frames == 15);
+}
+
+TEST_CASE(
+    "AprilGrid on real images: Kalibr's numbering and orientation agree with EuRoC's published stereo extrinsics") {
+  // One instant of EuRoC's stereo pair (tests/data/euroc-aprilgrid/PROVENANCE.md). If the corner
+  // numbering or a tag's corner order were wrong, PnP would leave pixels of residual, and the two
+  // cameras' poses of the grid would not compose into the 11 cm baseline the data set publishes.
+  const std::string dir = std::string(HEC_SOURCE_DIR) + "/tests/data/euroc-aprilgrid/";
+  const hw::AprilGridSpec grid{6, 6, 0.088, 0.3, "tag36h11"};
+  const auto camera = [](double fx, double fy, double cx, double cy, std::vector<double> distortion) {
+    hw::Intrinsics in;
+    in.width = 752;
+    in.height = 480;
+    in.K = cv::Matx33d(fx, 0, cx, 0, fy, cy, 0, 0, 1);
+    in.distortion = std::move(distortion);
+    return in;
+  };
+  const hw::Intrinsics cam0 =
+      camera(458.654, 457.296, 367.215, 248.375, {-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05});
+  const hw::Intrinsics cam1 =
+      camera(457.587, 456.134, 379.999, 255.238, {-0.28368365, 0.07451284, -0.00010473, -3.555e-05});
+  Eigen::Matrix4d cam_T_grid[2];
+  for (int c = 0; c < 2; ++c) {
+    CAPTURE(c);
+    const cv::Mat image = cv::imread(dir + fmt::format("cam{}_1403709395937837056.png", c), cv::IMREAD_GRAYSCALE);
+    REQUIRE_FALSE(image.empty());
+    const hw::CharucoDetection d = hw::detect_aprilgrid(image, grid, c == 0 ? &cam0 : &cam1);
+    REQUIRE_MESSAGE(d.found(), d.reason);
+    const hw::TargetPose p = hw::solve_aprilgrid_pose(d, grid, c == 0 ? cam0 : cam1);
+    REQUIRE(p.camera_T_target);
+    MESSAGE("cam" << c << ": " << d.ids.size() << " of 144 corners, PnP residual " << p.reprojection_rms_px
+                  << " px RMS, grid " << p.camera_T_target->topRightCorner<3, 1>().norm() << " m away");
+    CHECK(d.ids.size() == 144);          // every tag (all 36 in both images)
+    CHECK(p.reprojection_rms_px < 0.3);  // (0.17 and 0.16 px)
+    cam_T_grid[c] = *p.camera_T_target;
+  }
+  // cam0_T_cam1 = cam0_T_grid grid_T_cam1, against the published one.
+  const Eigen::Matrix4d measured = cam_T_grid[0] * cam_T_grid[1].inverse();
+  Eigen::Matrix3d published_R;
+  published_R << 0.999997256478, -0.002317135723, -0.000343393121, 0.002312067192, 0.999898048507, -0.014090668453,
+      0.000376008102, 0.014089835847, 0.999900662638;
+  const Eigen::Vector3d published_t(0.110074137800, -0.000156612054, 0.000889382785);
+  const double rotation_deg =
+      Eigen::AngleAxisd(Eigen::Matrix3d(measured.topLeftCorner<3, 3>().transpose() * published_R)).angle() * 180 /
+      3.14159265358979323846;
+  const double translation_mm = (measured.topRightCorner<3, 1>() - published_t).norm() * 1000;
+  MESSAGE("cam0_T_cam1 from the grid's two poses: " << rotation_deg << " deg, " << translation_mm
+                                                    << " mm from the published extrinsics");
+  CHECK(rotation_deg < 0.5);
+  CHECK(translation_mm < 5.0);
 }
