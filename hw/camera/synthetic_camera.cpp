@@ -46,6 +46,34 @@ BoardTexture aprilgrid_texture(const AprilGridSpec& spec, int pixels_per_tag) {
   return t;
 }
 
+BoardTexture circle_grid_texture(const CircleGridSpec& spec, int pixels_per_spacing) {
+  const int P = pixels_per_spacing;
+  const std::vector<cv::Point3f> dots = circle_grid_points(spec);
+  double x_max = 0, y_max = 0;
+  for (const auto& d : dots) x_max = std::max(x_max, double(d.x)), y_max = std::max(y_max, double(d.y));
+  // One spacing of white beyond the outer dots' centres; texture pixel i spans [i, i + 1), so a
+  // dot centred at texture position c is drawn at c - 0.5 in OpenCV's pixel-centre convention.
+  const int W = static_cast<int>(std::lround(x_max / spec.spacing + 2)) * P,
+            H = static_cast<int>(std::lround(y_max / spec.spacing + 2)) * P;
+  cv::Mat image(H, W, CV_8U, cv::Scalar(255));
+  constexpr int shift = 4;  // sub-pixel bits of cv::circle
+  for (std::size_t k = 0; k < dots.size(); ++k) {
+    const double u = (dots[k].x / spec.spacing + 1) * P - 0.5, v = (dots[k].y / spec.spacing + 1) * P - 0.5;
+    const double radius = (spec.marked_origin && k == 0 ? 1.6 : 1.0) * 0.25 * P;
+    cv::circle(
+        image,
+        cv::Point(static_cast<int>(std::lround(u * (1 << shift))), static_cast<int>(std::lround(v * (1 << shift)))),
+        static_cast<int>(std::lround(radius * (1 << shift))), cv::Scalar(0), cv::FILLED, cv::LINE_AA, shift);
+  }
+  BoardTexture t;
+  t.image = image;
+  t.unit_per_pixel = spec.spacing / P;
+  t.x0 = t.y0 = -spec.spacing;
+  t.margin = spec.spacing;
+  t.y_up = false;
+  return t;
+}
+
 SyntheticCamera::SyntheticCamera(Intrinsics intrinsics, BoardTexture texture, RenderOptions options, std::uint64_t seed)
     : SyntheticCamera(std::move(intrinsics), ChessboardSpec{}, options, seed) {
   texture_ = std::move(texture);

@@ -12,6 +12,7 @@
 #include "hw/vision/aprilgrid.hpp"
 #include "hw/vision/charuco.hpp"
 #include "hw/vision/chessboard.hpp"
+#include "hw/vision/circles.hpp"
 
 namespace hec::hw {
 
@@ -41,6 +42,12 @@ BoardTexture charuco_texture(const CharucoSpec& spec, int pixels_per_square = 60
 /// target frame, with a white margin of one tag. `pixels_per_tag` is rounded to a whole number of
 /// pixels per bit and chosen so that the gaps between the tags are whole pixels too.
 BoardTexture aprilgrid_texture(const AprilGridSpec& spec, int pixels_per_tag = 80);
+
+/// A circle grid of `spec` (hw/vision/circles.hpp) as dark dots of half the spacing across on a
+/// white board (a marked origin's dot 1.6 times as wide), in its target frame, with a white margin
+/// of one spacing beyond the outer dots' centres; `pixels_per_spacing` texture pixels between
+/// neighbouring dots.
+BoardTexture circle_grid_texture(const CircleGridSpec& spec, int pixels_per_spacing = 60);
 
 /// Renders a board of `spec` with a one-square white margin at camera_T_target, or any board
 /// given as a texture.

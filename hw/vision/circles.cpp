@@ -86,16 +86,19 @@ CornerDetection detect_circle_grid(const cv::Mat& image, const CircleGridSpec& s
     std::vector<std::vector<cv::Point2f>> candidates{dots};
     for (int t = 1; t < turns; ++t)
       candidates.push_back(turned(candidates.back(), spec.cols, spec.rows, spec.cols == spec.rows));
+    // Each corner dot's size over its neighbour's along the row, so that the perspective, which
+    // makes the near corner's dots larger, cancels.
     std::vector<double> sizes;
-    for (const auto& c : candidates) sizes.push_back(size_at(c[0]));
+    for (const auto& c : candidates) sizes.push_back(size_at(c[0]) / std::max(1e-9, size_at(c[1])));
     const auto big = std::max_element(sizes.begin(), sizes.end());
     std::vector<double> others;
     for (auto it = sizes.begin(); it != sizes.end(); ++it)
       if (it != big) others.push_back(*it);
     const double other = *std::max_element(others.begin(), others.end());
     if (!(*big > 1.2 * other)) {
-      out.reason =
-          fmt::format("the grid's larger origin dot is not found (corner dots of {:.1f} and {:.1f} px)", *big, other);
+      out.reason = fmt::format(
+          "the grid's larger origin dot is not found (corner dots {:.2f} and {:.2f} times their neighbours)", *big,
+          other);
       return out;
     }
     dots = candidates[std::size_t(big - sizes.begin())];

@@ -415,15 +415,14 @@ void run(const RecordArgs& a) {
     return;
   }
   const PatternSpec pattern = pattern_of(s);
-  const bool chessboard = !pattern.apriltag && !pattern.partial_views() && !pattern.circles;
   if (pattern.apriltag && !sim_camera && !s.camera)
     throw Failure(exit_usage,
                   "a single AprilTag is posed with the camera's intrinsics: give --camera-info FILE (a "
                   "board's or a grid's are estimated from the recording)");
-  if (sim_camera && !chessboard && !pattern.partial_views())
-    throw Failure(exit_usage, fmt::format("the synthetic camera renders chessboards, ChArUco boards and AprilGrids, "
-                                          "not target type \"{}\"",
-                                          s.target->type));
+  if (sim_camera && pattern.apriltag)
+    throw Failure(exit_usage,
+                  "the synthetic camera renders chessboards, circle grids, ChArUco boards and AprilGrids, "
+                  "not a single AprilTag");
 
   // Guidance settings (all lengths of the recorder are in mm).
   CalibrationOptions cal;
@@ -489,12 +488,13 @@ void run(const RecordArgs& a) {
     }
     const std::uint64_t seed = a.sim.seed + 1000u * s.frames.size();
     hw::SyntheticCamera cam =
-        pattern.charuco ? hw::SyntheticCamera(hw::default_sim_intrinsics(), hw::charuco_texture(pattern.coded),
-                                              hw::RenderOptions{}, seed)
-        : pattern.aprilgrid
-            ? hw::SyntheticCamera(hw::default_sim_intrinsics(), hw::aprilgrid_texture(pattern.tags),
-                                  hw::RenderOptions{}, seed)
-            : hw::SyntheticCamera(hw::default_sim_intrinsics(), pattern.board, hw::RenderOptions{}, seed);
+        pattern.charuco     ? hw::SyntheticCamera(hw::default_sim_intrinsics(), hw::charuco_texture(pattern.coded),
+                                                  hw::RenderOptions{}, seed)
+        : pattern.aprilgrid ? hw::SyntheticCamera(hw::default_sim_intrinsics(), hw::aprilgrid_texture(pattern.tags),
+                                                  hw::RenderOptions{}, seed)
+        : pattern.circles   ? hw::SyntheticCamera(hw::default_sim_intrinsics(), hw::circle_grid_texture(pattern.grid),
+                                                  hw::RenderOptions{}, seed)
+                          : hw::SyntheticCamera(hw::default_sim_intrinsics(), pattern.board, hw::RenderOptions{}, seed);
     auto judge = std::make_shared<hw::RoundTripJudge>();
     // The simulated board faces the camera along its frame's +z (a chessboard's and OpenCV's
     // boards' frames); an AprilGrid's frame (Kalibr's) has z out of its printed face: that frame

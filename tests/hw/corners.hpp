@@ -16,7 +16,8 @@ namespace hec::testing {
 /// Point k of the session's target in the target frame: chessboard row by row from the first
 /// inner corner (x along a row), AprilTag corners top-left, top-right, bottom-right, bottom-left
 /// about the tag centre (x right, y up); AprilGrid as Kalibr numbers its tags' corners: rows of
-/// 2 tags_x corners from the bottom, tag t's bottom left at row 2 (t / tags_x), column 2 (t % tags_x).
+/// 2 tags_x corners from the bottom, tag t's bottom left at row 2 (t / tags_x), column 2 (t % tags_x);
+/// circle grids' dots row by row.
 inline std::vector<cv::Point3d> target_points(const nlohmann::json& target) {
   std::vector<cv::Point3d> out;
   if (target["type"] == "aprilgrid") {
@@ -30,6 +31,18 @@ inline std::vector<cv::Point3d> target_points(const nlohmann::json& target) {
       out[std::size_t(b + 1)] = {x + tag, y, 0};
       out[std::size_t(b + 2 * tx + 1)] = {x + tag, y + tag, 0};
       out[std::size_t(b + 2 * tx)] = {x, y + tag, 0};
+    }
+    return out;
+  }
+  if (target["type"] == "circles") {
+    // Dot k = (row i = k / cols, column j = k % cols): symmetric at (j, i) spacings, asymmetric
+    // (OpenCV's layout) at (2 j + i % 2, i).
+    const int cols = target["cols"].get<int>(), rows = target["rows"].get<int>();
+    const double d = target["spacing"].get<double>();
+    const bool asymmetric = target.value("asymmetric", false);
+    for (int k = 0; k < cols * rows; ++k) {
+      const int i = k / cols, j = k % cols;
+      out.push_back({(asymmetric ? 2 * j + i % 2 : j) * d, i * d, 0});
     }
     return out;
   }

@@ -411,8 +411,8 @@ TEST_CASE("ChArUco board larger than the view: hec record --target keeps the fra
     CHECK_FALSE(fs::exists(bad / "rec" / "session.json"));
   };
   refused({"--target", charuco, "--cols", "8"}, "not both");
-  refused({"--target", R"({"type": "circles", "cols": 4, "rows": 5, "spacing": 20})"},
-          "renders chessboards, ChArUco boards and AprilGrids");
+  refused({"--target", R"({"type": "apriltag", "square": 30})"},
+          "renders chessboards, circle grids, ChArUco boards and AprilGrids");
   refused({"--target", R"({"type": "charuco", "squares_x": 9})"}, "target.squares_y");
   refused({"--target", R"({"type": "aprilgrid", "tags_x": 6, "tags_y": 5, "tag": 24, "spacing": 0.3, "family": "x"})"},
           "not an AprilTag family");
@@ -446,4 +446,26 @@ TEST_CASE("AprilGrid larger than the view: hec record --target records Kalibr's 
   CHECK(c.translation_error < 1.0);
   check_stored_corners(c.session);
   check_intrinsics_from_images(dir);
+}
+
+TEST_CASE("circle grid: hec record --target renders ROS-Industrial's modified grid and records its whole views") {
+  // A 10 x 10 grid of dots 8 mm apart, its origin marked by a larger dot, on the simulated path:
+  // found where it is whole in the image, numbered from the marked dot (so never turned), X near
+  // the simulator's truth; the stored dots agree with the grid's layout.
+  const std::string grid = R"({"type": "circles", "cols": 10, "rows": 10, "spacing": 8, "marked_origin": true})";
+  const fs::path dir = fresh_dir("circles");
+  const int rec = wait_for(spawn({hec_bin, "record", "--simulate", "--frames", "30", "--interval", "0.1", "--no-advice",
+                                  "--seed", "5", "--period", "0.05", "--target", grid, "-o", (dir / "rec").string()},
+                                 (dir / "record.log").string()));
+  REQUIRE_MESSAGE(rec == 0, hec::testing::slurp(dir / "record.log"));
+  const Calibrated c = calibrate_recording(dir);
+  CHECK(c.session["target"]["type"] == "circles");
+  int seen = 0;
+  for (const auto& f : c.session["frames"]) seen += f["camera_T_target"].is_null() ? 0 : 1;
+  MESSAGE("30 frames: the circle grid posed in " << seen << "; X " << c.rotation_error_deg << " deg, "
+                                                 << c.translation_error << " mm");
+  CHECK(seen >= 6);  // (9 on this seed; 19 and 21 on seeds 11 and 12)
+  CHECK(c.rotation_error_deg < 0.2);
+  CHECK(c.translation_error < 1.0);
+  check_stored_corners(c.session);
 }

@@ -15,6 +15,7 @@
 #include "hw/vision/apriltag.hpp"
 #include "hw/vision/charuco.hpp"
 #include "hw/vision/chessboard.hpp"
+#include "hw/vision/circles.hpp"
 
 using namespace hec::hw;
 
@@ -44,6 +45,15 @@ std::pair<double, double> corner_errors(const CharucoDetection& d, const std::ve
     sum += e * e;
   }
   return {std::sqrt(sum / double(d.ids.size())), worst};
+}
+/// An estimated lens against the true one: focal lengths within 1 %, the principal point within
+/// 3 px, k1 within 0.03.
+void check_lens_near(const Intrinsics& est, const Intrinsics& truth) {
+  CHECK(est.K(0, 0) == doctest::Approx(truth.K(0, 0)).epsilon(0.01));
+  CHECK(est.K(1, 1) == doctest::Approx(truth.K(1, 1)).epsilon(0.01));
+  CHECK(std::abs(est.K(0, 2) - truth.K(0, 2)) < 3);
+  CHECK(std::abs(est.K(1, 2) - truth.K(1, 2)) < 3);
+  CHECK(std::abs(est.distortion[0] - truth.distortion[0]) < 0.03);
 }
 double rot_deg(const Eigen::Matrix4d& a, const Eigen::Matrix4d& b) {
   return Eigen::AngleAxisd(Eigen::Matrix3d(a.topLeftCorner<3, 3>().transpose() * b.topLeftCorner<3, 3>())).angle() *
@@ -176,6 +186,39 @@ TEST_CASE(
   CHECK(none.reason.find("no tag25h9 tag of the AprilGrid found") != std::string::npos);
 }
 
+TEST_CASE("rendered circle grids: dots found in their order, the marked origin first, the pose recovered") {
+  for (const CircleGridSpec spec :
+       {CircleGridSpec{10, 10, 12.0, false, true}, CircleGridSpec{4, 11, 10.0, true, false}}) {
+    CAPTURE(spec.asymmetric);
+    SyntheticCamera cam(default_sim_intrinsics(), circle_grid_texture(spec));
+    const std::vector<cv::Point3f> points = circle_grid_points(spec);
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (const auto& p : points) centre += Eigen::Vector3d(p.x, p.y, p.z) / double(points.size());
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> a(-0.35, 0.35);
+    for (int k = 0; k < 6; ++k) {
+      const Eigen::Matrix4d T0 = pose(a(rng), a(rng), a(rng) * 2, 15 * a(rng), 15 * a(rng), 170 + 30 * a(rng));
+      Eigen::Matrix4d T = T0;
+      T.topRightCorner<3, 1>() -= T0.topLeftCorner<3, 3>() * centre;
+      const CornerDetection d = detect_circle_grid(cam.render(T), spec);
+      CAPTURE(k);
+      REQUIRE_MESSAGE(d.found(), d.reason);
+      REQUIRE(d.corners.size() == points.size());
+      CharucoDetection numbered;
+      for (std::size_t j = 0; j < points.size(); ++j) numbered.ids.push_back(static_cast<int>(j));
+      numbered.corners = d.corners;
+      const auto [rms, worst] = corner_errors(numbered, points, T, cam.intrinsics());
+      MESSAGE("frame " << k << ": " << d.corners.size() << " dots, RMS " << rms << " px, worst " << worst << " px");
+      CHECK(rms < 0.3);  // (a dot's centre seen at a slant is not the centre of its image: a few 0.1 px)
+      CHECK(worst < 0.6);
+      const TargetPose p = solve_planar_pose(points, d.corners, cam.intrinsics(), cv::SOLVEPNP_ITERATIVE);
+      REQUIRE(p.camera_T_target);
+      CHECK(rot_deg(*p.camera_T_target, T) < 0.5);  // never turned: the marked dot or the layout fixes the frame
+      CHECK((*p.camera_T_target - T).topRightCorner<3, 1>().norm() < 1.0);
+    }
+  }
+}
+
 TEST_CASE("rendered single AprilTag: its corners where the tag's are, no half-pixel offset, the pose recovered") {
   // One tag of 36h11 (id 0) as the AprilTag library prints it (a black border of one bit), 80
   // px across, its centre at the target frame's origin, y up the tag.
@@ -249,11 +292,7 @@ TEST_CASE("calibrateCamera on rendered boards recovers intrinsics and distortion
   Intrinsics est;
   const double rms = calibrate_intrinsics(sets, spec, {640, 480}, est);
   CHECK(rms < 0.3);
-  CHECK(est.K(0, 0) == doctest::Approx(truth.K(0, 0)).epsilon(0.01));
-  CHECK(est.K(1, 1) == doctest::Approx(truth.K(1, 1)).epsilon(0.01));
-  CHECK(std::abs(est.K(0, 2) - truth.K(0, 2)) < 3);
-  CHECK(std::abs(est.K(1, 2) - truth.K(1, 2)) < 3);
-  CHECK(std::abs(est.distortion[0] - truth.distortion[0]) < 0.03);
+  check_lens_near(est, truth);
 }
 
 TEST_CASE("calibrateCamera from coded boards seen only in part recovers intrinsics and distortion" *
@@ -306,10 +345,6 @@ TEST_CASE("calibrateCamera from coded boards seen only in part recovers intrinsi
             << " cy " << est.K(1, 2) << " k1 " << est.distortion[0] << ", rms " << rms << " px");
     CHECK(partial >= 10);
     CHECK(rms < 0.4);
-    CHECK(est.K(0, 0) == doctest::Approx(truth.K(0, 0)).epsilon(0.01));
-    CHECK(est.K(1, 1) == doctest::Approx(truth.K(1, 1)).epsilon(0.01));
-    CHECK(std::abs(est.K(0, 2) - truth.K(0, 2)) < 3);
-    CHECK(std::abs(est.K(1, 2) - truth.K(1, 2)) < 3);
-    CHECK(std::abs(est.distortion[0] - truth.distortion[0]) < 0.03);
+    check_lens_near(est, truth);
   }
 }
