@@ -112,8 +112,9 @@ void check_intrinsics_from_images(const fs::path& dir) {
   CHECK(std::abs((*d)["camera"]["distortion"][0].get<double>() - truth["distortion"][0].get<double>()) < 0.03);
   int posed = 0, before = 0;
   for (const auto& f : (*d)["frames"]) posed += f["camera_T_target"].is_null() ? 0 : 1;
-  for (const auto& f : (*try_read(dir / "rec" / "session.json"))["frames"])
-    before += f["camera_T_target"].is_null() ? 0 : 1;
+  const auto recorded = try_read(dir / "rec" / "session.json");  // (kept: the loop reads into it)
+  REQUIRE(recorded);
+  for (const auto& f : (*recorded)["frames"]) before += f["camera_T_target"].is_null() ? 0 : 1;
   CHECK(posed >= before - 2);
 }
 }  // namespace
