@@ -145,7 +145,7 @@ CharucoDetection detect_aprilgrid(const cv::Mat& image, const AprilGridSpec& spe
   for (const int id : marker_ids)
     if (id >= 0 && id < tags) ++seen_count[std::size_t(id)];
   // A tag whose white surround (a quarter of its side) reaches past the image it was found in has
-  // edges the refinement cannot fit: left out.
+  // corners the saddle refinement cannot fit: left out.
   std::vector<bool> clear(markers.size());
   for (std::size_t m = 0; m < markers.size(); ++m) {
     const auto& q = markers[m];

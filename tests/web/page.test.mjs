@@ -246,6 +246,52 @@ test('the image criterion on real images: the same result as the CLI, the reproj
   await page.waitForFunction(() => !document.getElementById('criterion-line'), null, { timeout: 60000 });
 });
 
+test('partial views of a ChArUco board: the image criterion on their corners by number, as the CLI, the plot drawn', async () => {
+  // ROS-Industrial's ChArUco set (tests/data/ros-industrial-charuco), detected by the native tool:
+  // frames keep the corners seen with their numbers (corner_ids); half of every frame's corners
+  // are dropped, so that every frame is a partial view the page must read by number.
+  const detected = path.join(dir, 'charuco-detected.json'), partial = path.join(dir, 'charuco-partial.json');
+  const r = run_cli(['detect', path.join(root, 'tests/data/ros-industrial-charuco/session.json'), '-o', detected]);
+  assert.equal(r.status, 0, r.stderr);
+  const s = JSON.parse(fs.readFileSync(detected, 'utf8'));
+  let corners = 0, frames = 0;
+  for (const f of s.frames) {
+    if (!f.corner_ids) continue;
+    const keep = f.corner_ids.map((_, k) => k).filter((k) => k % 2 === 0);
+    f.corner_ids = keep.map((k) => f.corner_ids[k]);
+    f.corners = keep.map((k) => f.corners[k]);
+    corners += keep.length;
+    frames += 1;
+  }
+  fs.writeFileSync(partial, JSON.stringify(s));
+  assert.ok(frames >= 15, `${frames} frames with corners`);
+  await page.selectOption('#opt-criterion', 'image');
+  await page.setInputFiles('#session-file', partial);
+  await page.waitForFunction(() => {
+    const t = document.getElementById('result-json').textContent;
+    return t && JSON.parse(t).criterion === 'image' && JSON.parse(t).image.frames.length >= 15;
+  }, null, { timeout: 60000 });
+  const shown = JSON.parse(await page.textContent('#result-json'));
+  const native_run = run_cli(['calibrate', 'charuco-partial.json', '--json', '--criterion', 'image'], dir);
+  assert.equal(native_run.status, 0, native_run.stderr);
+  const native = JSON.parse(native_run.stdout);
+  assert.equal(shown.image.corners, native.image.corners);
+  assert.ok(native.image.corners > 0.9 * corners && native.image.corners <= corners,
+    `${native.image.corners} of the ${corners} corners kept`);  // (outlying ones are dropped)
+  // X as the CLI gives it (the held-out checks' last steps may differ by rounding between builds).
+  for (const k of ['q', 't']) {
+    shown.base_T_camera[k].forEach((v, i) => assert.ok(Math.abs(v - native.base_T_camera[k][i]) < 1e-6,
+      `base_T_camera.${k}[${i}]: page ${v}, CLI ${native.base_T_camera[k][i]}`));
+  }
+  await page.waitForSelector('#plot-reprojection canvas', { state: 'visible', timeout: 30000 });
+  assert.equal(await canvas_drawn('#plot-reprojection canvas'), true);
+  assert.match(await page.textContent('#criterion-line'),
+    new RegExp(`Criterion: image, ${native.image.corners} corners in ${native.image.frames.length} frames`));
+  await page.selectOption('#opt-criterion', 'pose');
+  await page.waitForFunction(() => JSON.parse(document.getElementById('result-json').textContent || '{}').criterion === 'pose',
+    null, { timeout: 60000 });
+});
+
 /** Waits for the page's error line to read as the CLI's message (`hec: ...` on stderr): a
  * previous test's error may still be up while the new file is read. */
 async function error_shown(stderr) {
