@@ -94,7 +94,10 @@ TEST_CASE(
   CHECK(fit["corners"].get<int>() == 54 * int(fit["frames"].size()));
   CHECK(fit["frames"].size() == image.result["frames_used"].get<std::size_t>());
   CHECK(fit["rms_px"].get<double>() < 0.2);  // the synthetic camera's detection noise
-  CHECK(fit["robot_accuracy"]["estimated"] == true);
+  // The robot's accuracy is estimated unless the held-out check took the hand poses as exact
+  // (a single real-time draw: either may win; the rule is tested below).
+  CHECK(fit["robot_accuracy"]["estimated"] ==
+        (!fit["robot_accuracy"].contains("held_out") || fit["robot_accuracy"]["held_out"]["chosen"] == "corrections"));
   for (const Outcome* o : {&pose, &image}) {
     const double sr = o->result["uncertainty"]["rotation_deg"].get<double>(),
                  st = o->result["uncertainty"]["translation"].get<double>();
@@ -212,12 +215,18 @@ TEST_CASE("--criterion auto takes the criterion that predicts the session's held
   CHECK(c["p_value"].get<double>() == doctest::Approx(p).epsilon(1e-9));
   CHECK(c["chosen"] == (pose_px < image_px && p < 0.05 ? "pose" : "image"));
   CHECK(automatic.result["criterion"] == c["chosen"]);
-  // The hand corrections were compared too (the robot's accuracy estimated): on a simulated robot
-  // with random joint errors they are kept.
+  // The hand corrections were compared too (the robot's accuracy estimated). On a simulated robot
+  // with random joint errors they are usually kept, but this is one real-time draw (on a loaded
+  // machine 14 frames once favoured exact hand poses in 11): the choice must follow its own
+  // numbers, exact only when lower and better in more frames than chance allows (sign test at
+  // 5 %). Whether they are kept over many seeds is tests/hw/test_image_criterion.cpp's study.
   REQUIRE(c.contains("hand"));
-  CHECK(c["hand"]["chosen"] == "corrections");
-  CHECK(c["hand"]["p_value"].get<double>() ==
-        doctest::Approx(sign_test_p(c["hand"]["exact_better"].get<int>(), c["frames"].get<int>())).epsilon(1e-9));
+  const double hand_p = sign_test_p(c["hand"]["exact_better"].get<int>(), c["frames"].get<int>());
+  CHECK(c["hand"]["p_value"].get<double>() == doctest::Approx(hand_p).epsilon(1e-9));
+  const std::string hand_rule =
+      c["hand"]["exact_px"].get<double>() < c["hand"]["corrections_px"].get<double>() && hand_p < 0.05 ? "exact"
+                                                                                                       : "corrections";
+  CHECK(c["hand"]["chosen"] == hand_rule);
   CHECK(image_px == (c["hand"]["chosen"] == "exact" ? c["hand"]["exact_px"] : c["hand"]["corrections_px"]));
   // --robot-accuracy estimated keeps the corrections without the check.
   const Outcome estimated = calibrate(recording(), "--criterion image --robot-accuracy estimated");
@@ -225,7 +234,7 @@ TEST_CASE("--criterion auto takes the criterion that predicts the session's held
   CHECK_FALSE(estimated.result["image"]["robot_accuracy"].contains("held_out"));
   const Outcome image = calibrate(recording(), "--criterion image");
   REQUIRE(image.result["image"]["robot_accuracy"].contains("held_out"));
-  CHECK(image.result["image"]["robot_accuracy"]["held_out"]["chosen"] == "corrections");
+  CHECK(image.result["image"]["robot_accuracy"]["held_out"]["chosen"] == hand_rule);
   const nlohmann::json frames = read_json(recording())["frames"];
   const auto with_corners =
       std::count_if(frames.begin(), frames.end(), [](const nlohmann::json& f) { return f.contains("corners"); });
