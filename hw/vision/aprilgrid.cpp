@@ -18,11 +18,15 @@ namespace hec::hw {
 
 namespace {
 
+/// The mean side [px] of a tag's four corners.
+double mean_side(const std::vector<cv::Point2f>& q) {
+  return 0.25 * (cv::norm(q[0] - q[1]) + cv::norm(q[1] - q[2]) + cv::norm(q[2] - q[3]) + cv::norm(q[3] - q[0]));
+}
+
 /// The half-width [px] of the window that refines a tag's corners: within 1.2 bits of the tag's
 /// black border (2 bits wide) and 0.6 of the corner square's side, 2 to 10 pixels.
 int saddle_window(const std::vector<cv::Point2f>& q, const AprilGridSpec& spec) {
-  const double side =
-      0.25 * (cv::norm(q[0] - q[1]) + cv::norm(q[1] - q[2]) + cv::norm(q[2] - q[3]) + cv::norm(q[3] - q[0]));
+  const double side = mean_side(q);
   return std::clamp(static_cast<int>(std::min(1.2 * side / aprilgrid_tag_bits(spec), 0.6 * spec.spacing * side)), 2,
                     10);
 }
@@ -149,9 +153,7 @@ CharucoDetection detect_aprilgrid(const cv::Mat& image, const AprilGridSpec& spe
   std::vector<bool> clear(markers.size());
   for (std::size_t m = 0; m < markers.size(); ++m) {
     const auto& q = markers[m];
-    const double side =
-        0.25 * (cv::norm(q[0] - q[1]) + cv::norm(q[1] - q[2]) + cv::norm(q[2] - q[3]) + cv::norm(q[3] - q[0]));
-    const double margin = std::max(2.0, 0.25 * side);
+    const double margin = std::max(2.0, 0.25 * mean_side(q));
     clear[m] = std::all_of(q.begin(), q.end(), [&](const cv::Point2f& c) {
       return c.x >= margin && c.y >= margin && c.x <= gray.cols - 1 - margin && c.y <= gray.rows - 1 - margin;
     });

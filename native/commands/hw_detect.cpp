@@ -139,15 +139,6 @@ void store_points(SessionFrame& f, const PatternDetection& d, bool flipped) {
   }
 }
 
-/// The target's points by number, in the target frame.
-std::vector<cv::Point3f> pattern_points(const PatternSpec& pattern) {
-  return pattern.charuco     ? hw::charuco_points(pattern.coded)
-         : pattern.aprilgrid ? hw::aprilgrid_points(pattern.tags)
-         : pattern.apriltag  ? hw::apriltag_points(pattern.tag)
-         : pattern.circles   ? hw::circle_grid_points(pattern.grid)
-                             : hw::chessboard_points(pattern.board);
-}
-
 std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& session_dir, bool recalibrate, bool quiet) {
   const PatternSpec pattern = pattern_of(s);
   const std::size_t n = s.frames.size();
@@ -192,7 +183,7 @@ std::vector<FrameDetectionInfo> detect_session(Session& s, const fs::path& sessi
   if (!have_k || recalibrate) {
     // calibrateCamera on every view found: a whole board's points, or a coded board's corners by
     // their numbers (any part of it).
-    const std::vector<cv::Point3f> points = pattern_points(pattern);
+    const std::vector<cv::Point3f> points = hw::as_cv_points(target_points(*s.target));  // (by number)
     const auto calibrate = [&](const char* pass) {
       std::vector<std::vector<cv::Point3f>> object_sets;
       std::vector<std::vector<cv::Point2f>> image_sets;

@@ -81,6 +81,17 @@ Calibrated calibrate_recording(const fs::path& dir) {
   c.translation_error = (vec(truth["t"]) - vec((*r)["hand_T_camera"]["t"])).norm();
   return c;
 }
+/// `hec record --simulate` of 30 frames on the simulated path of seed 5 into dir/rec, with the
+/// target options `target_args`; its log in dir/record.log. Requires success.
+void record_simulated_path(const fs::path& dir, std::vector<std::string> target_args) {
+  std::vector<std::string> cmd = {hec_bin, "record",      "--simulate", "--frames", "30",       "--interval",
+                                  "0.1",   "--no-advice", "--seed",     "5",        "--period", "0.05"};
+  cmd.insert(cmd.end(), target_args.begin(), target_args.end());
+  cmd.insert(cmd.end(), {"-o", (dir / "rec").string()});
+  const int rec = wait_for(spawn(cmd, (dir / "record.log").string()));
+  REQUIRE_MESSAGE(rec == 0, hec::testing::slurp(dir / "record.log"));
+}
+
 /// `hec detect` on the recording with its camera, corners and poses removed: the intrinsics it
 /// estimates from the images (every view of the board, partial ones too) against the synthetic
 /// camera's, which the recorder stored; and the frames posed again.
@@ -339,15 +350,9 @@ TEST_CASE("ChArUco board larger than the view: hec record --target keeps the fra
   // chessboard counts only where it is whole; the coded board wherever enough of it is seen.
   const std::string charuco =
       R"({"type": "charuco", "squares_x": 9, "squares_y": 7, "square": 25, "marker": 18, "dictionary": "DICT_5X5_100"})";
-  std::vector<std::string> common = {hec_bin, "record",      "--simulate", "--frames", "30",       "--interval",
-                                     "0.1",   "--no-advice", "--seed",     "5",        "--period", "0.05"};
   const fs::path board_dir = fresh_dir("charuco-board"), coded_dir = fresh_dir("charuco");
-  std::vector<std::string> board = common, coded = common;
-  board.insert(board.end(), {"--cols", "8", "--rows", "6", "--square", "25", "-o", (board_dir / "rec").string()});
-  coded.insert(coded.end(), {"--target", charuco, "-o", (coded_dir / "rec").string()});
-  REQUIRE(wait_for(spawn(board, (board_dir / "record.log").string())) == 0);
-  const int rec = wait_for(spawn(coded, (coded_dir / "record.log").string()));
-  REQUIRE_MESSAGE(rec == 0, hec::testing::slurp(coded_dir / "record.log"));
+  record_simulated_path(board_dir, {"--cols", "8", "--rows", "6", "--square", "25"});
+  record_simulated_path(coded_dir, {"--target", charuco});
   const auto count = [](const nlohmann::json& s, bool partial_only) {
     int n = 0;
     for (const auto& f : s["frames"])
@@ -426,10 +431,7 @@ TEST_CASE("AprilGrid larger than the view: hec record --target records Kalibr's 
   const std::string grid = R"({"type": "aprilgrid", "tags_x": 6, "tags_y": 5, "tag": 30, "spacing": 0.25,
                                "family": "tag36h11"})";
   const fs::path dir = fresh_dir("aprilgrid");
-  const int rec = wait_for(spawn({hec_bin, "record", "--simulate", "--frames", "30", "--interval", "0.1", "--no-advice",
-                                  "--seed", "5", "--period", "0.05", "--target", grid, "-o", (dir / "rec").string()},
-                                 (dir / "record.log").string()));
-  REQUIRE_MESSAGE(rec == 0, hec::testing::slurp(dir / "record.log"));
+  record_simulated_path(dir, {"--target", grid});
   const Calibrated c = calibrate_recording(dir);
   CHECK(c.session["target"]["type"] == "aprilgrid");
   CHECK(c.session["target"]["spacing"] == 0.25);
@@ -455,10 +457,7 @@ TEST_CASE("circle grid: hec record --target renders ROS-Industrial's modified gr
   // the simulator's truth; the stored dots agree with the grid's layout.
   const std::string grid = R"({"type": "circles", "cols": 10, "rows": 10, "spacing": 8, "marked_origin": true})";
   const fs::path dir = fresh_dir("circles");
-  const int rec = wait_for(spawn({hec_bin, "record", "--simulate", "--frames", "30", "--interval", "0.1", "--no-advice",
-                                  "--seed", "5", "--period", "0.05", "--target", grid, "-o", (dir / "rec").string()},
-                                 (dir / "record.log").string()));
-  REQUIRE_MESSAGE(rec == 0, hec::testing::slurp(dir / "record.log"));
+  record_simulated_path(dir, {"--target", grid});
   const Calibrated c = calibrate_recording(dir);
   CHECK(c.session["target"]["type"] == "circles");
   int seen = 0;
